@@ -1,0 +1,90 @@
+"""The ``tvdcm`` command line: ``plan``, ``run`` and the subcommands other modules register.
+
+Exit status: 0 on success, 2 for a bad config or inadmissible input (nothing is
+written), 1 for a failure during the run (solver, simulation).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+from pathlib import Path
+
+import yaml
+
+from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError, TvdcmError
+from tvdcm_ocp.experiments.registry import RunOptions, runner
+from tvdcm_ocp.experiments.schema import Section
+
+
+def load_yaml(path: Path) -> Section:
+    """Read a config file into a :class:`Section`; YAML syntax errors become ConfigError."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(str(path), "config file not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(str(path), f"invalid YAML: {exc}".splitlines()[0]) from None
+    return Section(data, "")
+
+
+def _cmd_plan(args) -> int:
+    from tvdcm_ocp.experiments.planning import plan_from_config
+
+    plan = plan_from_config(load_yaml(args.config))
+    plan.save(args.out)
+    print(f"wrote {args.out} ({plan.t.size} samples, {plan.t[-1]:.3f} s)")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    config = load_yaml(args.config)
+    name = config.string("name", Path(args.config).stem)
+    kind = config.string("kind", "plan")
+    run = runner(kind)
+    out_dir = Path(args.results) / name
+    metrics = run(config, out_dir, RunOptions(view=args.view, quiet=args.quiet))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(args.config, out_dir / "config.yaml")
+    if not args.quiet:
+        print(f"results in {out_dir}/")
+        for key, value in (metrics or {}).items():
+            if isinstance(value, (int, float, str)):
+                print(f"  {key}: {value}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="tvdcm", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("plan", help="plan the DCM for a footstep config and write a plan file (.npz)")
+    p.add_argument("config", type=Path)
+    p.add_argument("--out", type=Path, required=True)
+    p.set_defaults(func=_cmd_plan)
+
+    r = sub.add_parser("run", help="run an experiment into results/<name>/")
+    r.add_argument("config", type=Path)
+    r.add_argument("--results", type=Path, default=Path("results"), help="results root (default: results)")
+    r.add_argument("--view", action="store_true", help="open the MuJoCo viewer (needs a display)")
+    r.add_argument("--quiet", action="store_true")
+    r.set_defaults(func=_cmd_run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ConfigError, InadmissiblePlanError) as exc:
+        print(f"tvdcm: error: {exc}", file=sys.stderr)
+        return 2
+    except TvdcmError as exc:
+        print(f"tvdcm: failed: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,32 @@
+"""Experiment kinds: the ``kind:`` key of a YAML config names a runner module.
+
+Runners are imported lazily so a planning run never imports MuJoCo or Pinocchio.
+Each runner module exposes ``run(config: Section, out_dir: Path, options: RunOptions) -> dict``
+that returns the metrics it wrote.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import Callable
+
+from tvdcm_ocp.errors import ConfigError
+
+EXPERIMENTS: dict[str, str] = {
+    "plan": "tvdcm_ocp.experiments.planning",
+}
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Command-line options shared by every runner."""
+
+    view: bool = False  # open the MuJoCo viewer where a display exists
+    quiet: bool = False  # no progress output
+
+
+def runner(kind: str) -> Callable:
+    if kind not in EXPERIMENTS:
+        raise ConfigError("kind", f"unknown experiment kind {kind!r}; known: {', '.join(sorted(EXPERIMENTS))}")
+    return importlib.import_module(EXPERIMENTS[kind]).run

@@ -1,0 +1,126 @@
+"""Strict reading of YAML mappings into typed values, with errors that name the field.
+
+Only layer 5 (experiments) reads raw dicts; everything it builds from them is a
+frozen dataclass handed to the inner layers.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from tvdcm_ocp.errors import ConfigError
+
+_REQUIRED = object()
+
+
+def _type_name(value: Any) -> str:
+    return type(value).__name__
+
+
+class Section:
+    """A YAML mapping being read. Every key must be consumed; :meth:`done` rejects the rest."""
+
+    def __init__(self, data: Any, path: str):
+        if data is None:
+            data = {}
+        if not isinstance(data, dict):
+            raise ConfigError(path or "<root>", f"must be a mapping, got {_type_name(data)}")
+        self.data = data
+        self.path = path
+        self._used: set[str] = set()
+
+    def _field(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default: Any = _REQUIRED) -> Any:
+        self._used.add(key)
+        if key not in self.data:
+            if default is _REQUIRED:
+                raise ConfigError(self._field(key), "is required")
+            return default
+        return self.data[key]
+
+    def number(self, key: str, default: Any = _REQUIRED, *, positive: bool = False,
+               nonnegative: bool = False, minimum: float | None = None,
+               maximum: float | None = None) -> float:
+        value = self.raw(key, default)
+        return check_number(value, self._field(key), positive=positive, nonnegative=nonnegative,
+                            minimum=minimum, maximum=maximum)
+
+    def optional_number(self, key: str, **kw) -> float | None:
+        if self.data.get(key) is None:
+            self._used.add(key)
+            return None
+        return self.number(key, **kw)
+
+    def integer(self, key: str, default: Any = _REQUIRED, *, minimum: int | None = None) -> int:
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(self._field(key), f"must be an integer, got {_type_name(value)} {value!r}")
+        if minimum is not None and value < minimum:
+            raise ConfigError(self._field(key), f"must be >= {minimum}, got {value}")
+        return value
+
+    def boolean(self, key: str, default: Any = _REQUIRED) -> bool:
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise ConfigError(self._field(key), f"must be true or false, got {value!r}")
+        return value
+
+    def string(self, key: str, default: Any = _REQUIRED, *, choices: tuple[str, ...] | None = None) -> str:
+        value = self.raw(key, default)
+        if not isinstance(value, str):
+            raise ConfigError(self._field(key), f"must be a string, got {_type_name(value)} {value!r}")
+        if choices is not None and value not in choices:
+            raise ConfigError(self._field(key), f"must be one of {', '.join(choices)}; got {value!r}")
+        return value
+
+    def vector(self, key: str, length: int | None = None, default: Any = _REQUIRED) -> tuple[float, ...]:
+        value = self.raw(key, default)
+        return check_vector(value, self._field(key), length)
+
+    def section(self, key: str, required: bool = False) -> "Section":
+        value = self.raw(key, _REQUIRED if required else None)
+        return Section(value, self._field(key))
+
+    def sections(self, key: str, default: Any = _REQUIRED) -> list["Section"]:
+        value = self.raw(key, default)
+        if not isinstance(value, list):
+            raise ConfigError(self._field(key), f"must be a list, got {_type_name(value)}")
+        return [Section(v, f"{self._field(key)}[{i}]") for i, v in enumerate(value)]
+
+    def done(self) -> None:
+        unknown = sorted(set(self.data) - self._used)
+        if unknown:
+            known = ", ".join(sorted(self._used)) or "none"
+            raise ConfigError(self._field(unknown[0]), f"unknown key (known keys here: {known})")
+
+
+def check_number(value: Any, field: str, *, positive: bool = False, nonnegative: bool = False,
+                 minimum: float | None = None, maximum: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(field, f"must be a number, got {_type_name(value)} {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(field, f"must be finite, got {value}")
+    if positive and value <= 0:
+        raise ConfigError(field, f"must be positive, got {value:g}")
+    if nonnegative and value < 0:
+        raise ConfigError(field, f"must be non-negative, got {value:g}")
+    if minimum is not None and value < minimum:
+        raise ConfigError(field, f"must be >= {minimum:g}, got {value:g}")
+    if maximum is not None and value > maximum:
+        raise ConfigError(field, f"must be <= {maximum:g}, got {value:g}")
+    return value
+
+
+def check_vector(value: Any, field: str, length: int | None = None) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(field, f"must be a list of numbers, got {_type_name(value)} {value!r}")
+    if length is not None and len(value) != length:
+        raise ConfigError(field, f"must have {length} values, got {len(value)}")
+    return tuple(check_number(v, f"{field}[{i}]") for i, v in enumerate(value))
