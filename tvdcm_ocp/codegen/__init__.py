@@ -1,0 +1,26 @@
+"""Compile any ``casadi.Function`` to C, cache the shared library, call it with low overhead.
+
+This layer knows nothing of walking: it takes Functions and returns Functions.
+
+- :class:`CodegenOptions`: compiled or VM, compiler, flags, cache directory.
+- :func:`compile_function`: Function -> (``casadi.external`` Function, :class:`BuildInfo`).
+- :class:`CompiledKernel`: preallocated-buffer call path on numpy arrays.
+- :func:`generate_c`: the C source of a Function.
+"""
+
+from tvdcm_ocp.codegen.build import BuildInfo, CodegenFallbackWarning, compile_function, generate_c
+from tvdcm_ocp.codegen.cache import default_cache_dir
+from tvdcm_ocp.codegen.kernel import CompiledKernel
+from tvdcm_ocp.codegen.options import DEFAULT_FLAGS, NATIVE_FLAGS, CodegenOptions
+
+__all__ = [
+    "BuildInfo",
+    "CodegenFallbackWarning",
+    "CodegenOptions",
+    "CompiledKernel",
+    "DEFAULT_FLAGS",
+    "NATIVE_FLAGS",
+    "compile_function",
+    "default_cache_dir",
+    "generate_c",
+]

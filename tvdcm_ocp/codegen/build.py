@@ -1,0 +1,139 @@
+"""Generate C for any ``casadi.Function``, compile it once, load it with ``casadi.external``.
+
+Nothing here knows what the Function computes. The cache key hashes the generated source, the
+compiler identity, the flags and the CasADi version, so editing a kernel or the flags builds a
+new library while an unchanged kernel reuses the one on disk. A library whose recorded SHA-256
+does not match (corrupted, truncated) or that is missing is rebuilt.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+
+from tvdcm_ocp.codegen.cache import cache_key, default_cache_dir, file_digest
+from tvdcm_ocp.codegen.compiler import compile_shared, compiler_identity, resolve_compiler
+from tvdcm_ocp.codegen.options import CodegenOptions
+from tvdcm_ocp.errors import CodegenError
+
+CODEGEN_OPTIONS = {"with_header": False, "casadi_real": "double"}
+
+
+class CodegenFallbackWarning(UserWarning):
+    """No C compiler: kernels run on CasADi's virtual machine instead (slower, same results)."""
+
+
+_WARNED: set[str] = set()  # compilers already reported missing: one warning per process each
+
+
+@dataclass(frozen=True)
+class BuildInfo:
+    """What :func:`compile_function` did.
+
+    Attributes:
+        name: Function name (also the C symbol prefix).
+        mode: ``"compiled"`` or ``"vm"`` (requested, or fallen back to).
+        built: True if the compiler ran in this call, False if the cache was reused.
+        library: path of the shared library (None in VM mode).
+        source: path of the generated C file (None in VM mode).
+        source_bytes: size of the generated C source [bytes] (0 in VM mode).
+        compile_seconds: compiler wall time of this call [s] (0 when reused).
+        key: cache key ('' in VM mode).
+    """
+
+    name: str
+    mode: str
+    built: bool = False
+    library: Path | None = None
+    source: Path | None = None
+    source_bytes: int = 0
+    compile_seconds: float = 0.0
+    key: str = ""
+
+
+def generate_c(function: ca.Function) -> str:
+    """The C source of ``function`` and everything it calls (mapaccum/map stay loops)."""
+    gen = ca.CodeGenerator(function.name(), CODEGEN_OPTIONS)
+    gen.add(function)
+    return gen.dump()
+
+
+def _load(name: str, library: Path, digest: str | None) -> ca.Function | None:
+    if not library.is_file() or digest is None or file_digest(library) != digest:
+        return None
+    try:
+        return ca.external(name, str(library))
+    except RuntimeError:
+        return None
+
+
+def compile_function(
+    function: ca.Function, options: CodegenOptions = CodegenOptions()
+) -> tuple[ca.Function, BuildInfo]:
+    """Evaluate ``function`` as compiled C (or on the VM, per ``options.mode``).
+
+    Returns the Function to call (a ``casadi.external`` in compiled mode, ``function`` itself in
+    VM mode) and a :class:`BuildInfo`. With no compiler at ``options.compiler`` it falls back to
+    the VM with one :class:`CodegenFallbackWarning` per process and compiler.
+
+    Raises:
+        CodegenError: the compiler exists but failed, or the cache directory is unusable.
+    """
+    name = function.name()
+    if options.mode == "vm":
+        return function, BuildInfo(name, "vm")
+    compiler = resolve_compiler(options.compiler)
+    if compiler is None:
+        wanted = options.compiler or os.environ.get("CC") or "cc"
+        if wanted not in _WARNED:
+            _WARNED.add(wanted)
+            warnings.warn(
+                f"tvdcm_ocp.codegen: C compiler {wanted!r} not found; running CasADi kernels on the "
+                "virtual machine (same results, slower). Install a C compiler or set "
+                "planner.backend: vm to silence this.",
+                CodegenFallbackWarning, stacklevel=2,
+            )
+        return function, BuildInfo(name, "vm")
+
+    source_text = generate_c(function)
+    key = cache_key(source_text, compiler_identity(compiler), options.flags)
+    root = options.cache_dir if options.cache_dir is not None else default_cache_dir()
+    folder = root / f"{name}-{key}"
+    source, library, meta = folder / f"{name}.c", folder / f"{name}.so", folder / "meta.json"
+    digest = None
+    if meta.is_file():
+        try:
+            digest = json.loads(meta.read_text()).get("sha256")
+        except (OSError, ValueError):
+            digest = None
+    loaded = _load(name, library, digest)
+    info = dict(name=name, mode="compiled", library=library, source=source,
+                source_bytes=len(source_text.encode()), key=key)
+    if loaded is not None:
+        return loaded, BuildInfo(built=False, **info)
+
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp_src = source.with_name(f".{source.name}.{os.getpid()}.tmp")
+        tmp_src.write_text(source_text)
+        os.replace(tmp_src, source)
+    except OSError as exc:
+        raise CodegenError(f"cannot write generated code under {folder}: {exc}") from None
+    start = time.perf_counter()
+    compile_shared(compiler, options.flags, source, library)
+    seconds = time.perf_counter() - start
+    record = {"function": name, "sha256": file_digest(library), "compiler": compiler_identity(compiler),
+              "flags": list(options.flags), "casadi": ca.__version__, "compile_seconds": seconds}
+    tmp_meta = meta.with_name(f".meta.{os.getpid()}.tmp")
+    tmp_meta.write_text(json.dumps(record, indent=1))
+    os.replace(tmp_meta, meta)
+    loaded = _load(name, library, record["sha256"])
+    if loaded is None:
+        raise CodegenError(f"compiled {library} but casadi.external could not load {name!r} from it")
+    return loaded, BuildInfo(built=True, compile_seconds=seconds, **info)

@@ -1,0 +1,53 @@
+"""Locate the system C compiler and build shared libraries with it."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from functools import lru_cache
+from pathlib import Path
+
+from tvdcm_ocp.errors import CodegenError
+
+
+def resolve_compiler(compiler: str | None) -> str | None:
+    """Absolute path of the compiler, or None if it does not exist.
+
+    ``None`` selects ``$CC``, else ``cc``.
+    """
+    name = compiler or os.environ.get("CC") or "cc"
+    if os.sep in name:
+        path = Path(name).expanduser()
+        return str(path.resolve()) if path.is_file() and os.access(path, os.X_OK) else None
+    return shutil.which(name)
+
+
+@lru_cache(maxsize=None)
+def compiler_identity(path: str) -> str:
+    """First line of ``<compiler> --version``: part of the cache key, so an upgrade rebuilds."""
+    try:
+        out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise CodegenError(f"cannot run compiler {path}: {exc}") from None
+    first = (out.stdout or out.stderr).strip().splitlines()
+    return f"{path}: {first[0] if first else 'unknown'}"
+
+
+def compile_shared(compiler: str, flags: tuple[str, ...], source: Path, target: Path) -> None:
+    """Compile ``source`` into the shared library ``target`` (written atomically).
+
+    Raises:
+        CodegenError: the compiler failed; the message carries the end of its output.
+    """
+    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+    cmd = [compiler, *flags, str(source), "-o", str(tmp), "-lm"]
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise CodegenError(f"compiler {compiler} could not run: {exc}") from None
+    if out.returncode != 0 or not tmp.is_file():
+        tmp.unlink(missing_ok=True)
+        tail = "\n".join((out.stderr or out.stdout).strip().splitlines()[-15:])
+        raise CodegenError(f"compiling {source.name} failed ({' '.join(cmd)}):\n{tail}")
+    os.replace(tmp, target)
