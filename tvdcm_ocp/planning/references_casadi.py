@@ -1,0 +1,197 @@
+"""The reference generation of :mod:`tvdcm_ocp.references` as one CasADi Function.
+
+A fixed-size *footstep window* (S steps) is packed into a flat vector so that the whole
+pipeline footsteps -> references -> plan can be a single ``casadi.Function`` (and so C code).
+The numbers are those of the numpy references (``zmp_knots``/``zmp_trajectory``,
+``com_height_trajectory``, ``sample_references`` without desired moments):
+
+- phases: per step a double support (ZMP to the new stance foot) then a single support (ZMP to
+  the toe-off point), then the final double support (ZMP to the middle of the feet) and a hold;
+- ZMP: C1 piecewise cubic with zero velocity at the phase boundaries (Sec. IV-A);
+- CoM height: C2 piecewise quintic, rising to ``com_height`` above the stance foot in single
+  support, constant in double support;
+- alpha^2 = (zdd + g) / (z - z_ecmp) (eq. 13), eCMP = ZMP (eq. 14 with zero moments).
+
+Per sample the segment is found with ``low`` (a binary/linear search, the same tie rule as
+``numpy.searchsorted(side="right") - 1``), its coefficients are gathered with one indexed read,
+and an SX function evaluates the polynomials: no unrolling over samples or phases.
+
+Window layout (:func:`pack_window`, length ``13 + 7 S``)::
+
+    [0:4]   initial left foot  x, y, z, yaw      [m, rad]
+    [4:8]   initial right foot x, y, z, yaw
+    [8:11]  sole heel, toe, width                [m]
+    [11]    final double-support duration        [s]
+    [12]    final hold                           [s]
+    [13 + 7 i : 20 + 7 i]  step i: side (0 left, 1 right swing foot), x, y, z, yaw, ds, ss
+
+Parameter layout (:func:`pack_params`): ``[dt, com_height, mass, zmp_ds_end, zmp_ss_end]``.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from tvdcm_ocp.dynamics.symbolic import GRAVITY, alpha_squared
+from tvdcm_ocp.references.footsteps import FootstepPlan, Side
+
+HEADER_SIZE = 13
+STEP_SIZE = 7
+PARAM_NAMES = ("dt", "com_height", "mass", "zmp_ds_end", "zmp_ss_end")
+# segment table rows: start time, duration, ZMP start/end, CoM height start/end, phase kind, step
+_ROWS = ("t0", "T", "p0x", "p0y", "p0z", "p1x", "p1y", "p1z", "z0", "z1", "kind", "step")
+N_ROWS = len(_ROWS)
+
+
+def window_size(n_steps: int) -> int:
+    return HEADER_SIZE + STEP_SIZE * n_steps
+
+
+def n_segments(n_steps: int) -> int:
+    """Two phases per step, the final double support and the hold (possibly of zero length)."""
+    return 2 * n_steps + 2
+
+
+def pack_window(plan: FootstepPlan) -> np.ndarray:
+    """A footstep plan as the flat window vector of the module docstring (13 + 7 S,)."""
+    out = [plan.initial_left.x, plan.initial_left.y, plan.initial_left.z, plan.initial_left.yaw,
+           plan.initial_right.x, plan.initial_right.y, plan.initial_right.z, plan.initial_right.yaw,
+           plan.sole.heel, plan.sole.toe, plan.sole.width, plan.final_ds_duration, plan.final_hold]
+    for step in plan.steps:
+        p = step.pose
+        out += [0.0 if step.side is Side.LEFT else 1.0, p.x, p.y, p.z, p.yaw, step.ds_duration, step.ss_duration]
+    return np.array(out, dtype=float)
+
+
+def pack_params(dt: float, com_height: float, mass: float, zmp_ds_end: float, zmp_ss_end: float) -> np.ndarray:
+    """The parameter vector (5,) in the order of :data:`PARAM_NAMES`."""
+    return np.array([dt, com_height, mass, zmp_ds_end, zmp_ss_end], dtype=float)
+
+
+def n_samples(duration: float, dt: float) -> int:
+    """Grid size of :func:`tvdcm_ocp.references.sampled.time_grid` for a plan of ``duration``."""
+    return int(np.floor(duration / dt + 1e-9)) + 1
+
+
+def _point(pose, forward):
+    """World point ``forward`` along the foot x-axis on the sole plane (FootPose.point). (3,)"""
+    x, y, z, yaw = pose[0], pose[1], pose[2], pose[3]
+    return ca.vertcat(x + ca.cos(yaw) * forward, y + ca.sin(yaw) * forward, z)
+
+
+@lru_cache(maxsize=None)
+def segment_table(n_steps: int) -> ca.Function:
+    """Footstep window -> per-segment table (12, 2S + 2) and the breaks (1, 2S + 3) [s].
+
+    Columns are segments in time order; rows: t0, T, ZMP start (3), ZMP end (3), CoM height start
+    and end [m], phase kind (0 double, 1 single), step index (-1 final). Breaks are the
+    cumulative phase times summed in the same order as ``FootstepPlan.phases``.
+    """
+    if int(n_steps) != n_steps or n_steps < 0:
+        raise ValueError(f"n_steps must be a non-negative integer, got {n_steps}")
+    window = ca.SX.sym("window", window_size(n_steps))
+    params = ca.SX.sym("params", len(PARAM_NAMES))
+    height, ds_end, ss_end = params[1], params[3], params[4]
+    left, right = window[0:4], window[4:8]
+    heel, toe = window[8], window[9]
+    centre = 0.5 * (toe - heel)  # SoleGeometry.center_offset
+
+    def middle(lf, rf):
+        return 0.5 * (_point(lf, centre) + _point(rf, centre))
+
+    t = ca.SX(0.0)
+    z = height + 0.5 * (left[2] + right[2])
+    p = middle(left, right)
+    cols = []
+
+    def segment(duration, p_end, z_end, kind, step):
+        nonlocal t, p, z
+        cols.append(ca.vertcat(t, duration, p, p_end, z, z_end, kind, step))
+        t = t + duration
+        p, z = p_end, z_end
+
+    for i in range(n_steps):
+        s = window[HEADER_SIZE + STEP_SIZE * i: HEADER_SIZE + STEP_SIZE * (i + 1)]
+        side, pose, ds, ss = s[0], s[1:5], s[5], s[6]
+        swing_is_right = side > 0.5
+        stance = ca.if_else(swing_is_right, left, right)  # the foot that stays: the other side
+        segment(ds, _point(stance, centre + ds_end), z, 0.0, float(i))
+        segment(ss, _point(stance, centre + ss_end), stance[2] + height, 1.0, float(i))
+        left = ca.if_else(swing_is_right, left, pose)
+        right = ca.if_else(swing_is_right, pose, right)
+    mid = middle(left, right)
+    segment(window[11], mid, z, 0.0, -1.0)
+    segment(window[12], mid, z, 0.0, -1.0)  # the hold; zero length when final_hold = 0
+    table = ca.horzcat(*cols)
+    breaks = ca.horzcat(table[0, :], t)
+    return ca.Function("segment_table", [window, params], [table, breaks],
+                       ["window", "params"], ["table", "breaks"])
+
+
+def _sample_function() -> ca.Function:
+    """One sample: segment column and time -> ZMP (3), z, zd, zdd, alpha^2, kind, step."""
+    col = ca.SX.sym("segment", N_ROWS)
+    t = ca.SX.sym("t")
+    t0, duration = col[0], col[1]
+    p0, p1, z0, z1 = col[2:5], col[5:8], col[8], col[9]
+    tau = t - t0
+    # A zero-length hold is only ever looked up at its start, where both ends coincide.
+    dur = ca.fmax(duration, 1e-9)
+    s = ca.fmin(ca.fmax(tau / dur, 0.0), 1.0)
+    zmp = p0 + (p1 - p0) * (s * s * (3.0 - 2.0 * s))  # zero-velocity Hermite cubic
+    dz = z1 - z0  # zero-velocity, zero-acceleration Hermite quintic
+    z = z0 + dz * (s**3 * (10.0 + s * (-15.0 + 6.0 * s)))
+    zd = dz * (s**2 * (30.0 + s * (-60.0 + 30.0 * s))) / dur
+    zdd = dz * (s * (60.0 + s * (-180.0 + 120.0 * s))) / (dur * dur)
+    alpha2 = alpha_squared(z, zdd, zmp[2])  # eq. 13 with eCMP = ZMP
+    return ca.Function("reference_sample", [col, t], [ca.vertcat(zmp, z, zd, zdd, alpha2, col[10], col[11])],
+                       ["segment", "t"], ["sample"])
+
+
+def gather_segments(table: ca.MX, breaks: ca.MX, t: ca.MX) -> ca.MX:
+    """Columns of ``table`` (R, M) selected per sample time ``t`` (1, n) -> (R, n).
+
+    The segment holding t is the last one starting at or before t (clamped to [0, M-1]).
+    """
+    rows, segments = table.shape
+    n = t.shape[1]
+    index = ca.low(breaks.T, t)  # (1, n), in [0, M - 1] as breaks has M + 1 entries
+    flat = ca.mtimes(ca.DM.ones(rows, 1), rows * index) + ca.repmat(ca.DM(np.arange(rows)), 1, n)
+    return ca.reshape(ca.vec(table)[ca.vec(flat)], rows, n)
+
+
+@lru_cache(maxsize=None)
+def references_function(n_steps: int, n: int) -> ca.Function:
+    """Footstep window + params -> references on the grid t_k = k dt, k = 0..n-1.
+
+    Inputs:  window (13 + 7 S,); params (5,) (see the module docstring).
+    Outputs: t (1, n) [s]; zmp, ecmp (3, n) [m]; com_height (3, n) nominal z, zd, zdd
+             [m, m/s, m/s^2]; alpha2 (1, n) [1/s^2] (eq. 13); phase (1, n) 0 double / 1 single;
+             step_index (1, n) (-1 in the final double support and hold); duration (1, 1) [s].
+    ``n`` must equal ``n_samples(duration, dt)`` for the numbers to be those of
+    :func:`~tvdcm_ocp.references.sampled.sample_references` (checked by the callers).
+    """
+    if int(n) != n or n < 2:
+        raise ValueError(f"n must be an integer >= 2, got {n}")
+    window = ca.MX.sym("window", window_size(n_steps))
+    params = ca.MX.sym("params", len(PARAM_NAMES))
+    table, breaks = segment_table(n_steps)(window, params)
+    t = ca.DM(np.arange(n)).T * params[0]
+    cols = gather_segments(table, breaks, t)
+    samples = _sample_function().map(n)(cols, t)
+    zmp, height, alpha2 = samples[0:3, :], samples[3:6, :], samples[6, :]
+    return ca.Function(
+        "references", [window, params],
+        [t, zmp, zmp, height, alpha2, samples[7, :], samples[8, :], breaks[-1]],
+        ["window", "params"],
+        ["t", "zmp", "ecmp", "com_height", "alpha2", "phase", "step_index", "duration"],
+    )
+
+
+__all__ = [
+    "GRAVITY", "HEADER_SIZE", "PARAM_NAMES", "STEP_SIZE", "gather_segments", "n_samples", "n_segments",
+    "pack_params", "pack_window", "references_function", "segment_table", "window_size",
+]
