@@ -7,26 +7,12 @@ interrupted run leaves either the previous file or the new one, never half a fil
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
-
-def _atomic(path: Path, write: Callable[[Path], None], suffix: str) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+from tvdcm_ocp._atomic import atomic_write as _atomic
 
 
 def _jsonable(obj: Any) -> Any:
@@ -56,11 +42,7 @@ def write_text(path: Path, text: str) -> Path:
 
 
 def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
-    def _w(p: Path) -> None:
-        with open(p, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-
-    return _atomic(path, _w, ".npz")
+    return _atomic(path, lambda p: np.savez_compressed(p, **arrays), ".npz")
 
 
 def save_figure(fig, path: Path, dpi: int = 110) -> Path:

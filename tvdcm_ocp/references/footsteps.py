@@ -1,0 +1,210 @@
+"""Footstep plans: foot poses, sole geometry, step timing, and the phase sequence they imply.
+
+Convention: a :class:`FootPose` is the ankle point projected on the sole, in the world frame, with
+yaw about world z. The sole is a rectangle from ``-heel`` to ``+toe`` along the foot x-axis and
+``±width/2`` along its y-axis. Each :class:`Footstep` is a double-support phase (the ZMP moves onto
+the stance foot) followed by a single-support phase (the swing foot travels to ``pose``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from tvdcm_ocp.errors import ConfigError
+
+
+class Side(str, Enum):
+    LEFT = "left"
+    RIGHT = "right"
+
+    @property
+    def other(self) -> "Side":
+        return Side.RIGHT if self is Side.LEFT else Side.LEFT
+
+
+class PhaseKind(int, Enum):
+    DOUBLE = 0
+    SINGLE = 1
+
+
+def _check_finite(field: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(field, f"must be finite, got {value}")
+    return value
+
+
+def _check_positive(field: str, value: float) -> float:
+    value = _check_finite(field, value)
+    if value <= 0:
+        raise ConfigError(field, f"must be positive, got {value:g}")
+    return value
+
+
+@dataclass(frozen=True)
+class SoleGeometry:
+    """heel, toe: ankle-to-heel and ankle-to-toe lengths along the sole [m]; width [m]."""
+
+    heel: float = 0.10
+    toe: float = 0.10
+    width: float = 0.13
+
+    def __post_init__(self):
+        for name in ("heel", "toe", "width"):
+            _check_positive(f"footsteps.sole.{name}", getattr(self, name))
+
+    @property
+    def center_offset(self) -> float:
+        """Sole centre along the foot x-axis, from the ankle [m]."""
+        return 0.5 * (self.toe - self.heel)
+
+    @property
+    def half_length(self) -> float:
+        return 0.5 * (self.toe + self.heel)
+
+
+@dataclass(frozen=True)
+class FootPose:
+    """Ankle point on the sole in the world [m] and yaw [rad]."""
+
+    x: float
+    y: float
+    z: float
+    yaw: float = 0.0
+
+    def validated(self, field: str) -> "FootPose":
+        for name in ("x", "y", "z", "yaw"):
+            _check_finite(f"{field}.{name}", getattr(self, name))
+        return self
+
+    @property
+    def position(self) -> np.ndarray:  # (3,)
+        return np.array([self.x, self.y, self.z])
+
+    def point(self, forward: float, lateral: float = 0.0) -> np.ndarray:
+        """World point at (forward, lateral) in the foot frame, on the sole plane. (3,)"""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return np.array([self.x + c * forward - s * lateral, self.y + s * forward + c * lateral, self.z])
+
+    def sole_corners(self, sole: SoleGeometry) -> np.ndarray:
+        """Sole rectangle corners, counter-clockwise, in the world (4, 3)."""
+        w = 0.5 * sole.width
+        return np.array([self.point(-sole.heel, -w), self.point(sole.toe, -w),
+                         self.point(sole.toe, w), self.point(-sole.heel, w)])
+
+    def sole_center(self, sole: SoleGeometry) -> np.ndarray:
+        return self.point(sole.center_offset)
+
+
+@dataclass(frozen=True)
+class Footstep:
+    """side: the swing foot; pose: where it lands; ds/ss durations [s] of this step's phases."""
+
+    side: Side
+    pose: FootPose
+    ds_duration: float
+    ss_duration: float
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One contact phase. ``left``/``right`` are the foot poses at the start of the phase; in single
+    support the swing foot leaves ``left``/``right`` and lands on ``swing_target`` at t1."""
+
+    kind: PhaseKind
+    t0: float
+    t1: float
+    step_index: int  # index into FootstepPlan.steps, -1 for the final double support and hold
+    left: FootPose
+    right: FootPose
+    stance: Side | None  # None in double support
+    swing_target: FootPose | None
+
+    def foot(self, side: Side) -> FootPose:
+        return self.left if side is Side.LEFT else self.right
+
+
+def _overlap(a: np.ndarray, b: np.ndarray) -> bool:
+    """Separating-axis test for two convex polygons given as (K, 2+) corner arrays."""
+    for poly in (a, b):
+        for i in range(len(poly)):
+            edge = poly[(i + 1) % len(poly), :2] - poly[i, :2]
+            axis = np.array([-edge[1], edge[0]])
+            pa, pb = a[:, :2] @ axis, b[:, :2] @ axis
+            if pa.max() < pb.min() or pb.max() < pa.min():
+                return False
+    return True
+
+
+@dataclass(frozen=True)
+class FootstepPlan:
+    """The footstep plan the planner turns into references.
+
+    initial_left, initial_right: where the robot stands at t = 0 (double support);
+    steps: the footsteps, in order; final_ds_duration: the last double support, during which the
+    ZMP moves to the middle of the feet [s]; final_hold: time standing still at the end [s].
+    """
+
+    initial_left: FootPose
+    initial_right: FootPose
+    steps: tuple[Footstep, ...]
+    sole: SoleGeometry = SoleGeometry()
+    final_ds_duration: float = 0.33
+    final_hold: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "steps", tuple(self.steps))
+        self.initial_left.validated("footsteps.initial.left")
+        self.initial_right.validated("footsteps.initial.right")
+        _check_positive("footsteps.final_ds_duration", self.final_ds_duration)
+        hold = _check_finite("footsteps.final_hold", self.final_hold)
+        if hold < 0:
+            raise ConfigError("footsteps.final_hold", f"must be non-negative, got {hold:g}")
+        feet = {Side.LEFT: self.initial_left, Side.RIGHT: self.initial_right}
+        if _overlap(self.initial_left.sole_corners(self.sole), self.initial_right.sole_corners(self.sole)):
+            raise ConfigError("footsteps.initial", "left and right soles overlap")
+        for i, step in enumerate(self.steps):
+            field = f"footsteps.steps[{i}]"
+            if not isinstance(step.side, Side):
+                raise ConfigError(f"{field}.side", f"must be 'left' or 'right', got {step.side!r}")
+            step.pose.validated(field)
+            _check_positive(f"{field}.ds_duration", step.ds_duration)
+            _check_positive(f"{field}.ss_duration", step.ss_duration)
+            stance = feet[step.side.other]
+            if _overlap(step.pose.sole_corners(self.sole), stance.sole_corners(self.sole)):
+                raise ConfigError(field, f"{step.side.value} sole overlaps the {step.side.other.value} (stance) sole")
+            feet[step.side] = step.pose
+
+    @property
+    def duration(self) -> float:
+        """Total duration [s]."""
+        return sum(s.ds_duration + s.ss_duration for s in self.steps) + self.final_ds_duration + self.final_hold
+
+    def final_feet(self) -> tuple[FootPose, FootPose]:
+        feet = {Side.LEFT: self.initial_left, Side.RIGHT: self.initial_right}
+        for step in self.steps:
+            feet[step.side] = step.pose
+        return feet[Side.LEFT], feet[Side.RIGHT]
+
+    def phases(self) -> tuple[Phase, ...]:
+        """The contact phases covering [0, duration]; the hold (if any) is a last double support."""
+        feet = {Side.LEFT: self.initial_left, Side.RIGHT: self.initial_right}
+        out: list[Phase] = []
+        t = 0.0
+        for i, step in enumerate(self.steps):
+            left, right = feet[Side.LEFT], feet[Side.RIGHT]
+            out.append(Phase(PhaseKind.DOUBLE, t, t + step.ds_duration, i, left, right, None, None))
+            t += step.ds_duration
+            out.append(Phase(PhaseKind.SINGLE, t, t + step.ss_duration, i, left, right, step.side.other, step.pose))
+            t += step.ss_duration
+            feet[step.side] = step.pose
+        left, right = feet[Side.LEFT], feet[Side.RIGHT]
+        out.append(Phase(PhaseKind.DOUBLE, t, t + self.final_ds_duration, -1, left, right, None, None))
+        t += self.final_ds_duration
+        if self.final_hold > 0:
+            out.append(Phase(PhaseKind.DOUBLE, t, t + self.final_hold, -1, left, right, None, None))
+        return tuple(out)
