@@ -20,9 +20,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from tvdcm_ocp.dynamics.horizon import dcm_com_horizon, omega_horizon
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
-from tvdcm_ocp.planning.references_casadi import PARAM_NAMES, references_function, window_size
+from tvdcm_ocp.planning.references_casadi import PARAM_NAMES, reference_graph, window_size
 
 PLAN_OUTPUTS = ("t", "omega", "omega_dot", "alpha", "zmp", "ecmp", "vrp", "dcm", "dcm_dot", "com",
                 "com_dot", "com_ddot", "force", "com_height_ref", "phase", "step_index", "duration")
@@ -45,6 +44,133 @@ def _final_feet(window: ca.MX, n_steps: int) -> tuple[ca.MX, ca.MX]:
     return left, right
 
 
+def heun_omega_reverse(w1, a1, a0, dt):
+    """Reverse-time Heun step of eq. 16 (``omega_rk2_reverse_step``), short dependency chain.
+
+    k1 = w1^2 - a1, wp = w1 - dt k1, k2 = wp^2 - a0, w0 = w1 - dt/2 (k1 + k2), regrouped so that
+    only 7 operations depend on w1 (the recursion is latency-bound, not flop-bound).
+    """
+    h = 0.5 * dt
+    wp = w1 * (1.0 - dt * w1) + dt * a1
+    return (w1 - h * (w1 * w1) + h * (a1 + a0)) - h * (wp * wp)
+
+
+def heun_affine(x1, r1, b1, r0, b0, dt):
+    """Heun step of x' = -b (x - r) from k+1 to k (``dcm_rk2_reverse_step``) as x0 = A x1 + c.
+
+    d1 = b1 (x1 - r1), xp = x1 - dt d1, d0 = b0 (xp - r0), x0 = x1 - dt/2 (d1 + d0) expands to
+    A = 1 - h b1 - h b0 + h dt b0 b1, c = h (b1 r1 (1 - dt b0) + b0 r0) with h = dt / 2. The same
+    form with b = omega, r = xi gives the forward CoM step of eq. 7 (``com_rk2_forward_step``). Only
+    one multiply-add depends on the previous state.
+    """
+    h = 0.5 * dt
+    a = 1.0 - h * b1 - h * b0 + h * dt * (b0 * b1)
+    return a * x1 + h * (b1 * (1.0 - dt * b0) * r1 + b0 * r0)
+
+
+def _reverse_step() -> ca.Function:
+    """One fused reverse-time step k+1 -> k of omega (eq. 16) and the DCM (eq. 17).
+
+    State (9): omega, alpha^2, DCM (3), VRP (3) and b = omega - omega_dot/omega at k+1.
+    Input: eCMP (3) and alpha^2 at k. Computing omega_k first gives the VRP (eq. 11) and the
+    rate b_k of eq. 10 at k, so one loop does what two horizon functions and the array algebra
+    between them do.
+    """
+    state, inp = ca.SX.sym("state_next", 9), ca.SX.sym("sample", 4)
+    dt, constant, omega0 = ca.SX.sym("dt"), ca.SX.sym("constant_omega"), ca.SX.sym("omega0")
+    w1, a1, xi1, v1, b1 = state[0], state[1], state[2:5], state[5:8], state[8]
+    ecmp, a0 = inp[0:3], inp[3]
+    w0 = ca.if_else(constant > 0.5, omega0, heun_omega_reverse(w1, a1, a0, dt))
+    vrp, b, omega_dot = _vrp_and_rate(ecmp, a0, w0, constant)
+    xi0 = heun_affine(xi1, v1, b1, vrp, b, dt)
+    return ca.Function("plan_reverse_step", [state, inp, dt, constant, omega0],
+                       [ca.vertcat(w0, a0, xi0, vrp, b), ca.vertcat(w0, xi0, omega_dot)],
+                       ["state_next", "sample", "dt", "constant_omega", "omega0"], ["state", "omega_dcm"])
+
+
+def _vrp_and_rate(ecmp, alpha2, omega, constant):
+    """VRP (eq. 11), b = omega - omega_dot / omega (eq. 10) and omega_dot (eq. 15, or 0)."""
+    omega_dot = ca.if_else(constant > 0.5, 0.0, omega**2 - alpha2)
+    lam = omega**2 - omega_dot
+    vrp = ca.vertcat(ecmp[0], ecmp[1], ecmp[2] + GRAVITY / lam)
+    return vrp, omega - omega_dot / omega, omega_dot
+
+
+def _forward_step() -> ca.Function:
+    """CoM forward Heun step (eq. 7) k -> k+1; state (7): CoM (3), DCM (3), omega at k.
+
+    With d = omega (x - xi) = -x', Heun forward x_pred = x - dt d_k, x_next = x - dt/2 (d_k + d_pred)
+    is the reverse DCM step with b = omega and r = xi.
+    """
+    state, nxt, dt = ca.SX.sym("state", 7), ca.SX.sym("omega_dcm_next", 4), ca.SX.sym("dt")
+    x1 = heun_affine(state[0:3], state[3:6], state[6], nxt[1:4], nxt[0], dt)
+    return ca.Function("plan_forward_step", [state, nxt, dt], [ca.vertcat(x1, nxt[1:4], nxt[0]), x1],
+                       ["state", "omega_dcm_next", "dt"], ["state_next", "com_next"])
+
+
+def _output_sample() -> ca.Function:
+    """Per sample: everything the plan file holds that follows from omega, DCM and CoM.
+
+    ``omega_dcm`` (5): omega, DCM (3), omega_dot as the reverse recursion left them. The force
+    is returned per unit mass (xdd + g e_z) and scaled by the mass outside, so that the map
+    reads no broadcast parameter.
+    """
+    ecmp, wx, x = ca.SX.sym("ecmp", 3), ca.SX.sym("omega_dcm", 5), ca.SX.sym("com", 3)
+    omega, xi, omega_dot = wx[0], wx[1:4], wx[4]
+    lam = omega**2 - omega_dot
+    vrp = ca.vertcat(ecmp[0], ecmp[1], ecmp[2] + GRAVITY / lam)  # eq. 11
+    b = omega - omega_dot / omega  # rate of eq. 10
+    xdd = lam * (x - vrp)  # eq. 9 solved for the CoM acceleration
+    return ca.Function(
+        "plan_output_sample", [ecmp, wx, x],
+        [omega, omega_dot, vrp, xi, b * (xi - vrp), omega * (xi - x), xdd, ca.vertcat(xdd[0], xdd[1], xdd[2] + GRAVITY)],
+        ["ecmp", "omega_dcm", "com"],
+        ["omega", "omega_dot", "vrp", "dcm", "dcm_dot", "com_dot", "com_ddot", "force_per_mass"],
+    )
+
+
+LOOP_BLOCK = 16  # samples per generated loop body: amortises call overhead, keeps C small
+
+
+def _unrolled(step: ca.Function, steps: int) -> ca.Function:
+    """``steps`` iterations of ``step`` expanded into one SX Function (one C function body)."""
+    k = step.size1_in(1)
+    state0 = ca.SX.sym("state0", step.size1_in(0))
+    samples = ca.SX.sym("samples", k * steps)
+    params = [ca.SX.sym(step.name_in(2 + i), step.sparsity_in(2 + i)) for i in range(step.n_in() - 2)]
+    state, outs = state0, []
+    for i in range(steps):
+        state, out = step(state, samples[k * i: k * (i + 1)], *params)
+        outs.append(out)
+    return ca.Function(f"{step.name()}_x{steps}", [state0, samples, *params], [state, ca.vertcat(*outs)])
+
+
+def blocked_recursion(step: ca.Function, state0: ca.MX, samples: ca.MX, *params: ca.MX,
+                      block: int = LOOP_BLOCK) -> ca.MX:
+    """Iterate ``step(state, sample, *params) -> (state_next, out)`` over the columns of samples.
+
+    samples (k, m) -> outs (o, m). The loop body is ``block`` steps expanded in SX, iterated by
+    ``mapaccum`` over m // block blocks, plus one shorter body for the remainder: the C stays a
+    loop, with one call (and one copy of its arguments) per block instead of per sample. The
+    floating-point operations are exactly those of iterating ``step``.
+    """
+    k, m = samples.shape
+    o = step.size1_out(1)
+    blocks, rest = divmod(m, block)
+    pieces, state = [], state0
+    if blocks:
+        # one level of blocks (no nested copies) unless that would make the C long
+        opts = {"base": blocks} if blocks <= 128 else {}
+        body = _unrolled(step, block).mapaccum(f"{step.name()}_loop", blocks, [0], [0], opts)
+        states, outs = body(state, ca.reshape(samples[:, : blocks * block], k * block, blocks), *params)
+        state = states[:, blocks - 1]
+        pieces.append(ca.reshape(outs, o, blocks * block))
+    if rest:
+        _, outs = _unrolled(step, rest)(state, ca.reshape(samples[:, blocks * block:], k * rest, 1), *params)
+        pieces.append(ca.reshape(outs, o, rest))
+    return ca.horzcat(*pieces)
+
+
 @lru_cache(maxsize=None)
 def plan_function(n_steps: int, n: int) -> ca.Function:
     """Footstep window (S steps) -> the plan on n samples.
@@ -53,25 +179,47 @@ def plan_function(n_steps: int, n: int) -> ca.Function:
              com0 (3,) initial CoM [m]; constant_omega (1,): 1 for omega = sqrt(g / com_height).
     Outputs: the keys of :data:`PLAN_OUTPUTS`: scalars per sample (1, n), 3D signals (3, n),
              ``com_height_ref`` (3, n) rows z, zd, zdd; ``duration`` (1, 1) of the window [s].
+
+    Five loops over the grid: the reference samples (``map``), the fused reverse-time omega/DCM
+    recursion and the forward CoM recursion (``mapaccum``), the per-sample outputs (``map``),
+    plus index gathers that reverse the time order.
     """
+    if int(n) != n or n < 3:
+        raise ValueError(f"n must be an integer >= 3, got {n}")
     window = ca.MX.sym("window", window_size(n_steps))
     params = ca.MX.sym("params", len(PARAM_NAMES))
     com0 = ca.MX.sym("com0", 3)
     constant = ca.MX.sym("constant_omega")
     dt, com_height, mass = params[0], params[1], params[2]
+    omega0 = ca.sqrt(GRAVITY / com_height)
 
-    t, zmp, ecmp, height, alpha2, phase, step_index, duration = references_function(n_steps, n)(window, params)
-    omega_rk2, omega_dot_rk2 = omega_horizon(n)(alpha2, ca.sqrt(alpha2[0, n - 1]), dt)
-    use_constant = constant > 0.5
-    omega = ca.if_else(use_constant, ca.DM.ones(1, n) * ca.sqrt(GRAVITY / com_height), omega_rk2)
-    omega_dot = ca.if_else(use_constant, ca.DM.zeros(1, n), omega_dot_rk2)
+    t, zmp, height, alpha2, phase, step_index, duration, stacked = reference_graph(n_steps, n, window, params)
+    ecmp = zmp  # eq. 14 without desired moments
 
-    lam_f = omega[0, n - 1] ** 2 - omega_dot[0, n - 1]
+    # terminal conditions at t_f: omega_f = alpha(t_f); the DCM at rest above the final support
+    rev = list(range(n - 2, -1, -1))
+    a_f, e_f = alpha2[0, n - 1], ecmp[:, n - 1]
+    w_f = ca.if_else(constant > 0.5, omega0, ca.sqrt(a_f))
+    omega_dot_f = ca.if_else(constant > 0.5, 0.0, w_f**2 - a_f)
+    lam_f = w_f**2 - omega_dot_f
     centre = _sole_centre_middle(window, _final_feet(window, n_steps))
-    xi_f = ca.vertcat(centre[0], centre[1], ecmp[2, n - 1] + GRAVITY / lam_f)  # at rest: DCM = VRP (eq. 11)
-    vrp, dcm, dcm_dot, com, com_dot, com_ddot, force = dcm_com_horizon(n)(
-        omega, omega_dot, ecmp, xi_f, com0, mass, dt)
-    outs = [t, omega, omega_dot, ca.sqrt(alpha2), zmp, ecmp, vrp, dcm, dcm_dot, com, com_dot, com_ddot,
+    xi_f = ca.vertcat(centre[0], centre[1], e_f[2] + GRAVITY / lam_f)
+    v_f = ca.vertcat(e_f[0], e_f[1], e_f[2] + GRAVITY / lam_f)
+    b_f = w_f - omega_dot_f / w_f
+    state_f = ca.vertcat(w_f, a_f, xi_f, v_f, b_f)
+
+    samples_rev = stacked[:, rev]  # (4, n-1): eCMP and alpha^2 of samples n-2 .. 0
+    wx_rev = blocked_recursion(_reverse_step(), state_f, samples_rev, dt, constant, omega0)
+    wx = ca.horzcat(wx_rev[:, ::-1], ca.vertcat(w_f, xi_f, omega_dot_f))  # (5, n) in time order
+
+    com_tail = blocked_recursion(_forward_step(), ca.vertcat(com0, wx[1:4, 0], wx[0, 0]), wx[0:4, 1:], dt)
+    com = ca.horzcat(com0, com_tail)
+
+    omega, omega_dot, vrp, dcm, dcm_dot, com_dot, com_ddot, force_per_mass = _output_sample().map(n)(
+        ecmp, wx, com)
+    force = mass * force_per_mass
+    alpha = ca.sqrt(alpha2)
+    outs = [t, omega, omega_dot, alpha, zmp, ecmp, vrp, dcm, dcm_dot, com, com_dot, com_ddot,
             force, height, phase, step_index, duration]
     return ca.Function("tvdcm_plan", [window, params, com0, constant], outs,
                        ["window", "params", "com0", "constant_omega"], list(PLAN_OUTPUTS))

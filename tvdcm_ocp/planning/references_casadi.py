@@ -132,7 +132,7 @@ def segment_table(n_steps: int) -> ca.Function:
 
 
 def _sample_function() -> ca.Function:
-    """One sample: segment column and time -> ZMP (3), z, zd, zdd, alpha^2, kind, step."""
+    """One sample: segment column and time -> ZMP (3), CoM height z, zd, zdd (3), alpha^2, kind, step."""
     col = ca.SX.sym("segment", N_ROWS)
     t = ca.SX.sym("t")
     t0, duration = col[0], col[1]
@@ -147,51 +147,64 @@ def _sample_function() -> ca.Function:
     zd = dz * (s**2 * (30.0 + s * (-60.0 + 30.0 * s))) / dur
     zdd = dz * (s * (60.0 + s * (-180.0 + 120.0 * s))) / (dur * dur)
     alpha2 = alpha_squared(z, zdd, zmp[2])  # eq. 13 with eCMP = ZMP
-    return ca.Function("reference_sample", [col, t], [ca.vertcat(zmp, z, zd, zdd, alpha2, col[10], col[11])],
-                       ["segment", "t"], ["sample"])
+    return ca.Function("reference_sample", [col, t],
+                       [zmp, ca.vertcat(z, zd, zdd), alpha2, col[10], col[11], ca.vertcat(zmp, alpha2)],
+                       ["segment", "t"], ["zmp", "com_height", "alpha2", "phase", "step_index", "zmp_alpha2"])
+
+
+def _column_indices() -> ca.Function:
+    """Segment j -> flat indices 12 j + (0..11) of its column in the column-major table."""
+    j = ca.SX.sym("segment")
+    return ca.Function("segment_column", [j], [N_ROWS * j + ca.DM(np.arange(N_ROWS))], ["segment"], ["index"])
 
 
 def gather_segments(table: ca.MX, breaks: ca.MX, t: ca.MX) -> ca.MX:
-    """Columns of ``table`` (R, M) selected per sample time ``t`` (1, n) -> (R, n).
+    """Columns of ``table`` (12, M) selected per sample time ``t`` (1, n) -> (12, n).
 
-    The segment holding t is the last one starting at or before t (clamped to [0, M-1]).
+    The segment holding t is the last one starting at or before t, clamped to [0, M - 1]: the
+    rule of ``numpy.searchsorted(breaks, t, side="right") - 1`` (ties go to the later segment).
     """
-    rows, segments = table.shape
     n = t.shape[1]
-    index = ca.low(breaks.T, t)  # (1, n), in [0, M - 1] as breaks has M + 1 entries
-    flat = ca.mtimes(ca.DM.ones(rows, 1), rows * index) + ca.repmat(ca.DM(np.arange(rows)), 1, n)
-    return ca.reshape(ca.vec(table)[ca.vec(flat)], rows, n)
+    segment = ca.low(breaks.T, t, {"lookup_mode": "binary"})  # (1, n)
+    index = _column_indices().map(n)(segment)  # (12, n)
+    return ca.reshape(ca.vec(table)[ca.vec(index)], N_ROWS, n)
 
 
-@lru_cache(maxsize=None)
-def references_function(n_steps: int, n: int) -> ca.Function:
-    """Footstep window + params -> references on the grid t_k = k dt, k = 0..n-1.
+def reference_graph(n_steps: int, n: int, window: ca.MX, params: ca.MX) -> tuple[ca.MX, ...]:
+    """The expressions of :func:`reference_samples` on symbolic ``window`` and ``params``.
 
-    Inputs:  window (13 + 7 S,); params (5,) (see the module docstring).
-    Outputs: t (1, n) [s]; zmp, ecmp (3, n) [m]; com_height (3, n) nominal z, zd, zdd
-             [m, m/s, m/s^2]; alpha2 (1, n) [1/s^2] (eq. 13); phase (1, n) 0 double / 1 single;
-             step_index (1, n) (-1 in the final double support and hold); duration (1, 1) [s].
-    ``n`` must equal ``n_samples(duration, dt)`` for the numbers to be those of
-    :func:`~tvdcm_ocp.references.sampled.sample_references` (checked by the callers).
+    For embedding in a larger Function without a call node (whose outputs would be copied).
     """
     if int(n) != n or n < 2:
         raise ValueError(f"n must be an integer >= 2, got {n}")
-    window = ca.MX.sym("window", window_size(n_steps))
-    params = ca.MX.sym("params", len(PARAM_NAMES))
     table, breaks = segment_table(n_steps)(window, params)
     t = ca.DM(np.arange(n)).T * params[0]
-    cols = gather_segments(table, breaks, t)
-    samples = _sample_function().map(n)(cols, t)
-    zmp, height, alpha2 = samples[0:3, :], samples[3:6, :], samples[6, :]
+    zmp, height, alpha2, phase, step, stacked = _sample_function().map(n)(gather_segments(table, breaks, t), t)
+    return t, zmp, height, alpha2, phase, step, breaks[-1], stacked
+
+
+@lru_cache(maxsize=None)
+def reference_samples(n_steps: int, n: int) -> ca.Function:
+    """Footstep window + params -> references on the grid t_k = k dt, k = 0..n-1.
+
+    Inputs:  window (13 + 7 S,); params (5,) (see the module docstring).
+    Outputs: t (1, n) [s]; zmp (3, n) [m]; com_height (3, n) nominal z, zd, zdd
+             [m, m/s, m/s^2]; alpha2 (1, n) [1/s^2] (eq. 13); phase (1, n) 0 double / 1 single;
+             step_index (1, n) (-1 in the final double support and hold); duration (1, 1) [s];
+             zmp_alpha2 (4, n): zmp and alpha2 stacked (what the reverse-time recursion reads).
+    ``n`` must equal ``n_samples(duration, dt)`` for the numbers to be those of
+    :func:`~tvdcm_ocp.references.sampled.sample_references` (checked by the callers).
+    """
+    window = ca.MX.sym("window", window_size(n_steps))
+    params = ca.MX.sym("params", len(PARAM_NAMES))
     return ca.Function(
-        "references", [window, params],
-        [t, zmp, zmp, height, alpha2, samples[7, :], samples[8, :], breaks[-1]],
+        "references", [window, params], list(reference_graph(n_steps, n, window, params)),
         ["window", "params"],
-        ["t", "zmp", "ecmp", "com_height", "alpha2", "phase", "step_index", "duration"],
+        ["t", "zmp", "com_height", "alpha2", "phase", "step_index", "duration", "zmp_alpha2"],
     )
 
 
 __all__ = [
     "GRAVITY", "HEADER_SIZE", "PARAM_NAMES", "STEP_SIZE", "gather_segments", "n_samples", "n_segments",
-    "pack_params", "pack_window", "references_function", "segment_table", "window_size",
+    "pack_params", "pack_window", "reference_graph", "reference_samples", "segment_table", "window_size",
 ]
