@@ -74,7 +74,7 @@ def _reverse_step() -> ca.Function:
     State (9): omega, alpha^2, DCM (3), VRP (3) and b = omega - omega_dot/omega at k+1.
     Input: eCMP (3) and alpha^2 at k. Computing omega_k first gives the VRP (eq. 11) and the
     rate b_k of eq. 10 at k, so one loop does what two horizon functions and the array algebra
-    between them do.
+    between them do. Outputs at k: omega, omega_dot, DCM, VRP, DCM velocity (eq. 10).
     """
     state, inp = ca.SX.sym("state_next", 9), ca.SX.sym("sample", 4)
     dt, constant, omega0 = ca.SX.sym("dt"), ca.SX.sym("constant_omega"), ca.SX.sym("omega0")
@@ -84,8 +84,9 @@ def _reverse_step() -> ca.Function:
     vrp, b, omega_dot = _vrp_and_rate(ecmp, a0, w0, constant)
     xi0 = heun_affine(xi1, v1, b1, vrp, b, dt)
     return ca.Function("plan_reverse_step", [state, inp, dt, constant, omega0],
-                       [ca.vertcat(w0, a0, xi0, vrp, b), ca.vertcat(w0, xi0, omega_dot)],
-                       ["state_next", "sample", "dt", "constant_omega", "omega0"], ["state", "omega_dcm"])
+                       [ca.vertcat(w0, a0, xi0, vrp, b), w0, omega_dot, xi0, vrp, b * (xi0 - vrp)],
+                       ["state_next", "sample", "dt", "constant_omega", "omega0"],
+                       ["state", "omega", "omega_dot", "dcm", "vrp", "dcm_dot"])
 
 
 def _vrp_and_rate(ecmp, alpha2, omega, constant):
@@ -102,103 +103,119 @@ def _forward_step() -> ca.Function:
     With d = omega (x - xi) = -x', Heun forward x_pred = x - dt d_k, x_next = x - dt/2 (d_k + d_pred)
     is the reverse DCM step with b = omega and r = xi.
     """
-    state, nxt, dt = ca.SX.sym("state", 7), ca.SX.sym("omega_dcm_next", 4), ca.SX.sym("dt")
-    x1 = heun_affine(state[0:3], state[3:6], state[6], nxt[1:4], nxt[0], dt)
-    return ca.Function("plan_forward_step", [state, nxt, dt], [ca.vertcat(x1, nxt[1:4], nxt[0]), x1],
-                       ["state", "omega_dcm_next", "dt"], ["state_next", "com_next"])
+    state, omega, dcm, dt = ca.SX.sym("state", 7), ca.SX.sym("omega_next"), ca.SX.sym("dcm_next", 3), ca.SX.sym("dt")
+    x1 = heun_affine(state[0:3], state[3:6], state[6], dcm, omega, dt)
+    return ca.Function("plan_forward_step", [state, omega, dcm, dt], [ca.vertcat(x1, dcm, omega), x1],
+                       ["state", "omega_next", "dcm_next", "dt"], ["state_next", "com_next"])
 
 
 def _output_sample() -> ca.Function:
-    """Per sample: everything the plan file holds that follows from omega, DCM and CoM.
+    """Per sample, from the final VRP, DCM, CoM and omega: eCMP (eq. 11), CoM rates (eqs. 7, 9).
 
-    ``omega_dcm`` (5): omega, DCM (3), omega_dot as the reverse recursion left them. The force
-    is returned per unit mass (xdd + g e_z) and scaled by the mass outside, so that the map
-    reads no broadcast parameter.
+    The force is returned per unit mass (xdd + g e_z) and scaled by the mass outside, so that
+    the map reads no broadcast parameter.
     """
-    ecmp, wx, x = ca.SX.sym("ecmp", 3), ca.SX.sym("omega_dcm", 5), ca.SX.sym("com", 3)
-    omega, xi, omega_dot = wx[0], wx[1:4], wx[4]
+    vrp, xi, x = ca.SX.sym("vrp", 3), ca.SX.sym("dcm", 3), ca.SX.sym("com", 3)
+    omega, omega_dot = ca.SX.sym("omega"), ca.SX.sym("omega_dot")
     lam = omega**2 - omega_dot
-    vrp = ca.vertcat(ecmp[0], ecmp[1], ecmp[2] + GRAVITY / lam)  # eq. 11
-    b = omega - omega_dot / omega  # rate of eq. 10
+    ecmp = ca.vertcat(vrp[0], vrp[1], vrp[2] - GRAVITY / lam)  # eq. 11 solved for the eCMP
     xdd = lam * (x - vrp)  # eq. 9 solved for the CoM acceleration
     return ca.Function(
-        "plan_output_sample", [ecmp, wx, x],
-        [omega, omega_dot, vrp, xi, b * (xi - vrp), omega * (xi - x), xdd, ca.vertcat(xdd[0], xdd[1], xdd[2] + GRAVITY)],
-        ["ecmp", "omega_dcm", "com"],
-        ["omega", "omega_dot", "vrp", "dcm", "dcm_dot", "com_dot", "com_ddot", "force_per_mass"],
+        "plan_output_sample", [vrp, xi, x, omega, omega_dot],
+        [ecmp, omega * (xi - x), xdd, ca.vertcat(xdd[0], xdd[1], xdd[2] + GRAVITY)],
+        ["vrp", "dcm", "com", "omega", "omega_dot"], ["ecmp", "com_dot", "com_ddot", "force_per_mass"],
     )
 
 
 LOOP_BLOCK = 16  # samples per generated loop body: amortises call overhead, keeps C small
 
 
-def _unrolled(step: ca.Function, steps: int) -> ca.Function:
+def _unrolled(step: ca.Function, steps: int, n_samples: int) -> ca.Function:
     """``steps`` iterations of ``step`` expanded into one SX Function (one C function body)."""
-    k = step.size1_in(1)
     state0 = ca.SX.sym("state0", step.size1_in(0))
-    samples = ca.SX.sym("samples", k * steps)
-    params = [ca.SX.sym(step.name_in(2 + i), step.sparsity_in(2 + i)) for i in range(step.n_in() - 2)]
-    state, outs = state0, []
+    samples = [ca.SX.sym(step.name_in(1 + i), step.size1_in(1 + i) * steps) for i in range(n_samples)]
+    params = [ca.SX.sym(step.name_in(1 + n_samples + i), step.sparsity_in(1 + n_samples + i))
+              for i in range(step.n_in() - 1 - n_samples)]
+    state, outs = state0, [[] for _ in range(step.n_out() - 1)]
     for i in range(steps):
-        state, out = step(state, samples[k * i: k * (i + 1)], *params)
-        outs.append(out)
-    return ca.Function(f"{step.name()}_x{steps}", [state0, samples, *params], [state, ca.vertcat(*outs)])
+        args = [s[step.size1_in(1 + j) * i: step.size1_in(1 + j) * (i + 1)] for j, s in enumerate(samples)]
+        state, *out = step(state, *args, *params)
+        for acc, o in zip(outs, out):
+            acc.append(o)
+    return ca.Function(f"{step.name()}_x{steps}", [state0, *samples, *params],
+                       [state, *[ca.vertcat(*o) for o in outs]])
 
 
-def blocked_recursion(step: ca.Function, state0: ca.MX, samples: ca.MX, *params: ca.MX,
-                      block: int = LOOP_BLOCK) -> ca.MX:
-    """Iterate ``step(state, sample, *params) -> (state_next, out)`` over the columns of samples.
+def blocked_recursion(step: ca.Function, state0: ca.MX, samples: list[ca.MX], *params: ca.MX,
+                      block: int = LOOP_BLOCK) -> list[ca.MX]:
+    """Iterate ``step(state, *sample_k, *params) -> (state_next, *out_k)`` over sample columns.
 
-    samples (k, m) -> outs (o, m). The loop body is ``block`` steps expanded in SX, iterated by
-    ``mapaccum`` over m // block blocks, plus one shorter body for the remainder: the C stays a
-    loop, with one call (and one copy of its arguments) per block instead of per sample. The
-    floating-point operations are exactly those of iterating ``step``.
+    samples: list of (k_i, m) -> outs: list of (o_j, m). The loop body is ``block`` steps
+    expanded in SX, iterated by ``mapaccum`` over m // block blocks, plus one shorter body for
+    the remainder: the C stays a loop, with one call (and one copy of its arguments) per block
+    instead of per sample. The floating-point operations are exactly those of iterating ``step``.
     """
-    k, m = samples.shape
-    o = step.size1_out(1)
+    m = samples[0].shape[1]
     blocks, rest = divmod(m, block)
-    pieces, state = [], state0
+    sizes = [step.size1_out(1 + j) for j in range(step.n_out() - 1)]
+    pieces, state = [[] for _ in sizes], state0
     if blocks:
         # one level of blocks (no nested copies) unless that would make the C long
         opts = {"base": blocks} if blocks <= 128 else {}
-        body = _unrolled(step, block).mapaccum(f"{step.name()}_loop", blocks, [0], [0], opts)
-        states, outs = body(state, ca.reshape(samples[:, : blocks * block], k * block, blocks), *params)
+        body = _unrolled(step, block, len(samples)).mapaccum(f"{step.name()}_loop", blocks, [0], [0], opts)
+        states, *outs = body(state, *[ca.reshape(s[:, : blocks * block], s.shape[0] * block, blocks)
+                                      for s in samples], *params)
         state = states[:, blocks - 1]
-        pieces.append(ca.reshape(outs, o, blocks * block))
+        for acc, o, size in zip(pieces, outs, sizes):
+            acc.append(ca.reshape(o, size, blocks * block))
     if rest:
-        _, outs = _unrolled(step, rest)(state, ca.reshape(samples[:, blocks * block:], k * rest, 1), *params)
-        pieces.append(ca.reshape(outs, o, rest))
-    return ca.horzcat(*pieces)
+        _, *outs = _unrolled(step, rest, len(samples))(
+            state, *[ca.reshape(s[:, blocks * block:], s.shape[0] * rest, 1) for s in samples], *params)
+        for acc, o, size in zip(pieces, outs, sizes):
+            acc.append(ca.reshape(o, size, rest))
+    return [ca.horzcat(*acc) for acc in pieces]
 
 
 @lru_cache(maxsize=None)
-def plan_function(n_steps: int, n: int) -> ca.Function:
-    """Footstep window (S steps) -> the plan on n samples.
+def plan_function(n_steps: int, n: int, mpc_horizon: int = 0) -> ca.Function:
+    """Footstep window (S steps) -> the plan on n samples, optionally blended with the MPC.
 
     Inputs:  window (13 + 7 S,) and params (5,) as in :mod:`~tvdcm_ocp.planning.references_casadi`;
-             com0 (3,) initial CoM [m]; constant_omega (1,): 1 for omega = sqrt(g / com_height).
+             com0 (3,) initial CoM [m]; constant_omega (1,): 1 for omega = sqrt(g / com_height);
+             dcm0, dcm_dot0 (3,) measured DCM [m] and DCM velocity [m/s] (MPC initial state);
+             mpc_weights (4,) q, r, f_pos, f_vel of eq. 19. The last three are unused when
+             ``mpc_horizon`` = 0.
     Outputs: the keys of :data:`PLAN_OUTPUTS`: scalars per sample (1, n), 3D signals (3, n),
              ``com_height_ref`` (3, n) rows z, zd, zdd; ``duration`` (1, 1) of the window [s].
 
-    Five loops over the grid: the reference samples (``map``), the fused reverse-time omega/DCM
-    recursion and the forward CoM recursion (``mapaccum``), the per-sample outputs (``map``),
-    plus index gathers that reverse the time order.
+    With ``mpc_horizon`` = N > 0, samples 0 .. N of DCM, DCM velocity and VRP are the MPC
+    solution (eq. 19, O(N) Riccati solver of :func:`tvdcm_ocp.planning.riccati.riccati_function`)
+    and eCMP, ZMP, CoM, its rates and the force follow from the blended plan, as
+    :func:`tvdcm_ocp.planning.mpc.blend` does; ``dcm_rk2``, ``dcm_dot_rk2``, ``vrp_rk2`` keep the
+    reverse-time plan alone (equal to ``dcm``, ``dcm_dot``, ``vrp`` without MPC).
+
+    Loops over the grid: reference samples (``map``), the fused reverse-time omega/DCM
+    recursion and the forward CoM recursion (blocked ``mapaccum``), per-sample outputs (``map``),
+    the two Riccati sweeps over the window, plus index gathers that reverse the time order.
     """
     if int(n) != n or n < 3:
         raise ValueError(f"n must be an integer >= 3, got {n}")
+    if int(mpc_horizon) != mpc_horizon or not 0 <= mpc_horizon <= n - 1:
+        raise ValueError(f"mpc_horizon must be an integer in [0, n - 1 = {n - 1}], got {mpc_horizon}")
     window = ca.MX.sym("window", window_size(n_steps))
     params = ca.MX.sym("params", len(PARAM_NAMES))
     com0 = ca.MX.sym("com0", 3)
     constant = ca.MX.sym("constant_omega")
+    dcm0, dcm_dot0 = ca.MX.sym("dcm0", 3), ca.MX.sym("dcm_dot0", 3)
+    weights = ca.MX.sym("mpc_weights", 4)
     dt, com_height, mass = params[0], params[1], params[2]
     omega0 = ca.sqrt(GRAVITY / com_height)
 
     t, zmp, height, alpha2, phase, step_index, duration, stacked = reference_graph(n_steps, n, window, params)
-    ecmp = zmp  # eq. 14 without desired moments
 
     # terminal conditions at t_f: omega_f = alpha(t_f); the DCM at rest above the final support
     rev = list(range(n - 2, -1, -1))
-    a_f, e_f = alpha2[0, n - 1], ecmp[:, n - 1]
+    a_f, e_f = alpha2[0, n - 1], zmp[:, n - 1]
     w_f = ca.if_else(constant > 0.5, omega0, ca.sqrt(a_f))
     omega_dot_f = ca.if_else(constant > 0.5, 0.0, w_f**2 - a_f)
     lam_f = w_f**2 - omega_dot_f
@@ -208,21 +225,38 @@ def plan_function(n_steps: int, n: int) -> ca.Function:
     b_f = w_f - omega_dot_f / w_f
     state_f = ca.vertcat(w_f, a_f, xi_f, v_f, b_f)
 
-    samples_rev = stacked[:, rev]  # (4, n-1): eCMP and alpha^2 of samples n-2 .. 0
-    wx_rev = blocked_recursion(_reverse_step(), state_f, samples_rev, dt, constant, omega0)
-    wx = ca.horzcat(wx_rev[:, ::-1], ca.vertcat(w_f, xi_f, omega_dot_f))  # (5, n) in time order
+    samples_rev = stacked[:, rev]  # (4, n-1): eCMP (= ZMP, eq. 14) and alpha^2 of samples n-2 .. 0
+    outs_rev = blocked_recursion(_reverse_step(), state_f, [samples_rev], dt, constant, omega0)
+    terminal = [w_f, omega_dot_f, xi_f, v_f, b_f * (xi_f - v_f)]
+    omega, omega_dot, dcm_rk2, vrp_rk2, dcm_dot_rk2 = (
+        ca.horzcat(o[:, ::-1], last) for o, last in zip(outs_rev, terminal))  # time order
 
-    com_tail = blocked_recursion(_forward_step(), ca.vertcat(com0, wx[1:4, 0], wx[0, 0]), wx[0:4, 1:], dt)
+    if mpc_horizon:
+        from tvdcm_ocp.planning.riccati import riccati_function  # issue 3's O(N) solver
+
+        w = slice(0, mpc_horizon + 1)
+        _, dcm_w, dcm_dot_w, vrp_w = riccati_function(mpc_horizon)(
+            omega[:, w], omega_dot[:, w], dcm_rk2[:, w], dcm_dot_rk2[:, w], vrp_rk2[:, w], dcm0, dcm_dot0,
+            dt, weights[0], weights[1], weights[2], weights[3])
+        tail = slice(mpc_horizon + 1, n)
+        dcm = ca.horzcat(dcm_w, dcm_rk2[:, tail])
+        dcm_dot = ca.horzcat(dcm_dot_w, dcm_dot_rk2[:, tail])
+        vrp = ca.horzcat(vrp_w, vrp_rk2[:, tail])
+    else:
+        dcm, dcm_dot, vrp = dcm_rk2, dcm_dot_rk2, vrp_rk2
+
+    (com_tail,) = blocked_recursion(_forward_step(), ca.vertcat(com0, dcm[:, 0], omega[0, 0]),
+                                    [omega[:, 1:], dcm[:, 1:]], dt)
     com = ca.horzcat(com0, com_tail)
-
-    omega, omega_dot, vrp, dcm, dcm_dot, com_dot, com_ddot, force_per_mass = _output_sample().map(n)(
-        ecmp, wx, com)
-    force = mass * force_per_mass
-    alpha = ca.sqrt(alpha2)
-    outs = [t, omega, omega_dot, alpha, zmp, ecmp, vrp, dcm, dcm_dot, com, com_dot, com_ddot,
-            force, height, phase, step_index, duration]
-    return ca.Function("tvdcm_plan", [window, params, com0, constant], outs,
-                       ["window", "params", "com0", "constant_omega"], list(PLAN_OUTPUTS))
+    ecmp_blend, com_dot, com_ddot, force_per_mass = _output_sample().map(n)(vrp, dcm, com, omega, omega_dot)
+    ecmp = ecmp_blend if mpc_horizon else zmp  # without MPC the eCMP is the reference itself
+    zmp_out = ecmp  # eq. 14 without desired moments
+    outs = [t, omega, omega_dot, ca.sqrt(alpha2), zmp_out, ecmp, vrp, dcm, dcm_dot, com, com_dot, com_ddot,
+            mass * force_per_mass, height, phase, step_index, duration, dcm_rk2, dcm_dot_rk2, vrp_rk2]
+    return ca.Function(
+        "tvdcm_plan", [window, params, com0, constant, dcm0, dcm_dot0, weights], outs,
+        ["window", "params", "com0", "constant_omega", "dcm0", "dcm_dot0", "mpc_weights"],
+        list(PLAN_OUTPUTS) + ["dcm_rk2", "dcm_dot_rk2", "vrp_rk2"])
 
 
 def initial_com_of_window(window: np.ndarray, com_height_z0: float) -> np.ndarray:
