@@ -23,8 +23,10 @@ import numpy as np
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.planning.references_casadi import PARAM_NAMES, reference_graph, window_size
 
+PLAN_INPUTS = ("window", "params", "com0", "constant_omega", "dcm0", "dcm_dot0", "dcm0_from_plan", "mpc_weights")
 PLAN_OUTPUTS = ("t", "omega", "omega_dot", "alpha", "zmp", "ecmp", "vrp", "dcm", "dcm_dot", "com",
-                "com_dot", "com_ddot", "force", "com_height_ref", "phase", "step_index", "duration")
+                "com_dot", "com_ddot", "force", "com_height_ref", "phase", "step_index", "duration",
+                "dcm_rk2", "dcm_dot_rk2", "vrp_rk2")
 
 
 def _sole_centre_middle(window: ca.MX, feet: tuple[ca.MX, ca.MX]) -> ca.MX:
@@ -183,8 +185,9 @@ def plan_function(n_steps: int, n: int, mpc_horizon: int = 0) -> ca.Function:
     Inputs:  window (13 + 7 S,) and params (5,) as in :mod:`~tvdcm_ocp.planning.references_casadi`;
              com0 (3,) initial CoM [m]; constant_omega (1,): 1 for omega = sqrt(g / com_height);
              dcm0, dcm_dot0 (3,) measured DCM [m] and DCM velocity [m/s] (MPC initial state);
-             mpc_weights (4,) q, r, f_pos, f_vel of eq. 19. The last three are unused when
-             ``mpc_horizon`` = 0.
+             dcm0_from_plan (1,): 1 to start the MPC on the reverse-time plan's own sample 0
+             instead; mpc_weights (4,) q, r, f_pos, f_vel of eq. 19. The last four are unused
+             when ``mpc_horizon`` = 0.
     Outputs: the keys of :data:`PLAN_OUTPUTS`: scalars per sample (1, n), 3D signals (3, n),
              ``com_height_ref`` (3, n) rows z, zd, zdd; ``duration`` (1, 1) of the window [s].
 
@@ -208,6 +211,7 @@ def plan_function(n_steps: int, n: int, mpc_horizon: int = 0) -> ca.Function:
     constant = ca.MX.sym("constant_omega")
     dcm0, dcm_dot0 = ca.MX.sym("dcm0", 3), ca.MX.sym("dcm_dot0", 3)
     weights = ca.MX.sym("mpc_weights", 4)
+    from_plan = ca.MX.sym("dcm0_from_plan")
     dt, com_height, mass = params[0], params[1], params[2]
     omega0 = ca.sqrt(GRAVITY / com_height)
 
@@ -235,8 +239,11 @@ def plan_function(n_steps: int, n: int, mpc_horizon: int = 0) -> ca.Function:
         from tvdcm_ocp.planning.riccati import riccati_function  # issue 3's O(N) solver
 
         w = slice(0, mpc_horizon + 1)
+        use_plan = from_plan > 0.5  # start the window on the reverse-time plan's own sample 0
+        xi0 = ca.if_else(use_plan, dcm_rk2[:, 0], dcm0)
+        xi_dot0 = ca.if_else(use_plan, dcm_dot_rk2[:, 0], dcm_dot0)
         _, dcm_w, dcm_dot_w, vrp_w = riccati_function(mpc_horizon)(
-            omega[:, w], omega_dot[:, w], dcm_rk2[:, w], dcm_dot_rk2[:, w], vrp_rk2[:, w], dcm0, dcm_dot0,
+            omega[:, w], omega_dot[:, w], dcm_rk2[:, w], dcm_dot_rk2[:, w], vrp_rk2[:, w], xi0, xi_dot0,
             dt, weights[0], weights[1], weights[2], weights[3])
         tail = slice(mpc_horizon + 1, n)
         dcm = ca.horzcat(dcm_w, dcm_rk2[:, tail])
@@ -254,9 +261,8 @@ def plan_function(n_steps: int, n: int, mpc_horizon: int = 0) -> ca.Function:
     outs = [t, omega, omega_dot, ca.sqrt(alpha2), zmp_out, ecmp, vrp, dcm, dcm_dot, com, com_dot, com_ddot,
             mass * force_per_mass, height, phase, step_index, duration, dcm_rk2, dcm_dot_rk2, vrp_rk2]
     return ca.Function(
-        "tvdcm_plan", [window, params, com0, constant, dcm0, dcm_dot0, weights], outs,
-        ["window", "params", "com0", "constant_omega", "dcm0", "dcm_dot0", "mpc_weights"],
-        list(PLAN_OUTPUTS) + ["dcm_rk2", "dcm_dot_rk2", "vrp_rk2"])
+        "tvdcm_plan", [window, params, com0, constant, dcm0, dcm_dot0, from_plan, weights], outs,
+        list(PLAN_INPUTS), list(PLAN_OUTPUTS))
 
 
 def initial_com_of_window(window: np.ndarray, com_height_z0: float) -> np.ndarray:

@@ -1,0 +1,146 @@
+"""The planner as one compiled kernel: footsteps -> :class:`~tvdcm_ocp.planning.plan.Plan`.
+
+Joins layer 2 (:func:`tvdcm_ocp.planning.pipeline_casadi.plan_function`, the whole planner as
+a CasADi Function) and layer 3 (:mod:`tvdcm_ocp.codegen`, which compiles it), so it lives here.
+The numbers are those of :func:`tvdcm_ocp.planning.planner.plan_walk` and, with an MPC window,
+of :func:`tvdcm_ocp.planning.mpc.plan_with_mpc` (Riccati solver).
+
+A kernel is built for a fixed number of footsteps S, grid size n and MPC window N; the
+footstep plan's durations and dt must give exactly n samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
+from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
+from tvdcm_ocp.planning.pipeline_casadi import initial_com_of_window, plan_function
+from tvdcm_ocp.planning.plan import Plan
+from tvdcm_ocp.planning.planner import PlannerParams
+from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window
+from tvdcm_ocp.references.footsteps import FootstepPlan
+
+
+@dataclass(frozen=True)
+class MpcWeights:
+    """The MPC window and weights of eq. 19 (the paper's defaults, as ``MpcParams``).
+
+    horizon: window N [samples], 0 disables the MPC; q, r, f_pos, f_vel: Q = q I, R = r I,
+    F = diag(f_pos, f_vel) S_N.
+    """
+
+    horizon: int = 100
+    q: float = 1.0
+    r: float = 1e-4
+    f_pos: float = 1e6
+    f_vel: float = 1e6
+
+    def __post_init__(self):
+        if isinstance(self.horizon, bool) or int(self.horizon) != self.horizon or self.horizon < 0:
+            raise ConfigError("mpc.horizon", f"must be a non-negative integer, got {self.horizon!r}")
+        for name in ("q", "f_pos", "f_vel"):
+            if not np.isfinite(getattr(self, name)) or getattr(self, name) < 0:
+                raise ConfigError(f"mpc.{name}", f"must be a finite non-negative weight, got {getattr(self, name)}")
+        if not np.isfinite(self.r) or self.r <= 0:
+            raise ConfigError("mpc.r", f"must be a finite positive weight, got {self.r}")
+
+    @property
+    def vector(self) -> np.ndarray:
+        return np.array([self.q, self.r, self.f_pos, self.f_vel])
+
+    @classmethod
+    def from_mpc_params(cls, params) -> "MpcWeights":
+        """From issue 3's ``MpcParams`` (horizon, vrp_weight, input_weight, terminal weights)."""
+        return cls(params.horizon, params.vrp_weight, params.input_weight, params.terminal_dcm_weight,
+                   params.terminal_dcm_velocity_weight)
+
+
+NO_MPC = MpcWeights(horizon=0)
+
+
+class CompiledPlanner:
+    """``plan(footsteps, params) -> Plan`` evaluated by one compiled (or VM) kernel.
+
+    Example::
+
+        planner = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(100))
+        plan = planner.plan(footsteps, params, dcm0=measured_dcm, dcm_dot0=measured_dcm_dot)
+    """
+
+    def __init__(self, n_steps: int, n: int, mpc: MpcWeights = NO_MPC, options: CodegenOptions = CodegenOptions()):
+        if mpc.horizon > n - 1:
+            raise ConfigError("mpc.horizon", f"window of {mpc.horizon} steps needs {mpc.horizon + 1} samples, "
+                                             f"the plan has {n}")
+        self.n_steps, self.n, self.mpc = int(n_steps), int(n), mpc
+        self.kernel = CompiledKernel.build(plan_function(self.n_steps, self.n, mpc.horizon), options)
+
+    @classmethod
+    def for_footsteps(cls, footsteps: FootstepPlan, params: PlannerParams, mpc: MpcWeights = NO_MPC,
+                      options: CodegenOptions = CodegenOptions()) -> "CompiledPlanner":
+        """A planner sized for this footstep plan (number of steps, grid size)."""
+        return cls(len(footsteps.steps), n_samples(footsteps.duration, params.dt), mpc, options)
+
+    @property
+    def info(self):
+        return self.kernel.info
+
+    def _check(self, footsteps: FootstepPlan, params: PlannerParams) -> None:
+        if len(footsteps.steps) != self.n_steps:
+            raise ConfigError("footsteps.steps", f"this compiled planner takes {self.n_steps} steps, got {len(footsteps.steps)}")
+        n = n_samples(footsteps.duration, params.dt)
+        if n != self.n:
+            raise ConfigError("planner.dt", f"the footstep plan gives {n} samples, this compiled planner {self.n}")
+        if params.moments is not None:
+            raise ConfigError("planner.moments", "desired moments are not supported by the compiled planner")
+
+    def plan(self, footsteps: FootstepPlan, params: PlannerParams, com0=None, dcm0=None, dcm_dot0=None) -> Plan:
+        """The plan (and, with an MPC window, the blended plan) of ``footsteps``.
+
+        com0: initial CoM (3,) [m], default above the middle of the initial soles at the nominal
+        height; dcm0, dcm_dot0: measured DCM state (3,) for the MPC, default the reverse-time
+        plan's own sample 0 (then the MPC returns the plan).
+        """
+        self._check(footsteps, params)
+        window = pack_window(footsteps)
+        z0 = 0.5 * (footsteps.initial_left.z + footsteps.initial_right.z) + params.com_height
+        com0 = initial_com_of_window(window, z0) if com0 is None else np.asarray(com0, dtype=float)
+        from_plan = 1.0 if dcm0 is None else 0.0
+        if (dcm0 is None) != (dcm_dot0 is None):
+            raise ConfigError("dcm_dot0", "give both the DCM and its velocity, or neither")
+        outs = self.kernel(
+            window, pack_params(params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end),
+            com0, 1.0 if params.omega_mode == "constant" else 0.0,
+            np.zeros(3) if dcm0 is None else dcm0, np.zeros(3) if dcm_dot0 is None else dcm_dot0,
+            from_plan, self.mpc.vector, copy=True)
+        d = dict(zip(self.kernel.names_out, outs))
+        self._raise_if_inadmissible(footsteps, params, d)
+        row = lambda k: d[k].ravel()  # noqa: E731
+        col = lambda k: d[k].T  # noqa: E731
+        extra = {}
+        if self.mpc.horizon:
+            extra = {"dcm_rk2": col("dcm_rk2"), "dcm_dot_rk2": col("dcm_dot_rk2"), "vrp_rk2": col("vrp_rk2"),
+                     "mpc_samples": np.int64(self.mpc.horizon + 1)}
+        return Plan(
+            t=row("t"), omega=row("omega"), omega_dot=row("omega_dot"), alpha=row("alpha"), zmp=col("zmp"),
+            ecmp=col("ecmp"), vrp=col("vrp"), dcm=col("dcm"), dcm_dot=col("dcm_dot"), com=col("com"),
+            com_dot=col("com_dot"), com_ddot=col("com_ddot"), force=col("force"),
+            com_height_ref=col("com_height_ref"), phase=row("phase").astype(np.int8),
+            step_index=row("step_index").astype(np.int32), dt=params.dt, mass=params.mass,
+            omega_mode=params.omega_mode, extra=extra)
+
+    @staticmethod
+    def _raise_if_inadmissible(footsteps, params, d) -> None:
+        """Non-finite or inadmissible numbers never leave: report them as the numpy planner does."""
+        ok = all(np.all(np.isfinite(v)) for v in d.values())
+        ok = ok and np.all(d["alpha"] > 0) and np.all(d["omega"] > 0)
+        if ok:
+            return
+        from tvdcm_ocp.planning.planner import plan_walk
+
+        plan_walk(footsteps, params)  # raises the InadmissiblePlanError naming the footstep
+        bad = int(np.argmax(~np.isfinite(d["omega"].ravel()) | (d["omega"].ravel() <= 0)))
+        raise InadmissiblePlanError("planner.dt", "the compiled plan is not finite or has omega <= 0",
+                                    float(d["t"].ravel()[bad]))
