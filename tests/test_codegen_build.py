@@ -200,3 +200,23 @@ def test_generated_horizon_source_stays_a_loop_not_an_unrolled_expression():
     small, large = len(generate_c(omega_horizon(100))), len(generate_c(omega_horizon(1000)))
     # an unrolled recursion grows ~10x with 10x the samples; loops only grow by index tables
     assert large < 5 * small, (small, large)
+
+
+def test_backend_config_selects_mode_and_compiler_and_rejects_bad_fields(tmp_path):
+    from tvdcm_ocp.errors import ConfigError
+    from tvdcm_ocp.experiments.codegen_config import backend_from_config
+    from tvdcm_ocp.experiments.schema import Section
+
+    backend, options = backend_from_config(Section(
+        {"backend": "compiled", "codegen": {"compiler": "gcc", "flags": ["-O1", "-fPIC", "-shared"],
+                                            "cache_dir": str(tmp_path)}}, "planner"))
+    assert backend == "compiled" and options == CodegenOptions("compiled", "gcc", ("-O1", "-fPIC", "-shared"), tmp_path)
+    assert backend_from_config(Section({"backend": "vm"}, "planner"))[1].mode == "vm"
+    with pytest.raises(ConfigError, match="planner.backend"):
+        backend_from_config(Section({"backend": "jit"}, "planner"))
+    with pytest.raises(ConfigError, match="planner.codegen.flags"):
+        backend_from_config(Section({"backend": "compiled", "codegen": {"flags": "-O2"}}, "planner"))
+    with pytest.raises(ConfigError, match="planner.codegen.optimise"):
+        backend_from_config(Section({"backend": "compiled", "codegen": {"optimise": True}}, "planner"))
+    with pytest.raises(ConfigError, match="planner.codegen"):
+        backend_from_config(Section({"backend": "vm", "codegen": {"compiler": "gcc"}}, "planner"))

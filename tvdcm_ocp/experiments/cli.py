@@ -56,6 +56,23 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_export_c(args) -> int:
+    from tvdcm_ocp.experiments.export_c import export_for, paper_case
+
+    if args.config is not None:
+        from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
+
+        config = load_yaml(args.config)
+        footsteps = footsteps_from_config(config.section("footsteps"))
+        params = planner_params_from_config(config.section("planner"))
+    else:
+        footsteps, params = paper_case()
+    info = export_for(args.out, footsteps, params, args.mpc_horizon)
+    print(f"wrote {info.out_dir}/ ({info.n_steps} steps, {info.n_samples} samples, MPC window {info.mpc_horizon}; "
+          f"kernel {info.kernel_source_bytes / 1e3:.0f} kB of C): cd {info.out_dir} && make && ./tvdcm_plan request.txt")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tvdcm", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -71,6 +88,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--view", action="store_true", help="open the MuJoCo viewer (needs a display)")
     r.add_argument("--quiet", action="store_true")
     r.set_defaults(func=_cmd_run)
+
+    e = sub.add_parser("export-c", help="write the planner as a standalone C library (make; ./tvdcm_plan request.txt)")
+    e.add_argument("--out", type=Path, required=True, help="output directory")
+    e.add_argument("--config", type=Path, help="size the planner for this config's footsteps (default: the paper's 6 s case)")
+    e.add_argument("--mpc-horizon", type=int, default=100, help="MPC window N in samples, 0: none (default 100)")
+    e.set_defaults(func=_cmd_export_c)
     return parser
 
 

@@ -1,0 +1,161 @@
+"""``tvdcm export-c``: the whole planner as a self-contained C library (no Python, no CasADi).
+
+Writes into DIR:
+
+==========================  =================================================================
+tvdcm_kernel.c, .h          the CasADi-generated kernel ``tvdcm_plan`` (references, omega,
+                            DCM, MPC, CoM: :func:`tvdcm_ocp.planning.pipeline_casadi.plan_function`)
+tvdcm_config.h              sizes fixed at export: steps, samples, MPC window, work sizes
+tvdcm_planner.h, .c         the documented API: create/init, plan, destroy; input checks
+main.c                      example: request text file -> plan text file; ``--bench REPS``
+Makefile                    ``make`` builds libtvdcm_planner.a and ./tvdcm_plan
+request.txt                 a request for the exported footstep window (runnable example)
+README.md                   how to build, call and read the files
+==========================  =================================================================
+
+The generated code keeps CasADi's fixed calling convention (arg, res, iw, w, mem); parameters a
+function does not use get a ``(void)`` cast so that the library builds with
+``-Wall -Wextra -Werror``. It holds no mutable static state: every work array lives in the
+planner struct the caller owns.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from tvdcm_ocp.dynamics.symbolic import GRAVITY
+from tvdcm_ocp.errors import CodegenError, ConfigError
+from tvdcm_ocp.experiments.compiled_planner import MpcWeights
+from tvdcm_ocp.planning.pipeline_casadi import initial_com_of_window, plan_function
+from tvdcm_ocp.planning.planner import PlannerParams
+from tvdcm_ocp.planning.references_casadi import n_samples, pack_window
+from tvdcm_ocp.references.footsteps import FootstepPlan, Side
+from tvdcm_ocp.references.generators import walk_footsteps
+
+TEMPLATES = ("tvdcm_planner.h", "tvdcm_planner.c", "main.c", "Makefile", "README.md")
+_UNUSED = re.compile(r"^(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
+                     r"casadi_int\* iw, casadi_real\* w, int mem\) \{)$", re.M)
+_UNUSED_MEM = re.compile(r"^(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{)$", re.M)
+
+
+def paper_case() -> tuple[FootstepPlan, PlannerParams]:
+    """The paper's timing case: a 6.0 s horizon at dt = 5 ms (5 one-second steps, final double
+    support and hold), sampled on 1201 points."""
+    footsteps = walk_footsteps(5, stride=0.25, ds_duration=0.33, ss_duration=0.67, final_ds_duration=0.33,
+                               final_hold=0.67)
+    return footsteps, PlannerParams(dt=0.005)
+
+
+@dataclass(frozen=True)
+class ExportInfo:
+    """What :func:`export_c` wrote: sizes, files and generated source size [bytes]."""
+
+    out_dir: Path
+    n_steps: int
+    n_samples: int
+    mpc_horizon: int
+    kernel_source_bytes: int
+    files: tuple[str, ...]
+
+
+def _silence_unused_parameters(source: str) -> str:
+    source = _UNUSED.sub(r"\1\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;", source)
+    return _UNUSED_MEM.sub(r"\1\n  (void)mem;", source)
+
+
+def write_request(path: Path, footsteps: FootstepPlan, params: PlannerParams, mpc: MpcWeights,
+                  com0=None, dcm0=None, dcm_dot0=None) -> Path:
+    """The request text file main.c reads (keys documented in main.c)."""
+    if params.moments is not None:
+        raise ConfigError("planner.moments", "desired moments are not supported by the exported planner")
+    window = pack_window(footsteps)
+    z0 = 0.5 * (footsteps.initial_left.z + footsteps.initial_right.z) + params.com_height
+    com0 = initial_com_of_window(window, z0) if com0 is None else np.asarray(com0, dtype=float)
+    f = lambda *v: " ".join(repr(float(x)) for x in v)  # noqa: E731  (repr: shortest exact digits)
+    lines = ["# tvdcm plan request (see main.c for the keys)",
+             f"initial_left {f(*window[0:4])}", f"initial_right {f(*window[4:8])}",
+             f"sole {f(*window[8:11])}", f"final_ds_duration {f(window[11])}", f"final_hold {f(window[12])}",
+             f"dt {f(params.dt)}", f"com_height {f(params.com_height)}", f"mass {f(params.mass)}",
+             f"zmp {f(params.zmp.ds_end, params.zmp.ss_end)}",
+             f"constant_omega {1 if params.omega_mode == 'constant' else 0}", f"com0 {f(*com0)}",
+             f"mpc {f(*mpc.vector)}"]
+    if dcm0 is not None:
+        lines += [f"dcm0 {f(*dcm0)}", f"dcm_dot0 {f(*(np.zeros(3) if dcm_dot0 is None else dcm_dot0))}"]
+    for s in footsteps.steps:
+        p = s.pose
+        lines.append(f"step {'left' if s.side is Side.LEFT else 'right'} {f(p.x, p.y, p.z, p.yaw, s.ds_duration, s.ss_duration)}")
+    path = Path(path)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def read_plan_text(path: Path) -> dict[str, np.ndarray]:
+    """The plan file main.c writes -> arrays keyed like the plan file, (N,) or (N, 3)."""
+    path = Path(path)
+    header = path.read_text().splitlines()[0].lstrip("# ").split()
+    data = np.loadtxt(path, ndmin=2)
+    columns = {name: data[:, j] for j, name in enumerate(header)}
+    out: dict[str, np.ndarray] = {}
+    for name in header:
+        base = name[:-2]
+        if name.endswith("_0") and f"{base}_1" in columns and f"{base}_2" in columns:
+            out[base] = np.column_stack([columns[f"{base}_{i}"] for i in range(3)])
+        elif not (name[-2:] in ("_1", "_2") and f"{base}_0" in columns):
+            out[name] = columns[name]
+    return out
+
+
+def export_c(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100,
+             request: tuple[FootstepPlan, PlannerParams] | None = None) -> ExportInfo:
+    """Write the C planner for ``n_steps`` footsteps, ``n`` samples and an MPC window of
+    ``mpc_horizon`` samples into ``out_dir`` (created; existing files are replaced)."""
+    if int(n_steps) != n_steps or n_steps < 0:
+        raise ConfigError("steps", f"must be a non-negative integer, got {n_steps}")
+    if int(n) != n or n < 3:
+        raise ConfigError("samples", f"must be an integer >= 3, got {n}")
+    if int(mpc_horizon) != mpc_horizon or not 0 <= mpc_horizon <= n - 1:
+        raise ConfigError("mpc_horizon", f"must be an integer in [0, {n - 1}], got {mpc_horizon}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    function = plan_function(int(n_steps), int(n), int(mpc_horizon))
+    gen = ca.CodeGenerator("tvdcm_kernel.c", {"with_header": True, "casadi_real": "double"})
+    gen.add(function)
+    try:
+        gen.generate(str(out_dir) + "/")
+    except RuntimeError as exc:
+        raise CodegenError(f"CasADi could not generate the planner: {exc}") from None
+    kernel = out_dir / "tvdcm_kernel.c"
+    source = _silence_unused_parameters(kernel.read_text())
+    kernel.write_text(source)
+    config = [
+        "/* tvdcm_config.h - sizes of this exported planner (generated by `tvdcm export-c`). */",
+        "#ifndef TVDCM_CONFIG_H", "#define TVDCM_CONFIG_H",
+        f"#define TVDCM_N_STEPS {int(n_steps)}", f"#define TVDCM_N_SAMPLES {int(n)}",
+        f"#define TVDCM_MPC_HORIZON {int(mpc_horizon)}", f"#define TVDCM_GRAVITY {GRAVITY!r}",
+        f"#define TVDCM_KERNEL_SZ_ARG {function.sz_arg()}", f"#define TVDCM_KERNEL_SZ_RES {function.sz_res()}",
+        f"#define TVDCM_KERNEL_SZ_IW {function.sz_iw()}", f"#define TVDCM_KERNEL_SZ_W {function.sz_w()}",
+        "#endif", ""]
+    (out_dir / "tvdcm_config.h").write_text("\n".join(config))
+    templates = resources.files("tvdcm_ocp.experiments") / "c_planner"
+    for name in TEMPLATES:
+        with resources.as_file(templates / name) as src:
+            shutil.copyfile(src, out_dir / name)
+    files = ["tvdcm_kernel.c", "tvdcm_kernel.h", "tvdcm_config.h", *TEMPLATES]
+    if request is not None:
+        footsteps, params = request
+        write_request(out_dir / "request.txt", footsteps, params, MpcWeights(int(mpc_horizon)))
+        files.append("request.txt")
+    return ExportInfo(out_dir, int(n_steps), int(n), int(mpc_horizon), len(source.encode()), tuple(files))
+
+
+def export_for(out_dir: Path, footsteps: FootstepPlan, params: PlannerParams, mpc_horizon: int = 100) -> ExportInfo:
+    """A planner sized for this footstep plan, with its request.txt."""
+    n = n_samples(footsteps.duration, params.dt)
+    return export_c(out_dir, len(footsteps.steps), n, min(mpc_horizon, n - 1), (footsteps, params))
