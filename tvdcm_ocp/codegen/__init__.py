@@ -11,7 +11,7 @@ This layer knows nothing of walking: it takes Functions and returns Functions.
 from tvdcm_ocp.codegen.build import BuildInfo, CodegenFallbackWarning, compile_function, generate_c
 from tvdcm_ocp.codegen.cache import default_cache_dir
 from tvdcm_ocp.codegen.kernel import CompiledKernel
-from tvdcm_ocp.codegen.options import DEFAULT_FLAGS, NATIVE_FLAGS, CodegenOptions
+from tvdcm_ocp.codegen.options import DEFAULT_FLAGS, NATIVE_FLAGS, CodegenOptions, bundled_solver_flags
 
 __all__ = [
     "BuildInfo",
@@ -20,6 +20,7 @@ __all__ = [
     "CompiledKernel",
     "DEFAULT_FLAGS",
     "NATIVE_FLAGS",
+    "bundled_solver_flags",
     "compile_function",
     "default_cache_dir",
     "generate_c",

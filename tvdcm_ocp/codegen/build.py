@@ -102,7 +102,7 @@ def compile_function(
         return function, BuildInfo(name, "vm")
 
     source_text = generate_c(function)
-    key = cache_key(source_text, compiler_identity(compiler), options.flags)
+    key = cache_key(source_text, compiler_identity(compiler), options.flags + ("--link",) + options.link_flags)
     root = options.cache_dir if options.cache_dir is not None else default_cache_dir()
     folder = root / f"{name}-{key}"
     source, library, meta = folder / f"{name}.c", folder / f"{name}.so", folder / "meta.json"
@@ -126,10 +126,10 @@ def compile_function(
     except OSError as exc:
         raise CodegenError(f"cannot write generated code under {folder}: {exc}") from None
     start = time.perf_counter()
-    compile_shared(compiler, options.flags, source, library)
+    compile_shared(compiler, options.flags, source, library, options.link_flags)
     seconds = time.perf_counter() - start
     record = {"function": name, "sha256": file_digest(library), "compiler": compiler_identity(compiler),
-              "flags": list(options.flags), "casadi": ca.__version__, "compile_seconds": seconds}
+              "flags": list(options.flags), "link_flags": list(options.link_flags), "casadi": ca.__version__, "compile_seconds": seconds}
     tmp_meta = meta.with_name(f".meta.{os.getpid()}.tmp")
     tmp_meta.write_text(json.dumps(record, indent=1))
     os.replace(tmp_meta, meta)

@@ -34,14 +34,15 @@ def compiler_identity(path: str) -> str:
     return f"{path}: {first[0] if first else 'unknown'}"
 
 
-def compile_shared(compiler: str, flags: tuple[str, ...], source: Path, target: Path) -> None:
+def compile_shared(compiler: str, flags: tuple[str, ...], source: Path, target: Path,
+                   link_flags: tuple[str, ...] = ()) -> None:
     """Compile ``source`` into the shared library ``target`` (written atomically).
 
     Raises:
         CodegenError: the compiler failed; the message carries the end of its output.
     """
     tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-    cmd = [compiler, *flags, str(source), "-o", str(tmp), "-lm"]
+    cmd = [compiler, *flags, str(source), "-o", str(tmp), *link_flags, "-lm"]
     try:
         out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     except (OSError, subprocess.TimeoutExpired) as exc:

@@ -24,12 +24,15 @@ class CodegenOptions:
         flags: compiler flags; must produce a shared library.
         cache_dir: where compiled libraries live. ``None`` means ``$TVDCM_CACHE_DIR``,
             else ``$XDG_CACHE_HOME/tvdcm_ocp``, else ``~/.cache/tvdcm_ocp``.
+        link_flags: libraries after the source file, e.g. :func:`bundled_solver_flags`
+            for Functions that call a QP solver CasADi ships (osqp, daqp).
     """
 
     mode: str = "compiled"
     compiler: str | None = None
     flags: tuple[str, ...] = DEFAULT_FLAGS
     cache_dir: Path | None = None
+    link_flags: tuple[str, ...] = ()
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -37,7 +40,24 @@ class CodegenOptions:
         if isinstance(self.flags, str) or not all(isinstance(f, str) for f in self.flags):
             raise ValueError(f"codegen flags must be a sequence of strings, got {self.flags!r}")
         object.__setattr__(self, "flags", tuple(self.flags))
+        if isinstance(self.link_flags, str) or not all(isinstance(f, str) for f in self.link_flags):
+            raise ValueError(f"codegen link_flags must be a sequence of strings, got {self.link_flags!r}")
+        object.__setattr__(self, "link_flags", tuple(self.link_flags))
         if self.compiler is not None and not str(self.compiler).strip():
             raise ValueError("codegen compiler must be a non-empty string or None")
         if self.cache_dir is not None:
             object.__setattr__(self, "cache_dir", Path(self.cache_dir).expanduser())
+
+
+def bundled_solver_flags(*libraries: str) -> tuple[str, ...]:
+    """Include and link flags for solver libraries shipped inside the casadi package.
+
+    CasADi generates C for its osqp and daqp interfaces that includes ``<osqp/osqp.h>`` /
+    ``<daqp/api.h>`` and calls the solver library; both ship with the casadi wheel. Returns
+    ``-I<casadi>/include -L<casadi> -Wl,-rpath,<casadi> -l<lib>...`` (use as ``link_flags``,
+    the include flag also works there as gcc/clang accept it anywhere).
+    """
+    import casadi
+
+    root = Path(casadi.__file__).parent
+    return (f"-I{root / 'include'}", f"-L{root}", f"-Wl,-rpath,{root}", *(f"-l{lib}" for lib in libraries))
