@@ -1,0 +1,158 @@
+"""Support polygons as halfspaces G p <= h in the ground plane, from rectangular soles of any yaw.
+
+Single support: the stance sole. Double support: the convex hull of both soles. Either can be
+shrunk by a margin (every edge moved inward by ``margin`` metres), which keeps the ZMP that far
+from the boundary. Rows of G are unit outward normals, so G p - h is a signed edge distance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from scipy.optimize import linprog
+
+from tvdcm_ocp.errors import ConfigError
+
+MIN_INRADIUS = 1e-4  # [m] a polygon thinner than this is degenerate
+
+
+@dataclass(frozen=True)
+class SoleRectangle:
+    """A rectangular sole: centre (2,) [m] in the world xy plane, yaw [rad], half sizes [m]."""
+
+    center: tuple[float, float]
+    yaw: float
+    half_length: float
+    half_width: float
+
+    def __post_init__(self):
+        c = tuple(float(v) for v in np.reshape(self.center, -1))
+        if len(c) != 2 or not all(np.isfinite(c)):
+            raise ConfigError("sole.center", f"must be 2 finite numbers, got {self.center!r}")
+        object.__setattr__(self, "center", c)
+        if not np.isfinite(self.yaw):
+            raise ConfigError("sole.yaw", f"must be finite, got {self.yaw!r}")
+        for name in ("half_length", "half_width"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v) or v <= 0:
+                raise ConfigError(f"sole.{name}", f"must be positive, got {v:g}")
+            object.__setattr__(self, name, v)
+
+    def vertices(self) -> np.ndarray:
+        """Corners (4, 2), counter-clockwise."""
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        rot = np.array([[c, -s], [s, c]])
+        local = np.array([[1, -1], [1, 1], [-1, 1], [-1, -1]]) * [self.half_length, self.half_width]
+        return np.asarray(self.center) + local @ rot.T
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Vertices (K, 2) of the convex hull, counter-clockwise, collinear points dropped (monotone chain)."""
+    pts = sorted(set(map(tuple, np.round(np.asarray(points, dtype=float), 12))))
+    if len(pts) < 3:
+        return np.asarray(pts, dtype=float)
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-15:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-15:
+            upper.pop()
+        upper.append(p)
+    return np.asarray(lower[:-1] + upper[:-1], dtype=float)
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """Convex polygon {p : G p <= h}; G (M, 2) unit outward normals, h (M,) [m]; vertices (M, 2) CCW."""
+
+    normals: np.ndarray
+    offsets: np.ndarray
+    vertices: np.ndarray
+
+    @property
+    def rows(self) -> int:
+        return self.normals.shape[0]
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """max_i (G_i p - h_i) for points (K, 2) -> (K,): <= 0 inside; a lower bound of the distance outside."""
+        p = np.atleast_2d(points)
+        return np.max(p @ self.normals.T - self.offsets, axis=1)
+
+    def distance_outside(self, points: np.ndarray) -> np.ndarray:
+        """Euclidean distance (K,) [m] from each point to the polygon; 0 inside."""
+        p = np.atleast_2d(np.asarray(points, dtype=float))
+        a, b = self.vertices, np.roll(self.vertices, -1, axis=0)
+        ab = b - a
+        t = np.clip(np.einsum("kmi,mi->km", p[:, None, :] - a, ab) / np.sum(ab**2, axis=1), 0, 1)
+        closest = a + t[..., None] * ab
+        d = np.min(np.linalg.norm(p[:, None, :] - closest, axis=2), axis=1)
+        return np.where(self.signed_distance(p) <= 0, 0.0, d)
+
+    def padded(self, rows: int) -> tuple[np.ndarray, np.ndarray]:
+        """(G, h) with ``rows`` rows: extra rows 0 p <= 1 are always satisfied (fixed QP sparsity)."""
+        if rows < self.rows:
+            raise ConfigError("rows", f"polygon has {self.rows} edges, cannot pad to {rows}")
+        g = np.zeros((rows, 2))
+        h = np.ones(rows)
+        g[: self.rows], h[: self.rows] = self.normals, self.offsets
+        return g, h
+
+
+def inradius(normals: np.ndarray, offsets: np.ndarray) -> float:
+    """Radius of the largest disc inside {G p <= h} (Chebyshev centre LP) [m]."""
+    m = normals.shape[0]
+    res = linprog(c=[0, 0, -1], A_ub=np.hstack([normals, np.ones((m, 1))]), b_ub=offsets,
+                  bounds=[(None, None), (None, None), (0, None)], method="highs")
+    return float(res.x[2]) if res.status == 0 else 0.0
+
+
+def polygon_from_vertices(vertices: np.ndarray, margin: float = 0.0) -> Polygon:
+    """Halfspaces of the convex hull of vertices, each edge moved inward by margin [m].
+
+    Raises ConfigError(``support_polygon``) when the hull is degenerate (a segment or a point) and
+    ConfigError(``margin``) when the margin leaves nothing of it.
+    """
+    if not np.isfinite(margin) or margin < 0:
+        raise ConfigError("margin", f"must be a non-negative distance, got {margin:g}")
+    hull = convex_hull(vertices)
+    if hull.shape[0] < 3:
+        raise ConfigError("support_polygon", f"degenerate: its hull has {hull.shape[0]} vertices")
+    edges = np.roll(hull, -1, axis=0) - hull
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)  # outward for a CCW hull
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = np.sum(normals * hull, axis=1)
+    radius = inradius(normals, offsets)
+    if radius < MIN_INRADIUS:
+        raise ConfigError("support_polygon", f"degenerate: inradius {radius:.2e} m < {MIN_INRADIUS:g} m")
+    if margin >= radius - MIN_INRADIUS:
+        raise ConfigError("margin", f"{margin:g} m leaves no polygon (inradius {radius:.4f} m)")
+    offsets = offsets - margin
+    # Vertices of the shrunk polygon: feasible pairwise edge-line intersections (an edge shorter
+    # than the margin can vanish, so consecutive intersections are not enough).
+    pts = []
+    for i in range(len(offsets)):
+        for j in range(i + 1, len(offsets)):
+            m = np.stack([normals[i], normals[j]])
+            if abs(np.linalg.det(m)) > 1e-12:
+                p = np.linalg.solve(m, [offsets[i], offsets[j]])
+                if np.all(normals @ p - offsets <= 1e-10):
+                    pts.append(p)
+    verts = convex_hull(np.array(pts))
+    for arr in (normals, offsets, verts):
+        arr.setflags(write=False)
+    return Polygon(normals, offsets, verts)
+
+
+def support_polygon(soles: Sequence[SoleRectangle], margin: float = 0.0) -> Polygon:
+    """Stance sole (one sole) or convex hull of both soles (double support), shrunk by margin [m]."""
+    if len(soles) not in (1, 2):
+        raise ConfigError("soles", f"need 1 (single support) or 2 (double support) soles, got {len(soles)}")
+    return polygon_from_vertices(np.vstack([s.vertices() for s in soles]), margin)
