@@ -156,3 +156,31 @@ def support_polygon(soles: Sequence[SoleRectangle], margin: float = 0.0) -> Poly
     if len(soles) not in (1, 2):
         raise ConfigError("soles", f"need 1 (single support) or 2 (double support) soles, got {len(soles)}")
     return polygon_from_vertices(np.vstack([s.vertices() for s in soles]), margin)
+
+
+# --- adapter to the footstep plan (tvdcm_ocp.references.footsteps) --------------------------------
+
+def sole_rectangle(pose, sole) -> SoleRectangle:
+    """The sole of a :class:`~tvdcm_ocp.references.footsteps.FootPose` with a ``SoleGeometry``."""
+    centre = pose.sole_center(sole)
+    return SoleRectangle((centre[0], centre[1]), pose.yaw, sole.half_length, 0.5 * sole.width)
+
+
+def phase_polygons(footsteps, times: np.ndarray, margin: float = 0.0) -> list[Polygon]:
+    """Support polygon at each time (K,) [s] of a ``FootstepPlan``: the stance sole in single
+    support, the hull of both soles in double support, shrunk by margin [m]. A sample on a phase
+    boundary belongs to the phase that starts there; times past the end use the last phase."""
+    from tvdcm_ocp.references.footsteps import PhaseKind
+
+    phases = footsteps.phases()
+    starts = np.array([p.t0 for p in phases])
+    cache: dict[int, Polygon] = {}
+    out = []
+    for t in np.asarray(times, dtype=float):
+        i = int(np.clip(np.searchsorted(starts, t + 1e-9, side="right") - 1, 0, len(phases) - 1))
+        if i not in cache:
+            ph = phases[i]
+            feet = [ph.foot(ph.stance)] if ph.kind is PhaseKind.SINGLE else [ph.left, ph.right]
+            cache[i] = support_polygon([sole_rectangle(f, footsteps.sole) for f in feet], margin)
+        out.append(cache[i])
+    return out
