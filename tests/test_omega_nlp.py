@@ -1,0 +1,88 @@
+"""CoM-height/omega NLP: keeps omega > rho and omega^2 - omega_dot > beta where the nominal plan cannot."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tvdcm_ocp.dynamics.symbolic import GRAVITY
+from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
+from tvdcm_ocp.planning import PlannerParams, plan_residuals, plan_walk
+from tvdcm_ocp.planning.omega_nlp import (
+    OmegaBounds,
+    OmegaNlpParams,
+    height_reference,
+    plan_with_height,
+    reverse_time_omega,
+    solve_omega_nlp,
+)
+from tvdcm_ocp.references import walk_footsteps
+
+DT = 0.005
+# two 0.3 m steps down in 0.4 s single supports: the quintic descends at 10.8 m/s^2 > g
+FAST_STEP_DOWN = walk_footsteps(2, 0.25, heights=[-0.3, -0.3], ss_duration=0.4)
+
+
+@pytest.fixture(scope="module")
+def repaired():
+    ref = height_reference(FAST_STEP_DOWN, DT, 0.85, 90.0)
+    return ref, solve_omega_nlp(ref, OmegaBounds(rho=1.0, beta=2.0))
+
+
+def test_the_fast_step_down_is_inadmissible_without_the_nlp(repaired):
+    ref, _ = repaired
+    assert ref.zdd.min() < -GRAVITY and ref.alpha2.min() < 0
+    with pytest.raises(InadmissiblePlanError, match="faster than free fall"):
+        plan_walk(FAST_STEP_DOWN)
+
+
+def test_the_nlp_solution_keeps_both_bounds_and_the_height_limits(repaired):
+    ref, result = repaired
+    b = OmegaBounds(rho=1.0, beta=2.0)
+    assert result.success
+    assert result.omega.min() >= b.rho - 1e-9
+    assert (result.omega**2 - result.omega_dot).min() >= b.beta - 1e-9
+    gap = result.z - ref.z_ecmp
+    assert gap.min() >= b.dz_min - 1e-9 and gap.max() <= b.dz_max + 1e-9
+    assert result.active["beta"] > 0 and result.active_times["beta"][0] > 1.0  # during the second descent
+    # least deviation: measured 3.8 mm from the nominal quintic
+    assert 0 < result.max_height_change < 0.01
+
+
+def test_the_nlp_solution_satisfies_the_rk2_omega_and_height_dynamics(repaired):
+    ref, result = repaired
+    # independent RK2 of eq. 16 from omega_f = alpha_f, in numpy through the point-wise step
+    assert np.max(np.abs(reverse_time_omega(result.alpha2, DT) - result.omega)) < 1e-9
+    assert np.max(np.abs(result.omega_dot - (result.omega**2 - result.alpha2))) < 1e-12
+    zd_trap = result.zd[:-1] + DT * 0.5 * (result.zdd[:-1] + result.zdd[1:])
+    assert np.max(np.abs(zd_trap - result.zd[1:])) < 1e-9
+    for arr, nominal in ((result.z, ref.z), (result.zd, ref.zd), (result.zdd, ref.zdd)):
+        assert arr[0] == pytest.approx(nominal[0], abs=1e-12) and arr[-1] == pytest.approx(nominal[-1], abs=1e-12)
+
+
+def test_the_repaired_height_gives_an_admissible_reverse_time_plan(repaired):
+    _, result = repaired
+    plan = plan_with_height(FAST_STEP_DOWN, result, PlannerParams())
+    assert np.max(np.abs(plan.omega - result.omega)) < 1e-9
+    assert plan.force[:, 2].min() > 0  # the feet keep pushing: no flight phase
+    assert plan_residuals(plan)["omega_identity"] < 1e-9
+
+
+def test_a_tight_rho_bound_becomes_active_where_the_plan_would_break_it():
+    ref = height_reference(walk_footsteps(2, 0.25, heights=[-0.25, -0.25], ss_duration=0.4), DT, 0.85, 90.0)
+    assert reverse_time_omega(ref.alpha2, DT).min() < 2.7  # nominal omega dips to 2.63 1/s
+    result = solve_omega_nlp(ref, OmegaBounds(rho=2.7, beta=2.0))
+    assert result.active["rho"] > 0 and result.omega.min() >= 2.7 - 1e-9
+
+
+@pytest.mark.parametrize("kw,field", [({"rho": 0.0}, "rho"), ({"beta": -1.0}, "beta"), ({"rho": float("nan")}, "rho"),
+                                      ({"dz_min": 1.0, "dz_max": 0.9}, "dz_max")])
+def test_non_positive_bounds_are_rejected(kw, field):
+    with pytest.raises(ConfigError) as err:
+        OmegaBounds(**kw)
+    assert err.value.field == field
+
+
+def test_bad_nlp_weights_are_rejected():
+    with pytest.raises(ConfigError, match="jerk_weight"):
+        OmegaNlpParams(jerk_weight=-1.0)
