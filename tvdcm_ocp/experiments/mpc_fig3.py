@@ -1,0 +1,99 @@
+"""Experiment kind ``mpc_fig3``: the paper's Fig. 3, MPC blending of a 2-step reverse-time plan.
+
+Also measures the dense Cholesky (paper) vs O(N) Riccati agreement and solve times on this window.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.experiments.io import save_figure, write_json
+from tvdcm_ocp.experiments.mpc_config import mpc_from_config
+from tvdcm_ocp.experiments.planning import read_planning
+from tvdcm_ocp.experiments.registry import RunOptions
+from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.planning.mpc import blend, mpc_window, solve_mpc
+from tvdcm_ocp.planning.mpc_problem import stationarity_residual
+from tvdcm_ocp.planning.planner import plan_walk
+from tvdcm_ocp.planning.plan import Plan
+
+
+def initial_state(sec: Section, plan: Plan) -> tuple[np.ndarray, np.ndarray]:
+    """``initial:`` dcm: "standing" (the initial CoM, at rest), "plan" (no discontinuity) or [x, y, z];
+    dcm_velocity: [vx, vy, vz] (default 0: a transition from standing to stepping)."""
+    raw = sec.raw("dcm", "standing")
+    if raw == "standing":
+        xi0 = plan.com[0].copy()
+    elif raw == "plan":
+        xi0 = plan.dcm[0].copy()
+    else:
+        xi0 = np.array(sec.vector("dcm", 3))
+    if isinstance(raw, str) and raw not in ("standing", "plan"):
+        raise ConfigError(f"{sec.path}.dcm", f"must be 'standing', 'plan' or [x, y, z]; got {raw!r}")
+    xi_dot0 = np.array(sec.vector("dcm_velocity", 3, [0.0, 0.0, 0.0]))
+    sec.done()
+    return xi0, xi_dot0
+
+
+def _median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
+    from tvdcm_ocp.experiments import mpc_plots
+
+    config.string("name", "")
+    config.string("kind", "mpc_fig3")
+    config.string("description", "")
+    footsteps, params = read_planning(config)
+    mpc = mpc_from_config(config.section("mpc"))
+    init_sec = config.section("initial")
+    repeats = config.integer("timing_repeats", 20, minimum=1)
+    config.done()
+
+    plan = plan_walk(footsteps, params)
+    xi0, xi_dot0 = initial_state(init_sec, plan)
+    window = mpc_window(plan, mpc.params, xi0, xi_dot0)
+    solutions = {name: solve_mpc(window, mpc.params, name) for name in ("dense", "riccati", "riccati_casadi")}
+    solution = solutions[mpc.solver]
+    blended = blend(plan, solution)
+    blended.save(out_dir / "plan.npz")
+    save_figure(mpc_plots.fig3_lateral(blended), out_dir / "fig3_lateral_dcm_vrp.png")
+
+    dense, ric = solutions["dense"], solutions["riccati"]
+    n = window.n
+    metrics = {
+        "horizon_samples": n,
+        "window_s": float(n * plan.dt),
+        "plan_duration_s": float(plan.t[-1]),
+        "initial_dcm_discontinuity_m": float(np.linalg.norm(xi0 - plan.dcm[0])),
+        "terminal_dcm_error_m": float(np.linalg.norm(solution.dcm[-1] - plan.dcm[n])),
+        "terminal_dcm_velocity_error_mps": float(np.linalg.norm(solution.dcm_dot[-1] - plan.dcm_dot[n])),
+        "max_vrp_deviation_from_rk2_m": float(np.abs(solution.vrp - plan.vrp[: n + 1]).max()),
+        "cost": solution.total_cost,
+        "dense_vs_riccati": {
+            "u_relative": float(np.linalg.norm(dense.u - ric.u) / np.linalg.norm(dense.u)),
+            "dcm_max_abs_m": float(np.abs(dense.dcm - ric.dcm).max()),
+            "vrp_max_abs_m": float(np.abs(dense.vrp - ric.vrp).max()),
+            "cost_relative": abs(dense.total_cost - ric.total_cost) / dense.total_cost,
+        },
+        "riccati_numpy_vs_casadi_u_max_abs": float(np.abs(solutions["riccati_casadi"].u - ric.u).max()),
+        "kkt_residual": {k: stationarity_residual(window, mpc.params, s.u) for k, s in solutions.items()},
+        "solve_time_median_s": {k: _median_time(lambda k=k: solve_mpc(window, mpc.params, k), repeats)
+                                for k in solutions},
+    }
+    write_json(out_dir / "metrics.json", metrics)
+    if not options.quiet:
+        print(f"  MPC N = {n}: terminal DCM error {metrics['terminal_dcm_error_m']:.2e} m, "
+              f"dense vs Riccati u {metrics['dense_vs_riccati']['u_relative']:.1e} relative")
+    return {"terminal_dcm_error_m": metrics["terminal_dcm_error_m"],
+            "dense_vs_riccati_u_relative": metrics["dense_vs_riccati"]["u_relative"]}

@@ -1,0 +1,59 @@
+"""Figures of the MPC experiments: Fig. 3 (lateral DCM/VRP, RK2 vs MPC) and the push sweep."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from tvdcm_ocp.planning.plan import Plan  # noqa: E402
+
+
+def _mark_double_support(ax, plan: Plan) -> None:
+    ds = plan.phase == 0
+    edges = np.flatnonzero(np.diff(np.r_[0, ds.astype(int), 0]))
+    for i, (a, b) in enumerate(zip(edges[::2], edges[1::2])):
+        ax.axvspan(plan.t[a], plan.t[min(b, plan.n - 1)], color="0.9", lw=0,
+                   label="double support" if i == 0 else None)
+
+
+def fig3_lateral(blended: Plan, axis: int = 1) -> plt.Figure:
+    """DCM and VRP along ``axis`` (1: lateral y): reverse-time RK2 vs the MPC-blended plan."""
+    n = int(blended.extra["mpc_samples"])
+    t = blended.t
+    fig, ax = plt.subplots(figsize=(8, 4))
+    _mark_double_support(ax, blended)
+    ax.plot(t, blended.extra["dcm_rk2"][:, axis], color="C0", ls="--", label="DCM RK2")
+    ax.plot(t, blended.extra["vrp_rk2"][:, axis], color="C1", ls="--", label="VRP RK2")
+    ax.plot(t[:n], blended.dcm[:n, axis], color="C0", lw=2, label="DCM MPC")
+    ax.plot(t[:n], blended.vrp[:n, axis], color="C1", lw=2, label="VRP MPC")
+    ax.axvline(t[n - 1], color="k", lw=0.8, ls=":")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"{'xyz'[axis]} [m]")
+    ax.set_title(f"DCM and VRP: reverse-time RK2 over {t[-1]:.1f} s, MPC over the first {t[n - 1]:.2f} s "
+                 f"(N = {n - 1})", fontsize=9)
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def push_sweep(rows: list[dict], title: str) -> plt.Figure:
+    """Largest ZMP distance outside the polygon and terminal DCM error vs push, per direction."""
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    for i, direction in enumerate(sorted({r["direction"] for r in rows})):
+        sel = [r for r in rows if r["direction"] == direction]
+        off = [r["offset_m"] for r in sel]
+        for variant, ls in (("unconstrained", "--"), ("constrained", "-")):
+            a.plot(off, [1e3 * r[f"{variant}_zmp_outside_m"] for r in sel], ls, marker="o", color=f"C{i}",
+                   label=f"{direction}, {variant}")
+            b.semilogy(off, [max(r[f"{variant}_dcm_error_end_m"], 1e-9) for r in sel], ls, marker="o",
+                       color=f"C{i}", label=f"{direction}, {variant}")
+    a.set_xlabel("initial DCM offset [m]")
+    a.set_ylabel("largest ZMP distance outside the polygon [mm]")
+    b.set_xlabel("initial DCM offset [m]")
+    b.set_ylabel("DCM error at the end of the window [m]")
+    a.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
