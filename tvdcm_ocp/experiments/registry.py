@@ -16,6 +16,7 @@ from tvdcm_ocp.errors import ConfigError
 EXPERIMENTS: dict[str, str] = {
     "plan": "tvdcm_ocp.experiments.planning",
     "mpc_fig3": "tvdcm_ocp.experiments.mpc_fig3",
+    "mpc_push_sweep": "tvdcm_ocp.experiments.mpc_push_sweep",
 }
 
 
