@@ -38,7 +38,7 @@ def test_with_inactive_constraints_the_constrained_mpc_equals_the_unconstrained_
     assert violation == 0.0
     result = solve_zmp_qp(window, MpcParams(horizon=N), CONSTRAINTS, ZmpQpParams(backend=backend))
     assert result.success and result.max_violation == 0.0
-    # measured 7e-11 m (3e-9 m for osqp)
+    # measured 7e-11 m (3e-9 m for osqp, 8e-11 m for hpipm)
     assert np.max(np.abs(result.solution.vrp - free.vrp)) < 1e-8
     assert np.max(np.abs(result.solution.dcm - free.dcm)) < 1e-8
     assert result.solution.total_cost == pytest.approx(free.total_cost, rel=1e-8)
@@ -63,8 +63,9 @@ def test_all_backends_find_the_same_constrained_optimum():
     sols = [solve_zmp_qp(window, MpcParams(horizon=N), CONSTRAINTS, ZmpQpParams(backend=b)).solution
             for b in BACKENDS]
     for backend, s in zip(BACKENDS[1:], sols[1:]):
-        # active-set and proximal backends to 1e-9 m; OSQP (first order + polish) measured 2.4e-6 m
-        tol = 1e-5 if backend == "osqp" else 1e-9
+        # active-set and proximal backends to 1e-9 m; OSQP (first order + polish) measured 2.4e-6 m,
+        # HPIPM (interior point, stops at residual 1e-9) 1.4e-6 m
+        tol = 1e-5 if backend in ("osqp", "hpipm") else 1e-9
         assert np.max(np.abs(s.vrp - sols[0].vrp)) < tol, backend
 
 
@@ -87,7 +88,18 @@ def test_a_polygon_the_zmp_cannot_stay_in_is_softened_not_failed():
     assert np.allclose(result.slack, result.violation, atol=1e-6)  # the slack is the violation
 
 
-@pytest.mark.parametrize("kw,field", [({"backend": "gurobi"}, "backend"), ({"slack_linear_weight": 0.0}, "slack_linear_weight"),
+def test_the_stagewise_formulation_has_the_condensed_optimum():
+    window = _window(0.04)
+    condensed = solve_zmp_qp(window, MpcParams(horizon=N), CONSTRAINTS, ZmpQpParams(backend="proxqp"))
+    stagewise = solve_zmp_qp(window, MpcParams(horizon=N), CONSTRAINTS,
+                             ZmpQpParams(backend="proxqp", formulation="stagewise"))
+    assert np.max(np.abs(stagewise.solution.vrp - condensed.solution.vrp)) < 1e-8  # measured 7.5e-11 m
+    assert stagewise.max_violation <= 1e-9
+
+
+@pytest.mark.parametrize("kw,field", [({"backend": "hpipm", "formulation": "condensed"}, "formulation"),
+                                      ({"backend": "daqp", "formulation": "stagewise"}, "formulation"),
+                                      ({"formulation": "banded"}, "formulation"), ({"backend": "gurobi"}, "backend"), ({"slack_linear_weight": 0.0}, "slack_linear_weight"),
                                       ({"max_iter": 0}, "max_iter")])
 def test_bad_constrained_mpc_options_are_rejected(kw, field):
     with pytest.raises(ConfigError) as err:

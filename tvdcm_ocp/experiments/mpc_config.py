@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.planning.mpc import SOLVERS
 from tvdcm_ocp.planning.mpc_problem import MpcParams
-from tvdcm_ocp.planning.zmp_qp import BACKENDS, DEFAULT_BACKEND, ZmpQpParams
+from tvdcm_ocp.planning.zmp_qp import BACKENDS, DEFAULT_BACKEND, FORMULATIONS, ZmpQpParams
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ class ConstrainedConfig:
 
 
 def constrained_from_config(sec: Section) -> ConstrainedConfig:
-    """``constrained:`` backend, margin [m], slack weights, warm_start, tolerance, max_iter and
+    """``constrained:`` backend, formulation, margin [m], slack weights, warm_start, tolerance, max_iter and
     timing_backends (backends also timed on every case, for the backend comparison)."""
     d = ZmpQpParams()
     options = ZmpQpParams(
@@ -51,6 +51,7 @@ def constrained_from_config(sec: Section) -> ConstrainedConfig:
         warm_start=sec.boolean("warm_start", d.warm_start),
         tolerance=sec.number("tolerance", d.tolerance, positive=True),
         max_iter=sec.integer("max_iter", d.max_iter, minimum=1),
+        formulation=sec.string("formulation", "auto", choices=("auto", *FORMULATIONS)),
     )
     margin = sec.number("margin", 0.01, nonnegative=True)
     raw = sec.raw("timing_backends", [])

@@ -87,8 +87,10 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
                 bt = backend_times[b]
                 try:
                     cold = solve_zmp_qp(window, mpc.params, constraints,
-                                        ZmpQpParams(**{**con.options.__dict__, "backend": b, "warm_start": False}))
-                    hot_opts = ZmpQpParams(**{**con.options.__dict__, "backend": b, "warm_start": True})
+                                        ZmpQpParams(**{**con.options.__dict__, "backend": b, "warm_start": False,
+                                                       "formulation": "auto"}))
+                    hot_opts = ZmpQpParams(**{**con.options.__dict__, "backend": b, "warm_start": True,
+                                              "formulation": "auto"})
                     hot = solve_zmp_qp(window, mpc.params, constraints, hot_opts, warm.get(b))
                 except SolverError as exc:  # recorded, not fatal: the primary backend decides the table
                     bt.setdefault("failures", []).append(f"{dname} {off:g} m: {exc.status}")
