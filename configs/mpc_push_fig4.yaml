@@ -26,9 +26,9 @@ planner:
   zmp: {ds_end: 0.0, ss_end: 0.05}
 mpc: {horizon: 100, solver: riccati}
 constrained:
-  backend: daqp
+  backend: hpipm
   margin: 0.01
-  timing_backends: [daqp, qpoases, osqp, proxqp]
+  timing_backends: [daqp, qpoases, osqp, proxqp, hpipm]
 sweep:
   offsets: [0.0, 0.025, 0.05, 0.075, 0.1, 0.125]
   directions: {forward: [1.0, 0.0], lateral: [0.0, 1.0]}

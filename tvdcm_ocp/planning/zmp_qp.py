@@ -38,7 +38,7 @@ from tvdcm_ocp.planning.riccati import solve_riccati
 from tvdcm_ocp.planning.support_polygon import Polygon
 
 BACKENDS = ("daqp", "qpoases", "osqp", "proxqp", "hpipm")
-DEFAULT_BACKEND = "daqp"  # fastest measured, cold and warm, on N = 100 windows (README, mpc section)
+DEFAULT_BACKEND = "hpipm"  # fastest measured on the N = 100 push sweeps: 4.7 ms median (README, mpc section)
 FORMULATIONS = ("condensed", "stagewise")
 # hpipm needs the stage-wise OCP structure; posed as one dense stage it hit its iteration limit
 # after 0.2-4 s on N = 100 windows (measured), so "auto" gives it the stage-wise QP.

@@ -1,0 +1,115 @@
+"""Experiment kind ``mpc_omega_nlp``: CoM height and omega planned together under omega > rho and
+omega^2 - omega_dot > beta, on a footstep plan whose nominal quintic height breaks them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from tvdcm_ocp.errors import InadmissiblePlanError
+from tvdcm_ocp.experiments.io import save_figure, write_json
+from tvdcm_ocp.experiments.planning import read_planning
+from tvdcm_ocp.experiments.registry import RunOptions
+from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.planning.omega_nlp import (
+    OmegaBounds,
+    OmegaNlpParams,
+    height_reference,
+    plan_with_height,
+    reverse_time_omega,
+    solve_omega_nlp,
+)
+from tvdcm_ocp.planning.planner import plan_walk
+
+
+def _bounds(sec: Section) -> OmegaBounds:
+    d = OmegaBounds()
+    b = OmegaBounds(sec.number("rho", d.rho), sec.number("beta", d.beta), sec.number("dz_min", d.dz_min),
+                    sec.number("dz_max", d.dz_max))
+    sec.done()
+    return b
+
+
+def _nlp(sec: Section) -> OmegaNlpParams:
+    d = OmegaNlpParams()
+    p = OmegaNlpParams(sec.number("acceleration_weight", d.acceleration_weight, nonnegative=True),
+                       sec.number("jerk_weight", d.jerk_weight, nonnegative=True),
+                       sec.number("tolerance", d.tolerance, positive=True),
+                       sec.integer("max_iter", d.max_iter, minimum=1),
+                       sec.number("active_margin", d.active_margin, positive=True))
+    sec.done()
+    return p
+
+
+def _figure(t, ref, result, bounds, nominal_omega):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b, c) = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    a.plot(t, ref.z, "--", label="nominal quintic CoM height")
+    a.plot(t, result.z, label="constrained CoM height")
+    a.plot(t, ref.z_ecmp, ":", label="eCMP height")
+    a.set_ylabel("height [m]")
+    a.legend(fontsize=8)
+    b.plot(t, ref.alpha2, "--", label=r"nominal $\alpha^2$")
+    b.plot(t, result.alpha2, label=r"constrained $\omega^2-\dot\omega=\alpha^2$")
+    b.axhline(bounds.beta, color="r", lw=0.8, label=r"$\beta$")
+    b.set_ylabel("[1/s$^2$]")
+    b.legend(fontsize=8)
+    if nominal_omega is not None:
+        c.plot(t, nominal_omega, "--", label=r"nominal $\omega$ (reverse RK2)")
+    c.plot(t, result.omega, label=r"constrained $\omega$")
+    c.axhline(bounds.rho, color="r", lw=0.8, label=r"$\rho$")
+    c.set_ylabel("[1/s]")
+    c.set_xlabel("time [s]")
+    c.legend(fontsize=8)
+    return fig
+
+
+def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
+    config.string("name", "")
+    config.string("kind", "mpc_omega_nlp")
+    config.string("description", "")
+    footsteps, params = read_planning(config)
+    bounds = _bounds(config.section("bounds"))
+    nlp = _nlp(config.section("nlp"))
+    config.done()
+
+    ref = height_reference(footsteps, params.dt, params.com_height, params.mass, params.zmp)
+    t = params.dt * np.arange(ref.z.size)
+    nominal = {"alpha2_min": float(ref.alpha2.min()), "zdd_min": float(ref.zdd.min())}
+    nominal_omega = None
+    try:
+        plan_walk(footsteps, params)
+        nominal["planner"] = "admissible"
+        nominal_omega = reverse_time_omega(ref.alpha2, params.dt)
+        nominal["omega_min"] = float(nominal_omega.min())
+    except InadmissiblePlanError as exc:
+        nominal["planner"] = f"inadmissible: {exc}"
+    nominal["breaks_beta"] = bool(ref.alpha2.min() < bounds.beta)
+    nominal["breaks_rho"] = bool(nominal_omega is None or nominal_omega.min() < bounds.rho)
+
+    result = solve_omega_nlp(ref, bounds, nlp)
+    plan = plan_with_height(footsteps, result, params)
+    plan.save(out_dir / "plan.npz")
+    save_figure(_figure(t, ref, result, bounds, nominal_omega), out_dir / "omega_nlp.png")
+    metrics = {
+        "bounds": bounds.__dict__,
+        "nominal": nominal,
+        "constrained": {
+            "status": result.status, "iterations": result.iterations, "solve_time_s": result.solve_time,
+            "cost": result.cost, "max_height_change_m": result.max_height_change,
+            "omega_min": float(result.omega.min()), "alpha2_min": float(result.alpha2.min()),
+            "active_samples": result.active, "active_times_s": result.active_times,
+            "plan_omega_matches_nlp": float(np.abs(plan.omega - result.omega).max()),
+            "normal_force_min_N": float(plan.force[:, 2].min()),
+        },
+    }
+    write_json(out_dir / "metrics.json", metrics)
+    if not options.quiet:
+        print(f"  nominal: {nominal['planner']}; constrained: {result.status}, height change "
+              f"{1e3 * result.max_height_change:.1f} mm, active {result.active}")
+    return {"max_height_change_m": result.max_height_change, "status": result.status}
