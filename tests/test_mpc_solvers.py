@@ -8,7 +8,7 @@ import pytest
 from tests.mpc_fixtures import random_window, reverse_time_plan
 from tvdcm_ocp.planning.mpc_dense import solve_dense
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow, condense, stationarity_residual
-from tvdcm_ocp.planning.riccati import solve_riccati, solve_riccati_casadi
+from tvdcm_ocp.planning.riccati import riccati_function, solve_riccati, solve_riccati_casadi
 
 EPS = np.finfo(float).eps
 
@@ -86,3 +86,10 @@ def test_mpc_converges_onto_the_plan_by_the_end_of_the_window(offset):
     # measured terminal DCM error: 4.9e-7, 2.1e-6, 4.2e-6 m for 0.01, 0.05, 0.1 m offsets
     assert np.max(np.abs(solution.dcm[-1] - window.dcm[-1])) < 5e-5 * offset / 0.1
     assert np.max(np.abs(solution.dcm_dot[-1] - window.dcm_dot[-1])) < 1e-5
+
+
+def test_casadi_riccati_function_is_a_loop_whose_size_does_not_grow_with_the_window():
+    # mapaccum keeps the graph (and generated C, issue 4) at two loops instead of N unrolled steps
+    sizes = {n: riccati_function(n).n_instructions() for n in (10, 100, 400)}
+    assert len(set(sizes.values())) == 1, sizes
+    assert not riccati_function(100).has_free()
