@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 from tvdcm_ocp.experiments.cli import main
@@ -62,3 +63,21 @@ def test_omega_nlp_experiment_repairs_the_fast_step_down(tmp_path):
     c = metrics["constrained"]
     assert c["omega_min"] >= metrics["bounds"]["rho"] - 1e-9 and c["alpha2_min"] >= metrics["bounds"]["beta"] - 1e-9
     assert c["active_samples"]["beta"] > 0 and c["plan_omega_matches_nlp"] < 1e-9
+
+
+@pytest.mark.parametrize("name,changes,field", [
+    ("fig3_mpc_lateral", {"mpc.horizon": 401}, "mpc.horizon"),
+    ("fig3_mpc_lateral", {"mpc.input_weight": -1.0}, "mpc.input_weight"),
+    ("mpc_push_flat", {"constrained.backend": "gurobi"}, "constrained.backend"),
+    ("mpc_push_flat", {"constrained.margin": 0.2}, "constrained.margin"),
+    ("mpc_push_flat", {"constrained.formulation": "stagewise", "constrained.backend": "daqp"},
+     "constrained.formulation"),
+    ("mpc_omega_nlp_step_down", {"bounds.rho": 0.0}, "bounds.rho"),
+    ("mpc_omega_nlp_step_down", {"bounds.beta": -2.0}, "bounds.beta"),
+])
+def test_bad_mpc_configs_exit_with_status_2_naming_the_field(name, changes, field, tmp_path, capsys):
+    path = _shortened(name, tmp_path, **changes)
+    assert main(["run", str(path), "--results", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"tvdcm: error: {field}:" in err and "Traceback" not in err
+    assert not (tmp_path / name / "metrics.json").exists()

@@ -110,3 +110,19 @@ def test_bad_constrained_mpc_options_are_rejected(kw, field):
 def test_one_polygon_per_window_sample_is_required():
     with pytest.raises(ConfigError, match="polygons"):
         solve_zmp_qp(_window(0.0), MpcParams(horizon=N), ZmpConstraints.from_polygons([POLYGON] * (N - 1)))
+
+
+def test_the_moment_offset_of_eq_14_shifts_the_constrained_point():
+    # ZMP = VRP - d: constraining the ZMP in P with offset d is constraining the VRP in P + d
+    d = np.array([0.03, -0.02])
+    shifted = support_polygon([SoleRectangle((0.0 + d[0], 0.1 + d[1]), 0.0, 0.11, 0.065),
+                               SoleRectangle((0.2 + d[0], -0.1 + d[1]), 0.0, 0.11, 0.065)], margin=0.01)
+    with_offset = ZmpConstraints.from_polygons([POLYGON] * N, np.tile(d, (N + 1, 1)))
+    no_offset = ZmpConstraints.from_polygons([shifted] * N)
+    window = _window(0.04)
+    for backend in ("daqp", "hpipm"):
+        a = solve_zmp_qp(window, MpcParams(horizon=N), with_offset, ZmpQpParams(backend=backend))
+        b = solve_zmp_qp(window, MpcParams(horizon=N), no_offset, ZmpQpParams(backend=backend))
+        assert np.max(np.abs(a.solution.vrp - b.solution.vrp)) < 1e-6
+        assert np.allclose(a.zmp, a.solution.vrp[:, :2] - d, atol=1e-15)
+        assert a.max_violation <= 1e-6

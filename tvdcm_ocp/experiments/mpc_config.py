@@ -4,10 +4,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.planning.mpc import SOLVERS
 from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.zmp_qp import BACKENDS, DEFAULT_BACKEND, FORMULATIONS, ZmpQpParams
+
+
+def _named(sec: Section, cls, **kw):
+    """Build a parameter dataclass; its ConfigError gets the YAML path of the field."""
+    try:
+        return cls(**kw)
+    except ConfigError as exc:
+        raise ConfigError(f"{sec.path}.{exc.field}", exc.reason) from None
 
 
 @dataclass(frozen=True)
@@ -20,7 +29,7 @@ def mpc_from_config(sec: Section) -> MpcConfig:
     """``mpc:`` horizon, vrp_weight (Q), input_weight (R), terminal_dcm_weight and
     terminal_dcm_velocity_weight (F), solver (riccati | dense | riccati_casadi)."""
     d = MpcParams()
-    params = MpcParams(
+    params = _named(sec, MpcParams,
         horizon=sec.integer("horizon", d.horizon, minimum=1),
         vrp_weight=sec.number("vrp_weight", d.vrp_weight, nonnegative=True),
         input_weight=sec.number("input_weight", d.input_weight, positive=True),
@@ -44,7 +53,7 @@ def constrained_from_config(sec: Section) -> ConstrainedConfig:
     """``constrained:`` backend, formulation, margin [m], slack weights, warm_start, tolerance, max_iter and
     timing_backends (backends also timed on every case, for the backend comparison)."""
     d = ZmpQpParams()
-    options = ZmpQpParams(
+    options = _named(sec, ZmpQpParams,
         backend=sec.string("backend", DEFAULT_BACKEND, choices=BACKENDS),
         slack_linear_weight=sec.number("slack_linear_weight", d.slack_linear_weight, positive=True),
         slack_quadratic_weight=sec.number("slack_quadratic_weight", d.slack_quadratic_weight, positive=True),
@@ -56,8 +65,6 @@ def constrained_from_config(sec: Section) -> ConstrainedConfig:
     margin = sec.number("margin", 0.01, nonnegative=True)
     raw = sec.raw("timing_backends", [])
     if not isinstance(raw, list) or any(b not in BACKENDS for b in raw):
-        from tvdcm_ocp.errors import ConfigError
-
         raise ConfigError(f"{sec.path}.timing_backends", f"must be a list drawn from {', '.join(BACKENDS)}; got {raw!r}")
     sec.done()
     return ConstrainedConfig(options, margin, tuple(raw))

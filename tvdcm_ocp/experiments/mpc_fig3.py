@@ -62,7 +62,10 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
 
     plan = plan_walk(footsteps, params)
     xi0, xi_dot0 = initial_state(init_sec, plan)
-    window = mpc_window(plan, mpc.params, xi0, xi_dot0)
+    try:
+        window = mpc_window(plan, mpc.params, xi0, xi_dot0)
+    except ConfigError as exc:  # the window does not fit the plan: name the YAML key
+        raise ConfigError(f"mpc.{exc.field}", exc.reason) from None
     solutions = {name: solve_mpc(window, mpc.params, name) for name in ("dense", "riccati", "riccati_casadi")}
     solution = solutions[mpc.solver]
     blended = blend(plan, solution)

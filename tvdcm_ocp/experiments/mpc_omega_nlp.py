@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tvdcm_ocp.errors import InadmissiblePlanError
+from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.experiments.io import save_figure, write_json
 from tvdcm_ocp.experiments.planning import read_planning
 from tvdcm_ocp.experiments.registry import RunOptions
@@ -25,8 +25,11 @@ from tvdcm_ocp.planning.planner import plan_walk
 
 def _bounds(sec: Section) -> OmegaBounds:
     d = OmegaBounds()
-    b = OmegaBounds(sec.number("rho", d.rho), sec.number("beta", d.beta), sec.number("dz_min", d.dz_min),
-                    sec.number("dz_max", d.dz_max))
+    values = [sec.number(k, getattr(d, k)) for k in ("rho", "beta", "dz_min", "dz_max")]
+    try:
+        b = OmegaBounds(*values)
+    except ConfigError as exc:
+        raise ConfigError(f"{sec.path}.{exc.field}", exc.reason) from None
     sec.done()
     return b
 

@@ -60,9 +60,15 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
 
     plan = plan_walk(footsteps, params)
     n = mpc.params.horizon
-    mpc_window(plan, mpc.params)  # validates the window length before the sweep
+    try:
+        mpc_window(plan, mpc.params)  # validates the window length before the sweep
+    except ConfigError as exc:
+        raise ConfigError(f"mpc.{exc.field}", exc.reason) from None
     times = plan.t[1:n + 1]
-    shrunk = phase_polygons(footsteps, times, con.margin)
+    try:
+        shrunk = phase_polygons(footsteps, times, con.margin)
+    except ConfigError as exc:
+        raise ConfigError(f"constrained.{exc.field}", exc.reason) from None
     actual = phase_polygons(footsteps, times, 0.0)
     moment = (plan.ecmp - plan.zmp)[: n + 1, :2]  # eq. 14 offset of the plan
     constraints = ZmpConstraints.from_polygons(shrunk, moment)
