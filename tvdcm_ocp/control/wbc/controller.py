@@ -1,0 +1,225 @@
+"""The whole-body controller: build the QP from Pinocchio terms, solve it, fall back safely.
+
+Build, then solve: :meth:`WholeBodyController.build` assembles (H, g, A, lba, uba) from the
+tasks and constraints; :meth:`WholeBodyController.step` solves it and returns torques that are
+always finite and within the effort limits (the fallback is reported in :class:`WbcOutput`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from tvdcm_ocp.control.wbc.constraints import FloatingBaseDynamics, FrictionPyramids, StanceFeetFixed, TorqueLimits
+from tvdcm_ocp.control.wbc.problem import N_CORNERS, RobotTerms
+from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
+from tvdcm_ocp.control.wbc.tasks import (AngularMomentumTask, FrameTask, LinearMomentumTask, PostureTask,
+                                         RegularizationTask)
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.robot.talos import Talos
+
+
+@dataclass(frozen=True)
+class WbcConfig:
+    """Weights and gains of the whole-body QP (weights are relative; gains in 1/s^2 and 1/s)."""
+
+    backend: str = "daqp"
+    friction: float = 0.7
+    w_linear_momentum: float = 1.0
+    w_angular_momentum: float = 0.05
+    k_angular_momentum: float = 5.0
+    w_swing_foot: float = 100.0
+    kp_swing_foot: float = 400.0
+    kd_swing_foot: float = 40.0
+    w_pelvis: float = 50.0
+    w_torso: float = 20.0
+    kp_orientation: float = 100.0
+    kd_orientation: float = 20.0
+    w_posture: float = 1.0
+    kp_posture: float = 50.0
+    kd_posture: float = 14.0
+    w_acceleration: float = 1e-4
+    w_force: float = 1e-6
+    contact_kd: float = 10.0
+    min_normal_force: float = 1.0
+    fallback_hold_ticks: int = 50  # reuse the last good torques this long, then hold the posture
+
+    def __post_init__(self):
+        if self.backend not in BACKENDS:
+            raise ConfigError("wbc.backend", f"must be one of {', '.join(BACKENDS)}; got {self.backend!r}")
+        for name, value in self.__dict__.items():
+            if name == "backend":
+                continue
+            if not np.isfinite(value) or value < 0:
+                raise ConfigError(f"wbc.{name}", f"must be a non-negative finite number, got {value}")
+        if self.friction <= 0:
+            raise ConfigError("wbc.friction", f"must be positive, got {self.friction}")
+        if self.w_force <= 0 or self.w_acceleration <= 0:
+            raise ConfigError("wbc.w_force", "regularization weights must be positive")
+
+
+@dataclass
+class WbcCommand:
+    """What the balance/walking layer asks for in one tick.
+
+    linear_momentum_rate: l_dot_d (3,) [N] (e.g. from :class:`DcmController`)
+    stance: (left, right) feet in contact
+    foot_targets: per swing foot, (pose SE3, velocity (6,), acceleration (6,)), world-aligned
+    pelvis_rotation, torso_rotation: (3, 3) desired world orientations
+    posture: (nu,) joint reference [rad] or None for the robot's standing posture
+    """
+
+    linear_momentum_rate: np.ndarray
+    stance: tuple[bool, bool] = (True, True)
+    foot_targets: dict = field(default_factory=dict)
+    pelvis_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    torso_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    posture: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class WbcOutput:
+    """tau (nu,) [N m] always finite and within limits; forces (2, 4, 3) commanded corner forces [N];
+    qdd (nv,) planned accelerations; success of the QP, status string, fallback flag;
+    timings [s]: terms (Pinocchio), build (matrix assembly), qp (solver call)."""
+
+    tau: np.ndarray
+    forces: np.ndarray
+    qdd: np.ndarray
+    success: bool
+    status: str
+    fallback: bool
+    time_terms: float
+    time_build: float
+    time_qp: float
+
+
+class WholeBodyController:
+    """Momentum-based whole-body QP over x = [a (38); f (24)] for Talos."""
+
+    def __init__(self, robot: Talos, config: WbcConfig | None = None):
+        self.robot = robot
+        self.config = config = config or WbcConfig()
+        self.terms = RobotTerms(robot)
+        nv, nf = self.terms.nv, self.terms.nf
+        self.nx = nv + nf
+        self.dynamics = FloatingBaseDynamics()
+        self.contacts = StanceFeetFixed(kd=config.contact_kd)
+        self.friction = FrictionPyramids(config.friction, config.min_normal_force)
+        self.torque_limits = TorqueLimits(robot.effort_limit, robot.damping)
+        self.linear_momentum = LinearMomentumTask(config.w_linear_momentum)
+        self.angular_momentum = AngularMomentumTask(config.w_angular_momentum, config.k_angular_momentum)
+        self.swing = {side: FrameTask(f"{side}_foot", config.w_swing_foot, config.kp_swing_foot,
+                                      config.kd_swing_foot) for side in ("left", "right")}
+        self.pelvis = FrameTask("pelvis", config.w_pelvis, config.kp_orientation, config.kd_orientation,
+                                orientation_only=True)
+        self.torso = FrameTask("torso", config.w_torso, config.kp_orientation, config.kd_orientation,
+                               orientation_only=True)
+        self.posture = PostureTask(config.w_posture, config.kp_posture, config.kd_posture,
+                                   robot.q_standing[7:].copy())
+        self.regularization = RegularizationTask(config.w_acceleration, config.w_force)
+        self.m = 6 + 12 + 5 * N_CORNERS * 2 + robot.nu
+        self.qp = DenseQp(self.nx, self.m, config.backend)
+        self.last_tau: np.ndarray | None = None
+        self.ticks_since_success = 10**9
+        self.n_fallbacks = 0
+        self._finite_state = False
+        self._time_terms = 0.0
+
+    # -- build -------------------------------------------------------------------------------
+    def build(self, command: WbcCommand):
+        """(H, g, A, lba, uba) of the QP for the current terms and command."""
+        terms = self.terms
+        JcT = terms.contact_jacobian_transpose()
+        self.linear_momentum.target = np.asarray(command.linear_momentum_rate, dtype=float)
+        self.pelvis.target = pin.SE3(np.asarray(command.pelvis_rotation), np.zeros(3))
+        self.torso.target = pin.SE3(np.asarray(command.torso_rotation), np.zeros(3))
+        if command.posture is not None:
+            self.posture.reference = np.asarray(command.posture, dtype=float)
+        objectives = [self.linear_momentum, self.angular_momentum, self.pelvis, self.torso, self.posture,
+                      self.regularization]
+        for i, side in enumerate(("left", "right")):
+            if not command.stance[i]:
+                task = self.swing[side]
+                pose, vel, acc = command.foot_targets[side]
+                task.target, task.target_velocity, task.target_acceleration = pose, vel, acc
+                objectives.append(task)
+        H = np.zeros((self.nx, self.nx))
+        g = np.zeros(self.nx)
+        for task in objectives:
+            o = task.objective(terms)
+            H += o.H
+            g += o.c
+        cons = [self.dynamics.constraint(terms, JcT), self.contacts.constraint(terms, command.stance),
+                self.friction.constraint(terms, command.stance), self.torque_limits.constraint(terms, JcT)]
+        A = np.vstack([c.G for c in cons])
+        lba = np.concatenate([c.lower for c in cons])
+        uba = np.concatenate([c.upper for c in cons])
+        self._torque_map = self.torque_limits.torque_map(terms, JcT)
+        return H, g, A, lba, uba
+
+    # -- solve -------------------------------------------------------------------------------
+    def _fallback(self, status: str, t_terms: float, t_build: float, t_qp: float) -> WbcOutput:
+        self.n_fallbacks += 1
+        self.ticks_since_success += 1
+        if self.last_tau is not None and self.ticks_since_success <= self.config.fallback_hold_ticks:
+            tau = self.last_tau.copy()
+        else:
+            tau = self._posture_hold()
+        tau = np.clip(np.nan_to_num(tau, nan=0.0, posinf=0.0, neginf=0.0),
+                      -self.robot.effort_limit, self.robot.effort_limit)
+        return WbcOutput(tau, np.zeros((2, N_CORNERS, 3)), np.zeros(self.terms.nv), False, status, True,
+                         t_terms, t_build, t_qp)
+
+    def _posture_hold(self) -> np.ndarray:
+        q, v = self.terms.q, self.terms.v
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            return np.zeros(self.robot.nu)
+        c = self.config
+        return c.kp_posture * 20.0 * (self.posture.reference - q[7:]) - c.kd_posture * 5.0 * v[6:]
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> bool:
+        """Compute this tick's Pinocchio terms from the measured state (q (39,), v (38,), Pinocchio
+        convention); False (and nothing computed) if the state is not finite."""
+        start = time.perf_counter()
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        self._finite_state = bool(np.all(np.isfinite(q)) and np.all(np.isfinite(v)))
+        if self._finite_state:
+            self.terms.update(q, v)
+        else:
+            self.terms.q, self.terms.v = q, v
+        self._time_terms = time.perf_counter() - start
+        return self._finite_state
+
+    def solve(self, command: WbcCommand) -> WbcOutput:
+        """Torques for the command, using the terms of the last :meth:`update`."""
+        t_terms = self._time_terms
+        if not self._finite_state or not np.all(np.isfinite(command.linear_momentum_rate)):
+            return self._fallback("non-finite input", t_terms, 0.0, 0.0)
+        t1 = time.perf_counter()
+        H, g, A, lba, uba = self.build(command)
+        t2 = time.perf_counter()
+        if not (np.all(np.isfinite(H)) and np.all(np.isfinite(g)) and np.all(np.isfinite(A))):
+            return self._fallback("non-finite QP data", t_terms, t2 - t1, 0.0)
+        sol = self.qp.solve(H, g, A, lba, uba)
+        t3 = time.perf_counter()
+        if not sol.success:
+            return self._fallback(f"qp failed: {sol.status}", t_terms, t2 - t1, t3 - t2)
+        G, b = self._torque_map
+        tau = G @ sol.x + b
+        if not np.all(np.isfinite(tau)):
+            return self._fallback("non-finite torque", t_terms, t2 - t1, t3 - t2)
+        tau = np.clip(tau, -self.robot.effort_limit, self.robot.effort_limit)
+        self.last_tau = tau
+        self.ticks_since_success = 0
+        nv = self.terms.nv
+        return WbcOutput(tau, sol.x[nv:].reshape(2, N_CORNERS, 3), sol.x[:nv], True, sol.status, False,
+                         t_terms, t2 - t1, t3 - t2)
+
+    def step(self, q: np.ndarray, v: np.ndarray, command: WbcCommand) -> WbcOutput:
+        """:meth:`update` then :meth:`solve`."""
+        self.update(q, v)
+        return self.solve(command)

@@ -1,0 +1,118 @@
+"""The pieces of the whole-body QP: objectives, constraints and the per-tick robot terms.
+
+Decision variables x = [a (nv), f (nf)]: generalized accelerations (Pinocchio's v-derivative)
+and the world-frame corner forces of the two soles (4 corners x 3 components per foot, left then
+right).  Torques are eliminated: tau = M_a a + h_a + D qd_a - (J_c^T f)_a.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from tvdcm_ocp.robot.talos import PELVIS_FRAME, TORSO_FRAME, Talos
+
+N_CORNERS = 4
+
+
+@dataclass(frozen=True)
+class Objective:
+    """Quadratic cost 1/2 x^T H x + c^T x. H: (n, n), c: (n,)."""
+
+    H: np.ndarray
+    c: np.ndarray
+
+    @staticmethod
+    def least_squares(J: np.ndarray, r: np.ndarray, weight: float, n: int | None = None,
+                      start: int = 0) -> "Objective":
+        """weight/2 * ||J x[start:start+k] - r||^2 without the constant; J: (rows, k), n = len(x)."""
+        k = J.shape[1]
+        n = k if n is None else n
+        H = np.zeros((n, n))
+        c = np.zeros(n)
+        H[start:start + k, start:start + k] = weight * (J.T @ J)
+        c[start:start + k] = -weight * (J.T @ r)
+        return Objective(H, c)
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """lower <= G x <= upper (lower == upper for equalities). G: (k, n), bounds: (k,)."""
+
+    G: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+class RobotTerms:
+    """Pinocchio quantities of one tick, computed once and shared by all tasks and constraints.
+
+    After :meth:`update` (q: (39,), v: (38,)):
+    M (nv, nv) incl. armature, h (nv,) Coriolis + gravity, com (3,), hg (6,) centroidal momentum
+    [linear; angular about the CoM], foot_pose[i] (SE3), foot_jacobian[i] (6, nv) and
+    foot_drift[i] (6,) (classical acceleration at a = 0), LOCAL_WORLD_ALIGNED, i = 0 left, 1 right;
+    corner_offsets[i] (4, 3) world-frame vectors from sole origin to its corners.
+    """
+
+    def __init__(self, robot: Talos):
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.nv = robot.model.nv
+        self.nf = 2 * N_CORNERS * 3
+        self.foot_ids = [self.model.getFrameId(f) for f in robot.foot_frames]
+        self.pelvis_id = self.model.getFrameId(PELVIS_FRAME)
+        self.torso_id = self.model.getFrameId(TORSO_FRAME)
+        self.corners_local = robot.foot_corners()
+        self._zero = np.zeros(self.nv)
+        self._force_sum = np.tile(np.eye(3), N_CORNERS)
+        self.q = robot.q_standing.copy()
+        self.v = np.zeros(self.nv)
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        model, data = self.model, self.data
+        self.q, self.v = q, v
+        pin.computeAllTerms(model, data, q, v)
+        M = data.M
+        self.M = np.triu(M) + np.triu(M, 1).T
+        self.h = data.nle.copy()
+        self.com = data.com[0].copy()
+        self.hg = pin.computeCentroidalMomentum(model, data).np.copy()
+        pin.forwardKinematics(model, data, q, v, self._zero)
+        pin.updateFramePlacements(model, data)
+        rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self.foot_pose, self.foot_jacobian, self.foot_drift, self.corner_offsets = [], [], [], []
+        for fid in self.foot_ids:
+            pose = data.oMf[fid]
+            self.foot_pose.append(pose.copy())
+            self.foot_jacobian.append(pin.getFrameJacobian(model, data, fid, rf))
+            self.foot_drift.append(pin.getFrameClassicalAcceleration(model, data, fid, rf).np.copy())
+            self.corner_offsets.append(self.corners_local @ pose.rotation.T)
+        self.frame = {}
+        for name, fid in (("pelvis", self.pelvis_id), ("torso", self.torso_id)):
+            self.frame[name] = (data.oMf[fid].copy(), pin.getFrameJacobian(model, data, fid, rf),
+                                pin.getFrameClassicalAcceleration(model, data, fid, rf).np.copy())
+
+    def frame_velocity(self, J: np.ndarray) -> np.ndarray:
+        return J @ self.v
+
+    def contact_wrench_map(self, i: int) -> np.ndarray:
+        """W (6, 12): foot i's corner forces -> wrench [force; torque about the sole origin] (world)."""
+        return np.vstack([self._force_sum, skew_row(self.corner_offsets[i])])
+
+    def contact_jacobian_transpose(self) -> np.ndarray:
+        """(nv, nf): generalized force of the corner forces, J_c^T f."""
+        return np.hstack([self.foot_jacobian[i].T @ self.contact_wrench_map(i) for i in range(2)])
+
+
+def skew_row(points: np.ndarray) -> np.ndarray:
+    """(3, 3k) = [skew(p_1) ... skew(p_k)] for points (k, 3): maps stacked forces to sum p_i x f_i."""
+    k = points.shape[0]
+    S = np.zeros((3, k, 3))
+    x, y, z = points[:, 0], points[:, 1], points[:, 2]
+    S[0, :, 1], S[0, :, 2] = -z, y
+    S[1, :, 0], S[1, :, 2] = z, -x
+    S[2, :, 0], S[2, :, 1] = -y, x
+    return S.reshape(3, 3 * k)

@@ -1,0 +1,122 @@
+"""The closed loop: MuJoCo physics, DCM control and the whole-body QP, with pushes and fall detection.
+
+Physics runs at 1 / timestep; the controller runs every ``control_decimation`` physics steps and its
+torques are held in between (zero-order hold).  Everything is logged per control tick as arrays.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from tvdcm_ocp.control.balance_reference import ControlTarget
+from tvdcm_ocp.control.dcm_controller import DcmController
+from tvdcm_ocp.control.wbc.controller import WbcCommand, WholeBodyController
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.sim.fall import FallDetector
+from tvdcm_ocp.sim.mujoco_sim import Simulator
+
+
+@dataclass(frozen=True)
+class Push:
+    """A base velocity change delta_velocity (3,) [m/s] (world frame) applied at ``time`` [s]."""
+
+    time: float
+    delta_velocity: tuple[float, float, float]
+
+    def __post_init__(self):
+        if not math.isfinite(self.time) or self.time < 0:
+            raise ConfigError("push.time", f"must be a non-negative time, got {self.time}")
+        if len(self.delta_velocity) != 3 or not all(math.isfinite(v) for v in self.delta_velocity):
+            raise ConfigError("push.delta_velocity", "must be 3 finite numbers [m/s]")
+
+
+@dataclass
+class LoopResult:
+    """Per-tick logs (dict of arrays, first axis = control ticks) and the outcome."""
+
+    log: dict
+    fell: bool
+    fall_time: float | None
+    fall_reason: str | None
+    wall_time: float
+    physics_time: float
+    sim_time: float
+    n_fallbacks: int
+    fallback_statuses: dict = field(default_factory=dict)
+
+
+def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController,
+                    target: Callable[[float], ControlTarget], duration: float,
+                    control_decimation: int = 2, pushes: tuple[Push, ...] = (),
+                    fall: FallDetector | None = None, progress: Callable[[str], None] | None = None,
+                    frame_callback: Callable[[float], None] | None = None) -> LoopResult:
+    """Simulate for ``duration`` [s]; stop early on a fall. Returns the logs and outcome."""
+    if control_decimation < 1:
+        raise ConfigError("control.decimation", f"must be >= 1, got {control_decimation}")
+    fall = fall or FallDetector()
+    dt_ctrl = sim.dt * control_decimation
+    n_ticks = int(round(duration / dt_ctrl))
+    nu = wbc.robot.nu
+    L = {k: np.full((n_ticks,) + s, np.nan) for k, s in {
+        "t": (), "com": (3,), "com_vel": (3,), "dcm": (3,), "dcm_ref": (3,), "vrp_cmd": (3,),
+        "lmom_rate_cmd": (3,), "force_cmd": (2, 3), "force_meas": (2, 3), "tau": (nu,), "qp_success": (),
+        "fallback": (), "time_terms": (), "time_build": (), "time_qp": (), "time_tick": (),
+        "base_pos": (3,), "foot_pos": (2, 3), "angular_momentum": (3,)}.items()}
+    pending = sorted(pushes, key=lambda p: p.time)
+    statuses: dict[str, int] = {}
+    flight = 0.0
+    fell_reason, fall_time = None, None
+    sim.physics_time = 0.0
+    wall_start = time.perf_counter()
+    t0 = sim.time
+    n_done = 0
+    for k in range(n_ticks):
+        t = sim.time - t0
+        while pending and pending[0].time <= t + 1e-12:
+            sim.push(pending.pop(0).delta_velocity)
+        tick_start = time.perf_counter()
+        q, v = sim.state()
+        wbc.update(q, v)
+        terms = wbc.terms
+        ref = target(t)
+        com = terms.com if wbc._finite_state else np.full(3, np.nan)
+        com_vel = terms.hg[:3] / wbc.robot.mass if wbc._finite_state else np.full(3, np.nan)
+        cmd = dcm.step(com, com_vel, ref.dcm, dt_ctrl)
+        out = wbc.solve(WbcCommand(cmd.momentum_rate, ref.stance, ref.foot_targets))
+        tick = time.perf_counter() - tick_start
+        if out.fallback:
+            statuses[out.status] = statuses.get(out.status, 0) + 1
+        L["t"][k] = t
+        L["com"][k], L["com_vel"][k], L["dcm"][k] = com, com_vel, cmd.dcm
+        L["dcm_ref"][k], L["vrp_cmd"][k], L["lmom_rate_cmd"][k] = ref.dcm.dcm, cmd.vrp, cmd.momentum_rate
+        L["force_cmd"][k] = out.forces.sum(axis=1)
+        L["force_meas"][k] = sim.foot_forces()
+        L["tau"][k] = out.tau
+        L["qp_success"][k], L["fallback"][k] = out.success, out.fallback
+        L["time_terms"][k], L["time_build"][k], L["time_qp"][k] = out.time_terms, out.time_build, out.time_qp
+        L["time_tick"][k] = tick
+        L["base_pos"][k] = q[:3]
+        L["foot_pos"][k] = [p.translation for p in terms.foot_pose]
+        L["angular_momentum"][k] = terms.hg[3:6]
+        n_done = k + 1
+        sim.step(out.tau, control_decimation)
+        in_contact = np.any(L["force_meas"][k][:, 2] > 1.0)
+        flight = 0.0 if in_contact else flight + dt_ctrl
+        ground = min(float(L["foot_pos"][k][:, 2].min()), 0.0) if np.all(np.isfinite(L["foot_pos"][k])) else 0.0
+        base_R = sim.data.xmat[1].reshape(3, 3)
+        reason = fall.check(float(sim.data.qpos[2]) - max(ground, 0.0), base_R, flight)
+        if frame_callback is not None:
+            frame_callback(sim.time - t0)
+        if reason is not None:
+            fell_reason, fall_time = reason, sim.time - t0
+            break
+        if progress is not None and (k + 1) % max(1, n_ticks // 10) == 0:
+            progress(f"t = {sim.time - t0:5.2f} s / {duration:.2f} s")
+    log = {key: arr[:n_done] for key, arr in L.items()}
+    return LoopResult(log, fell_reason is not None, fall_time, fell_reason, time.perf_counter() - wall_start,
+                      sim.physics_time, sim.time - t0, wbc.n_fallbacks, statuses)

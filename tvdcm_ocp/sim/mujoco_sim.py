@@ -1,0 +1,77 @@
+"""MuJoCo simulation of the robot: state in Pinocchio's convention, torques in, contact forces out."""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+
+from tvdcm_ocp.errors import SimulationError
+from tvdcm_ocp.robot.state_map import mujoco_to_pinocchio, pinocchio_to_mujoco
+from tvdcm_ocp.robot.talos import Talos
+
+
+class Simulator:
+    """Wraps (MjModel, MjData). Torques are applied through the motor actuators only."""
+
+    def __init__(self, robot: Talos, model: mujoco.MjModel):
+        self.robot = robot
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.sole_geoms = (model.geom("left_sole").id, model.geom("right_sole").id)
+        self._f6 = np.zeros(6)
+        self.physics_time = 0.0  # accumulated wall time inside mj_step [s]
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def dt(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def reset(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
+        """Set the state from Pinocchio's q (39,), v (38,) and recompute derived quantities."""
+        mujoco.mj_resetData(self.model, self.data)
+        v = np.zeros(self.model.nv) if v is None else v
+        self.data.qpos[:], self.data.qvel[:] = pinocchio_to_mujoco(q, v)
+        mujoco.mj_forward(self.model, self.data)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) in Pinocchio's convention."""
+        return mujoco_to_pinocchio(self.data.qpos, self.data.qvel)
+
+    def step(self, tau: np.ndarray, n_steps: int = 1) -> None:
+        """Hold the torques tau (nu,) [N m] for n_steps physics steps. Non-finite torques are refused."""
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (self.model.nu,) or not np.all(np.isfinite(tau)):
+            raise SimulationError(f"refusing torque command of shape {tau.shape} with non-finite entries")
+        self.data.ctrl[:] = tau
+        start = time.perf_counter()
+        for _ in range(n_steps):
+            mujoco.mj_step(self.model, self.data)
+        self.physics_time += time.perf_counter() - start
+        if not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
+            raise SimulationError(f"MuJoCo state became non-finite at t = {self.time:.3f} s")
+
+    def push(self, delta_velocity: np.ndarray) -> None:
+        """Add a world-frame velocity change (3,) [m/s] to the base (the whole robot moves with it)."""
+        self.data.qvel[0:3] += np.asarray(delta_velocity, dtype=float)
+        mujoco.mj_forward(self.model, self.data)
+
+    def foot_forces(self) -> np.ndarray:
+        """(2, 3) world-frame contact force on each sole [N] (left, right), measured by MuJoCo."""
+        out = np.zeros((2, 3))
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            for side, geom in enumerate(self.sole_geoms):
+                if c.geom2 == geom or c.geom1 == geom:
+                    mujoco.mj_contactForce(self.model, d, i, self._f6)
+                    force = c.frame.reshape(3, 3).T @ self._f6[:3]  # on geom2, along the normal 1 -> 2
+                    out[side] += force if c.geom2 == geom else -force
+        return out
+
+    def com(self) -> np.ndarray:
+        return self.data.subtree_com[1].copy()
