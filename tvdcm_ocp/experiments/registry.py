@@ -15,6 +15,7 @@ from tvdcm_ocp.errors import ConfigError
 
 EXPERIMENTS: dict[str, str] = {
     "plan": "tvdcm_ocp.experiments.planning",
+    "balance": "tvdcm_ocp.experiments.balance",
 }
 
 

@@ -67,8 +67,8 @@ def _quat_wxyz(rotation: np.ndarray) -> np.ndarray:
     return np.array([w, x, y, z])
 
 
-def _visual_meshes(robot: Talos) -> tuple[dict[str, str], dict[int, list[tuple[str, pin.SE3]]]]:
-    """URDF visual meshes as (asset name -> file, joint id -> [(asset, placement in joint frame)])."""
+def _visual_meshes(robot: Talos) -> tuple[dict[str, tuple[str, str]], dict[int, list[tuple[str, pin.SE3]]]]:
+    """URDF visual meshes as (asset -> (file, scale), joint id -> [(asset, placement in joint frame)])."""
     model = robot.model
     share = urdf_path().parents[3]  # .../share/example-robot-data
     assets: dict[str, str] = {}
@@ -84,14 +84,14 @@ def _visual_meshes(robot: Talos) -> tuple[dict[str, str], dict[int, list[tuple[s
                 continue
             rel = mesh.get("filename").replace("package://example-robot-data/", "")
             path = share / rel
-            scale = mesh.get("scale", "1 1 1").split()
-            if not path.is_file() or any(float(s) != 1.0 for s in scale):
-                continue  # mirrored meshes (scale -1) would need their own asset; visual only
+            scale = " ".join(mesh.get("scale", "1 1 1").split())
+            if not path.is_file():
+                continue  # visual only: a missing mesh costs looks, not physics
             origin = visual.find("origin")
             xyz = np.array([float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()])
             rpy = np.array([float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()])
             asset = path.stem + f"_{len(assets)}"
-            assets[asset] = str(path)
+            assets[asset] = (str(path), scale)
             per_joint.setdefault(frame.parentJoint, []).append(
                 (asset, frame.placement * pin.SE3(pin.rpy.rpyToMatrix(rpy), xyz)))
     return assets, per_joint
@@ -160,7 +160,7 @@ def build_mjcf(robot: Talos, terrain: Terrain, sim: SimConfig | None = None) -> 
                      f'euler="0 0 {b.yaw:.17g}" rgba="0.6 0.55 0.5 1"/>')
     actuators = [f'    <motor name="{n}" joint="{n}" gear="1" ctrllimited="true" '
                  f'ctrlrange="{-e:.17g} {e:.17g}"/>' for n, e in zip(robot.joint_names, robot.effort_limit)]
-    mesh_assets = [f'    <mesh name="{a}" file="{p}"/>' for a, p in assets.items()]
+    mesh_assets = [f'    <mesh name="{a}" file="{p}" scale="{s}"/>' for a, (p, s) in assets.items()]
     solref = f"{sim.contact_timeconst:.17g} {sim.contact_dampratio:.17g}"
     return "\n".join([
         '<mujoco model="talos">',

@@ -96,6 +96,7 @@ class Talos:
     effort_limit: (32,) URDF torque limits [N m]
     damping: (32,) viscous damping [N m s/rad]
     q_standing: (39,) half-sitting posture with both soles on z = 0
+    mass: total mass [kg]
     """
 
     model: pin.Model
@@ -104,11 +105,8 @@ class Talos:
     effort_limit: np.ndarray
     damping: np.ndarray
     q_standing: np.ndarray
+    mass: float  # total mass [kg]
     foot_frames: tuple[str, str] = FOOT_FRAMES
-
-    @property
-    def mass(self) -> float:
-        return float(sum(i.mass for i in self.model.inertias))
 
     @property
     def nu(self) -> int:
@@ -138,4 +136,4 @@ def load_talos(config: RobotConfig | None = None) -> Talos:
     sole_z = [data.oMf[model.getFrameId(f)].translation[2] for f in FOOT_FRAMES]
     q[2] -= float(np.mean(sole_z))
     return Talos(model=model, config=config, joint_names=names, effort_limit=effort, damping=damping,
-                 q_standing=q)
+                 q_standing=q, mass=float(sum(i.mass for i in model.inertias)))

@@ -150,9 +150,7 @@ class WholeBodyController:
         H = np.zeros((self.nx, self.nx))
         g = np.zeros(self.nx)
         for task in objectives:
-            o = task.objective(terms)
-            H += o.H
-            g += o.c
+            task.objective(terms).add_to(H, g)
         cons = [self.dynamics.constraint(terms, JcT), self.contacts.constraint(terms, command.stance),
                 self.friction.constraint(terms, command.stance), self.torque_limits.constraint(terms, JcT)]
         A = np.vstack([c.G for c in cons])

@@ -17,27 +17,33 @@ from tvdcm_ocp.robot.talos import PELVIS_FRAME, TORSO_FRAME, Talos
 N_CORNERS = 4
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Objective:
-    """Quadratic cost 1/2 x^T H x + c^T x. H: (n, n), c: (n,)."""
+    """Quadratic cost 1/2 y^T H y + c^T y on the block y = x[start:start + k]. H: (k, k), c: (k,)."""
 
     H: np.ndarray
     c: np.ndarray
+    start: int = 0
 
     @staticmethod
-    def least_squares(J: np.ndarray, r: np.ndarray, weight: float, n: int | None = None,
-                      start: int = 0) -> "Objective":
-        """weight/2 * ||J x[start:start+k] - r||^2 without the constant; J: (rows, k), n = len(x)."""
-        k = J.shape[1]
-        n = k if n is None else n
-        H = np.zeros((n, n))
-        c = np.zeros(n)
-        H[start:start + k, start:start + k] = weight * (J.T @ J)
-        c[start:start + k] = -weight * (J.T @ r)
-        return Objective(H, c)
+    def least_squares(J: np.ndarray, r: np.ndarray, weight: float, start: int = 0) -> "Objective":
+        """weight/2 * ||J y - r||^2 without the constant; J: (rows, k), r: (rows,)."""
+        return Objective(weight * (J.T @ J), -weight * (J.T @ r), start)
+
+    def add_to(self, H: np.ndarray, c: np.ndarray) -> None:
+        """Accumulate into the full (n, n) Hessian and (n,) gradient."""
+        k = self.c.shape[0]
+        H[self.start:self.start + k, self.start:self.start + k] += self.H
+        c[self.start:self.start + k] += self.c
+
+    def full(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """(H, c) over all n decision variables."""
+        H, c = np.zeros((n, n)), np.zeros(n)
+        self.add_to(H, c)
+        return H, c
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Constraint:
     """lower <= G x <= upper (lower == upper for equalities). G: (k, n), bounds: (k,)."""
 
@@ -76,7 +82,7 @@ class RobotTerms:
         self.q, self.v = q, v
         pin.computeAllTerms(model, data, q, v)
         M = data.M
-        self.M = np.triu(M) + np.triu(M, 1).T
+        self.M = M.copy()  # Pinocchio >= 3 fills both triangles (checked in tests)
         self.h = data.nle.copy()
         self.com = data.com[0].copy()
         self.hg = pin.computeCentroidalMomentum(model, data).np.copy()
@@ -103,8 +109,16 @@ class RobotTerms:
         return np.vstack([self._force_sum, skew_row(self.corner_offsets[i])])
 
     def contact_jacobian_transpose(self) -> np.ndarray:
-        """(nv, nf): generalized force of the corner forces, J_c^T f."""
-        return np.hstack([self.foot_jacobian[i].T @ self.contact_wrench_map(i) for i in range(2)])
+        """(nv, nf): generalized force of the corner forces, J_c^T f = sum_i J_i^T W_i f_i."""
+        JcT = np.empty((self.nv, self.nf))
+        half = self.nf // 2
+        for i in range(2):
+            J = self.foot_jacobian[i]
+            # corner k: J_lin^T + J_ang^T skew(r_k)
+            block = (J[3:].T @ skew_row(self.corner_offsets[i])).reshape(self.nv, N_CORNERS, 3)
+            block += J[:3].T[:, None, :]
+            JcT[:, half * i:half * (i + 1)] = block.reshape(self.nv, half)
+        return JcT
 
 
 def skew_row(points: np.ndarray) -> np.ndarray:

@@ -22,11 +22,12 @@ class LinearMomentumTask:
     weight: float
     target: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
+    _J = np.tile(np.eye(3), 2 * N_CORNERS)  # (3, nf): sum of all corner forces
+    _JtJ = _J.T @ _J
+
     def objective(self, terms: RobotTerms) -> Objective:
-        nv, nf = terms.nv, terms.nf
-        J = np.tile(np.eye(3), 2 * N_CORNERS)
         r = self.target + np.array([0.0, 0.0, terms.robot.mass * GRAVITY])
-        return Objective.least_squares(J, r, self.weight, nv + nf, nv)
+        return Objective(self.weight * self._JtJ, -self.weight * (self._J.T @ r), terms.nv)
 
 
 @dataclass
@@ -40,7 +41,7 @@ class AngularMomentumTask:
         levers = np.vstack([terms.foot_pose[i].translation - terms.com + terms.corner_offsets[i]
                             for i in range(2)])  # (8, 3) corner positions relative to the CoM
         J = skew_row(levers)
-        return Objective.least_squares(J, -self.gain * terms.hg[3:6], self.weight, terms.nv + terms.nf, terms.nv)
+        return Objective.least_squares(J, -self.gain * terms.hg[3:6], self.weight, terms.nv)
 
 
 @dataclass
@@ -72,7 +73,7 @@ class FrameTask:
         vel = Jf @ terms.v
         a_des = self.target_acceleration + self.kp * err + self.kd * (self.target_velocity - vel)
         rows = slice(3, 6) if self.orientation_only else slice(0, 6)
-        return Objective.least_squares(Jf[rows], (a_des - drift)[rows], self.weight, terms.nv + terms.nf)
+        return Objective.least_squares(Jf[rows], (a_des - drift)[rows], self.weight, 0)
 
 
 @dataclass
@@ -85,13 +86,9 @@ class PostureTask:
     reference: np.ndarray  # (nu,) joint angles [rad]
 
     def objective(self, terms: RobotTerms) -> Objective:
-        nv = terms.nv
-        n = nv + terms.nf
-        H = np.zeros((n, n))
-        c = np.zeros(n)
-        H[range(6, nv), range(6, nv)] = self.weight  # J = [0 I 0]: J^T J is a diagonal block
-        c[6:nv] = -self.weight * (self.kp * (self.reference - terms.q[7:]) - self.kd * terms.v[6:])
-        return Objective(H, c)
+        nu = terms.nv - 6
+        r = self.kp * (self.reference - terms.q[7:]) - self.kd * terms.v[6:]
+        return Objective(self.weight * np.eye(nu), -self.weight * r, 6)  # J = [0 I 0] on the joints
 
 
 @dataclass
@@ -103,5 +100,8 @@ class RegularizationTask:
 
     def objective(self, terms: RobotTerms) -> Objective:
         n = terms.nv + terms.nf
-        d = np.concatenate([np.full(terms.nv, self.acceleration_weight), np.full(terms.nf, self.force_weight)])
-        return Objective(np.diag(d), np.zeros(n))
+        key = (terms.nv, terms.nf, self.acceleration_weight, self.force_weight)
+        if getattr(self, "_key", None) != key:  # constant: build once
+            d = np.concatenate([np.full(terms.nv, self.acceleration_weight), np.full(terms.nf, self.force_weight)])
+            self._H, self._key = np.diag(d), key
+        return Objective(self._H, np.zeros(n), 0)

@@ -1,0 +1,258 @@
+"""Runner ``kind: balance``: Talos standing, shifting its weight, or being pushed, in MuJoCo.
+
+Config keys (all strict): duration, scenario (stand | weight_shift), weight_shift, pushes, robot,
+terrain, sim, wbc, dcm, fall, frames, and ``cases`` (a list of {name, pushes, scenario?} run one
+after another into ``<out_dir>/<case name>/`` with a ``summary.json``).
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from tvdcm_ocp.control.balance_reference import CoMWaypointReference, natural_frequency
+from tvdcm_ocp.control.dcm_controller import DcmController, DcmGains
+from tvdcm_ocp.control.wbc.controller import WbcConfig, WholeBodyController
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.experiments import robot_config as rc
+from tvdcm_ocp.experiments.io import save_figure, write_json, write_npz
+from tvdcm_ocp.experiments.registry import RunOptions
+from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.references.terrain import Terrain
+from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
+from tvdcm_ocp.robot.talos import RobotConfig, Talos, load_talos
+from tvdcm_ocp.sim.fall import FallDetector
+from tvdcm_ocp.sim.loop import LoopResult, Push, run_closed_loop
+from tvdcm_ocp.sim.mujoco_sim import Simulator
+
+SCENARIOS = ("stand", "weight_shift")
+
+
+@dataclass(frozen=True)
+class WeightShift:
+    """CoM from the centre to ``fraction`` of the way over each sole in turn, ``cycles`` times.
+    move_time, hold_time [s]."""
+
+    move_time: float = 1.5
+    hold_time: float = 1.0
+    fraction: float = 1.0
+    cycles: int = 1
+
+
+@dataclass(frozen=True)
+class BalanceSpec:
+    duration: float
+    scenario: str
+    weight_shift: WeightShift
+    pushes: tuple[Push, ...]
+    robot: RobotConfig
+    terrain: Terrain
+    sim: SimConfig
+    control_decimation: int
+    wbc: WbcConfig
+    dcm: DcmGains
+    fall: FallDetector
+    frames: bool
+
+
+def _weight_shift(sec: Section) -> WeightShift:
+    d = WeightShift()
+    w = WeightShift(move_time=sec.number("move_time", d.move_time, positive=True),
+                    hold_time=sec.number("hold_time", d.hold_time, nonnegative=True),
+                    fraction=sec.number("fraction", d.fraction, minimum=0.0, maximum=1.0),
+                    cycles=sec.integer("cycles", d.cycles, minimum=1))
+    sec.done()
+    return w
+
+
+def parse(config: Section) -> tuple[BalanceSpec, list[tuple[str, BalanceSpec]]]:
+    """The base spec and the (name, spec) cases (empty: run the base spec). Raises ConfigError."""
+    config.string("name", "balance")
+    config.string("kind", "balance")
+    terrain = rc.terrain_config(config.section("terrain"))
+    sim, decimation = rc.sim_config(config.section("sim"))
+    base = BalanceSpec(
+        duration=config.number("duration", 10.0, positive=True, maximum=600.0),
+        scenario=config.string("scenario", "stand", choices=SCENARIOS),
+        weight_shift=_weight_shift(config.section("weight_shift")),
+        pushes=rc.pushes(config.sections("pushes", [])),
+        robot=rc.robot_config(config.section("robot")),
+        terrain=terrain, sim=sim, control_decimation=decimation,
+        wbc=rc.wbc_config(config.section("wbc"), terrain.friction),
+        dcm=rc.dcm_gains(config.section("dcm")),
+        fall=rc.fall_detector(config.section("fall")),
+        frames=config.boolean("frames", True))
+    cases = []
+    for c in config.sections("cases", []):
+        name = c.string("name")
+        if not name.replace("_", "").replace("-", "").replace(".", "").isalnum():
+            raise ConfigError(c._field("name"), f"must be a plain file name, got {name!r}")
+        pushes = rc.pushes(c.sections("pushes", []))
+        scenario = c.string("scenario", base.scenario, choices=SCENARIOS)
+        c.done()
+        cases.append((name, BalanceSpec(**{**base.__dict__, "pushes": pushes, "scenario": scenario})))
+    config.done()
+    for p in base.pushes + tuple(p for _, s in cases for p in s.pushes):
+        if p.time >= base.duration:
+            raise ConfigError("pushes.time", f"push at {p.time} s is after the end ({base.duration} s)")
+    return base, cases
+
+
+def _standing_state(robot: Talos, terrain: Terrain) -> np.ndarray:
+    q = robot.q_standing.copy()
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    heights = [terrain.height_at(*data.oMf[robot.model.getFrameId(f)].translation[:2]) for f in robot.foot_frames]
+    if abs(heights[0] - heights[1]) > 1e-9:
+        raise ConfigError("terrain.boxes", f"the robot starts at the origin and needs level ground under both "
+                                           f"feet, got heights {heights[0]:.3f} and {heights[1]:.3f} m")
+    q[2] += heights[0]
+    return q
+
+
+def reference_for(spec: BalanceSpec, robot: Talos, q0: np.ndarray) -> CoMWaypointReference:
+    """The DCM reference of the scenario (constant omega = sqrt(g / dz))."""
+    model, data = robot.model, robot.model.createData()
+    com0 = pin.centerOfMass(model, data, q0).copy()
+    pin.framesForwardKinematics(model, data, q0)
+    feet = [data.oMf[model.getFrameId(f)].translation.copy() for f in robot.foot_frames]
+    omega = natural_frequency(com0[2] - feet[0][2])
+    if spec.scenario == "stand":
+        return CoMWaypointReference(com0[None, :], 1.0, 0.0, omega)
+    w = spec.weight_shift
+    points = [com0]
+    for _ in range(w.cycles):
+        for foot in feet:
+            target = com0.copy()
+            target[:2] += w.fraction * (foot[:2] - com0[:2])
+            points += [target, com0]
+    return CoMWaypointReference(np.array(points), w.move_time, w.hold_time, omega)
+
+
+def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = False) -> tuple[LoopResult, dict]:
+    """Build robot, world and controllers from the spec and run the closed loop.
+
+    Returns the loop result and extras: frames [(t, image)], notes [str], reference."""
+    robot = load_talos(spec.robot)
+    model = build_mujoco_model(robot, spec.terrain, spec.sim)
+    sim = Simulator(robot, model)
+    q0 = _standing_state(robot, spec.terrain)
+    sim.reset(q0)
+    wbc = WholeBodyController(robot, spec.wbc)
+    dcm = DcmController(robot.mass, spec.dcm)
+    reference = reference_for(spec, robot, q0)
+    notes, frames = [], []
+    grabber = None
+    if frame_times:
+        from tvdcm_ocp.sim.render import offscreen_renderer
+
+        grabber, note = offscreen_renderer(model)
+        notes.append(note)
+    viewer = None
+    if view:
+        from tvdcm_ocp.sim.render import open_viewer
+
+        viewer, note = open_viewer(model, sim.data)
+        notes.append(note)
+    pending = sorted(frame_times)
+
+    def on_tick(t: float) -> None:
+        if grabber is not None and pending and t >= pending[0] - 1e-9:
+            pending.pop(0)
+            frames.append((t, grabber.grab(sim.data)))
+        if viewer is not None:
+            viewer.sync()
+
+    try:
+        result = run_closed_loop(sim, wbc, dcm, reference, spec.duration, spec.control_decimation, spec.pushes,
+                                 spec.fall, progress, on_tick if (grabber or viewer) else None)
+        if grabber is not None and pending:
+            frames.append((sim.time, grabber.grab(sim.data)))
+    finally:
+        if grabber is not None:
+            grabber.close()
+        if viewer is not None:
+            viewer.close()
+    return result, {"frames": frames, "notes": notes, "reference": reference, "robot": robot}
+
+
+def metrics_of(spec: BalanceSpec, result: LoopResult) -> dict:
+    L = result.log
+    com = L["com"]
+    err = np.linalg.norm(L["dcm"] - L["dcm_ref"], axis=1)
+    fmeas, fcmd = L["force_meas"], L["force_cmd"]
+    stand_drift = float(np.linalg.norm(com[-1] - com[0])) if len(com) else float("nan")
+    med = {k: float(np.median(L[k]) * 1e3) for k in ("time_terms", "time_build", "time_qp", "time_tick")}
+    return {
+        "scenario": spec.scenario,
+        "pushes": [{"time": p.time, "delta_velocity": list(p.delta_velocity)} for p in spec.pushes],
+        "survived": not result.fell,
+        "fell": result.fell, "fall_time": result.fall_time, "fall_reason": result.fall_reason,
+        "simulated_time": result.sim_time,
+        "com_drift_end_m": stand_drift,
+        "com_max_excursion_m": float(np.max(np.linalg.norm(com - com[0], axis=1))) if len(com) else float("nan"),
+        "dcm_error_max_m": float(err.max()) if len(err) else float("nan"),
+        "dcm_error_rms_m": float(np.sqrt(np.mean(err**2))) if len(err) else float("nan"),
+        "force_tracking_rms_N": float(np.sqrt(np.mean(np.sum((fmeas - fcmd) ** 2, axis=2)))) if len(err) else float("nan"),
+        "qp_failures": int(np.sum(L["qp_success"] == 0)),
+        "fallbacks": result.n_fallbacks, "fallback_statuses": result.fallback_statuses,
+        "tick_ms_median": med,
+        "physics_ms_per_step": result.physics_time / max(1, round(result.sim_time / spec.sim.timestep)) * 1e3,
+        "real_time_factor": result.sim_time / result.wall_time if result.wall_time > 0 else float("nan"),
+        "physics_hz": 1.0 / spec.sim.timestep, "control_hz": 1.0 / (spec.sim.timestep * spec.control_decimation),
+        "backend": spec.wbc.backend,
+    }
+
+
+def _frame_times(spec: BalanceSpec) -> list[float]:
+    if spec.pushes:
+        t = spec.pushes[0].time
+        return [max(0.0, t - 0.01), t + 0.25, t + 0.6, min(spec.duration, t + 1.5)]
+    return list(np.linspace(0.0, spec.duration, 4)[:-1]) + [spec.duration - 0.05]
+
+
+def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) -> dict:
+    from tvdcm_ocp.experiments import balance_plots
+
+    def progress(msg: str) -> None:
+        if not options.quiet:
+            print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
+
+    result, extras = simulate(spec, progress, _frame_times(spec) if spec.frames else (), options.view)
+    metrics = metrics_of(spec, result)
+    metrics["notes"] = extras["notes"]
+    write_npz(out_dir / "log.npz", result.log)
+    save_figure(balance_plots.balance_figure(result.log, metrics, label), out_dir / "balance.png")
+    if extras["frames"]:
+        save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=80)
+    write_json(out_dir / "metrics.json", metrics)
+    if not options.quiet:
+        state = "survived" if metrics["survived"] else f"FELL at {result.fall_time:.2f} s ({result.fall_reason})"
+        print(f"  [{label}] {state}; CoM drift {metrics['com_drift_end_m'] * 1e3:.2f} mm, "
+              f"tick {metrics['tick_ms_median']['time_tick']:.3f} ms, RTF {metrics['real_time_factor']:.2f}",
+              file=sys.stderr, flush=True)
+    return metrics
+
+
+def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
+    base, cases = parse(config)
+    out_dir = Path(out_dir)
+    if not cases:
+        return _run_one(base, out_dir, options, config.data.get("name", "balance"))
+    summary = {}
+    for name, spec in cases:
+        summary[name] = _run_one(spec, out_dir / name, options, name)
+    table = {name: {"survived": m["survived"], "fall_time": m["fall_time"], "pushes": m["pushes"],
+                    "dcm_error_max_m": m["dcm_error_max_m"], "com_max_excursion_m": m["com_max_excursion_m"]}
+             for name, m in summary.items()}
+    from tvdcm_ocp.experiments import balance_plots
+
+    save_figure(balance_plots.sweep_figure(summary), out_dir / "sweep.png")
+    write_json(out_dir / "summary.json", table)
+    survived = [n for n, m in summary.items() if m["survived"]]
+    return {"cases": len(cases), "survived": len(survived), "survived_cases": ", ".join(survived),
+            "fell_cases": ", ".join(n for n in summary if n not in survived)}
