@@ -212,6 +212,11 @@ def _frame_times(spec: BalanceSpec) -> list[float]:
     if spec.pushes:
         t = spec.pushes[0].time
         return [max(0.0, t - 0.01), t + 0.25, t + 0.6, min(spec.duration, t + 1.5)]
+    if spec.scenario == "weight_shift":  # middle of the holds: centre, over the left sole, over the right
+        w = spec.weight_shift
+        period = w.move_time + w.hold_time
+        return [t for t in (w.hold_time / 2, period + w.hold_time / 2, 3 * period + w.hold_time / 2)
+                if t < spec.duration]
     return list(np.linspace(0.0, spec.duration, 4)[:-1]) + [spec.duration - 0.05]
 
 

@@ -42,7 +42,7 @@ class WbcConfig:
     kp_posture: float = 50.0
     kd_posture: float = 14.0
     w_acceleration: float = 1e-4
-    w_force: float = 1e-6
+    w_force: float = 1e-4
     contact_kd: float = 10.0
     min_normal_force: float = 1.0
     fallback_hold_ticks: int = 50  # reuse the last good torques this long, then hold the posture
