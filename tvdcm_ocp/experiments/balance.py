@@ -106,10 +106,14 @@ def _standing_state(robot: Talos, terrain: Terrain) -> np.ndarray:
     q = robot.q_standing.copy()
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
-    heights = [terrain.height_at(*data.oMf[robot.model.getFrameId(f)].translation[:2]) for f in robot.foot_frames]
-    if abs(heights[0] - heights[1]) > 1e-9:
+    heights = []
+    for f in robot.foot_frames:  # sole centre and corners
+        pose = data.oMf[robot.model.getFrameId(f)]
+        for p in np.vstack([np.zeros(3), robot.foot_corners()]):
+            heights.append(terrain.height_at(*(pose.act(p))[:2]))
+    if max(heights) - min(heights) > 1e-9:
         raise ConfigError("terrain.boxes", f"the robot starts at the origin and needs level ground under both "
-                                           f"feet, got heights {heights[0]:.3f} and {heights[1]:.3f} m")
+                                           f"soles, got heights from {min(heights):.3f} to {max(heights):.3f} m")
     q[2] += heights[0]
     return q
 

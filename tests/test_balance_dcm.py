@@ -1,0 +1,78 @@
+"""The time-varying PI DCM law (Sec. IV-D) gives the closed-loop error dynamics it promises."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tvdcm_ocp.control.balance_reference import CoMWaypointReference, natural_frequency
+from tvdcm_ocp.control.dcm_controller import DcmController, DcmGains, DcmReference
+from tvdcm_ocp.errors import ConfigError
+
+
+def _closed_form_error(e0, k, ki, t):
+    """e'' + k e' + ki e = 0 with e(0) = e0, e'(0) = -k e0 (the integral starts at zero)."""
+    disc = k * k - 4 * ki
+    r1, r2 = (-k + math.sqrt(disc)) / 2, (-k - math.sqrt(disc)) / 2
+    # e = A exp(r1 t) + B exp(r2 t), A + B = e0, r1 A + r2 B = -k e0
+    A = e0 * (-k - r2) / (r1 - r2)
+    return A * np.exp(r1 * t) + (e0 - A) * np.exp(r2 * t)
+
+
+@pytest.mark.parametrize("varying", [False, True])
+def test_point_mass_under_the_law_has_pi_error_dynamics(varying):
+    """A point mass with x_ddot = l_dot_d / m: the DCM error obeys e' = -k_xi e - k_Xi int e
+    for constant AND time-varying omega (the law cancels the (omega - omega_dot/omega) dynamics)."""
+    m, k, ki = 90.0, 2.0, 0.3
+    ctrl = DcmController(m, DcmGains(k, ki, integral_limit=1e9))
+    dt = 1e-4
+    omega0 = 3.3
+    omega = (lambda t: omega0 + 0.3 * math.sin(2 * t)) if varying else (lambda t: omega0)
+    omega_dot = (lambda t: 0.6 * math.cos(2 * t)) if varying else (lambda t: 0.0)
+    x = np.array([0.02, -0.01, 0.9])
+    xd = np.zeros(3)
+    xi_r = np.array([0.0, 0.0, 0.9])  # constant reference: xi_dot_r = 0
+    e0 = xi_r - (x + xd / omega(0.0))
+    errs = []
+    ts = np.arange(0, 3.0, dt)
+    for t in ts:
+        cmd = ctrl.step(x, xd, DcmReference(xi_r, np.zeros(3), omega(t), omega_dot(t)), dt)
+        errs.append(cmd.error.copy())
+        xdd = cmd.momentum_rate / m
+        x, xd = x + dt * xd + 0.5 * dt * dt * xdd, xd + dt * xdd
+    errs = np.array(errs)
+    expected = np.stack([_closed_form_error(e0[j], k, ki, ts) for j in range(3)], axis=1)
+    # first-order time stepping of the integral and the point mass: O(dt) agreement
+    assert np.abs(errs - expected).max() < 5e-4 * np.abs(e0).max() + 1e-6
+
+
+def test_at_the_reference_the_vrp_is_the_dcm_minus_feedforward():
+    ctrl = DcmController(90.0)
+    omega = 3.0
+    xi_r = np.array([0.1, 0.2, 0.8])
+    xid_r = np.array([0.05, -0.02, 0.0])
+    com = np.array([0.09, 0.2, 0.8])
+    cmd = ctrl.step(com, omega * (xi_r - com), DcmReference(xi_r, xid_r, omega, 0.0), 0.002)
+    np.testing.assert_allclose(cmd.dcm, xi_r, atol=1e-15)
+    np.testing.assert_allclose(cmd.vrp, xi_r - xid_r / omega, atol=1e-15)  # eq. 10 solved for r_vrp
+    np.testing.assert_allclose(cmd.momentum_rate, 90.0 * omega**2 * (com - cmd.vrp), atol=1e-12)
+
+
+def test_uncontrollable_omega_is_rejected():
+    ctrl = DcmController(90.0)
+    with pytest.raises(ConfigError, match="omega"):
+        ctrl.step(np.zeros(3), np.zeros(3), DcmReference(np.zeros(3), np.zeros(3), 2.0, 5.0), 0.002)
+    with pytest.raises(ConfigError, match="dcm.k_xi"):
+        DcmGains(k_xi=-1.0)
+
+
+def test_weight_shift_reference_rate_is_the_derivative_of_the_reference():
+    omega = natural_frequency(0.88)
+    ref = CoMWaypointReference(np.array([[0, 0, 0.88], [0, 0.085, 0.88], [0, 0, 0.88]]), 1.5, 1.0, omega)
+    h = 1e-6
+    for t in (1.2, 1.7, 2.0, 3.9, 4.6):
+        fd = (ref(t + h).dcm.dcm - ref(t - h).dcm.dcm) / (2 * h)
+        np.testing.assert_allclose(ref(t).dcm.dcm_rate, fd, atol=1e-6)
+    np.testing.assert_allclose(ref(0.5).dcm.dcm, [0, 0, 0.88], atol=1e-15)
+    np.testing.assert_allclose(ref(2.6).dcm.dcm, [0, 0.085, 0.88], atol=1e-15)
+    np.testing.assert_allclose(ref(100.0).dcm.dcm, [0, 0, 0.88], atol=1e-15)

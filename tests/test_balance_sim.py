@@ -1,0 +1,60 @@
+"""Closed loop in MuJoCo: the QP's torques hold Talos at rest and reject a push (short horizons)."""
+
+import numpy as np
+import pytest
+
+from tvdcm_ocp.experiments.balance import parse, simulate, metrics_of
+from tvdcm_ocp.experiments.schema import Section
+
+
+def _spec(**over):
+    data = {"name": "t", "kind": "balance", "duration": 2.0, "frames": False,
+            "sim": {"visual_meshes": False}}
+    data.update(over)
+    return parse(Section(data, ""))[0]
+
+
+@pytest.fixture(scope="module")
+def standing():
+    spec = _spec()
+    result, extras = simulate(spec)
+    return spec, result, extras
+
+
+def test_robot_at_rest_drifts_less_than_5_mm_in_2_s(standing):
+    spec, result, _ = standing
+    com = result.log["com"]
+    assert not result.fell
+    assert result.sim_time == pytest.approx(2.0, abs=1e-9)
+    assert np.linalg.norm(com[-1] - com[0]) < 5e-3
+    assert np.max(np.linalg.norm(com - com[0], axis=1)) < 5e-3
+
+
+def test_mujoco_contact_forces_carry_the_weight_the_qp_commanded(standing):
+    spec, result, extras = standing
+    L = result.log
+    robot = extras["robot"]
+    late = L["t"] > 1.0
+    total = L["force_meas"][late].sum(axis=1)  # (n, 3) measured by MuJoCo
+    np.testing.assert_allclose(total[:, 2], robot.mass * 9.81, rtol=2e-3)
+    np.testing.assert_allclose(L["force_meas"][late], L["force_cmd"][late], atol=2.0)
+    assert result.n_fallbacks == 0 and np.all(L["qp_success"] == 1)
+    assert np.all(np.isfinite(L["tau"]))
+
+
+def test_forward_push_of_0_2_m_s_is_rejected_and_the_dcm_returns():
+    spec = _spec(duration=2.5, pushes=[{"time": 0.5, "delta_velocity": [0.2, 0.0, 0.0]}])
+    result, _ = simulate(spec)
+    m = metrics_of(spec, result)
+    L = result.log
+    assert m["survived"]
+    assert m["dcm_error_max_m"] > 0.04  # the push did move the DCM (0.2 / omega = 0.06 m)
+    assert np.linalg.norm(L["dcm"][-1] - L["dcm_ref"][-1]) < 0.01
+
+
+def test_a_fall_is_detected_and_reported():
+    # a 1.5 m/s sideways shove is far beyond what double support can absorb
+    spec = _spec(duration=2.0, pushes=[{"time": 0.2, "delta_velocity": [0.0, 1.5, 0.0]}])
+    result, _ = simulate(spec)
+    assert result.fell and result.fall_time < 2.0 and result.fall_reason
+    assert np.all(np.isfinite(result.log["tau"]))
