@@ -9,17 +9,17 @@ v = [linear and angular velocity both in the BODY (local) frame, joints].  Joint
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 
 def quat_wxyz_to_rotation(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = np.asarray(quat, dtype=float) / np.linalg.norm(quat)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    """Rotation matrix (3, 3) of a quaternion (w, x, y, z) (normalized first)."""
+    q = np.asarray(quat, dtype=float)
+    q = q / np.linalg.norm(q)
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, q)
+    return R.reshape(3, 3)
 
 
 def mujoco_to_pinocchio(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
