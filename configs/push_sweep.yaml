@@ -21,3 +21,8 @@ cases:
   - {name: side_0.1, pushes: [{time: 1.0, delta_velocity: [0.0, 0.1, 0.0]}]}
   - {name: side_0.2, pushes: [{time: 1.0, delta_velocity: [0.0, 0.2, 0.0]}]}
   - {name: side_0.3, pushes: [{time: 1.0, delta_velocity: [0.0, 0.3, 0.0]}]}
+  # beyond the issue's range: where double-support balance without stepping ends
+  - {name: back_0.3, pushes: [{time: 1.0, delta_velocity: [-0.3, 0.0, 0.0]}]}
+  - {name: fwd_0.4, pushes: [{time: 1.0, delta_velocity: [0.4, 0.0, 0.0]}]}
+  - {name: side_0.5, pushes: [{time: 1.0, delta_velocity: [0.0, 0.5, 0.0]}]}
+  - {name: side_0.6, pushes: [{time: 1.0, delta_velocity: [0.0, 0.6, 0.0]}]}

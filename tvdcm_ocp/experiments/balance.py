@@ -235,7 +235,7 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
     metrics = metrics_of(spec, result)
     metrics["notes"] = extras["notes"]
     write_npz(out_dir / "log.npz", result.log)
-    save_figure(balance_plots.balance_figure(result.log, metrics, label), out_dir / "balance.png")
+    save_figure(balance_plots.balance_figure(result.log, metrics, label), out_dir / "balance.png", dpi=80)
     if extras["frames"]:
         save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=80)
     write_json(out_dir / "metrics.json", metrics)

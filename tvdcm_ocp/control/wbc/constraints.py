@@ -61,21 +61,32 @@ class FrictionPyramids:
     min_normal_force: float = 0.0
     max_normal_force: float = 2000.0
 
+    def __post_init__(self):
+        self._set_mu()
+
+    def _set_mu(self) -> None:
+        self._mu = self.mu
+        m = self.mu / np.sqrt(2.0)
+        self._local = np.array([[1, 0, -m], [-1, 0, -m], [0, 1, -m], [0, -1, -m], [0, 0, 1.0]])
+        self._diag = np.zeros((N_CORNERS, 5, N_CORNERS, 3))
+        self._corner = np.arange(N_CORNERS)
+
     def constraint(self, terms: RobotTerms, stance: tuple[bool, bool]) -> Constraint:
         nv = terms.nv
         rows = 5 * N_CORNERS * 2
         G = np.zeros((rows, nv + terms.nf))
         lo = np.full(rows, -_INF)
         hi = np.zeros(rows)
-        m = self.mu / np.sqrt(2.0)
+        if self._mu != self.mu:
+            self._set_mu()
         per = 5 * N_CORNERS
         for i in range(2):
-            R = terms.foot_pose[i].rotation
-            tx, ty, n = R[:, 0], R[:, 1], R[:, 2]
-            block = np.array([tx - m * n, -tx - m * n, ty - m * n, -ty - m * n, n])  # (5, 3)
-            for k in range(N_CORNERS):
-                col = nv + 3 * (N_CORNERS * i + k)
-                G[per * i + 5 * k:per * i + 5 * k + 5, col:col + 3] = block
+            # rows act on the sole-frame force R^T f: [f_x - m f_z, -f_x - m f_z, f_y - m f_z, -f_y - m f_z, f_z]
+            block = self._local @ terms.foot_pose[i].rotation.T  # (5, 3)
+            # the same (5, 3) block on the diagonal of a (4 x 5, 4 x 3) block matrix, one per corner
+            self._diag[self._corner, :, self._corner, :] = block
+            col = nv + 3 * N_CORNERS * i
+            G[per * i:per * (i + 1), col:col + 3 * N_CORNERS] = self._diag.reshape(per, 3 * N_CORNERS)
             normal_rows = slice(per * i + 4, per * (i + 1), 5)
             lo[normal_rows] = self.min_normal_force if stance[i] else 0.0
             hi[normal_rows] = self.max_normal_force if stance[i] else 0.0
@@ -96,6 +107,6 @@ class TorqueLimits:
         """(G, b) with tau = G x + b."""
         return np.hstack([terms.M[6:], -JcT[6:]]), terms.h[6:] + self.damping * terms.v[6:]
 
-    def constraint(self, terms: RobotTerms, JcT: np.ndarray) -> Constraint:
-        G, b = self.torque_map(terms, JcT)
+    def constraint(self, terms: RobotTerms, JcT: np.ndarray, torque_map=None) -> Constraint:
+        G, b = self.torque_map(terms, JcT) if torque_map is None else torque_map
         return Constraint(G, -self.limit - b, self.limit - b)

@@ -135,8 +135,8 @@ class WholeBodyController:
         terms = self.terms
         JcT = terms.contact_jacobian_transpose()
         self.linear_momentum.target = np.asarray(command.linear_momentum_rate, dtype=float)
-        self.pelvis.target = pin.SE3(np.asarray(command.pelvis_rotation), np.zeros(3))
-        self.torso.target = pin.SE3(np.asarray(command.torso_rotation), np.zeros(3))
+        self.pelvis.target.rotation = np.asarray(command.pelvis_rotation, dtype=float)
+        self.torso.target.rotation = np.asarray(command.torso_rotation, dtype=float)
         if command.posture is not None:
             self.posture.reference = np.asarray(command.posture, dtype=float)
         objectives = [self.linear_momentum, self.angular_momentum, self.pelvis, self.torso, self.posture,
@@ -151,12 +151,13 @@ class WholeBodyController:
         g = np.zeros(self.nx)
         for task in objectives:
             task.objective(terms).add_to(H, g)
+        self._torque_map = self.torque_limits.torque_map(terms, JcT)
         cons = [self.dynamics.constraint(terms, JcT), self.contacts.constraint(terms, command.stance),
-                self.friction.constraint(terms, command.stance), self.torque_limits.constraint(terms, JcT)]
+                self.friction.constraint(terms, command.stance), self.torque_limits.constraint(terms, JcT,
+                                                                                             self._torque_map)]
         A = np.vstack([c.G for c in cons])
         lba = np.concatenate([c.lower for c in cons])
         uba = np.concatenate([c.upper for c in cons])
-        self._torque_map = self.torque_limits.torque_map(terms, JcT)
         return H, g, A, lba, uba
 
     # -- solve -------------------------------------------------------------------------------
