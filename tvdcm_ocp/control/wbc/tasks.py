@@ -1,0 +1,107 @@
+"""Weighted tasks of the whole-body QP; each returns an :class:`Objective` over x = [a; f]."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from tvdcm_ocp.control.wbc.problem import N_CORNERS, Objective, RobotTerms, skew_row
+from tvdcm_ocp.dynamics.symbolic import GRAVITY
+
+
+@dataclass
+class LinearMomentumTask:
+    """Track the commanded linear momentum rate l_dot_d [N] (the DCM controller's output).
+
+    Newton: l_dot = sum f - m g e_z, linear in the corner forces only; exact because the
+    floating-base dynamics are a hard constraint.
+    """
+
+    weight: float
+    target: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    _J = np.tile(np.eye(3), 2 * N_CORNERS)  # (3, nf): sum of all corner forces
+    _JtJ = _J.T @ _J
+
+    def objective(self, terms: RobotTerms) -> Objective:
+        r = self.target + np.array([0.0, 0.0, terms.robot.mass * GRAVITY])
+        return Objective(self.weight * self._JtJ, -self.weight * (self._J.T @ r), terms.nv)
+
+
+@dataclass
+class AngularMomentumTask:
+    """Damp the centroidal angular momentum: k_dot_d = -gain * k_G [N m]."""
+
+    weight: float
+    gain: float
+
+    def objective(self, terms: RobotTerms) -> Objective:
+        levers = np.vstack([terms.foot_pose[i].translation - terms.com + terms.corner_offsets[i]
+                            for i in range(2)])  # (8, 3) corner positions relative to the CoM
+        J = skew_row(levers)
+        return Objective.least_squares(J, -self.gain * terms.hg[3:6], self.weight, terms.nv)
+
+
+@dataclass
+class FrameTask:
+    """PD tracking of a frame pose: J a + drift = a_ff + kp * err + kd * (v_d - v), world-aligned.
+
+    frame: 'left_foot', 'right_foot', 'pelvis' or 'torso'; orientation_only drops the linear rows.
+    """
+
+    frame: str
+    weight: float
+    kp: float
+    kd: float
+    orientation_only: bool = False
+    target: pin.SE3 = field(default_factory=pin.SE3.Identity)
+    target_velocity: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    target_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(6))
+
+    def _state(self, terms: RobotTerms):
+        if self.frame in ("left_foot", "right_foot"):
+            i = 0 if self.frame == "left_foot" else 1
+            return terms.foot_pose[i], terms.foot_jacobian[i], terms.foot_drift[i]
+        return terms.frame[self.frame]
+
+    def objective(self, terms: RobotTerms) -> Objective:
+        pose, Jf, drift = self._state(terms)
+        err = np.concatenate([self.target.translation - pose.translation,
+                              pin.log3(self.target.rotation @ pose.rotation.T)])
+        vel = Jf @ terms.v
+        a_des = self.target_acceleration + self.kp * err + self.kd * (self.target_velocity - vel)
+        rows = slice(3, 6) if self.orientation_only else slice(0, 6)
+        return Objective.least_squares(Jf[rows], (a_des - drift)[rows], self.weight, 0)
+
+
+@dataclass
+class PostureTask:
+    """Joint-space PD towards a reference posture: a_j = kp (q_ref - q) - kd qd (actuated joints)."""
+
+    weight: float
+    kp: float
+    kd: float
+    reference: np.ndarray  # (nu,) joint angles [rad]
+
+    def objective(self, terms: RobotTerms) -> Objective:
+        nu = terms.nv - 6
+        r = self.kp * (self.reference - terms.q[7:]) - self.kd * terms.v[6:]
+        return Objective(self.weight * np.eye(nu), -self.weight * r, 6)  # J = [0 I 0] on the joints
+
+
+@dataclass
+class RegularizationTask:
+    """Small Tikhonov terms on accelerations and forces, so H is positive definite."""
+
+    acceleration_weight: float
+    force_weight: float
+
+    def objective(self, terms: RobotTerms) -> Objective:
+        n = terms.nv + terms.nf
+        key = (terms.nv, terms.nf, self.acceleration_weight, self.force_weight)
+        if getattr(self, "_key", None) != key:  # constant: build once
+            d = np.concatenate([np.full(terms.nv, self.acceleration_weight), np.full(terms.nf, self.force_weight)])
+            self._H, self._key = np.diag(d), key
+        return Objective(self._H, np.zeros(n), 0)
