@@ -61,3 +61,20 @@ def test_a_window_longer_than_the_plan_or_a_double_blend_is_rejected(plan):
         blend(blended, solve_mpc(mpc_window(blended, params), params))
     with pytest.raises(ConfigError, match="mpc.solver"):
         solve_mpc(mpc_window(plan, params), params, solver="lu")
+
+
+def test_constrained_blend_keeps_the_pushed_zmp_in_the_support_polygon():
+    from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, zmp_constraints
+    from tvdcm_ocp.planning.support_polygon import phase_polygons
+
+    footsteps = walk_footsteps(2, 0.25)
+    plan = plan_walk(footsteps)
+    params = MpcParams()
+    xi0 = plan.dcm[0] + [0.1, 0.0, 0.0]
+    free, _ = plan_with_mpc(plan, params, xi0=xi0, xi_dot0=plan.dcm_dot[0])
+    held, result = plan_with_constrained_mpc(plan, footsteps, params, xi0=xi0, xi_dot0=plan.dcm_dot[0], margin=0.0)
+    polygons = phase_polygons(footsteps, plan.t[1:101])
+    outside = lambda p: max(poly.distance_outside(z[:2])[0] for poly, z in zip(polygons, p.zmp[1:101]))  # noqa: E731
+    assert outside(free) > 0.05 and outside(held) < 1e-6  # the blended plan's own zmp key
+    assert int(held.extra["mpc_samples"]) == 101 and result.success
+    assert zmp_constraints(plan, footsteps, params).n == 100

@@ -22,10 +22,10 @@ from tvdcm_ocp.experiments.mpc_config import constrained_from_config, mpc_from_c
 from tvdcm_ocp.experiments.planning import read_planning
 from tvdcm_ocp.experiments.registry import RunOptions
 from tvdcm_ocp.experiments.schema import Section
-from tvdcm_ocp.planning.mpc import mpc_window, solve_mpc
+from tvdcm_ocp.planning.mpc import mpc_window, solve_mpc, zmp_constraints
 from tvdcm_ocp.planning.planner import plan_walk
 from tvdcm_ocp.planning.support_polygon import phase_polygons
-from tvdcm_ocp.planning.zmp_qp import ZmpConstraints, ZmpQpParams, solve_zmp_qp, zmp_from_vrp
+from tvdcm_ocp.planning.zmp_qp import ZmpQpParams, solve_zmp_qp, zmp_from_vrp
 
 
 def _sweep(sec: Section) -> tuple[list[float], dict[str, np.ndarray]]:
@@ -64,14 +64,12 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         mpc_window(plan, mpc.params)  # validates the window length before the sweep
     except ConfigError as exc:
         raise ConfigError(f"mpc.{exc.field}", exc.reason) from None
-    times = plan.t[1:n + 1]
     try:
-        shrunk = phase_polygons(footsteps, times, con.margin)
+        constraints = zmp_constraints(plan, footsteps, mpc.params, con.margin)
     except ConfigError as exc:
         raise ConfigError(f"constrained.{exc.field}", exc.reason) from None
-    actual = phase_polygons(footsteps, times, 0.0)
-    moment = (plan.ecmp - plan.zmp)[: n + 1, :2]  # eq. 14 offset of the plan
-    constraints = ZmpConstraints.from_polygons(shrunk, moment)
+    actual = phase_polygons(footsteps, plan.t[1:n + 1], 0.0)
+    moment = constraints.moment_offset
 
     def outside(vrp):
         zmp = zmp_from_vrp(vrp, moment)[1:]

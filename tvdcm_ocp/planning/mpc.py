@@ -30,6 +30,8 @@ from tvdcm_ocp.planning.mpc_dense import solve_dense
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcSolution, MpcWindow
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.riccati import solve_riccati, solve_riccati_casadi
+from tvdcm_ocp.planning.support_polygon import phase_polygons
+from tvdcm_ocp.planning.zmp_qp import ZmpConstraints, ZmpQpParams, ZmpQpResult, solve_zmp_qp
 
 SOLVERS = {"riccati": solve_riccati, "dense": solve_dense, "riccati_casadi": solve_riccati_casadi}
 BLEND_KEYS = ("dcm_rk2", "dcm_dot_rk2", "vrp_rk2", "mpc_samples")
@@ -89,3 +91,22 @@ def plan_with_mpc(plan: Plan, params: MpcParams = MpcParams(), xi0=None, xi_dot0
     """Solve the MPC window from the measured state and blend it into the plan."""
     solution = solve_mpc(mpc_window(plan, params, xi0, xi_dot0), params, solver)
     return blend(plan, solution), solution
+
+
+def zmp_constraints(plan: Plan, footsteps, params: MpcParams, margin: float = 0.01) -> ZmpConstraints:
+    """Support polygons of window samples 1 .. N from the footstep plan (shrunk by margin [m]) and the
+    plan's moment offset of eq. 14 (eCMP - ZMP, zero for zero planned moments)."""
+    if params.horizon + 1 > plan.n:
+        raise ConfigError("horizon", f"window of N = {params.horizon} steps needs {params.horizon + 1} "
+                                     f"plan samples, the plan has {plan.n}")
+    polygons = phase_polygons(footsteps, plan.t[1:params.horizon + 1], margin)
+    return ZmpConstraints.from_polygons(polygons, (plan.ecmp - plan.zmp)[: params.horizon + 1, :2])
+
+
+def plan_with_constrained_mpc(plan: Plan, footsteps, params: MpcParams = MpcParams(), xi0=None, xi_dot0=None,
+                              margin: float = 0.01, options: ZmpQpParams = ZmpQpParams(),
+                              warm: ZmpQpResult | None = None) -> tuple[Plan, ZmpQpResult]:
+    """Like :func:`plan_with_mpc` with the ZMP kept in the support polygon (x-y QP, z unconstrained)."""
+    result = solve_zmp_qp(mpc_window(plan, params, xi0, xi_dot0), params,
+                          zmp_constraints(plan, footsteps, params, margin), options, warm)
+    return blend(plan, result.solution), result
