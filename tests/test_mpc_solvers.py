@@ -93,3 +93,17 @@ def test_casadi_riccati_function_is_a_loop_whose_size_does_not_grow_with_the_win
     sizes = {n: riccati_function(n).n_instructions() for n in (10, 100, 400)}
     assert len(set(sizes.values())) == 1, sizes
     assert not riccati_function(100).has_free()
+
+
+def test_prediction_matrices_reproduce_a_rollout_of_eq_18():
+    from tvdcm_ocp.planning.mpc_problem import prediction_matrices, rollout
+
+    window = random_window(np.random.default_rng(3), 30)
+    u = np.random.default_rng(4).normal(0, 2.0, (30, 3))
+    phi_x0, phi_xu, phi_y0, phi_yu = prediction_matrices(window.omega, window.omega_dot, window.dt)
+    x0 = np.stack([window.xi0, window.xi_dot0])
+    states = (phi_x0 @ x0 + phi_xu @ u).reshape(30, 2, 3)
+    dcm, dcm_dot, vrp = rollout(window, u)
+    assert np.max(np.abs(states[:, 0] - dcm[1:])) < 1e-14
+    assert np.max(np.abs(states[:, 1] - dcm_dot[1:])) < 1e-13
+    assert np.max(np.abs(phi_y0 @ x0 + phi_yu @ u - vrp[1:])) < 1e-13

@@ -179,16 +179,15 @@ def prediction_matrices(omega: np.ndarray, omega_dot: np.ndarray, dt: float):
     Returns phi_x0 (2N, 2), phi_xu (2N, N), phi_y0 (N, 2), phi_yu (N, N).
     """
     n = np.asarray(omega).size - 1
-    a, b = transition(dt)
     c = output_rows(omega, omega_dot)
-    powers = [np.eye(2)]
-    for _ in range(n):
-        powers.append(a @ powers[-1])
-    phi_x0 = np.vstack(powers[1:])  # A^1 .. A^N
+    k = np.arange(1, n + 1)
+    # A^m = [[1, m dt], [0, 1]] for the double integrator of eq. 18, so A^m B = [(m + 1/2) dt^2, dt]
+    phi_x0 = np.zeros((2 * n, 2))
+    phi_x0[0::2, 0], phi_x0[0::2, 1], phi_x0[1::2, 1] = 1.0, k * dt, 1.0  # A^1 .. A^N
+    m = k[:, None] - 1 - np.arange(n)[None, :]  # power of A multiplying u_j in x_k (k = 1..N)
     phi_xu = np.zeros((2 * n, n))
-    for k in range(1, n + 1):  # state x_k depends on u_0 .. u_{k-1}
-        for j in range(k):
-            phi_xu[2 * (k - 1):2 * k, j] = powers[k - 1 - j] @ b
+    phi_xu[0::2] = np.where(m >= 0, (m + 0.5) * dt * dt, 0.0)  # x_k depends on u_0 .. u_{k-1}
+    phi_xu[1::2] = np.where(m >= 0, dt, 0.0)
     phi_y0 = np.einsum("ki,kij->kj", c[1:], phi_x0.reshape(n, 2, 2))
     phi_yu = np.einsum("ki,kij->kj", c[1:], phi_xu.reshape(n, 2, n))
     return phi_x0, phi_xu, phi_y0, phi_yu
