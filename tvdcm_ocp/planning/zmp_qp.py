@@ -9,8 +9,10 @@ G_k p <= h_k of sample k (unit normals) the constraints, softened by one slack p
     G_k (y_xy,k - d_k) <= h_k + s_k,  s_k >= 0,
 
 and the cost adds w1 sum s_k + w2/2 sum s_k^2 (an exact L1 penalty: s = 0 whenever the hard
-problem is feasible and w1 exceeds its multipliers). Variables [u_x (N), u_y (N), s (N)], solved
-with CasADi ``conic``; the z axis stays unconstrained and is solved by the Riccati recursion.
+problem is feasible and w1 exceeds its multipliers). Two formulations of the same QP, solved with
+CasADi ``conic``: "condensed" (inputs and slacks only, :func:`build_zmp_qp`) for the dense
+active-set backends, "stagewise" (states kept, banded, :func:`build_stagewise_zmp_qp`) for HPIPM's
+Riccati-based interior point. The z axis stays unconstrained and is solved by the Riccati recursion.
 """
 
 from __future__ import annotations
