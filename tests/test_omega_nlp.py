@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
-from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
+from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError, SolverError
 from tvdcm_ocp.planning import PlannerParams, plan_residuals, plan_walk
 from tvdcm_ocp.planning.omega_nlp import (
     OmegaBounds,
@@ -86,3 +86,11 @@ def test_non_positive_bounds_are_rejected(kw, field):
 def test_bad_nlp_weights_are_rejected():
     with pytest.raises(ConfigError, match="jerk_weight"):
         OmegaNlpParams(jerk_weight=-1.0)
+
+
+def test_an_infeasible_nlp_is_reported_as_a_solver_error(repaired):
+    ref, _ = repaired
+    # the plan starts and ends at the nominal height 0.85 m above the eCMP: dz_max = 0.7 excludes it
+    with pytest.raises(SolverError) as err:
+        solve_omega_nlp(ref, OmegaBounds(dz_min=0.5, dz_max=0.7))
+    assert err.value.solver == "ipopt" and "Infeasible" in err.value.status
