@@ -13,6 +13,9 @@ from tvdcm_ocp.planning.support_polygon import SoleRectangle, support_polygon
 from tvdcm_ocp.planning.zmp_qp import BACKENDS, ZmpConstraints, ZmpQpParams, solve_zmp_qp, zmp_from_vrp
 
 N = 40
+# Fresh backend per solve (warm_start=False) wherever the test is not about warm starts: a cached
+# solver keeps its state between tests, and OSQP re-solving the problem it just solved from its own
+# warm state can stop at "solved inaccurate" (measured), which would make the tests order-dependent.
 PLAN = reverse_time_plan()
 # double support over both soles (the plan moves its eCMP from one sole centre to the other)
 POLYGON = support_polygon([SoleRectangle((0.0, 0.1), 0.0, 0.11, 0.065),
@@ -36,7 +39,7 @@ def test_with_inactive_constraints_the_constrained_mpc_equals_the_unconstrained_
     window = _window(0.0)
     free, violation = _unconstrained_violation(window)
     assert violation == 0.0
-    result = solve_zmp_qp(window, MpcParams(horizon=N), CONSTRAINTS, ZmpQpParams(backend=backend))
+    result = solve_zmp_qp(window, MpcParams(horizon=N), CONSTRAINTS, ZmpQpParams(backend=backend, warm_start=False))
     assert result.success and result.max_violation == 0.0
     # measured 7e-11 m (3e-9 m for osqp, 8e-11 m for hpipm)
     assert np.max(np.abs(result.solution.vrp - free.vrp)) < 1e-8
@@ -49,7 +52,7 @@ def test_with_active_constraints_every_zmp_constraint_holds_at_the_solution(back
     window = _window(0.04)
     free, violation = _unconstrained_violation(window)
     assert violation > 0.05  # measured 6.1 cm outside the polygon without constraints
-    result = solve_zmp_qp(window, MpcParams(horizon=N), CONSTRAINTS, ZmpQpParams(backend=backend))
+    result = solve_zmp_qp(window, MpcParams(horizon=N), CONSTRAINTS, ZmpQpParams(backend=backend, warm_start=False))
     # the ZMP is recomputed from a rollout of eq. 18 with the returned inputs, not read from the solver
     zmp = zmp_from_vrp(result.solution.vrp, CONSTRAINTS.moment_offset)
     assert np.max(POLYGON.signed_distance(zmp[1:])) <= 1e-6
@@ -60,7 +63,7 @@ def test_with_active_constraints_every_zmp_constraint_holds_at_the_solution(back
 
 def test_all_backends_find_the_same_constrained_optimum():
     window = _window(0.04)
-    sols = [solve_zmp_qp(window, MpcParams(horizon=N), CONSTRAINTS, ZmpQpParams(backend=b)).solution
+    sols = [solve_zmp_qp(window, MpcParams(horizon=N), CONSTRAINTS, ZmpQpParams(backend=b, warm_start=False)).solution
             for b in BACKENDS]
     for backend, s in zip(BACKENDS[1:], sols[1:]):
         # active-set and proximal backends to 1e-9 m; OSQP (first order + polish) measured 2.4e-6 m,
@@ -83,7 +86,7 @@ def test_a_polygon_the_zmp_cannot_stay_in_is_softened_not_failed():
     # a sole far from the plan: no input keeps the ZMP inside over the first samples
     far = support_polygon([SoleRectangle((1.0, 1.0), 0.3, 0.1, 0.05)])
     constraints = ZmpConstraints.from_polygons([far] * N)
-    result = solve_zmp_qp(_window(0.0), MpcParams(horizon=N), constraints, ZmpQpParams())
+    result = solve_zmp_qp(_window(0.0), MpcParams(horizon=N), constraints, ZmpQpParams(warm_start=False))
     assert result.success and result.max_violation > 0.5
     assert np.allclose(result.slack, result.violation, atol=1e-6)  # the slack is the violation
 
@@ -121,8 +124,8 @@ def test_the_moment_offset_of_eq_14_shifts_the_constrained_point():
     no_offset = ZmpConstraints.from_polygons([shifted] * N)
     window = _window(0.04)
     for backend in ("daqp", "hpipm"):
-        a = solve_zmp_qp(window, MpcParams(horizon=N), with_offset, ZmpQpParams(backend=backend))
-        b = solve_zmp_qp(window, MpcParams(horizon=N), no_offset, ZmpQpParams(backend=backend))
+        a = solve_zmp_qp(window, MpcParams(horizon=N), with_offset, ZmpQpParams(backend=backend, warm_start=False))
+        b = solve_zmp_qp(window, MpcParams(horizon=N), no_offset, ZmpQpParams(backend=backend, warm_start=False))
         assert np.max(np.abs(a.solution.vrp - b.solution.vrp)) < 1e-6
         assert np.allclose(a.zmp, a.solution.vrp[:, :2] - d, atol=1e-15)
         assert a.max_violation <= 1e-6
