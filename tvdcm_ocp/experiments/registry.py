@@ -15,6 +15,10 @@ from tvdcm_ocp.errors import ConfigError
 
 EXPERIMENTS: dict[str, str] = {
     "plan": "tvdcm_ocp.experiments.planning",
+    "balance": "tvdcm_ocp.experiments.balance",
+    "mpc_fig3": "tvdcm_ocp.experiments.mpc_fig3",
+    "mpc_push_sweep": "tvdcm_ocp.experiments.mpc_push_sweep",
+    "mpc_omega_nlp": "tvdcm_ocp.experiments.mpc_omega_nlp",
 }
 
 
