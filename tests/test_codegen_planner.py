@@ -18,7 +18,7 @@ from tvdcm_ocp.planning.references_casadi import pack_params, pack_window, refer
 from tvdcm_ocp.references import Side, SoleGeometry, ZmpParams, sample_references, walk_footsteps
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+CONFIGS = sorted(p for p in (ROOT / "configs").glob("*.yaml") if load_yaml(p).has("footsteps"))
 FLOATS = ("t", "omega", "omega_dot", "alpha", "zmp", "ecmp", "vrp", "dcm", "dcm_dot", "com", "com_dot",
           "com_ddot", "force", "com_height_ref")
 
@@ -57,9 +57,18 @@ def _max_relative_error(a, b) -> float:
 @pytest.mark.parametrize("config", CONFIGS, ids=lambda p: p.stem)
 def test_casadi_references_equal_the_numpy_references_on_every_shipped_config(config):
     footsteps, params = _config(config)
-    refs = sample_references(footsteps, dt=params.dt, com_height=params.com_height, mass=params.mass, zmp=params.zmp)
-    out = reference_samples(len(footsteps.steps), refs.t.size)(
-        pack_window(footsteps), pack_params(params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end))
+    packed = (pack_window(footsteps),
+              pack_params(params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end))
+    try:
+        refs = sample_references(footsteps, dt=params.dt, com_height=params.com_height, mass=params.mass,
+                                 zmp=params.zmp)
+    except InadmissiblePlanError:  # inadmissible on purpose: the CasADi references show why
+        from tvdcm_ocp.references.sampled import time_grid
+
+        out = reference_samples(len(footsteps.steps), time_grid(footsteps.duration, params.dt).size)(*packed)
+        assert np.min(np.array(out[2])[2] + 9.81) <= 0 or np.min(np.array(out[3])) <= 0
+        return
+    out = reference_samples(len(footsteps.steps), refs.t.size)(*packed)
     t, zmp, height, alpha2, phase, step, duration, _ = (np.array(o) for o in out)
     np.testing.assert_array_equal(t.ravel(), refs.t)
     np.testing.assert_allclose(zmp.T, refs.zmp, rtol=0, atol=1e-12)

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tvdcm_ocp.errors import InadmissiblePlanError
 from tvdcm_ocp.experiments.cli import load_yaml, main
 from tvdcm_ocp.experiments.export_c import export_for, read_plan_text, write_request
 from tvdcm_ocp.experiments.compiled_planner import MpcWeights
@@ -17,7 +18,7 @@ from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner
 from tvdcm_ocp.planning import plan_walk
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+CONFIGS = sorted(p for p in (ROOT / "configs").glob("*.yaml") if load_yaml(p).has("footsteps"))
 STRICT = ["CC=gcc", "CFLAGS=-O2", "WARNINGS=-Wall -Wextra -Werror"]
 KEYS = ("t", "omega", "omega_dot", "alpha", "zmp", "ecmp", "vrp", "dcm", "dcm_dot", "com", "com_dot", "com_ddot",
         "force", "com_height_ref", "phase", "step_index")
@@ -26,24 +27,22 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None or shutil.which("mak
                                 reason="needs gcc and make")
 
 
-def _mpc_available() -> bool:
-    try:
-        import tvdcm_ocp.planning.riccati  # noqa: F401  (issue 3)
-        return True
-    except ImportError:
-        return False
+def _weights(sec) -> MpcWeights:
+    if sec.has("mpc"):
+        from tvdcm_ocp.experiments.mpc_config import mpc_from_config
+
+        return MpcWeights.from_mpc_params(mpc_from_config(sec.section("mpc")).params)
+    return MpcWeights()
 
 
-MPC = 100 if _mpc_available() else 0
+def _python_plan(footsteps, params, weights: MpcWeights, dcm0=None, dcm_dot0=None):
+    from tvdcm_ocp.planning.mpc import plan_with_mpc
+    from tvdcm_ocp.planning.mpc_problem import MpcParams
 
-
-def _python_plan(footsteps, params, horizon, dcm0=None, dcm_dot0=None):
     plan = plan_walk(footsteps, params)
-    if horizon:
-        from tvdcm_ocp.planning.mpc import plan_with_mpc
-        from tvdcm_ocp.planning.mpc_problem import MpcParams
-
-        plan, _ = plan_with_mpc(plan, MpcParams(horizon=horizon), dcm0, dcm_dot0)
+    if weights.horizon:
+        mpc = MpcParams(weights.horizon, weights.q, weights.r, weights.f_pos, weights.f_vel)
+        plan, _ = plan_with_mpc(plan, mpc, dcm0, dcm_dot0)
     return plan
 
 
@@ -69,29 +68,35 @@ def test_exported_c_planner_builds_with_werror_and_matches_python_on_shipped_con
     sec = load_yaml(config)
     footsteps = footsteps_from_config(sec.section("footsteps"))
     params = planner_params_from_config(sec.section("planner"))
-    info = export_for(tmp_path, footsteps, params, MPC)
+    weights = _weights(sec)
+    info = export_for(tmp_path, footsteps, params, weights)
     _build(tmp_path)
+    weights = MpcWeights(info.mpc_horizon, weights.q, weights.r, weights.f_pos, weights.f_vel)
     run = subprocess.run(["./tvdcm_plan", "request.txt", "plan.txt"], cwd=tmp_path, capture_output=True, text=True)
+    try:
+        python_plan = _python_plan(footsteps, params, weights)
+    except InadmissiblePlanError:  # a config that is inadmissible on purpose: C refuses it too
+        assert run.returncode == 1 and "inadmissible" in run.stderr
+        return
     assert run.returncode == 0, run.stderr
     c_plan = read_plan_text(tmp_path / "plan.txt")
     assert c_plan["t"].shape == (info.n_samples,)
-    assert _compare(c_plan, _python_plan(footsteps, params, info.mpc_horizon)) <= 1e-10
-    if info.mpc_horizon:  # a push: the MPC starts from a measured DCM state away from the plan
-        plan = plan_walk(footsteps, params)
-        dcm0, dcm_dot0 = plan.dcm[0] + np.array([0.03, -0.05, 0.01]), np.array([0.1, 0.0, 0.0])
-        write_request(tmp_path / "push.txt", footsteps, params, MpcWeights(info.mpc_horizon), dcm0=dcm0,
-                      dcm_dot0=dcm_dot0)
-        run = subprocess.run(["./tvdcm_plan", "push.txt", "push_plan.txt"], cwd=tmp_path, capture_output=True, text=True)
-        assert run.returncode == 0, run.stderr
-        pushed = read_plan_text(tmp_path / "push_plan.txt")
-        np.testing.assert_allclose(pushed["dcm"][0], dcm0, rtol=0, atol=1e-15)
-        assert _compare(pushed, _python_plan(footsteps, params, info.mpc_horizon, dcm0, dcm_dot0)) <= 1e-10
+    assert _compare(c_plan, python_plan) <= 1e-10
+    # a push: the MPC starts from a measured DCM state away from the plan
+    rk2 = plan_walk(footsteps, params)
+    dcm0, dcm_dot0 = rk2.dcm[0] + np.array([0.03, -0.05, 0.01]), np.array([0.1, 0.0, 0.0])
+    write_request(tmp_path / "push.txt", footsteps, params, weights, dcm0=dcm0, dcm_dot0=dcm_dot0)
+    run = subprocess.run(["./tvdcm_plan", "push.txt", "push_plan.txt"], cwd=tmp_path, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    pushed = read_plan_text(tmp_path / "push_plan.txt")
+    np.testing.assert_allclose(pushed["dcm"][0], dcm0, rtol=0, atol=1e-15)
+    assert _compare(pushed, _python_plan(footsteps, params, weights, dcm0, dcm_dot0)) <= 1e-10
 
 
 def test_exported_sources_hold_no_mutable_static_state_and_allocate_only_at_creation(tmp_path):
     footsteps, params = footsteps_from_config(load_yaml(CONFIGS[0]).section("footsteps")), \
         planner_params_from_config(load_yaml(CONFIGS[0]).section("planner"))
-    export_for(tmp_path, footsteps, params, MPC)
+    export_for(tmp_path, footsteps, params)
     allowed = re.compile(r"\s*static\s+(const\s|(int|void|casadi_real|casadi_int)\s+casadi_\w+\()")
     for name in ("tvdcm_kernel.c", "tvdcm_planner.c"):
         text = (tmp_path / name).read_text()
@@ -108,7 +113,7 @@ def test_exported_planner_rejects_a_request_with_the_wrong_number_of_samples(tmp
     sec = load_yaml(CONFIGS[0])
     footsteps = footsteps_from_config(sec.section("footsteps"))
     params = planner_params_from_config(sec.section("planner"))
-    export_for(tmp_path, footsteps, params, 0)
+    export_for(tmp_path, footsteps, params, MpcWeights(0))
     _build(tmp_path)
     text = (tmp_path / "request.txt").read_text()
     (tmp_path / "bad.txt").write_text(re.sub(r"^dt .*$", "dt 0.01", text, flags=re.M))
@@ -118,8 +123,7 @@ def test_exported_planner_rejects_a_request_with_the_wrong_number_of_samples(tmp
 
 def test_cli_export_c_writes_a_buildable_library(tmp_path, capsys):
     config = CONFIGS[0]
-    assert main(["export-c", "--out", str(tmp_path / "lib"), "--config", str(config),
-                 "--mpc-horizon", str(MPC)]) == 0
+    assert main(["export-c", "--out", str(tmp_path / "lib"), "--config", str(config)]) == 0
     assert "wrote" in capsys.readouterr().out
     for name in ("tvdcm_kernel.c", "tvdcm_kernel.h", "tvdcm_planner.h", "tvdcm_planner.c", "main.c", "Makefile",
                  "request.txt", "README.md", "tvdcm_config.h"):

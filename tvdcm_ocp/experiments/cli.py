@@ -57,17 +57,25 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_export_c(args) -> int:
+    from tvdcm_ocp.experiments.compiled_planner import MpcWeights
     from tvdcm_ocp.experiments.export_c import export_for, paper_case
 
+    mpc = MpcWeights()
     if args.config is not None:
         from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 
         config = load_yaml(args.config)
         footsteps = footsteps_from_config(config.section("footsteps"))
         params = planner_params_from_config(config.section("planner"))
+        if config.has("mpc"):
+            from tvdcm_ocp.experiments.mpc_config import mpc_from_config
+
+            mpc = MpcWeights.from_mpc_params(mpc_from_config(config.section("mpc")).params)
     else:
         footsteps, params = paper_case()
-    info = export_for(args.out, footsteps, params, args.mpc_horizon)
+    if args.mpc_horizon is not None:
+        mpc = MpcWeights(args.mpc_horizon, mpc.q, mpc.r, mpc.f_pos, mpc.f_vel)
+    info = export_for(args.out, footsteps, params, mpc)
     print(f"wrote {info.out_dir}/ ({info.n_steps} steps, {info.n_samples} samples, MPC window {info.mpc_horizon}; "
           f"kernel {info.kernel_source_bytes / 1e3:.0f} kB of C): cd {info.out_dir} && make && ./tvdcm_plan request.txt")
     return 0
@@ -92,7 +100,8 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("export-c", help="write the planner as a standalone C library (make; ./tvdcm_plan request.txt)")
     e.add_argument("--out", type=Path, required=True, help="output directory")
     e.add_argument("--config", type=Path, help="size the planner for this config's footsteps (default: the paper's 6 s case)")
-    e.add_argument("--mpc-horizon", type=int, default=100, help="MPC window N in samples, 0: none (default 100)")
+    e.add_argument("--mpc-horizon", type=int, help="MPC window N in samples, 0: none "
+                   "(default: the config's mpc.horizon, else 100)")
     e.set_defaults(func=_cmd_export_c)
     return parser
 

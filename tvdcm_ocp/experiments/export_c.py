@@ -155,7 +155,12 @@ def export_c(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100,
     return ExportInfo(out_dir, int(n_steps), int(n), int(mpc_horizon), len(source.encode()), tuple(files))
 
 
-def export_for(out_dir: Path, footsteps: FootstepPlan, params: PlannerParams, mpc_horizon: int = 100) -> ExportInfo:
-    """A planner sized for this footstep plan, with its request.txt."""
+def export_for(out_dir: Path, footsteps: FootstepPlan, params: PlannerParams,
+               mpc: MpcWeights = MpcWeights()) -> ExportInfo:
+    """A planner sized for this footstep plan (window capped to the plan), with its request.txt."""
     n = n_samples(footsteps.duration, params.dt)
-    return export_c(out_dir, len(footsteps.steps), n, min(mpc_horizon, n - 1), (footsteps, params))
+    horizon = min(mpc.horizon, n - 1)
+    info = export_c(out_dir, len(footsteps.steps), n, horizon)
+    write_request(Path(out_dir) / "request.txt", footsteps, params,
+                  MpcWeights(horizon, mpc.q, mpc.r, mpc.f_pos, mpc.f_vel))
+    return info

@@ -1,0 +1,470 @@
+"""Planner benchmark (issue 4) -> results/bench/planner.json and planner.png.
+
+    PYTHONPATH=. python scripts/bench_planner.py [--quick]
+
+1. The paper's case (6.0 s horizon at dt = 5 ms, MPC window 0.5 s = 100 samples, 3 axes):
+   a plain numpy implementation of the paper's method (Python RK2 loops, condensed MPC by dense
+   Cholesky: the baseline, measured in the same run), the CasADi virtual machine, the compiled
+   kernels called from Python, and the exported C library timed by its own harness
+   (``tvdcm_plan request.txt --bench REPS``). Every kernel of the planner is also timed alone.
+2. Per-call overhead of calling a compiled Function from Python (numpy, DM, CompiledKernel).
+3. Scaling: horizons 1.5 .. 24 s (N = 100) and MPC windows N = 50 .. 800 (6 s horizon).
+4. The constrained ZMP QP (issue 3) for N = 100 per backend, VM and compiled where CasADi can
+   generate C for the backend.
+
+All times are wall-clock medians (and min, max) of repeated calls on this machine; it has 2 cores
+shared with other jobs, so the minimum is quoted too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags, compile_function, generate_c  # noqa: E402
+from tvdcm_ocp.dynamics.horizon import dcm_com_horizon, omega_horizon  # noqa: E402
+from tvdcm_ocp.dynamics.symbolic import GRAVITY  # noqa: E402
+from tvdcm_ocp.errors import CodegenError  # noqa: E402
+from tvdcm_ocp.experiments.compiled_planner import CompiledPlanner, MpcWeights  # noqa: E402
+from tvdcm_ocp.experiments.export_c import export_for, paper_case  # noqa: E402
+from tvdcm_ocp.experiments.io import save_figure, write_json  # noqa: E402
+from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow, condense  # noqa: E402
+from tvdcm_ocp.planning.pipeline_casadi import initial_com_of_window, plan_function  # noqa: E402
+from tvdcm_ocp.planning.planner import PlannerParams, initial_com, terminal_dcm  # noqa: E402
+from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window, reference_samples  # noqa: E402
+from tvdcm_ocp.planning.riccati import riccati_function  # noqa: E402
+from tvdcm_ocp.references import sample_references, walk_footsteps  # noqa: E402
+
+PUSH = np.array([0.03, -0.04, 0.01])  # initial DCM offset from the plan [m]: the MPC has work to do
+
+
+def timed(fn, reps: int, warmup: int = 3) -> dict:
+    """min / median / max wall time of fn() over reps calls [us]."""
+    for _ in range(warmup):
+        fn()
+    times = np.empty(reps)
+    for i in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        times[i] = time.perf_counter() - t0
+    return {"median_us": float(np.median(times) * 1e6), "min_us": float(times.min() * 1e6),
+            "max_us": float(times.max() * 1e6), "reps": reps}
+
+
+# ---------------------------------------------------------------- the numpy baseline (paper's method)
+def numpy_planner(footsteps, params: PlannerParams, horizon: int, dcm0, dcm_dot0):
+    """Sec. IV: references, reverse-time RK2 for omega and the DCM, condensed MPC (eq. 19) solved by
+    dense Cholesky, blend, CoM by forward RK2. Plain numpy/Python loops, as an unoptimised
+    implementation of the paper would be. Returns dcm, com (N, 3)."""
+    refs = sample_references(footsteps, dt=params.dt, com_height=params.com_height, mass=params.mass, zmp=params.zmp)
+    a2, ecmp, dt, n = refs.alpha2, refs.ecmp, refs.dt, refs.t.size
+    omega = np.empty(n)
+    omega[-1] = math.sqrt(a2[-1])
+    for k in range(n - 2, -1, -1):  # eq. 16, Heun
+        k1 = omega[k + 1] ** 2 - a2[k + 1]
+        wp = omega[k + 1] - dt * k1
+        omega[k] = omega[k + 1] - 0.5 * dt * (k1 + wp**2 - a2[k])
+    omega_dot = omega**2 - a2
+    lam = omega**2 - omega_dot
+    vrp = ecmp.copy()
+    vrp[:, 2] += GRAVITY / lam  # eq. 11
+    b = omega - omega_dot / omega
+    dcm = np.empty((n, 3))
+    dcm[-1] = terminal_dcm(footsteps, ecmp[-1], lam[-1])
+    for k in range(n - 2, -1, -1):  # eq. 17, Heun
+        d1 = b[k + 1] * (dcm[k + 1] - vrp[k + 1])
+        xp = dcm[k + 1] - dt * d1
+        dcm[k] = dcm[k + 1] - 0.5 * dt * (d1 + b[k] * (xp - vrp[k]))
+    dcm_dot = b[:, None] * (dcm - vrp)
+    window = MpcWindow.from_plan_arrays(horizon, omega, omega_dot, dcm, dcm_dot, vrp, dcm0, dcm_dot0, dt)
+    qp = condense(window, MpcParams(horizon=horizon))  # Phi matrices and A_u, b_u of Sec. IV-C
+    u = cho_solve(cho_factor(qp.hessian, lower=True), -qp.gradient)  # (N, 3): one QP per axis
+    x = qp.phi_x0 @ qp.x0 + qp.phi_xu @ u  # (2N, 3) states 1..N
+    dcm[1:horizon + 1], dcm_dot[1:horizon + 1] = x[0::2], x[1::2]
+    dcm[0], dcm_dot[0] = dcm0, dcm_dot0
+    vrp[:horizon + 1] = dcm[:horizon + 1] - (omega / lam)[:horizon + 1, None] * dcm_dot[:horizon + 1]  # eq. 18
+    com = np.empty((n, 3))
+    com[0] = initial_com(footsteps, refs)
+    for k in range(n - 1):  # eq. 7, Heun
+        c0 = omega[k] * (dcm[k] - com[k])
+        xp = com[k] + dt * c0
+        com[k + 1] = com[k] + 0.5 * dt * (c0 + omega[k + 1] * (dcm[k + 1] - xp))
+    return dcm, com
+
+
+# ---------------------------------------------------------------- helpers
+def walk_of_duration(horizon: float):
+    """Flat 1 s steps, a final double support and a hold adding up to ``horizon`` [s]."""
+    steps = max(1, int(round(horizon)) - 1)
+    hold = horizon - steps * 1.0 - 0.33
+    return walk_footsteps(steps, stride=0.25, ds_duration=0.33, ss_duration=0.67, final_ds_duration=0.33,
+                          final_hold=max(hold, 0.0))
+
+
+def kernel_inputs(footsteps, params, weights: MpcWeights, dcm0, dcm_dot0):
+    window = pack_window(footsteps)
+    z0 = 0.5 * (footsteps.initial_left.z + footsteps.initial_right.z) + params.com_height
+    return [window, pack_params(params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end),
+            initial_com_of_window(window, z0), 0.0, dcm0, dcm_dot0, 0.0, weights.vector]
+
+
+def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Path) -> dict:
+    out = workdir / f"c_{len(footsteps.steps)}_{n_samples(footsteps.duration, params.dt)}_{horizon}_{abs(hash(cflags))}"
+    info = export_for(out, footsteps, params, horizon)
+    # the request's MPC starts from the pushed state, like every other implementation here
+    rk2 = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(0), OPTIONS).plan(footsteps, params)
+    text = (out / "request.txt").read_text()
+    text += f"dcm0 {' '.join(map(repr, (rk2.dcm[0] + PUSH).tolist()))}\ndcm_dot0 0.0 0.0 0.0\n"
+    (out / "request.txt").write_text(text)
+    subprocess.run(["make", f"CFLAGS={cflags}"], cwd=out, check=True, capture_output=True)
+    run = subprocess.run(["./tvdcm_plan", "request.txt", "--bench", str(reps)], cwd=out, check=True,
+                         capture_output=True, text=True)
+    result = json.loads(run.stdout)
+    result["kernel_source_bytes"] = info.kernel_source_bytes
+    result["cflags"] = cflags
+    return result
+
+
+def doubling_ratios(xs, times) -> list[float]:
+    return [times[i + 1] / times[i] for i in range(len(xs) - 1)]
+
+
+OPTIONS = CodegenOptions()
+
+
+# ---------------------------------------------------------------- the benchmark
+def paper_case_bench(reps: int, workdir: Path) -> dict:
+    footsteps, params = paper_case()
+    n, horizon = n_samples(footsteps.duration, params.dt), 100
+    weights = MpcWeights(horizon)
+    rk2 = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(0), OPTIONS).plan(footsteps, params)
+    dcm0, dcm_dot0 = rk2.dcm[0] + PUSH, np.zeros(3)
+    print(f"paper case: {len(footsteps.steps)} steps, {n} samples, MPC window {horizon}", flush=True)
+
+    out: dict = {"samples": n, "steps": len(footsteps.steps), "mpc_horizon": horizon, "dt": params.dt}
+    dcm_np, com_np = numpy_planner(footsteps, params, horizon, dcm0, dcm_dot0)
+    out["numpy_dense_baseline"] = timed(lambda: numpy_planner(footsteps, params, horizon, dcm0, dcm_dot0),
+                                        max(10, reps // 100), warmup=1)
+    print(f"  numpy dense baseline   {out['numpy_dense_baseline']['median_us']:9.1f} us", flush=True)
+
+    function = plan_function(len(footsteps.steps), n, horizon)
+    args = kernel_inputs(footsteps, params, weights, dcm0, dcm_dot0)
+    vm = CompiledKernel(function)
+    out["casadi_vm"] = timed(vm.evaluate, max(20, reps // 50))
+    t0 = time.perf_counter()
+    compiled = CompiledKernel.build(function, OPTIONS)
+    out["compile"] = {"seconds_this_run": time.perf_counter() - t0, "cached": not compiled.info.built,
+                      "source_bytes": compiled.info.source_bytes}
+    compiled(*args)
+    vm(*args)
+    d = compiled.as_dict()
+    out["agreement"] = {
+        "compiled_vs_vm_max_abs": float(max(np.max(np.abs(a - b)) for a, b in zip(compiled.outputs, vm.outputs))),
+        "compiled_vs_numpy_baseline_dcm_max_abs": float(np.max(np.abs(d["dcm"].T - dcm_np))),
+        "compiled_vs_numpy_baseline_com_max_abs": float(np.max(np.abs(d["com"].T - com_np))),
+    }
+    out["compiled_kernel_from_python"] = timed(lambda: compiled(*args), reps)
+    out["compiled_kernel_evaluate_only"] = timed(compiled.evaluate, reps)
+    planner = CompiledPlanner.for_footsteps(footsteps, params, weights, OPTIONS)
+    out["compiled_planner_plan_object"] = timed(lambda: planner.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0),
+                                                max(50, reps // 5))
+    print(f"  casadi VM              {out['casadi_vm']['median_us']:9.1f} us", flush=True)
+    print(f"  compiled from Python   {out['compiled_kernel_from_python']['median_us']:9.1f} us", flush=True)
+    out["exported_c"] = c_bench(footsteps, params, horizon, 5 * reps, "-O2", workdir)
+    out["exported_c_native"] = c_bench(footsteps, params, horizon, 5 * reps, "-O3 -march=native", workdir)
+    print(f"  exported C (-O2)       {out['exported_c']['median_us']:9.1f} us", flush=True)
+    print(f"  exported C (native)    {out['exported_c_native']['median_us']:9.1f} us", flush=True)
+
+    # every kernel alone (compiled, evaluate on preallocated buffers) with its C source size
+    kernels = {
+        "references": reference_samples(len(footsteps.steps), n),
+        "omega_horizon": omega_horizon(n),
+        "dcm_com_horizon": dcm_com_horizon(n),
+        "mpc_riccati_N100": riccati_function(horizon),
+        "plan_without_mpc": plan_function(len(footsteps.steps), n, 0),
+        "plan_with_mpc": function,
+    }
+    rng = np.random.default_rng(0)
+    per_kernel = {}
+    for name, fn in kernels.items():
+        k = CompiledKernel.build(fn, OPTIONS)
+        if name in ("plan_without_mpc", "plan_with_mpc"):
+            k(*args)
+        elif name == "references":
+            k(*args[:2])
+        else:  # admissible positive inputs: omega ~ 3.4, alpha^2 ~ 11.5, small dt
+            for buf, nm in zip(k.inputs, k.names_in):
+                buf[...] = {"dt": params.dt, "mass": 90.0, "q": 1.0, "r": 1e-4, "f_pos": 1e6, "f_vel": 1e6,
+                            "omega_f": 3.4, "omega": 3.4, "alpha2": 11.5}.get(nm, 0.0) + (
+                    0.01 * rng.uniform(size=buf.shape) if nm not in ("dt", "q", "r", "f_pos", "f_vel", "mass") else 0.0)
+        kv = CompiledKernel(fn)
+        for src, dst in zip(k.inputs, kv.inputs):
+            dst[...] = src
+        per_kernel[name] = {"source_bytes": k.info.source_bytes, "compiled": timed(k.evaluate, reps // 2),
+                            "vm": timed(kv.evaluate, max(20, reps // 50))}
+        assert all(np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True) for a, b in zip(k.outputs, kv.outputs))
+        print(f"  kernel {name:18s} {per_kernel[name]['compiled']['median_us']:8.1f} us compiled, "
+              f"{per_kernel[name]['vm']['median_us']:8.1f} us VM, {k.info.source_bytes / 1e3:6.0f} kB C", flush=True)
+    out["kernels"] = per_kernel
+    return out
+
+
+def overhead_bench(reps: int) -> dict:
+    """What a call from Python costs on top of the C: a trivial kernel and the paper's planner."""
+    x = ca.MX.sym("x", 3)
+    trivial = CompiledKernel.build(ca.Function("trivial", [x], [2 * x]), OPTIONS)
+    footsteps, params = paper_case()
+    n = n_samples(footsteps.duration, params.dt)
+    weights = MpcWeights(100)
+    plan = CompiledKernel.build(plan_function(len(footsteps.steps), n, 100), OPTIONS)
+    args = kernel_inputs(footsteps, params, weights, np.zeros(3), np.zeros(3))
+    out = {}
+    for name, k, a in (("trivial_3", trivial, [np.ones(3)]), ("paper_plan", plan, args)):
+        k(*a)
+        fn = k.function
+        dm = [ca.DM(v) for v in a]
+        buffer, run = fn.buffer()
+        keep = []
+        for i, v in enumerate(a):
+            arr = np.ascontiguousarray(np.asarray(v, dtype=float).ravel(order="F"))
+            keep.append(arr)
+            buffer.set_arg(i, memoryview(arr))
+        for i in range(fn.n_out()):
+            arr = np.zeros(fn.nnz_out(i))
+            keep.append(arr)
+            buffer.set_res(i, memoryview(arr))
+        out[name] = {
+            "function_call_numpy": timed(lambda: fn(*a), reps // 4),
+            "function_call_dm": timed(lambda: fn(*dm), reps // 4),
+            "function_buffer_raw": timed(run, reps),
+            "compiled_kernel_call": timed(lambda: k(*a), reps),
+            "compiled_kernel_evaluate": timed(k.evaluate, reps),
+        }
+    return out
+
+
+def scaling_bench(reps: int, workdir: Path, quick: bool) -> dict:
+    horizons = [1.5, 3.0, 6.0, 12.0, 24.0]
+    windows = [50, 100, 200, 400, 800]
+    out = {"horizon": {"seconds": horizons, "samples": [], "compiled_python_us": [], "exported_c_us": [],
+                       "numpy_dense_us": []},
+           "mpc_window": {"N": windows, "compiled_python_us": [], "exported_c_us": [], "numpy_dense_us": []}}
+    params = PlannerParams(dt=0.005)
+    for horizon in horizons:
+        footsteps = walk_of_duration(horizon)
+        n = n_samples(footsteps.duration, params.dt)
+        out["horizon"]["samples"].append(n)
+        _scaling_point(out["horizon"], footsteps, params, 100, reps, workdir, quick)
+        print(f"  horizon {horizon:5.1f} s ({n} samples): compiled {out['horizon']['compiled_python_us'][-1]:8.1f} us, "
+              f"C {out['horizon']['exported_c_us'][-1]:8.1f} us, numpy {out['horizon']['numpy_dense_us'][-1]:9.0f} us",
+              flush=True)
+    footsteps = walk_of_duration(6.0)
+    for horizon in windows:
+        _scaling_point(out["mpc_window"], footsteps, params, horizon, reps, workdir, quick)
+        print(f"  MPC window N = {horizon:4d}: compiled {out['mpc_window']['compiled_python_us'][-1]:8.1f} us, "
+              f"C {out['mpc_window']['exported_c_us'][-1]:8.1f} us, numpy {out['mpc_window']['numpy_dense_us'][-1]:9.0f} us",
+              flush=True)
+    for key in ("horizon", "mpc_window"):
+        for impl in ("compiled_python_us", "exported_c_us", "numpy_dense_us"):
+            out[key][impl.replace("_us", "_doubling_ratio")] = doubling_ratios(out[key].get("N", horizons),
+                                                                               out[key][impl])
+    return out
+
+
+def _scaling_point(store, footsteps, params, horizon, reps, workdir, quick):
+    weights = MpcWeights(horizon)
+    rk2 = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(0), OPTIONS).plan(footsteps, params)
+    dcm0 = rk2.dcm[0] + PUSH
+    k = CompiledKernel.build(plan_function(len(footsteps.steps), rk2.n, horizon), OPTIONS)
+    k(*kernel_inputs(footsteps, params, weights, dcm0, np.zeros(3)))
+    store["compiled_python_us"].append(timed(k.evaluate, reps // 2)["median_us"])
+    store["exported_c_us"].append(c_bench(footsteps, params, horizon, 2 * reps, "-O2", workdir)["median_us"])
+    numpy_reps = 3 if quick else 8
+    store["numpy_dense_us"].append(timed(lambda: numpy_planner(footsteps, params, horizon, dcm0, np.zeros(3)),
+                                         numpy_reps, warmup=1)["median_us"])
+
+
+def qp_bench(reps: int) -> dict:
+    """Constrained ZMP QP (issue 3) for N = 100 on a pushed window: each backend on CasADi's
+    VM interface and, where CasADi can generate C for it, compiled."""
+    from tvdcm_ocp.planning import zmp_qp
+    from tvdcm_ocp.planning.support_polygon import phase_polygons
+
+    footsteps, params = paper_case()
+    rk2 = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(0), OPTIONS).plan(footsteps, params)
+    n = 100
+    window = MpcWindow.from_plan_arrays(n, rk2.omega, rk2.omega_dot, rk2.dcm, rk2.dcm_dot, rk2.vrp,
+                                        rk2.dcm[0] + np.array([0.0, 0.12, 0.0]), np.zeros(3), rk2.dt)
+    constraints = zmp_qp.ZmpConstraints.from_polygons(phase_polygons(footsteps, rk2.t[1:n + 1], 0.02))
+    mpc = MpcParams(horizon=n)
+    out = {"N": n, "rows_per_sample": constraints.rows, "backends": {}}
+    reference = None
+    for backend in (*zmp_qp.BACKENDS, "qrqp"):
+        opts = zmp_qp.ZmpQpParams(backend=backend if backend != "qrqp" else "daqp", warm_start=False)
+        formulation = opts.formulation
+        build = zmp_qp.build_stagewise_zmp_qp if formulation == "stagewise" else zmp_qp.build_zmp_qp
+        qp = build(window, mpc, constraints, opts)
+        hs, asp = zmp_qp._sparsities(qp.n, qp.rows, formulation)
+        if backend == "qrqp":
+            solver = ca.conic("zmp_qp_qrqp", "qrqp", {"h": hs, "a": asp},
+                              {"print_iter": False, "print_header": False, "error_on_fail": False, "max_iter": 10000})
+        else:
+            solver = zmp_qp._conic.__wrapped__(backend, qp.n, qp.rows, opts)
+        args = dict(h=qp.h, g=qp.g, a=qp.a, lba=qp.lba, uba=qp.uba, lbx=qp.lbx, ubx=qp.ubx)
+        entry = {"formulation": formulation, "variables": int(qp.g.size), "constraints": int(qp.uba.size)}
+        try:
+            sol = solver(**args)
+            x = np.asarray(sol["x"]).ravel()
+            entry["vm"] = timed(lambda: solver(**args), max(5, reps // 100), warmup=1)
+            entry["vm"]["success"] = bool(solver.stats().get("success", False))
+            entry["vm"]["iterations"] = int(solver.stats().get("iter_count", -1))
+            ux, uy, slack = qp.split(x)
+            if reference is None and entry["vm"]["success"]:
+                reference = (ux, uy)
+            if reference is not None:
+                entry["vm"]["input_diff_to_first_backend"] = float(max(np.max(np.abs(ux - reference[0])),
+                                                                       np.max(np.abs(uy - reference[1]))))
+        except RuntimeError as exc:
+            entry["vm"] = {"error": str(exc).splitlines()[0][:200]}
+        libs = {"osqp": ("osqp",), "daqp": ("daqp",), "hpipm": ("hpipm", "blasfeo")}.get(backend, ())
+        try:
+            compiled, info = compile_function(solver, CodegenOptions(link_flags=bundled_solver_flags(*libs)))
+            if info.mode != "compiled":
+                raise CodegenError("no compiler")
+            csol = compiled(**args)
+            cx = np.asarray(csol["x"]).ravel()
+            entry["compiled"] = timed(lambda: compiled(**args), max(5, reps // 100), warmup=1)
+            entry["compiled"]["source_bytes"] = info.source_bytes
+            entry["compiled"]["max_abs_diff_to_vm"] = float(np.max(np.abs(cx - x)))
+        except (CodegenError, RuntimeError) as exc:
+            entry["compiled"] = {"unsupported": str(exc).replace("\n", " ")[:240]}
+        out["backends"][backend] = entry
+        vm_t = entry["vm"].get("median_us", float("nan"))
+        c_t = entry["compiled"].get("median_us", float("nan"))
+        print(f"  QP {backend:8s} ({formulation:10s}) VM {vm_t:10.1f} us, compiled {c_t:10.1f} us", flush=True)
+    out["default_backend"] = zmp_qp.DEFAULT_BACKEND
+    return out
+
+
+def plot(results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.8))
+    pc = results["paper_case"]
+    labels = ["numpy dense\n(baseline)", "CasADi VM", "compiled\nfrom Python", "exported C\n-O2",
+              "exported C\n-O3 native"]
+    keys = ["numpy_dense_baseline", "casadi_vm", "compiled_kernel_from_python", "exported_c", "exported_c_native"]
+    med = [pc[k]["median_us"] for k in keys]
+    ax = axes[0]
+    bars = ax.bar(labels, med, color=["0.5", "C1", "C0", "C2", "C2"])
+    ax.errorbar(range(len(keys)), med, yerr=[[m - pc[k]["min_us"] for m, k in zip(med, keys)],
+                                             [pc[k]["max_us"] - m if k.startswith("numpy") else 0 for m, k in zip(med, keys)]],
+                fmt="none", ecolor="k", capsize=3)
+    for b, m in zip(bars, med):
+        ax.text(b.get_x() + b.get_width() / 2, m * 1.1, f"{m:.0f}", ha="center", fontsize=8)
+    ax.axhline(50, color="C2", ls="--", lw=0.8, label="target C 50 us")
+    ax.axhline(150, color="C0", ls="--", lw=0.8, label="target Python 150 us")
+    ax.axhline(2000, color="C3", ls=":", lw=0.8, label="paper (i7, unoptimised) 2 ms")
+    ax.set_yscale("log")
+    ax.set_ylabel("full plan, median wall time [us]")
+    ax.set_title(f"paper case: 6 s horizon ({pc['samples']} samples), N = {pc['mpc_horizon']}, 3 axes", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.tick_params(axis="x", labelsize=7)
+
+    sc = results["scaling"]
+    ax = axes[1]
+    ax.loglog(sc["horizon"]["samples"], sc["horizon"]["exported_c_us"], "o-", color="C2", label="exported C, vs horizon")
+    ax.loglog(sc["horizon"]["samples"], sc["horizon"]["compiled_python_us"], "s-", color="C0", label="compiled (Python), vs horizon")
+    ax.loglog(sc["horizon"]["samples"], sc["horizon"]["numpy_dense_us"], "^-", color="0.5", label="numpy dense, vs horizon")
+    ns = np.array(sc["horizon"]["samples"], dtype=float)
+    ax.loglog(ns, sc["horizon"]["exported_c_us"][0] * ns / ns[0], ":", color="C2", lw=0.8, label="linear")
+    ax.set_xlabel("plan samples (horizon 1.5 .. 24 s at 5 ms), N = 100")
+    ax.set_ylabel("median wall time [us]")
+    ax.legend(fontsize=7)
+    ax.set_title("scaling with the horizon", fontsize=9)
+
+    ax = axes[2]
+    ax.loglog(sc["mpc_window"]["N"], sc["mpc_window"]["exported_c_us"], "o-", color="C2", label="exported C")
+    ax.loglog(sc["mpc_window"]["N"], sc["mpc_window"]["compiled_python_us"], "s-", color="C0", label="compiled (Python)")
+    ax.loglog(sc["mpc_window"]["N"], sc["mpc_window"]["numpy_dense_us"], "^-", color="0.5", label="numpy dense Cholesky")
+    qp = results["zmp_qp"]["backends"]
+    for i, (name, e) in enumerate(qp.items()):
+        for kind, marker in (("vm", "x"), ("compiled", "*")):
+            if "median_us" in e.get(kind, {}):
+                ax.plot([100 * (1 + 0.04 * i)], [e[kind]["median_us"]], marker, color=f"C{3 + i}",
+                        label=f"ZMP QP {name} ({kind})")
+    ax.set_xlabel("MPC window N (6 s horizon); markers: constrained ZMP QP at N = 100")
+    ax.set_ylabel("median wall time [us]")
+    ax.legend(fontsize=6, ncol=2)
+    ax.set_title("scaling with the MPC window; constrained QP per backend", fontsize=9)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions (for a smoke run)")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench")
+    args = parser.parse_args()
+    reps = 200 if args.quick else 2000
+    results = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
+                           "python": platform.python_version(), "casadi": ca.__version__,
+                           "note": "2 cores shared with other jobs: medians are noisy, min is the floor"}}
+    with tempfile.TemporaryDirectory() as tmp:
+        workdir = Path(tmp)
+        print("paper case", flush=True)
+        results["paper_case"] = paper_case_bench(reps, workdir)
+        print("per-call overhead", flush=True)
+        results["call_overhead"] = overhead_bench(reps)
+        print("scaling", flush=True)
+        results["scaling"] = scaling_bench(reps, workdir, args.quick)
+    print("constrained ZMP QP", flush=True)
+    results["zmp_qp"] = qp_bench(reps)
+    pc = results["paper_case"]
+    base = pc["numpy_dense_baseline"]["median_us"]
+    results["targets"] = {
+        "exported_c_le_50us": {"median_us": pc["exported_c"]["median_us"], "met": pc["exported_c"]["median_us"] <= 50},
+        "compiled_python_le_150us": {"median_us": pc["compiled_kernel_from_python"]["median_us"],
+                                     "met": pc["compiled_kernel_from_python"]["median_us"] <= 150},
+        "speedup_vs_numpy_ge_20x": {"compiled_python": base / pc["compiled_kernel_from_python"]["median_us"],
+                                    "exported_c": base / pc["exported_c"]["median_us"],
+                                    "met": base / pc["compiled_kernel_from_python"]["median_us"] >= 20},
+        "linear_growth_doubling_le_2_2": {
+            "horizon_c": results["scaling"]["horizon"]["exported_c_doubling_ratio"],
+            "window_c": results["scaling"]["mpc_window"]["exported_c_doubling_ratio"],
+            "met": max(results["scaling"]["horizon"]["exported_c_doubling_ratio"]
+                       + results["scaling"]["mpc_window"]["exported_c_doubling_ratio"]) <= 2.2},
+        "zmp_qp_default_backend_le_1ms": {
+            "backend": results["zmp_qp"]["default_backend"],
+            "median_us": results["zmp_qp"]["backends"][results["zmp_qp"]["default_backend"]]["vm"].get("median_us"),
+        },
+    }
+    t = results["targets"]["zmp_qp_default_backend_le_1ms"]
+    t["met"] = t["median_us"] is not None and t["median_us"] <= 1000
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_json(args.out / "planner.json", results)
+    plot(results, args.out / "planner.png")
+    print(json.dumps(results["targets"], indent=1))
+    print(f"wrote {args.out / 'planner.json'} and planner.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
