@@ -299,8 +299,11 @@ def _scaling_point(store, footsteps, params, horizon, reps, workdir, quick):
 
 
 def qp_bench(reps: int) -> dict:
-    """Constrained ZMP QP (issue 3) for N = 100 on a pushed window: each backend on CasADi's
-    VM interface and, where CasADi can generate C for it, compiled."""
+    """Constrained ZMP QP (issue 3) for N = 100, pushed 0.06 m sideways at the start of the paper
+    case: each backend through CasADi's interface (VM) and, where CasADi can generate C for it,
+    compiled. The QP is assembled once (numpy, not timed); the matrices are handed over as DMs
+    with the solver's sparsity, so the times are solves, not conversions. The solver object is
+    reused between calls without a primal/dual guess."""
     from tvdcm_ocp.planning import zmp_qp
     from tvdcm_ocp.planning.support_polygon import phase_polygons
 
@@ -308,13 +311,13 @@ def qp_bench(reps: int) -> dict:
     rk2 = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(0), OPTIONS).plan(footsteps, params)
     n = 100
     window = MpcWindow.from_plan_arrays(n, rk2.omega, rk2.omega_dot, rk2.dcm, rk2.dcm_dot, rk2.vrp,
-                                        rk2.dcm[0] + np.array([0.0, 0.12, 0.0]), np.zeros(3), rk2.dt)
-    constraints = zmp_qp.ZmpConstraints.from_polygons(phase_polygons(footsteps, rk2.t[1:n + 1], 0.02))
+                                        rk2.dcm[0] + np.array([0.0, 0.06, 0.0]), np.zeros(3), rk2.dt)
+    constraints = zmp_qp.ZmpConstraints.from_polygons(phase_polygons(footsteps, rk2.t[1:n + 1], 0.01))
     mpc = MpcParams(horizon=n)
-    out = {"N": n, "rows_per_sample": constraints.rows, "backends": {}}
+    out = {"N": n, "rows_per_sample": constraints.rows, "push_m": 0.06, "margin_m": 0.01, "backends": {}}
     reference = None
     for backend in (*zmp_qp.BACKENDS, "qrqp"):
-        opts = zmp_qp.ZmpQpParams(backend=backend if backend != "qrqp" else "daqp", warm_start=False)
+        opts = zmp_qp.ZmpQpParams(backend=backend if backend != "qrqp" else "daqp", warm_start=True)
         formulation = opts.formulation
         build = zmp_qp.build_stagewise_zmp_qp if formulation == "stagewise" else zmp_qp.build_zmp_qp
         qp = build(window, mpc, constraints, opts)
@@ -324,38 +327,45 @@ def qp_bench(reps: int) -> dict:
                               {"print_iter": False, "print_header": False, "error_on_fail": False, "max_iter": 10000})
         else:
             solver = zmp_qp._conic.__wrapped__(backend, qp.n, qp.rows, opts)
-        args = dict(h=qp.h, g=qp.g, a=qp.a, lba=qp.lba, uba=qp.uba, lbx=qp.lbx, ubx=qp.ubx)
+        args = dict(h=ca.project(ca.DM(qp.h), hs), g=ca.DM(qp.g), a=ca.project(ca.DM(qp.a), asp), lba=ca.DM(qp.lba),
+                    uba=ca.DM(qp.uba), lbx=ca.DM(qp.lbx), ubx=ca.DM(qp.ubx))
         entry = {"formulation": formulation, "variables": int(qp.g.size), "constraints": int(qp.uba.size)}
         try:
+            t0 = time.perf_counter()
             sol = solver(**args)
+            first = time.perf_counter() - t0
+            stats = solver.stats()
             x = np.asarray(sol["x"]).ravel()
-            entry["vm"] = timed(lambda: solver(**args), max(5, reps // 100), warmup=1)
-            entry["vm"]["success"] = bool(solver.stats().get("success", False))
-            entry["vm"]["iterations"] = int(solver.stats().get("iter_count", -1))
-            ux, uy, slack = qp.split(x)
+            entry["vm"] = timed(lambda: solver(**args), 2 if first > 0.5 else max(5, reps // 20), warmup=0)
+            entry["vm"].update(success=bool(stats.get("success", False)), iterations=int(stats.get("iter_count", -1)),
+                               solver_wall_us=1e6 * float(stats.get("t_wall_solver", float("nan"))))
+            ux, uy, _ = qp.split(x)
             if reference is None and entry["vm"]["success"]:
-                reference = (ux, uy)
-            if reference is not None:
-                entry["vm"]["input_diff_to_first_backend"] = float(max(np.max(np.abs(ux - reference[0])),
-                                                                       np.max(np.abs(uy - reference[1]))))
+                reference = (backend, ux.copy(), uy.copy())
+            entry["vm"]["input_diff_to_" + reference[0]] = float(max(np.max(np.abs(ux - reference[1])),
+                                                                      np.max(np.abs(uy - reference[2]))))
         except RuntimeError as exc:
             entry["vm"] = {"error": str(exc).splitlines()[0][:200]}
+            x = None
         libs = {"osqp": ("osqp",), "daqp": ("daqp",), "hpipm": ("hpipm", "blasfeo")}.get(backend, ())
         try:
             compiled, info = compile_function(solver, CodegenOptions(link_flags=bundled_solver_flags(*libs)))
             if info.mode != "compiled":
                 raise CodegenError("no compiler")
-            csol = compiled(**args)
-            cx = np.asarray(csol["x"]).ravel()
-            entry["compiled"] = timed(lambda: compiled(**args), max(5, reps // 100), warmup=1)
+            t0 = time.perf_counter()
+            cx = np.asarray(compiled(**args)["x"]).ravel()
+            first = time.perf_counter() - t0
+            entry["compiled"] = timed(lambda: compiled(**args), 2 if first > 0.5 else max(5, reps // 20), warmup=0)
             entry["compiled"]["source_bytes"] = info.source_bytes
-            entry["compiled"]["max_abs_diff_to_vm"] = float(np.max(np.abs(cx - x)))
+            if x is not None:
+                entry["compiled"]["max_abs_diff_to_vm"] = float(np.max(np.abs(cx - x)))
         except (CodegenError, RuntimeError) as exc:
-            entry["compiled"] = {"unsupported": str(exc).replace("\n", " ")[:240]}
+            entry["compiled"] = {"unsupported": " ".join(str(exc).split())[:300]}
         out["backends"][backend] = entry
         vm_t = entry["vm"].get("median_us", float("nan"))
         c_t = entry["compiled"].get("median_us", float("nan"))
-        print(f"  QP {backend:8s} ({formulation:10s}) VM {vm_t:10.1f} us, compiled {c_t:10.1f} us", flush=True)
+        print(f"  QP {backend:8s} ({formulation:10s}) VM {vm_t:10.1f} us "
+              f"(solver {entry['vm'].get('solver_wall_us', float('nan')):9.1f}), compiled {c_t:10.1f} us", flush=True)
     out["default_backend"] = zmp_qp.DEFAULT_BACKEND
     return out
 

@@ -220,3 +220,25 @@ def test_backend_config_selects_mode_and_compiler_and_rejects_bad_fields(tmp_pat
         backend_from_config(Section({"backend": "compiled", "codegen": {"optimise": True}}, "planner"))
     with pytest.raises(ConfigError, match="planner.codegen"):
         backend_from_config(Section({"backend": "vm", "codegen": {"compiler": "gcc"}}, "planner"))
+
+
+def test_a_function_casadi_cannot_generate_raises_a_clear_codegen_error(tmp_path):
+    h, a = ca.Sparsity.dense(2, 2), ca.Sparsity.dense(1, 2)
+    solver = ca.conic("qp_qpoases", "qpoases", {"h": h, "a": a}, {"printLevel": "none"})
+    with pytest.raises(CodegenError, match="cannot generate C for QpoasesInterface"):
+        compile_function(solver, CodegenOptions(cache_dir=tmp_path))
+
+
+def test_compiled_daqp_qp_solves_like_the_vm(tmp_path):
+    from tvdcm_ocp.codegen import bundled_solver_flags
+
+    rng = np.random.default_rng(2)
+    m = rng.uniform(-1, 1, (6, 6))
+    h = ca.DM(m @ m.T + 6 * np.eye(6))
+    a = ca.DM(rng.uniform(-1, 1, (4, 6)))
+    solver = ca.conic("qp_daqp", "daqp", {"h": h.sparsity(), "a": a.sparsity()})
+    args = dict(h=h, g=rng.uniform(-1, 1, 6), a=a, lba=-np.inf, uba=0.1 * np.ones(4), lbx=-1.0, ubx=1.0)
+    compiled, info = compile_function(solver, CodegenOptions(cache_dir=tmp_path,
+                                                             link_flags=bundled_solver_flags("daqp")))
+    assert info.mode == "compiled"
+    np.testing.assert_allclose(np.array(compiled(**args)["x"]), np.array(solver(**args)["x"]), rtol=0, atol=1e-12)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import time
 import warnings
 from dataclasses import dataclass
@@ -83,7 +84,8 @@ def compile_function(
     the VM with one :class:`CodegenFallbackWarning` per process and compiler.
 
     Raises:
-        CodegenError: the compiler exists but failed, or the cache directory is unusable.
+        CodegenError: CasADi cannot generate C for a part of the Function (e.g. the qpOASES or
+            proxqp interfaces), the compiler exists but failed, or the cache directory is unusable.
     """
     name = function.name()
     if options.mode == "vm":
@@ -102,6 +104,10 @@ def compile_function(
         return function, BuildInfo(name, "vm")
 
     source_text = generate_c(function)
+    unsupported = re.search(r"#error Code generation not supported for (\w+)", source_text)
+    if unsupported:
+        raise CodegenError(f"{name}: CasADi cannot generate C for {unsupported.group(1)} "
+                           "(evaluate it with mode 'vm')")
     key = cache_key(source_text, compiler_identity(compiler), options.flags + ("--link",) + options.link_flags)
     root = options.cache_dir if options.cache_dir is not None else default_cache_dir()
     folder = root / f"{name}-{key}"
