@@ -124,7 +124,7 @@ def kernel_inputs(footsteps, params, weights: MpcWeights, dcm0, dcm_dot0):
 
 def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Path) -> dict:
     out = workdir / f"c_{len(footsteps.steps)}_{n_samples(footsteps.duration, params.dt)}_{horizon}_{abs(hash(cflags))}"
-    info = export_for(out, footsteps, params, horizon)
+    info = export_for(out, footsteps, params, MpcWeights(horizon))
     # the request's MPC starts from the pushed state, like every other implementation here
     rk2 = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(0), OPTIONS).plan(footsteps, params)
     text = (out / "request.txt").read_text()
