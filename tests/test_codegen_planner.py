@@ -178,3 +178,15 @@ def test_generated_planner_source_has_no_mutable_static_state_and_stays_small():
     assert statics == []
     assert len(source) < 400_000
     assert len(generate_c(plan_function(3, 1600, 50))) < 4 * len(source)  # loops, not unrolled samples
+
+
+def test_every_backend_gives_the_same_plan(options):
+    from tvdcm_ocp.experiments.compiled_planner import plan_with_backend
+
+    rng = np.random.default_rng(8)
+    footsteps, params = _random_walk(rng), _random_params(rng)
+    plans = {b: plan_with_backend(footsteps, params, b, options) for b in ("numpy", "vm", "compiled")}
+    assert _max_relative_error(plans["compiled"], plans["numpy"]) <= 1e-12
+    assert _max_relative_error(plans["vm"], plans["numpy"]) <= 1e-12
+    with pytest.raises(ConfigError, match="planner.backend"):
+        plan_with_backend(footsteps, params, "jit")

@@ -144,3 +144,35 @@ class CompiledPlanner:
         bad = int(np.argmax(~np.isfinite(d["omega"].ravel()) | (d["omega"].ravel() <= 0)))
         raise InadmissiblePlanError("planner.dt", "the compiled plan is not finite or has omega <= 0",
                                     float(d["t"].ravel()[bad]))
+
+
+_PLANNERS: dict[tuple, CompiledPlanner] = {}
+
+
+def plan_with_backend(footsteps: FootstepPlan, params: PlannerParams, backend: str = "numpy",
+                      options: CodegenOptions = CodegenOptions(), mpc: MpcWeights = NO_MPC,
+                      dcm0=None, dcm_dot0=None) -> Plan:
+    """The plan by the backend ``planner.backend`` names (see ``experiments/codegen_config.py``).
+
+    "numpy": :func:`~tvdcm_ocp.planning.planner.plan_walk` (+ :func:`~tvdcm_ocp.planning.mpc.plan_with_mpc`
+    with the Riccati solver when ``mpc.horizon`` > 0); "vm" / "compiled": one
+    :class:`CompiledPlanner` kernel, built once per (steps, samples, window, options) and reused.
+    All three give the same plan (to 1e-12 without MPC, ~1e-11 with it: eq. 19 is ill-conditioned).
+    """
+    if backend == "numpy":
+        from tvdcm_ocp.planning.planner import plan_walk
+
+        plan = plan_walk(footsteps, params)
+        if mpc.horizon:
+            from tvdcm_ocp.planning.mpc import plan_with_mpc
+            from tvdcm_ocp.planning.mpc_problem import MpcParams
+
+            plan, _ = plan_with_mpc(plan, MpcParams(mpc.horizon, mpc.q, mpc.r, mpc.f_pos, mpc.f_vel), dcm0, dcm_dot0)
+        return plan
+    if backend not in ("vm", "compiled"):
+        raise ConfigError("planner.backend", f"must be one of numpy, vm, compiled; got {backend!r}")
+    options = options if backend == "compiled" else CodegenOptions(mode="vm")
+    key = (len(footsteps.steps), n_samples(footsteps.duration, params.dt), mpc, options)
+    if key not in _PLANNERS:
+        _PLANNERS[key] = CompiledPlanner(key[0], key[1], mpc, options)
+    return _PLANNERS[key].plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0)
