@@ -135,7 +135,8 @@ def compile_function(
     compile_shared(compiler, options.flags, source, library, options.link_flags)
     seconds = time.perf_counter() - start
     record = {"function": name, "sha256": file_digest(library), "compiler": compiler_identity(compiler),
-              "flags": list(options.flags), "link_flags": list(options.link_flags), "casadi": ca.__version__, "compile_seconds": seconds}
+              "flags": list(options.flags), "link_flags": list(options.link_flags), "casadi": ca.__version__,
+              "compile_seconds": seconds}
     tmp_meta = meta.with_name(f".meta.{os.getpid()}.tmp")
     tmp_meta.write_text(json.dumps(record, indent=1))
     os.replace(tmp_meta, meta)

@@ -89,7 +89,8 @@ class CompiledPlanner:
 
     def _check(self, footsteps: FootstepPlan, params: PlannerParams) -> None:
         if len(footsteps.steps) != self.n_steps:
-            raise ConfigError("footsteps.steps", f"this compiled planner takes {self.n_steps} steps, got {len(footsteps.steps)}")
+            raise ConfigError("footsteps.steps",
+                              f"this compiled planner takes {self.n_steps} steps, got {len(footsteps.steps)}")
         n = n_samples(footsteps.duration, params.dt)
         if n != self.n:
             raise ConfigError("planner.dt", f"the footstep plan gives {n} samples, this compiled planner {self.n}")

@@ -90,7 +90,8 @@ def write_request(path: Path, footsteps: FootstepPlan, params: PlannerParams, mp
         lines += [f"dcm0 {f(*dcm0)}", f"dcm_dot0 {f(*(np.zeros(3) if dcm_dot0 is None else dcm_dot0))}"]
     for s in footsteps.steps:
         p = s.pose
-        lines.append(f"step {'left' if s.side is Side.LEFT else 'right'} {f(p.x, p.y, p.z, p.yaw, s.ds_duration, s.ss_duration)}")
+        side = "left" if s.side is Side.LEFT else "right"
+        lines.append(f"step {side} {f(p.x, p.y, p.z, p.yaw, s.ds_duration, s.ss_duration)}")
     path = Path(path)
     path.write_text("\n".join(lines) + "\n")
     return path
