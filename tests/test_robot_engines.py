@@ -127,3 +127,45 @@ def test_quaternion_order_is_wxyz_in_mujoco(engines):
     d = _mj_state(mj, q, np.zeros(robot.model.nv))
     np.testing.assert_allclose(d.xmat[1].reshape(3, 3), pin.rpy.rpyToMatrix(0.1, -0.2, 0.3), atol=1e-12)
     assert d.qpos[3] == q[6]
+
+
+def test_forward_dynamics_agree_in_the_air_with_motor_torques_and_damping(engines):
+    """MuJoCo's qacc (motors, damping, armature) is Pinocchio's ABA mapped through the state map."""
+    robot, mj = engines
+    model, data = robot.model, robot.model.createData()
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q = robot.q_standing.copy()
+        q[2] = 3.0  # no contact
+        q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(*rng.uniform(-0.5, 0.5, 3))).coeffs()
+        q[7:] += rng.uniform(-0.05, 0.05, robot.nu)
+        q[7:] = np.clip(q[7:], model.lowerPositionLimit[7:] + 0.02, model.upperPositionLimit[7:] - 0.02)
+        v = rng.normal(scale=0.5, size=model.nv)
+        ctrl = rng.uniform(-0.5, 0.5, robot.nu) * robot.effort_limit
+        d = mujoco.MjData(mj)
+        d.qpos[:], d.qvel[:] = pinocchio_to_mujoco(q, v)
+        d.ctrl[:] = ctrl
+        mujoco.mj_forward(mj, d)
+        assert d.ncon == 0 and d.nefc == 0
+        tau = np.concatenate([np.zeros(6), ctrl - robot.damping * v[6:]])
+        a = pin.aba(model, data, q, v, tau)
+        T = velocity_map(d.qpos, mj.nv)
+        Tdv = np.zeros(mj.nv)
+        Tdv[:3] = T[:3, :3] @ np.cross(v[3:6], v[:3])
+        expected = T @ a + Tdv
+        np.testing.assert_allclose(d.qacc, expected, rtol=0, atol=1e-6 * np.abs(expected).max())
+
+
+def test_controller_terms_use_the_same_symmetric_mass_matrix_as_mujoco(engines):
+    from tvdcm_ocp.control.wbc.problem import RobotTerms
+
+    robot, mj = engines
+    terms = RobotTerms(robot)
+    for q, v in _random_states(robot, 2, seed=9):
+        terms.update(q, v)
+        np.testing.assert_array_equal(terms.M, terms.M.T)
+        d = _mj_state(mj, q, v)
+        M_mj = np.zeros((mj.nv, mj.nv))
+        mujoco.mj_fullM(mj, d, M_mj)
+        T = velocity_map(d.qpos, mj.nv)
+        np.testing.assert_allclose(T.T @ M_mj @ T, terms.M, rtol=0, atol=1e-6 * np.abs(terms.M).max())

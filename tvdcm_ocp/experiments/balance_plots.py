@@ -75,8 +75,12 @@ def sweep_figure(summary: dict):
     colors = ["C2" if summary[n]["survived"] else "C3" for n in names]
     fig, ax = plt.subplots(figsize=(1.0 + 0.8 * len(names), 3.2))
     ax.bar(range(len(names)), vals, color=colors)
+    for i, n in enumerate(names):
+        if not summary[n]["survived"]:
+            ax.text(i, vals[i], f"fell\n{summary[n]['fall_time']:.1f} s", ha="center", va="bottom", fontsize=7)
+    ax.set_yscale("log")
     ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
     ax.set_ylabel("max DCM error [mm]")
-    ax.set_title("pushes (green: survived, red: fell)", fontsize=9)
+    ax.set_title("pushes in double support (green: survived, red: fell)", fontsize=9)
     fig.tight_layout()
     return fig
