@@ -139,16 +139,16 @@ class WholeBodyController:
         self.torso.target.rotation = np.asarray(command.torso_rotation, dtype=float)
         if command.posture is not None:
             self.posture.reference = np.asarray(command.posture, dtype=float)
-        objectives = [self.linear_momentum, self.angular_momentum, self.pelvis, self.torso, self.posture,
-                      self.regularization]
+        objectives = [self.linear_momentum, self.angular_momentum, self.pelvis, self.torso, self.posture]
         for i, side in enumerate(("left", "right")):
             if not command.stance[i]:
                 task = self.swing[side]
                 pose, vel, acc = command.foot_targets[side]
                 task.target, task.target_velocity, task.target_acceleration = pose, vel, acc
                 objectives.append(task)
-        H = np.zeros((self.nx, self.nx))
-        g = np.zeros(self.nx)
+        reg = self.regularization.objective(terms)  # full-size, constant: start from it
+        H = reg.H.copy()
+        g = reg.c.copy()
         for task in objectives:
             task.objective(terms).add_to(H, g)
         self._torque_map = self.torque_limits.torque_map(terms, JcT)

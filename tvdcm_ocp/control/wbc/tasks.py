@@ -68,12 +68,15 @@ class FrameTask:
 
     def objective(self, terms: RobotTerms) -> Objective:
         pose, Jf, drift = self._state(terms)
-        err = np.concatenate([self.target.translation - pose.translation,
-                              pin.log3(self.target.rotation @ pose.rotation.T)])
-        vel = Jf @ terms.v
-        a_des = self.target_acceleration + self.kp * err + self.kd * (self.target_velocity - vel)
-        rows = slice(3, 6) if self.orientation_only else slice(0, 6)
-        return Objective.least_squares(Jf[rows], (a_des - drift)[rows], self.weight, 0)
+        rot_err = pin.log3(self.target.rotation @ pose.rotation.T)  # world-frame rotation error
+        if self.orientation_only:
+            Jw = Jf[3:6]
+            a_des = (self.target_acceleration[3:] + self.kp * rot_err
+                     + self.kd * (self.target_velocity[3:] - Jw @ terms.v))
+            return Objective.least_squares(Jw, a_des - drift[3:], self.weight, 0)
+        err = np.concatenate([self.target.translation - pose.translation, rot_err])
+        a_des = self.target_acceleration + self.kp * err + self.kd * (self.target_velocity - Jf @ terms.v)
+        return Objective.least_squares(Jf, a_des - drift, self.weight, 0)
 
 
 @dataclass
