@@ -76,3 +76,27 @@ def test_weight_shift_reference_rate_is_the_derivative_of_the_reference():
     np.testing.assert_allclose(ref(0.5).dcm.dcm, [0, 0, 0.88], atol=1e-15)
     np.testing.assert_allclose(ref(2.6).dcm.dcm, [0, 0.085, 0.88], atol=1e-15)
     np.testing.assert_allclose(ref(100.0).dcm.dcm, [0, 0, 0.88], atol=1e-15)
+
+
+def test_plan_sampler_interpolates_linearly_and_holds_outside():
+    from tvdcm_ocp.control.reference import PlanSampler
+
+    t = np.array([0.0, 0.5, 1.0])
+    dcm = np.array([[0, 0, 0.9], [0.1, 0.0, 0.9], [0.1, 0.2, 0.9]])
+    plan = PlanSampler(t, dcm, np.zeros((3, 3)), np.array([3.0, 3.2, 3.4]), np.array([0.0, 0.4, 0.0]),
+                       stance=np.array([[1, 1], [1, 0], [1, 1]]))
+    s = plan(0.25)
+    np.testing.assert_allclose(s.dcm.dcm, [0.05, 0.0, 0.9], atol=1e-15)
+    assert s.dcm.omega == pytest.approx(3.1, abs=1e-15) and s.dcm.omega_rate == pytest.approx(0.2, abs=1e-15)
+    assert s.stance == (True, True) and plan(0.6).stance == (True, False) and plan(2.0).stance == (True, True)
+    np.testing.assert_allclose(plan(-1.0).dcm.dcm, dcm[0])
+    np.testing.assert_allclose(plan(5.0).dcm.dcm, dcm[-1])
+
+
+def test_plan_sampler_rejects_uncontrollable_plans_naming_the_time():
+    from tvdcm_ocp.control.reference import PlanSampler
+
+    with pytest.raises(ConfigError, match=r"plan.omega.*t = 0.500"):
+        PlanSampler([0.0, 0.5], np.zeros((2, 3)), np.zeros((2, 3)), [3.0, 1.0], [0.0, 2.0])
+    with pytest.raises(ConfigError, match="plan.t"):
+        PlanSampler([0.0, 0.0], np.zeros((2, 3)), np.zeros((2, 3)), [3.0, 3.0], [0.0, 0.0])

@@ -2,28 +2,20 @@
 
 Both come from a CoM trajectory c(t) at constant natural frequency omega = sqrt(g / dz):
 xi_r = c + c_dot / omega, xi_dot_r = c_dot + c_ddot / omega (eq. 6 and its derivative).
-The walking layer replaces these by samples of a full plan (any callable t -> ControlTarget).
+The walking layer replaces these by samples of a full plan (:class:`~tvdcm_ocp.control.reference.PlanSampler`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from tvdcm_ocp.control.dcm_controller import DcmReference
+from tvdcm_ocp.control.reference import ControlTarget
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError
-
-
-@dataclass(frozen=True)
-class ControlTarget:
-    """What the balance/walking layer wants at one instant: the DCM sample and the contact state."""
-
-    dcm: DcmReference
-    stance: tuple[bool, bool] = (True, True)
-    foot_targets: dict = field(default_factory=dict)
 
 
 def natural_frequency(com_height: float) -> float:

@@ -13,7 +13,7 @@ from typing import Callable
 
 import numpy as np
 
-from tvdcm_ocp.control.balance_reference import ControlTarget
+from tvdcm_ocp.control.reference import ControlTarget
 from tvdcm_ocp.control.dcm_controller import DcmController
 from tvdcm_ocp.control.wbc.controller import WbcCommand, WholeBodyController
 from tvdcm_ocp.errors import ConfigError

@@ -1,0 +1,75 @@
+"""What the controller tracks each tick: a :class:`ControlTarget` from any ``t -> ControlTarget``.
+
+Balance uses :class:`~tvdcm_ocp.control.balance_reference.CoMWaypointReference`; walking samples a
+planned trajectory with :class:`PlanSampler` (arrays t, dcm, dcm_dot, omega, omega_dot of the plan).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tvdcm_ocp.control.dcm_controller import DcmReference
+from tvdcm_ocp.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class ControlTarget:
+    """One instant: the DCM sample, the contact state (left, right) and swing-foot targets
+    ({"left"|"right": (pin.SE3 pose, velocity (6,), acceleration (6,))}, world-aligned)."""
+
+    dcm: DcmReference
+    stance: tuple[bool, bool] = (True, True)
+    foot_targets: dict = field(default_factory=dict)
+
+
+class PlanSampler:
+    """Linear interpolation of a DCM plan; held constant outside [t[0], t[-1]].
+
+    t: (N,) strictly increasing [s]; dcm, dcm_dot: (N, 3) [m], [m/s]; omega, omega_dot: (N,)
+    [1/s], [1/s^2]; stance: optional (N, 2) booleans (sampled, not interpolated: the value of the
+    last sample at or before t). The plan is validated once: omega > 0 and omega - omega_dot/omega > 0.
+    """
+
+    def __init__(self, t, dcm, dcm_dot, omega, omega_dot, stance=None):
+        self.t = np.asarray(t, dtype=float)
+        self.dcm = np.asarray(dcm, dtype=float)
+        self.dcm_dot = np.asarray(dcm_dot, dtype=float)
+        self.omega = np.asarray(omega, dtype=float)
+        self.omega_dot = np.asarray(omega_dot, dtype=float)
+        n = self.t.shape[0]
+        if self.t.ndim != 1 or n < 2 or np.any(np.diff(self.t) <= 0):
+            raise ConfigError("plan.t", "must be a strictly increasing array of at least 2 times")
+        for name, arr, shape in (("dcm", self.dcm, (n, 3)), ("dcm_dot", self.dcm_dot, (n, 3)),
+                                 ("omega", self.omega, (n,)), ("omega_dot", self.omega_dot, (n,))):
+            if arr.shape != shape:
+                raise ConfigError(f"plan.{name}", f"must have shape {shape}, got {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ConfigError(f"plan.{name}", "must be finite")
+        bad = np.flatnonzero((self.omega <= 0) | (self.omega - self.omega_dot / np.where(self.omega > 0, self.omega, 1) <= 0))
+        if bad.size:
+            raise ConfigError("plan.omega", f"uncontrollable DCM (omega <= 0 or omega - omega_dot/omega <= 0) "
+                                            f"at t = {self.t[bad[0]]:.3f} s")
+        self.stance = None if stance is None else np.asarray(stance, dtype=bool)
+        if self.stance is not None and self.stance.shape != (n, 2):
+            raise ConfigError("plan.stance", f"must have shape {(n, 2)}, got {self.stance.shape}")
+
+    def __call__(self, t: float) -> ControlTarget:
+        tt = self.t
+        if t <= tt[0]:
+            i, s = 0, 0.0
+        elif t >= tt[-1]:
+            i, s = len(tt) - 2, 1.0
+        else:
+            i = int(np.searchsorted(tt, t, side="right") - 1)
+            s = (t - tt[i]) / (tt[i + 1] - tt[i])
+
+        def lerp(a):
+            return (1 - s) * a[i] + s * a[i + 1]
+
+        ref = DcmReference(lerp(self.dcm), lerp(self.dcm_dot), float(lerp(self.omega)), float(lerp(self.omega_dot)))
+        if self.stance is None:
+            return ControlTarget(ref)
+        k = i + 1 if s >= 1.0 else i
+        return ControlTarget(ref, (bool(self.stance[k, 0]), bool(self.stance[k, 1])))
