@@ -30,3 +30,21 @@ def test_weight_shift_puts_the_com_over_the_left_sole_and_writes_results(tmp_pat
     np.testing.assert_allclose(log["com"][held][:, 1], left[1], atol=0.01)
     # the left sole now carries most of the weight, measured by MuJoCo
     assert np.all(log["force_meas"][held][:, 0, 2] > 0.8 * robot.mass * 9.81)
+
+
+def test_single_support_lifts_the_unloaded_foot_without_the_stance_foot_slipping():
+    from tvdcm_ocp.experiments.balance import parse, simulate
+    from tvdcm_ocp.experiments.schema import Section
+
+    spec = parse(Section({"name": "lift", "kind": "balance", "scenario": "weight_shift", "duration": 4.6,
+                          "frames": False, "sim": {"visual_meshes": False},
+                          "weight_shift": {"move_time": 1.5, "hold_time": 1.6, "cycles": 1,
+                                           "lift_height": 0.05}}, ""))[0]
+    result, _ = simulate(spec)
+    L = result.log
+    assert not result.fell and result.n_fallbacks == 0
+    lifted = (L["t"] > 3.75) & (L["t"] < 4.05)  # lift-off 3.35 s, apex 3.9 s, touch-down 4.45 s
+    assert np.all(L["foot_pos"][lifted][:, 1, 2] > 0.02)  # right sole in the air
+    assert L["foot_pos"][:, 1, 2].max() > 0.04
+    np.testing.assert_array_equal(L["force_meas"][lifted][:, 1], 0.0)  # MuJoCo: no right contact
+    assert np.ptp(L["foot_pos"][:, 0, :2], axis=0).max() < 1e-3  # left sole does not slip

@@ -74,3 +74,54 @@ class CoMWaypointReference:
 def standing_reference(com: np.ndarray, omega: float) -> CoMWaypointReference:
     """Hold the CoM (3,) [m] still: xi_r = com, xi_dot_r = 0."""
     return CoMWaypointReference(np.asarray(com, dtype=float)[None, :], 1.0, 0.0, omega)
+
+
+@dataclass(frozen=True)
+class FootLiftReference:
+    """Weight shifting with the unloaded foot lifted while the CoM is held over the other sole.
+
+    com: the CoM waypoint reference; over_foot: (k,) per waypoint, 0 = over the left sole,
+    1 = over the right, -1 = neither; feet: initial sole poses (left, right) as pin.SE3;
+    lift_height [m]; margin [s] between the start (end) of a hold and lift-off (touch-down).
+    """
+
+    com: CoMWaypointReference
+    over_foot: tuple[int, ...]
+    feet: tuple
+    lift_height: float
+    margin: float = 0.25
+
+    def __post_init__(self):
+        if len(self.over_foot) != len(self.com.waypoints):
+            raise ConfigError("reference.over_foot", "needs one entry per waypoint")
+        if self.com.hold_time <= 2 * self.margin + 0.2:
+            raise ConfigError("weight_shift.hold_time", f"must exceed {2 * self.margin + 0.2:g} s to lift a foot")
+        if not 0 < self.lift_height <= 0.2:
+            raise ConfigError("weight_shift.lift_height", f"must lie in (0, 0.2] m, got {self.lift_height}")
+
+    def __call__(self, t: float) -> ControlTarget:
+        base = self.com(t)
+        period = self.com.move_time + self.com.hold_time
+        k = int(max(t, 0.0) // period)
+        if k >= len(self.over_foot) or self.over_foot[k] < 0:
+            return base
+        tau = t - k * period - self.margin
+        duration = self.com.hold_time - 2 * self.margin
+        if not 0 <= tau <= duration:
+            return base
+        swing = 1 - self.over_foot[k]
+        # up and down: z = h * s(2 tau / T) on the way up, mirrored on the way down (min-jerk each)
+        half = duration / 2
+        u = tau / half if tau <= half else (duration - tau) / half
+        sign = 1.0 if tau <= half else -1.0
+        s, ds, dds = _min_jerk(u)
+        pose0 = self.feet[swing]
+        pose = pose0.copy()
+        pose.translation = pose0.translation + np.array([0.0, 0.0, self.lift_height * s])
+        vel = np.zeros(6)
+        acc = np.zeros(6)
+        vel[2] = sign * self.lift_height * ds / half
+        acc[2] = self.lift_height * dds / half**2
+        stance = (True, False) if swing == 1 else (False, True)
+        side = "left" if swing == 0 else "right"
+        return ControlTarget(base.dcm, stance, {side: (pose, vel, acc)})

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from tvdcm_ocp.control.balance_reference import CoMWaypointReference, natural_frequency
+from tvdcm_ocp.control.balance_reference import CoMWaypointReference, FootLiftReference, natural_frequency
 from tvdcm_ocp.control.dcm_controller import DcmController, DcmGains
 from tvdcm_ocp.control.wbc.controller import WbcConfig, WholeBodyController
 from tvdcm_ocp.errors import ConfigError
@@ -41,6 +41,7 @@ class WeightShift:
     hold_time: float = 1.0
     fraction: float = 1.0
     cycles: int = 1
+    lift_height: float = 0.0  # [m] > 0: lift the unloaded foot during each hold over a sole
 
 
 @dataclass(frozen=True)
@@ -64,7 +65,8 @@ def _weight_shift(sec: Section) -> WeightShift:
     w = WeightShift(move_time=sec.number("move_time", d.move_time, positive=True),
                     hold_time=sec.number("hold_time", d.hold_time, nonnegative=True),
                     fraction=sec.number("fraction", d.fraction, minimum=0.0, maximum=1.0),
-                    cycles=sec.integer("cycles", d.cycles, minimum=1))
+                    cycles=sec.integer("cycles", d.cycles, minimum=1),
+                    lift_height=sec.number("lift_height", d.lift_height, minimum=0.0, maximum=0.2))
     sec.done()
     return w
 
@@ -118,7 +120,7 @@ def _standing_state(robot: Talos, terrain: Terrain) -> np.ndarray:
     return q
 
 
-def reference_for(spec: BalanceSpec, robot: Talos, q0: np.ndarray) -> CoMWaypointReference:
+def reference_for(spec: BalanceSpec, robot: Talos, q0: np.ndarray):
     """The DCM reference of the scenario (constant omega = sqrt(g / dz))."""
     model, data = robot.model, robot.model.createData()
     com0 = pin.centerOfMass(model, data, q0).copy()
@@ -129,12 +131,18 @@ def reference_for(spec: BalanceSpec, robot: Talos, q0: np.ndarray) -> CoMWaypoin
         return CoMWaypointReference(com0[None, :], 1.0, 0.0, omega)
     w = spec.weight_shift
     points = [com0]
+    over = [-1]
     for _ in range(w.cycles):
-        for foot in feet:
+        for i, foot in enumerate(feet):
             target = com0.copy()
             target[:2] += w.fraction * (foot[:2] - com0[:2])
             points += [target, com0]
-    return CoMWaypointReference(np.array(points), w.move_time, w.hold_time, omega)
+            over += [i, -1]
+    com_ref = CoMWaypointReference(np.array(points), w.move_time, w.hold_time, omega)
+    if w.lift_height <= 0:
+        return com_ref
+    poses = tuple(data.oMf[model.getFrameId(f)].copy() for f in robot.foot_frames)
+    return FootLiftReference(com_ref, tuple(over), poses, w.lift_height)
 
 
 def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = False) -> tuple[LoopResult, dict]:
