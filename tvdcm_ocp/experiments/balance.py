@@ -162,7 +162,7 @@ def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = Fals
     if frame_times:
         from tvdcm_ocp.sim.render import offscreen_renderer
 
-        grabber, note = offscreen_renderer(model, 320, 240)
+        grabber, note = offscreen_renderer(model, 360, 270)
         notes.append(note)
     viewer = None
     if view:
@@ -199,6 +199,7 @@ def metrics_of(spec: BalanceSpec, result: LoopResult) -> dict:
     fmeas, fcmd = L["force_meas"], L["force_cmd"]
     stand_drift = float(np.linalg.norm(com[-1] - com[0])) if len(com) else float("nan")
     med = {k: float(np.median(L[k]) * 1e3) for k in ("time_terms", "time_build", "time_qp", "time_tick")}
+    med["control_tick"] = float(np.median(L["time_terms"] + L["time_build"] + L["time_qp"]) * 1e3)
     return {
         "scenario": spec.scenario,
         "pushes": [{"time": p.time, "delta_velocity": list(p.delta_velocity)} for p in spec.pushes],
@@ -242,6 +243,8 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
     result, extras = simulate(spec, progress, _frame_times(spec) if spec.frames else (), options.view)
     metrics = metrics_of(spec, result)
     metrics["notes"] = extras["notes"]
+    for note in extras["notes"]:
+        progress(note)
     write_npz(out_dir / "log.npz", result.log)
     save_figure(balance_plots.balance_figure(result.log, metrics, label), out_dir / "balance.png", dpi=80)
     if extras["frames"]:
@@ -250,7 +253,7 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
     if not options.quiet:
         state = "survived" if metrics["survived"] else f"FELL at {result.fall_time:.2f} s ({result.fall_reason})"
         print(f"  [{label}] {state}; CoM drift {metrics['com_drift_end_m'] * 1e3:.2f} mm, "
-              f"tick {metrics['tick_ms_median']['time_tick']:.3f} ms, RTF {metrics['real_time_factor']:.2f}",
+              f"control tick {metrics['tick_ms_median']['control_tick']:.3f} ms, RTF {metrics['real_time_factor']:.2f}",
               file=sys.stderr, flush=True)
     return metrics
 

@@ -19,9 +19,9 @@ class FrameGrabber:
         self.renderer = mujoco.Renderer(model, height, width)
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self.camera.distance = 3.2
-        self.camera.azimuth = 135.0
-        self.camera.elevation = -12.0
+        self.camera.distance = 2.8
+        self.camera.azimuth = 150.0
+        self.camera.elevation = -10.0
 
     def grab(self, data: mujoco.MjData) -> np.ndarray:
         """(height, width, 3) uint8 image."""
