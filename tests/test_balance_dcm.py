@@ -100,3 +100,15 @@ def test_plan_sampler_rejects_uncontrollable_plans_naming_the_time():
         PlanSampler([0.0, 0.5], np.zeros((2, 3)), np.zeros((2, 3)), [3.0, 1.0], [0.0, 2.0])
     with pytest.raises(ConfigError, match="plan.t"):
         PlanSampler([0.0, 0.0], np.zeros((2, 3)), np.zeros((2, 3)), [3.0, 3.0], [0.0, 0.0])
+
+
+def test_a_non_finite_measurement_does_not_poison_the_integral():
+    ctrl = DcmController(90.0)
+    ref = DcmReference(np.array([0.0, 0.0, 0.9]), np.zeros(3), 3.3, 0.0)
+    ctrl.step(np.array([0.01, 0.0, 0.9]), np.zeros(3), ref, 0.002)
+    before = ctrl.integral.copy()
+    bad = ctrl.step(np.array([np.nan, 0.0, 0.9]), np.zeros(3), ref, 0.002)
+    assert not np.all(np.isfinite(bad.momentum_rate))
+    np.testing.assert_array_equal(ctrl.integral, before)
+    good = ctrl.step(np.array([0.01, 0.0, 0.9]), np.zeros(3), ref, 0.002)
+    assert np.all(np.isfinite(good.momentum_rate))

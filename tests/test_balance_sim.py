@@ -58,3 +58,13 @@ def test_a_fall_is_detected_and_reported():
     result, _ = simulate(spec)
     assert result.fell and result.fall_time < 2.0 and result.fall_reason
     assert np.all(np.isfinite(result.log["tau"]))
+
+
+def test_robot_stands_on_a_cinder_block_from_the_terrain_config():
+    spec = _spec(duration=1.0, terrain={"friction": 0.8, "boxes": [
+        {"name": "block", "center": [0.0, 0.0], "size": [0.6, 0.6], "height": 0.15}]})
+    result, _ = simulate(spec)
+    L = result.log
+    assert not result.fell
+    np.testing.assert_allclose(L["foot_pos"][-1][:, 2], 0.15, atol=2e-3)  # soles on the block top
+    assert np.linalg.norm(L["com"][-1] - L["com"][0]) < 5e-3

@@ -76,6 +76,11 @@ class DcmController:
         com = np.asarray(com, dtype=float)
         xi = com + np.asarray(com_velocity, dtype=float) / omega  # eq. 6
         err = np.asarray(ref.dcm, dtype=float) - xi
+        if not (np.all(np.isfinite(err)) and np.all(np.isfinite(ref.dcm_rate))):
+            # a bad measurement must not poison the integral; the non-finite command makes the
+            # whole-body controller fall back
+            nan = np.full(3, np.nan)
+            return DcmCommand(nan, nan.copy(), xi, err)
         g = self.gains
         self.integral = np.clip(self.integral + err * dt, -g.integral_limit, g.integral_limit)
         vrp = xi - (np.asarray(ref.dcm_rate, dtype=float) + g.k_xi * err + g.k_Xi * self.integral) / rate

@@ -12,7 +12,7 @@ from tvdcm_ocp.errors import ConfigError
 
 @dataclass(frozen=True)
 class FallDetector:
-    """A fall is a base below ``min_base_height`` [m] above the stance surface, a trunk tilt above
+    """A fall is a base below ``min_base_height`` [m] above the lower sole, a trunk tilt above
     ``max_tilt`` [rad], or no foot contact for longer than ``max_flight`` [s] (balance has no flight)."""
 
     min_base_height: float = 0.6

@@ -84,8 +84,8 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         wbc.update(q, v)
         terms = wbc.terms
         ref = target(t)
-        com = terms.com if wbc._finite_state else np.full(3, np.nan)
-        com_vel = terms.hg[:3] / wbc.robot.mass if wbc._finite_state else np.full(3, np.nan)
+        com = wbc.com if wbc.state_is_finite else np.full(3, np.nan)
+        com_vel = wbc.com_velocity if wbc.state_is_finite else np.full(3, np.nan)
         cmd = dcm.step(com, com_vel, ref.dcm, dt_ctrl)
         out = wbc.solve(WbcCommand(cmd.momentum_rate, ref.stance, ref.foot_targets))
         tick = time.perf_counter() - tick_start
@@ -107,9 +107,10 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         sim.step(out.tau, control_decimation)
         in_contact = np.any(L["force_meas"][k][:, 2] > 1.0)
         flight = 0.0 if in_contact else flight + dt_ctrl
-        ground = min(float(L["foot_pos"][k][:, 2].min()), 0.0) if np.all(np.isfinite(L["foot_pos"][k])) else 0.0
+        # base height above the lower sole: the stance surface, on flat ground or on a block
+        sole_z = float(L["foot_pos"][k][:, 2].min())
         base_R = sim.data.xmat[1].reshape(3, 3)
-        reason = fall.check(float(sim.data.qpos[2]) - max(ground, 0.0), base_R, flight)
+        reason = fall.check(float(sim.data.qpos[2]) - sole_z, base_R, flight)
         if frame_callback is not None:
             frame_callback(sim.time - t0)
         if reason is not None:

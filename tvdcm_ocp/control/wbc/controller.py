@@ -129,6 +129,21 @@ class WholeBodyController:
         self._finite_state = False
         self._time_terms = 0.0
 
+    @property
+    def state_is_finite(self) -> bool:
+        """Whether the state of the last :meth:`update` was finite (terms are valid)."""
+        return self._finite_state
+
+    @property
+    def com(self) -> np.ndarray:
+        """(3,) CoM of the last update [m]."""
+        return self.terms.com
+
+    @property
+    def com_velocity(self) -> np.ndarray:
+        """(3,) CoM velocity of the last update (linear centroidal momentum / m) [m/s]."""
+        return self.terms.hg[:3] / self.robot.mass
+
     # -- build -------------------------------------------------------------------------------
     def build(self, command: WbcCommand):
         """(H, g, A, lba, uba) of the QP for the current terms and command."""
