@@ -248,7 +248,7 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
     write_npz(out_dir / "log.npz", result.log)
     save_figure(balance_plots.balance_figure(result.log, metrics, label), out_dir / "balance.png", dpi=80)
     if extras["frames"]:
-        save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=60)
+        save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=75)
     write_json(out_dir / "metrics.json", metrics)
     if not options.quiet:
         state = "survived" if metrics["survived"] else f"FELL at {result.fall_time:.2f} s ({result.fall_reason})"
