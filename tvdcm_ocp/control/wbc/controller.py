@@ -154,18 +154,31 @@ class WholeBodyController:
         self.torso.target.rotation = np.asarray(command.torso_rotation, dtype=float)
         if command.posture is not None:
             self.posture.reference = np.asarray(command.posture, dtype=float)
-        objectives = [self.linear_momentum, self.angular_momentum, self.pelvis, self.torso, self.posture]
+        # Stacked least squares: tasks on the same block are summed as one J^T W J product;
+        # the Hessians of the momentum-rate, posture and regularization tasks are constant.
+        stacked = [self.pelvis, self.torso]
         for i, side in enumerate(("left", "right")):
             if not command.stance[i]:
                 task = self.swing[side]
                 pose, vel, acc = command.foot_targets[side]
                 task.target, task.target_velocity, task.target_acceleration = pose, vel, acc
-                objectives.append(task)
-        reg = self.regularization.objective(terms)  # full-size, constant: start from it
-        H = reg.H.copy()
-        g = reg.c.copy()
-        for task in objectives:
-            task.objective(terms).add_to(H, g)
+                stacked.append(task)
+        nv = terms.nv
+        H = self._constant_hessian(terms).copy()
+        g = self.linear_momentum.objective(terms).c  # (nf,) on the force block
+        g = np.concatenate([self.posture_gradient(terms), g])
+        Js, rs = [], []
+        for task in stacked:
+            J, r = task.residual(terms)
+            w = np.sqrt(task.weight)
+            Js.append(w * J)
+            rs.append(w * r)
+        J = np.vstack(Js)
+        r = np.concatenate(rs)
+        H[:nv, :nv] += J.T @ J
+        g[:nv] -= J.T @ r
+        am = self.angular_momentum.objective(terms)
+        am.add_to(H, g)
         self._torque_map = self.torque_limits.torque_map(terms, JcT)
         cons = [self.dynamics.constraint(terms, JcT), self.contacts.constraint(terms, command.stance),
                 self.friction.constraint(terms, command.stance), self.torque_limits.constraint(terms, JcT,
@@ -174,6 +187,24 @@ class WholeBodyController:
         lba = np.concatenate([c.lower for c in cons])
         uba = np.concatenate([c.upper for c in cons])
         return H, g, A, lba, uba
+
+    def _constant_hessian(self, terms) -> np.ndarray:
+        """Sum of the state-independent Hessians (linear momentum, posture, regularization)."""
+        key = (self.linear_momentum.weight, self.posture.weight, self.regularization.acceleration_weight,
+               self.regularization.force_weight)
+        if getattr(self, "_H_key", None) != key:
+            H, g = self.regularization.objective(terms).full(self.nx)
+            for task in (self.linear_momentum, self.posture):
+                task.objective(terms).add_to(H, g)
+            self._H_const, self._H_key = H, key
+        return self._H_const
+
+    def posture_gradient(self, terms) -> np.ndarray:
+        """(nv,) gradient of the posture task on the acceleration block."""
+        o = self.posture.objective(terms)
+        g = np.zeros(terms.nv)
+        g[o.start:] = o.c
+        return g
 
     # -- solve -------------------------------------------------------------------------------
     def _fallback(self, status: str, t_terms: float, t_build: float, t_qp: float) -> WbcOutput:

@@ -37,11 +37,17 @@ class AngularMomentumTask:
     weight: float
     gain: float
 
-    def objective(self, terms: RobotTerms) -> Objective:
+    block = "f"  # acts on the force block x[nv:]
+
+    def residual(self, terms: RobotTerms) -> tuple[np.ndarray, np.ndarray]:
+        """(J (3, nf), r (3,)) with k_dot = J f and target r."""
         levers = np.vstack([terms.foot_pose[i].translation - terms.com + terms.corner_offsets[i]
                             for i in range(2)])  # (8, 3) corner positions relative to the CoM
-        J = skew_row(levers)
-        return Objective.least_squares(J, -self.gain * terms.hg[3:6], self.weight, terms.nv)
+        return skew_row(levers), -self.gain * terms.hg[3:6]
+
+    def objective(self, terms: RobotTerms) -> Objective:
+        J, r = self.residual(terms)
+        return Objective.least_squares(J, r, self.weight, terms.nv)
 
 
 @dataclass
@@ -66,17 +72,24 @@ class FrameTask:
             return terms.foot_pose[i], terms.foot_jacobian[i], terms.foot_drift[i]
         return terms.frame[self.frame]
 
-    def objective(self, terms: RobotTerms) -> Objective:
+    block = "a"  # acts on the acceleration block x[:nv]
+
+    def residual(self, terms: RobotTerms) -> tuple[np.ndarray, np.ndarray]:
+        """(J (k, nv), r (k,)): the task is J a = r, k = 3 (orientation only) or 6."""
         pose, Jf, drift = self._state(terms)
         rot_err = pin.log3(self.target.rotation @ pose.rotation.T)  # world-frame rotation error
         if self.orientation_only:
             Jw = Jf[3:6]
             a_des = (self.target_acceleration[3:] + self.kp * rot_err
                      + self.kd * (self.target_velocity[3:] - Jw @ terms.v))
-            return Objective.least_squares(Jw, a_des - drift[3:], self.weight, 0)
+            return Jw, a_des - drift[3:]
         err = np.concatenate([self.target.translation - pose.translation, rot_err])
         a_des = self.target_acceleration + self.kp * err + self.kd * (self.target_velocity - Jf @ terms.v)
-        return Objective.least_squares(Jf, a_des - drift, self.weight, 0)
+        return Jf, a_des - drift
+
+    def objective(self, terms: RobotTerms) -> Objective:
+        J, r = self.residual(terms)
+        return Objective.least_squares(J, r, self.weight, 0)
 
 
 @dataclass
