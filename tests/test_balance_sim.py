@@ -68,3 +68,48 @@ def test_robot_stands_on_a_cinder_block_from_the_terrain_config():
     assert not result.fell
     np.testing.assert_allclose(L["foot_pos"][-1][:, 2], 0.15, atol=2e-3)  # soles on the block top
     assert np.linalg.norm(L["com"][-1] - L["com"][0]) < 5e-3
+
+
+def test_qp_failures_mid_run_fall_back_without_nan_and_are_reported(monkeypatch):
+    """Ten consecutive QP failures in the middle of standing: the robot keeps standing on the
+    held torques, MuJoCo never sees a NaN, and the run reports every fallback with its status."""
+    from tvdcm_ocp.control.wbc import qp as qp_module
+
+    real_solve = qp_module.DenseQp.solve
+    calls = {"n": 0}
+
+    def flaky(self, *args, **kwargs):
+        calls["n"] += 1
+        sol = real_solve(self, *args, **kwargs)
+        if 200 <= calls["n"] < 210:
+            return qp_module.QpSolution(np.full_like(sol.x, np.nan), sol.lam_a, False, "injected failure", 0.0)
+        return sol
+
+    monkeypatch.setattr(qp_module.DenseQp, "solve", flaky)
+    spec = _spec(duration=1.0)
+    result, _ = simulate(spec)
+    L = result.log
+    assert not result.fell
+    assert result.n_fallbacks == 10 and result.fallback_statuses == {"qp failed: injected failure": 10}
+    assert np.sum(L["fallback"]) == 10 and np.all(np.isfinite(L["tau"]))
+    assert np.linalg.norm(L["com"][-1] - L["com"][0]) < 5e-3
+
+
+def test_push_changes_the_base_velocity_by_exactly_the_given_amount():
+    from tvdcm_ocp.references.terrain import Terrain
+    from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
+    from tvdcm_ocp.robot.talos import load_talos
+    from tvdcm_ocp.sim.mujoco_sim import Simulator
+
+    robot = load_talos()
+    sim = Simulator(robot, build_mujoco_model(robot, Terrain(), SimConfig(visual_meshes=False)))
+    import mujoco
+
+    sim.reset(robot.q_standing)
+    mujoco.mj_subtreeVel(sim.model, sim.data)
+    com_vel_before = sim.data.subtree_linvel[1].copy()
+    sim.push([0.2, -0.1, 0.0])
+    mujoco.mj_subtreeVel(sim.model, sim.data)
+    np.testing.assert_allclose(sim.data.qvel[:3], [0.2, -0.1, 0.0], atol=1e-15)
+    np.testing.assert_allclose(sim.data.subtree_linvel[1] - com_vel_before, [0.2, -0.1, 0.0], atol=1e-12)
+    assert np.all(sim.data.xfrc_applied == 0) and np.all(sim.data.qfrc_applied == 0)

@@ -29,7 +29,7 @@ _AXES = {"RX": "1 0 0", "RY": "0 1 0", "RZ": "0 0 1"}
 class SimConfig:
     """Physics settings.
 
-    timestep: physics step [s] (1 ms = 1 kHz)
+    timestep: physics step [s], at most 1 ms (physics at 1 kHz or finer)
     integrator: MuJoCo integrator name
     contact_timeconst: contact solref time constant [s] (>= 2 timesteps)
     contact_dampratio: contact solref damping ratio [-]
@@ -43,8 +43,8 @@ class SimConfig:
     visual_meshes: bool = True
 
     def __post_init__(self):
-        if not math.isfinite(self.timestep) or not 1e-4 <= self.timestep <= 5e-3:
-            raise ConfigError("sim.timestep", f"must lie in [1e-4, 5e-3] s, got {self.timestep}")
+        if not math.isfinite(self.timestep) or not 1e-4 <= self.timestep <= 1e-3:
+            raise ConfigError("sim.timestep", f"must lie in [1e-4, 1e-3] s (physics >= 1 kHz), got {self.timestep}")
         if self.integrator not in ("Euler", "RK4", "implicit", "implicitfast"):
             raise ConfigError("sim.integrator", f"must be Euler, RK4, implicit or implicitfast; got {self.integrator!r}")
         if not math.isfinite(self.contact_timeconst) or self.contact_timeconst < 2 * self.timestep:

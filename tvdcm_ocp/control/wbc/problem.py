@@ -101,9 +101,6 @@ class RobotTerms:
             self.frame[name] = (data.oMf[fid].copy(), pin.getFrameJacobian(model, data, fid, rf),
                                 pin.getFrameClassicalAcceleration(model, data, fid, rf).np.copy())
 
-    def frame_velocity(self, J: np.ndarray) -> np.ndarray:
-        return J @ self.v
-
     def contact_wrench_map(self, i: int) -> np.ndarray:
         """W (6, 12): foot i's corner forces -> wrench [force; torque about the sole origin] (world)."""
         return np.vstack([self._force_sum, skew_row(self.corner_offsets[i])])
