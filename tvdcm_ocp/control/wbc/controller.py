@@ -11,7 +11,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from tvdcm_ocp.control.wbc.constraints import FloatingBaseDynamics, FrictionPyramids, StanceFeetFixed, TorqueLimits
 from tvdcm_ocp.control.wbc.problem import N_CORNERS, RobotTerms
@@ -67,7 +66,8 @@ class WbcCommand:
 
     linear_momentum_rate: l_dot_d (3,) [N] (e.g. from :class:`DcmController`)
     stance: (left, right) feet in contact
-    foot_targets: per swing foot, (pose SE3, velocity (6,), acceleration (6,)), world-aligned
+    foot_targets: per swing foot, (pose SE3, velocity (6,), acceleration (6,)), world-aligned;
+        a swing foot without a target holds its current pose
     pelvis_rotation, torso_rotation: (3, 3) desired world orientations
     posture: (nu,) joint reference [rad] or None for the robot's standing posture
     """
@@ -160,7 +160,10 @@ class WholeBodyController:
         for i, side in enumerate(("left", "right")):
             if not command.stance[i]:
                 task = self.swing[side]
-                pose, vel, acc = command.foot_targets[side]
+                if side in command.foot_targets:
+                    pose, vel, acc = command.foot_targets[side]
+                else:  # no target given: hold the foot where it is
+                    pose, vel, acc = terms.foot_pose[i], np.zeros(6), np.zeros(6)
                 task.target, task.target_velocity, task.target_acceleration = pose, vel, acc
                 stacked.append(task)
         nv = terms.nv
@@ -220,6 +223,8 @@ class WholeBodyController:
                          t_terms, t_build, t_qp)
 
     def _posture_hold(self) -> np.ndarray:
+        """Stiff joint PD to the posture reference (20x / 5x the task gains as N m/rad, N m s/rad):
+        keeps a robot in the air or a collapsing one from flailing until the QP recovers."""
         q, v = self.terms.q, self.terms.v
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             return np.zeros(self.robot.nu)
