@@ -8,6 +8,7 @@ after another into ``<out_dir>/<case name>/`` with a ``summary.json``).
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -171,6 +172,7 @@ def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = Fals
         viewer, note = open_viewer(model, sim.data)
         notes.append(note)
     pending = sorted(frame_times)
+    wall0 = time.perf_counter()
 
     def on_tick(t: float) -> None:
         if grabber is not None and pending and t >= pending[0] - 1e-9:
@@ -178,6 +180,9 @@ def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = Fals
             frames.append((t, grabber.grab(sim.data)))
         if viewer is not None:
             viewer.sync()
+            ahead = t - (time.perf_counter() - wall0)
+            if ahead > 0:  # the loop is faster than real time: pace it for the viewer
+                time.sleep(ahead)
 
     try:
         result = run_closed_loop(sim, wbc, dcm, reference, spec.duration, spec.control_decimation, spec.pushes,

@@ -35,7 +35,7 @@ class Push:
             raise ConfigError("push.delta_velocity", "must be 3 finite numbers [m/s]")
 
 
-@dataclass
+@dataclass(frozen=True)
 class LoopResult:
     """Per-tick logs (dict of arrays, first axis = control ticks) and the outcome."""
 
