@@ -78,11 +78,12 @@ def parse(config: Section) -> tuple[BalanceSpec, list[tuple[str, BalanceSpec]]]:
     config.string("kind", "balance")
     terrain = rc.terrain_config(config.section("terrain"))
     sim, decimation = rc.sim_config(config.section("sim"))
+    duration = config.number("duration", 10.0, positive=True, maximum=600.0)
     base = BalanceSpec(
-        duration=config.number("duration", 10.0, positive=True, maximum=600.0),
+        duration=duration,
         scenario=config.string("scenario", "stand", choices=SCENARIOS),
         weight_shift=_weight_shift(config.section("weight_shift")),
-        pushes=rc.pushes(config.sections("pushes", [])),
+        pushes=rc.pushes(config.sections("pushes", []), duration),
         robot=rc.robot_config(config.section("robot")),
         terrain=terrain, sim=sim, control_decimation=decimation,
         wbc=rc.wbc_config(config.section("wbc"), terrain.friction),
@@ -94,14 +95,11 @@ def parse(config: Section) -> tuple[BalanceSpec, list[tuple[str, BalanceSpec]]]:
         name = c.string("name")
         if not name.replace("_", "").replace("-", "").replace(".", "").isalnum():
             raise ConfigError(c._field("name"), f"must be a plain file name, got {name!r}")
-        pushes = rc.pushes(c.sections("pushes", []))
+        pushes = rc.pushes(c.sections("pushes", []), duration)
         scenario = c.string("scenario", base.scenario, choices=SCENARIOS)
         c.done()
         cases.append((name, BalanceSpec(**{**base.__dict__, "pushes": pushes, "scenario": scenario})))
     config.done()
-    for p in base.pushes + tuple(p for _, s in cases for p in s.pushes):
-        if p.time >= base.duration:
-            raise ConfigError("pushes.time", f"push at {p.time} s is after the end ({base.duration} s)")
     return base, cases
 
 

@@ -98,9 +98,13 @@ def fall_detector(sec: Section) -> FallDetector:
     return f
 
 
-def pushes(secs: list[Section]) -> tuple[Push, ...]:
+def pushes(secs: list[Section], duration: float) -> tuple[Push, ...]:
+    """Pushes within [0, duration) [s]."""
     out = []
     for s in secs:
-        out.append(Push(time=s.number("time", nonnegative=True), delta_velocity=s.vector("delta_velocity", 3)))
+        t = s.number("time", nonnegative=True)
+        if t >= duration:
+            raise ConfigError(s._field("time"), f"push at {t:g} s is not before the end ({duration:g} s)")
+        out.append(Push(time=t, delta_velocity=s.vector("delta_velocity", 3)))
         s.done()
     return tuple(out)
