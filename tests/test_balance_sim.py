@@ -113,3 +113,12 @@ def test_push_changes_the_base_velocity_by_exactly_the_given_amount():
     np.testing.assert_allclose(sim.data.qvel[:3], [0.2, -0.1, 0.0], atol=1e-15)
     np.testing.assert_allclose(sim.data.subtree_linvel[1] - com_vel_before, [0.2, -0.1, 0.0], atol=1e-12)
     assert np.all(sim.data.xfrc_applied == 0) and np.all(sim.data.qfrc_applied == 0)
+
+
+@pytest.mark.parametrize("backend", ["daqp", "qpoases", "proxqp", "osqp"])
+def test_every_backend_holds_the_robot_in_the_closed_loop(backend):
+    spec = _spec(duration=0.5, wbc={"backend": backend})
+    result, _ = simulate(spec)
+    L = result.log
+    assert not result.fell and result.n_fallbacks == 0
+    assert np.linalg.norm(L["com"][-1] - L["com"][0]) < 1e-3
