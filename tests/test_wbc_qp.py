@@ -120,3 +120,16 @@ def test_least_squares_objective_matches_its_definition():
     cost = 0.5 * x @ H @ x + c @ x
     direct = 0.5 * 2.5 * np.sum((J @ x[1:4] - r) ** 2) - 0.5 * 2.5 * r @ r
     assert abs(cost - direct) <= 1e-12 * max(1.0, abs(direct))
+
+
+def test_foot_normal_force_limit_bounds_the_total_load_of_that_foot(robot):
+    wbc = WholeBodyController(robot)
+    q, v = _perturbed_state(robot, 3)
+    out = wbc.step(q, v, WbcCommand(np.zeros(3), normal_force_limit=(120.0, np.inf)))
+    assert out.success, out.status
+    _check_solution(robot, wbc, q, v, out, (True, True))
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    n_left = data.oMf[robot.model.getFrameId(robot.foot_frames[0])].rotation[:, 2]
+    assert out.forces[0].sum(axis=0) @ n_left <= 120.0 + 1e-6 * robot.mass * 9.81
+    assert out.forces[1].sum(axis=0) @ n_left > robot.mass * 9.81 - 130.0  # the right foot takes the rest

@@ -82,18 +82,24 @@ class FootLiftReference:
 
     com: the CoM waypoint reference; over_foot: (k,) per waypoint, 0 = over the left sole,
     1 = over the right, -1 = neither; feet: initial sole poses (left, right) as pin.SE3;
-    lift_height [m]; margin [s] between the start (end) of a hold and lift-off (touch-down).
+    lift_height [m]; margin [s] between the start (end) of a hold and lift-off (touch-down);
+    the swing foot's normal-force bound ramps from ``full_load`` [N] to zero over ``ramp`` [s] before
+    lift-off and back over ``ramp`` after touch-down.
     """
 
     com: CoMWaypointReference
     over_foot: tuple[int, ...]
     feet: tuple
     lift_height: float
+    full_load: float = 1000.0
     margin: float = 0.25
+    ramp: float = 0.2
 
     def __post_init__(self):
         if len(self.over_foot) != len(self.com.waypoints):
             raise ConfigError("reference.over_foot", "needs one entry per waypoint")
+        if not 0 < self.ramp <= self.margin:
+            raise ConfigError("reference.ramp", f"must lie in (0, margin = {self.margin}] s, got {self.ramp}")
         if self.com.hold_time <= 2 * self.margin + 0.2:
             raise ConfigError("weight_shift.hold_time", f"must exceed {2 * self.margin + 0.2:g} s to lift a foot")
         if not 0 < self.lift_height <= 0.2:
@@ -107,9 +113,15 @@ class FootLiftReference:
             return base
         tau = t - k * period - self.margin
         duration = self.com.hold_time - 2 * self.margin
-        if not 0 <= tau <= duration:
-            return base
         swing = 1 - self.over_foot[k]
+        if not 0 <= tau <= duration:
+            # unload before lift-off (tau in [-ramp, 0)), reload after touch-down (tau - duration in (0, ramp])
+            lag = -tau if tau < 0 else tau - duration
+            if lag >= self.ramp or tau < -self.margin:
+                return base
+            limit = [np.inf, np.inf]
+            limit[swing] = self.full_load * lag / self.ramp
+            return ControlTarget(base.dcm, normal_force_limit=(limit[0], limit[1]))
         # up and down: z = h * s(2 tau / T) on the way up, mirrored on the way down (min-jerk each)
         half = duration / 2
         u = tau / half if tau <= half else (duration - tau) / half

@@ -18,13 +18,15 @@ from tvdcm_ocp.errors import ConfigError
 class ControlTarget:
     """One instant: the DCM sample, the contact state (left, right), swing-foot targets
     ({"left"|"right": (pin.SE3 pose, velocity (6,), acceleration (6,))}, world-aligned) and the
-    desired pelvis and torso orientations (3, 3) (e.g. the walking direction's yaw)."""
+    desired pelvis and torso orientations (3, 3) (e.g. the walking direction's yaw) and a bound
+    on each foot's total normal force [N] (for smooth unloading and loading of a foot)."""
 
     dcm: DcmReference
     stance: tuple[bool, bool] = (True, True)
     foot_targets: dict = field(default_factory=dict)
     pelvis_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     torso_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    normal_force_limit: tuple[float, float] = (np.inf, np.inf)
 
 
 class PlanSampler:

@@ -18,6 +18,7 @@ import pinocchio as pin
 from tvdcm_ocp.control.balance_reference import CoMWaypointReference, FootLiftReference, natural_frequency
 from tvdcm_ocp.control.dcm_controller import DcmController, DcmGains
 from tvdcm_ocp.control.wbc.controller import WbcConfig, WholeBodyController
+from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments import robot_config as rc
 from tvdcm_ocp.experiments.io import save_figure, write_json, write_npz
@@ -141,7 +142,8 @@ def reference_for(spec: BalanceSpec, robot: Talos, q0: np.ndarray):
     if w.lift_height <= 0:
         return com_ref
     poses = tuple(data.oMf[model.getFrameId(f)].copy() for f in robot.foot_frames)
-    return FootLiftReference(com_ref, tuple(over), poses, w.lift_height)
+    # the unloaded foot still carries 10-20 % of the weight: ramp its bound down from a quarter
+    return FootLiftReference(com_ref, tuple(over), poses, w.lift_height, full_load=0.25 * robot.mass * GRAVITY)
 
 
 def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = False) -> tuple[LoopResult, dict]:

@@ -88,7 +88,7 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         com_vel = wbc.com_velocity if wbc.state_is_finite else np.full(3, np.nan)
         cmd = dcm.step(com, com_vel, ref.dcm, dt_ctrl)
         out = wbc.solve(WbcCommand(cmd.momentum_rate, ref.stance, ref.foot_targets, ref.pelvis_rotation,
-                                   ref.torso_rotation))
+                                   ref.torso_rotation, normal_force_limit=ref.normal_force_limit))
         tick = time.perf_counter() - tick_start
         if out.fallback:
             statuses[out.status] = statuses.get(out.status, 0) + 1

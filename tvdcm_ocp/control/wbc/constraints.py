@@ -53,7 +53,8 @@ class FrictionPyramids:
     """Inner linearized friction cone per corner in the sole frame, and normal force bounds.
 
     |f_t| <= mu/sqrt(2) f_n along both sole axes (4 rows), f_min <= f_n <= f_max (1 row);
-    a swing foot gets f_n in [0, 0], hence zero force.
+    a swing foot gets f_n in [0, 0], hence zero force. Two more rows bound each foot's total
+    normal force by ``foot_limit`` (smooth unloading before lift-off and loading after touch-down).
     mu: Coulomb friction coefficient of the terrain [-]; forces in [N].
     """
 
@@ -71,9 +72,11 @@ class FrictionPyramids:
         self._diag = np.zeros((N_CORNERS, 5, N_CORNERS, 3))
         self._corner = np.arange(N_CORNERS)
 
-    def constraint(self, terms: RobotTerms, stance: tuple[bool, bool]) -> Constraint:
+    def constraint(self, terms: RobotTerms, stance: tuple[bool, bool],
+                   foot_limit: tuple[float, float] = (np.inf, np.inf)) -> Constraint:
+        """foot_limit: upper bound on each foot's total normal force [N] (inf: none)."""
         nv = terms.nv
-        rows = 5 * N_CORNERS * 2
+        rows = 5 * N_CORNERS * 2 + 2
         G = np.zeros((rows, nv + terms.nf))
         lo = np.full(rows, -_INF)
         hi = np.zeros(rows)
@@ -88,9 +91,17 @@ class FrictionPyramids:
             col = nv + 3 * N_CORNERS * i
             G[per * i:per * (i + 1), col:col + 3 * N_CORNERS] = self._diag.reshape(per, 3 * N_CORNERS)
             normal_rows = slice(per * i + 4, per * (i + 1), 5)
-            lo[normal_rows] = self.min_normal_force if stance[i] else 0.0
+            limit = float(foot_limit[i])
+            # the per-corner floor must not contradict a foot limit close to zero
+            lo[normal_rows] = min(self.min_normal_force, limit / N_CORNERS) if stance[i] else 0.0
             hi[normal_rows] = self.max_normal_force if stance[i] else 0.0
+            G[2 * per + i, col:col + 3 * N_CORNERS] = np.tile(block[4], N_CORNERS)
+            hi[2 * per + i] = limit
         return Constraint(G, lo, hi)
+
+    @staticmethod
+    def rows() -> int:
+        return 5 * N_CORNERS * 2 + 2
 
 
 @dataclass

@@ -70,6 +70,8 @@ class WbcCommand:
         a swing foot without a target holds its current pose
     pelvis_rotation, torso_rotation: (3, 3) desired world orientations
     posture: (nu,) joint reference [rad] or None for the robot's standing posture
+    normal_force_limit: (left, right) bound on each foot's total normal force [N]; ramp it to zero
+        before lift-off and up after touch-down
     """
 
     linear_momentum_rate: np.ndarray
@@ -78,6 +80,7 @@ class WbcCommand:
     pelvis_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     torso_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     posture: np.ndarray | None = None
+    normal_force_limit: tuple[float, float] = (np.inf, np.inf)
 
 
 @dataclass(frozen=True)
@@ -121,7 +124,7 @@ class WholeBodyController:
         self.posture = PostureTask(config.w_posture, config.kp_posture, config.kd_posture,
                                    robot.q_standing[7:].copy())
         self.regularization = RegularizationTask(config.w_acceleration, config.w_force)
-        self.m = 6 + 12 + 5 * N_CORNERS * 2 + robot.nu
+        self.m = 6 + 12 + FrictionPyramids.rows() + robot.nu
         self.qp = DenseQp(self.nx, self.m, config.backend)
         self.last_tau: np.ndarray | None = None
         self.ticks_since_success = 10**9
@@ -184,8 +187,8 @@ class WholeBodyController:
         am.add_to(H, g)
         self._torque_map = self.torque_limits.torque_map(terms, JcT)
         cons = [self.dynamics.constraint(terms, JcT), self.contacts.constraint(terms, command.stance),
-                self.friction.constraint(terms, command.stance), self.torque_limits.constraint(terms, JcT,
-                                                                                             self._torque_map)]
+                self.friction.constraint(terms, command.stance, command.normal_force_limit),
+                self.torque_limits.constraint(terms, JcT, self._torque_map)]
         A = np.vstack([c.G for c in cons])
         lba = np.concatenate([c.lower for c in cons])
         uba = np.concatenate([c.upper for c in cons])
