@@ -64,44 +64,47 @@ class FrictionPyramids:
 
     def __post_init__(self):
         self._set_mu()
+        self._G = None
 
     def _set_mu(self) -> None:
         self._mu = self.mu
         m = self.mu / np.sqrt(2.0)
         self._local = np.array([[1, 0, -m], [-1, 0, -m], [0, 1, -m], [0, -1, -m], [0, 0, 1.0]])
-        self._diag = np.zeros((N_CORNERS, 5, N_CORNERS, 3))
-        self._corner = np.arange(N_CORNERS)
-
-    def constraint(self, terms: RobotTerms, stance: tuple[bool, bool],
-                   foot_limit: tuple[float, float] = (np.inf, np.inf)) -> Constraint:
-        """foot_limit: upper bound on each foot's total normal force [N] (inf: none)."""
-        nv = terms.nv
-        rows = 5 * N_CORNERS * 2 + 2
-        G = np.zeros((rows, nv + terms.nf))
-        lo = np.full(rows, -_INF)
-        hi = np.zeros(rows)
-        if self._mu != self.mu:
-            self._set_mu()
-        per = 5 * N_CORNERS
-        for i in range(2):
-            # rows act on the sole-frame force R^T f: [f_x - m f_z, -f_x - m f_z, f_y - m f_z, -f_y - m f_z, f_z]
-            block = self._local @ terms.foot_pose[i].rotation.T  # (5, 3)
-            # the same (5, 3) block on the diagonal of a (4 x 5, 4 x 3) block matrix, one per corner
-            self._diag[self._corner, :, self._corner, :] = block
-            col = nv + 3 * N_CORNERS * i
-            G[per * i:per * (i + 1), col:col + 3 * N_CORNERS] = self._diag.reshape(per, 3 * N_CORNERS)
-            normal_rows = slice(per * i + 4, per * (i + 1), 5)
-            limit = float(foot_limit[i])
-            # the per-corner floor must not contradict a foot limit close to zero
-            lo[normal_rows] = min(self.min_normal_force, limit / N_CORNERS) if stance[i] else 0.0
-            hi[normal_rows] = self.max_normal_force if stance[i] else 0.0
-            G[2 * per + i, col:col + 3 * N_CORNERS] = np.tile(block[4], N_CORNERS)
-            hi[2 * per + i] = limit
-        return Constraint(G, lo, hi)
 
     @staticmethod
     def rows() -> int:
         return 5 * N_CORNERS * 2 + 2
+
+    def constraint(self, terms: RobotTerms, stance: tuple[bool, bool],
+                   foot_limit: tuple[float, float] = (np.inf, np.inf)) -> Constraint:
+        """foot_limit: upper bound on each foot's total normal force [N] (inf: none).
+
+        The returned G is a buffer reused by the next call (copy it to keep it)."""
+        nv, nf = terms.nv, terms.nf
+        per = 5 * N_CORNERS
+        if self._mu != self.mu:
+            self._set_mu()
+        if self._G is None or self._G.shape[1] != nv + nf:
+            self._G = np.zeros((self.rows(), nv + nf))
+        G = self._G
+        # rows act on the sole-frame force R^T f: [f_x - m f_z, -f_x - m f_z, f_y - m f_z, -f_y - m f_z, f_z]
+        blocks = np.stack([self._local @ terms.foot_pose[i].rotation.T for i in range(2)])  # (2, 5, 3)
+        # corner k of foot i: its (5, 3) block on the diagonal of the (2 x 4 x 5, 2 x 4 x 3) matrix
+        per_corner = G[:2 * per, nv:].reshape(2, N_CORNERS, 5, 2, N_CORNERS, 3)
+        i, k = np.arange(2)[:, None], np.arange(N_CORNERS)[None, :]
+        per_corner[i, k, :, i, k, :] = blocks[:, None]
+        totals = G[2 * per:, nv:].reshape(2, 2, N_CORNERS, 3)  # total normal force of each foot
+        totals[[0, 1], [0, 1]] = blocks[:, None, 4, :]
+        lo = np.full(self.rows(), -_INF)
+        hi = np.zeros(self.rows())
+        for f in range(2):
+            normal_rows = slice(per * f + 4, per * (f + 1), 5)
+            limit = float(foot_limit[f])
+            # the per-corner floor must not contradict a foot limit close to zero
+            lo[normal_rows] = min(self.min_normal_force, limit / N_CORNERS) if stance[f] else 0.0
+            hi[normal_rows] = self.max_normal_force if stance[f] else 0.0
+            hi[2 * per + f] = limit
+        return Constraint(G, lo, hi)
 
 
 @dataclass

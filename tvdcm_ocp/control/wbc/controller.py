@@ -207,9 +207,8 @@ class WholeBodyController:
 
     def posture_gradient(self, terms) -> np.ndarray:
         """(nv,) gradient of the posture task on the acceleration block."""
-        o = self.posture.objective(terms)
         g = np.zeros(terms.nv)
-        g[o.start:] = o.c
+        g[6:] = -self.posture.weight * self.posture.target_acceleration(terms)  # Hessian is constant
         return g
 
     # -- solve -------------------------------------------------------------------------------

@@ -118,12 +118,13 @@ class RobotTerms:
         return JcT
 
 
+# p -> skew(p) flattened row-major: skew(p).ravel() = p @ _SKEW
+_SKEW = np.zeros((3, 9))
+for _k, (_i, _j, _sign) in enumerate([(0, 1, -1), (0, 2, 1), (1, 0, 1), (1, 2, -1), (2, 0, -1), (2, 1, 1)]):
+    _SKEW[(2, 1, 2, 0, 1, 0)[_k], 3 * _i + _j] = _sign
+
+
 def skew_row(points: np.ndarray) -> np.ndarray:
     """(3, 3k) = [skew(p_1) ... skew(p_k)] for points (k, 3): maps stacked forces to sum p_i x f_i."""
     k = points.shape[0]
-    S = np.zeros((3, k, 3))
-    x, y, z = points[:, 0], points[:, 1], points[:, 2]
-    S[0, :, 1], S[0, :, 2] = -z, y
-    S[1, :, 0], S[1, :, 2] = z, -x
-    S[2, :, 0], S[2, :, 1] = -y, x
-    return S.reshape(3, 3 * k)
+    return (points @ _SKEW).reshape(k, 3, 3).transpose(1, 0, 2).reshape(3, 3 * k)

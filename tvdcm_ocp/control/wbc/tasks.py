@@ -101,9 +101,13 @@ class PostureTask:
     kd: float
     reference: np.ndarray  # (nu,) joint angles [rad]
 
+    def target_acceleration(self, terms: RobotTerms) -> np.ndarray:
+        """(nu,) desired joint accelerations [rad/s^2]."""
+        return self.kp * (self.reference - terms.q[7:]) - self.kd * terms.v[6:]
+
     def objective(self, terms: RobotTerms) -> Objective:
         nu = terms.nv - 6
-        r = self.kp * (self.reference - terms.q[7:]) - self.kd * terms.v[6:]
+        r = self.target_acceleration(terms)
         return Objective(self.weight * np.eye(nu), -self.weight * r, 6)  # J = [0 I 0] on the joints
 
 
