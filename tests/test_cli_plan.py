@@ -41,3 +41,49 @@ def test_run_writes_figures_metrics_plan_and_config_copy(tmp_path):
     for name in ("config.yaml", "plan.npz", "metrics.json", "fig2_height_frequency.png", "fig4_plan_3d.png",
                  "fig5_constant_vs_time_varying.png"):
         assert (out / name).stat().st_size > 0, name
+
+
+def _write(tmp_path, text):
+    path = tmp_path / "c.yaml"
+    path.write_text(text)
+    return path
+
+
+FLAT = """
+name: t
+kind: plan
+footsteps: {generator: {type: flat, n_steps: 2, stride: 0.2}}
+planner: {dt: 0.005%s}
+"""
+
+
+def test_plan_file_is_blended_with_the_mpc_from_the_standing_state_by_default(tmp_path):
+    out = tmp_path / "p.npz"
+    assert main(["plan", str(_write(tmp_path, FLAT % "")), "--out", str(out)]) == 0
+    with np.load(out) as d:
+        n = int(d["mpc_samples"])
+        assert n == 101  # N = 100 steps: samples 0 .. 100
+        np.testing.assert_allclose(d["dcm"][0], d["com"][0], atol=1e-12)  # starts from the CoM at rest
+        np.testing.assert_allclose(d["dcm_dot"][0], 0.0, atol=1e-12)
+        assert np.linalg.norm(d["dcm_rk2"][0] - d["dcm"][0]) > 1e-3  # the reverse-time plan alone jumps
+        assert np.linalg.norm(d["dcm"][n - 1] - d["dcm_rk2"][n - 1]) < 1e-5  # and the MPC lands on it
+        np.testing.assert_array_equal(d["dcm"][n:], d["dcm_rk2"][n:])
+        for key in ("dcm_rk2", "dcm_dot_rk2", "vrp_rk2"):
+            assert d[key].shape == d["dcm"].shape
+
+
+def test_mpc_off_writes_the_reverse_time_plan_alone(tmp_path):
+    out = tmp_path / "p.npz"
+    assert main(["plan", str(_write(tmp_path, FLAT % ", mpc: false")), "--out", str(out)]) == 0
+    with np.load(out) as d:
+        assert "dcm_rk2" not in d.files and "mpc_samples" not in d.files
+
+
+def test_mpc_options_are_validated_with_their_path(tmp_path, capsys):
+    cfg = _write(tmp_path, FLAT % ", mpc: {horizon: 5000}")
+    assert main(["plan", str(cfg), "--out", str(tmp_path / "p.npz")]) == 2
+    assert "planner.mpc.horizon: window of N = 5000 steps" in capsys.readouterr().err
+    cfg = _write(tmp_path, FLAT % ", mpc: {input_weight: -1}")
+    assert main(["plan", str(cfg), "--out", str(tmp_path / "p.npz")]) == 2
+    assert "planner.mpc.input_weight: must be positive" in capsys.readouterr().err
+    assert not (tmp_path / "p.npz").exists()

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.io import save_figure, write_json
+from tvdcm_ocp.experiments.mpc_config import MpcConfig, mpc_from_config
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.experiments.registry import RunOptions
 from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.planning.mpc import plan_with_mpc
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams, plan_walk
 from tvdcm_ocp.planning.residuals import plan_residuals
@@ -19,13 +22,62 @@ from tvdcm_ocp.references.footsteps import FootstepPlan
 FIGURES = ("fig2", "fig4", "fig5")
 
 
+@dataclass(frozen=True)
+class PlanningSetup:
+    """What a config asks the planner for.
+
+    mpc: the MPC blending the start of the plan (Sec. IV-C), None for the reverse-time plan alone;
+    initial_dcm, initial_dcm_velocity: (3,) state the MPC starts from [m], [m/s]; None = the
+    initial CoM at rest (a transition from standing, as in the paper's Fig. 3).
+    """
+
+    footsteps: FootstepPlan
+    params: PlannerParams
+    mpc: MpcConfig | None
+    initial_dcm: tuple[float, float, float] | None = None
+    initial_dcm_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
 def read_planning(config: Section) -> tuple[FootstepPlan, PlannerParams]:
-    """footsteps + planner sections of a config (the planner section is closed here)."""
+    """footsteps + planner sections of a config, for the reverse-time plan alone."""
+    setup = read_planning_setup(config)
+    return setup.footsteps, setup.params
+
+
+def read_planning_setup(config: Section) -> PlanningSetup:
+    """footsteps + planner sections of a config (the planner section is closed here).
+
+    ``planner.mpc``: ``false`` turns the MPC off; otherwise a mapping of MPC options (the paper's
+    Q = I, R = 1e-4 I, F = 1e6 S_N, N = 100 by default).
+    """
     footsteps = footsteps_from_config(config.section("footsteps", required=True))
     planner = config.section("planner")
     params = planner_params_from_config(planner)
+    mpc_raw = planner.raw("mpc", None)
+    if mpc_raw is False:
+        mpc = None
+    elif mpc_raw is None or isinstance(mpc_raw, dict):
+        mpc = mpc_from_config(Section(mpc_raw, f"{planner.path}.mpc"))
+    else:
+        raise ConfigError(f"{planner.path}.mpc", f"must be false or a mapping of MPC options, got {mpc_raw!r}")
+    initial = planner.vector("initial_dcm", 3) if planner.has("initial_dcm") else None
+    initial_vel = planner.vector("initial_dcm_velocity", 3, (0.0, 0.0, 0.0))
     planner.done()
-    return footsteps, params
+    return PlanningSetup(footsteps, params, mpc, initial, tuple(initial_vel))
+
+
+def plan_setup(setup: PlanningSetup, params: PlannerParams | None = None) -> Plan:
+    """The reverse-time plan, blended with the MPC from the initial state when it is on."""
+    plan = plan_walk(setup.footsteps, params or setup.params)
+    if setup.mpc is None:
+        return plan
+    xi0 = plan.com[0] if setup.initial_dcm is None else np.array(setup.initial_dcm)
+    try:
+        blended, _ = plan_with_mpc(plan, setup.mpc.params, xi0, np.array(setup.initial_dcm_velocity),
+                                   setup.mpc.solver)
+    except ConfigError as exc:  # the MPC names its own fields; give them their YAML path
+        raise ConfigError(f"planner.mpc.{exc.field}", exc.reason) from None
+    return blended
 
 
 def _root(config: Section) -> None:
@@ -37,14 +89,23 @@ def _root(config: Section) -> None:
 def plan_from_config(config: Section) -> Plan:
     """``tvdcm plan``: the plan of a config (validates the whole file)."""
     _root(config)
-    footsteps, params = read_planning(config)
+    setup = read_planning_setup(config)
     config.raw("figures", None)
     config.done()
-    return plan_walk(footsteps, params)
+    return plan_setup(setup)
 
 
 def plan_metrics(plan: Plan) -> dict:
-    return {
+    mpc = {}
+    if "mpc_samples" in plan.extra:
+        n = int(plan.extra["mpc_samples"]) - 1
+        mpc = {"mpc": {
+            "window_samples": n + 1,
+            "initial_dcm_offset_from_rk2_m": float(np.linalg.norm(plan.dcm[0] - plan.extra["dcm_rk2"][0])),
+            "window_end_dcm_error_m": float(np.linalg.norm(plan.dcm[n] - plan.extra["dcm_rk2"][n])),
+            "max_vrp_change_m": float(np.abs(plan.vrp - plan.extra["vrp_rk2"]).max()),
+        }}
+    return {**mpc,
         "samples": plan.n,
         "duration_s": float(plan.t[-1]),
         "omega_min": float(plan.omega.min()),
@@ -62,15 +123,16 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     from tvdcm_ocp.experiments import plan_plots
 
     _root(config)
-    footsteps, params = read_planning(config)
+    setup = read_planning_setup(config)
+    footsteps, params = setup.footsteps, setup.params
     figures = config.raw("figures", list(FIGURES))
     if not isinstance(figures, list) or any(f not in FIGURES for f in figures):
         raise ConfigError("figures", f"must be a list drawn from {', '.join(FIGURES)}; got {figures!r}")
     config.done()
 
-    plan = plan_walk(footsteps, params)
+    plan = plan_setup(setup)
     other_mode = "constant" if params.omega_mode == "time_varying" else "time_varying"
-    other = plan_walk(footsteps, PlannerParams(**{**params.__dict__, "omega_mode": other_mode}))
+    other = plan_setup(setup, PlannerParams(**{**params.__dict__, "omega_mode": other_mode}))
     plan.save(out_dir / "plan.npz")
     metrics = {"plan": plan_metrics(plan), f"plan_{other_mode}": plan_metrics(other),
                "dcm_difference_time_varying_vs_constant_max_m": float(np.abs(plan.dcm - other.dcm).max()),
