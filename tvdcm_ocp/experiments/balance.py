@@ -8,15 +8,17 @@ after another into ``<out_dir>/<case name>/`` with a ``summary.json``).
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from tvdcm_ocp.control.balance_reference import CoMWaypointReference, natural_frequency
+from tvdcm_ocp.control.balance_reference import CoMWaypointReference, FootLiftReference, natural_frequency
 from tvdcm_ocp.control.dcm_controller import DcmController, DcmGains
 from tvdcm_ocp.control.wbc.controller import WbcConfig, WholeBodyController
+from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments import robot_config as rc
 from tvdcm_ocp.experiments.io import save_figure, write_json, write_npz
@@ -41,6 +43,7 @@ class WeightShift:
     hold_time: float = 1.0
     fraction: float = 1.0
     cycles: int = 1
+    lift_height: float = 0.0  # [m] > 0: lift the unloaded foot during each hold over a sole
 
 
 @dataclass(frozen=True)
@@ -64,7 +67,8 @@ def _weight_shift(sec: Section) -> WeightShift:
     w = WeightShift(move_time=sec.number("move_time", d.move_time, positive=True),
                     hold_time=sec.number("hold_time", d.hold_time, nonnegative=True),
                     fraction=sec.number("fraction", d.fraction, minimum=0.0, maximum=1.0),
-                    cycles=sec.integer("cycles", d.cycles, minimum=1))
+                    cycles=sec.integer("cycles", d.cycles, minimum=1),
+                    lift_height=sec.number("lift_height", d.lift_height, minimum=0.0, maximum=0.2))
     sec.done()
     return w
 
@@ -75,11 +79,12 @@ def parse(config: Section) -> tuple[BalanceSpec, list[tuple[str, BalanceSpec]]]:
     config.string("kind", "balance")
     terrain = rc.terrain_config(config.section("terrain"))
     sim, decimation = rc.sim_config(config.section("sim"))
+    duration = config.number("duration", 10.0, positive=True, maximum=600.0)
     base = BalanceSpec(
-        duration=config.number("duration", 10.0, positive=True, maximum=600.0),
+        duration=duration,
         scenario=config.string("scenario", "stand", choices=SCENARIOS),
         weight_shift=_weight_shift(config.section("weight_shift")),
-        pushes=rc.pushes(config.sections("pushes", [])),
+        pushes=rc.pushes(config.sections("pushes", []), duration),
         robot=rc.robot_config(config.section("robot")),
         terrain=terrain, sim=sim, control_decimation=decimation,
         wbc=rc.wbc_config(config.section("wbc"), terrain.friction),
@@ -91,14 +96,11 @@ def parse(config: Section) -> tuple[BalanceSpec, list[tuple[str, BalanceSpec]]]:
         name = c.string("name")
         if not name.replace("_", "").replace("-", "").replace(".", "").isalnum():
             raise ConfigError(c._field("name"), f"must be a plain file name, got {name!r}")
-        pushes = rc.pushes(c.sections("pushes", []))
+        pushes = rc.pushes(c.sections("pushes", []), duration)
         scenario = c.string("scenario", base.scenario, choices=SCENARIOS)
         c.done()
         cases.append((name, BalanceSpec(**{**base.__dict__, "pushes": pushes, "scenario": scenario})))
     config.done()
-    for p in base.pushes + tuple(p for _, s in cases for p in s.pushes):
-        if p.time >= base.duration:
-            raise ConfigError("pushes.time", f"push at {p.time} s is after the end ({base.duration} s)")
     return base, cases
 
 
@@ -118,7 +120,7 @@ def _standing_state(robot: Talos, terrain: Terrain) -> np.ndarray:
     return q
 
 
-def reference_for(spec: BalanceSpec, robot: Talos, q0: np.ndarray) -> CoMWaypointReference:
+def reference_for(spec: BalanceSpec, robot: Talos, q0: np.ndarray):
     """The DCM reference of the scenario (constant omega = sqrt(g / dz))."""
     model, data = robot.model, robot.model.createData()
     com0 = pin.centerOfMass(model, data, q0).copy()
@@ -129,12 +131,19 @@ def reference_for(spec: BalanceSpec, robot: Talos, q0: np.ndarray) -> CoMWaypoin
         return CoMWaypointReference(com0[None, :], 1.0, 0.0, omega)
     w = spec.weight_shift
     points = [com0]
+    over = [-1]
     for _ in range(w.cycles):
-        for foot in feet:
+        for i, foot in enumerate(feet):
             target = com0.copy()
             target[:2] += w.fraction * (foot[:2] - com0[:2])
             points += [target, com0]
-    return CoMWaypointReference(np.array(points), w.move_time, w.hold_time, omega)
+            over += [i, -1]
+    com_ref = CoMWaypointReference(np.array(points), w.move_time, w.hold_time, omega)
+    if w.lift_height <= 0:
+        return com_ref
+    poses = tuple(data.oMf[model.getFrameId(f)].copy() for f in robot.foot_frames)
+    # the unloaded foot still carries 10-20 % of the weight: ramp its bound down from a quarter
+    return FootLiftReference(com_ref, tuple(over), poses, w.lift_height, full_load=0.25 * robot.mass * GRAVITY)
 
 
 def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = False) -> tuple[LoopResult, dict]:
@@ -154,7 +163,7 @@ def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = Fals
     if frame_times:
         from tvdcm_ocp.sim.render import offscreen_renderer
 
-        grabber, note = offscreen_renderer(model)
+        grabber, note = offscreen_renderer(model, 360, 270)
         notes.append(note)
     viewer = None
     if view:
@@ -163,6 +172,7 @@ def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = Fals
         viewer, note = open_viewer(model, sim.data)
         notes.append(note)
     pending = sorted(frame_times)
+    wall0 = time.perf_counter()
 
     def on_tick(t: float) -> None:
         if grabber is not None and pending and t >= pending[0] - 1e-9:
@@ -170,6 +180,9 @@ def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = Fals
             frames.append((t, grabber.grab(sim.data)))
         if viewer is not None:
             viewer.sync()
+            ahead = t - (time.perf_counter() - wall0)
+            if ahead > 0:  # the loop is faster than real time: pace it for the viewer
+                time.sleep(ahead)
 
     try:
         result = run_closed_loop(sim, wbc, dcm, reference, spec.duration, spec.control_decimation, spec.pushes,
@@ -191,6 +204,7 @@ def metrics_of(spec: BalanceSpec, result: LoopResult) -> dict:
     fmeas, fcmd = L["force_meas"], L["force_cmd"]
     stand_drift = float(np.linalg.norm(com[-1] - com[0])) if len(com) else float("nan")
     med = {k: float(np.median(L[k]) * 1e3) for k in ("time_terms", "time_build", "time_qp", "time_tick")}
+    med["control_tick"] = float(np.median(L["time_terms"] + L["time_build"] + L["time_qp"]) * 1e3)
     return {
         "scenario": spec.scenario,
         "pushes": [{"time": p.time, "delta_velocity": list(p.delta_velocity)} for p in spec.pushes],
@@ -234,15 +248,17 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
     result, extras = simulate(spec, progress, _frame_times(spec) if spec.frames else (), options.view)
     metrics = metrics_of(spec, result)
     metrics["notes"] = extras["notes"]
+    for note in extras["notes"]:
+        progress(note)
     write_npz(out_dir / "log.npz", result.log)
     save_figure(balance_plots.balance_figure(result.log, metrics, label), out_dir / "balance.png", dpi=80)
     if extras["frames"]:
-        save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=80)
+        save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=75)
     write_json(out_dir / "metrics.json", metrics)
     if not options.quiet:
         state = "survived" if metrics["survived"] else f"FELL at {result.fall_time:.2f} s ({result.fall_reason})"
         print(f"  [{label}] {state}; CoM drift {metrics['com_drift_end_m'] * 1e3:.2f} mm, "
-              f"tick {metrics['tick_ms_median']['time_tick']:.3f} ms, RTF {metrics['real_time_factor']:.2f}",
+              f"control tick {metrics['tick_ms_median']['control_tick']:.3f} ms, RTF {metrics['real_time_factor']:.2f}",
               file=sys.stderr, flush=True)
     return metrics
 

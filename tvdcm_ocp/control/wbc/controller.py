@@ -11,7 +11,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from tvdcm_ocp.control.wbc.constraints import FloatingBaseDynamics, FrictionPyramids, StanceFeetFixed, TorqueLimits
 from tvdcm_ocp.control.wbc.problem import N_CORNERS, RobotTerms
@@ -67,9 +66,12 @@ class WbcCommand:
 
     linear_momentum_rate: l_dot_d (3,) [N] (e.g. from :class:`DcmController`)
     stance: (left, right) feet in contact
-    foot_targets: per swing foot, (pose SE3, velocity (6,), acceleration (6,)), world-aligned
+    foot_targets: per swing foot, (pose SE3, velocity (6,), acceleration (6,)), world-aligned;
+        a swing foot without a target holds its current pose
     pelvis_rotation, torso_rotation: (3, 3) desired world orientations
     posture: (nu,) joint reference [rad] or None for the robot's standing posture
+    normal_force_limit: (left, right) bound on each foot's total normal force [N]; ramp it to zero
+        before lift-off and up after touch-down
     """
 
     linear_momentum_rate: np.ndarray
@@ -78,6 +80,7 @@ class WbcCommand:
     pelvis_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     torso_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     posture: np.ndarray | None = None
+    normal_force_limit: tuple[float, float] = (np.inf, np.inf)
 
 
 @dataclass(frozen=True)
@@ -121,13 +124,28 @@ class WholeBodyController:
         self.posture = PostureTask(config.w_posture, config.kp_posture, config.kd_posture,
                                    robot.q_standing[7:].copy())
         self.regularization = RegularizationTask(config.w_acceleration, config.w_force)
-        self.m = 6 + 12 + 5 * N_CORNERS * 2 + robot.nu
+        self.m = 6 + 12 + FrictionPyramids.rows() + robot.nu
         self.qp = DenseQp(self.nx, self.m, config.backend)
         self.last_tau: np.ndarray | None = None
         self.ticks_since_success = 10**9
         self.n_fallbacks = 0
         self._finite_state = False
         self._time_terms = 0.0
+
+    @property
+    def state_is_finite(self) -> bool:
+        """Whether the state of the last :meth:`update` was finite (terms are valid)."""
+        return self._finite_state
+
+    @property
+    def com(self) -> np.ndarray:
+        """(3,) CoM of the last update [m]."""
+        return self.terms.com
+
+    @property
+    def com_velocity(self) -> np.ndarray:
+        """(3,) CoM velocity of the last update (linear centroidal momentum / m) [m/s]."""
+        return self.terms.hg[:3] / self.robot.mass
 
     # -- build -------------------------------------------------------------------------------
     def build(self, command: WbcCommand):
@@ -139,26 +157,59 @@ class WholeBodyController:
         self.torso.target.rotation = np.asarray(command.torso_rotation, dtype=float)
         if command.posture is not None:
             self.posture.reference = np.asarray(command.posture, dtype=float)
-        objectives = [self.linear_momentum, self.angular_momentum, self.pelvis, self.torso, self.posture,
-                      self.regularization]
+        # Stacked least squares: tasks on the same block are summed as one J^T W J product;
+        # the Hessians of the momentum-rate, posture and regularization tasks are constant.
+        stacked = [self.pelvis, self.torso]
         for i, side in enumerate(("left", "right")):
             if not command.stance[i]:
                 task = self.swing[side]
-                pose, vel, acc = command.foot_targets[side]
+                if side in command.foot_targets:
+                    pose, vel, acc = command.foot_targets[side]
+                else:  # no target given: hold the foot where it is
+                    pose, vel, acc = terms.foot_pose[i], np.zeros(6), np.zeros(6)
                 task.target, task.target_velocity, task.target_acceleration = pose, vel, acc
-                objectives.append(task)
-        H = np.zeros((self.nx, self.nx))
-        g = np.zeros(self.nx)
-        for task in objectives:
-            task.objective(terms).add_to(H, g)
+                stacked.append(task)
+        nv = terms.nv
+        H = self._constant_hessian(terms).copy()
+        g = self.linear_momentum.objective(terms).c  # (nf,) on the force block
+        g = np.concatenate([self.posture_gradient(terms), g])
+        Js, rs = [], []
+        for task in stacked:
+            J, r = task.residual(terms)
+            w = np.sqrt(task.weight)
+            Js.append(w * J)
+            rs.append(w * r)
+        J = np.vstack(Js)
+        r = np.concatenate(rs)
+        H[:nv, :nv] += J.T @ J
+        g[:nv] -= J.T @ r
+        am = self.angular_momentum.objective(terms)
+        am.add_to(H, g)
         self._torque_map = self.torque_limits.torque_map(terms, JcT)
         cons = [self.dynamics.constraint(terms, JcT), self.contacts.constraint(terms, command.stance),
-                self.friction.constraint(terms, command.stance), self.torque_limits.constraint(terms, JcT,
-                                                                                             self._torque_map)]
+                self.friction.constraint(terms, command.stance, command.normal_force_limit),
+                self.torque_limits.constraint(terms, JcT, self._torque_map)]
         A = np.vstack([c.G for c in cons])
         lba = np.concatenate([c.lower for c in cons])
         uba = np.concatenate([c.upper for c in cons])
         return H, g, A, lba, uba
+
+    def _constant_hessian(self, terms) -> np.ndarray:
+        """Sum of the state-independent Hessians (linear momentum, posture, regularization)."""
+        key = (self.linear_momentum.weight, self.posture.weight, self.regularization.acceleration_weight,
+               self.regularization.force_weight)
+        if getattr(self, "_H_key", None) != key:
+            H, g = self.regularization.objective(terms).full(self.nx)
+            for task in (self.linear_momentum, self.posture):
+                task.objective(terms).add_to(H, g)
+            self._H_const, self._H_key = H, key
+        return self._H_const
+
+    def posture_gradient(self, terms) -> np.ndarray:
+        """(nv,) gradient of the posture task on the acceleration block."""
+        g = np.zeros(terms.nv)
+        g[6:] = -self.posture.weight * self.posture.target_acceleration(terms)  # Hessian is constant
+        return g
 
     # -- solve -------------------------------------------------------------------------------
     def _fallback(self, status: str, t_terms: float, t_build: float, t_qp: float) -> WbcOutput:
@@ -174,6 +225,8 @@ class WholeBodyController:
                          t_terms, t_build, t_qp)
 
     def _posture_hold(self) -> np.ndarray:
+        """Stiff joint PD to the posture reference (20x / 5x the task gains as N m/rad, N m s/rad):
+        keeps a robot in the air or a collapsing one from flailing until the QP recovers."""
         q, v = self.terms.q, self.terms.v
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             return np.zeros(self.robot.nu)
