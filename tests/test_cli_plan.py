@@ -87,3 +87,19 @@ def test_mpc_options_are_validated_with_their_path(tmp_path, capsys):
     assert main(["plan", str(cfg), "--out", str(tmp_path / "p.npz")]) == 2
     assert "planner.mpc.input_weight: must be positive" in capsys.readouterr().err
     assert not (tmp_path / "p.npz").exists()
+
+
+@pytest.mark.parametrize("mpc", ["", ", mpc: false"])
+def test_the_casadi_vm_backend_writes_the_same_plan_as_numpy(tmp_path, mpc):
+    files = {}
+    for backend in ("numpy", "vm"):
+        out = tmp_path / f"{backend}.npz"
+        cfg = _write(tmp_path, FLAT % f"{mpc}, backend: {backend}")
+        assert main(["plan", str(cfg), "--out", str(out)]) == 0
+        files[backend] = dict(np.load(out))
+    assert files["numpy"].keys() == files["vm"].keys()
+    for key in ("omega", "vrp", "dcm", "dcm_dot", "com", "force"):
+        scale = np.abs(files["numpy"][key]).max()
+        # 1e-12 relative without MPC; eq. 19 (cond ~ 1e7) amplifies rounding to ~1e-11 with it
+        tol = 1e-12 if mpc else 1e-9
+        np.testing.assert_allclose(files["vm"][key], files["numpy"][key], rtol=0, atol=tol * scale, err_msg=key)

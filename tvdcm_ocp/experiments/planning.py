@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.codegen import CodegenOptions
+from tvdcm_ocp.experiments.codegen_config import backend_from_config
 from tvdcm_ocp.experiments.io import save_figure, write_json
 from tvdcm_ocp.experiments.mpc_config import MpcConfig, mpc_from_config
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
@@ -28,7 +30,8 @@ class PlanningSetup:
 
     mpc: the MPC blending the start of the plan (Sec. IV-C), None for the reverse-time plan alone;
     initial_dcm, initial_dcm_velocity: (3,) state the MPC starts from [m], [m/s]; None = the
-    initial CoM at rest (a transition from standing, as in the paper's Fig. 3).
+    initial CoM at rest (a transition from standing, as in the paper's Fig. 3);
+    backend: "numpy" (plan_walk + Riccati MPC), "vm" or "compiled" (one CasADi kernel, same plan).
     """
 
     footsteps: FootstepPlan
@@ -36,6 +39,8 @@ class PlanningSetup:
     mpc: MpcConfig | None
     initial_dcm: tuple[float, float, float] | None = None
     initial_dcm_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    backend: str = "numpy"
+    codegen: CodegenOptions = CodegenOptions()
 
 
 def read_planning(config: Section) -> tuple[FootstepPlan, PlannerParams]:
@@ -62,19 +67,33 @@ def read_planning_setup(config: Section) -> PlanningSetup:
         raise ConfigError(f"{planner.path}.mpc", f"must be false or a mapping of MPC options, got {mpc_raw!r}")
     initial = planner.vector("initial_dcm", 3) if planner.has("initial_dcm") else None
     initial_vel = planner.vector("initial_dcm_velocity", 3, (0.0, 0.0, 0.0))
+    backend, codegen = backend_from_config(planner)
     planner.done()
-    return PlanningSetup(footsteps, params, mpc, initial, tuple(initial_vel))
+    return PlanningSetup(footsteps, params, mpc, initial, tuple(initial_vel), backend, codegen)
+
+
+def _initial_com(footsteps: FootstepPlan, params: PlannerParams) -> np.ndarray:
+    """The planner's initial CoM: above the middle of the initial soles at the nominal height (3,)."""
+    c = 0.5 * (footsteps.initial_left.sole_center(footsteps.sole) + footsteps.initial_right.sole_center(footsteps.sole))
+    return np.array([c[0], c[1], params.com_height + 0.5 * (footsteps.initial_left.z + footsteps.initial_right.z)])
 
 
 def plan_setup(setup: PlanningSetup, params: PlannerParams | None = None) -> Plan:
     """The reverse-time plan, blended with the MPC from the initial state when it is on."""
-    plan = plan_walk(setup.footsteps, params or setup.params)
+    params = params or setup.params
+    xi0 = _initial_com(setup.footsteps, params) if setup.initial_dcm is None else np.array(setup.initial_dcm)
+    xi_dot0 = np.array(setup.initial_dcm_velocity)
+    if setup.backend != "numpy":
+        from tvdcm_ocp.experiments.compiled_planner import NO_MPC, MpcWeights, plan_with_backend
+
+        mpc = NO_MPC if setup.mpc is None else MpcWeights.from_mpc_params(setup.mpc.params)
+        return plan_with_backend(setup.footsteps, params, setup.backend, setup.codegen, mpc,
+                                 None if setup.mpc is None else xi0, None if setup.mpc is None else xi_dot0)
+    plan = plan_walk(setup.footsteps, params)
     if setup.mpc is None:
         return plan
-    xi0 = plan.com[0] if setup.initial_dcm is None else np.array(setup.initial_dcm)
     try:
-        blended, _ = plan_with_mpc(plan, setup.mpc.params, xi0, np.array(setup.initial_dcm_velocity),
-                                   setup.mpc.solver)
+        blended, _ = plan_with_mpc(plan, setup.mpc.params, xi0, xi_dot0, setup.mpc.solver)
     except ConfigError as exc:  # the MPC names its own fields; give them their YAML path
         raise ConfigError(f"planner.mpc.{exc.field}", exc.reason) from None
     return blended
