@@ -46,6 +46,20 @@ def _final_feet(window: ca.MX, n_steps: int) -> tuple[ca.MX, ca.MX]:
     return left, right
 
 
+def _terminal_conditions(window, n_steps: int, a_f, e_f, constant, omega0):
+    """Conditions at t_f: omega_f = alpha(t_f) (or omega_0), the DCM at rest above the centre of
+    the final double support (MX or SX). Returns the reverse-recursion state (9) and the terminal
+    samples [omega, omega_dot, DCM (3), VRP (3), DCM velocity (3)]."""
+    w_f = ca.if_else(constant > 0.5, omega0, ca.sqrt(a_f))
+    omega_dot_f = ca.if_else(constant > 0.5, 0.0, w_f**2 - a_f)
+    lam_f = w_f**2 - omega_dot_f
+    centre = _sole_centre_middle(window, _final_feet(window, n_steps))
+    xi_f = ca.vertcat(centre[0], centre[1], e_f[2] + GRAVITY / lam_f)
+    v_f = ca.vertcat(e_f[0], e_f[1], e_f[2] + GRAVITY / lam_f)
+    b_f = w_f - omega_dot_f / w_f
+    return ca.vertcat(w_f, a_f, xi_f, v_f, b_f), [w_f, omega_dot_f, xi_f, v_f, b_f * (xi_f - v_f)]
+
+
 def heun_omega_reverse(w1, a1, a0, dt):
     """Reverse-time Heun step of eq. 16 (``omega_rk2_reverse_step``), short dependency chain.
 
@@ -217,21 +231,10 @@ def plan_function(n_steps: int, n: int, mpc_horizon: int = 0) -> ca.Function:
 
     t, zmp, height, alpha2, phase, step_index, duration, stacked = reference_graph(n_steps, n, window, params)
 
-    # terminal conditions at t_f: omega_f = alpha(t_f); the DCM at rest above the final support
     rev = list(range(n - 2, -1, -1))
-    a_f, e_f = alpha2[0, n - 1], zmp[:, n - 1]
-    w_f = ca.if_else(constant > 0.5, omega0, ca.sqrt(a_f))
-    omega_dot_f = ca.if_else(constant > 0.5, 0.0, w_f**2 - a_f)
-    lam_f = w_f**2 - omega_dot_f
-    centre = _sole_centre_middle(window, _final_feet(window, n_steps))
-    xi_f = ca.vertcat(centre[0], centre[1], e_f[2] + GRAVITY / lam_f)
-    v_f = ca.vertcat(e_f[0], e_f[1], e_f[2] + GRAVITY / lam_f)
-    b_f = w_f - omega_dot_f / w_f
-    state_f = ca.vertcat(w_f, a_f, xi_f, v_f, b_f)
-
+    state_f, terminal = _terminal_conditions(window, n_steps, alpha2[0, n - 1], zmp[:, n - 1], constant, omega0)
     samples_rev = stacked[:, rev]  # (4, n-1): eCMP (= ZMP, eq. 14) and alpha^2 of samples n-2 .. 0
     outs_rev = blocked_recursion(_reverse_step(), state_f, [samples_rev], dt, constant, omega0)
-    terminal = [w_f, omega_dot_f, xi_f, v_f, b_f * (xi_f - v_f)]
     omega, omega_dot, dcm_rk2, vrp_rk2, dcm_dot_rk2 = (
         ca.horzcat(o[:, ::-1], last) for o, last in zip(outs_rev, terminal))  # time order
 
@@ -272,3 +275,153 @@ def initial_com_of_window(window: np.ndarray, com_height_z0: float) -> np.ndarra
     pts = [np.array([f[0] + np.cos(f[3]) * centre, f[1] + np.sin(f[3]) * centre]) for f in (w[0:4], w[4:8])]
     mid = 0.5 * (pts[0] + pts[1])
     return np.array([mid[0], mid[1], com_height_z0])
+
+
+# ---------------------------------------------------------------- the planner as C-callable stages
+C_BLOCK = 16  # samples per call of a stage's block Function in the exported C planner
+
+
+def _stacked(parts: list) -> ca.SX:
+    return ca.vertcat(*parts)
+
+
+def _reference_block(block: int, with_ecmp: bool) -> ca.Function:
+    """``block`` samples of :func:`~tvdcm_ocp.planning.references_casadi.reference_sample`.
+
+    Inputs: one segment column (12,) per sample (the C driver passes pointers into the segment
+    table: no gather) and the sample times t (block,). Outputs in time order: zmp (3 block),
+    [ecmp = zmp (3 block) without MPC], com_height (3 block), alpha (block) = sqrt(alpha^2),
+    alpha2 (block), phase (block), step_index (block).
+    """
+    from tvdcm_ocp.planning.references_casadi import N_ROWS, reference_sample
+
+    sample = reference_sample()
+    cols = [ca.SX.sym(f"segment_{i}", N_ROWS) for i in range(block)]
+    t = ca.SX.sym("t", block)
+    zmp, height, alpha2, phase, step = [], [], [], [], []
+    for i in range(block):
+        z, h, a2, ph, st, _ = sample(cols[i], t[i])
+        zmp.append(z)
+        height.append(h)
+        alpha2.append(a2)
+        phase.append(ph)
+        step.append(st)
+    zmp, alpha2 = _stacked(zmp), _stacked(alpha2)
+    outs = [zmp] + ([zmp] if with_ecmp else []) + [_stacked(height), ca.sqrt(alpha2), alpha2, _stacked(phase),
+                                                   _stacked(step)]
+    names = ["zmp"] + (["ecmp"] if with_ecmp else []) + ["com_height", "alpha", "alpha2", "phase", "step_index"]
+    return ca.Function(f"tvdcm_references_b{block}", [*cols, t], outs, [f"segment_{i}" for i in range(block)] + ["t"],
+                       names)
+
+
+def _terminal_function(n_steps: int) -> ca.Function:
+    """Window, params, constant_omega, alpha^2 and ZMP at t_f -> reverse state (9), omega_0 and
+    the terminal samples omega, omega_dot, DCM, VRP, DCM velocity (as in :func:`plan_function`)."""
+    window, params = ca.SX.sym("window", window_size(n_steps)), ca.SX.sym("params", len(PARAM_NAMES))
+    constant, a_f, e_f = ca.SX.sym("constant_omega"), ca.SX.sym("alpha2_f"), ca.SX.sym("zmp_f", 3)
+    omega0 = ca.sqrt(GRAVITY / params[1])
+    state_f, terminal = _terminal_conditions(window, n_steps, a_f, e_f, constant, omega0)
+    return ca.Function("tvdcm_terminal", [window, params, constant, a_f, e_f], [state_f, omega0, *terminal],
+                       ["window", "params", "constant_omega", "alpha2_f", "zmp_f"],
+                       ["state", "omega0", "omega", "omega_dot", "dcm", "vrp", "dcm_dot"])
+
+
+def _reverse_block(block: int) -> ca.Function:
+    """``block`` reverse-time steps of ``_reverse_step`` over samples k0 .. k0 + block - 1, read
+    and written in time order: state at k0 + block -> state at k0, omega, omega_dot, DCM, VRP,
+    DCM velocity of the block (the C driver passes pointers into the plan arrays)."""
+    step = _reverse_step()
+    state = ca.SX.sym("state_next", 9)
+    ecmp, a2 = ca.SX.sym("ecmp", 3 * block), ca.SX.sym("alpha2", block)
+    dt, constant, omega0 = ca.SX.sym("dt"), ca.SX.sym("constant_omega"), ca.SX.sym("omega0")
+    outs = [[None] * block for _ in range(5)]
+    s = state
+    for i in reversed(range(block)):
+        s, *o = step(s, ca.vertcat(ecmp[3 * i: 3 * i + 3], a2[i]), dt, constant, omega0)
+        for acc, v in zip(outs, o):
+            acc[i] = v
+    return ca.Function(f"tvdcm_reverse_b{block}", [state, ecmp, a2, dt, constant, omega0],
+                       [s, *[_stacked(o) for o in outs]],
+                       ["state_next", "ecmp", "alpha2", "dt", "constant_omega", "omega0"],
+                       ["state", "omega", "omega_dot", "dcm", "vrp", "dcm_dot"])
+
+
+def _forward_block(block: int) -> ca.Function:
+    """``block`` forward CoM steps (eq. 7): state at k0 -> state at k0 + block and the CoM at
+    k0 + 1 .. k0 + block, from omega and the DCM at k0 + 1 .. k0 + block."""
+    step = _forward_step()
+    state = ca.SX.sym("state", 7)
+    omega, dcm, dt = ca.SX.sym("omega_next", block), ca.SX.sym("dcm_next", 3 * block), ca.SX.sym("dt")
+    s, com = state, []
+    for i in range(block):
+        s, x = step(s, omega[i], dcm[3 * i: 3 * i + 3], dt)
+        com.append(x)
+    return ca.Function(f"tvdcm_forward_b{block}", [state, omega, dcm, dt], [s, _stacked(com)],
+                       ["state", "omega_next", "dcm_next", "dt"], ["state_next", "com_next"])
+
+
+def _output_block(block: int, with_ecmp: bool) -> ca.Function:
+    """``block`` samples of ``_output_sample``: [eCMP and ZMP (= eCMP) with MPC], CoM velocity,
+    acceleration and the force mass * (xdd + g e_z) [N]."""
+    sample = _output_sample()
+    vrp, xi, x = ca.SX.sym("vrp", 3 * block), ca.SX.sym("dcm", 3 * block), ca.SX.sym("com", 3 * block)
+    omega, omega_dot, mass = ca.SX.sym("omega", block), ca.SX.sym("omega_dot", block), ca.SX.sym("mass")
+    outs = [[] for _ in range(4)]
+    for i in range(block):
+        j = slice(3 * i, 3 * i + 3)
+        for acc, v in zip(outs, sample(vrp[j], xi[j], x[j], omega[i], omega_dot[i])):
+            acc.append(v)
+    ecmp, com_dot, com_ddot, force = (_stacked(o) for o in outs)
+    res = ([ecmp, ecmp] if with_ecmp else []) + [com_dot, com_ddot, mass * force]
+    names = (["ecmp", "zmp"] if with_ecmp else []) + ["com_dot", "com_ddot", "force"]
+    return ca.Function(f"tvdcm_outputs_b{block}", [vrp, xi, x, omega, omega_dot, mass], res,
+                       ["vrp", "dcm", "com", "omega", "omega_dot", "mass"], names)
+
+
+def _mpc_function(mpc_horizon: int) -> ca.Function:
+    """The MPC window of :func:`plan_function`: reverse-time plan on samples 0 .. N and the
+    measured state -> DCM, DCM velocity and VRP on 0 .. N (eq. 19, O(N) Riccati)."""
+    from tvdcm_ocp.planning.riccati import riccati_function  # issue 3's O(N) solver
+
+    m = mpc_horizon + 1
+    omega, omega_dot = ca.MX.sym("omega", 1, m), ca.MX.sym("omega_dot", 1, m)
+    dcm, dcm_dot, vrp = ca.MX.sym("dcm", 3, m), ca.MX.sym("dcm_dot", 3, m), ca.MX.sym("vrp", 3, m)
+    dcm0, dcm_dot0, from_plan = ca.MX.sym("dcm0", 3), ca.MX.sym("dcm_dot0", 3), ca.MX.sym("dcm0_from_plan")
+    params, weights = ca.MX.sym("params", len(PARAM_NAMES)), ca.MX.sym("mpc_weights", 4)
+    use_plan = from_plan > 0.5
+    xi0 = ca.if_else(use_plan, dcm[:, 0], dcm0)
+    xi_dot0 = ca.if_else(use_plan, dcm_dot[:, 0], dcm_dot0)
+    _, dcm_w, dcm_dot_w, vrp_w = riccati_function(mpc_horizon)(
+        omega, omega_dot, dcm, dcm_dot, vrp, xi0, xi_dot0, params[0], weights[0], weights[1], weights[2], weights[3])
+    return ca.Function("tvdcm_mpc", [omega, omega_dot, dcm, dcm_dot, vrp, dcm0, dcm_dot0, from_plan, params, weights],
+                       [dcm_w, dcm_dot_w, vrp_w],
+                       ["omega", "omega_dot", "dcm_rk2", "dcm_dot_rk2", "vrp_rk2", "dcm0", "dcm_dot0",
+                        "dcm0_from_plan", "params", "mpc_weights"], ["dcm", "dcm_dot", "vrp"])
+
+
+def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[str, ca.Function]:
+    """The stages of :func:`plan_function` as Functions a C driver chains sample block by block.
+
+    The numbers are those of :func:`plan_function` (the same SX steps in the same order); what
+    changes is who owns the arrays: every stage reads and writes the caller's plan arrays
+    through the pointers it is given, so nothing is copied into and out of a work array, and the
+    reverse-time recursion reads and writes its samples in time order (no reversal copies).
+    Keys: segments, references_b{block}, references_b1, terminal, reverse_b{block}, reverse_b1,
+    forward_b{block}, forward_b1, outputs_b{block}, outputs_b1 and, with an MPC, mpc.
+    """
+    from tvdcm_ocp.planning.references_casadi import segment_table
+
+    if int(block) != block or block < 1:
+        raise ValueError(f"block must be a positive integer, got {block}")
+    window, params = ca.SX.sym("window", window_size(n_steps)), ca.SX.sym("params", len(PARAM_NAMES))
+    stages = {"segments": ca.Function("tvdcm_segments", [window, params], segment_table(n_steps)(window, params),
+                                      ["window", "params"], ["table", "breaks"]),
+              "terminal": _terminal_function(n_steps)}
+    for b in sorted({int(block), 1}):
+        stages[f"references_b{b}"] = _reference_block(b, with_ecmp=not mpc_horizon)
+        stages[f"reverse_b{b}"] = _reverse_block(b)
+        stages[f"forward_b{b}"] = _forward_block(b)
+        stages[f"outputs_b{b}"] = _output_block(b, with_ecmp=bool(mpc_horizon))
+    if mpc_horizon:
+        stages["mpc"] = _mpc_function(int(mpc_horizon))
+    return stages

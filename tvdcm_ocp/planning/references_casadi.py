@@ -131,6 +131,7 @@ def segment_table(n_steps: int) -> ca.Function:
                        ["window", "params"], ["table", "breaks"])
 
 
+@lru_cache(maxsize=None)
 def _sample_function() -> ca.Function:
     """One sample: segment column and time -> ZMP (3), CoM height z, zd, zdd (3), alpha^2, kind, step."""
     col = ca.SX.sym("segment", N_ROWS)
@@ -150,6 +151,12 @@ def _sample_function() -> ca.Function:
     return ca.Function("reference_sample", [col, t],
                        [zmp, ca.vertcat(z, zd, zdd), alpha2, col[10], col[11], ca.vertcat(zmp, alpha2)],
                        ["segment", "t"], ["zmp", "com_height", "alpha2", "phase", "step_index", "zmp_alpha2"])
+
+
+def reference_sample() -> ca.Function:
+    """The per-sample SX Function: segment column (12,) of :func:`segment_table` and time t [s]
+    -> zmp (3), com_height (3) z, zd, zdd, alpha2, phase, step_index, zmp_alpha2 (4)."""
+    return _sample_function()
 
 
 def _column_indices() -> ca.Function:
@@ -206,5 +213,6 @@ def reference_samples(n_steps: int, n: int) -> ca.Function:
 
 __all__ = [
     "GRAVITY", "HEADER_SIZE", "PARAM_NAMES", "STEP_SIZE", "gather_segments", "n_samples", "n_segments",
-    "pack_params", "pack_window", "reference_graph", "reference_samples", "segment_table", "window_size",
+    "pack_params", "pack_window", "reference_graph", "reference_sample", "reference_samples", "segment_table",
+    "window_size",
 ]

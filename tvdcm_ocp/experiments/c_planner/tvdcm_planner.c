@@ -1,4 +1,13 @@
-/* tvdcm_planner.c - wrapper around the CasADi-generated kernel tvdcm_plan() (see the header). */
+/* tvdcm_planner.c - API and driver of the CasADi-generated planner stages (see the header).
+ *
+ * The stages (tvdcm_kernel.c, tvdcm_ocp.planning.pipeline_casadi.c_stages) compute blocks of
+ * TVDCM_BLOCK samples; this driver walks the grid and hands each stage pointers into the
+ * caller's plan arrays, so every number is written once where the caller reads it:
+ *   1. segment table of the footstep window;
+ *   2. references per sample (the segment of t_k found by a forward walk over the breaks);
+ *   3. terminal conditions, then the reverse-time omega/DCM recursion from t_f down to 0;
+ *   4. the MPC window (if TVDCM_MPC_HORIZON > 0) blended into samples 0..N;
+ *   5. the forward CoM recursion, then per-sample CoM rates, force (and eCMP with the MPC). */
 #include "tvdcm_planner.h"
 
 #include <math.h>
@@ -9,8 +18,8 @@
 #include "tvdcm_kernel.h"
 
 #define WINDOW_SIZE (13 + 7 * TVDCM_N_STEPS)
-#define N_INPUTS 8
-#define N_OUTPUTS 20
+#define N_ROWS 12 /* rows of a segment column */
+#define N TVDCM_N_SAMPLES
 
 struct tvdcm_planner {
   const casadi_real* arg[TVDCM_KERNEL_SZ_ARG];
@@ -19,7 +28,11 @@ struct tvdcm_planner {
   double window[WINDOW_SIZE];
   double params[5];
   double com0[3], constant_omega[1], dcm0[3], dcm_dot0[3], from_plan[1], weights[4];
-  casadi_real w[TVDCM_KERNEL_SZ_W + 1]; /* the kernel's work array */
+  double table[N_ROWS * TVDCM_N_SEGMENTS], breaks[TVDCM_N_SEGMENTS + 1];
+  double alpha2[N];                   /* alpha^2 of the references [1/s^2] */
+  double state[2][9], omega0[1];      /* reverse-recursion state (double buffered) */
+  double com_state[2][7];             /* forward CoM recursion state */
+  casadi_real w[TVDCM_KERNEL_SZ_W + 1]; /* the stages' work array */
 };
 
 size_t tvdcm_planner_workspace_bytes(void) { return sizeof(struct tvdcm_planner); }
@@ -111,22 +124,120 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
   return TVDCM_OK;
 }
 
+#define CALL(f) do { if (f(pl->arg, pl->res, pl->iw, pl->w, 0)) return TVDCM_ERR_KERNEL; } while (0)
+
+/* References on the grid t_k = k dt: each block gets the segment column of each of its samples. */
+static int references(tvdcm_planner* pl, tvdcm_plan_result* plan) {
+  int k, k0, i, len, r, seg = 0;
+  const double dt = pl->params[0];
+  for (k = 0; k < N; ++k) plan->t[k] = (double)k * dt;
+  for (k0 = 0; k0 < N; k0 += len) {
+    len = N - k0 >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
+    for (i = 0; i < len; ++i) {
+      /* the last segment starting at or before t (CasADi's low, numpy's searchsorted right - 1) */
+      while (seg < TVDCM_N_SEGMENTS - 1 && !(plan->t[k0 + i] < pl->breaks[seg + 1])) ++seg;
+      pl->arg[i] = pl->table + N_ROWS * seg;
+    }
+    pl->arg[len] = plan->t + k0;
+    r = 0;
+    pl->res[r++] = plan->zmp[k0];
+#if TVDCM_MPC_HORIZON == 0
+    pl->res[r++] = plan->ecmp[k0];
+#endif
+    pl->res[r++] = plan->com_height_ref[k0];
+    pl->res[r++] = plan->alpha + k0;
+    pl->res[r++] = pl->alpha2 + k0;
+    pl->res[r++] = plan->phase + k0;
+    pl->res[r++] = plan->step_index + k0;
+    if (len == TVDCM_BLOCK) CALL(TVDCM_REFERENCES_BLOCK); else CALL(tvdcm_references_b1);
+  }
+  return TVDCM_OK;
+}
+
+/* Terminal conditions at t_f, then omega and the DCM by reverse-time RK2 from t_f down to t_0. */
+static int reverse(tvdcm_planner* pl, tvdcm_plan_result* plan) {
+  int hi = N - 1, k0, len, cur = 0;
+  pl->arg[0] = pl->window; pl->arg[1] = pl->params; pl->arg[2] = pl->constant_omega;
+  pl->arg[3] = pl->alpha2 + N - 1; pl->arg[4] = plan->zmp[N - 1];
+  pl->res[0] = pl->state[0]; pl->res[1] = pl->omega0; pl->res[2] = plan->omega + N - 1;
+  pl->res[3] = plan->omega_dot + N - 1; pl->res[4] = plan->dcm_rk2[N - 1]; pl->res[5] = plan->vrp_rk2[N - 1];
+  pl->res[6] = plan->dcm_dot_rk2[N - 1];
+  CALL(tvdcm_terminal);
+  for (; hi > 0; hi = k0, cur = !cur) {
+    len = hi >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
+    k0 = hi - len;
+    pl->arg[0] = pl->state[cur]; pl->arg[1] = plan->zmp[k0]; pl->arg[2] = pl->alpha2 + k0;
+    pl->arg[3] = pl->params; pl->arg[4] = pl->constant_omega; pl->arg[5] = pl->omega0;
+    pl->res[0] = pl->state[!cur]; pl->res[1] = plan->omega + k0; pl->res[2] = plan->omega_dot + k0;
+    pl->res[3] = plan->dcm_rk2[k0]; pl->res[4] = plan->vrp_rk2[k0]; pl->res[5] = plan->dcm_dot_rk2[k0];
+    if (len == TVDCM_BLOCK) CALL(TVDCM_REVERSE_BLOCK); else CALL(tvdcm_reverse_b1);
+  }
+  return TVDCM_OK;
+}
+
+/* The MPC window on samples 0..N (eq. 19); beyond it the plan is the reverse-time plan. */
+static int blend(tvdcm_planner* pl, tvdcm_plan_result* plan) {
+  int first = 0;
+#if TVDCM_MPC_HORIZON > 0
+  pl->arg[0] = plan->omega; pl->arg[1] = plan->omega_dot; pl->arg[2] = plan->dcm_rk2[0];
+  pl->arg[3] = plan->dcm_dot_rk2[0]; pl->arg[4] = plan->vrp_rk2[0]; pl->arg[5] = pl->dcm0;
+  pl->arg[6] = pl->dcm_dot0; pl->arg[7] = pl->from_plan; pl->arg[8] = pl->params; pl->arg[9] = pl->weights;
+  pl->res[0] = plan->dcm[0]; pl->res[1] = plan->dcm_dot[0]; pl->res[2] = plan->vrp[0];
+  CALL(tvdcm_mpc);
+  first = TVDCM_MPC_HORIZON + 1;
+#else
+  (void)pl;
+#endif
+  if (first < N) {
+    size_t bytes = sizeof(double) * 3 * (size_t)(N - first);
+    memcpy(plan->dcm[first], plan->dcm_rk2[first], bytes);
+    memcpy(plan->dcm_dot[first], plan->dcm_dot_rk2[first], bytes);
+    memcpy(plan->vrp[first], plan->vrp_rk2[first], bytes);
+  }
+  return TVDCM_OK;
+}
+
+/* CoM by forward RK2 (eq. 7) from com0, then the per-sample CoM rates and force (eqs. 7, 9, 11). */
+static int forward(tvdcm_planner* pl, tvdcm_plan_result* plan) {
+  int lo, len, r, cur = 0;
+  memcpy(plan->com[0], pl->com0, sizeof(pl->com0));
+  memcpy(pl->com_state[0], pl->com0, sizeof(pl->com0));
+  memcpy(pl->com_state[0] + 3, plan->dcm[0], sizeof(plan->dcm[0]));
+  pl->com_state[0][6] = plan->omega[0];
+  for (lo = 0; lo < N - 1; lo += len, cur = !cur) {
+    len = N - 1 - lo >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
+    pl->arg[0] = pl->com_state[cur]; pl->arg[1] = plan->omega + lo + 1; pl->arg[2] = plan->dcm[lo + 1];
+    pl->arg[3] = pl->params;
+    pl->res[0] = pl->com_state[!cur]; pl->res[1] = plan->com[lo + 1];
+    if (len == TVDCM_BLOCK) CALL(TVDCM_FORWARD_BLOCK); else CALL(tvdcm_forward_b1);
+  }
+  for (lo = 0; lo < N; lo += len) {
+    len = N - lo >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
+    pl->arg[0] = plan->vrp[lo]; pl->arg[1] = plan->dcm[lo]; pl->arg[2] = plan->com[lo]; pl->arg[3] = plan->omega + lo;
+    pl->arg[4] = plan->omega_dot + lo; pl->arg[5] = pl->params + 2;
+    r = 0;
+#if TVDCM_MPC_HORIZON > 0
+    pl->res[r++] = plan->ecmp[lo];
+    pl->res[r++] = plan->zmp[lo];
+#endif
+    pl->res[r++] = plan->com_dot[lo]; pl->res[r++] = plan->com_ddot[lo]; pl->res[r++] = plan->force[lo];
+    if (len == TVDCM_BLOCK) CALL(TVDCM_OUTPUTS_BLOCK); else CALL(tvdcm_outputs_b1);
+  }
+  return TVDCM_OK;
+}
+
 int tvdcm_planner_plan(tvdcm_planner* pl, const tvdcm_request* r, tvdcm_plan_result* plan) {
   int status, k;
   if (!pl || !r || !plan) return TVDCM_ERR_NULL;
   status = pack(pl, r);
   if (status != TVDCM_OK) return status;
-  pl->arg[0] = pl->window; pl->arg[1] = pl->params; pl->arg[2] = pl->com0; pl->arg[3] = pl->constant_omega;
-  pl->arg[4] = pl->dcm0; pl->arg[5] = pl->dcm_dot0; pl->arg[6] = pl->from_plan; pl->arg[7] = pl->weights;
-  /* CasADi's column-major (3, n) outputs are [k][3] row-major arrays: written in place. */
-  pl->res[0] = plan->t; pl->res[1] = plan->omega; pl->res[2] = plan->omega_dot; pl->res[3] = plan->alpha;
-  pl->res[4] = &plan->zmp[0][0]; pl->res[5] = &plan->ecmp[0][0]; pl->res[6] = &plan->vrp[0][0];
-  pl->res[7] = &plan->dcm[0][0]; pl->res[8] = &plan->dcm_dot[0][0]; pl->res[9] = &plan->com[0][0];
-  pl->res[10] = &plan->com_dot[0][0]; pl->res[11] = &plan->com_ddot[0][0]; pl->res[12] = &plan->force[0][0];
-  pl->res[13] = &plan->com_height_ref[0][0]; pl->res[14] = plan->phase; pl->res[15] = plan->step_index;
-  pl->res[16] = plan->duration; pl->res[17] = &plan->dcm_rk2[0][0]; pl->res[18] = &plan->dcm_dot_rk2[0][0];
-  pl->res[19] = &plan->vrp_rk2[0][0];
-  if (tvdcm_plan(pl->arg, pl->res, pl->iw, pl->w, 0)) return TVDCM_ERR_KERNEL;
+  pl->arg[0] = pl->window; pl->arg[1] = pl->params;
+  pl->res[0] = pl->table; pl->res[1] = pl->breaks;
+  CALL(tvdcm_segments);
+  plan->duration[0] = pl->breaks[TVDCM_N_SEGMENTS];
+  if ((status = references(pl, plan)) != TVDCM_OK || (status = reverse(pl, plan)) != TVDCM_OK
+      || (status = blend(pl, plan)) != TVDCM_OK || (status = forward(pl, plan)) != TVDCM_OK)
+    return status;
   for (k = 0; k < TVDCM_N_SAMPLES; ++k) {
     if (!(plan->alpha[k] > 0.0) || !(plan->omega[k] > 0.0) || !(plan->com_height_ref[k][2] + TVDCM_GRAVITY > 0.0)
         || !isfinite(plan->dcm[k][0] + plan->dcm[k][1]
