@@ -326,38 +326,66 @@ def _terminal_function(n_steps: int) -> ca.Function:
                        ["state", "omega0", "omega", "omega_dot", "dcm", "vrp", "dcm_dot"])
 
 
-def _reverse_block(block: int) -> ca.Function:
-    """``block`` reverse-time steps of ``_reverse_step`` over samples k0 .. k0 + block - 1, read
-    and written in time order: state at k0 + block -> state at k0, omega, omega_dot, DCM, VRP,
-    DCM velocity of the block (the C driver passes pointers into the plan arrays)."""
+def _reverse_block(block: int, with_ecmp: bool) -> ca.Function:
+    """References and ``block`` reverse-time steps of ``_reverse_step`` on samples k0 .. k0 + block - 1.
+
+    Inputs: the state at k0 + block, one segment column per sample (as :func:`_reference_block`),
+    the sample times, dt, constant_omega, omega_0. The references are evaluated inside the block,
+    so their (throughput-bound) arithmetic overlaps the (latency-bound) omega recursion. Outputs
+    in time order: the state at k0, the references of :func:`_reference_block` (without alpha2),
+    omega, omega_dot, DCM, VRP, DCM velocity, and DCM, DCM velocity, VRP again (the plan arrays
+    equal the reverse-time ones outside the MPC window: two stores instead of a copy pass).
+    """
+    from tvdcm_ocp.planning.references_casadi import N_ROWS
+
+    refs = _reference_block(block, with_ecmp)
     step = _reverse_step()
     state = ca.SX.sym("state_next", 9)
-    ecmp, a2 = ca.SX.sym("ecmp", 3 * block), ca.SX.sym("alpha2", block)
+    cols = [ca.SX.sym(f"segment_{i}", N_ROWS) for i in range(block)]
+    t = ca.SX.sym("t", block)
     dt, constant, omega0 = ca.SX.sym("dt"), ca.SX.sym("constant_omega"), ca.SX.sym("omega0")
+    ref_out = refs(*cols, t)
+    zmp, alpha2 = ref_out[0], ref_out[-3]
     outs = [[None] * block for _ in range(5)]
     s = state
     for i in reversed(range(block)):
-        s, *o = step(s, ca.vertcat(ecmp[3 * i: 3 * i + 3], a2[i]), dt, constant, omega0)
+        s, *o = step(s, ca.vertcat(zmp[3 * i: 3 * i + 3], alpha2[i]), dt, constant, omega0)
         for acc, v in zip(outs, o):
             acc[i] = v
-    return ca.Function(f"tvdcm_reverse_b{block}", [state, ecmp, a2, dt, constant, omega0],
-                       [s, *[_stacked(o) for o in outs]],
-                       ["state_next", "ecmp", "alpha2", "dt", "constant_omega", "omega0"],
-                       ["state", "omega", "omega_dot", "dcm", "vrp", "dcm_dot"])
+    omega, omega_dot, dcm, vrp, dcm_dot = (_stacked(o) for o in outs)
+    ref_names = [n for n in refs.name_out() if n != "alpha2"]
+    ref_out = [o for n, o in zip(refs.name_out(), ref_out) if n != "alpha2"]
+    return ca.Function(f"tvdcm_reverse_b{block}", [state, *cols, t, dt, constant, omega0],
+                       [s, *ref_out, omega, omega_dot, dcm, vrp, dcm_dot, dcm, dcm_dot, vrp],
+                       ["state_next", *[f"segment_{i}" for i in range(block)], "t", "dt", "constant_omega", "omega0"],
+                       ["state", *ref_names, "omega", "omega_dot", "dcm_rk2", "vrp_rk2", "dcm_dot_rk2", "dcm",
+                        "dcm_dot", "vrp"])
 
 
-def _forward_block(block: int) -> ca.Function:
-    """``block`` forward CoM steps (eq. 7): state at k0 -> state at k0 + block and the CoM at
-    k0 + 1 .. k0 + block, from omega and the DCM at k0 + 1 .. k0 + block."""
+def _forward_block(block: int, with_ecmp: bool) -> ca.Function:
+    """``block`` forward CoM steps (eq. 7) with the per-sample outputs of the samples they leave.
+
+    State at k0 (CoM, DCM, omega) -> state at k0 + block and the CoM at k0 + 1 .. k0 + block,
+    from omega and the DCM at k0 + 1 .. k0 + block; plus the outputs of :func:`_output_block` at
+    k0 .. k0 + block - 1 (the CoM chain is latency-bound, the outputs throughput-bound: one loop
+    overlaps them). Inputs at k0 .. k0 + block - 1: vrp, dcm, omega, omega_dot; dt, mass.
+    """
     step = _forward_step()
+    out = _output_block(block, with_ecmp)
     state = ca.SX.sym("state", 7)
-    omega, dcm, dt = ca.SX.sym("omega_next", block), ca.SX.sym("dcm_next", 3 * block), ca.SX.sym("dt")
-    s, com = state, []
+    omega_next, dcm_next = ca.SX.sym("omega_next", block), ca.SX.sym("dcm_next", 3 * block)
+    vrp, dcm = ca.SX.sym("vrp", 3 * block), ca.SX.sym("dcm", 3 * block)
+    omega, omega_dot = ca.SX.sym("omega", block), ca.SX.sym("omega_dot", block)
+    dt, mass = ca.SX.sym("dt"), ca.SX.sym("mass")
+    s, com = state, [state[0:3]]
     for i in range(block):
-        s, x = step(s, omega[i], dcm[3 * i: 3 * i + 3], dt)
+        s, x = step(s, omega_next[i], dcm_next[3 * i: 3 * i + 3], dt)
         com.append(x)
-    return ca.Function(f"tvdcm_forward_b{block}", [state, omega, dcm, dt], [s, _stacked(com)],
-                       ["state", "omega_next", "dcm_next", "dt"], ["state_next", "com_next"])
+    outputs = out(vrp, dcm, _stacked(com[:block]), omega, omega_dot, mass)
+    return ca.Function(f"tvdcm_forward_b{block}", [state, omega_next, dcm_next, vrp, dcm, omega, omega_dot, dt, mass],
+                       [s, _stacked(com[1:]), *outputs],
+                       ["state", "omega_next", "dcm_next", "vrp", "dcm", "omega", "omega_dot", "dt", "mass"],
+                       ["state_next", "com_next", *out.name_out()])
 
 
 def _output_block(block: int, with_ecmp: bool) -> ca.Function:
@@ -406,8 +434,9 @@ def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[s
     changes is who owns the arrays: every stage reads and writes the caller's plan arrays
     through the pointers it is given, so nothing is copied into and out of a work array, and the
     reverse-time recursion reads and writes its samples in time order (no reversal copies).
-    Keys: segments, references_b{block}, references_b1, terminal, reverse_b{block}, reverse_b1,
-    forward_b{block}, forward_b1, outputs_b{block}, outputs_b1 and, with an MPC, mpc.
+    Keys: segments, references_b1 and terminal (the last sample and t_f), reverse_b{block} and
+    reverse_b1 (references and reverse recursion), mpc (with an MPC), forward_b{block} and
+    forward_b1 (forward CoM recursion and per-sample outputs), outputs_b1 (the last sample).
     """
     from tvdcm_ocp.planning.references_casadi import segment_table
 
@@ -416,12 +445,12 @@ def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[s
     window, params = ca.SX.sym("window", window_size(n_steps)), ca.SX.sym("params", len(PARAM_NAMES))
     stages = {"segments": ca.Function("tvdcm_segments", [window, params], segment_table(n_steps)(window, params),
                                       ["window", "params"], ["table", "breaks"]),
-              "terminal": _terminal_function(n_steps)}
+              "references_b1": _reference_block(1, with_ecmp=not mpc_horizon),
+              "terminal": _terminal_function(n_steps),
+              "outputs_b1": _output_block(1, with_ecmp=bool(mpc_horizon))}
     for b in sorted({int(block), 1}):
-        stages[f"references_b{b}"] = _reference_block(b, with_ecmp=not mpc_horizon)
-        stages[f"reverse_b{b}"] = _reverse_block(b)
-        stages[f"forward_b{b}"] = _forward_block(b)
-        stages[f"outputs_b{b}"] = _output_block(b, with_ecmp=bool(mpc_horizon))
+        stages[f"reverse_b{b}"] = _reverse_block(b, with_ecmp=not mpc_horizon)
+        stages[f"forward_b{b}"] = _forward_block(b, with_ecmp=bool(mpc_horizon))
     if mpc_horizon:
         stages["mpc"] = _mpc_function(int(mpc_horizon))
     return stages

@@ -4,10 +4,12 @@
  * TVDCM_BLOCK samples; this driver walks the grid and hands each stage pointers into the
  * caller's plan arrays, so every number is written once where the caller reads it:
  *   1. segment table of the footstep window;
- *   2. references per sample (the segment of t_k found by a forward walk over the breaks);
- *   3. terminal conditions, then the reverse-time omega/DCM recursion from t_f down to 0;
- *   4. the MPC window (if TVDCM_MPC_HORIZON > 0) blended into samples 0..N;
- *   5. the forward CoM recursion, then per-sample CoM rates, force (and eCMP with the MPC). */
+ *   2. references of the last sample and the terminal conditions at t_f;
+ *   3. references and the reverse-time omega/DCM recursion, block by block from t_f down to 0
+ *      (the segment of each t_k found by a walk down the breaks);
+ *   4. the MPC window (if TVDCM_MPC_HORIZON > 0) overwrites samples 0..N of DCM, velocity, VRP;
+ *   5. the forward CoM recursion with the per-sample CoM rates, force (and eCMP with the MPC).
+ * Latency-bound recursions and throughput-bound per-sample arithmetic share each block. */
 #include "tvdcm_planner.h"
 
 #include <math.h>
@@ -29,7 +31,7 @@ struct tvdcm_planner {
   double params[5];
   double com0[3], constant_omega[1], dcm0[3], dcm_dot0[3], from_plan[1], weights[4];
   double table[N_ROWS * TVDCM_N_SEGMENTS], breaks[TVDCM_N_SEGMENTS + 1];
-  double alpha2[N];                   /* alpha^2 of the references [1/s^2] */
+  double alpha2[1];                   /* alpha^2 at t_f [1/s^2] */
   double state[2][9], omega0[1];      /* reverse-recursion state (double buffered) */
   double com_state[2][7];             /* forward CoM recursion state */
   casadi_real w[TVDCM_KERNEL_SZ_W + 1]; /* the stages' work array */
@@ -126,80 +128,85 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
 
 #define CALL(f) do { if (f(pl->arg, pl->res, pl->iw, pl->w, 0)) return TVDCM_ERR_KERNEL; } while (0)
 
-/* References on the grid t_k = k dt: each block gets the segment column of each of its samples. */
-static int references(tvdcm_planner* pl, tvdcm_plan_result* plan) {
-  int k, k0, i, len, r, seg = 0;
-  const double dt = pl->params[0];
-  for (k = 0; k < N; ++k) plan->t[k] = (double)k * dt;
-  for (k0 = 0; k0 < N; k0 += len) {
-    len = N - k0 >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
-    for (i = 0; i < len; ++i) {
-      /* the last segment starting at or before t (CasADi's low, numpy's searchsorted right - 1) */
-      while (seg < TVDCM_N_SEGMENTS - 1 && !(plan->t[k0 + i] < pl->breaks[seg + 1])) ++seg;
-      pl->arg[i] = pl->table + N_ROWS * seg;
-    }
-    pl->arg[len] = plan->t + k0;
-    r = 0;
-    pl->res[r++] = plan->zmp[k0];
-#if TVDCM_MPC_HORIZON == 0
-    pl->res[r++] = plan->ecmp[k0];
-#endif
-    pl->res[r++] = plan->com_height_ref[k0];
-    pl->res[r++] = plan->alpha + k0;
-    pl->res[r++] = pl->alpha2 + k0;
-    pl->res[r++] = plan->phase + k0;
-    pl->res[r++] = plan->step_index + k0;
-    if (len == TVDCM_BLOCK) CALL(TVDCM_REFERENCES_BLOCK); else CALL(tvdcm_references_b1);
-  }
-  return TVDCM_OK;
+/* The segment of t: the last one starting at or before t (CasADi's low, numpy's searchsorted
+ * right - 1), walking down from *seg: the reverse recursion visits the samples backwards. */
+static const double* segment(const tvdcm_planner* pl, double t, int* seg) {
+  while (*seg > 0 && t < pl->breaks[*seg]) --*seg;
+  return pl->table + N_ROWS * *seg;
 }
 
-/* Terminal conditions at t_f, then omega and the DCM by reverse-time RK2 from t_f down to t_0. */
+/* The references of the last sample, the terminal conditions at t_f, then the references and
+ * the reverse-time omega/DCM recursion block by block from t_f down to t_0. */
 static int reverse(tvdcm_planner* pl, tvdcm_plan_result* plan) {
-  int hi = N - 1, k0, len, cur = 0;
+  int k, k0, i, len, r, hi = N - 1, cur = 0, seg = TVDCM_N_SEGMENTS - 1;
+  const double dt = pl->params[0];
+  for (k = 0; k < N; ++k) plan->t[k] = (double)k * dt;
+  pl->arg[0] = segment(pl, plan->t[N - 1], &seg); pl->arg[1] = plan->t + N - 1;
+  r = 0;
+  pl->res[r++] = plan->zmp[N - 1];
+#if TVDCM_MPC_HORIZON == 0
+  pl->res[r++] = plan->ecmp[N - 1];
+#endif
+  pl->res[r++] = plan->com_height_ref[N - 1]; pl->res[r++] = plan->alpha + N - 1; pl->res[r++] = pl->alpha2;
+  pl->res[r++] = plan->phase + N - 1; pl->res[r++] = plan->step_index + N - 1;
+  CALL(tvdcm_references_b1);
   pl->arg[0] = pl->window; pl->arg[1] = pl->params; pl->arg[2] = pl->constant_omega;
-  pl->arg[3] = pl->alpha2 + N - 1; pl->arg[4] = plan->zmp[N - 1];
+  pl->arg[3] = pl->alpha2; pl->arg[4] = plan->zmp[N - 1];
   pl->res[0] = pl->state[0]; pl->res[1] = pl->omega0; pl->res[2] = plan->omega + N - 1;
   pl->res[3] = plan->omega_dot + N - 1; pl->res[4] = plan->dcm_rk2[N - 1]; pl->res[5] = plan->vrp_rk2[N - 1];
   pl->res[6] = plan->dcm_dot_rk2[N - 1];
   CALL(tvdcm_terminal);
+  memcpy(plan->dcm[N - 1], plan->dcm_rk2[N - 1], sizeof(plan->dcm[0]));
+  memcpy(plan->vrp[N - 1], plan->vrp_rk2[N - 1], sizeof(plan->vrp[0]));
+  memcpy(plan->dcm_dot[N - 1], plan->dcm_dot_rk2[N - 1], sizeof(plan->dcm_dot[0]));
   for (; hi > 0; hi = k0, cur = !cur) {
     len = hi >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
     k0 = hi - len;
-    pl->arg[0] = pl->state[cur]; pl->arg[1] = plan->zmp[k0]; pl->arg[2] = pl->alpha2 + k0;
-    pl->arg[3] = pl->params; pl->arg[4] = pl->constant_omega; pl->arg[5] = pl->omega0;
-    pl->res[0] = pl->state[!cur]; pl->res[1] = plan->omega + k0; pl->res[2] = plan->omega_dot + k0;
-    pl->res[3] = plan->dcm_rk2[k0]; pl->res[4] = plan->vrp_rk2[k0]; pl->res[5] = plan->dcm_dot_rk2[k0];
+    pl->arg[0] = pl->state[cur];
+    for (i = len - 1; i >= 0; --i) pl->arg[1 + i] = segment(pl, plan->t[k0 + i], &seg);
+    pl->arg[1 + len] = plan->t + k0; pl->arg[2 + len] = pl->params; pl->arg[3 + len] = pl->constant_omega;
+    pl->arg[4 + len] = pl->omega0;
+    r = 0;
+    pl->res[r++] = pl->state[!cur];
+    pl->res[r++] = plan->zmp[k0];
+#if TVDCM_MPC_HORIZON == 0
+    pl->res[r++] = plan->ecmp[k0];
+#endif
+    pl->res[r++] = plan->com_height_ref[k0]; pl->res[r++] = plan->alpha + k0; pl->res[r++] = plan->phase + k0;
+    pl->res[r++] = plan->step_index + k0; pl->res[r++] = plan->omega + k0; pl->res[r++] = plan->omega_dot + k0;
+    pl->res[r++] = plan->dcm_rk2[k0]; pl->res[r++] = plan->vrp_rk2[k0]; pl->res[r++] = plan->dcm_dot_rk2[k0];
+    pl->res[r++] = plan->dcm[k0]; pl->res[r++] = plan->dcm_dot[k0]; pl->res[r++] = plan->vrp[k0];
     if (len == TVDCM_BLOCK) CALL(TVDCM_REVERSE_BLOCK); else CALL(tvdcm_reverse_b1);
   }
   return TVDCM_OK;
 }
 
-/* The MPC window on samples 0..N (eq. 19); beyond it the plan is the reverse-time plan. */
+/* The MPC window on samples 0..N (eq. 19) overwrites the plan there. */
 static int blend(tvdcm_planner* pl, tvdcm_plan_result* plan) {
-  int first = 0;
 #if TVDCM_MPC_HORIZON > 0
   pl->arg[0] = plan->omega; pl->arg[1] = plan->omega_dot; pl->arg[2] = plan->dcm_rk2[0];
   pl->arg[3] = plan->dcm_dot_rk2[0]; pl->arg[4] = plan->vrp_rk2[0]; pl->arg[5] = pl->dcm0;
   pl->arg[6] = pl->dcm_dot0; pl->arg[7] = pl->from_plan; pl->arg[8] = pl->params; pl->arg[9] = pl->weights;
   pl->res[0] = plan->dcm[0]; pl->res[1] = plan->dcm_dot[0]; pl->res[2] = plan->vrp[0];
   CALL(tvdcm_mpc);
-  first = TVDCM_MPC_HORIZON + 1;
 #else
-  (void)pl;
+  (void)pl; (void)plan;
 #endif
-  if (first < N) {
-    size_t bytes = sizeof(double) * 3 * (size_t)(N - first);
-    memcpy(plan->dcm[first], plan->dcm_rk2[first], bytes);
-    memcpy(plan->dcm_dot[first], plan->dcm_dot_rk2[first], bytes);
-    memcpy(plan->vrp[first], plan->vrp_rk2[first], bytes);
-  }
   return TVDCM_OK;
 }
 
-/* CoM by forward RK2 (eq. 7) from com0, then the per-sample CoM rates and force (eqs. 7, 9, 11). */
+static void output_results(tvdcm_planner* pl, tvdcm_plan_result* plan, int k, int r) {
+#if TVDCM_MPC_HORIZON > 0
+  pl->res[r++] = plan->ecmp[k];
+  pl->res[r++] = plan->zmp[k];
+#endif
+  pl->res[r++] = plan->com_dot[k]; pl->res[r++] = plan->com_ddot[k]; pl->res[r++] = plan->force[k];
+}
+
+/* CoM by forward RK2 (eq. 7) from com0 and, in the same blocks, the per-sample CoM rates, force
+ * (and eCMP with the MPC) of eqs. 7, 9, 11; the last sample's outputs alone. */
 static int forward(tvdcm_planner* pl, tvdcm_plan_result* plan) {
-  int lo, len, r, cur = 0;
+  int lo, len, cur = 0;
   memcpy(plan->com[0], pl->com0, sizeof(pl->com0));
   memcpy(pl->com_state[0], pl->com0, sizeof(pl->com0));
   memcpy(pl->com_state[0] + 3, plan->dcm[0], sizeof(plan->dcm[0]));
@@ -207,22 +214,16 @@ static int forward(tvdcm_planner* pl, tvdcm_plan_result* plan) {
   for (lo = 0; lo < N - 1; lo += len, cur = !cur) {
     len = N - 1 - lo >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
     pl->arg[0] = pl->com_state[cur]; pl->arg[1] = plan->omega + lo + 1; pl->arg[2] = plan->dcm[lo + 1];
-    pl->arg[3] = pl->params;
+    pl->arg[3] = plan->vrp[lo]; pl->arg[4] = plan->dcm[lo]; pl->arg[5] = plan->omega + lo;
+    pl->arg[6] = plan->omega_dot + lo; pl->arg[7] = pl->params; pl->arg[8] = pl->params + 2;
     pl->res[0] = pl->com_state[!cur]; pl->res[1] = plan->com[lo + 1];
+    output_results(pl, plan, lo, 2);
     if (len == TVDCM_BLOCK) CALL(TVDCM_FORWARD_BLOCK); else CALL(tvdcm_forward_b1);
   }
-  for (lo = 0; lo < N; lo += len) {
-    len = N - lo >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
-    pl->arg[0] = plan->vrp[lo]; pl->arg[1] = plan->dcm[lo]; pl->arg[2] = plan->com[lo]; pl->arg[3] = plan->omega + lo;
-    pl->arg[4] = plan->omega_dot + lo; pl->arg[5] = pl->params + 2;
-    r = 0;
-#if TVDCM_MPC_HORIZON > 0
-    pl->res[r++] = plan->ecmp[lo];
-    pl->res[r++] = plan->zmp[lo];
-#endif
-    pl->res[r++] = plan->com_dot[lo]; pl->res[r++] = plan->com_ddot[lo]; pl->res[r++] = plan->force[lo];
-    if (len == TVDCM_BLOCK) CALL(TVDCM_OUTPUTS_BLOCK); else CALL(tvdcm_outputs_b1);
-  }
+  pl->arg[0] = plan->vrp[N - 1]; pl->arg[1] = plan->dcm[N - 1]; pl->arg[2] = plan->com[N - 1];
+  pl->arg[3] = plan->omega + N - 1; pl->arg[4] = plan->omega_dot + N - 1; pl->arg[5] = pl->params + 2;
+  output_results(pl, plan, N - 1, 0);
+  CALL(tvdcm_outputs_b1);
   return TVDCM_OK;
 }
 
@@ -235,8 +236,8 @@ int tvdcm_planner_plan(tvdcm_planner* pl, const tvdcm_request* r, tvdcm_plan_res
   pl->res[0] = pl->table; pl->res[1] = pl->breaks;
   CALL(tvdcm_segments);
   plan->duration[0] = pl->breaks[TVDCM_N_SEGMENTS];
-  if ((status = references(pl, plan)) != TVDCM_OK || (status = reverse(pl, plan)) != TVDCM_OK
-      || (status = blend(pl, plan)) != TVDCM_OK || (status = forward(pl, plan)) != TVDCM_OK)
+  if ((status = reverse(pl, plan)) != TVDCM_OK || (status = blend(pl, plan)) != TVDCM_OK
+      || (status = forward(pl, plan)) != TVDCM_OK)
     return status;
   for (k = 0; k < TVDCM_N_SAMPLES; ++k) {
     if (!(plan->alpha[k] > 0.0) || !(plan->omega[k] > 0.0) || !(plan->com_height_ref[k][2] + TVDCM_GRAVITY > 0.0)
