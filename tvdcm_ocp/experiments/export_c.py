@@ -67,8 +67,16 @@ class ExportInfo:
     files: tuple[str, ...]
 
 
-def _silence_unused_parameters(source: str) -> str:
+def _patch_generated(source: str) -> str:
+    """``(void)`` casts for unused parameters; fmax/fmin written out so that they inline.
+
+    CasADi's C99 ``casadi_fmax``/``casadi_fmin`` call libm's fmax/fmin (a call per use; gcc does
+    not inline them without -ffinite-math-only). The replacement has C99's semantics, a NaN
+    argument yields the other argument, except for the sign of a zero result.
+    """
     source = _UNUSED.sub(r"\1\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;", source)
+    source = source.replace("  return fmax(x, y);", "  return (x > y || y != y) ? x : y;")
+    source = source.replace("  return fmin(x, y);", "  return (x < y || y != y) ? x : y;")
     return _UNUSED_MEM.sub(r"\1\n  (void)mem;", source)
 
 
@@ -136,7 +144,7 @@ def export_c(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100,
     except RuntimeError as exc:
         raise CodegenError(f"CasADi could not generate the planner: {exc}") from None
     kernel = out_dir / "tvdcm_kernel.c"
-    source = _silence_unused_parameters(kernel.read_text())
+    source = _patch_generated(kernel.read_text())
     kernel.write_text(source)
     size = {what: max(getattr(f, what)() for f in stages.values()) for what in ("sz_arg", "sz_res", "sz_iw", "sz_w")}
     config = [

@@ -278,7 +278,7 @@ def initial_com_of_window(window: np.ndarray, com_height_z0: float) -> np.ndarra
 
 
 # ---------------------------------------------------------------- the planner as C-callable stages
-C_BLOCK = 16  # samples per call of a stage's block Function in the exported C planner
+C_BLOCK = 8  # samples per call of a stage's block Function in the exported C planner
 
 
 def _stacked(parts: list) -> ca.SX:
