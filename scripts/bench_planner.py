@@ -1,6 +1,6 @@
 """Planner benchmark (issue 4) -> results/bench/planner.json and planner.png.
 
-    PYTHONPATH=. python scripts/bench_planner.py [--quick]
+    PYTHONPATH=. python scripts/bench_planner.py [--quick] [--keep-qp]
 
 1. The paper's case (6.0 s horizon at dt = 5 ms, MPC window 0.5 s = 100 samples, 3 axes):
    a plain numpy implementation of the paper's method (Python RK2 loops, condensed MPC by dense
@@ -122,7 +122,8 @@ def kernel_inputs(footsteps, params, weights: MpcWeights, dcm0, dcm_dot0):
             initial_com_of_window(window, z0), 0.0, dcm0, dcm_dot0, 0.0, weights.vector]
 
 
-def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Path) -> dict:
+def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Path,
+            count_instructions: bool = False) -> dict:
     out = workdir / f"c_{len(footsteps.steps)}_{n_samples(footsteps.duration, params.dt)}_{horizon}_{abs(hash(cflags))}"
     info = export_for(out, footsteps, params, MpcWeights(horizon))
     # the request's MPC starts from the pushed state, like every other implementation here
@@ -136,7 +137,37 @@ def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Pa
     result = json.loads(run.stdout)
     result["kernel_source_bytes"] = info.kernel_source_bytes
     result["cflags"] = cflags
+    if count_instructions:
+        result["instructions_per_plan"] = c_instructions(out)
     return result
+
+
+def c_instructions(out: Path) -> dict | None:
+    """Instructions per C plan by callgrind (load-independent), in all and per generated stage.
+
+    ``tvdcm_plan request.txt --bench 11`` plans 12 times; only plans call the planner and the
+    stages, so their inclusive counts / 12 are per plan.
+    """
+    import re
+    import shutil
+
+    if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
+        return None
+    profile = out / "callgrind.out"
+    run = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={profile}", "./tvdcm_plan",
+                          "request.txt", "--bench", "11"], cwd=out, capture_output=True, text=True)
+    if run.returncode != 0:
+        return None
+    text = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", str(profile)], capture_output=True,
+                          text=True).stdout
+    counts: dict = {}
+    for line in text.splitlines():
+        m = re.match(r"\s*([\d,]+) .*?:(tvdcm_\w+) \[", line)  # "file.c:function [binary]"
+        if m and not m.group(2).startswith("tvdcm_kernel_"):
+            counts.setdefault(m.group(2), int(m.group(1).replace(",", "")) // 12)
+    if "tvdcm_planner_plan" not in counts:
+        return None
+    return {"plan": counts.pop("tvdcm_planner_plan"), "stages": counts}
 
 
 def doubling_ratios(xs, times) -> list[float]:
@@ -184,7 +215,7 @@ def paper_case_bench(reps: int, workdir: Path) -> dict:
                                                 max(50, reps // 5))
     print(f"  casadi VM              {out['casadi_vm']['median_us']:9.1f} us", flush=True)
     print(f"  compiled from Python   {out['compiled_kernel_from_python']['median_us']:9.1f} us", flush=True)
-    out["exported_c"] = c_bench(footsteps, params, horizon, 5 * reps, "-O2", workdir)
+    out["exported_c"] = c_bench(footsteps, params, horizon, 5 * reps, "-O2", workdir, count_instructions=True)
     out["exported_c_native"] = c_bench(footsteps, params, horizon, 5 * reps, "-O3 -march=native", workdir)
     print(f"  exported C (-O2)       {out['exported_c']['median_us']:9.1f} us", flush=True)
     print(f"  exported C (native)    {out['exported_c_native']['median_us']:9.1f} us", flush=True)
@@ -432,6 +463,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (for a smoke run)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench")
+    parser.add_argument("--keep-qp", action="store_true",
+                        help="do not rerun the constrained ZMP QP section: keep its numbers from the existing JSON")
     args = parser.parse_args()
     reps = 200 if args.quick else 2000
     results = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
@@ -445,8 +478,14 @@ def main() -> int:
         results["call_overhead"] = overhead_bench(reps)
         print("scaling", flush=True)
         results["scaling"] = scaling_bench(reps, workdir, args.quick)
-    print("constrained ZMP QP", flush=True)
-    results["zmp_qp"] = qp_bench(reps)
+    previous = args.out / "planner.json"
+    if args.keep_qp and previous.is_file() and "zmp_qp" in json.loads(previous.read_text()):
+        results["zmp_qp"] = json.loads(previous.read_text())["zmp_qp"]
+        results["zmp_qp"]["note"] = "kept from the previous run of this script (--keep-qp)"
+        print("constrained ZMP QP: kept from the previous run", flush=True)
+    else:
+        print("constrained ZMP QP", flush=True)
+        results["zmp_qp"] = qp_bench(reps)
     pc = results["paper_case"]
     base = pc["numpy_dense_baseline"]["median_us"]
     results["targets"] = {
