@@ -163,7 +163,8 @@ def c_instructions(out: Path) -> dict | None:
     counts: dict = {}
     for line in text.splitlines():
         m = re.match(r"\s*([\d,]+) .*?:(tvdcm_\w+) \[", line)  # "file.c:function [binary]"
-        if m and not m.group(2).startswith("tvdcm_kernel_"):
+        once = ("tvdcm_planner_create", "tvdcm_planner_init", "tvdcm_planner_destroy", "tvdcm_request_defaults")
+        if m and not m.group(2).startswith("tvdcm_kernel_") and m.group(2) not in once:
             counts.setdefault(m.group(2), int(m.group(1).replace(",", "")) // 12)
     if "tvdcm_planner_plan" not in counts:
         return None
