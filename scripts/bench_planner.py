@@ -122,6 +122,9 @@ def kernel_inputs(footsteps, params, weights: MpcWeights, dcm0, dcm_dot0):
             initial_com_of_window(window, z0), 0.0, dcm0, dcm_dot0, 0.0, weights.vector]
 
 
+C_RUNS = 3  # harness runs per C measurement
+
+
 def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Path,
             count_instructions: bool = False) -> dict:
     out = workdir / f"c_{len(footsteps.steps)}_{n_samples(footsteps.duration, params.dt)}_{horizon}_{abs(hash(cflags))}"
@@ -132,9 +135,13 @@ def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Pa
     text += f"dcm0 {' '.join(map(repr, (rk2.dcm[0] + PUSH).tolist()))}\ndcm_dot0 0.0 0.0 0.0\n"
     (out / "request.txt").write_text(text)
     subprocess.run(["make", f"CFLAGS={cflags}"], cwd=out, check=True, capture_output=True)
-    run = subprocess.run(["./tvdcm_plan", "request.txt", "--bench", str(reps)], cwd=out, check=True,
-                         capture_output=True, text=True)
-    result = json.loads(run.stdout)
+    # the machine is shared: several harness runs, their median and the overall minimum
+    runs = [json.loads(subprocess.run(["./tvdcm_plan", "request.txt", "--bench", str(reps)], cwd=out, check=True,
+                                      capture_output=True, text=True).stdout) for _ in range(C_RUNS)]
+    result = dict(runs[0])
+    result.update(median_us=float(np.median([r["median_us"] for r in runs])),
+                  min_us=min(r["min_us"] for r in runs), max_us=max(r["max_us"] for r in runs),
+                  runs_median_us=[r["median_us"] for r in runs], runs=C_RUNS)
     result["kernel_source_bytes"] = info.kernel_source_bytes
     result["cflags"] = cflags
     if count_instructions:
@@ -293,8 +300,9 @@ def scaling_bench(reps: int, workdir: Path, quick: bool) -> dict:
     horizons = [1.5, 3.0, 6.0, 12.0, 24.0]
     windows = [50, 100, 200, 400, 800]
     out = {"horizon": {"seconds": horizons, "samples": [], "compiled_python_us": [], "exported_c_us": [],
-                       "numpy_dense_us": []},
-           "mpc_window": {"N": windows, "compiled_python_us": [], "exported_c_us": [], "numpy_dense_us": []}}
+                       "exported_c_min_us": [], "numpy_dense_us": []},
+           "mpc_window": {"N": windows, "compiled_python_us": [], "exported_c_us": [], "exported_c_min_us": [],
+                          "numpy_dense_us": []}}
     params = PlannerParams(dt=0.005)
     for horizon in horizons:
         footsteps = walk_of_duration(horizon)
@@ -311,7 +319,7 @@ def scaling_bench(reps: int, workdir: Path, quick: bool) -> dict:
               f"C {out['mpc_window']['exported_c_us'][-1]:8.1f} us, numpy {out['mpc_window']['numpy_dense_us'][-1]:9.0f} us",
               flush=True)
     for key in ("horizon", "mpc_window"):
-        for impl in ("compiled_python_us", "exported_c_us", "numpy_dense_us"):
+        for impl in ("compiled_python_us", "exported_c_us", "exported_c_min_us", "numpy_dense_us"):
             out[key][impl.replace("_us", "_doubling_ratio")] = doubling_ratios(out[key].get("N", horizons),
                                                                                out[key][impl])
     return out
@@ -324,7 +332,9 @@ def _scaling_point(store, footsteps, params, horizon, reps, workdir, quick):
     k = CompiledKernel.build(plan_function(len(footsteps.steps), rk2.n, horizon), OPTIONS)
     k(*kernel_inputs(footsteps, params, weights, dcm0, np.zeros(3)))
     store["compiled_python_us"].append(timed(k.evaluate, reps // 2)["median_us"])
-    store["exported_c_us"].append(c_bench(footsteps, params, horizon, 2 * reps, "-O2", workdir)["median_us"])
+    c = c_bench(footsteps, params, horizon, 2 * reps, "-O2", workdir)
+    store["exported_c_us"].append(c["median_us"])
+    store["exported_c_min_us"].append(c["min_us"])
     numpy_reps = 3 if quick else 8
     store["numpy_dense_us"].append(timed(lambda: numpy_planner(footsteps, params, horizon, dcm0, np.zeros(3)),
                                          numpy_reps, warmup=1)["median_us"])
@@ -498,6 +508,7 @@ def main() -> int:
                                     "met": base / pc["compiled_kernel_from_python"]["median_us"] >= 20},
         "linear_growth_doubling_le_2_2": {
             "horizon_c": results["scaling"]["horizon"]["exported_c_doubling_ratio"],
+            "horizon_c_min": results["scaling"]["horizon"]["exported_c_min_doubling_ratio"],
             "window_c": results["scaling"]["mpc_window"]["exported_c_doubling_ratio"],
             "met": max(results["scaling"]["horizon"]["exported_c_doubling_ratio"]
                        + results["scaling"]["mpc_window"]["exported_c_doubling_ratio"]) <= 2.2},
