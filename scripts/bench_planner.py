@@ -224,8 +224,10 @@ def paper_case_bench(reps: int, workdir: Path) -> dict:
     print(f"  casadi VM              {out['casadi_vm']['median_us']:9.1f} us", flush=True)
     print(f"  compiled from Python   {out['compiled_kernel_from_python']['median_us']:9.1f} us", flush=True)
     out["exported_c"] = c_bench(footsteps, params, horizon, 5 * reps, "-O2", workdir, count_instructions=True)
+    out["exported_c_O3"] = c_bench(footsteps, params, horizon, 5 * reps, "-O3", workdir)  # the Makefile default
     out["exported_c_native"] = c_bench(footsteps, params, horizon, 5 * reps, "-O3 -march=native", workdir)
     print(f"  exported C (-O2)       {out['exported_c']['median_us']:9.1f} us", flush=True)
+    print(f"  exported C (-O3)       {out['exported_c_O3']['median_us']:9.1f} us", flush=True)
     print(f"  exported C (native)    {out['exported_c_native']['median_us']:9.1f} us", flush=True)
 
     # every kernel alone (compiled, evaluate on preallocated buffers) with its C source size
@@ -421,11 +423,12 @@ def plot(results: dict, path: Path) -> None:
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.8))
     pc = results["paper_case"]
     labels = ["numpy dense\n(baseline)", "CasADi VM", "compiled\nfrom Python", "exported C\n-O2",
-              "exported C\n-O3 native"]
-    keys = ["numpy_dense_baseline", "casadi_vm", "compiled_kernel_from_python", "exported_c", "exported_c_native"]
+              "exported C\n-O3", "exported C\n-O3 native"]
+    keys = ["numpy_dense_baseline", "casadi_vm", "compiled_kernel_from_python", "exported_c", "exported_c_O3",
+            "exported_c_native"]
     med = [pc[k]["median_us"] for k in keys]
     ax = axes[0]
-    bars = ax.bar(labels, med, color=["0.5", "C1", "C0", "C2", "C2"])
+    bars = ax.bar(labels, med, color=["0.5", "C1", "C0", "C2", "C2", "C2"])
     ax.errorbar(range(len(keys)), med, yerr=[[m - pc[k]["min_us"] for m, k in zip(med, keys)],
                                              [pc[k]["max_us"] - m if k.startswith("numpy") else 0 for m, k in zip(med, keys)]],
                 fmt="none", ecolor="k", capsize=3)

@@ -11,6 +11,10 @@ Stages (each a CasADi Function, so each can also be compiled alone):
    (eq. 7) from the given initial CoM.
 
 These are the numbers of :func:`tvdcm_ocp.planning.planner.plan_walk` (without desired moments).
+
+:func:`plan_function` is the planner as one Function (the Python compiled path);
+:func:`c_stages` is the same computation cut into block stages for the exported C library, whose
+driver passes pointers into the caller's arrays so that nothing is copied between stages.
 """
 
 from __future__ import annotations
