@@ -165,8 +165,8 @@ def c_instructions(out: Path) -> dict | None:
                           "request.txt", "--bench", "11"], cwd=out, capture_output=True, text=True)
     if run.returncode != 0:
         return None
-    text = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", str(profile)], capture_output=True,
-                          text=True).stdout
+    text = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", str(profile)],
+                          capture_output=True, text=True).stdout
     counts: dict = {}
     for line in text.splitlines():
         m = re.match(r"\s*([\d,]+) .*?:(tvdcm_\w+) \[", line)  # "file.c:function [binary]"
