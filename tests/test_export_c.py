@@ -128,3 +128,28 @@ def test_cli_export_c_writes_a_buildable_library(tmp_path, capsys):
     for name in ("tvdcm_kernel.c", "tvdcm_kernel.h", "tvdcm_planner.h", "tvdcm_planner.c", "main.c", "Makefile",
                  "request.txt", "README.md", "tvdcm_config.h"):
         assert (tmp_path / "lib" / name).is_file()
+
+
+def test_exported_stages_compute_the_numbers_of_the_single_compiled_plan_function(tmp_path):
+    """The C driver over the block stages does the floating-point operations of ``plan_function``
+    in the same order: MPC, a push and a sample count that leaves a remainder in both recursions."""
+    from tvdcm_ocp.codegen import CodegenOptions
+    from tvdcm_ocp.experiments.compiled_planner import CompiledPlanner
+
+    sec = load_yaml(ROOT / "configs" / "mpc_push_fig4.yaml")
+    footsteps = footsteps_from_config(sec.section("footsteps"))
+    params = planner_params_from_config(sec.section("planner"))
+    weights = _weights(sec)
+    info = export_for(tmp_path, footsteps, params, weights)
+    assert (info.n_samples - 1) % 8 and info.mpc_horizon > 0  # remainders and the MPC are exercised
+    _build(tmp_path)
+    weights = MpcWeights(info.mpc_horizon, weights.q, weights.r, weights.f_pos, weights.f_vel)
+    rk2 = plan_walk(footsteps, params)
+    dcm0, dcm_dot0 = rk2.dcm[0] + np.array([-0.02, 0.04, 0.0]), np.array([0.0, 0.1, 0.0])
+    write_request(tmp_path / "push.txt", footsteps, params, weights, dcm0=dcm0, dcm_dot0=dcm_dot0)
+    run = subprocess.run(["./tvdcm_plan", "push.txt", "plan.txt"], cwd=tmp_path, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    c_plan = read_plan_text(tmp_path / "plan.txt")  # %.17g: the doubles exactly
+    planner = CompiledPlanner.for_footsteps(footsteps, params, weights, CodegenOptions(cache_dir=tmp_path / "cache"))
+    compiled = planner.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0)
+    assert _compare(c_plan, compiled) <= 1e-14
