@@ -1,6 +1,6 @@
 """Planner benchmark (issue 4) -> results/bench/planner.json and planner.png.
 
-    PYTHONPATH=. python scripts/bench_planner.py [--quick]
+    PYTHONPATH=. python scripts/bench_planner.py [--quick] [--keep-qp]
 
 1. The paper's case (6.0 s horizon at dt = 5 ms, MPC window 0.5 s = 100 samples, 3 axes):
    a plain numpy implementation of the paper's method (Python RK2 loops, condensed MPC by dense
@@ -122,7 +122,11 @@ def kernel_inputs(footsteps, params, weights: MpcWeights, dcm0, dcm_dot0):
             initial_com_of_window(window, z0), 0.0, dcm0, dcm_dot0, 0.0, weights.vector]
 
 
-def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Path) -> dict:
+C_RUNS = 3  # harness runs per C measurement
+
+
+def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Path,
+            count_instructions: bool = False) -> dict:
     out = workdir / f"c_{len(footsteps.steps)}_{n_samples(footsteps.duration, params.dt)}_{horizon}_{abs(hash(cflags))}"
     info = export_for(out, footsteps, params, MpcWeights(horizon))
     # the request's MPC starts from the pushed state, like every other implementation here
@@ -131,12 +135,47 @@ def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Pa
     text += f"dcm0 {' '.join(map(repr, (rk2.dcm[0] + PUSH).tolist()))}\ndcm_dot0 0.0 0.0 0.0\n"
     (out / "request.txt").write_text(text)
     subprocess.run(["make", f"CFLAGS={cflags}"], cwd=out, check=True, capture_output=True)
-    run = subprocess.run(["./tvdcm_plan", "request.txt", "--bench", str(reps)], cwd=out, check=True,
-                         capture_output=True, text=True)
-    result = json.loads(run.stdout)
+    # the machine is shared: several harness runs, their median and the overall minimum
+    runs = [json.loads(subprocess.run(["./tvdcm_plan", "request.txt", "--bench", str(reps)], cwd=out, check=True,
+                                      capture_output=True, text=True).stdout) for _ in range(C_RUNS)]
+    result = dict(runs[0])
+    result.update(median_us=float(np.median([r["median_us"] for r in runs])),
+                  min_us=min(r["min_us"] for r in runs), max_us=max(r["max_us"] for r in runs),
+                  runs_median_us=[r["median_us"] for r in runs], runs=C_RUNS)
     result["kernel_source_bytes"] = info.kernel_source_bytes
     result["cflags"] = cflags
+    if count_instructions:
+        result["instructions_per_plan"] = c_instructions(out)
     return result
+
+
+def c_instructions(out: Path) -> dict | None:
+    """Instructions per C plan by callgrind (load-independent), in all and per generated stage.
+
+    ``tvdcm_plan request.txt --bench 11`` plans 12 times; only plans call the planner and the
+    stages, so their inclusive counts / 12 are per plan.
+    """
+    import re
+    import shutil
+
+    if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
+        return None
+    profile = out / "callgrind.out"
+    run = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={profile}", "./tvdcm_plan",
+                          "request.txt", "--bench", "11"], cwd=out, capture_output=True, text=True)
+    if run.returncode != 0:
+        return None
+    text = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", str(profile)],
+                          capture_output=True, text=True).stdout
+    counts: dict = {}
+    for line in text.splitlines():
+        m = re.match(r"\s*([\d,]+) .*?:(tvdcm_\w+) \[", line)  # "file.c:function [binary]"
+        once = ("tvdcm_planner_create", "tvdcm_planner_init", "tvdcm_planner_destroy", "tvdcm_request_defaults")
+        if m and not m.group(2).startswith("tvdcm_kernel_") and m.group(2) not in once:
+            counts.setdefault(m.group(2), int(m.group(1).replace(",", "")) // 12)
+    if "tvdcm_planner_plan" not in counts:
+        return None
+    return {"plan": counts.pop("tvdcm_planner_plan"), "stages": counts}
 
 
 def doubling_ratios(xs, times) -> list[float]:
@@ -184,9 +223,11 @@ def paper_case_bench(reps: int, workdir: Path) -> dict:
                                                 max(50, reps // 5))
     print(f"  casadi VM              {out['casadi_vm']['median_us']:9.1f} us", flush=True)
     print(f"  compiled from Python   {out['compiled_kernel_from_python']['median_us']:9.1f} us", flush=True)
-    out["exported_c"] = c_bench(footsteps, params, horizon, 5 * reps, "-O2", workdir)
+    out["exported_c"] = c_bench(footsteps, params, horizon, 5 * reps, "-O2", workdir, count_instructions=True)
+    out["exported_c_O3"] = c_bench(footsteps, params, horizon, 5 * reps, "-O3", workdir)  # the Makefile default
     out["exported_c_native"] = c_bench(footsteps, params, horizon, 5 * reps, "-O3 -march=native", workdir)
     print(f"  exported C (-O2)       {out['exported_c']['median_us']:9.1f} us", flush=True)
+    print(f"  exported C (-O3)       {out['exported_c_O3']['median_us']:9.1f} us", flush=True)
     print(f"  exported C (native)    {out['exported_c_native']['median_us']:9.1f} us", flush=True)
 
     # every kernel alone (compiled, evaluate on preallocated buffers) with its C source size
@@ -261,8 +302,9 @@ def scaling_bench(reps: int, workdir: Path, quick: bool) -> dict:
     horizons = [1.5, 3.0, 6.0, 12.0, 24.0]
     windows = [50, 100, 200, 400, 800]
     out = {"horizon": {"seconds": horizons, "samples": [], "compiled_python_us": [], "exported_c_us": [],
-                       "numpy_dense_us": []},
-           "mpc_window": {"N": windows, "compiled_python_us": [], "exported_c_us": [], "numpy_dense_us": []}}
+                       "exported_c_min_us": [], "numpy_dense_us": []},
+           "mpc_window": {"N": windows, "compiled_python_us": [], "exported_c_us": [], "exported_c_min_us": [],
+                          "numpy_dense_us": []}}
     params = PlannerParams(dt=0.005)
     for horizon in horizons:
         footsteps = walk_of_duration(horizon)
@@ -279,7 +321,7 @@ def scaling_bench(reps: int, workdir: Path, quick: bool) -> dict:
               f"C {out['mpc_window']['exported_c_us'][-1]:8.1f} us, numpy {out['mpc_window']['numpy_dense_us'][-1]:9.0f} us",
               flush=True)
     for key in ("horizon", "mpc_window"):
-        for impl in ("compiled_python_us", "exported_c_us", "numpy_dense_us"):
+        for impl in ("compiled_python_us", "exported_c_us", "exported_c_min_us", "numpy_dense_us"):
             out[key][impl.replace("_us", "_doubling_ratio")] = doubling_ratios(out[key].get("N", horizons),
                                                                                out[key][impl])
     return out
@@ -292,7 +334,9 @@ def _scaling_point(store, footsteps, params, horizon, reps, workdir, quick):
     k = CompiledKernel.build(plan_function(len(footsteps.steps), rk2.n, horizon), OPTIONS)
     k(*kernel_inputs(footsteps, params, weights, dcm0, np.zeros(3)))
     store["compiled_python_us"].append(timed(k.evaluate, reps // 2)["median_us"])
-    store["exported_c_us"].append(c_bench(footsteps, params, horizon, 2 * reps, "-O2", workdir)["median_us"])
+    c = c_bench(footsteps, params, horizon, 2 * reps, "-O2", workdir)
+    store["exported_c_us"].append(c["median_us"])
+    store["exported_c_min_us"].append(c["min_us"])
     numpy_reps = 3 if quick else 8
     store["numpy_dense_us"].append(timed(lambda: numpy_planner(footsteps, params, horizon, dcm0, np.zeros(3)),
                                          numpy_reps, warmup=1)["median_us"])
@@ -379,11 +423,12 @@ def plot(results: dict, path: Path) -> None:
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.8))
     pc = results["paper_case"]
     labels = ["numpy dense\n(baseline)", "CasADi VM", "compiled\nfrom Python", "exported C\n-O2",
-              "exported C\n-O3 native"]
-    keys = ["numpy_dense_baseline", "casadi_vm", "compiled_kernel_from_python", "exported_c", "exported_c_native"]
+              "exported C\n-O3", "exported C\n-O3 native"]
+    keys = ["numpy_dense_baseline", "casadi_vm", "compiled_kernel_from_python", "exported_c", "exported_c_O3",
+            "exported_c_native"]
     med = [pc[k]["median_us"] for k in keys]
     ax = axes[0]
-    bars = ax.bar(labels, med, color=["0.5", "C1", "C0", "C2", "C2"])
+    bars = ax.bar(labels, med, color=["0.5", "C1", "C0", "C2", "C2", "C2"])
     ax.errorbar(range(len(keys)), med, yerr=[[m - pc[k]["min_us"] for m, k in zip(med, keys)],
                                              [pc[k]["max_us"] - m if k.startswith("numpy") else 0 for m, k in zip(med, keys)]],
                 fmt="none", ecolor="k", capsize=3)
@@ -432,6 +477,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (for a smoke run)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench")
+    parser.add_argument("--keep-qp", action="store_true",
+                        help="do not rerun the constrained ZMP QP section: keep its numbers from the existing JSON")
     args = parser.parse_args()
     reps = 200 if args.quick else 2000
     results = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
@@ -445,8 +492,14 @@ def main() -> int:
         results["call_overhead"] = overhead_bench(reps)
         print("scaling", flush=True)
         results["scaling"] = scaling_bench(reps, workdir, args.quick)
-    print("constrained ZMP QP", flush=True)
-    results["zmp_qp"] = qp_bench(reps)
+    previous = args.out / "planner.json"
+    if args.keep_qp and previous.is_file() and "zmp_qp" in json.loads(previous.read_text()):
+        results["zmp_qp"] = json.loads(previous.read_text())["zmp_qp"]
+        results["zmp_qp"]["note"] = "kept from the previous run of this script (--keep-qp)"
+        print("constrained ZMP QP: kept from the previous run", flush=True)
+    else:
+        print("constrained ZMP QP", flush=True)
+        results["zmp_qp"] = qp_bench(reps)
     pc = results["paper_case"]
     base = pc["numpy_dense_baseline"]["median_us"]
     results["targets"] = {
@@ -458,6 +511,7 @@ def main() -> int:
                                     "met": base / pc["compiled_kernel_from_python"]["median_us"] >= 20},
         "linear_growth_doubling_le_2_2": {
             "horizon_c": results["scaling"]["horizon"]["exported_c_doubling_ratio"],
+            "horizon_c_min": results["scaling"]["horizon"]["exported_c_min_doubling_ratio"],
             "window_c": results["scaling"]["mpc_window"]["exported_c_doubling_ratio"],
             "met": max(results["scaling"]["horizon"]["exported_c_doubling_ratio"]
                        + results["scaling"]["mpc_window"]["exported_c_doubling_ratio"]) <= 2.2},

@@ -11,6 +11,10 @@ Stages (each a CasADi Function, so each can also be compiled alone):
    (eq. 7) from the given initial CoM.
 
 These are the numbers of :func:`tvdcm_ocp.planning.planner.plan_walk` (without desired moments).
+
+:func:`plan_function` is the planner as one Function (the Python compiled path);
+:func:`c_stages` is the same computation cut into block stages for the exported C library, whose
+driver passes pointers into the caller's arrays so that nothing is copied between stages.
 """
 
 from __future__ import annotations
@@ -44,6 +48,20 @@ def _final_feet(window: ca.MX, n_steps: int) -> tuple[ca.MX, ca.MX]:
         left = ca.if_else(swing_is_right, left, s[1:5])
         right = ca.if_else(swing_is_right, s[1:5], right)
     return left, right
+
+
+def _terminal_conditions(window, n_steps: int, a_f, e_f, constant, omega0):
+    """Conditions at t_f: omega_f = alpha(t_f) (or omega_0), the DCM at rest above the centre of
+    the final double support (MX or SX). Returns the reverse-recursion state (9) and the terminal
+    samples [omega, omega_dot, DCM (3), VRP (3), DCM velocity (3)]."""
+    w_f = ca.if_else(constant > 0.5, omega0, ca.sqrt(a_f))
+    omega_dot_f = ca.if_else(constant > 0.5, 0.0, w_f**2 - a_f)
+    lam_f = w_f**2 - omega_dot_f
+    centre = _sole_centre_middle(window, _final_feet(window, n_steps))
+    xi_f = ca.vertcat(centre[0], centre[1], e_f[2] + GRAVITY / lam_f)
+    v_f = ca.vertcat(e_f[0], e_f[1], e_f[2] + GRAVITY / lam_f)
+    b_f = w_f - omega_dot_f / w_f
+    return ca.vertcat(w_f, a_f, xi_f, v_f, b_f), [w_f, omega_dot_f, xi_f, v_f, b_f * (xi_f - v_f)]
 
 
 def heun_omega_reverse(w1, a1, a0, dt):
@@ -217,21 +235,10 @@ def plan_function(n_steps: int, n: int, mpc_horizon: int = 0) -> ca.Function:
 
     t, zmp, height, alpha2, phase, step_index, duration, stacked = reference_graph(n_steps, n, window, params)
 
-    # terminal conditions at t_f: omega_f = alpha(t_f); the DCM at rest above the final support
     rev = list(range(n - 2, -1, -1))
-    a_f, e_f = alpha2[0, n - 1], zmp[:, n - 1]
-    w_f = ca.if_else(constant > 0.5, omega0, ca.sqrt(a_f))
-    omega_dot_f = ca.if_else(constant > 0.5, 0.0, w_f**2 - a_f)
-    lam_f = w_f**2 - omega_dot_f
-    centre = _sole_centre_middle(window, _final_feet(window, n_steps))
-    xi_f = ca.vertcat(centre[0], centre[1], e_f[2] + GRAVITY / lam_f)
-    v_f = ca.vertcat(e_f[0], e_f[1], e_f[2] + GRAVITY / lam_f)
-    b_f = w_f - omega_dot_f / w_f
-    state_f = ca.vertcat(w_f, a_f, xi_f, v_f, b_f)
-
+    state_f, terminal = _terminal_conditions(window, n_steps, alpha2[0, n - 1], zmp[:, n - 1], constant, omega0)
     samples_rev = stacked[:, rev]  # (4, n-1): eCMP (= ZMP, eq. 14) and alpha^2 of samples n-2 .. 0
     outs_rev = blocked_recursion(_reverse_step(), state_f, [samples_rev], dt, constant, omega0)
-    terminal = [w_f, omega_dot_f, xi_f, v_f, b_f * (xi_f - v_f)]
     omega, omega_dot, dcm_rk2, vrp_rk2, dcm_dot_rk2 = (
         ca.horzcat(o[:, ::-1], last) for o, last in zip(outs_rev, terminal))  # time order
 
@@ -272,3 +279,182 @@ def initial_com_of_window(window: np.ndarray, com_height_z0: float) -> np.ndarra
     pts = [np.array([f[0] + np.cos(f[3]) * centre, f[1] + np.sin(f[3]) * centre]) for f in (w[0:4], w[4:8])]
     mid = 0.5 * (pts[0] + pts[1])
     return np.array([mid[0], mid[1], com_height_z0])
+
+
+# ---------------------------------------------------------------- the planner as C-callable stages
+C_BLOCK = 8  # samples per call of a stage's block Function in the exported C planner
+
+
+def _stacked(parts: list) -> ca.SX:
+    return ca.vertcat(*parts)
+
+
+def _reference_block(block: int, with_ecmp: bool) -> ca.Function:
+    """``block`` samples of :func:`~tvdcm_ocp.planning.references_casadi.reference_sample`.
+
+    Inputs: one segment column (12,) per sample (the C driver passes pointers into the segment
+    table: no gather) and the sample times t (block,). Outputs in time order: zmp (3 block),
+    [ecmp = zmp (3 block) without MPC], com_height (3 block), alpha (block) = sqrt(alpha^2),
+    alpha2 (block), phase (block), step_index (block).
+    """
+    from tvdcm_ocp.planning.references_casadi import N_ROWS, reference_sample
+
+    sample = reference_sample()
+    cols = [ca.SX.sym(f"segment_{i}", N_ROWS) for i in range(block)]
+    t = ca.SX.sym("t", block)
+    zmp, height, alpha2, phase, step = [], [], [], [], []
+    for i in range(block):
+        z, h, a2, ph, st, _ = sample(cols[i], t[i])
+        zmp.append(z)
+        height.append(h)
+        alpha2.append(a2)
+        phase.append(ph)
+        step.append(st)
+    zmp, alpha2 = _stacked(zmp), _stacked(alpha2)
+    outs = [zmp] + ([zmp] if with_ecmp else []) + [_stacked(height), ca.sqrt(alpha2), alpha2, _stacked(phase),
+                                                   _stacked(step)]
+    names = ["zmp"] + (["ecmp"] if with_ecmp else []) + ["com_height", "alpha", "alpha2", "phase", "step_index"]
+    return ca.Function(f"tvdcm_references_b{block}", [*cols, t], outs, [f"segment_{i}" for i in range(block)] + ["t"],
+                       names)
+
+
+def _terminal_function(n_steps: int) -> ca.Function:
+    """Window, params, constant_omega, alpha^2 and ZMP at t_f -> reverse state (9), omega_0 and
+    the terminal samples omega, omega_dot, DCM, VRP, DCM velocity (as in :func:`plan_function`)."""
+    window, params = ca.SX.sym("window", window_size(n_steps)), ca.SX.sym("params", len(PARAM_NAMES))
+    constant, a_f, e_f = ca.SX.sym("constant_omega"), ca.SX.sym("alpha2_f"), ca.SX.sym("zmp_f", 3)
+    omega0 = ca.sqrt(GRAVITY / params[1])
+    state_f, terminal = _terminal_conditions(window, n_steps, a_f, e_f, constant, omega0)
+    return ca.Function("tvdcm_terminal", [window, params, constant, a_f, e_f], [state_f, omega0, *terminal],
+                       ["window", "params", "constant_omega", "alpha2_f", "zmp_f"],
+                       ["state", "omega0", "omega", "omega_dot", "dcm", "vrp", "dcm_dot"])
+
+
+def _reverse_block(block: int, with_ecmp: bool) -> ca.Function:
+    """References and ``block`` reverse-time steps of ``_reverse_step`` on samples k0 .. k0 + block - 1.
+
+    Inputs: the state at k0 + block, one segment column per sample (as :func:`_reference_block`),
+    the sample times, dt, constant_omega, omega_0. The references are evaluated inside the block,
+    so their (throughput-bound) arithmetic overlaps the (latency-bound) omega recursion. Outputs
+    in time order: the state at k0, the references of :func:`_reference_block` (without alpha2),
+    omega, omega_dot, DCM, VRP, DCM velocity, and DCM, DCM velocity, VRP again (the plan arrays
+    equal the reverse-time ones outside the MPC window: two stores instead of a copy pass).
+    """
+    from tvdcm_ocp.planning.references_casadi import N_ROWS
+
+    refs = _reference_block(block, with_ecmp)
+    step = _reverse_step()
+    state = ca.SX.sym("state_next", 9)
+    cols = [ca.SX.sym(f"segment_{i}", N_ROWS) for i in range(block)]
+    t = ca.SX.sym("t", block)
+    dt, constant, omega0 = ca.SX.sym("dt"), ca.SX.sym("constant_omega"), ca.SX.sym("omega0")
+    ref_out = refs(*cols, t)
+    zmp, alpha2 = ref_out[0], ref_out[-3]
+    outs = [[None] * block for _ in range(5)]
+    s = state
+    for i in reversed(range(block)):
+        s, *o = step(s, ca.vertcat(zmp[3 * i: 3 * i + 3], alpha2[i]), dt, constant, omega0)
+        for acc, v in zip(outs, o):
+            acc[i] = v
+    omega, omega_dot, dcm, vrp, dcm_dot = (_stacked(o) for o in outs)
+    ref_names = [n for n in refs.name_out() if n != "alpha2"]
+    ref_out = [o for n, o in zip(refs.name_out(), ref_out) if n != "alpha2"]
+    return ca.Function(f"tvdcm_reverse_b{block}", [state, *cols, t, dt, constant, omega0],
+                       [s, *ref_out, omega, omega_dot, dcm, vrp, dcm_dot, dcm, dcm_dot, vrp],
+                       ["state_next", *[f"segment_{i}" for i in range(block)], "t", "dt", "constant_omega", "omega0"],
+                       ["state", *ref_names, "omega", "omega_dot", "dcm_rk2", "vrp_rk2", "dcm_dot_rk2", "dcm",
+                        "dcm_dot", "vrp"])
+
+
+def _forward_block(block: int, with_ecmp: bool) -> ca.Function:
+    """``block`` forward CoM steps (eq. 7) with the per-sample outputs of the samples they leave.
+
+    State at k0 (CoM, DCM, omega) -> state at k0 + block and the CoM at k0 + 1 .. k0 + block,
+    from omega and the DCM at k0 + 1 .. k0 + block; plus the outputs of :func:`_output_block` at
+    k0 .. k0 + block - 1 (the CoM chain is latency-bound, the outputs throughput-bound: one loop
+    overlaps them). Inputs at k0 .. k0 + block - 1: vrp, dcm, omega, omega_dot; dt, mass.
+    """
+    step = _forward_step()
+    out = _output_block(block, with_ecmp)
+    state = ca.SX.sym("state", 7)
+    omega_next, dcm_next = ca.SX.sym("omega_next", block), ca.SX.sym("dcm_next", 3 * block)
+    vrp, dcm = ca.SX.sym("vrp", 3 * block), ca.SX.sym("dcm", 3 * block)
+    omega, omega_dot = ca.SX.sym("omega", block), ca.SX.sym("omega_dot", block)
+    dt, mass = ca.SX.sym("dt"), ca.SX.sym("mass")
+    s, com = state, [state[0:3]]
+    for i in range(block):
+        s, x = step(s, omega_next[i], dcm_next[3 * i: 3 * i + 3], dt)
+        com.append(x)
+    outputs = out(vrp, dcm, _stacked(com[:block]), omega, omega_dot, mass)
+    return ca.Function(f"tvdcm_forward_b{block}", [state, omega_next, dcm_next, vrp, dcm, omega, omega_dot, dt, mass],
+                       [s, _stacked(com[1:]), *outputs],
+                       ["state", "omega_next", "dcm_next", "vrp", "dcm", "omega", "omega_dot", "dt", "mass"],
+                       ["state_next", "com_next", *out.name_out()])
+
+
+def _output_block(block: int, with_ecmp: bool) -> ca.Function:
+    """``block`` samples of ``_output_sample``: [eCMP and ZMP (= eCMP) with MPC], CoM velocity,
+    acceleration and the force mass * (xdd + g e_z) [N]."""
+    sample = _output_sample()
+    vrp, xi, x = ca.SX.sym("vrp", 3 * block), ca.SX.sym("dcm", 3 * block), ca.SX.sym("com", 3 * block)
+    omega, omega_dot, mass = ca.SX.sym("omega", block), ca.SX.sym("omega_dot", block), ca.SX.sym("mass")
+    outs = [[] for _ in range(4)]
+    for i in range(block):
+        j = slice(3 * i, 3 * i + 3)
+        for acc, v in zip(outs, sample(vrp[j], xi[j], x[j], omega[i], omega_dot[i])):
+            acc.append(v)
+    ecmp, com_dot, com_ddot, force = (_stacked(o) for o in outs)
+    res = ([ecmp, ecmp] if with_ecmp else []) + [com_dot, com_ddot, mass * force]
+    names = (["ecmp", "zmp"] if with_ecmp else []) + ["com_dot", "com_ddot", "force"]
+    return ca.Function(f"tvdcm_outputs_b{block}", [vrp, xi, x, omega, omega_dot, mass], res,
+                       ["vrp", "dcm", "com", "omega", "omega_dot", "mass"], names)
+
+
+def _mpc_function(mpc_horizon: int) -> ca.Function:
+    """The MPC window of :func:`plan_function`: reverse-time plan on samples 0 .. N and the
+    measured state -> DCM, DCM velocity and VRP on 0 .. N (eq. 19, O(N) Riccati)."""
+    from tvdcm_ocp.planning.riccati import riccati_function  # issue 3's O(N) solver
+
+    m = mpc_horizon + 1
+    omega, omega_dot = ca.MX.sym("omega", 1, m), ca.MX.sym("omega_dot", 1, m)
+    dcm, dcm_dot, vrp = ca.MX.sym("dcm", 3, m), ca.MX.sym("dcm_dot", 3, m), ca.MX.sym("vrp", 3, m)
+    dcm0, dcm_dot0, from_plan = ca.MX.sym("dcm0", 3), ca.MX.sym("dcm_dot0", 3), ca.MX.sym("dcm0_from_plan")
+    params, weights = ca.MX.sym("params", len(PARAM_NAMES)), ca.MX.sym("mpc_weights", 4)
+    use_plan = from_plan > 0.5
+    xi0 = ca.if_else(use_plan, dcm[:, 0], dcm0)
+    xi_dot0 = ca.if_else(use_plan, dcm_dot[:, 0], dcm_dot0)
+    _, dcm_w, dcm_dot_w, vrp_w = riccati_function(mpc_horizon)(
+        omega, omega_dot, dcm, dcm_dot, vrp, xi0, xi_dot0, params[0], weights[0], weights[1], weights[2], weights[3])
+    return ca.Function("tvdcm_mpc", [omega, omega_dot, dcm, dcm_dot, vrp, dcm0, dcm_dot0, from_plan, params, weights],
+                       [dcm_w, dcm_dot_w, vrp_w],
+                       ["omega", "omega_dot", "dcm_rk2", "dcm_dot_rk2", "vrp_rk2", "dcm0", "dcm_dot0",
+                        "dcm0_from_plan", "params", "mpc_weights"], ["dcm", "dcm_dot", "vrp"])
+
+
+def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[str, ca.Function]:
+    """The stages of :func:`plan_function` as Functions a C driver chains sample block by block.
+
+    The numbers are those of :func:`plan_function` (the same SX steps in the same order); what
+    changes is who owns the arrays: every stage reads and writes the caller's plan arrays
+    through the pointers it is given, so nothing is copied into and out of a work array, and the
+    reverse-time recursion reads and writes its samples in time order (no reversal copies).
+    Keys: segments, references_b1 and terminal (the last sample and t_f), reverse_b{block} and
+    reverse_b1 (references and reverse recursion), mpc (with an MPC), forward_b{block} and
+    forward_b1 (forward CoM recursion and per-sample outputs), outputs_b1 (the last sample).
+    """
+    from tvdcm_ocp.planning.references_casadi import segment_table
+
+    if int(block) != block or block < 1:
+        raise ValueError(f"block must be a positive integer, got {block}")
+    window, params = ca.SX.sym("window", window_size(n_steps)), ca.SX.sym("params", len(PARAM_NAMES))
+    stages = {"segments": ca.Function("tvdcm_segments", [window, params], segment_table(n_steps)(window, params),
+                                      ["window", "params"], ["table", "breaks"]),
+              "references_b1": _reference_block(1, with_ecmp=not mpc_horizon),
+              "terminal": _terminal_function(n_steps),
+              "outputs_b1": _output_block(1, with_ecmp=bool(mpc_horizon))}
+    for b in sorted({int(block), 1}):
+        stages[f"reverse_b{b}"] = _reverse_block(b, with_ecmp=not mpc_horizon)
+        stages[f"forward_b{b}"] = _forward_block(b, with_ecmp=bool(mpc_horizon))
+    if mpc_horizon:
+        stages["mpc"] = _mpc_function(int(mpc_horizon))
+    return stages
