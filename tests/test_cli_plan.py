@@ -54,12 +54,13 @@ name: t
 kind: plan
 footsteps: {generator: {type: flat, n_steps: 2, stride: 0.2}}
 planner: {dt: 0.005%s}
+%s
 """
 
 
 def test_plan_file_is_blended_with_the_mpc_from_the_standing_state_by_default(tmp_path):
     out = tmp_path / "p.npz"
-    assert main(["plan", str(_write(tmp_path, FLAT % "")), "--out", str(out)]) == 0
+    assert main(["plan", str(_write(tmp_path, FLAT % ("", ""))), "--out", str(out)]) == 0
     with np.load(out) as d:
         n = int(d["mpc_samples"])
         assert n == 101  # N = 100 steps: samples 0 .. 100
@@ -74,32 +75,35 @@ def test_plan_file_is_blended_with_the_mpc_from_the_standing_state_by_default(tm
 
 def test_mpc_off_writes_the_reverse_time_plan_alone(tmp_path):
     out = tmp_path / "p.npz"
-    assert main(["plan", str(_write(tmp_path, FLAT % ", mpc: false")), "--out", str(out)]) == 0
+    assert main(["plan", str(_write(tmp_path, FLAT % ("", "mpc: false"))), "--out", str(out)]) == 0
     with np.load(out) as d:
         assert "dcm_rk2" not in d.files and "mpc_samples" not in d.files
 
 
 def test_mpc_options_are_validated_with_their_path(tmp_path, capsys):
-    cfg = _write(tmp_path, FLAT % ", mpc: {horizon: 5000}")
+    cfg = _write(tmp_path, FLAT % ("", "mpc: {horizon: 5000}"))
     assert main(["plan", str(cfg), "--out", str(tmp_path / "p.npz")]) == 2
-    assert "planner.mpc.horizon: window of N = 5000 steps" in capsys.readouterr().err
-    cfg = _write(tmp_path, FLAT % ", mpc: {input_weight: -1}")
+    assert "mpc.horizon: window of N = 5000 steps" in capsys.readouterr().err
+    cfg = _write(tmp_path, FLAT % ("", "mpc: {input_weight: -1}"))
     assert main(["plan", str(cfg), "--out", str(tmp_path / "p.npz")]) == 2
-    assert "planner.mpc.input_weight: must be positive" in capsys.readouterr().err
+    assert "mpc.input_weight: must be positive" in capsys.readouterr().err
+    cfg = _write(tmp_path, FLAT % ("", "initial: {dcm: sitting}"))
+    assert main(["plan", str(cfg), "--out", str(tmp_path / "p.npz")]) == 2
+    assert "initial.dcm: must be 'standing', 'plan' or [x, y, z]; got 'sitting'" in capsys.readouterr().err
     assert not (tmp_path / "p.npz").exists()
 
 
-@pytest.mark.parametrize("mpc", ["", ", mpc: false"])
+@pytest.mark.parametrize("mpc", ["", "mpc: false", "initial: {dcm: [0.02, 0.01, 0.85], dcm_velocity: [0.1, 0, 0]}"])
 def test_the_casadi_vm_backend_writes_the_same_plan_as_numpy(tmp_path, mpc):
     files = {}
     for backend in ("numpy", "vm"):
         out = tmp_path / f"{backend}.npz"
-        cfg = _write(tmp_path, FLAT % f"{mpc}, backend: {backend}")
+        cfg = _write(tmp_path, FLAT % (f", backend: {backend}", mpc))
         assert main(["plan", str(cfg), "--out", str(out)]) == 0
         files[backend] = dict(np.load(out))
     assert files["numpy"].keys() == files["vm"].keys()
     for key in ("omega", "vrp", "dcm", "dcm_dot", "com", "force"):
         scale = np.abs(files["numpy"][key]).max()
         # 1e-12 relative without MPC; eq. 19 (cond ~ 1e7) amplifies rounding to ~1e-11 with it
-        tol = 1e-12 if mpc else 1e-9
+        tol = 1e-12 if "false" in mpc else 1e-9
         np.testing.assert_allclose(files["vm"][key], files["numpy"][key], rtol=0, atol=tol * scale, err_msg=key)

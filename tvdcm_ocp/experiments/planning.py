@@ -17,85 +17,115 @@ from tvdcm_ocp.experiments.registry import RunOptions
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.planning.mpc import plan_with_mpc
 from tvdcm_ocp.planning.plan import Plan
-from tvdcm_ocp.planning.planner import PlannerParams, plan_walk
+from tvdcm_ocp.planning.planner import PlannerParams, initial_com, plan_walk
 from tvdcm_ocp.planning.residuals import plan_residuals
 from tvdcm_ocp.references.footsteps import FootstepPlan
 
 FIGURES = ("fig2", "fig4", "fig5")
 
 
+INITIAL_DCM_MODES = ("standing", "plan")
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """The DCM state the MPC starts from (config ``initial:``).
+
+    dcm: "standing" (the initial CoM, a transition from standing as in the paper's Fig. 3),
+    "plan" (the reverse-time plan's own first DCM state: no discontinuity, dcm_velocity unused)
+    or (3,) [m]; dcm_velocity: (3,) [m/s].
+    """
+
+    dcm: str | tuple[float, float, float] = "standing"
+    dcm_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def resolve(self, footsteps: FootstepPlan, params: PlannerParams) -> tuple[np.ndarray, np.ndarray] | None:
+        """(xi0, xi_dot0), or None for "plan" (the planner then starts from its own sample 0)."""
+        if self.dcm == "plan":
+            return None
+        xi0 = initial_com(footsteps, params.com_height) if self.dcm == "standing" else np.array(self.dcm, float)
+        return xi0, np.array(self.dcm_velocity, dtype=float)
+
+
+def read_initial_state(sec: Section) -> InitialState:
+    """The ``initial:`` section: dcm ("standing" | "plan" | [x, y, z]) and dcm_velocity."""
+    raw = sec.raw("dcm", "standing")
+    if isinstance(raw, str):
+        if raw not in INITIAL_DCM_MODES:
+            raise ConfigError(f"{sec.path}.dcm", f"must be 'standing', 'plan' or [x, y, z]; got {raw!r}")
+        dcm = raw
+    else:
+        dcm = sec.vector("dcm", 3)
+    state = InitialState(dcm, sec.vector("dcm_velocity", 3, (0.0, 0.0, 0.0)))
+    sec.done()
+    return state
+
+
+def read_mpc(config: Section) -> MpcConfig | None:
+    """The ``mpc:`` section: ``false`` turns the MPC off; otherwise MPC options (the paper's
+    Q = I, R = 1e-4 I, F = 1e6 S_N, N = 100 by default)."""
+    raw = config.raw("mpc", None)
+    if raw is False:
+        return None
+    if raw is None or isinstance(raw, dict):
+        return mpc_from_config(Section(raw, "mpc"))
+    raise ConfigError("mpc", f"must be false or a mapping of MPC options, got {raw!r}")
+
+
 @dataclass(frozen=True)
 class PlanningSetup:
-    """What a config asks the planner for.
+    """What a ``plan`` config asks the planner for.
 
     mpc: the MPC blending the start of the plan (Sec. IV-C), None for the reverse-time plan alone;
-    initial_dcm, initial_dcm_velocity: (3,) state the MPC starts from [m], [m/s]; None = the
-    initial CoM at rest (a transition from standing, as in the paper's Fig. 3);
+    initial: the DCM state the MPC starts from;
     backend: "numpy" (plan_walk + Riccati MPC), "vm" or "compiled" (one CasADi kernel, same plan).
     """
 
     footsteps: FootstepPlan
     params: PlannerParams
     mpc: MpcConfig | None
-    initial_dcm: tuple[float, float, float] | None = None
-    initial_dcm_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    initial: InitialState = InitialState()
     backend: str = "numpy"
     codegen: CodegenOptions = CodegenOptions()
 
 
 def read_planning(config: Section) -> tuple[FootstepPlan, PlannerParams]:
-    """footsteps + planner sections of a config, for the reverse-time plan alone."""
-    setup = read_planning_setup(config)
-    return setup.footsteps, setup.params
-
-
-def read_planning_setup(config: Section) -> PlanningSetup:
-    """footsteps + planner sections of a config (the planner section is closed here).
-
-    ``planner.mpc``: ``false`` turns the MPC off; otherwise a mapping of MPC options (the paper's
-    Q = I, R = 1e-4 I, F = 1e6 S_N, N = 100 by default).
-    """
+    """footsteps + planner sections of a config (the planner section is closed here)."""
     footsteps = footsteps_from_config(config.section("footsteps", required=True))
     planner = config.section("planner")
     params = planner_params_from_config(planner)
-    mpc_raw = planner.raw("mpc", None)
-    if mpc_raw is False:
-        mpc = None
-    elif mpc_raw is None or isinstance(mpc_raw, dict):
-        mpc = mpc_from_config(Section(mpc_raw, f"{planner.path}.mpc"))
-    else:
-        raise ConfigError(f"{planner.path}.mpc", f"must be false or a mapping of MPC options, got {mpc_raw!r}")
-    initial = planner.vector("initial_dcm", 3) if planner.has("initial_dcm") else None
-    initial_vel = planner.vector("initial_dcm_velocity", 3, (0.0, 0.0, 0.0))
+    planner.done()
+    return footsteps, params
+
+
+def read_planning_setup(config: Section) -> PlanningSetup:
+    """footsteps, planner (with ``backend`` and ``codegen``), mpc and initial sections of a config."""
+    footsteps = footsteps_from_config(config.section("footsteps", required=True))
+    planner = config.section("planner")
+    params = planner_params_from_config(planner)
     backend, codegen = backend_from_config(planner)
     planner.done()
-    return PlanningSetup(footsteps, params, mpc, initial, tuple(initial_vel), backend, codegen)
-
-
-def _initial_com(footsteps: FootstepPlan, params: PlannerParams) -> np.ndarray:
-    """The planner's initial CoM: above the middle of the initial soles at the nominal height (3,)."""
-    c = 0.5 * (footsteps.initial_left.sole_center(footsteps.sole) + footsteps.initial_right.sole_center(footsteps.sole))
-    return np.array([c[0], c[1], params.com_height + 0.5 * (footsteps.initial_left.z + footsteps.initial_right.z)])
+    return PlanningSetup(footsteps, params, read_mpc(config), read_initial_state(config.section("initial")),
+                         backend, codegen)
 
 
 def plan_setup(setup: PlanningSetup, params: PlannerParams | None = None) -> Plan:
     """The reverse-time plan, blended with the MPC from the initial state when it is on."""
     params = params or setup.params
-    xi0 = _initial_com(setup.footsteps, params) if setup.initial_dcm is None else np.array(setup.initial_dcm)
-    xi_dot0 = np.array(setup.initial_dcm_velocity)
+    state = setup.initial.resolve(setup.footsteps, params)
+    xi0, xi_dot0 = (None, None) if state is None else state
     if setup.backend != "numpy":
         from tvdcm_ocp.experiments.compiled_planner import NO_MPC, MpcWeights, plan_with_backend
 
         mpc = NO_MPC if setup.mpc is None else MpcWeights.from_mpc_params(setup.mpc.params)
-        return plan_with_backend(setup.footsteps, params, setup.backend, setup.codegen, mpc,
-                                 None if setup.mpc is None else xi0, None if setup.mpc is None else xi_dot0)
+        return plan_with_backend(setup.footsteps, params, setup.backend, setup.codegen, mpc, xi0, xi_dot0)
     plan = plan_walk(setup.footsteps, params)
     if setup.mpc is None:
         return plan
     try:
         blended, _ = plan_with_mpc(plan, setup.mpc.params, xi0, xi_dot0, setup.mpc.solver)
     except ConfigError as exc:  # the MPC names its own fields; give them their YAML path
-        raise ConfigError(f"planner.mpc.{exc.field}", exc.reason) from None
+        raise ConfigError(f"mpc.{exc.field}", exc.reason) from None
     return blended
 
 

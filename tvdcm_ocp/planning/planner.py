@@ -11,6 +11,7 @@ from tvdcm_ocp.dynamics.horizon import dcm_com_horizon, omega_horizon
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.planning.plan import Plan
+from tvdcm_ocp.references.com_height import initial_com_height
 from tvdcm_ocp.references.footsteps import FootstepPlan
 from tvdcm_ocp.references.polynomials import PiecewisePolynomial
 from tvdcm_ocp.references.sampled import References, sample_references
@@ -53,11 +54,13 @@ def terminal_dcm(footsteps: FootstepPlan, ecmp_final: np.ndarray, lam_final: flo
     return np.array([centre[0], centre[1], ecmp_final[2] + GRAVITY / lam_final])
 
 
-def initial_com(footsteps: FootstepPlan, refs: References) -> np.ndarray:
-    """CoM at t = 0: above the middle of the initial soles, at the nominal height (3,) [m]."""
+def initial_com(footsteps: FootstepPlan, com_height: float) -> np.ndarray:
+    """CoM at t = 0: above the middle of the initial soles, at the nominal height (3,) [m].
+
+    com_height: the planner's CoM height above the stance foot [m]."""
     centre = 0.5 * (footsteps.initial_left.sole_center(footsteps.sole)
                     + footsteps.initial_right.sole_center(footsteps.sole))
-    return np.array([centre[0], centre[1], refs.com_height[0, 0]])
+    return np.array([centre[0], centre[1], initial_com_height(footsteps, com_height)])
 
 
 def plan_omega(refs: References, mode: str, com_height: float) -> tuple[np.ndarray, np.ndarray]:
@@ -82,7 +85,7 @@ def plan_from_references(footsteps: FootstepPlan, refs: References, params: Plan
     n = refs.t.size
     lam_f = omega[-1] ** 2 - omega_dot[-1]
     xi_f = terminal_dcm(footsteps, refs.ecmp[-1], lam_f)
-    x0 = initial_com(footsteps, refs)
+    x0 = initial_com(footsteps, params.com_height)
     out = dcm_com_horizon(n)(omega[None, :], omega_dot[None, :], refs.ecmp.T, xi_f, x0, params.mass, refs.dt)
     vrp, dcm, dcm_dot, com, com_dot, com_ddot, force = (np.asarray(o).T for o in out)
     return Plan(
