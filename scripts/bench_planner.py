@@ -35,11 +35,11 @@ from scipy.linalg import cho_factor, cho_solve
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags, compile_function, generate_c  # noqa: E402
+from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags, compile_function  # noqa: E402
 from tvdcm_ocp.dynamics.horizon import dcm_com_horizon, omega_horizon  # noqa: E402
 from tvdcm_ocp.dynamics.symbolic import GRAVITY  # noqa: E402
 from tvdcm_ocp.errors import CodegenError  # noqa: E402
-from tvdcm_ocp.experiments.compiled_planner import CompiledPlanner, MpcWeights  # noqa: E402
+from tvdcm_ocp.experiments.compiled_planner import CompiledPlanner, mpc_weight_vector  # noqa: E402
 from tvdcm_ocp.experiments.export_c import export_for, paper_case  # noqa: E402
 from tvdcm_ocp.experiments.io import save_figure, write_json  # noqa: E402
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow, condense  # noqa: E402
@@ -98,7 +98,7 @@ def numpy_planner(footsteps, params: PlannerParams, horizon: int, dcm0, dcm_dot0
     dcm[0], dcm_dot[0] = dcm0, dcm_dot0
     vrp[:horizon + 1] = dcm[:horizon + 1] - (omega / lam)[:horizon + 1, None] * dcm_dot[:horizon + 1]  # eq. 18
     com = np.empty((n, 3))
-    com[0] = initial_com(footsteps, refs)
+    com[0] = initial_com(footsteps, params.com_height)
     for k in range(n - 1):  # eq. 7, Heun
         c0 = omega[k] * (dcm[k] - com[k])
         xp = com[k] + dt * c0
@@ -115,11 +115,11 @@ def walk_of_duration(horizon: float):
                           final_hold=max(hold, 0.0))
 
 
-def kernel_inputs(footsteps, params, weights: MpcWeights, dcm0, dcm_dot0):
+def kernel_inputs(footsteps, params, weights: MpcParams | None, dcm0, dcm_dot0):
     window = pack_window(footsteps)
     z0 = 0.5 * (footsteps.initial_left.z + footsteps.initial_right.z) + params.com_height
     return [window, pack_params(params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end),
-            initial_com_of_window(window, z0), 0.0, dcm0, dcm_dot0, 0.0, weights.vector]
+            initial_com_of_window(window, z0), 0.0, dcm0, dcm_dot0, 0.0, mpc_weight_vector(weights)]
 
 
 C_RUNS = 3  # harness runs per C measurement
@@ -128,9 +128,9 @@ C_RUNS = 3  # harness runs per C measurement
 def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Path,
             count_instructions: bool = False) -> dict:
     out = workdir / f"c_{len(footsteps.steps)}_{n_samples(footsteps.duration, params.dt)}_{horizon}_{abs(hash(cflags))}"
-    info = export_for(out, footsteps, params, MpcWeights(horizon))
+    info = export_for(out, footsteps, params, MpcParams(horizon=horizon))
     # the request's MPC starts from the pushed state, like every other implementation here
-    rk2 = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(0), OPTIONS).plan(footsteps, params)
+    rk2 = CompiledPlanner.for_footsteps(footsteps, params, None, OPTIONS).plan(footsteps, params)
     text = (out / "request.txt").read_text()
     text += f"dcm0 {' '.join(map(repr, (rk2.dcm[0] + PUSH).tolist()))}\ndcm_dot0 0.0 0.0 0.0\n"
     (out / "request.txt").write_text(text)
@@ -189,8 +189,8 @@ OPTIONS = CodegenOptions()
 def paper_case_bench(reps: int, workdir: Path) -> dict:
     footsteps, params = paper_case()
     n, horizon = n_samples(footsteps.duration, params.dt), 100
-    weights = MpcWeights(horizon)
-    rk2 = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(0), OPTIONS).plan(footsteps, params)
+    weights = MpcParams(horizon=horizon)
+    rk2 = CompiledPlanner.for_footsteps(footsteps, params, None, OPTIONS).plan(footsteps, params)
     dcm0, dcm_dot0 = rk2.dcm[0] + PUSH, np.zeros(3)
     print(f"paper case: {len(footsteps.steps)} steps, {n} samples, MPC window {horizon}", flush=True)
 
@@ -270,7 +270,7 @@ def overhead_bench(reps: int) -> dict:
     trivial = CompiledKernel.build(ca.Function("trivial", [x], [2 * x]), OPTIONS)
     footsteps, params = paper_case()
     n = n_samples(footsteps.duration, params.dt)
-    weights = MpcWeights(100)
+    weights = MpcParams(horizon=100)
     plan = CompiledKernel.build(plan_function(len(footsteps.steps), n, 100), OPTIONS)
     args = kernel_inputs(footsteps, params, weights, np.zeros(3), np.zeros(3))
     out = {}
@@ -328,8 +328,8 @@ def scaling_bench(reps: int, workdir: Path, quick: bool) -> dict:
 
 
 def _scaling_point(store, footsteps, params, horizon, reps, workdir, quick):
-    weights = MpcWeights(horizon)
-    rk2 = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(0), OPTIONS).plan(footsteps, params)
+    weights = MpcParams(horizon=horizon)
+    rk2 = CompiledPlanner.for_footsteps(footsteps, params, None, OPTIONS).plan(footsteps, params)
     dcm0 = rk2.dcm[0] + PUSH
     k = CompiledKernel.build(plan_function(len(footsteps.steps), rk2.n, horizon), OPTIONS)
     k(*kernel_inputs(footsteps, params, weights, dcm0, np.zeros(3)))
@@ -352,7 +352,7 @@ def qp_bench(reps: int) -> dict:
     from tvdcm_ocp.planning.support_polygon import phase_polygons
 
     footsteps, params = paper_case()
-    rk2 = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(0), OPTIONS).plan(footsteps, params)
+    rk2 = CompiledPlanner.for_footsteps(footsteps, params, None, OPTIONS).plan(footsteps, params)
     n = 100
     window = MpcWindow.from_plan_arrays(n, rk2.omega, rk2.omega_dot, rk2.dcm, rk2.dcm_dot, rk2.vrp,
                                         rk2.dcm[0] + np.array([0.0, 0.06, 0.0]), np.zeros(3), rk2.dt)

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
+from tvdcm_ocp.codegen import CodegenOptions
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.experiments.cli import load_yaml
-from tvdcm_ocp.experiments.compiled_planner import NO_MPC, CompiledPlanner, MpcWeights
+from tvdcm_ocp.experiments.compiled_planner import CompiledPlanner
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.planning import PlannerParams, plan_walk
 from tvdcm_ocp.planning.pipeline_casadi import heun_affine, heun_omega_reverse, plan_function
@@ -97,8 +97,8 @@ def test_regrouped_heun_steps_equal_the_symbolic_rk2_steps():
 def test_compiled_vm_and_numpy_planners_agree_to_1e_12_on_random_admissible_footsteps(options):
     rng = np.random.default_rng(42)
     first, params = _random_walk(rng), _random_params(rng)
-    compiled = CompiledPlanner.for_footsteps(first, params, NO_MPC, options)
-    vm = CompiledPlanner.for_footsteps(first, params, NO_MPC, CodegenOptions(mode="vm"))
+    compiled = CompiledPlanner.for_footsteps(first, params, None, options)
+    vm = CompiledPlanner.for_footsteps(first, params, None, CodegenOptions(mode="vm"))
     assert compiled.info.mode == "compiled" and vm.info.mode == "vm"
     for trial in range(6):
         footsteps, params = (first, params) if trial == 0 else (_random_walk(rng), _random_params(rng))
@@ -115,7 +115,7 @@ def test_constant_omega_mode_matches_the_numpy_planner(options):
     rng = np.random.default_rng(3)
     footsteps = _random_walk(rng)
     params = PlannerParams(dt=0.01, omega_mode="constant")
-    planner = CompiledPlanner.for_footsteps(footsteps, params, NO_MPC, options)
+    planner = CompiledPlanner.for_footsteps(footsteps, params, None, options)
     plan = planner.plan(footsteps, params)
     assert np.all(plan.omega == np.sqrt(9.81 / 0.85)) and np.all(plan.omega_dot == 0)
     assert _max_relative_error(plan, plan_walk(footsteps, params)) <= 1e-12
@@ -127,7 +127,7 @@ def test_compiled_mpc_pipeline_matches_the_vm_and_the_numpy_mpc_blend(options):
 
     rng = np.random.default_rng(11)
     footsteps, params = _random_walk(rng), _random_params(rng)
-    weights = MpcWeights(horizon=40)
+    weights = MpcParams(horizon=40)
     compiled = CompiledPlanner.for_footsteps(footsteps, params, weights, options)
     vm = CompiledPlanner.for_footsteps(footsteps, params, weights, CodegenOptions(mode="vm"))
     rk2 = plan_walk(footsteps, params)
@@ -150,7 +150,7 @@ def test_compiled_mpc_pipeline_matches_the_vm_and_the_numpy_mpc_blend(options):
 def test_planner_rejects_a_footstep_plan_of_another_size(options):
     rng = np.random.default_rng(5)
     footsteps, params = _random_walk(rng), PlannerParams(dt=0.01)
-    planner = CompiledPlanner.for_footsteps(footsteps, params, NO_MPC, CodegenOptions(mode="vm"))
+    planner = CompiledPlanner.for_footsteps(footsteps, params, None, CodegenOptions(mode="vm"))
     with pytest.raises(ConfigError, match="footsteps.steps"):
         planner.plan(_random_walk(rng, n_steps=4), params)
     with pytest.raises(ConfigError, match="planner.dt"):
@@ -162,7 +162,7 @@ def test_inadmissible_footsteps_raise_the_numpy_planners_error(options):
     footsteps = walk_footsteps(2, stride=0.2, heights=[-0.6, -0.6], ds_duration=0.3, ss_duration=0.2,
                                final_ds_duration=0.3)
     params = PlannerParams(dt=0.01)
-    planner = CompiledPlanner.for_footsteps(footsteps, params, NO_MPC, options)
+    planner = CompiledPlanner.for_footsteps(footsteps, params, None, options)
     with pytest.raises(InadmissiblePlanError, match="free fall"):
         planner.plan(footsteps, params)
 

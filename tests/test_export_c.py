@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import shutil
 import subprocess
@@ -13,7 +14,6 @@ import pytest
 from tvdcm_ocp.errors import InadmissiblePlanError
 from tvdcm_ocp.experiments.cli import load_yaml, main
 from tvdcm_ocp.experiments.export_c import export_for, read_plan_text, write_request
-from tvdcm_ocp.experiments.compiled_planner import MpcWeights
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.planning import plan_walk
 
@@ -27,21 +27,23 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None or shutil.which("mak
                                 reason="needs gcc and make")
 
 
-def _weights(sec) -> MpcWeights:
-    if sec.has("mpc"):
-        from tvdcm_ocp.experiments.mpc_config import mpc_from_config
+def _weights(sec):
+    """The config's MPC (MpcParams, None when it has ``mpc: false``)."""
+    from tvdcm_ocp.experiments.planning import read_mpc
 
-        return MpcWeights.from_mpc_params(mpc_from_config(sec.section("mpc")).params)
-    return MpcWeights()
+    mpc = read_mpc(sec)
+    return None if mpc is None else mpc.params
 
 
-def _python_plan(footsteps, params, weights: MpcWeights, dcm0=None, dcm_dot0=None):
+def _capped(weights, horizon):
+    return dataclasses.replace(weights, horizon=horizon) if weights is not None and horizon else None
+
+
+def _python_plan(footsteps, params, mpc, dcm0=None, dcm_dot0=None):
     from tvdcm_ocp.planning.mpc import plan_with_mpc
-    from tvdcm_ocp.planning.mpc_problem import MpcParams
 
     plan = plan_walk(footsteps, params)
-    if weights.horizon:
-        mpc = MpcParams(weights.horizon, weights.q, weights.r, weights.f_pos, weights.f_vel)
+    if mpc is not None:
         plan, _ = plan_with_mpc(plan, mpc, dcm0, dcm_dot0)
     return plan
 
@@ -71,7 +73,7 @@ def test_exported_c_planner_builds_with_werror_and_matches_python_on_shipped_con
     weights = _weights(sec)
     info = export_for(tmp_path, footsteps, params, weights)
     _build(tmp_path)
-    weights = MpcWeights(info.mpc_horizon, weights.q, weights.r, weights.f_pos, weights.f_vel)
+    weights = _capped(weights, info.mpc_horizon)
     run = subprocess.run(["./tvdcm_plan", "request.txt", "plan.txt"], cwd=tmp_path, capture_output=True, text=True)
     try:
         python_plan = _python_plan(footsteps, params, weights)
@@ -113,7 +115,7 @@ def test_exported_planner_rejects_a_request_with_the_wrong_number_of_samples(tmp
     sec = load_yaml(CONFIGS[0])
     footsteps = footsteps_from_config(sec.section("footsteps"))
     params = planner_params_from_config(sec.section("planner"))
-    export_for(tmp_path, footsteps, params, MpcWeights(0))
+    export_for(tmp_path, footsteps, params, None)
     _build(tmp_path)
     text = (tmp_path / "request.txt").read_text()
     (tmp_path / "bad.txt").write_text(re.sub(r"^dt .*$", "dt 0.01", text, flags=re.M))
@@ -143,7 +145,7 @@ def test_exported_stages_compute_the_numbers_of_the_single_compiled_plan_functio
     info = export_for(tmp_path, footsteps, params, weights)
     assert (info.n_samples - 1) % 8 and info.mpc_horizon > 0  # remainders and the MPC are exercised
     _build(tmp_path)
-    weights = MpcWeights(info.mpc_horizon, weights.q, weights.r, weights.f_pos, weights.f_vel)
+    weights = _capped(weights, info.mpc_horizon)
     rk2 = plan_walk(footsteps, params)
     dcm0, dcm_dot0 = rk2.dcm[0] + np.array([-0.02, 0.04, 0.0]), np.array([0.0, 0.1, 0.0])
     write_request(tmp_path / "push.txt", footsteps, params, weights, dcm0=dcm0, dcm_dot0=dcm_dot0)

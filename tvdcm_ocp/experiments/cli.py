@@ -7,6 +7,7 @@ written), 1 for a failure during the run (solver, simulation).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import shutil
 import sys
 from pathlib import Path
@@ -57,24 +58,26 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_export_c(args) -> int:
-    from tvdcm_ocp.experiments.compiled_planner import MpcWeights
     from tvdcm_ocp.experiments.export_c import export_for, paper_case
+    from tvdcm_ocp.planning.mpc_problem import MpcParams
 
-    mpc = MpcWeights()
+    mpc = MpcParams()
     if args.config is not None:
+        from tvdcm_ocp.experiments.planning import read_mpc
         from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 
         config = load_yaml(args.config)
-        footsteps = footsteps_from_config(config.section("footsteps"))
+        footsteps = footsteps_from_config(config.section("footsteps", required=True))
         params = planner_params_from_config(config.section("planner"))
-        if config.has("mpc"):
-            from tvdcm_ocp.experiments.mpc_config import mpc_from_config
-
-            mpc = MpcWeights.from_mpc_params(mpc_from_config(config.section("mpc")).params)
+        mpc_config = read_mpc(config)  # the sizes and weights the config plans with; other sections are not needed
+        mpc = None if mpc_config is None else mpc_config.params
     else:
         footsteps, params = paper_case()
     if args.mpc_horizon is not None:
-        mpc = MpcWeights(args.mpc_horizon, mpc.q, mpc.r, mpc.f_pos, mpc.f_vel)
+        if args.mpc_horizon < 0:
+            raise ConfigError("--mpc-horizon", f"must be >= 0, got {args.mpc_horizon}")
+        base = mpc or MpcParams()
+        mpc = dataclasses.replace(base, horizon=args.mpc_horizon) if args.mpc_horizon > 0 else None
     info = export_for(args.out, footsteps, params, mpc)
     print(f"wrote {info.out_dir}/ ({info.n_steps} steps, {info.n_samples} samples, MPC window {info.mpc_horizon}; "
           f"kernel {info.kernel_source_bytes / 1e3:.0f} kB of C): cd {info.out_dir} && make && ./tvdcm_plan request.txt")

@@ -11,54 +11,27 @@ footstep plan's durations and dt must give exactly n samples.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.planning.pipeline_casadi import initial_com_of_window, plan_function
+from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams
 from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window
 from tvdcm_ocp.references.footsteps import FootstepPlan
 
 
-@dataclass(frozen=True)
-class MpcWeights:
-    """The MPC window and weights of eq. 19 (the paper's defaults, as ``MpcParams``).
-
-    horizon: window N [samples], 0 disables the MPC; q, r, f_pos, f_vel: Q = q I, R = r I,
-    F = diag(f_pos, f_vel) S_N.
-    """
-
-    horizon: int = 100
-    q: float = 1.0
-    r: float = 1e-4
-    f_pos: float = 1e6
-    f_vel: float = 1e6
-
-    def __post_init__(self):
-        if isinstance(self.horizon, bool) or int(self.horizon) != self.horizon or self.horizon < 0:
-            raise ConfigError("mpc.horizon", f"must be a non-negative integer, got {self.horizon!r}")
-        for name in ("q", "f_pos", "f_vel"):
-            if not np.isfinite(getattr(self, name)) or getattr(self, name) < 0:
-                raise ConfigError(f"mpc.{name}", f"must be a finite non-negative weight, got {getattr(self, name)}")
-        if not np.isfinite(self.r) or self.r <= 0:
-            raise ConfigError("mpc.r", f"must be a finite positive weight, got {self.r}")
-
-    @property
-    def vector(self) -> np.ndarray:
-        return np.array([self.q, self.r, self.f_pos, self.f_vel])
-
-    @classmethod
-    def from_mpc_params(cls, params) -> "MpcWeights":
-        """From issue 3's ``MpcParams`` (horizon, vrp_weight, input_weight, terminal weights)."""
-        return cls(params.horizon, params.vrp_weight, params.input_weight, params.terminal_dcm_weight,
-                   params.terminal_dcm_velocity_weight)
+def mpc_weight_vector(mpc: MpcParams | None) -> np.ndarray:
+    """The kernel's MPC weight input [q, r, f_pos, f_vel] of eq. 19 (unused without MPC) (4,)."""
+    mpc = mpc or MpcParams()
+    return np.array([mpc.vrp_weight, mpc.input_weight, mpc.terminal_dcm_weight, mpc.terminal_dcm_velocity_weight])
 
 
-NO_MPC = MpcWeights(horizon=0)
+def mpc_horizon(mpc: MpcParams | None) -> int:
+    """The MPC window N, 0 without MPC."""
+    return 0 if mpc is None else mpc.horizon
 
 
 class CompiledPlanner:
@@ -66,19 +39,21 @@ class CompiledPlanner:
 
     Example::
 
-        planner = CompiledPlanner.for_footsteps(footsteps, params, MpcWeights(100))
+        planner = CompiledPlanner.for_footsteps(footsteps, params, MpcParams(horizon=100))
         plan = planner.plan(footsteps, params, dcm0=measured_dcm, dcm_dot0=measured_dcm_dot)
     """
 
-    def __init__(self, n_steps: int, n: int, mpc: MpcWeights = NO_MPC, options: CodegenOptions = CodegenOptions()):
-        if mpc.horizon > n - 1:
-            raise ConfigError("mpc.horizon", f"window of {mpc.horizon} steps needs {mpc.horizon + 1} samples, "
+    def __init__(self, n_steps: int, n: int, mpc: MpcParams | None = None, options: CodegenOptions = CodegenOptions()):
+        horizon = mpc_horizon(mpc)
+        if horizon > n - 1:
+            raise ConfigError("mpc.horizon", f"window of {horizon} steps needs {horizon + 1} samples, "
                                              f"the plan has {n}")
-        self.n_steps, self.n, self.mpc = int(n_steps), int(n), mpc
-        self.kernel = CompiledKernel.build(plan_function(self.n_steps, self.n, mpc.horizon), options)
+        self.n_steps, self.n, self.mpc, self.horizon = int(n_steps), int(n), mpc, horizon
+        self._weights = mpc_weight_vector(mpc)
+        self.kernel = CompiledKernel.build(plan_function(self.n_steps, self.n, horizon), options)
 
     @classmethod
-    def for_footsteps(cls, footsteps: FootstepPlan, params: PlannerParams, mpc: MpcWeights = NO_MPC,
+    def for_footsteps(cls, footsteps: FootstepPlan, params: PlannerParams, mpc: MpcParams | None = None,
                       options: CodegenOptions = CodegenOptions()) -> "CompiledPlanner":
         """A planner sized for this footstep plan (number of steps, grid size)."""
         return cls(len(footsteps.steps), n_samples(footsteps.duration, params.dt), mpc, options)
@@ -115,15 +90,15 @@ class CompiledPlanner:
             window, pack_params(params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end),
             com0, 1.0 if params.omega_mode == "constant" else 0.0,
             np.zeros(3) if dcm0 is None else dcm0, np.zeros(3) if dcm_dot0 is None else dcm_dot0,
-            from_plan, self.mpc.vector, copy=True)
+            from_plan, self._weights, copy=True)
         d = dict(zip(self.kernel.names_out, outs))
         self._raise_if_inadmissible(footsteps, params, d)
         row = lambda k: d[k].ravel()  # noqa: E731
         col = lambda k: d[k].T  # noqa: E731
         extra = {}
-        if self.mpc.horizon:
+        if self.horizon:
             extra = {"dcm_rk2": col("dcm_rk2"), "dcm_dot_rk2": col("dcm_dot_rk2"), "vrp_rk2": col("vrp_rk2"),
-                     "mpc_samples": np.int64(self.mpc.horizon + 1)}
+                     "mpc_samples": np.int64(self.horizon + 1)}
         return Plan(
             t=row("t"), omega=row("omega"), omega_dot=row("omega_dot"), alpha=row("alpha"), zmp=col("zmp"),
             ecmp=col("ecmp"), vrp=col("vrp"), dcm=col("dcm"), dcm_dot=col("dcm_dot"), com=col("com"),
@@ -151,12 +126,12 @@ _PLANNERS: dict[tuple, CompiledPlanner] = {}
 
 
 def plan_with_backend(footsteps: FootstepPlan, params: PlannerParams, backend: str = "numpy",
-                      options: CodegenOptions = CodegenOptions(), mpc: MpcWeights = NO_MPC,
+                      options: CodegenOptions = CodegenOptions(), mpc: MpcParams | None = None,
                       dcm0=None, dcm_dot0=None) -> Plan:
     """The plan by the backend ``planner.backend`` names (see ``experiments/codegen_config.py``).
 
     "numpy": :func:`~tvdcm_ocp.planning.planner.plan_walk` (+ :func:`~tvdcm_ocp.planning.mpc.plan_with_mpc`
-    with the Riccati solver when ``mpc.horizon`` > 0); "vm" / "compiled": one
+    with the Riccati solver when ``mpc`` is given); "vm" / "compiled": one
     :class:`CompiledPlanner` kernel, built once per (steps, samples, window, options) and reused.
     All three give the same plan (to 1e-12 without MPC, ~1e-11 with it: eq. 19 is ill-conditioned).
     """
@@ -164,11 +139,10 @@ def plan_with_backend(footsteps: FootstepPlan, params: PlannerParams, backend: s
         from tvdcm_ocp.planning.planner import plan_walk
 
         plan = plan_walk(footsteps, params)
-        if mpc.horizon:
+        if mpc is not None:
             from tvdcm_ocp.planning.mpc import plan_with_mpc
-            from tvdcm_ocp.planning.mpc_problem import MpcParams
 
-            plan, _ = plan_with_mpc(plan, MpcParams(mpc.horizon, mpc.q, mpc.r, mpc.f_pos, mpc.f_vel), dcm0, dcm_dot0)
+            plan, _ = plan_with_mpc(plan, mpc, dcm0, dcm_dot0)
         return plan
     if backend not in ("vm", "compiled"):
         raise ConfigError("planner.backend", f"must be one of numpy, vm, compiled; got {backend!r}")

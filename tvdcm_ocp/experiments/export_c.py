@@ -23,6 +23,8 @@ planner struct the caller owns.
 
 from __future__ import annotations
 
+import dataclasses
+
 import re
 import shutil
 from dataclasses import dataclass
@@ -34,7 +36,8 @@ import numpy as np
 
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import CodegenError, ConfigError
-from tvdcm_ocp.experiments.compiled_planner import MpcWeights
+from tvdcm_ocp.experiments.compiled_planner import mpc_weight_vector
+from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.pipeline_casadi import C_BLOCK, c_stages, initial_com_of_window
 from tvdcm_ocp.planning.planner import PlannerParams
 from tvdcm_ocp.planning.references_casadi import n_samples, n_segments, pack_window
@@ -80,7 +83,7 @@ def _patch_generated(source: str) -> str:
     return _UNUSED_MEM.sub(r"\1\n  (void)mem;", source)
 
 
-def write_request(path: Path, footsteps: FootstepPlan, params: PlannerParams, mpc: MpcWeights,
+def write_request(path: Path, footsteps: FootstepPlan, params: PlannerParams, mpc: MpcParams | None,
                   com0=None, dcm0=None, dcm_dot0=None) -> Path:
     """The request text file main.c reads (keys documented in main.c)."""
     if params.moments is not None:
@@ -95,7 +98,7 @@ def write_request(path: Path, footsteps: FootstepPlan, params: PlannerParams, mp
              f"dt {f(params.dt)}", f"com_height {f(params.com_height)}", f"mass {f(params.mass)}",
              f"zmp {f(params.zmp.ds_end, params.zmp.ss_end)}",
              f"constant_omega {1 if params.omega_mode == 'constant' else 0}", f"com0 {f(*com0)}",
-             f"mpc {f(*mpc.vector)}"]
+             f"mpc {f(*mpc_weight_vector(mpc))}"]
     if dcm0 is not None:
         lines += [f"dcm0 {f(*dcm0)}", f"dcm_dot0 {f(*(np.zeros(3) if dcm_dot0 is None else dcm_dot0))}"]
     for s in footsteps.steps:
@@ -166,17 +169,18 @@ def export_c(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100,
     files = ["tvdcm_kernel.c", "tvdcm_kernel.h", "tvdcm_config.h", *TEMPLATES]
     if request is not None:
         footsteps, params = request
-        write_request(out_dir / "request.txt", footsteps, params, MpcWeights(int(mpc_horizon)))
+        write_request(out_dir / "request.txt", footsteps, params,
+                      MpcParams(horizon=int(mpc_horizon)) if mpc_horizon else None)
         files.append("request.txt")
     return ExportInfo(out_dir, int(n_steps), int(n), int(mpc_horizon), len(source.encode()), tuple(files))
 
 
 def export_for(out_dir: Path, footsteps: FootstepPlan, params: PlannerParams,
-               mpc: MpcWeights = MpcWeights()) -> ExportInfo:
+               mpc: MpcParams | None = MpcParams()) -> ExportInfo:
     """A planner sized for this footstep plan (window capped to the plan), with its request.txt."""
     n = n_samples(footsteps.duration, params.dt)
-    horizon = min(mpc.horizon, n - 1)
-    info = export_c(out_dir, len(footsteps.steps), n, horizon)
-    write_request(Path(out_dir) / "request.txt", footsteps, params,
-                  MpcWeights(horizon, mpc.q, mpc.r, mpc.f_pos, mpc.f_vel))
+    if mpc is not None and mpc.horizon > n - 1:
+        mpc = dataclasses.replace(mpc, horizon=n - 1)
+    info = export_c(out_dir, len(footsteps.steps), n, 0 if mpc is None else mpc.horizon)
+    write_request(Path(out_dir) / "request.txt", footsteps, params, mpc)
     return info

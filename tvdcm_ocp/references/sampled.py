@@ -10,7 +10,7 @@ import numpy as np
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.references.com_height import com_height_trajectory
-from tvdcm_ocp.references.footsteps import FootstepPlan, PhaseKind
+from tvdcm_ocp.references.footsteps import FootstepPlan
 from tvdcm_ocp.references.polynomials import PiecewisePolynomial
 from tvdcm_ocp.references.zmp import ZmpParams, ecmp_from_zmp, zmp_trajectory
 
