@@ -9,10 +9,14 @@ G_k p <= h_k of sample k (unit normals) the constraints, softened by one slack p
     G_k (y_xy,k - d_k) <= h_k + s_k,  s_k >= 0,
 
 and the cost adds w1 sum s_k + w2/2 sum s_k^2 (an exact L1 penalty: s = 0 whenever the hard
-problem is feasible and w1 exceeds its multipliers). Two formulations of the same QP, solved with
+problem is feasible and w1 exceeds its multipliers). Three formulations of the same QP, solved with
 CasADi ``conic``: "condensed" (inputs and slacks only, :func:`build_zmp_qp`) for the dense
 active-set backends, "stagewise" (states kept, banded, :func:`build_stagewise_zmp_qp`) for HPIPM's
-Riccati-based interior point. The z axis stays unconstrained and is solved by the Riccati recursion.
+Riccati-based interior point, and "rows" (the default, :func:`solve_by_row_generation`): the
+condensed QP without slacks over only the polygon rows that can matter, grown until every row holds,
+then checked against the exact-penalty condition, with the slacked condensed QP as the fallback. All
+three return the optimum of the same slacked QP (see :func:`solve_by_row_generation` for why).
+The z axis stays unconstrained; it is solved with the same cached condensed factorisation.
 """
 
 from __future__ import annotations
@@ -31,21 +35,24 @@ from tvdcm_ocp.planning.mpc_problem import (
     MpcParams,
     MpcSolution,
     MpcWindow,
-    condense,
     output_rows,
+    prediction_matrices,
     solution_from_inputs,
     transition,
 )
-from tvdcm_ocp.planning.riccati import solve_riccati
 from tvdcm_ocp.planning.support_polygon import Polygon
 
 BACKENDS = ("daqp", "qpoases", "osqp", "proxqp", "hpipm")
-DEFAULT_BACKEND = "hpipm"  # fastest measured on the N = 100 push sweeps: 4.7 ms median (README, mpc section)
-FORMULATIONS = ("condensed", "stagewise")
+DEFAULT_BACKEND = "daqp"  # with row generation: fastest measured at N = 100 (README, mpc section)
+FORMULATIONS = ("condensed", "stagewise", "rows")
 # hpipm needs the stage-wise OCP structure; posed as one dense stage it hit its iteration limit
-# after 0.2-4 s on N = 100 windows (measured), so "auto" gives it the stage-wise QP.
-_AUTO_FORMULATION = {"daqp": "condensed", "qpoases": "condensed", "osqp": "condensed", "proxqp": "condensed",
+# after 0.2-4 s on N = 100 windows (measured), so "auto" gives it the stage-wise QP. DAQP re-factors
+# the whole QP on every call (CasADi's plugin has no warm start) at a cost ~ rows x variables per
+# active-set iteration, which row generation keeps small.
+_AUTO_FORMULATION = {"daqp": "rows", "qpoases": "condensed", "osqp": "condensed", "proxqp": "condensed",
                      "hpipm": "stagewise"}
+_ROW_TOLERANCE = 1e-10  # [m] a polygon row violated by more than this joins the working rows
+_MAX_ROUNDS = 20  # row-generation rounds before falling back to the slacked condensed QP
 
 
 @dataclass(frozen=True)
@@ -62,7 +69,8 @@ class ZmpQpParams:
     tolerance: feasibility/optimality tolerance handed to the iterative backends (osqp, proxqp, hpipm).
     max_iter: iteration limit of the backend.
     formulation: "condensed" (inputs only, dense, whitened Hessian), "stagewise" (states and inputs,
-        sparse banded, the OCP structure HPIPM's Riccati solver needs) or "auto" (per backend).
+        sparse banded, the OCP structure HPIPM's Riccati solver needs), "rows" (condensed, row
+        generation, no slack variables unless needed; dense backends) or "auto" (per backend).
     """
 
     backend: str = DEFAULT_BACKEND
@@ -82,8 +90,8 @@ class ZmpQpParams:
             object.__setattr__(self, "formulation", _AUTO_FORMULATION[self.backend])
         if self.backend == "hpipm" and self.formulation != "stagewise":
             raise ConfigError("formulation", "hpipm needs the stagewise formulation")
-        if self.backend == "daqp" and self.formulation != "condensed":
-            raise ConfigError("formulation", "daqp needs a positive definite Hessian: use condensed")
+        if self.backend == "daqp" and self.formulation == "stagewise":
+            raise ConfigError("formulation", "daqp needs a positive definite Hessian: use condensed or rows")
         for name in ("slack_linear_weight", "slack_quadratic_weight", "tolerance"):
             v = float(getattr(self, name))
             if not np.isfinite(v) or v <= 0:
@@ -168,6 +176,67 @@ class ZmpQp:
         return u[:, 0], u[:, 1], u[:, 2]
 
 
+@dataclass(frozen=True)
+class CondensedFactors:
+    """What eq. 19 in whitened inputs needs that depends only on omega over the window (and dt, weights).
+
+    With H = L L^T (one N x N Hessian for every axis, :func:`condense`) and v = L^T u:
+    l_inv_t (N, N): L^{-T}, u = l_inv_t @ v; y_v (N, N): VRP of samples 1..N per unit of v
+    (phi_yu L^{-T}); phi_y0 (N, 2), phi_x0_last (2, 2): VRP and x_N per unit of x_0; phi_yu (N, N)
+    and last (2, N) = S_N phi_xu for the gradient.
+    """
+
+    l_inv_t: np.ndarray
+    y_v: np.ndarray
+    phi_y0: np.ndarray
+    phi_x0_last: np.ndarray
+    phi_yu: np.ndarray
+    last: np.ndarray
+    params: MpcParams
+
+    def whitened_gradient(self, window: MpcWindow) -> np.ndarray:
+        """L^{-1} g for the three axes -> (N, 3); the unconstrained optimum is v = -this.
+
+        Same arithmetic as :func:`condense` then L^{-1} (bitwise the previous assembly: OSQP at
+        tolerance 1e-9 is sensitive to 1e-11 changes of g, measured).
+        """
+        x0 = np.stack([window.xi0, window.xi_dot0])  # (2, 3)
+        q = self.params.vrp_weight
+        f = np.array([self.params.terminal_dcm_weight, self.params.terminal_dcm_velocity_weight])
+        y_err0 = self.phi_y0 @ x0 - window.vrp[1:]
+        x_err0 = self.phi_x0_last @ x0 - np.stack([window.dcm[-1], window.dcm_dot[-1]])
+        gradient = q * self.phi_yu.T @ y_err0 + self.last.T @ (f[:, None] * x_err0)
+        return self.l_inv_t.T @ gradient
+
+
+@lru_cache(maxsize=64)
+def _factors(omega: bytes, omega_dot: bytes, dt: float, params: MpcParams) -> CondensedFactors:
+    om, omd = np.frombuffer(omega), np.frombuffer(omega_dot)
+    n = om.size - 1
+    phi_x0, phi_xu, phi_y0, phi_yu = prediction_matrices(om, omd, dt)
+    f = np.array([params.terminal_dcm_weight, params.terminal_dcm_velocity_weight])
+    last = phi_xu[-2:, :]
+    hessian = params.vrp_weight * phi_yu.T @ phi_yu + last.T @ (f[:, None] * last) \
+        + params.input_weight * np.eye(n)  # as in condense()
+    chol = cholesky(hessian, lower=True)
+    l_inv_t = solve_triangular(chol, np.eye(n), lower=True).T
+    out = CondensedFactors(l_inv_t, phi_yu @ l_inv_t, phi_y0, phi_x0[-2:, :], phi_yu, last, params)
+    for a in (out.l_inv_t, out.y_v, out.phi_y0, out.phi_x0_last, out.phi_yu, out.last):
+        a.setflags(write=False)
+    return out
+
+
+def condensed_factors(window: MpcWindow, params: MpcParams) -> CondensedFactors:
+    """Factors of the window, built once per omega trajectory and reused (warm restarts, push sweeps)."""
+    return _factors(window.omega.tobytes(), window.omega_dot.tobytes(), window.dt, params)
+
+
+def _polygon_rhs(factors: CondensedFactors, window: MpcWindow, constraints: ZmpConstraints) -> np.ndarray:
+    """h_k - G_k (y_free,k - d_k): the polygon rows as G_k y_v v_k <= rhs -> (N, M) [m]."""
+    y_free = factors.phi_y0 @ np.stack([window.xi0[:2], window.xi_dot0[:2]])  # (N, 2) VRP xy at v = 0
+    return constraints.offsets - np.einsum("kmi,ki->km", constraints.normals, y_free - constraints.moment_offset[1:])
+
+
 def build_zmp_qp(window: MpcWindow, params: MpcParams, constraints: ZmpConstraints,
                  options: ZmpQpParams) -> ZmpQp:
     """Assemble the coupled x-y QP for the window (pure function, no solver).
@@ -180,25 +249,20 @@ def build_zmp_qp(window: MpcWindow, params: MpcParams, constraints: ZmpConstrain
     n, m = window.n, constraints.rows
     if constraints.n != n:
         raise ConfigError("polygons", f"need one polygon per window sample 1..N = {n}, got {constraints.n}")
-    cond = condense(window, params)
-    chol = cholesky(cond.hessian, lower=True)
-    l_inv_t = solve_triangular(chol, np.eye(n), lower=True).T  # L^{-T}
+    fac = condensed_factors(window, params)
     h = np.eye(3 * n)
     h[2 * n:, 2 * n:] *= options.slack_quadratic_weight
-    gw = l_inv_t.T @ cond.gradient[:, :2]  # L^{-1} g per axis
+    gw = fac.whitened_gradient(window)
     g = np.concatenate([gw[:, 0], gw[:, 1], options.slack_linear_weight * np.ones(n)])
-    y_free = cond.phi_y0 @ cond.x0[:, :2]  # (N, 2) VRP xy at u = 0
-    y_v = cond.phi_yu @ l_inv_t  # VRP per unit of whitened input
     gx, gy = constraints.normals[..., 0], constraints.normals[..., 1]  # (N, M)
     a = np.zeros((n, m, 3 * n))
-    a[:, :, :n] = gx[..., None] * y_v[:, None, :]
-    a[:, :, n:2 * n] = gy[..., None] * y_v[:, None, :]
+    a[:, :, :n] = gx[..., None] * fac.y_v[:, None, :]
+    a[:, :, n:2 * n] = gy[..., None] * fac.y_v[:, None, :]
     a[np.arange(n), :, 2 * n + np.arange(n)] = -1.0
-    rhs = constraints.offsets - np.einsum("kmi,ki->km", constraints.normals,
-                                          y_free - constraints.moment_offset[1:])
+    rhs = _polygon_rhs(fac, window, constraints)
     lbx = np.concatenate([-np.inf * np.ones(2 * n), np.zeros(n)])
     return ZmpQp(h, g, a.reshape(n * m, 3 * n), np.full(n * m, -np.inf), rhs.reshape(-1), lbx,
-                 np.full(3 * n, np.inf), n, m, "condensed", l_inv_t)
+                 np.full(3 * n, np.inf), n, m, "condensed", fac.l_inv_t)
 
 
 def build_stagewise_zmp_qp(window: MpcWindow, params: MpcParams, constraints: ZmpConstraints,
@@ -286,13 +350,39 @@ def _pattern(mask: np.ndarray) -> ca.Sparsity:
     return ca.Sparsity.triplet(mask.shape[0], mask.shape[1], rows.tolist(), cols.tolist())
 
 
+@lru_cache(maxsize=None)
 def _sparsities(n: int, m: int, formulation: str) -> tuple[ca.Sparsity, ca.Sparsity]:
+    """Sparsity of H and A; "rows": the hard condensed QP over m working rows (no slack variables)."""
     if formulation == "stagewise":
         return _stagewise_sparsity(n, m)
+    if formulation == "rows":
+        return ca.Sparsity.diag(2 * n), ca.Sparsity.dense(m, 2 * n)
     a = np.zeros((n, m, 3 * n))
     a[:, :, :2 * n] = 1.0
     a[np.arange(n), :, 2 * n + np.arange(n)] = 1.0
     return ca.Sparsity.diag(3 * n), _pattern(a.reshape(n * m, 3 * n))
+
+
+_NONZERO_INDEX: dict = {}  # Sparsity.hash() -> (sparsity, rows, cols)
+
+
+def _nonzero_index(sp: ca.Sparsity) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of every nonzero in CasADi's (column-major) order."""
+    key = sp.hash()
+    hit = _NONZERO_INDEX.get(key)
+    if hit is None or hit[0] != sp:
+        rows, cols = sp.get_triplet()
+        hit = _NONZERO_INDEX[key] = (sp, np.asarray(rows, dtype=np.intp), np.asarray(cols, dtype=np.intp))
+    return hit[1], hit[2]
+
+
+def _to_dm(dense: np.ndarray, sp: ca.Sparsity) -> ca.DM:
+    """A dense array handed over with the solver's sparsity: a gather, not ``ca.DM(dense)`` + project
+    (measured 75 ms for the 800 x 700 stage-wise A at N = 100, against ~0.1 ms for the gather)."""
+    if sp.is_dense():
+        return ca.DM(np.asarray(dense))
+    rows, cols = _nonzero_index(sp)
+    return ca.DM(sp, dense[rows, cols])
 
 
 def _backend_options(options: ZmpQpParams, n: int, m: int) -> dict:
@@ -316,11 +406,13 @@ def _backend_options(options: ZmpQpParams, n: int, m: int) -> dict:
                       "res_m_max": tol, "mode": "robust", "warm_start": int(options.warm_start)}}
 
 
-@lru_cache(maxsize=None)
-def _conic(backend: str, n: int, m: int, options: ZmpQpParams) -> ca.Function:
-    hs, asp = _sparsities(n, m, options.formulation)
+@lru_cache(maxsize=256)
+def _conic(backend: str, n: int, m: int, options: ZmpQpParams, formulation: str | None = None) -> ca.Function:
+    """The conic Function for n window samples and m rows; formulation defaults to options'."""
+    formulation = formulation or options.formulation
+    hs, asp = _sparsities(n, m, formulation)
     opts = _backend_options(options, n, m)
-    if options.formulation == "stagewise" and backend == "qpoases":
+    if formulation == "stagewise" and backend == "qpoases":
         opts["sparse"] = True
     return ca.conic(f"zmp_qp_{backend}", backend, {"h": hs, "a": asp}, opts)
 
@@ -329,10 +421,14 @@ def _conic(backend: str, n: int, m: int, options: ZmpQpParams) -> ca.Function:
 class ZmpQpResult:
     """Solution of the constrained MPC and how the solve went.
 
-    solution: trajectories (x, y from the QP, z from the Riccati recursion); zmp: (N+1, 2) [m];
+    solution: trajectories (x, y from the QP, z unconstrained); zmp: (N+1, 2) [m];
     slack: (N,) [m]; violation: (N,) max edge violation of the ZMP per sample [m] (hard polygon);
     max_violation [m]; status: backend status string; success; iterations (-1 if not reported);
-    solve_time: wall time of the conic call [s]; backend; primal, lam_x, lam_a: for warm starts.
+    solve_time: wall time inside the backend, summed over its calls [s]; backend; primal, lam_x,
+    lam_a: for warm starts, in the layout of the slacked condensed QP for "rows" (lam_a (N M,) of the
+    polygon rows); wall_time: the whole call including assembly [s]; rounds: conic calls made
+    (row generation: one per round, plus one if it fell back to the slacked QP); working_rows:
+    polygon rows in the last row-generation round (all N M rows otherwise).
     """
 
     solution: MpcSolution
@@ -348,6 +444,132 @@ class ZmpQpResult:
     primal: np.ndarray = field(repr=False)
     lam_x: np.ndarray = field(repr=False)
     lam_a: np.ndarray = field(repr=False)
+    wall_time: float = 0.0
+    rounds: int = 1
+    working_rows: int = -1
+
+
+@dataclass(frozen=True)
+class _Solve:
+    """Internal: the x-y inputs of one formulation's solve and its bookkeeping."""
+
+    u_xy: np.ndarray  # (N, 2)
+    slack: np.ndarray  # (N,)
+    primal: np.ndarray
+    lam_x: np.ndarray
+    lam_a: np.ndarray
+    status: str
+    iterations: int
+    solve_time: float
+    rounds: int
+    working_rows: int
+
+
+def _call(solver: ca.Function, args: dict, backend: str, problem) -> tuple[dict, dict, float]:
+    start = time.perf_counter()
+    out = solver(**args)
+    elapsed = time.perf_counter() - start
+    stats = solver.stats()
+    elapsed = float(stats.get("t_wall_solver", 0.0)) or elapsed  # backend time without CasADi copies
+    return out, stats, elapsed
+
+
+def _status(stats: dict) -> str:
+    return str(stats.get("return_status", stats.get("unified_return_status", "unknown")))
+
+
+def _solve_assembled(window, params, constraints, options, warm, formulation) -> _Solve:
+    """One conic call on the slacked QP ("condensed" or "stagewise")."""
+    build = build_stagewise_zmp_qp if formulation == "stagewise" else build_zmp_qp
+    qp = build(window, params, constraints, options)
+    fresh = not options.warm_start
+    solver = (_conic.__wrapped__ if fresh else _conic)(options.backend, qp.n, qp.rows, options, formulation)
+    hs, asp = _sparsities(qp.n, qp.rows, formulation)
+    args = dict(h=_to_dm(qp.h, hs), g=qp.g, a=_to_dm(qp.a, asp), lba=qp.lba, uba=qp.uba, lbx=qp.lbx, ubx=qp.ubx)
+    if options.warm_start and warm is not None and warm.primal.size == qp.g.size and warm.lam_a.size == qp.uba.size \
+            and warm.lam_x.size == qp.g.size:
+        args.update(x0=warm.primal, lam_x0=warm.lam_x, lam_a0=warm.lam_a)
+    out, stats, elapsed = _call(solver, args, options.backend, qp)
+    w = np.asarray(out["x"]).ravel()
+    if not stats.get("success", False) or not np.all(np.isfinite(w)):
+        raise SolverError(options.backend, _status(stats), qp)
+    ux, uy, slack = qp.split(w)
+    return _Solve(np.stack([ux, uy], axis=1), slack, w, np.asarray(out["lam_x"]).ravel(),
+                  np.asarray(out["lam_a"]).ravel(), _status(stats), int(stats.get("iter_count", -1)), elapsed,
+                  1, qp.n * qp.rows)
+
+
+def solve_by_row_generation(window: MpcWindow, params: MpcParams, constraints: ZmpConstraints,
+                            options: ZmpQpParams, warm: "ZmpQpResult | None" = None) -> _Solve:
+    """The slacked condensed QP of :func:`build_zmp_qp`, solved through small hard QPs.
+
+    1. Hard QP (no slacks) in the whitened inputs v over a working set W of polygon rows: the rows
+       the unconstrained optimum v = -L^{-1} g violates, plus the rows active in ``warm``. A relaxation
+       of the hard QP over all N M rows: if its optimum satisfies every row (to 1e-10 m), it is the
+       optimum of the full hard QP (a feasible minimiser of a relaxation). Otherwise the violated rows
+       join W and it is solved again (W only grows: at most N M rows, in practice 1-3 rounds).
+    2. Exact penalty: (v*, s = 0) with the rows' multipliers lambda and the slack bounds'
+       mu_k = w1 - sum_i lambda_ki satisfies the KKT conditions of the slacked QP iff every mu_k >= 0,
+       and that QP is strictly convex, so then it is its unique optimum. When some sample needs more
+       than w1, or the hard QP is infeasible (a polygon the ZMP cannot reach), the slacked condensed
+       QP is solved instead: the result is the optimum of the same QP in every case.
+    Every call hands the backend 2N variables and |W| rows instead of 3N and N M.
+    """
+    n, m = window.n, constraints.rows
+    fac = condensed_factors(window, params)
+    gw = fac.whitened_gradient(window)[:, :2]  # (N, 2)
+    rhs = _polygon_rhs(fac, window, constraints)  # (N, M)
+    normals = constraints.normals
+
+    def row_excess(v):  # G_k y_v v - rhs for every row, (N, M) [m]
+        return np.einsum("kmi,ki->km", normals, fac.y_v @ v) - rhs
+
+    v = -gw
+    excess = row_excess(v)
+    work = excess > _ROW_TOLERANCE
+    if options.warm_start and warm is not None and warm.lam_a.size == n * m:
+        work |= warm.lam_a.reshape(n, m) > 0
+    lam = np.zeros((n, m))
+    rounds, iterations, solve_time, status = 0, 0, 0.0, "unconstrained optimum feasible"
+    g = gw.T.ravel()  # [v_x, v_y]
+    h = None
+    while work.any():
+        rounds += 1
+        if rounds > _MAX_ROUNDS:
+            status = "fallback"
+            break
+        k, i = np.nonzero(work)
+        rows = np.hstack([normals[k, i, 0, None] * fac.y_v[k], normals[k, i, 1, None] * fac.y_v[k]])
+        solver = _conic(options.backend, n, k.size, options, "rows")
+        if h is None:
+            h = ca.DM(ca.Sparsity.diag(2 * n), 1.0)
+        out, stats, elapsed = _call(solver, dict(h=h, g=g, a=ca.DM(rows), lba=-np.inf, uba=rhs[k, i]),
+                                    options.backend, "hard subproblem")
+        solve_time += elapsed
+        iterations += max(int(stats.get("iter_count", -1)), 0)
+        x = np.asarray(out["x"]).ravel()
+        if not stats.get("success", False) or not np.all(np.isfinite(x)):
+            status = "fallback"  # e.g. infeasible: the slacks are needed
+            break
+        v = x.reshape(2, n).T
+        lam[:] = 0.0
+        lam[k, i] = np.asarray(out["lam_a"]).ravel()
+        status = _status(stats)
+        excess = row_excess(v)
+        new = (excess > _ROW_TOLERANCE) & ~work
+        if not new.any():
+            break
+        work |= new
+    mu = options.slack_linear_weight - lam.sum(axis=1)  # multipliers of s_k >= 0 at s = 0
+    if status == "fallback" or np.any(mu < 0):
+        full = _solve_assembled(window, params, constraints, options, None, "condensed")
+        return _Solve(full.u_xy, full.slack, full.primal, full.lam_x, full.lam_a, f"{full.status} (slacked QP)",
+                      full.iterations, solve_time + full.solve_time, rounds + 1, n * m)
+    u_xy = fac.l_inv_t @ v
+    primal = np.concatenate([v[:, 0], v[:, 1], np.zeros(n)])
+    lam_x = np.concatenate([np.zeros(2 * n), -mu])  # CasADi's sign: negative at an active lower bound
+    return _Solve(u_xy, np.zeros(n), primal, lam_x, lam.reshape(-1), status, iterations if rounds else 0,
+                  solve_time, rounds, int(work.sum()))
 
 
 def solve_zmp_qp(window: MpcWindow, params: MpcParams, constraints: ZmpConstraints,
@@ -357,29 +579,21 @@ def solve_zmp_qp(window: MpcWindow, params: MpcParams, constraints: ZmpConstrain
     Raises SolverError when the backend fails or returns non-finite numbers: the slacks make the
     QP always feasible, so a failure is a numerical one.
     """
-    build = build_stagewise_zmp_qp if options.formulation == "stagewise" else build_zmp_qp
-    qp = build(window, params, constraints, options)
-    solver = _conic(options.backend, qp.n, qp.rows, options) if options.warm_start \
-        else _conic.__wrapped__(options.backend, qp.n, qp.rows, options)
-    args = dict(h=qp.h, g=qp.g, a=qp.a, lba=qp.lba, uba=qp.uba, lbx=qp.lbx, ubx=qp.ubx)
-    if options.warm_start and warm is not None and warm.primal.size == qp.g.size and warm.lam_a.size == qp.uba.size:
-        args.update(x0=warm.primal, lam_x0=warm.lam_x, lam_a0=warm.lam_a)
     start = time.perf_counter()
-    out = solver(**args)
-    elapsed = time.perf_counter() - start
-    stats = solver.stats()
-    elapsed = float(stats.get("t_wall_solver", 0.0)) or elapsed  # backend time without CasADi copies
-    status = str(stats.get("return_status", stats.get("unified_return_status", "unknown")))
-    w = np.asarray(out["x"]).ravel()
-    if not stats.get("success", False) or not np.all(np.isfinite(w)):
-        raise SolverError(options.backend, status, qp)
-    n = qp.n
+    n = window.n
+    if constraints.n != n:
+        raise ConfigError("polygons", f"need one polygon per window sample 1..N = {n}, got {constraints.n}")
+    if options.formulation == "rows":
+        sol = solve_by_row_generation(window, params, constraints, options, warm)
+    else:
+        sol = _solve_assembled(window, params, constraints, options, warm, options.formulation)
+    fac = condensed_factors(window, params)
     u = np.zeros((n, 3))
-    u[:, 0], u[:, 1], slack = qp.split(w)
-    u[:, 2] = solve_riccati(window, params).u[:, 2]
+    u[:, :2] = sol.u_xy
+    u[:, 2] = -fac.l_inv_t @ fac.whitened_gradient(window)[:, 2]  # z unconstrained: H u = -g
     solution = solution_from_inputs(window, params, u, f"zmp_qp_{options.backend}")
     zmp = zmp_from_vrp(solution.vrp, constraints.moment_offset)
     violation = constraints.violation(zmp)
-    return ZmpQpResult(solution, zmp, np.maximum(slack, 0.0), violation, float(np.max(violation)),
-                       status, True, int(stats.get("iter_count", -1)), elapsed, options.backend, w,
-                       np.asarray(out["lam_x"]).ravel(), np.asarray(out["lam_a"]).ravel())
+    return ZmpQpResult(solution, zmp, np.maximum(sol.slack, 0.0), violation, float(np.max(violation)),
+                       sol.status, True, sol.iterations, sol.solve_time, options.backend, sol.primal,
+                       sol.lam_x, sol.lam_a, time.perf_counter() - start, sol.rounds, sol.working_rows)
