@@ -376,13 +376,13 @@ def _nonzero_index(sp: ca.Sparsity) -> tuple[np.ndarray, np.ndarray]:
     return hit[1], hit[2]
 
 
-def _to_dm(dense: np.ndarray, sp: ca.Sparsity) -> ca.DM:
-    """A dense array handed over with the solver's sparsity: a gather, not ``ca.DM(dense)`` + project
-    (measured 75 ms for the 800 x 700 stage-wise A at N = 100, against ~0.1 ms for the gather)."""
+def _nonzeros(dense: np.ndarray, sp: ca.Sparsity) -> np.ndarray:
+    """The entries of a dense array at the nonzeros of the solver's sparsity: a gather, not
+    ``ca.DM(dense)`` + project (measured 75 ms for the 800 x 700 stage-wise A at N = 100)."""
     if sp.is_dense():
-        return ca.DM(np.asarray(dense))
+        return np.asarray(dense).ravel(order="F")
     rows, cols = _nonzero_index(sp)
-    return ca.DM(sp, dense[rows, cols])
+    return dense[rows, cols]
 
 
 def _backend_options(options: ZmpQpParams, n: int, m: int) -> dict:
@@ -424,7 +424,7 @@ class ZmpQpResult:
     solution: trajectories (x, y from the QP, z unconstrained); zmp: (N+1, 2) [m];
     slack: (N,) [m]; violation: (N,) max edge violation of the ZMP per sample [m] (hard polygon);
     max_violation [m]; status: backend status string; success; iterations (-1 if not reported);
-    solve_time: wall time inside the backend, summed over its calls [s]; backend; primal, lam_x,
+    solve_time: wall time of the backend calls (buffered, no conversions), summed [s]; backend; primal, lam_x,
     lam_a: for warm starts, in the layout of the slacked condensed QP for "rows" (lam_a (N M,) of the
     polygon rows); wall_time: the whole call including assembly [s]; rounds: conic calls made
     (row generation: one per round, plus one if it fell back to the slacked QP); working_rows:
@@ -465,13 +465,41 @@ class _Solve:
     working_rows: int
 
 
-def _call(solver: ca.Function, args: dict, backend: str, problem) -> tuple[dict, dict, float]:
-    start = time.perf_counter()
-    out = solver(**args)
-    elapsed = time.perf_counter() - start
-    stats = solver.stats()
-    elapsed = float(stats.get("t_wall_solver", 0.0)) or elapsed  # backend time without CasADi copies
-    return out, stats, elapsed
+class _BufferedConic:
+    """A conic Function called through ``Function.buffer()`` on preallocated nonzero arrays.
+
+    The ordinary call converts every numpy argument to a DM (~60 ns per entry: 0.75 ms for a
+    60 x 200 A, measured) and back; here the arguments are copied into fixed arrays the Function reads
+    in place. Inputs are the nonzeros in CasADi's column-major order; absent bounds are infinite and
+    absent guesses zero, as in the ordinary call.
+    """
+
+    _DEFAULTS = {"lba": -np.inf, "lbx": -np.inf, "uba": np.inf, "ubx": np.inf}
+
+    def __init__(self, solver: ca.Function):
+        self.solver = solver
+        self.buffer, self.trigger = solver.buffer()
+        self.names = solver.name_in()
+        self.inputs = [np.zeros(solver.nnz_in(i)) for i in range(solver.n_in())]
+        self.outputs = {name: np.zeros(solver.nnz_out(i)) for i, name in enumerate(solver.name_out())}
+        for i, a in enumerate(self.inputs):
+            self.buffer.set_arg(i, memoryview(a))
+        for i, name in enumerate(solver.name_out()):
+            self.buffer.set_res(i, memoryview(self.outputs[name]))
+
+    def __call__(self, **args) -> tuple[dict, dict, float]:
+        for name, a in zip(self.names, self.inputs):
+            np.copyto(a, args.get(name, self._DEFAULTS.get(name, 0.0)))
+        start = time.perf_counter()
+        self.trigger()
+        elapsed = time.perf_counter() - start
+        stats = self.buffer.stats()  # its t_wall_* accumulate over the buffer's calls: timed here instead
+        return {k: v.copy() for k, v in self.outputs.items()}, stats, elapsed
+
+
+@lru_cache(maxsize=256)
+def _buffered(backend: str, n: int, m: int, options: ZmpQpParams, formulation: str) -> _BufferedConic:
+    return _BufferedConic(_conic(backend, n, m, options, formulation))
 
 
 def _status(stats: dict) -> str:
@@ -482,14 +510,16 @@ def _solve_assembled(window, params, constraints, options, warm, formulation) ->
     """One conic call on the slacked QP ("condensed" or "stagewise")."""
     build = build_stagewise_zmp_qp if formulation == "stagewise" else build_zmp_qp
     qp = build(window, params, constraints, options)
-    fresh = not options.warm_start
-    solver = (_conic.__wrapped__ if fresh else _conic)(options.backend, qp.n, qp.rows, options, formulation)
+    if options.warm_start:
+        solver = _buffered(options.backend, qp.n, qp.rows, options, formulation)
+    else:  # a fresh backend: a true cold start
+        solver = _BufferedConic(_conic.__wrapped__(options.backend, qp.n, qp.rows, options, formulation))
     hs, asp = _sparsities(qp.n, qp.rows, formulation)
-    args = dict(h=_to_dm(qp.h, hs), g=qp.g, a=_to_dm(qp.a, asp), lba=qp.lba, uba=qp.uba, lbx=qp.lbx, ubx=qp.ubx)
+    args = dict(h=_nonzeros(qp.h, hs), g=qp.g, a=_nonzeros(qp.a, asp), lba=qp.lba, uba=qp.uba, lbx=qp.lbx, ubx=qp.ubx)
     if options.warm_start and warm is not None and warm.primal.size == qp.g.size and warm.lam_a.size == qp.uba.size \
             and warm.lam_x.size == qp.g.size:
         args.update(x0=warm.primal, lam_x0=warm.lam_x, lam_a0=warm.lam_a)
-    out, stats, elapsed = _call(solver, args, options.backend, qp)
+    out, stats, elapsed = solver(**args)
     w = np.asarray(out["x"]).ravel()
     if not stats.get("success", False) or not np.all(np.isfinite(w)):
         raise SolverError(options.backend, _status(stats), qp)
@@ -532,7 +562,6 @@ def solve_by_row_generation(window: MpcWindow, params: MpcParams, constraints: Z
     lam = np.zeros((n, m))
     rounds, iterations, solve_time, status = 0, 0, 0.0, "unconstrained optimum feasible"
     g = gw.T.ravel()  # [v_x, v_y]
-    h = None
     while work.any():
         rounds += 1
         if rounds > _MAX_ROUNDS:
@@ -540,11 +569,10 @@ def solve_by_row_generation(window: MpcWindow, params: MpcParams, constraints: Z
             break
         k, i = np.nonzero(work)
         rows = np.hstack([normals[k, i, 0, None] * fac.y_v[k], normals[k, i, 1, None] * fac.y_v[k]])
-        solver = _conic(options.backend, n, k.size, options, "rows")
-        if h is None:
-            h = ca.DM(ca.Sparsity.diag(2 * n), 1.0)
-        out, stats, elapsed = _call(solver, dict(h=h, g=g, a=ca.DM(rows), lba=-np.inf, uba=rhs[k, i]),
-                                    options.backend, "hard subproblem")
+        # DAQP keeps no state between calls in CasADi's plugin (it sets up and frees its workspace in
+        # every call), so the cached Function is no warm start: the working rows are.
+        solver = _buffered(options.backend, n, k.size, options, "rows")
+        out, stats, elapsed = solver(h=1.0, g=g, a=rows.ravel(order="F"), uba=rhs[k, i])
         solve_time += elapsed
         iterations += max(int(stats.get("iter_count", -1)), 0)
         x = np.asarray(out["x"]).ravel()
