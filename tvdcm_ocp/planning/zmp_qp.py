@@ -52,6 +52,8 @@ FORMULATIONS = ("condensed", "stagewise", "rows")
 _AUTO_FORMULATION = {"daqp": "rows", "qpoases": "condensed", "osqp": "condensed", "proxqp": "condensed",
                      "hpipm": "stagewise"}
 _ROW_TOLERANCE = 1e-10  # [m] a polygon row violated by more than this joins the working rows
+_SEED_MARGIN = 0.01  # [m] rows this close to violation at the unconstrained optimum seed the working rows
+# (measured at N = 100: 1 round instead of 2 for moderate pushes; row generation stays exact either way)
 _MAX_ROUNDS = 20  # row-generation rounds before falling back to the slacked condensed QP
 
 
@@ -534,7 +536,8 @@ def solve_by_row_generation(window: MpcWindow, params: MpcParams, constraints: Z
     """The slacked condensed QP of :func:`build_zmp_qp`, solved through small hard QPs.
 
     1. Hard QP (no slacks) in the whitened inputs v over a working set W of polygon rows: the rows
-       the unconstrained optimum v = -L^{-1} g violates, plus the rows active in ``warm``. A relaxation
+       the unconstrained optimum v = -L^{-1} g violates or nearly violates (within 1 cm), plus the
+       rows active in ``warm``. A relaxation
        of the hard QP over all N M rows: if its optimum satisfies every row (to 1e-10 m), it is the
        optimum of the full hard QP (a feasible minimiser of a relaxation). Otherwise the violated rows
        join W and it is solved again (W only grows: at most N M rows, in practice 1-3 rounds).
@@ -556,7 +559,7 @@ def solve_by_row_generation(window: MpcWindow, params: MpcParams, constraints: Z
 
     v = -gw
     excess = row_excess(v)
-    work = excess > _ROW_TOLERANCE
+    work = excess > -_SEED_MARGIN
     if options.warm_start and warm is not None and warm.lam_a.size == n * m:
         work |= warm.lam_a.reshape(n, m) > 0
     lam = np.zeros((n, m))
