@@ -303,7 +303,12 @@ def qp_bench(reps: int) -> dict:
     case: each backend through CasADi's interface (VM) and, where CasADi can generate C for it,
     compiled. The QP is assembled once (numpy, not timed); the matrices are handed over as DMs
     with the solver's sparsity, so the times are solves, not conversions. The solver object is
-    reused between calls without a primal/dual guess."""
+    reused between calls without a primal/dual guess. DAQP's default formulation ("rows": several
+    smaller hard QPs whose size varies per solve) is timed here in its slacked condensed form; every
+    backend's default formulation is also timed end to end (``solve_zmp_qp``: assembly, conic
+    call(s) through Function.buffer(), rollout; cold = warm_start=False), which is the figure the
+    ≤ 1 ms target is about."""
+    from tvdcm_ocp.errors import SolverError
     from tvdcm_ocp.planning import zmp_qp
     from tvdcm_ocp.planning.support_polygon import phase_polygons
 
@@ -318,6 +323,8 @@ def qp_bench(reps: int) -> dict:
     reference = None
     for backend in (*zmp_qp.BACKENDS, "qrqp"):
         opts = zmp_qp.ZmpQpParams(backend=backend if backend != "qrqp" else "daqp", warm_start=True)
+        if opts.formulation == "rows":
+            opts = zmp_qp.ZmpQpParams(backend=opts.backend, warm_start=True, formulation="condensed")
         formulation = opts.formulation
         build = zmp_qp.build_stagewise_zmp_qp if formulation == "stagewise" else zmp_qp.build_zmp_qp
         qp = build(window, mpc, constraints, opts)
@@ -361,6 +368,14 @@ def qp_bench(reps: int) -> dict:
                 entry["compiled"]["max_abs_diff_to_vm"] = float(np.max(np.abs(cx - x)))
         except (CodegenError, RuntimeError) as exc:
             entry["compiled"] = {"unsupported": " ".join(str(exc).split())[:300]}
+        if backend != "qrqp":
+            cold = zmp_qp.ZmpQpParams(backend=backend, warm_start=False)
+            try:
+                entry["end_to_end"] = timed(lambda: zmp_qp.solve_zmp_qp(window, mpc, constraints, cold),
+                                            3 if backend in ("osqp", "proxqp", "qpoases") else max(5, reps // 10))
+                entry["end_to_end"]["formulation"] = cold.formulation
+            except SolverError as exc:
+                entry["end_to_end"] = {"error": exc.status}
         out["backends"][backend] = entry
         vm_t = entry["vm"].get("median_us", float("nan"))
         c_t = entry["compiled"].get("median_us", float("nan"))
@@ -463,7 +478,7 @@ def main() -> int:
                        + results["scaling"]["mpc_window"]["exported_c_doubling_ratio"]) <= 2.2},
         "zmp_qp_default_backend_le_1ms": {
             "backend": results["zmp_qp"]["default_backend"],
-            "median_us": results["zmp_qp"]["backends"][results["zmp_qp"]["default_backend"]]["vm"].get("median_us"),
+            "median_us": results["zmp_qp"]["backends"][results["zmp_qp"]["default_backend"]]["end_to_end"].get("median_us"),
         },
     }
     t = results["targets"]["zmp_qp_default_backend_le_1ms"]

@@ -52,8 +52,9 @@ FORMULATIONS = ("condensed", "stagewise", "rows")
 _AUTO_FORMULATION = {"daqp": "rows", "qpoases": "condensed", "osqp": "condensed", "proxqp": "condensed",
                      "hpipm": "stagewise"}
 _ROW_TOLERANCE = 1e-10  # [m] a polygon row violated by more than this joins the working rows
-_SEED_MARGIN = 0.01  # [m] rows this close to violation at the unconstrained optimum seed the working rows
-# (measured at N = 100: 1 round instead of 2 for moderate pushes; row generation stays exact either way)
+_SEED_MARGIN = 0.02  # [m] rows this close to violation at the unconstrained optimum seed the working rows
+# (with the look-ahead, measured at N = 100 on 0.05-0.125 m pushes: 1 round instead of 2-4; row
+# generation stays exact for any seed)
 _MAX_ROUNDS = 20  # row-generation rounds before falling back to the slacked condensed QP
 
 
@@ -524,16 +525,35 @@ def _solve_assembled(window, params, constraints, options, warm, formulation) ->
                   1, qp.n * qp.rows)
 
 
+def _lookahead(work: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """Rows worth adding before they are violated: (N, M) mask.
+
+    Active rows come in runs over consecutive samples (the ZMP slides along an edge), and a run
+    grows a little each round when only violated rows are added (measured at N = 200: 6 rounds for
+    one edge active on every sample). Each row index that gained rows is extended past its last new
+    sample by as many samples as it now has working rows (geometric growth: O(log N) rounds). Extra
+    rows change nothing but the subproblem size: the optimum is checked against every row anyway.
+    """
+    n = work.shape[0]
+    extra = np.zeros_like(work)
+    for i in np.nonzero(new.any(axis=0))[0]:
+        last = int(np.nonzero(new[:, i])[0][-1])
+        extra[last + 1:min(n, last + 1 + int(work[:, i].sum())), i] = True
+    return extra
+
+
 def solve_by_row_generation(window: MpcWindow, params: MpcParams, constraints: ZmpConstraints,
                             options: ZmpQpParams, warm: "ZmpQpResult | None" = None) -> _Solve:
     """The slacked condensed QP of :func:`build_zmp_qp`, solved through small hard QPs.
 
     1. Hard QP (no slacks) in the whitened inputs v over a working set W of polygon rows: the rows
-       the unconstrained optimum v = -L^{-1} g violates or nearly violates (within 1 cm), plus the
-       rows active in ``warm``. A relaxation
+       the unconstrained optimum v = -L^{-1} g violates or nearly violates (within 2 cm), extended
+       along their runs (:func:`_lookahead`), plus the rows active in ``warm``; no row at all when
+       that optimum is feasible (it is then the optimum). A relaxation
        of the hard QP over all N M rows: if its optimum satisfies every row (to 1e-10 m), it is the
        optimum of the full hard QP (a feasible minimiser of a relaxation). Otherwise the violated rows
-       join W and it is solved again (W only grows: at most N M rows, in practice 1-3 rounds).
+       (and a look-ahead along their runs, :func:`_lookahead`) join W and it is solved again (W only
+       grows: at most N M rows, in practice 1-3 rounds).
     2. Exact penalty: (v*, s = 0) with the rows' multipliers lambda and the slack bounds'
        mu_k = w1 - sum_i lambda_ki satisfies the KKT conditions of the slacked QP iff every mu_k >= 0,
        and that QP is strictly convex, so then it is its unique optimum. When some sample needs more
@@ -552,9 +572,13 @@ def solve_by_row_generation(window: MpcWindow, params: MpcParams, constraints: Z
 
     v = -gw
     excess = row_excess(v)
-    work = excess > -_SEED_MARGIN
-    if options.warm_start and warm is not None and warm.lam_a.size == n * m:
-        work |= warm.lam_a.reshape(n, m) > 0
+    if np.any(excess > _ROW_TOLERANCE):  # else the unconstrained optimum is feasible, hence optimal
+        work = excess > -_SEED_MARGIN
+        work |= _lookahead(work, work)
+        if options.warm_start and warm is not None and warm.lam_a.size == n * m:
+            work |= warm.lam_a.reshape(n, m) > 0
+    else:
+        work = np.zeros((n, m), dtype=bool)
     lam = np.zeros((n, m))
     rounds, iterations, solve_time, status = 0, 0, 0.0, "unconstrained optimum feasible"
     g = gw.T.ravel()  # [v_x, v_y]
@@ -583,7 +607,7 @@ def solve_by_row_generation(window: MpcWindow, params: MpcParams, constraints: Z
         new = (excess > _ROW_TOLERANCE) & ~work
         if not new.any():
             break
-        work |= new
+        work |= new | _lookahead(work, new)
     mu = options.slack_linear_weight - lam.sum(axis=1)  # multipliers of s_k >= 0 at s = 0
     if status == "fallback" or np.any(mu < 0):
         full = _solve_assembled(window, params, constraints, options, None, "condensed")
