@@ -3,8 +3,9 @@
 For each push (initial DCM offset along each configured direction) the window is solved by the
 unconstrained Riccati MPC and by the constrained QP (ZMP in the support polygon shrunk by the
 margin). Per case: the largest ZMP distance outside the *unshrunk* support polygon, the DCM error
-at the end of the window, the cost of eq. 19 and the solve time; every ``timing_backends`` entry is
-also timed cold (fresh solver) and warm (from the previous push of the same direction).
+at the end of the window, the cost of eq. 19 and the solve time (backend calls; ``wall``: the whole
+``solve_zmp_qp`` call); every ``timing_backends`` entry is also timed cold (fresh solver) and warm
+(from the previous push of the same direction), each with its default formulation.
 """
 
 from __future__ import annotations
@@ -75,8 +76,8 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         zmp = zmp_from_vrp(vrp, moment)[1:]
         return float(max(p.distance_outside(z)[0] for p, z in zip(actual, zmp)))
 
-    rows, backend_times = [], {b: {"cold_s": [], "warm_s": [], "cold_iter": [], "warm_iter": []}
-                               for b in con.timing_backends}
+    rows, backend_times = [], {b: {"cold_s": [], "warm_s": [], "cold_iter": [], "warm_iter": [],
+                                   "cold_wall_s": [], "warm_wall_s": []} for b in con.timing_backends}
     for dname, direction in directions.items():
         warm = {}
         for off in offsets:
@@ -103,6 +104,9 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
                 warm[b] = hot
                 bt["cold_s"].append(cold.solve_time)
                 bt["warm_s"].append(hot.solve_time)
+                bt["cold_wall_s"].append(cold.wall_time)
+                bt["warm_wall_s"].append(hot.wall_time)
+                bt["formulation"] = hot_opts.formulation
                 bt["cold_iter"].append(cold.iterations)
                 bt["warm_iter"].append(hot.iterations)
                 bt.setdefault("max_vrp_difference_to_primary_m", 0.0)
@@ -119,6 +123,7 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
                 "constrained_cost": res.solution.total_cost,
                 "unconstrained_solve_time_s": free_time,
                 "constrained_solve_time_s": res.solve_time,
+                "constrained_wall_time_s": res.wall_time,
                 "constrained_status": res.status,
                 "constrained_iterations": res.iterations,
             }
@@ -138,6 +143,9 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     save_figure(mpc_plots.push_sweep(rows, title), out_dir / "push_sweep.png")
     backends = {b: {"cold_median_s": float(np.median(v["cold_s"])), "warm_median_s": float(np.median(v["warm_s"])),
                     "cold_max_s": float(np.max(v["cold_s"])), "warm_max_s": float(np.max(v["warm_s"])),
+                    "cold_wall_median_s": float(np.median(v["cold_wall_s"])),
+                    "warm_wall_median_s": float(np.median(v["warm_wall_s"])),
+                    "formulation": v.get("formulation"),
                     "cold_median_iterations": float(np.median(v["cold_iter"])),
                     "warm_median_iterations": float(np.median(v["warm_iter"])),
                     "max_vrp_difference_to_primary_m": v.get("max_vrp_difference_to_primary_m", 0.0),

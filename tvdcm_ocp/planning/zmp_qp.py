@@ -68,7 +68,8 @@ class ZmpQpParams:
         keeps it inside, not to buy a smaller DCM error at the end of the window.
     warm_start: start each solve from the previous solution: the primal/dual guess of ``warm`` for
         every backend, and qpOASES additionally hot-starts from its own last active set (CasADi keeps
-        the solver object). False builds a fresh backend per call: a true cold start.
+        the solver object); "rows" seeds its working rows with the rows active in ``warm``. False
+        builds a fresh backend per call and seeds nothing from ``warm``: a true cold start.
     tolerance: feasibility/optimality tolerance handed to the iterative backends (osqp, proxqp, hpipm).
     max_iter: iteration limit of the backend.
     formulation: "condensed" (inputs only, dense, whitened Hessian), "stagewise" (states and inputs,
