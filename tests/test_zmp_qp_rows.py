@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tests.mpc_fixtures import reverse_time_plan
+from tvdcm_ocp.errors import SolverError
 from tvdcm_ocp.planning.mpc_problem import (MpcParams, MpcWindow, condense, output_rows, rollout,
                                             stationarity_residual, transition)
 from tvdcm_ocp.planning.riccati import solve_riccati
@@ -114,3 +115,23 @@ def test_the_vectorised_rollout_is_the_step_recursion_of_eq_18():
     dcm, dcm_dot, vrp_fast = rollout(window, u)
     assert np.max(np.abs(dcm - x[:, 0])) < 1e-14 and np.max(np.abs(dcm_dot - x[:, 1])) < 1e-14
     assert np.max(np.abs(vrp_fast - vrp)) < 1e-14
+
+
+@pytest.mark.parametrize("backend", ["daqp", "qpoases", "osqp", "proxqp", "hpipm"])
+def test_a_cached_solver_re_solved_on_new_data_returns_the_new_optimum(backend):
+    # the cached conic Functions are re-called with new data (Function.buffer() for all but hpipm,
+    # whose buffered re-call returned the first call's solution): no state may leak between windows
+    params = MpcParams(horizon=N)
+    options = ZmpQpParams(backend=backend)
+    fresh = ZmpQpParams(backend=backend, warm_start=False)
+    tol = 1e-5 if backend in ("osqp", "hpipm") else 1e-9
+    for push in [(0.0, 0.0), (0.03, 0.0), (0.06, -0.05)]:
+        try:
+            reused = solve_zmp_qp(_window(*push), params, CONSTRAINTS, options)
+        except SolverError:
+            # OSQP re-started from its own previous state can hit its iteration limit (also on main
+            # before these changes, measured): a reported failure, never a wrong optimum
+            assert backend == "osqp"
+            continue
+        cold = solve_zmp_qp(_window(*push), params, CONSTRAINTS, fresh)
+        assert np.max(np.abs(reused.solution.vrp - cold.solution.vrp)) < tol, push

@@ -468,17 +468,22 @@ class _BufferedConic:
     The ordinary call converts every numpy argument to a DM (~60 ns per entry: 0.75 ms for a
     60 x 200 A, measured) and back; here the arguments are copied into fixed arrays the Function reads
     in place. Inputs are the nonzeros in CasADi's column-major order; absent bounds are infinite and
-    absent guesses zero, as in the ordinary call.
+    absent guesses zero, as in the ordinary call. ``buffered=False``: the ordinary call on DMs built
+    from those nonzeros, for hpipm, whose buffered re-calls return the first call's solution
+    whatever the new data (CasADi 3.8.2, measured; the ordinary re-call is correct).
     """
 
     _DEFAULTS = {"lba": -np.inf, "lbx": -np.inf, "uba": np.inf, "ubx": np.inf}
 
-    def __init__(self, solver: ca.Function):
+    def __init__(self, solver: ca.Function, buffered: bool = True):
         self.solver = solver
-        self.buffer, self.trigger = solver.buffer()
         self.names = solver.name_in()
         self.inputs = [np.zeros(solver.nnz_in(i)) for i in range(solver.n_in())]
         self.outputs = {name: np.zeros(solver.nnz_out(i)) for i, name in enumerate(solver.name_out())}
+        self.buffer = self.trigger = None
+        if not buffered:
+            return
+        self.buffer, self.trigger = solver.buffer()
         for i, a in enumerate(self.inputs):
             self.buffer.set_arg(i, memoryview(a))
         for i, name in enumerate(solver.name_out()):
@@ -487,16 +492,25 @@ class _BufferedConic:
     def __call__(self, **args) -> tuple[dict, dict, float]:
         for name, a in zip(self.names, self.inputs):
             np.copyto(a, args.get(name, self._DEFAULTS.get(name, 0.0)))
+        if self.buffer is None:
+            return self._plain_call()
         start = time.perf_counter()
         self.trigger()
         elapsed = time.perf_counter() - start
         stats = self.buffer.stats()  # its t_wall_* accumulate over the buffer's calls: timed here instead
         return {k: v.copy() for k, v in self.outputs.items()}, stats, elapsed
 
+    def _plain_call(self) -> tuple[dict, dict, float]:
+        args = {name: ca.DM(self.solver.sparsity_in(i), a) for i, (name, a) in enumerate(zip(self.names, self.inputs))}
+        start = time.perf_counter()
+        out = self.solver(**args)
+        elapsed = time.perf_counter() - start
+        return {k: np.asarray(v).ravel() for k, v in out.items()}, self.solver.stats(), elapsed
+
 
 @lru_cache(maxsize=256)
 def _buffered(backend: str, n: int, m: int, options: ZmpQpParams, formulation: str) -> _BufferedConic:
-    return _BufferedConic(_conic(backend, n, m, options, formulation))
+    return _BufferedConic(_conic(backend, n, m, options, formulation), buffered=backend != "hpipm")
 
 
 def _status(stats: dict) -> str:
@@ -510,7 +524,8 @@ def _solve_assembled(window, params, constraints, options, warm, formulation) ->
     if options.warm_start:
         solver = _buffered(options.backend, qp.n, qp.rows, options, formulation)
     else:  # a fresh backend: a true cold start
-        solver = _BufferedConic(_conic.__wrapped__(options.backend, qp.n, qp.rows, options, formulation))
+        solver = _BufferedConic(_conic.__wrapped__(options.backend, qp.n, qp.rows, options, formulation),
+                                buffered=options.backend != "hpipm")
     hs, asp = _sparsities(qp.n, qp.rows, formulation)
     args = dict(h=_nonzeros(qp.h, hs), g=qp.g, a=_nonzeros(qp.a, asp), lba=qp.lba, uba=qp.uba, lbx=qp.lbx, ubx=qp.ubx)
     if options.warm_start and warm is not None and warm.primal.size == qp.g.size and warm.lam_a.size == qp.uba.size \
