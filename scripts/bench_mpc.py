@@ -96,12 +96,15 @@ def constrained_bench(plan, footsteps, sizes, repeats: int) -> dict:
                            rounds=cold.rounds, warm_rounds=warm.rounds, working_rows=cold.working_rows,
                            max_vrp_difference_to_reference_m=float(np.abs(cold.solution.vrp
                                                                           - reference.solution.vrp).max()),
+                           warm_max_vrp_difference_to_reference_m=float(np.abs(warm.solution.vrp
+                                                                               - reference.solution.vrp).max()),
                            max_violation_m=cold.max_violation)
                 entry["variants"][name] = row
                 print(f"constrained N = {n:3d} {case:20s} {name:18s}: cold {1e3 * row['cold']['median_s']:8.3f} "
                       f"(min {1e3 * row['cold']['min_s']:7.3f}) ms, warm {1e3 * row['warm']['median_s']:8.3f} "
                       f"(min {1e3 * row['warm']['min_s']:7.3f}) ms, backend {1e3 * cold.solve_time:7.3f} ms, "
-                      f"rounds {cold.rounds}/{warm.rounds}, VRP diff {row['max_vrp_difference_to_reference_m']:.1e} m",
+                      f"rounds {cold.rounds}/{warm.rounds}, VRP diff {row['max_vrp_difference_to_reference_m']:.1e}"
+                      f"/{row['warm_max_vrp_difference_to_reference_m']:.1e} m",
                       flush=True)
             out[f"N{n}_{case}"] = entry
     return out
