@@ -115,7 +115,8 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--sizes", type=int, nargs="+", default=[25, 50, 100, 200, 400])
     parser.add_argument("--qp-sizes", type=int, nargs="+", default=[50, 100, 200])
-    parser.add_argument("--qp-repeats", type=int, default=200, help="repeats of each constrained solve (fewer for slow backends)")
+    parser.add_argument("--qp-repeats", type=int, default=200,
+                        help="repeats of each constrained solve (fewer for slow backends)")
     parser.add_argument("--constrained-only", action="store_true", help="skip the unconstrained solvers (keeps their "
                         "numbers in the JSON)")
     args = parser.parse_args()
