@@ -64,14 +64,27 @@ def test_inactive_constraints_need_no_backend_call():
     assert stationarity_residual(window, params, result.solution.u) < 1e-13  # measured 4.4e-15
 
 
-def test_warm_start_from_a_nearby_solve_needs_one_round_and_gives_the_same_optimum():
+def test_warm_start_from_a_nearby_solve_reuses_its_active_set_and_gives_the_same_optimum():
     params = MpcParams(horizon=N)
     options = ZmpQpParams()
-    previous = solve_zmp_qp(_window(0.055, -0.045), params, CONSTRAINTS, options)
+    previous = solve_zmp_qp(_window(0.058, -0.048), params, CONSTRAINTS, options)
     cold = solve_zmp_qp(_window(0.06, -0.05), params, CONSTRAINTS, ZmpQpParams(warm_start=False))
     warm = solve_zmp_qp(_window(0.06, -0.05), params, CONSTRAINTS, options, warm=previous)
+    assert np.array_equal(previous.lam_a > 0, cold.lam_a > 0)  # the same active rows (20)
+    assert warm.status == "warm active set verified (KKT)" and warm.rounds == 0 and warm.solve_time == 0.0
+    assert np.max(np.abs(warm.solution.vrp - cold.solution.vrp)) < 1e-12  # measured 6.5e-16 m
+    assert np.max(np.abs(warm.lam_a - cold.lam_a)) < 1e-6 * np.max(cold.lam_a)
+
+
+def test_a_stale_warm_active_set_is_rejected_and_row_generation_finds_the_optimum():
+    params = MpcParams(horizon=N)
+    options = ZmpQpParams()
+    previous = solve_zmp_qp(_window(-0.1, 0.1), params, CONSTRAINTS, options)  # other rows active
+    cold = solve_zmp_qp(_window(0.06, -0.05), params, CONSTRAINTS, ZmpQpParams(warm_start=False))
+    warm = solve_zmp_qp(_window(0.06, -0.05), params, CONSTRAINTS, options, warm=previous)
+    assert not np.array_equal(previous.lam_a > 0, cold.lam_a > 0)
+    assert warm.status != "warm active set verified (KKT)" and warm.rounds >= 1
     assert np.max(np.abs(warm.solution.vrp - cold.solution.vrp)) < 1e-12
-    assert warm.rounds == 1 <= cold.rounds
 
 
 def test_an_unreachable_polygon_falls_back_to_the_slacked_qp():

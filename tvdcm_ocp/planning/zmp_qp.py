@@ -28,7 +28,7 @@ from typing import Sequence
 
 import casadi as ca
 import numpy as np
-from scipy.linalg import cholesky, solve_triangular
+from scipy.linalg import cho_factor, cho_solve, cholesky, solve_triangular
 
 from tvdcm_ocp.errors import ConfigError, SolverError
 from tvdcm_ocp.planning.mpc_problem import (
@@ -558,6 +558,34 @@ def _lookahead(work: np.ndarray, new: np.ndarray) -> np.ndarray:
     return extra
 
 
+def _verify_active_set(active, normals, y_v, g, rhs, row_excess):
+    """(v, lambda) if the rows ``active`` (N, M) are an optimal active set of the hard QP, else None.
+
+    Equality-constrained optimum on those rows (H = I): v = -(g + A_W^T lambda) with
+    A_W A_W^T lambda = -A_W g - rhs_W (Cholesky; a linearly dependent set is rejected). It is the
+    optimum of the hard QP over all rows iff lambda >= 0, every row holds and the active rows are
+    tight (KKT), all checked here; otherwise row generation runs as usual.
+    """
+    k, i = np.nonzero(active)
+    if k.size == 0:
+        return None
+    rows = np.hstack([normals[k, i, 0, None] * y_v[k], normals[k, i, 1, None] * y_v[k]])
+    try:
+        lam_w = cho_solve(cho_factor(rows @ rows.T), -(rows @ g) - rhs[k, i])
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(lam_w >= 0) or not np.all(np.isfinite(lam_w)):
+        return None
+    n = y_v.shape[0]
+    v = -(g + rows.T @ lam_w).reshape(2, n).T
+    excess = row_excess(v)
+    if np.max(excess) > _ROW_TOLERANCE or np.max(np.abs(excess[k, i])) > _ROW_TOLERANCE:
+        return None
+    lam = np.zeros(active.shape)
+    lam[k, i] = lam_w
+    return v, lam
+
+
 def solve_by_row_generation(window: MpcWindow, params: MpcParams, constraints: ZmpConstraints,
                             options: ZmpQpParams, warm: "ZmpQpResult | None" = None) -> _Solve:
     """The slacked condensed QP of :func:`build_zmp_qp`, solved through small hard QPs.
@@ -575,6 +603,8 @@ def solve_by_row_generation(window: MpcWindow, params: MpcParams, constraints: Z
        and that QP is strictly convex, so then it is its unique optimum. When some sample needs more
        than w1, or the hard QP is infeasible (a polygon the ZMP cannot reach), the slacked condensed
        QP is solved instead: the result is the optimum of the same QP in every case.
+    With a warm start, the previous active set is first checked by one equality-constrained solve
+    (:func:`_verify_active_set`, exact KKT check); when it is still optimal no backend is called.
     Every call hands the backend 2N variables and |W| rows instead of 3N and N M.
     """
     n, m = window.n, constraints.rows
@@ -588,17 +618,22 @@ def solve_by_row_generation(window: MpcWindow, params: MpcParams, constraints: Z
 
     v = -gw
     excess = row_excess(v)
+    lam = np.zeros((n, m))
+    rounds, iterations, solve_time, status = 0, 0, 0.0, "unconstrained optimum feasible"
+    g = gw.T.ravel()  # [v_x, v_y]
+    work = np.zeros((n, m), dtype=bool)
     if np.any(excess > _ROW_TOLERANCE):  # else the unconstrained optimum is feasible, hence optimal
         work = excess > -_SEED_MARGIN
         work |= _lookahead(work, work)
         if options.warm_start and warm is not None and warm.lam_a.size == n * m:
-            work |= warm.lam_a.reshape(n, m) > 0
-    else:
-        work = np.zeros((n, m), dtype=bool)
-    lam = np.zeros((n, m))
-    rounds, iterations, solve_time, status = 0, 0, 0.0, "unconstrained optimum feasible"
-    g = gw.T.ravel()  # [v_x, v_y]
-    while work.any():
+            active = warm.lam_a.reshape(n, m) > 0
+            verified = _verify_active_set(active, normals, fac.y_v, g, rhs, row_excess)
+            if verified is not None:  # the previous active set is optimal here too: no backend call
+                v, lam = verified
+                work, status = active, "warm active set verified (KKT)"
+            else:
+                work |= active
+    while work.any() and status != "warm active set verified (KKT)":
         rounds += 1
         if rounds > _MAX_ROUNDS:
             status = "fallback"
