@@ -26,7 +26,7 @@ planner:
   zmp: {ds_end: 0.0, ss_end: 0.05}
 mpc: {horizon: 100, solver: riccati}
 constrained:
-  backend: hpipm
+  backend: daqp
   margin: 0.01
   timing_backends: [daqp, qpoases, osqp, proxqp, hpipm]
 sweep:

@@ -3,14 +3,14 @@
 # Regenerates results/mpc_push_flat/ with: tvdcm run configs/mpc_push_flat.yaml
 name: mpc_push_flat
 kind: mpc_push_sweep
-description: "push sweep, flat walk (N = 100, margin 1 cm)"
+description: "push sweep, flat walk (N = 100, margin 1 cm, daqp row generation)"
 footsteps:
   generator: {type: flat, n_steps: 4, stride: 0.25}
   final_hold: 0.5
 planner: {dt: 0.005, com_height: 0.85, mass: 90.0}
 mpc: {horizon: 100, solver: riccati}
 constrained:
-  backend: hpipm
+  backend: daqp
   margin: 0.01
   timing_backends: [daqp, qpoases, osqp, proxqp, hpipm]
 sweep:
