@@ -13,30 +13,12 @@ import numpy as np
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.io import save_figure, write_json
 from tvdcm_ocp.experiments.mpc_config import mpc_from_config
-from tvdcm_ocp.experiments.planning import read_planning
+from tvdcm_ocp.experiments.planning import read_initial_state, read_planning
 from tvdcm_ocp.experiments.registry import RunOptions
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.planning.mpc import blend, mpc_window, solve_mpc
 from tvdcm_ocp.planning.mpc_problem import stationarity_residual
 from tvdcm_ocp.planning.planner import plan_walk
-from tvdcm_ocp.planning.plan import Plan
-
-
-def initial_state(sec: Section, plan: Plan) -> tuple[np.ndarray, np.ndarray]:
-    """``initial:`` dcm: "standing" (the initial CoM, at rest), "plan" (no discontinuity) or [x, y, z];
-    dcm_velocity: [vx, vy, vz] (default 0: a transition from standing to stepping)."""
-    raw = sec.raw("dcm", "standing")
-    if raw == "standing":
-        xi0 = plan.com[0].copy()
-    elif raw == "plan":
-        xi0 = plan.dcm[0].copy()
-    else:
-        xi0 = np.array(sec.vector("dcm", 3))
-    if isinstance(raw, str) and raw not in ("standing", "plan"):
-        raise ConfigError(f"{sec.path}.dcm", f"must be 'standing', 'plan' or [x, y, z]; got {raw!r}")
-    xi_dot0 = np.array(sec.vector("dcm_velocity", 3, [0.0, 0.0, 0.0]))
-    sec.done()
-    return xi0, xi_dot0
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -56,12 +38,13 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     config.string("description", "")
     footsteps, params = read_planning(config)
     mpc = mpc_from_config(config.section("mpc"))
-    init_sec = config.section("initial")
+    initial = read_initial_state(config.section("initial"))
     repeats = config.integer("timing_repeats", 20, minimum=1)
     config.done()
 
     plan = plan_walk(footsteps, params)
-    xi0, xi_dot0 = initial_state(init_sec, plan)
+    state = initial.resolve(footsteps, params)
+    xi0, xi_dot0 = (plan.dcm[0], plan.dcm_dot[0]) if state is None else state
     try:
         window = mpc_window(plan, mpc.params, xi0, xi_dot0)
     except ConfigError as exc:  # the window does not fit the plan: name the YAML key
