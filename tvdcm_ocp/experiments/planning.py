@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.codegen import CodegenOptions
+from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.codegen_config import backend_from_config
 from tvdcm_ocp.experiments.io import save_figure, write_json
 from tvdcm_ocp.experiments.mpc_config import MpcConfig, mpc_from_config
@@ -22,8 +22,6 @@ from tvdcm_ocp.planning.residuals import plan_residuals
 from tvdcm_ocp.references.footsteps import FootstepPlan
 
 FIGURES = ("fig2", "fig4", "fig5")
-
-
 INITIAL_DCM_MODES = ("standing", "plan")
 
 
