@@ -22,7 +22,7 @@ from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments import robot_config as rc
 from tvdcm_ocp.experiments.io import save_figure, write_json, write_npz
-from tvdcm_ocp.experiments.registry import RunOptions
+from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
@@ -75,8 +75,7 @@ def _weight_shift(sec: Section) -> WeightShift:
 
 def parse(config: Section) -> tuple[BalanceSpec, list[tuple[str, BalanceSpec]]]:
     """The base spec and the (name, spec) cases (empty: run the base spec). Raises ConfigError."""
-    config.string("name", "balance")
-    config.string("kind", "balance")
+    read_header(config, "balance")
     terrain = rc.terrain_config(config.section("terrain"))
     sim, decimation = rc.sim_config(config.section("sim"))
     duration = config.number("duration", 10.0, positive=True, maximum=600.0)

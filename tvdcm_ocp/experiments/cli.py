@@ -15,7 +15,7 @@ from pathlib import Path
 import yaml
 
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError, TvdcmError
-from tvdcm_ocp.experiments.registry import RunOptions, runner
+from tvdcm_ocp.experiments.registry import RunOptions, read_header, runner
 from tvdcm_ocp.experiments.schema import Section
 
 
@@ -42,10 +42,9 @@ def _cmd_plan(args) -> int:
 
 def _cmd_run(args) -> int:
     config = load_yaml(args.config)
-    name = config.string("name", Path(args.config).stem)
-    kind = config.string("kind", "plan")
-    run = runner(kind)
-    out_dir = Path(args.results) / name
+    header = read_header(config, Path(args.config).stem)
+    run = runner(header.kind)
+    out_dir = Path(args.results) / header.name
     metrics = run(config, out_dir, RunOptions(view=args.view, quiet=args.quiet))
     out_dir.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(args.config, out_dir / "config.yaml")

@@ -33,9 +33,6 @@ def _median_time(fn, repeats: int) -> float:
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     from tvdcm_ocp.experiments import mpc_plots
 
-    config.string("name", "")
-    config.string("kind", "mpc_fig3")
-    config.string("description", "")
     footsteps, params = read_planning(config)
     mpc = mpc_from_config(config.section("mpc"))
     initial = read_initial_state(config.section("initial"))

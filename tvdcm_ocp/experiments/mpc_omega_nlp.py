@@ -73,9 +73,6 @@ def _figure(t, ref, result, bounds, nominal_omega):
 
 
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
-    config.string("name", "")
-    config.string("kind", "mpc_omega_nlp")
-    config.string("description", "")
     footsteps, params = read_planning(config)
     bounds = _bounds(config.section("bounds"))
     nlp = _nlp(config.section("nlp"))

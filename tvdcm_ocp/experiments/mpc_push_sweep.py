@@ -50,8 +50,6 @@ def _sweep(sec: Section) -> tuple[list[float], dict[str, np.ndarray]]:
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     from tvdcm_ocp.experiments import mpc_plots
 
-    config.string("name", "")
-    config.string("kind", "mpc_push_sweep")
     title = config.string("description", "push sweep")
     footsteps, params = read_planning(config)
     mpc = mpc_from_config(config.section("mpc"))

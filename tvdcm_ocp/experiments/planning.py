@@ -13,7 +13,7 @@ from tvdcm_ocp.experiments.codegen_config import backend_from_config
 from tvdcm_ocp.experiments.io import save_figure, write_json
 from tvdcm_ocp.experiments.mpc_config import MpcConfig, mpc_from_config
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
-from tvdcm_ocp.experiments.registry import RunOptions
+from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.planning.mpc import plan_with_mpc
 from tvdcm_ocp.planning.plan import Plan
@@ -127,15 +127,9 @@ def plan_setup(setup: PlanningSetup, params: PlannerParams | None = None) -> Pla
     return blended
 
 
-def _root(config: Section) -> None:
-    config.string("name", "")
-    config.string("kind", "plan")
-    config.string("description", "")
-
-
 def plan_from_config(config: Section) -> Plan:
     """``tvdcm plan``: the plan of a config (validates the whole file)."""
-    _root(config)
+    read_header(config)
     setup = read_planning_setup(config)
     config.raw("figures", None)
     config.done()
@@ -169,7 +163,6 @@ def plan_metrics(plan: Plan) -> dict:
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     from tvdcm_ocp.experiments import plan_plots
 
-    _root(config)
     setup = read_planning_setup(config)
     footsteps, params = setup.footsteps, setup.params
     figures = config.raw("figures", list(FIGURES))

@@ -2,7 +2,7 @@
 
 Runners are imported lazily so a planning run never imports MuJoCo or Pinocchio.
 Each runner module exposes ``run(config: Section, out_dir: Path, options: RunOptions) -> dict``
-that returns the metrics it wrote.
+that returns the metrics it wrote; the CLI has already read the config's header (:func:`read_header`).
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.experiments.schema import Section
 
 EXPERIMENTS: dict[str, str] = {
     "plan": "tvdcm_ocp.experiments.planning",
@@ -28,6 +29,21 @@ class RunOptions:
 
     view: bool = False  # open the MuJoCo viewer where a display exists
     quiet: bool = False  # no progress output
+
+
+@dataclass(frozen=True)
+class Header:
+    """The keys every experiment config shares: name (results go to results/<name>/), kind, description."""
+
+    name: str
+    kind: str
+    description: str
+
+
+def read_header(config: Section, default_name: str = "") -> Header:
+    """Read (and mark as used) the header keys of a config."""
+    return Header(config.string("name", default_name), config.string("kind", "plan"),
+                  config.string("description", ""))
 
 
 def runner(kind: str) -> Callable:
