@@ -43,7 +43,7 @@ from tvdcm_ocp.experiments.compiled_planner import CompiledPlanner, mpc_weight_v
 from tvdcm_ocp.experiments.export_c import export_for, paper_case  # noqa: E402
 from tvdcm_ocp.experiments.io import save_figure, write_json  # noqa: E402
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow, condense  # noqa: E402
-from tvdcm_ocp.planning.pipeline_casadi import initial_com_of_window, plan_function  # noqa: E402
+from tvdcm_ocp.planning.pipeline_casadi import plan_function  # noqa: E402
 from tvdcm_ocp.planning.planner import PlannerParams, initial_com, terminal_dcm  # noqa: E402
 from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window, reference_samples  # noqa: E402
 from tvdcm_ocp.planning.riccati import riccati_function  # noqa: E402
@@ -117,9 +117,8 @@ def walk_of_duration(horizon: float):
 
 def kernel_inputs(footsteps, params, weights: MpcParams | None, dcm0, dcm_dot0):
     window = pack_window(footsteps)
-    z0 = 0.5 * (footsteps.initial_left.z + footsteps.initial_right.z) + params.com_height
     return [window, pack_params(params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end),
-            initial_com_of_window(window, z0), 0.0, dcm0, dcm_dot0, 0.0, mpc_weight_vector(weights)]
+            initial_com(footsteps, params.com_height), 0.0, dcm0, dcm_dot0, 0.0, mpc_weight_vector(weights)]
 
 
 C_RUNS = 3  # harness runs per C measurement

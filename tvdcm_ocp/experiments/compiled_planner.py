@@ -15,10 +15,10 @@ import numpy as np
 
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
-from tvdcm_ocp.planning.pipeline_casadi import initial_com_of_window, plan_function
+from tvdcm_ocp.planning.pipeline_casadi import plan_function
 from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.plan import Plan
-from tvdcm_ocp.planning.planner import PlannerParams
+from tvdcm_ocp.planning.planner import PlannerParams, initial_com
 from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window
 from tvdcm_ocp.references.footsteps import FootstepPlan
 
@@ -81,8 +81,7 @@ class CompiledPlanner:
         """
         self._check(footsteps, params)
         window = pack_window(footsteps)
-        z0 = 0.5 * (footsteps.initial_left.z + footsteps.initial_right.z) + params.com_height
-        com0 = initial_com_of_window(window, z0) if com0 is None else np.asarray(com0, dtype=float)
+        com0 = initial_com(footsteps, params.com_height) if com0 is None else np.asarray(com0, dtype=float)
         from_plan = 1.0 if dcm0 is None else 0.0
         if (dcm0 is None) != (dcm_dot0 is None):
             raise ConfigError("dcm_dot0", "give both the DCM and its velocity, or neither")

@@ -38,8 +38,8 @@ from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import CodegenError, ConfigError
 from tvdcm_ocp.experiments.compiled_planner import mpc_weight_vector
 from tvdcm_ocp.planning.mpc_problem import MpcParams
-from tvdcm_ocp.planning.pipeline_casadi import C_BLOCK, c_stages, initial_com_of_window
-from tvdcm_ocp.planning.planner import PlannerParams
+from tvdcm_ocp.planning.pipeline_casadi import C_BLOCK, c_stages
+from tvdcm_ocp.planning.planner import PlannerParams, initial_com
 from tvdcm_ocp.planning.references_casadi import n_samples, n_segments, pack_window
 from tvdcm_ocp.references.footsteps import FootstepPlan, Side
 from tvdcm_ocp.references.generators import walk_footsteps
@@ -89,8 +89,7 @@ def write_request(path: Path, footsteps: FootstepPlan, params: PlannerParams, mp
     if params.moments is not None:
         raise ConfigError("planner.moments", "desired moments are not supported by the exported planner")
     window = pack_window(footsteps)
-    z0 = 0.5 * (footsteps.initial_left.z + footsteps.initial_right.z) + params.com_height
-    com0 = initial_com_of_window(window, z0) if com0 is None else np.asarray(com0, dtype=float)
+    com0 = initial_com(footsteps, params.com_height) if com0 is None else np.asarray(com0, dtype=float)
     f = lambda *v: " ".join(repr(float(x)) for x in v)  # noqa: E731  (repr: shortest exact digits)
     lines = ["# tvdcm plan request (see main.c for the keys)",
              f"initial_left {f(*window[0:4])}", f"initial_right {f(*window[4:8])}",

@@ -17,6 +17,7 @@ Solved with IPOPT through CasADi ``nlpsol`` (SX graph).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from functools import lru_cache
@@ -24,6 +25,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from tvdcm_ocp.dynamics.horizon import omega_horizon
 from tvdcm_ocp.dynamics.symbolic import GRAVITY, omega_rk2_reverse_step
 from tvdcm_ocp.errors import ConfigError, SolverError
 
@@ -123,11 +125,8 @@ class OmegaNlpResult:
 
 def reverse_time_omega(alpha2: np.ndarray, dt: float) -> np.ndarray:
     """omega (K,) by reverse RK2 of eq. 16 from omega_f = alpha_f (the unconstrained plan)."""
-    omega = np.empty_like(alpha2)
-    omega[-1] = np.sqrt(alpha2[-1])
-    for k in range(alpha2.size - 2, -1, -1):
-        omega[k] = float(omega_rk2_reverse_step(omega[k + 1], alpha2[k + 1], alpha2[k], dt))
-    return omega
+    omega, _ = omega_horizon(alpha2.size)(alpha2[None, :], math.sqrt(alpha2[-1]), dt)
+    return np.asarray(omega).ravel()
 
 
 @lru_cache(maxsize=8)
@@ -200,16 +199,13 @@ def solve_omega_nlp(ref: HeightReference, bounds: OmegaBounds = OmegaBounds(),
 def height_reference(footsteps, dt: float, com_height: float, mass: float, zmp=None) -> HeightReference:
     """Nominal quintic CoM height and eCMP height of a footstep plan, without the admissibility
     check of :func:`tvdcm_ocp.references.sample_references` (the NLP is what repairs it)."""
-    from tvdcm_ocp.references.com_height import com_height_trajectory
-    from tvdcm_ocp.references.sampled import time_grid
-    from tvdcm_ocp.references.zmp import ZmpParams, ecmp_from_zmp, zmp_trajectory
+    from tvdcm_ocp.references.sampled import sample_references
+    from tvdcm_ocp.references.zmp import ZmpParams
 
-    t = time_grid(footsteps.duration, dt)
-    height = com_height_trajectory(footsteps, com_height)
-    z, zd, zdd = (height(t, d)[:, 0] for d in range(3))
-    zmp_xyz = zmp_trajectory(footsteps, zmp or ZmpParams())(t)
-    ecmp = ecmp_from_zmp(zmp_xyz, None, mass, zdd)
-    return HeightReference(z, zd, zdd, ecmp[:, 2], dt)
+    refs = sample_references(footsteps, dt=dt, com_height=com_height, mass=mass, zmp=zmp or ZmpParams(),
+                             check=False)
+    z, zd, zdd = refs.com_height.T
+    return HeightReference(z, zd, zdd, refs.ecmp[:, 2], dt)
 
 
 def plan_with_height(footsteps, result: OmegaNlpResult, params):
@@ -219,21 +215,13 @@ def plan_with_height(footsteps, result: OmegaNlpResult, params):
     are not supported here). The plan's omega reproduces ``result.omega`` (same RK2, same omega_f).
     """
     from tvdcm_ocp.planning.planner import plan_from_references
-    from tvdcm_ocp.references.sampled import References, time_grid
-    from tvdcm_ocp.references.zmp import ecmp_from_zmp, zmp_trajectory
+    from tvdcm_ocp.references.sampled import references_from_height, time_grid
 
     if params.moments is not None:
         raise ConfigError("planner.moments", "the omega NLP plans zero-moment references only")
     t = time_grid(footsteps.duration, params.dt)
     if t.size != result.z.size:
         raise ConfigError("planner.dt", f"NLP result has {result.z.size} samples, the grid {t.size}")
-    phases = footsteps.phases()
-    ends = np.array([p.t1 for p in phases])
-    which = np.minimum(np.searchsorted(ends, t, side="right"), len(phases) - 1)
-    phase = np.array([int(phases[i].kind) for i in which], dtype=np.int8)
-    step_index = np.array([phases[i].step_index for i in which], dtype=np.int32)
-    zmp = zmp_trajectory(footsteps, params.zmp)(t)
-    ecmp = ecmp_from_zmp(zmp, None, params.mass, result.zdd)
-    refs = References(t, zmp, ecmp, np.column_stack([result.z, result.zd, result.zdd]), np.zeros((t.size, 2)),
-                      (result.zdd + GRAVITY) / (result.z - ecmp[:, 2]), phase, step_index)
+    refs = references_from_height(footsteps, t, np.column_stack([result.z, result.zd, result.zdd]),
+                                  mass=params.mass, zmp=params.zmp)
     return plan_from_references(footsteps, refs, params)

@@ -22,7 +22,6 @@ from __future__ import annotations
 from functools import lru_cache
 
 import casadi as ca
-import numpy as np
 
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.planning.references_casadi import PARAM_NAMES, reference_graph, window_size
@@ -270,15 +269,6 @@ def plan_function(n_steps: int, n: int, mpc_horizon: int = 0) -> ca.Function:
     return ca.Function(
         "tvdcm_plan", [window, params, com0, constant, dcm0, dcm_dot0, from_plan, weights], outs,
         list(PLAN_INPUTS), list(PLAN_OUTPUTS))
-
-
-def initial_com_of_window(window: np.ndarray, com_height_z0: float) -> np.ndarray:
-    """The planner's default initial CoM: above the middle of the initial soles (3,) [m]."""
-    w = np.asarray(window, dtype=float)
-    centre = 0.5 * (w[9] - w[8])
-    pts = [np.array([f[0] + np.cos(f[3]) * centre, f[1] + np.sin(f[3]) * centre]) for f in (w[0:4], w[4:8])]
-    mid = 0.5 * (pts[0] + pts[1])
-    return np.array([mid[0], mid[1], com_height_z0])
 
 
 # ---------------------------------------------------------------- the planner as C-callable stages

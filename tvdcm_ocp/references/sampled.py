@@ -53,6 +53,57 @@ def _field_for(plan: FootstepPlan, step_index: int) -> str:
     return "footsteps.final" if step_index < 0 else f"footsteps.steps[{step_index}]"
 
 
+def references_from_height(
+    plan: FootstepPlan,
+    t: np.ndarray,
+    com_height: np.ndarray,
+    *,
+    mass: float,
+    zmp: ZmpParams = ZmpParams(),
+    moments: PiecewisePolynomial | None = None,
+    check: bool = True,
+) -> References:
+    """References on the grid t (N,) for a given CoM height z, zd, zdd (N, 3).
+
+    check: raise InadmissiblePlanError naming the footstep where the CoM is not above the eCMP or
+    descends faster than free fall (alpha^2 <= 0 makes the DCM uncontrollable); False leaves such
+    samples in (alpha2 <= 0 or non-finite there) for a solver that repairs the height.
+    """
+    if not math.isfinite(mass) or mass <= 0:
+        raise ConfigError("planner.mass", f"must be positive, got {mass}")
+    phases = plan.phases()
+    ends = np.array([p.t1 for p in phases])
+    which = np.minimum(np.searchsorted(ends, t, side="right"), len(phases) - 1)
+    phase = np.array([int(phases[i].kind) for i in which], dtype=np.int8)
+    step_index = np.array([phases[i].step_index for i in which], dtype=np.int32)
+
+    zmp_xyz = zmp_trajectory(plan, zmp)(t)
+    z, zd, zdd = com_height.T
+    tau = np.zeros((t.size, 2)) if moments is None else moments(t)
+    if tau.shape != (t.size, 2) or not np.all(np.isfinite(tau)):
+        raise ConfigError("planner.moments", "must give finite (tau_x, tau_y) at every sample")
+    ecmp = ecmp_from_zmp(zmp_xyz, tau if moments is not None else None, mass, zdd)
+
+    gap = z - ecmp[:, 2]
+    if check:
+        bad = np.flatnonzero(gap <= 0)
+        if bad.size:
+            k = bad[0]
+            raise InadmissiblePlanError(
+                _field_for(plan, int(step_index[k])),
+                f"CoM height {z[k]:.3f} m is not above the eCMP ({ecmp[k, 2]:.3f} m)", float(t[k]))
+        bad = np.flatnonzero(zdd + GRAVITY <= 0)
+        if bad.size:
+            k = bad[0]
+            raise InadmissiblePlanError(
+                f"{_field_for(plan, int(step_index[k]))}.ss_duration",
+                f"CoM descends faster than free fall (zdd = {zdd[k]:.2f} m/s^2 <= -g); "
+                "lengthen the single support or lower the step", float(t[k]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        alpha2 = (zdd + GRAVITY) / gap  # eq. 13
+    return References(t, zmp_xyz, ecmp, np.array(com_height, dtype=float), tau, alpha2, phase, step_index)
+
+
 def sample_references(
     plan: FootstepPlan,
     *,
@@ -61,44 +112,13 @@ def sample_references(
     mass: float,
     zmp: ZmpParams = ZmpParams(),
     moments: PiecewisePolynomial | None = None,
+    check: bool = True,
 ) -> References:
-    """Sample ZMP, eCMP (eq. 14), CoM height and alpha^2 (eq. 13) on the planning grid.
-
-    Raises InadmissiblePlanError naming the footstep where the CoM is not above the eCMP or
-    descends faster than free fall (alpha^2 <= 0 makes the DCM uncontrollable).
-    """
+    """Sample ZMP, eCMP (eq. 14), the nominal quintic CoM height and alpha^2 (eq. 13) on the
+    planning grid; ``check`` as in :func:`references_from_height`."""
     if not math.isfinite(com_height) or com_height <= 0:
         raise ConfigError("planner.com_height", f"must be positive, got {com_height}")
-    if not math.isfinite(mass) or mass <= 0:
-        raise ConfigError("planner.mass", f"must be positive, got {mass}")
     t = time_grid(plan.duration, dt)
-    phases = plan.phases()
-    ends = np.array([p.t1 for p in phases])
-    which = np.minimum(np.searchsorted(ends, t, side="right"), len(phases) - 1)
-    phase = np.array([int(phases[i].kind) for i in which], dtype=np.int8)
-    step_index = np.array([phases[i].step_index for i in which], dtype=np.int32)
-
-    zmp_xyz = zmp_trajectory(plan, zmp)(t)
     height = com_height_trajectory(plan, com_height)
-    z, zd, zdd = (height(t, d)[:, 0] for d in range(3))
-    tau = np.zeros((t.size, 2)) if moments is None else moments(t)
-    if tau.shape != (t.size, 2) or not np.all(np.isfinite(tau)):
-        raise ConfigError("planner.moments", "must give finite (tau_x, tau_y) at every sample")
-    ecmp = ecmp_from_zmp(zmp_xyz, tau if moments is not None else None, mass, zdd)
-
-    gap = z - ecmp[:, 2]
-    bad = np.flatnonzero(gap <= 0)
-    if bad.size:
-        k = bad[0]
-        raise InadmissiblePlanError(
-            _field_for(plan, int(step_index[k])),
-            f"CoM height {z[k]:.3f} m is not above the eCMP ({ecmp[k, 2]:.3f} m)", float(t[k]))
-    bad = np.flatnonzero(zdd + GRAVITY <= 0)
-    if bad.size:
-        k = bad[0]
-        raise InadmissiblePlanError(
-            f"{_field_for(plan, int(step_index[k]))}.ss_duration",
-            f"CoM descends faster than free fall (zdd = {zdd[k]:.2f} m/s^2 <= -g); "
-            "lengthen the single support or lower the step", float(t[k]))
-    alpha2 = (zdd + GRAVITY) / gap  # eq. 13
-    return References(t, zmp_xyz, ecmp, np.column_stack([z, zd, zdd]), tau, alpha2, phase, step_index)
+    z = np.column_stack([height(t, d)[:, 0] for d in range(3)])
+    return references_from_height(plan, t, z, mass=mass, zmp=zmp, moments=moments, check=check)
