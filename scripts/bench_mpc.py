@@ -29,17 +29,8 @@ from tvdcm_ocp.planning.mpc_problem import MpcParams  # noqa: E402
 from tvdcm_ocp.planning.planner import plan_walk  # noqa: E402
 from tvdcm_ocp.planning.riccati import riccati_function  # noqa: E402
 from tvdcm_ocp.planning.zmp_qp import BACKENDS, ZmpQpParams, solve_zmp_qp  # noqa: E402
+from tvdcm_ocp.experiments.timing import median_time  # noqa: E402
 from tvdcm_ocp.references import walk_footsteps  # noqa: E402
-
-
-def median_time(fn, repeats: int) -> float:
-    fn()  # first call builds CasADi functions / solvers
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
 
 
 QP_CASES = {  # initial DCM offset [m] (x, y) from the plan's: no / some / every sample with an active row

@@ -5,7 +5,6 @@ Also measures the dense Cholesky (paper) vs O(N) Riccati agreement and solve tim
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -16,18 +15,10 @@ from tvdcm_ocp.experiments.mpc_config import mpc_from_config
 from tvdcm_ocp.experiments.planning import read_initial_state, read_planning
 from tvdcm_ocp.experiments.registry import RunOptions
 from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.timing import median_time
 from tvdcm_ocp.planning.mpc import blend, mpc_window, solve_mpc
 from tvdcm_ocp.planning.mpc_problem import stationarity_residual
 from tvdcm_ocp.planning.planner import plan_walk
-
-
-def _median_time(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
 
 
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
@@ -71,7 +62,7 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         },
         "riccati_numpy_vs_casadi_u_max_abs": float(np.abs(solutions["riccati_casadi"].u - ric.u).max()),
         "kkt_residual": {k: stationarity_residual(window, mpc.params, s.u) for k, s in solutions.items()},
-        "solve_time_median_s": {k: _median_time(lambda k=k: solve_mpc(window, mpc.params, k), repeats)
+        "solve_time_median_s": {k: median_time(lambda k=k: solve_mpc(window, mpc.params, k), repeats)
                                 for k in solutions},
     }
     write_json(out_dir / "metrics.json", metrics)
