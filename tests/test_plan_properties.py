@@ -40,7 +40,8 @@ def test_dcm_and_com_satisfy_eqs_7_and_10_to_second_order(path):
     for key in ("dcm_dynamics", "com_dynamics"):
         ratios = [res[i][key] / res[i + 1][key] for i in range(2)]
         assert all(3.5 < r < 4.5 for r in ratios), (key, ratios)
-    assert res[1]["dcm_dynamics"] < 5e-4  # at dt = 5 ms [m/s]
+    assert res[1]["dcm_dynamics"] < 2e-4  # at dt = 5 ms [m/s]; measured 5.0e-5 ... 1.1e-4
+    assert res[1]["com_dynamics"] < 5e-5  # measured 1.6e-5 ... 3.2e-5
 
 
 def test_planned_com_height_follows_the_nominal_quintic():
@@ -65,7 +66,7 @@ def test_the_plan_starts_at_the_initial_com_and_ends_at_rest_above_the_final_fee
     np.testing.assert_allclose(plan.dcm[-1, :2], centre[:2], atol=1e-12)
     np.testing.assert_allclose(plan.dcm[-1, 2], params.com_height, atol=1e-12)
     np.testing.assert_allclose(plan.com[0], [0.0, 0.0, params.com_height], atol=1e-12)
-    assert np.linalg.norm(plan.com[-1] - plan.dcm[-1]) < 5e-3  # the CoM converges onto the DCM
+    assert np.linalg.norm(plan.com[-1] - plan.dcm[-1]) < 2e-3  # CoM converges onto the DCM: 0.95 mm after 1 s hold
 
 
 def test_plan_round_trips_through_the_plan_file(tmp_path):
