@@ -39,7 +39,7 @@ from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_fla
 from tvdcm_ocp.dynamics.horizon import dcm_com_horizon, omega_horizon  # noqa: E402
 from tvdcm_ocp.dynamics.symbolic import GRAVITY  # noqa: E402
 from tvdcm_ocp.errors import CodegenError  # noqa: E402
-from tvdcm_ocp.experiments.compiled_planner import CompiledPlanner, mpc_weight_vector  # noqa: E402
+from tvdcm_ocp.compiled.planner import CompiledPlanner, mpc_weight_vector  # noqa: E402
 from tvdcm_ocp.experiments.export_c import export_for, paper_case  # noqa: E402
 from tvdcm_ocp.experiments.io import save_figure, write_json  # noqa: E402
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow, condense  # noqa: E402

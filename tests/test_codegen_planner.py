@@ -10,7 +10,7 @@ import pytest
 from tvdcm_ocp.codegen import CodegenOptions
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.experiments.cli import load_yaml
-from tvdcm_ocp.experiments.compiled_planner import CompiledPlanner
+from tvdcm_ocp.compiled.planner import CompiledPlanner
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.planning import PlannerParams, plan_walk
 from tvdcm_ocp.planning.pipeline_casadi import heun_affine, heun_omega_reverse, plan_function
@@ -181,7 +181,7 @@ def test_generated_planner_source_has_no_mutable_static_state_and_stays_small():
 
 
 def test_every_backend_gives_the_same_plan(options):
-    from tvdcm_ocp.experiments.compiled_planner import plan_with_backend
+    from tvdcm_ocp.compiled.planner import plan_with_backend
 
     rng = np.random.default_rng(8)
     footsteps, params = _random_walk(rng), _random_params(rng)

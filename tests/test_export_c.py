@@ -136,7 +136,7 @@ def test_exported_stages_compute_the_numbers_of_the_single_compiled_plan_functio
     """The C driver over the block stages does the floating-point operations of ``plan_function``
     in the same order: MPC, a push and a sample count that leaves a remainder in both recursions."""
     from tvdcm_ocp.codegen import CodegenOptions
-    from tvdcm_ocp.experiments.compiled_planner import CompiledPlanner
+    from tvdcm_ocp.compiled.planner import CompiledPlanner
 
     sec = load_yaml(ROOT / "configs" / "mpc_push_fig4.yaml")
     footsteps = footsteps_from_config(sec.section("footsteps"))

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tvdcm_ocp.control.dcm_controller import DcmReference
-from tvdcm_ocp.control.reference import ControlTarget
+from tvdcm_ocp.control.reference import ControlTarget, Measurement
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError
 
@@ -64,7 +64,7 @@ class CoMWaypointReference:
         d = w[k + 1] - w[k]
         return w[k] + s * d, ds / self.move_time * d, dds / self.move_time**2 * d
 
-    def __call__(self, t: float) -> ControlTarget:
+    def __call__(self, t: float, measurement: Measurement | None = None) -> ControlTarget:
         c, cd, cdd = self.com(t)
         xi = c + cd / self.omega
         xid = cd + cdd / self.omega
@@ -105,7 +105,7 @@ class FootLiftReference:
         if not 0 < self.lift_height <= 0.2:
             raise ConfigError("weight_shift.lift_height", f"must lie in (0, 0.2] m, got {self.lift_height}")
 
-    def __call__(self, t: float) -> ControlTarget:
+    def __call__(self, t: float, measurement: Measurement | None = None) -> ControlTarget:
         base = self.com(t)
         period = self.com.move_time + self.com.hold_time
         k = int(max(t, 0.0) // period)

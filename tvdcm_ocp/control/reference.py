@@ -1,4 +1,5 @@
-"""What the controller tracks each tick: a :class:`ControlTarget` from any ``t -> ControlTarget``.
+"""What the controller tracks each tick: a :class:`ControlTarget` from any
+``(t, measurement) -> ControlTarget`` (open-loop references ignore the :class:`Measurement`).
 
 Balance uses :class:`~tvdcm_ocp.control.balance_reference.CoMWaypointReference`; walking samples a
 planned trajectory with :class:`PlanSampler` (arrays t, dcm, dcm_dot, omega, omega_dot of the plan).
@@ -15,6 +16,23 @@ from tvdcm_ocp.errors import ConfigError
 
 
 @dataclass(frozen=True)
+class Measurement:
+    """What a reactive reference sees each tick (world frame, SI units).
+
+    com, com_velocity: (3,) [m], [m/s]; sole_positions: (2, 3) sole-frame origins, left then
+    right [m]; sole_yaws: (2,) [rad]; sole_forces: (2, 3) contact force measured on each sole [N];
+    vrp_command: (3,) VRP the DCM law commanded at the previous tick [m] (NaN before the first).
+    """
+
+    com: np.ndarray
+    com_velocity: np.ndarray
+    sole_positions: np.ndarray
+    sole_yaws: np.ndarray
+    sole_forces: np.ndarray
+    vrp_command: np.ndarray
+
+
+@dataclass(frozen=True)
 class ControlTarget:
     """One instant: the DCM sample, the contact state (left, right), swing-foot targets
     ({"left"|"right": (pin.SE3 pose, velocity (6,), acceleration (6,))}, world-aligned) and the
@@ -27,6 +45,7 @@ class ControlTarget:
     pelvis_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     torso_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     normal_force_limit: tuple[float, float] = (np.inf, np.inf)
+    info: dict = field(default_factory=dict)  # scalars/arrays the loop logs as "ref_<key>"
 
 
 class PlanSampler:
@@ -60,7 +79,7 @@ class PlanSampler:
         if self.stance is not None and self.stance.shape != (n, 2):
             raise ConfigError("plan.stance", f"must have shape {(n, 2)}, got {self.stance.shape}")
 
-    def __call__(self, t: float) -> ControlTarget:
+    def __call__(self, t: float, measurement: Measurement | None = None) -> ControlTarget:
         tt = self.t
         if t <= tt[0]:
             i, s = 0, 0.0

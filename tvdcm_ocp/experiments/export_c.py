@@ -36,7 +36,7 @@ import numpy as np
 
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import CodegenError, ConfigError
-from tvdcm_ocp.experiments.compiled_planner import mpc_weight_vector
+from tvdcm_ocp.compiled.planner import mpc_weight_vector
 from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.pipeline_casadi import C_BLOCK, c_stages
 from tvdcm_ocp.planning.planner import PlannerParams, initial_com

@@ -113,7 +113,7 @@ def plan_setup(setup: PlanningSetup, params: PlannerParams | None = None) -> Pla
     state = setup.initial.resolve(setup.footsteps, params)
     xi0, xi_dot0 = (None, None) if state is None else state
     if setup.backend != "numpy":
-        from tvdcm_ocp.experiments.compiled_planner import plan_with_backend
+        from tvdcm_ocp.compiled.planner import plan_with_backend
 
         mpc = None if setup.mpc is None else setup.mpc.params
         return plan_with_backend(setup.footsteps, params, setup.backend, setup.codegen, mpc, xi0, xi_dot0)

@@ -13,7 +13,7 @@ from typing import Callable
 
 import numpy as np
 
-from tvdcm_ocp.control.reference import ControlTarget
+from tvdcm_ocp.control.reference import ControlTarget, Measurement
 from tvdcm_ocp.control.dcm_controller import DcmController
 from tvdcm_ocp.control.wbc.controller import WbcCommand, WholeBodyController
 from tvdcm_ocp.errors import ConfigError
@@ -51,7 +51,7 @@ class LoopResult:
 
 
 def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController,
-                    target: Callable[[float], ControlTarget], duration: float,
+                    target: Callable[[float, Measurement], ControlTarget], duration: float,
                     control_decimation: int = 2, pushes: tuple[Push, ...] = (),
                     fall: FallDetector | None = None, progress: Callable[[str], None] | None = None,
                     frame_callback: Callable[[float], None] | None = None) -> LoopResult:
@@ -75,6 +75,7 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
     wall_start = time.perf_counter()
     t0 = sim.time
     n_done = 0
+    last_vrp = np.full(3, np.nan)
     for k in range(n_ticks):
         t = sim.time - t0
         while pending and pending[0].time <= t + 1e-12:
@@ -83,20 +84,29 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         q, v = sim.state()
         wbc.update(q, v)
         terms = wbc.terms
-        ref = target(t)
         com = wbc.com if wbc.state_is_finite else np.full(3, np.nan)
         com_vel = wbc.com_velocity if wbc.state_is_finite else np.full(3, np.nan)
+        forces = sim.foot_forces()
+        poses = terms.foot_pose
+        ref = target(t, Measurement(com, com_vel, np.array([p.translation for p in poses]),
+                                    np.array([math.atan2(p.rotation[1, 0], p.rotation[0, 0]) for p in poses]),
+                                    forces, last_vrp))
         cmd = dcm.step(com, com_vel, ref.dcm, dt_ctrl)
         out = wbc.solve(WbcCommand(cmd.momentum_rate, ref.stance, ref.foot_targets, ref.pelvis_rotation,
                                    ref.torso_rotation, normal_force_limit=ref.normal_force_limit))
         tick = time.perf_counter() - tick_start
+        last_vrp = cmd.vrp
+        for key, value in ref.info.items():
+            if f"ref_{key}" not in L:
+                L[f"ref_{key}"] = np.full((n_ticks,) + np.shape(value), np.nan)
+            L[f"ref_{key}"][k] = value
         if out.fallback:
             statuses[out.status] = statuses.get(out.status, 0) + 1
         L["t"][k] = t
         L["com"][k], L["com_vel"][k], L["dcm"][k] = com, com_vel, cmd.dcm
         L["dcm_ref"][k], L["vrp_cmd"][k], L["lmom_rate_cmd"][k] = ref.dcm.dcm, cmd.vrp, cmd.momentum_rate
         L["force_cmd"][k] = out.forces.sum(axis=1)
-        L["force_meas"][k] = sim.foot_forces()
+        L["force_meas"][k] = forces
         L["tau"][k] = out.tau
         L["qp_success"][k], L["fallback"][k] = out.success, out.fallback
         L["time_terms"][k], L["time_build"][k], L["time_qp"][k] = out.time_terms, out.time_build, out.time_qp

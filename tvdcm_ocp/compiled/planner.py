@@ -1,6 +1,6 @@
 """The planner as one compiled kernel: footsteps -> :class:`~tvdcm_ocp.planning.plan.Plan`.
 
-Joins layer 2 (:func:`tvdcm_ocp.planning.pipeline_casadi.plan_function`, the whole planner as
+Layer 3.5. Joins layer 2 (:func:`tvdcm_ocp.planning.pipeline_casadi.plan_function`, the whole planner as
 a CasADi Function) and layer 3 (:mod:`tvdcm_ocp.codegen`, which compiles it), so it lives here.
 The numbers are those of :func:`tvdcm_ocp.planning.planner.plan_walk` and, with an MPC window,
 of :func:`tvdcm_ocp.planning.mpc.plan_with_mpc` (Riccati solver).

@@ -1,0 +1,256 @@
+"""The walking controller: footsteps -> per-tick :class:`~tvdcm_ocp.control.reference.ControlTarget`.
+
+Each tick it (1) advances the :class:`~.gait.GaitStateMachine` on the measured sole forces and
+positions, (2) at the start of every double support (a touch-down, or t = 0) plans a preview of
+``preview_steps`` footsteps from the *landed* feet with the compiled planner, whose MPC window
+(eqs. 18-19) starts from the measured DCM and its velocity, (3) samples the DCM reference of that
+plan at the plan clock (or, with ``replan: every_tick``, re-solves the MPC from the measured DCM on
+the window that starts now), and (4) adds the swing-foot target and the normal-force bounds that
+unload a foot before lift-off and load it after touch-down.
+
+The measured DCM is xi = x + x_dot / omega (eq. 6); its velocity is estimated by eq. 10,
+xi_dot = (omega - omega_dot / omega) (xi - r_vrp), with the VRP commanded at the previous tick
+(a force-sensor VRP carries the impact spikes of every touch-down into the MPC).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
+from tvdcm_ocp.compiled.planner import CompiledPlanner
+from tvdcm_ocp.control.dcm_controller import DcmReference
+from tvdcm_ocp.control.reference import ControlTarget, Measurement
+from tvdcm_ocp.control.walking.gait import ContactParams, GaitPhase, GaitStateMachine, Transition
+from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory, min_jerk
+from tvdcm_ocp.dynamics.symbolic import GRAVITY
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.planning.mpc_problem import MpcParams
+from tvdcm_ocp.planning.plan import Plan
+from tvdcm_ocp.planning.planner import PlannerParams
+from tvdcm_ocp.planning.references_casadi import n_samples
+from tvdcm_ocp.planning.riccati import riccati_function
+from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side
+
+REPLAN_MODES = ("double_support", "every_tick")
+
+
+@dataclass(frozen=True)
+class WalkingParams:
+    """planner: the reverse-time planner; mpc: the blending MPC (eqs. 18-19);
+    replan: "double_support" (plan + MPC at each touch-down) or "every_tick" (MPC re-solved from
+    the measured DCM at every control tick on top of that); preview_steps: footsteps per plan;
+    load_fraction: share of a double support over which the landed foot's normal-force bound ramps
+    up [-]; full_load: that bound once loaded, in body weights [-]."""
+
+    planner: PlannerParams
+    mpc: MpcParams = MpcParams()
+    replan: str = "double_support"
+    preview_steps: int = 3
+    swing: SwingParams = SwingParams()
+    contact: ContactParams = ContactParams()
+    load_fraction: float = 0.4
+    full_load: float = 1.5
+    codegen: CodegenOptions = CodegenOptions()
+
+    def __post_init__(self):
+        if self.replan not in REPLAN_MODES:
+            raise ConfigError("walking.replan", f"must be one of {', '.join(REPLAN_MODES)}; got {self.replan!r}")
+        if isinstance(self.preview_steps, bool) or int(self.preview_steps) != self.preview_steps \
+                or not 1 <= self.preview_steps <= 10:
+            raise ConfigError("walking.preview_steps", f"must be an integer in [1, 10], got {self.preview_steps!r}")
+        if not 0.0 < self.load_fraction <= 1.0:
+            raise ConfigError("walking.load_fraction", f"must lie in (0, 1], got {self.load_fraction}")
+        if not 1.0 <= self.full_load <= 5.0:
+            raise ConfigError("walking.full_load", f"must lie in [1, 5] body weights, got {self.full_load}")
+
+
+@dataclass(frozen=True)
+class Replan:
+    """One preview plan: walk time [s], first footstep, footsteps planned, wall time [s], the DCM
+    the MPC started from and the reverse-time plan's own DCM at that instant (3,) [m]."""
+
+    time: float
+    step: int
+    n_steps: int
+    wall_time: float
+    dcm_measured: np.ndarray
+    dcm_planned: np.ndarray
+
+
+def _yaw_rotation(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _mean_yaw(a: float, b: float) -> float:
+    return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
+
+
+def preview(footsteps: FootstepPlan, step: int, feet: tuple[FootPose, FootPose], n_steps: int) -> FootstepPlan:
+    """The footstep plan seen from the start of step ``step``'s double support: the landed
+    ``feet`` (left, right) and the next ``n_steps`` footsteps, then the final double support and hold."""
+    return FootstepPlan(feet[0], feet[1], footsteps.steps[step:step + n_steps], footsteps.sole,
+                        footsteps.final_ds_duration, footsteps.final_hold)
+
+
+class WalkingController:
+    """``controller(t, measurement) -> ControlTarget`` for a walk over ``footsteps``.
+
+    t is the walk time [s] (0 at the start). The footsteps' initial feet must be where the robot
+    stands. Public state for logging: ``gait`` (phases, transitions), ``replans``, ``plan`` (the
+    current preview, :class:`Plan`), ``plan_start`` (its t = 0 in walk time [s]).
+    """
+
+    def __init__(self, footsteps: FootstepPlan, params: WalkingParams, control_period: float = 0.002):
+        self.footsteps = footsteps
+        self.control_period = control_period
+        self.params = params
+        self.gait = GaitStateMachine(footsteps, params.contact)
+        self.replans: list[Replan] = []
+        self.plan: Plan | None = None
+        self.plan_start = 0.0
+        self.swing: SwingTrajectory | None = None
+        self._planners: dict[tuple[int, int], CompiledPlanner] = {}
+        self._full_load = params.full_load * params.planner.mass * GRAVITY
+        self._mpc_kernel = None
+        self._mpc_weights = np.array([params.mpc.vrp_weight, params.mpc.input_weight,
+                                      params.mpc.terminal_dcm_weight, params.mpc.terminal_dcm_velocity_weight])
+        if params.replan == "every_tick":
+            self._mpc_kernel = CompiledKernel.build(riccati_function(params.mpc.horizon), params.codegen)
+        self.mpc_wall_time: list[float] = []
+        for i in range(len(footsteps.steps) + 1):  # build every kernel the walk needs before it starts
+            self._planner_for(preview(footsteps, i, (footsteps.initial_left, footsteps.initial_right),
+                                      params.preview_steps))
+
+    # -- planning -----------------------------------------------------------------------------
+    def _planner_for(self, plan: FootstepPlan) -> CompiledPlanner:
+        key = (len(plan.steps), n_samples(plan.duration, self.params.planner.dt))
+        if key not in self._planners:
+            self._planners[key] = CompiledPlanner(key[0], key[1], self.params.mpc, self.params.codegen)
+        return self._planners[key]
+
+    def _omega_now(self, tau: float) -> tuple[float, float]:
+        """(omega, omega_dot) of the current plan at plan time tau, nominal before the first plan."""
+        if self.plan is None:
+            return math.sqrt(GRAVITY / self.params.planner.com_height), 0.0
+        k = min(int(round(tau / self.plan.dt)), self.plan.n - 1)
+        return float(self.plan.omega[k]), float(self.plan.omega_dot[k])
+
+    def measured_dcm(self, m: Measurement, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """(xi, xi_dot) (3,) from the measured CoM (eq. 6) and the last commanded VRP (eq. 10)."""
+        omega, omega_dot = self._omega_now(tau)
+        xi = m.com + m.com_velocity / omega
+        if not np.all(np.isfinite(m.vrp_command)):
+            return xi, np.zeros(3)
+        return xi, (omega - omega_dot / omega) * (xi - m.vrp_command)
+
+    def _replan(self, t: float, m: Measurement, tau_old: float) -> None:
+        xi, xi_dot = self.measured_dcm(m, tau_old)
+        feet = tuple(self.gait.landed)
+        steps = preview(self.footsteps, self.gait.step, feet, self.params.preview_steps)
+        planner = self._planner_for(steps)
+        start = time.perf_counter()
+        plan = planner.plan(steps, self.params.planner, com0=m.com, dcm0=xi, dcm_dot0=xi_dot)
+        wall = time.perf_counter() - start
+        self.replans.append(Replan(t, self.gait.step, len(steps.steps), wall, xi, plan.extra["dcm_rk2"][0]))
+        self.plan, self.plan_start = plan, t
+
+    # -- the DCM reference --------------------------------------------------------------------
+    def _sample(self, tau: float) -> DcmReference:
+        p = self.plan
+        s = min(max(tau / p.dt, 0.0), p.n - 1.0)
+        i = min(int(s), p.n - 2)
+        w = s - i
+
+        def lerp(a):
+            return (1 - w) * a[i] + w * a[i + 1]
+
+        return DcmReference(lerp(p.dcm), lerp(p.dcm_dot), float(lerp(p.omega)), float(lerp(p.omega_dot)))
+
+    def _mpc_now(self, tau: float, m: Measurement, dt_tick: float) -> DcmReference:
+        """Eq. 19 re-solved on the window starting at plan time tau from the measured DCM; the
+        reference is its solution one control tick ahead (the first input held for dt_tick)."""
+        p, n = self.plan, self.params.mpc.horizon
+        s = np.minimum(tau / p.dt + np.arange(n + 1), p.n - 1.0)
+        i = np.minimum(s.astype(int), p.n - 2)
+        w = (s - i)[:, None]
+
+        def window(a):
+            a = a if a.ndim == 2 else a[:, None]
+            return ((1 - w) * a[i] + w * a[i + 1]).T
+
+        omega, omega_dot = window(p.omega), window(p.omega_dot)
+        xi, xi_dot = self.measured_dcm(m, tau)
+        start = time.perf_counter()
+        u, *_ = self._mpc_kernel(omega, omega_dot, window(p.extra["dcm_rk2"]), window(p.extra["dcm_dot_rk2"]),
+                                 window(p.extra["vrp_rk2"]), xi, xi_dot, p.dt, *self._mpc_weights)
+        self.mpc_wall_time.append(time.perf_counter() - start)
+        u0 = u[:, 0]
+        h = dt_tick
+        return DcmReference(xi + xi_dot * h + 0.5 * u0 * h * h, xi_dot + u0 * h,
+                            float(omega[0, 0]), float(omega_dot[0, 0]))
+
+    # -- the tick -------------------------------------------------------------------------------
+    def plan_time(self, t: float) -> float:
+        """Time into the current plan [s]; held at the end of a late swing."""
+        return self.gait.phase_start - self.plan_start + self.gait.plan_time(t)
+
+    def __call__(self, t: float, m: Measurement) -> ControlTarget:
+        gait = self.gait
+        tau_before = self.plan_time(t) if self.plan is not None else 0.0
+        transitions: list[Transition] = gait.update(t, m.sole_forces[:, 2], m.sole_positions)
+        for tr in transitions:
+            if tr.kind == "lift_off":
+                step = self.footsteps.steps[tr.step]
+                i = 0 if step.side is Side.LEFT else 1
+                start = FootPose(*m.sole_positions[i], float(m.sole_yaws[i]))
+                self.swing = SwingTrajectory(start, step.pose, step.ss_duration, self.params.swing)
+            elif tr.kind == "touchdown":
+                side = self.footsteps.steps[tr.step].side
+                i = 0 if side is Side.LEFT else 1
+                gait.anchor(side, FootPose(*m.sole_positions[i], float(m.sole_yaws[i])))
+                self.swing = None
+        if self.plan is None or any(tr.kind == "touchdown" for tr in transitions):
+            self._replan(t, m, tau_before)
+        tau = self.plan_time(t)
+        if self._mpc_kernel is not None:
+            dcm = self._mpc_now(tau, m, self.control_period)
+        else:
+            dcm = self._sample(tau)
+        return self._target(t, dcm, tau)
+
+    def _target(self, t: float, dcm: DcmReference, tau: float) -> ControlTarget:
+        gait, fs = self.gait, self.footsteps
+        limits = [math.inf, math.inf]
+        targets = {}
+        yaws = [gait.landed[0].yaw, gait.landed[1].yaw]
+        phase_t = gait.phase_time(t)
+        if gait.phase is GaitPhase.SINGLE:
+            side = gait.swing_side
+            i = 0 if side is Side.LEFT else 1
+            s = self.swing(phase_t)
+            pose = pin.SE3(_yaw_rotation(s.yaw), s.position)
+            targets[side.value] = (pose, s.velocity, s.acceleration)
+            yaws[i] = s.yaw
+        else:
+            ds = fs.final_ds_duration if gait.phase is GaitPhase.STOP else fs.steps[gait.step].ds_duration
+            if gait.phase is GaitPhase.DOUBLE:  # unload the foot that leaves next
+                leaving = 0 if fs.steps[gait.step].side is Side.LEFT else 1
+                limits[leaving] = self._full_load * (1.0 - min_jerk(phase_t / ds)[0])
+            if gait.step > 0:  # load the foot that just landed
+                landed = 0 if fs.steps[gait.step - 1].side is Side.LEFT else 1
+                ramp = self.params.load_fraction * ds
+                if phase_t < ramp:
+                    limits[landed] = self._full_load * min_jerk(phase_t / ramp)[0]
+        R = _yaw_rotation(_mean_yaw(*yaws))
+        k = min(int(round(tau / self.plan.dt)), self.plan.n - 1)
+        info = {"phase": {GaitPhase.DOUBLE: 0, GaitPhase.SINGLE: 1, GaitPhase.STOP: 2}[gait.phase],
+                "step": gait.step, "plan_time": tau, "vrp": self.plan.vrp[k], "dcm_plan": self.plan.dcm[k],
+                "omega": dcm.omega}
+        return ControlTarget(dcm, gait.stance, targets, R, R, (limits[0], limits[1]), info)

@@ -1,0 +1,167 @@
+"""Swing-foot trajectories: C2 from the lift-off pose to the target, clear of block edges.
+
+The motion is split in time so that the foot never moves sideways near the ground:
+
+    z:           rise  [0, f_up T]  ->  hold at z_top  ->  descend [T - f_down T, T]
+    x, y, yaw:   still [0, f_a T]   ->  min-jerk transfer  ->  still [T - f_a T, T]
+
+with z_top = max(z_start, z_target) + clearance.  Each piece is a minimum-jerk quintic (zero
+velocity and acceleration at both ends), so position, velocity and acceleration are continuous
+everywhere (C2) and vanish at lift-off and touch-down.  Because the horizontal transfer starts
+after the foot has risen part of the way and ends before it has come down, the toe and heel
+rise and descend vertically over the edges of the footholds.
+
+A late touch-down keeps the foot descending below the target at ``late_descent_speed`` (reached
+smoothly over ``late_ramp``) until contact is sensed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.references.footsteps import FootPose
+
+
+def min_jerk(s: float) -> tuple[float, float, float]:
+    """(p, dp/ds, d2p/ds2) of the quintic 0 -> 1 on s in [0, 1], clamped outside."""
+    if s <= 0.0:
+        return 0.0, 0.0, 0.0
+    if s >= 1.0:
+        return 1.0, 0.0, 0.0
+    s2 = s * s
+    return (s2 * s * (10 - 15 * s + 6 * s2), 30 * s2 * (1 - 2 * s + s2), 60 * s * (1 - 3 * s + 2 * s2))
+
+
+def _min_jerk_integral(s: float) -> float:
+    """int_0^s p(u) du of :func:`min_jerk` (s >= 0; p = 1 beyond 1)."""
+    if s <= 1.0:
+        return s**4 * (2.5 - 3 * s + s * s)
+    return 0.5 + (s - 1.0)
+
+
+@dataclass(frozen=True)
+class SwingParams:
+    """Shape of the swing.
+
+    clearance: apex height above the higher of the two footholds [m]
+    rise_fraction, descent_fraction: share of the swing time spent rising / descending [-]
+    transfer_delay: share of the swing time at each end without horizontal motion [-]
+    late_descent_speed: speed at which a foot that has not touched down keeps descending [m/s]
+    late_ramp: time to reach that speed [s]; max_late_depth: how far below the target it goes [m]
+    max_speed, max_acceleration: limits of the swing foot's vertical motion [m/s], [m/s^2]
+        (a swing too short for its clearance is refused)
+    """
+
+    clearance: float = 0.06
+    rise_fraction: float = 0.4
+    descent_fraction: float = 0.4
+    transfer_delay: float = 0.15
+    late_descent_speed: float = 0.15
+    late_ramp: float = 0.05
+    max_late_depth: float = 0.05
+    max_speed: float = 1.5
+    max_acceleration: float = 30.0
+
+    def __post_init__(self):
+        for name in ("clearance", "late_descent_speed", "late_ramp", "max_late_depth", "max_speed",
+                     "max_acceleration"):
+            v = getattr(self, name)
+            if not math.isfinite(v) or v <= 0:
+                raise ConfigError(f"swing.{name}", f"must be positive, got {v}")
+        for name in ("rise_fraction", "descent_fraction"):
+            v = getattr(self, name)
+            if not 0.05 <= v <= 0.5:
+                raise ConfigError(f"swing.{name}", f"must lie in [0.05, 0.5], got {v}")
+        if not 0.0 <= self.transfer_delay < min(self.rise_fraction, self.descent_fraction):
+            raise ConfigError("swing.transfer_delay", f"must lie in [0, min(rise_fraction, descent_fraction)), "
+                                                      f"got {self.transfer_delay}")
+
+
+@dataclass(frozen=True)
+class SwingSample:
+    """position (3,) [m], yaw [rad], velocity (6,) [m/s, rad/s], acceleration (6,) (world-aligned,
+    linear then angular)."""
+
+    position: np.ndarray
+    yaw: float
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+@dataclass(frozen=True)
+class SwingTrajectory:
+    """start, target: the ankle point on the sole at lift-off and at touch-down; duration [s]."""
+
+    start: FootPose
+    target: FootPose
+    duration: float
+    params: SwingParams = SwingParams()
+
+    def __post_init__(self):
+        if not math.isfinite(self.duration) or self.duration <= 0:
+            raise ConfigError("swing.duration", f"must be positive, got {self.duration}")
+
+    @property
+    def apex(self) -> float:
+        """z_top [m]."""
+        return max(self.start.z, self.target.z) + self.params.clearance
+
+    def peak_vertical_speed(self) -> float:
+        """Largest |z_dot| of the nominal swing [m/s] (min-jerk peak = 1.875 x distance / time)."""
+        p, T = self.params, self.duration
+        return 1.875 * max((self.apex - self.start.z) / (p.rise_fraction * T),
+                           (self.apex - self.target.z) / (p.descent_fraction * T))
+
+    def peak_vertical_acceleration(self) -> float:
+        """Largest |z_ddot| of the nominal swing [m/s^2] (min-jerk peak = 5.774 x distance / time^2)."""
+        p, T = self.params, self.duration
+        return 10 / math.sqrt(3) * max((self.apex - self.start.z) / (p.rise_fraction * T) ** 2,
+                                       (self.apex - self.target.z) / (p.descent_fraction * T) ** 2)
+
+    def check_feasible(self, field: str) -> None:
+        """ConfigError naming ``field`` when the swing is too short for its clearance."""
+        v, a = self.peak_vertical_speed(), self.peak_vertical_acceleration()
+        p = self.params
+        if v > p.max_speed or a > p.max_acceleration:
+            raise ConfigError(field, f"swing of {self.duration:.3f} s is too short for a {self.apex - min(self.start.z, self.target.z):.3f} m "
+                                     f"rise: peak foot speed {v:.2f} m/s (limit {p.max_speed:g}), acceleration "
+                                     f"{a:.1f} m/s^2 (limit {p.max_acceleration:g})")
+
+    def __call__(self, t: float) -> SwingSample:
+        """The swing at time t [s] since lift-off; beyond the duration, the late descent."""
+        p, T = self.params, self.duration
+        s0, s1 = self.start, self.target
+        # horizontal + yaw transfer
+        ta = p.transfer_delay * T
+        tt = T - 2 * ta
+        u, du, ddu = min_jerk((t - ta) / tt)
+        dx = np.array([s1.x - s0.x, s1.y - s0.y])
+        dyaw = math.remainder(s1.yaw - s0.yaw, 2 * math.pi)
+        xy = np.array([s0.x, s0.y]) + u * dx
+        vxy, axy = du / tt * dx, ddu / tt**2 * dx
+        yaw = s0.yaw + u * dyaw
+        wz, az = du / tt * dyaw, ddu / tt**2 * dyaw
+        # vertical
+        top = self.apex
+        t_up, t_dn = p.rise_fraction * T, p.descent_fraction * T
+        if t <= T - t_dn:
+            w, dw, ddw = min_jerk(t / t_up)
+            z, vz, accz = s0.z + w * (top - s0.z), dw / t_up * (top - s0.z), ddw / t_up**2 * (top - s0.z)
+        elif t <= T:
+            w, dw, ddw = min_jerk((t - (T - t_dn)) / t_dn)
+            z, vz, accz = top + w * (s1.z - top), dw / t_dn * (s1.z - top), ddw / t_dn**2 * (s1.z - top)
+        else:  # late: keep descending, speed ramped in smoothly, down to max_late_depth
+            tau, ramp, v = t - T, p.late_ramp, p.late_descent_speed
+            depth = v * ramp * _min_jerk_integral(tau / ramp)
+            if depth >= p.max_late_depth:
+                z, vz, accz = s1.z - p.max_late_depth, 0.0, 0.0
+            else:
+                w, dw, _ = min_jerk(tau / ramp)
+                z, vz, accz = s1.z - depth, -v * w, -v * dw / ramp
+        velocity = np.array([vxy[0], vxy[1], vz, 0.0, 0.0, wz])
+        acceleration = np.array([axy[0], axy[1], accz, 0.0, 0.0, az])
+        return SwingSample(np.array([xy[0], xy[1], z]), yaw, velocity, acceleration)
