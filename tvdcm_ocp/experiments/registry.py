@@ -20,6 +20,7 @@ EXPERIMENTS: dict[str, str] = {
     "mpc_fig3": "tvdcm_ocp.experiments.mpc_fig3",
     "mpc_push_sweep": "tvdcm_ocp.experiments.mpc_push_sweep",
     "mpc_omega_nlp": "tvdcm_ocp.experiments.mpc_omega_nlp",
+    "walk": "tvdcm_ocp.experiments.walk",
 }
 
 

@@ -8,7 +8,10 @@ by ``±step_width / 2`` perpendicular to the path, with yaw tangent to it.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Sequence
+
+import numpy as np
 
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
@@ -95,3 +98,37 @@ def terrain_for(plan: FootstepPlan, margin: float = 0.05, friction: float = 1.0)
             boxes.append(Box(center=(c[0], c[1]), yaw=step.pose.yaw, height=step.pose.z, name=f"terrain.block{i}",
                              size=(2 * plan.sole.half_length + 2 * margin, plan.sole.width + 2 * margin)))
     return Terrain(tuple(boxes), friction)
+
+
+def _surface_under(pose: FootPose, sole: SoleGeometry, terrain: Terrain, field: str, tolerance: float) -> float:
+    """Height of the one surface under the whole sole (corners and centre) [m], else ConfigError."""
+    points = np.vstack([pose.sole_corners(sole), pose.sole_center(sole)[None, :]])
+    heights = np.array([terrain.height_at(p[0], p[1]) for p in points])
+    if heights.max() - heights.min() > tolerance:
+        raise ConfigError(field, f"sole at ({pose.x:.3f}, {pose.y:.3f}) straddles a block edge: the terrain under "
+                                 f"it ranges from {heights.min():.3f} to {heights.max():.3f} m")
+    return float(heights.max())
+
+
+def on_terrain(plan: FootstepPlan, terrain: Terrain) -> FootstepPlan:
+    """The plan with every foothold's z set to the surface under its sole (the initial feet too).
+    A sole that straddles a block edge is a ConfigError naming the footstep."""
+    def placed(pose: FootPose, field: str) -> FootPose:
+        return replace(pose, z=_surface_under(pose, plan.sole, terrain, field, 1e-9))
+
+    steps = tuple(replace(s, pose=placed(s.pose, f"footsteps.steps[{i}]")) for i, s in enumerate(plan.steps))
+    return replace(plan, initial_left=placed(plan.initial_left, "footsteps.initial.left"),
+                   initial_right=placed(plan.initial_right, "footsteps.initial.right"), steps=steps)
+
+
+def check_on_terrain(plan: FootstepPlan, terrain: Terrain, tolerance: float = 1e-3) -> None:
+    """ConfigError naming the first footstep whose sole is not flat on one terrain surface at its z
+    (straddling a block edge, in the air above a surface, or inside a block), within tolerance [m]."""
+    poses = [("footsteps.initial.left", plan.initial_left), ("footsteps.initial.right", plan.initial_right)]
+    poses += [(f"footsteps.steps[{i}]", s.pose) for i, s in enumerate(plan.steps)]
+    for field, pose in poses:
+        h = _surface_under(pose, plan.sole, terrain, field, tolerance)
+        if abs(h - pose.z) > tolerance:
+            where = "in the air" if pose.z > h else "inside the terrain"
+            raise ConfigError(f"{field}.z", f"foothold at z = {pose.z:.3f} m is {where}: the surface under the sole "
+                                            f"is at {h:.3f} m")

@@ -83,6 +83,23 @@ class Replan:
     dcm_planned: np.ndarray
 
 
+@dataclass(frozen=True)
+class Landing:
+    """A touch-down: footstep, walk time [s], timing (early | on_time | late | forced), the planned
+    and the measured (landed) sole pose."""
+
+    step: int
+    time: float
+    timing: str
+    target: FootPose
+    landed: FootPose
+
+    @property
+    def error(self) -> float:
+        """Horizontal landing error [m]."""
+        return math.hypot(self.landed.x - self.target.x, self.landed.y - self.target.y)
+
+
 def _yaw_rotation(yaw: float) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -113,6 +130,7 @@ class WalkingController:
         self.params = params
         self.gait = GaitStateMachine(footsteps, params.contact)
         self.replans: list[Replan] = []
+        self.landings: list[Landing] = []
         self.plan: Plan | None = None
         self.plan_start = 0.0
         self.swing: SwingTrajectory | None = None
@@ -214,7 +232,9 @@ class WalkingController:
             elif tr.kind == "touchdown":
                 side = self.footsteps.steps[tr.step].side
                 i = 0 if side is Side.LEFT else 1
-                gait.anchor(side, FootPose(*m.sole_positions[i], float(m.sole_yaws[i])))
+                landed = FootPose(*m.sole_positions[i], float(m.sole_yaws[i]))
+                gait.anchor(side, landed)
+                self.landings.append(Landing(tr.step, tr.time, tr.timing, self.footsteps.steps[tr.step].pose, landed))
                 self.swing = None
         if self.plan is None or any(tr.kind == "touchdown" for tr in transitions):
             self._replan(t, m, tau_before)
@@ -229,6 +249,7 @@ class WalkingController:
         gait, fs = self.gait, self.footsteps
         limits = [math.inf, math.inf]
         targets = {}
+        swing_target = np.full(3, np.nan)
         yaws = [gait.landed[0].yaw, gait.landed[1].yaw]
         phase_t = gait.phase_time(t)
         if gait.phase is GaitPhase.SINGLE:
@@ -237,6 +258,7 @@ class WalkingController:
             s = self.swing(phase_t)
             pose = pin.SE3(_yaw_rotation(s.yaw), s.position)
             targets[side.value] = (pose, s.velocity, s.acceleration)
+            swing_target = s.position
             yaws[i] = s.yaw
         else:
             ds = fs.final_ds_duration if gait.phase is GaitPhase.STOP else fs.steps[gait.step].ds_duration
@@ -250,7 +272,9 @@ class WalkingController:
                     limits[landed] = self._full_load * min_jerk(phase_t / ramp)[0]
         R = _yaw_rotation(_mean_yaw(*yaws))
         k = min(int(round(tau / self.plan.dt)), self.plan.n - 1)
+        p = self.plan
         info = {"phase": {GaitPhase.DOUBLE: 0, GaitPhase.SINGLE: 1, GaitPhase.STOP: 2}[gait.phase],
-                "step": gait.step, "plan_time": tau, "vrp": self.plan.vrp[k], "dcm_plan": self.plan.dcm[k],
-                "omega": dcm.omega}
+                "step": gait.step, "plan_time": tau, "stance": np.array(gait.stance, dtype=float),
+                "vrp": p.vrp[k], "dcm_plan": p.dcm[k], "dcm_rk2": p.extra["dcm_rk2"][k], "vrp_rk2": p.extra["vrp_rk2"][k],
+                "omega": dcm.omega, "omega_dot": dcm.omega_rate, "swing_target": swing_target}
         return ControlTarget(dcm, gait.stance, targets, R, R, (limits[0], limits[1]), info)

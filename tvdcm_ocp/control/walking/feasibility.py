@@ -1,0 +1,82 @@
+"""Checks of a footstep plan against the robot before anything runs: leg reach and swing timing.
+
+Reach (Pinocchio model): at each touch-down both feet are on the ground with the CoM over the
+middle of the two soles at the planned height (``com_height`` above the foot it stood on). The hip
+joint sits at its standing offset from the CoM (rotated by the walking yaw); the distance from hip
+to ankle must not exceed the leg (thigh + shank, from the model's joint placements) times
+``reach_margin``. The check is the straight-leg bound of that posture: a plan refused by it cannot
+be walked, one accepted may still be hard.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.references.footsteps import FootstepPlan, Side
+from tvdcm_ocp.robot.talos import Talos
+
+_HIP, _KNEE, _ANKLE = "leg_{}_1_joint", "leg_{}_4_joint", "leg_{}_5_joint"
+
+
+@dataclass(frozen=True)
+class LegGeometry:
+    """From the standing posture: leg length hip -> knee -> ankle [m], ankle height above the sole [m],
+    hip offsets from the CoM (left, right) in the robot's heading frame (2, 3) [m]."""
+
+    length: float
+    ankle_height: float
+    hip_from_com: np.ndarray
+
+    @classmethod
+    def of(cls, robot: Talos) -> "LegGeometry":
+        model, data = robot.model, robot.model.createData()
+        q = robot.q_standing
+        pin.framesForwardKinematics(model, data, q)
+        com = pin.centerOfMass(model, data, q)
+        joint = lambda name: data.oMi[model.getJointId(name)].translation  # noqa: E731
+        hip = np.array([joint(_HIP.format(s)) for s in ("left", "right")])
+        length = (np.linalg.norm(joint(_KNEE.format("left")) - hip[0])
+                  + np.linalg.norm(joint(_ANKLE.format("left")) - joint(_KNEE.format("left"))))
+        sole = data.oMf[model.getFrameId(robot.foot_frames[0])].translation
+        return cls(float(length), float(joint(_ANKLE.format("left"))[2] - sole[2]), hip - com)
+
+
+def _rot(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def check_reach(footsteps: FootstepPlan, legs: LegGeometry, com_height: float, reach_margin: float = 1.0) -> None:
+    """ConfigError naming the first footstep whose touch-down posture over-stretches a leg."""
+    feet = {Side.LEFT: footsteps.initial_left, Side.RIGHT: footsteps.initial_right}
+    for i, step in enumerate(footsteps.steps):
+        stance = feet[step.side.other]
+        feet[step.side] = step.pose
+        left, right = feet[Side.LEFT], feet[Side.RIGHT]
+        com = 0.5 * (left.position + right.position)
+        com[2] = stance.z + com_height
+        R = _rot(math.atan2(math.sin(left.yaw) + math.sin(right.yaw), math.cos(left.yaw) + math.cos(right.yaw)))
+        for k, foot in enumerate((left, right)):
+            hip = com + R @ legs.hip_from_com[k]
+            ankle = foot.position + np.array([0.0, 0.0, legs.ankle_height])
+            need = float(np.linalg.norm(hip - ankle))
+            if need > reach_margin * legs.length:
+                raise ConfigError(f"footsteps.steps[{i}]", f"out of reach: at touch-down the {('left', 'right')[k]} "
+                                                           f"hip is {need:.3f} m from its ankle, the leg reaches "
+                                                           f"{reach_margin * legs.length:.3f} m (stride or height "
+                                                           f"change too large, or planner.com_height too high)")
+
+
+def check_swings(footsteps: FootstepPlan, params: SwingParams) -> None:
+    """ConfigError naming the first single support too short for its swing (speed/acceleration limits)."""
+    feet = {Side.LEFT: footsteps.initial_left, Side.RIGHT: footsteps.initial_right}
+    for i, step in enumerate(footsteps.steps):
+        SwingTrajectory(feet[step.side], step.pose, step.ss_duration, params).check_feasible(
+            f"footsteps.steps[{i}].ss_duration")
+        feet[step.side] = step.pose

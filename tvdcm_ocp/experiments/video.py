@@ -1,0 +1,80 @@
+"""MP4 videos of a simulation: offscreen MuJoCo frames piped to the ffmpeg that imageio-ffmpeg ships."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from tvdcm_ocp.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class VideoConfig:
+    """enabled; fps [1/s]; width, height [px]."""
+
+    enabled: bool = True
+    fps: int = 25
+    width: int = 512
+    height: int = 384
+
+    def __post_init__(self):
+        if not 1 <= self.fps <= 60:
+            raise ConfigError("video.fps", f"must lie in [1, 60], got {self.fps}")
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not 64 <= v <= 1920 or v % 16:
+                raise ConfigError(f"video.{name}", f"must be a multiple of 16 in [64, 1920], got {v}")
+
+
+class VideoRecorder:
+    """``recorder(t, data)`` grabs a frame every 1/fps of simulated time; :meth:`close` writes the
+    mp4 atomically (a temporary file renamed into place). ``note`` says why there is no video."""
+
+    def __init__(self, model: mujoco.MjModel, path: Path, config: VideoConfig):
+        from tvdcm_ocp.sim.render import offscreen_renderer
+
+        self.path, self.config = Path(path), config
+        self.next_time = 0.0
+        self.frames = 0
+        self._writer = None
+        self.grabber, self.note = offscreen_renderer(model, config.width, config.height)
+        if self.grabber is None:
+            return
+        try:
+            import imageio_ffmpeg
+        except ImportError:
+            self.grabber.close()
+            self.grabber, self.note = None, "video skipped: pip install imageio-ffmpeg"
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(suffix=".mp4", dir=self.path.parent, prefix=".tmp-")
+        os.close(fd)
+        self._tmp = Path(tmp)
+        self._writer = imageio_ffmpeg.write_frames(str(self._tmp), (config.width, config.height), fps=config.fps,
+                                                   quality=6, macro_block_size=16, ffmpeg_log_level="error")
+        self._writer.send(None)
+
+    def __call__(self, t: float, data: mujoco.MjData) -> None:
+        if self._writer is None or t + 1e-9 < self.next_time:
+            return
+        self._writer.send(np.ascontiguousarray(self.grabber.grab(data)))
+        self.frames += 1
+        self.next_time += 1.0 / self.config.fps
+
+    def close(self) -> Path | None:
+        if self.grabber is not None:
+            self.grabber.close()
+        if self._writer is None:
+            return None
+        self._writer.close()
+        self._writer = None
+        if self.frames == 0:
+            self._tmp.unlink(missing_ok=True)
+            return None
+        os.replace(self._tmp, self.path)
+        return self.path

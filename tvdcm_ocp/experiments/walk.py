@@ -1,0 +1,132 @@
+"""Runner ``kind: walk``: Talos walks a footstep plan over the terrain in MuJoCo, in closed loop.
+
+Writes to ``<out_dir>/``: ``metrics.json``, ``fig7_dcm_vrp.png`` (the paper's Fig. 7 traces),
+``footholds.png`` (planned vs landed, top and side views with the blocks), ``walk.mp4`` (where MuJoCo
+can render offscreen: MUJOCO_GL=egl or osmesa), and ``log.npz`` (not committed). ``variants:``
+runs the same walk again with sections overridden (e.g. ``walking: {replan: every_tick}`` or
+``planner: {omega_mode: constant}``), each into ``<out_dir>/<variant>/``, and compares them in
+``comparison.json`` / ``comparison.png``.
+"""
+
+from __future__ import annotations
+
+import copy
+import sys
+from pathlib import Path
+
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.experiments.io import save_figure, write_json, write_npz
+from tvdcm_ocp.experiments.registry import RunOptions, read_header
+from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.video import VideoConfig
+from tvdcm_ocp.experiments.walk_config import walk_setup
+from tvdcm_ocp.robot.talos import load_talos
+from tvdcm_ocp.sim.walking import WalkSetup
+
+_RESERVED = ("name", "kind", "description", "variants", "video")
+
+
+def _merge(base: dict, override: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in override.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
+    return out
+
+
+def _video_config(sec: Section) -> VideoConfig:
+    d = VideoConfig()
+    v = VideoConfig(enabled=sec.boolean("enabled", d.enabled), fps=sec.integer("fps", d.fps, minimum=1),
+                    width=sec.integer("width", d.width, minimum=16), height=sec.integer("height", d.height, minimum=16))
+    sec.done()
+    return v
+
+
+def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], VideoConfig]:
+    """The base walk, the (name, walk) variants and the video settings; everything validated."""
+    read_header(config, "walk")
+    base_data = {k: v for k, v in config.data.items() if k not in _RESERVED}
+    robot = load_talos()
+    setup = walk_setup(config, robot)
+    video = _video_config(config.section("video"))
+    variants = []
+    for v in config.sections("variants", []):
+        name = v.string("name")
+        if not name.replace("_", "").replace("-", "").isalnum():
+            raise ConfigError(v._field("name"), f"must be a plain file name, got {name!r}")
+        overrides = {k: val for k, val in v.data.items() if k != "name"}
+        bad = [k for k in overrides if k in _RESERVED]
+        if bad:
+            raise ConfigError(v._field(bad[0]), "cannot be overridden in a variant")
+        sec = Section(_merge(base_data, overrides), v.path)
+        variants.append((name, walk_setup(sec, robot)))
+        sec.done()
+    config.done()
+    return setup, variants, video
+
+
+def _summary(m: dict) -> dict:
+    return {k: m[k] for k in ("completed", "steps_completed", "footholds_reached", "fell", "fall_time",
+                              "fall_reason", "dcm_error_m", "dcm_error_vs_tracked_reference_m", "vrp_command_error_m",
+                              "landing_error_m", "stance_slip_m", "peak_vertical_force_mg", "qp_failures",
+                              "fallbacks", "planner_ms", "mpc_every_tick_ms", "tick_ms_median", "real_time_factor")}
+
+
+def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions) -> dict:
+    from tvdcm_ocp.experiments import walk_plots
+    from tvdcm_ocp.experiments.video import VideoRecorder
+    from tvdcm_ocp.robot.mjcf import build_mujoco_model
+    from tvdcm_ocp.sim.walk_metrics import walk_metrics
+    from tvdcm_ocp.sim.walking import simulate_walk
+
+    def progress(msg: str) -> None:
+        if not options.quiet:
+            print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
+
+    robot = load_talos(setup.robot)
+    recorder = None
+    if video.enabled:
+        recorder = VideoRecorder(build_mujoco_model(robot, setup.terrain, setup.sim), out_dir / "walk.mp4", video)
+        if recorder.note and recorder.grabber is None:
+            progress(recorder.note)
+    try:
+        result = simulate_walk(setup, progress, recorder if recorder is not None and recorder.grabber else None,
+                               robot)
+    finally:
+        path = recorder.close() if recorder is not None else None
+    metrics = walk_metrics(setup, result)
+    metrics["video"] = str(path.name) if path else (recorder.note if recorder else "disabled")
+    log = result.loop.log
+    write_npz(out_dir / "log.npz", log)
+    save_figure(walk_plots.fig7_dcm_vrp(log, f"{label}: DCM and VRP (Fig. 7)", result.loop.fall_time),
+                out_dir / "fig7_dcm_vrp.png", dpi=80)
+    save_figure(walk_plots.footholds_figure(setup.footsteps, setup.terrain, metrics["landings"], log,
+                                            f"{label}: footholds"), out_dir / "footholds.png", dpi=80)
+    write_json(out_dir / "metrics.json", metrics)
+    if not options.quiet:
+        state = "completed" if metrics["completed"] else (
+            f"FELL at {result.loop.fall_time:.2f} s ({result.loop.fall_reason})" if result.loop.fell else "incomplete")
+        e = metrics["dcm_error_m"]
+        print(f"  [{label}] {state}: {metrics['footholds_reached']}/{metrics['steps_planned']} footholds, "
+              f"DCM error RMS {e.get('horizontal_rms', float('nan')) * 100:.2f} cm, landing max "
+              f"{metrics['landing_error_m']['max'] * 1e3:.1f} mm, tick {metrics['tick_ms_median']['time_tick']:.3f} ms, "
+              f"RTF {metrics['real_time_factor']:.2f}", file=sys.stderr, flush=True)
+    return metrics
+
+
+def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
+    from tvdcm_ocp.experiments import walk_plots
+
+    setup, variants, video = parse(config)
+    out_dir = Path(out_dir)
+    name = config.data.get("name", "walk")
+    main = run_one(setup, out_dir, name, video, options)
+    rows = {"base": _summary(main)}
+    for vname, vsetup in variants:
+        rows[vname] = _summary(run_one(vsetup, out_dir / vname, f"{name}/{vname}", video, options))
+    if variants:
+        write_json(out_dir / "comparison.json", rows)
+        save_figure(walk_plots.comparison_figure(rows), out_dir / "comparison.png", dpi=80)
+    e = main["dcm_error_m"]
+    return {"completed": main["completed"], "footholds_reached": main["footholds_reached"],
+            "dcm_error_horizontal_rms_m": e.get("horizontal_rms"), "landing_error_max_m": main["landing_error_m"]["max"],
+            "variants_completed": sum(r["completed"] for r in rows.values()) - 1 if variants else 0}

@@ -1,0 +1,130 @@
+"""YAML -> :class:`~tvdcm_ocp.sim.walking.WalkSetup` (the config edge of ``kind: walk``).
+
+Sections: footsteps (as for planning; the initial feet, step width and sole default to where and
+how Talos stands, generated footholds take their heights from the terrain), terrain, planner
+(dt, com_height, omega_mode, zmp, backend, codegen; the mass is the robot's), mpc, walking
+(replan, preview_steps, load_fraction, full_load), swing, contact, dcm, wbc, sim, robot, fall,
+pushes, settle.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import fields, replace
+
+from tvdcm_ocp.control.walking.controller import REPLAN_MODES, WalkingParams
+from tvdcm_ocp.control.walking.feasibility import LegGeometry, check_reach, check_swings
+from tvdcm_ocp.control.walking.gait import ContactParams
+from tvdcm_ocp.control.walking.swing import SwingParams
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.experiments import robot_config as rc
+from tvdcm_ocp.experiments.codegen_config import backend_from_config
+from tvdcm_ocp.experiments.mpc_config import mpc_from_config
+from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
+from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.planning.planner import PlannerParams
+from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan
+from tvdcm_ocp.references.generators import check_on_terrain, on_terrain
+from tvdcm_ocp.robot.talos import Talos, load_talos
+from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
+
+
+def _dataclass_from(sec: Section, cls, prefix: str):
+    """Every float field of a frozen dataclass may be given; others keep their defaults."""
+    d = cls()
+    kwargs = {f.name: sec.number(f.name, getattr(d, f.name)) for f in fields(cls)}
+    sec.done()
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{sec.path}.{exc.field.split('.')[-1]}", exc.reason) from None
+
+
+def _robot_defaults(data: dict, robot: Talos) -> dict:
+    """Fill the footsteps section with the robot's stance: sole box, step width, initial feet."""
+    data = copy.deepcopy(data)
+    fs = data.setdefault("footsteps", {})
+    if not isinstance(fs, dict):
+        return data
+    half = robot.config.sole_length / 2
+    fs.setdefault("sole", {"heel": half, "toe": half, "width": robot.config.sole_width})
+    gen = fs.get("generator")
+    if isinstance(gen, dict):
+        left, right = standing_feet(robot)
+        gen.setdefault("step_width", round(left.y - right.y, 6))
+    return data
+
+
+def _place(plan: FootstepPlan, robot: Talos, generated: bool) -> FootstepPlan:
+    """A generated plan is moved so that its initial feet are the robot's (generators start at the origin)."""
+    if not generated:
+        return plan
+    left, right = standing_feet(robot)
+    dx = 0.5 * (left.x + right.x - plan.initial_left.x - plan.initial_right.x)
+    dy = 0.5 * (left.y + right.y - plan.initial_left.y - plan.initial_right.y)
+
+    def moved(p: FootPose) -> FootPose:
+        return replace(p, x=p.x + dx, y=p.y + dy)
+
+    return replace(plan, initial_left=moved(plan.initial_left), initial_right=moved(plan.initial_right),
+                   steps=tuple(replace(s, pose=moved(s.pose)) for s in plan.steps))
+
+
+def _check_sole(plan: FootstepPlan, robot: Talos) -> None:
+    half, width = robot.config.sole_length / 2, robot.config.sole_width
+    s = plan.sole
+    if s.heel > half + 1e-9 or s.toe > half + 1e-9 or s.width > width + 1e-9:
+        raise ConfigError("footsteps.sole", f"heel {s.heel:g}, toe {s.toe:g}, width {s.width:g} m exceed the "
+                                            f"robot's sole ({half:g}, {half:g}, {width:g} m)")
+
+
+def walk_setup(config: Section, robot: Talos | None = None) -> WalkSetup:
+    """Parse every walk section (the header is read by the caller); ConfigError names the field."""
+    robot_cfg = rc.robot_config(config.section("robot"))
+    robot = robot or load_talos(robot_cfg)
+    config.data = _robot_defaults(config.data, robot)
+    terrain = rc.terrain_config(config.section("terrain"))
+    fs_sec = config.section("footsteps", required=True)
+    gen = fs_sec.data.get("generator") if isinstance(fs_sec.data, dict) else None
+    heights_given = isinstance(gen, dict) and any(k in gen for k in ("heights", "rise"))
+    footsteps = _place(footsteps_from_config(fs_sec), robot, gen is not None)
+    _check_sole(footsteps, robot)
+    if gen is not None and not heights_given:
+        footsteps = on_terrain(footsteps, terrain)
+    check_on_terrain(footsteps, terrain)
+
+    planner = config.section("planner")
+    if planner.has("mass"):
+        raise ConfigError(f"{planner.path}.mass", f"is the robot's ({robot.mass:.2f} kg) in a walk; remove it")
+    params = planner_params_from_config(planner)
+    params = PlannerParams(**{**params.__dict__, "mass": robot.mass})
+    backend, codegen = backend_from_config(planner, default="compiled")
+    if backend == "numpy":
+        raise ConfigError(f"{planner.path}.backend", "a walk replans in the loop: use compiled (or vm)")
+    planner.done()
+    mpc = mpc_from_config(config.section("mpc")).params
+
+    w = config.section("walking")
+    d = WalkingParams(params)
+    swing = _dataclass_from(config.section("swing"), SwingParams, "swing")
+    contact = _dataclass_from(config.section("contact"), ContactParams, "contact")
+    walking = WalkingParams(params, mpc, replan=w.string("replan", d.replan, choices=REPLAN_MODES),
+                            preview_steps=w.integer("preview_steps", d.preview_steps, minimum=1),
+                            swing=swing, contact=contact,
+                            load_fraction=w.number("load_fraction", d.load_fraction, positive=True),
+                            full_load=w.number("full_load", d.full_load, positive=True), codegen=codegen)
+    w.done()
+    check_swings(footsteps, swing)
+    check_reach(footsteps, LegGeometry.of(robot), params.com_height)
+
+    sim, decimation = rc.sim_config(config.section("sim"))
+    settle = config.number("settle", 0.5, nonnegative=True, maximum=60.0)
+    duration = footsteps.duration + settle
+    if not math.isfinite(duration) or duration > 600.0:
+        raise ConfigError("footsteps", f"the walk lasts {duration:.1f} s; at most 600 s are simulated")
+    setup = WalkSetup(footsteps=footsteps, terrain=terrain, walking=walking, robot=robot_cfg, sim=sim,
+                      control_decimation=decimation, wbc=rc.wbc_config(config.section("wbc"), terrain.friction),
+                      dcm=rc.dcm_gains(config.section("dcm")), fall=rc.fall_detector(config.section("fall")),
+                      pushes=rc.pushes(config.sections("pushes", []), duration), settle=settle)
+    return setup

@@ -1,0 +1,121 @@
+"""Figures of a closed-loop walk: the paper's Fig. 7 traces and planned vs landed footholds."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Polygon, Rectangle  # noqa: E402
+
+from tvdcm_ocp.references.footsteps import FootstepPlan  # noqa: E402
+from tvdcm_ocp.references.terrain import Terrain  # noqa: E402
+
+
+def _shade_double_support(ax, t: np.ndarray, phase: np.ndarray) -> None:
+    ds = phase != 1
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ds.astype(int), [0]])))
+    for a, b in zip(edges[::2], edges[1::2]):
+        ax.axvspan(t[a], t[min(b, len(t) - 1)], color="0.9", lw=0)
+
+
+def fig7_dcm_vrp(log: dict, title: str, fall_time: float | None = None):
+    """Estimated vs desired DCM and commanded vs planned VRP, x/y/z against time (double support shaded)."""
+    t = log["t"]
+    fig, ax = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
+    for j, axis in enumerate("xyz"):
+        for col, (meas, des, lab) in enumerate(((log["dcm"], log["dcm_ref"], "DCM"),
+                                                (log["vrp_cmd"], log["ref_vrp"], "VRP"))):
+            a = ax[j, col]
+            _shade_double_support(a, t, log["ref_phase"])
+            a.plot(t, (log["ref_dcm_plan"] if col == 0 else des)[:, j], "k--", lw=1.0, label=f"{lab} desired")
+            a.plot(t, meas[:, j], "C0" if col == 0 else "C2", lw=1.1,
+                   label=f"{lab} estimated" if col == 0 else f"{lab} commanded")
+            if col == 0:
+                a.plot(t, log["ref_dcm_rk2"][:, j], "C1", lw=0.7, alpha=0.8, label="DCM reverse-time plan")
+            if fall_time is not None:
+                a.axvline(fall_time, color="r", lw=1)
+            a.set_ylabel(f"{lab} {axis} [m]")
+            if j == 0:
+                a.legend(fontsize=7, loc="best")
+    for a in ax[2]:
+        a.set_xlabel("t [s]  (grey: double support)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def _draw_boxes_top(ax, terrain: Terrain) -> None:
+    for b in terrain.boxes:
+        c, s = np.cos(b.yaw), np.sin(b.yaw)
+        hx, hy = b.size[0] / 2, b.size[1] / 2
+        pts = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]]) @ np.array([[c, s], [-s, c]]) + b.center
+        ax.add_patch(Polygon(pts, closed=True, fc=(0.6, 0.55, 0.5, 0.25 + 0.5 * min(1.0, b.height / 0.3)),
+                             ec="0.4", lw=0.8))
+
+
+def footholds_figure(footsteps: FootstepPlan, terrain: Terrain, landings: list[dict], log: dict, title: str):
+    """Top view (soles: planned outlines, landed centres; blocks) and side view (x-z: blocks, sole path)."""
+    fig, (top, side) = plt.subplots(2, 1, figsize=(11, 7.5), gridspec_kw={"height_ratios": [1.2, 1]})
+    _draw_boxes_top(top, terrain)
+    for i, st in enumerate(footsteps.steps):
+        c = st.pose.sole_corners(footsteps.sole)[:, :2]
+        top.add_patch(Polygon(c, closed=True, fill=False, ec="C0" if st.side.value == "left" else "C3", lw=1,
+                              ls="--"))
+        top.annotate(str(i), st.pose.position[:2], fontsize=6, ha="center", va="center", color="0.3")
+    for p in (footsteps.initial_left, footsteps.initial_right):
+        top.add_patch(Polygon(p.sole_corners(footsteps.sole)[:, :2], closed=True, fill=False, ec="0.3", lw=1))
+    if landings:
+        landed = np.array([d["landed"] for d in landings])
+        top.plot(landed[:, 0], landed[:, 1], "k+", ms=7, label="landed (measured)")
+    for i, (lab, col) in enumerate((("left sole path", "C0"), ("right sole path", "C3"))):
+        top.plot(log["foot_pos"][:, i, 0], log["foot_pos"][:, i, 1], col, lw=0.6, alpha=0.7, label=lab)
+    top.plot(log["com"][:, 0], log["com"][:, 1], "C1", lw=1, label="CoM")
+    top.set_aspect("equal")
+    top.set_xlabel("x [m]")
+    top.set_ylabel("y [m]")
+    top.legend(fontsize=7, loc="upper left", ncol=4)
+    top.set_title("planned soles (dashed; left blue, right red) and landed sole centres (+)")
+    top.autoscale_view()
+    for b in terrain.boxes:  # side view of axis-aligned extents
+        c, s = abs(np.cos(b.yaw)), abs(np.sin(b.yaw))
+        half = 0.5 * (b.size[0] * c + b.size[1] * s)
+        side.add_patch(Rectangle((b.center[0] - half, 0.0), 2 * half, b.height, fc=(0.6, 0.55, 0.5, 0.5), ec="0.4"))
+    side.axhline(0.0, color="0.4", lw=0.8)
+    for i, (lab, col) in enumerate((("left sole", "C0"), ("right sole", "C3"))):
+        side.plot(log["foot_pos"][:, i, 0], log["foot_pos"][:, i, 2], col, lw=1, label=lab)
+    target = log.get("ref_swing_target")
+    if target is not None:
+        side.plot(target[:, 0], target[:, 2], "k:", lw=0.8, label="swing target")
+    planned = np.array([s.pose.position for s in footsteps.steps])
+    if len(planned):
+        side.plot(planned[:, 0], planned[:, 2], "kv", ms=4, label="planned foothold")
+    side.set_aspect("equal")
+    side.set_xlabel("x [m]")
+    side.set_ylabel("z [m]")
+    side.legend(fontsize=7, loc="upper right", ncol=2)
+    side.autoscale_view()
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def comparison_figure(rows: dict[str, dict]):
+    """Horizontal DCM error (RMS, max) and landing error per variant."""
+    names = list(rows)
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
+    x = np.arange(len(names))
+    rms = [rows[n]["dcm_error_m"].get("horizontal_rms", np.nan) * 100 for n in names]
+    mx = [rows[n]["dcm_error_m"].get("horizontal_max", np.nan) * 100 for n in names]
+    ax[0].bar(x - 0.2, rms, 0.4, label="RMS")
+    ax[0].bar(x + 0.2, mx, 0.4, label="max")
+    ax[0].set_ylabel("horizontal DCM error [cm]")
+    land = [rows[n]["landing_error_m"]["max"] * 1000 for n in names]
+    ax[1].bar(x, land, 0.5, color="C2")
+    ax[1].set_ylabel("max landing error [mm]")
+    for a in ax:
+        a.set_xticks(x, [n + ("" if rows[n]["completed"] else "\n(fell)") for n in names], fontsize=8)
+    ax[0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig

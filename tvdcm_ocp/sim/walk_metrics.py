@@ -1,0 +1,97 @@
+"""Numbers of a closed-loop walk, from the per-tick log and the walking controller's records."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tvdcm_ocp.dynamics.symbolic import GRAVITY
+from tvdcm_ocp.sim.walking import WalkResult, WalkSetup
+
+
+def _rms_max(err: np.ndarray) -> dict:
+    """Per-axis and horizontal RMS and max of errors (K, 3) [m]."""
+    if len(err) == 0:
+        return {}
+    horiz = np.linalg.norm(err[:, :2], axis=1)
+    return {"rms": np.sqrt(np.mean(err**2, axis=0)), "max": np.abs(err).max(axis=0),
+            "horizontal_rms": float(np.sqrt(np.mean(horiz**2))), "horizontal_max": float(horiz.max())}
+
+
+def _pct(values, q) -> float:
+    return float(np.percentile(values, q)) if len(values) else float("nan")
+
+
+def measured_vrp(log: dict, mass: float) -> np.ndarray:
+    """VRP from the MuJoCo sole forces: r = x - (sum f - m g e_z) / (m (omega^2 - omega_dot)) (eq. 9) (K, 3)."""
+    lam = log["ref_omega"] ** 2 - log["ref_omega_dot"]
+    accel = log["force_meas"].sum(axis=1) / mass - np.array([0.0, 0.0, GRAVITY])
+    return log["com"] - accel / lam[:, None]
+
+
+def stance_slip(log: dict, settle: float = 0.05) -> list[dict]:
+    """Per stance interval of each foot: largest horizontal drift of the sole from where it was
+    ``settle`` [s] after the interval began (touch-down transients excluded) [m]."""
+    out = []
+    t, stance, feet = log["t"], log["ref_stance"] > 0.5, log["foot_pos"]
+    for i, side in enumerate(("left", "right")):
+        s = stance[:, i]
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], s.astype(int), [0]])))
+        for a, b in zip(edges[::2], edges[1::2]):
+            k0 = int(np.searchsorted(t, t[a] + settle))
+            if k0 >= b:
+                continue
+            drift = np.linalg.norm(feet[k0:b, i, :2] - feet[k0, i, :2], axis=1)
+            out.append({"foot": side, "t0": float(t[a]), "t1": float(t[b - 1]), "slip": float(drift.max())})
+    return out
+
+
+def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
+    loop, ctrl = result.loop, result.controller
+    L = loop.log
+    mass = result.robot.mass
+    weight = mass * GRAVITY
+    landings = [{"step": d.step, "time": d.time, "timing": d.timing, "error": d.error,
+                 "error_z": d.landed.z - d.target.z, "target": [d.target.x, d.target.y, d.target.z],
+                 "landed": [d.landed.x, d.landed.y, d.landed.z]} for d in ctrl.landings]
+    n_steps = len(setup.footsteps.steps)
+    reached = [d for d in landings if d["error"] <= 0.02 and d["timing"] != "forced"]
+    slips = stance_slip(L)
+    fz = L["force_meas"][:, :, 2]
+    replan_ms = np.array([r.wall_time for r in ctrl.replans]) * 1e3
+    mpc_ms = np.array(ctrl.mpc_wall_time) * 1e3
+    tick = {k: float(np.median(L[k]) * 1e3) for k in ("time_terms", "time_build", "time_qp", "time_tick")}
+    tick["time_tick_p90"] = _pct(L["time_tick"] * 1e3, 90)
+    tick["replan_per_tick"] = float(replan_ms.sum() / max(1, len(L["t"])))
+    final = setup.footsteps.final_feet()
+    end = L["foot_pos"][-1] if len(L["t"]) else np.full((2, 3), np.nan)
+    final_err = [float(np.linalg.norm(end[i] - final[i].position)) for i in range(2)]
+    completed = not loop.fell and len(reached) == n_steps
+    return {
+        "completed": completed,
+        "steps_planned": n_steps, "steps_completed": len(landings), "footholds_reached": len(reached),
+        "fell": loop.fell, "fall_time": loop.fall_time, "fall_reason": loop.fall_reason,
+        "simulated_time": loop.sim_time,
+        "final_foot_error_m": final_err,
+        "replan": setup.walking.replan, "omega_mode": setup.walking.planner.omega_mode,
+        "dcm_error_m": _rms_max(L["ref_dcm_plan"] - L["dcm"]),
+        "dcm_error_vs_tracked_reference_m": _rms_max(L["dcm_ref"] - L["dcm"]),
+        "dcm_error_vs_reverse_time_plan_m": _rms_max(L["ref_dcm_rk2"] - L["dcm"]),
+        "vrp_command_error_m": _rms_max(L["vrp_cmd"] - L["ref_vrp"]),
+        "vrp_measured_error_m": _rms_max(measured_vrp(L, mass) - L["ref_vrp"]),
+        "landing_error_m": {"max": max((d["error"] for d in landings), default=float("nan")),
+                            "per_step": [d["error"] for d in landings]},
+        "landings": landings,
+        "touchdown_timing": {k: sum(d["timing"] == k for d in landings) for k in ("early", "on_time", "late", "forced")},
+        "stance_slip_m": {"max": max((s["slip"] for s in slips), default=float("nan")),
+                          "per_stance": [s["slip"] for s in slips]},
+        "peak_vertical_force_mg": {"total": float(fz.sum(axis=1).max() / weight) if len(fz) else float("nan"),
+                                   "per_foot": float(fz.max() / weight) if len(fz) else float("nan")},
+        "qp_failures": int(np.sum(L["qp_success"] == 0)), "fallbacks": loop.n_fallbacks,
+        "fallback_statuses": loop.fallback_statuses,
+        "planner_ms": {"replans": len(replan_ms), "median": _pct(replan_ms, 50), "p90": _pct(replan_ms, 90),
+                       "max": float(replan_ms.max()) if len(replan_ms) else float("nan")},
+        "mpc_every_tick_ms": {"median": _pct(mpc_ms, 50), "p90": _pct(mpc_ms, 90)} if len(mpc_ms) else None,
+        "tick_ms_median": tick,
+        "real_time_factor": loop.sim_time / loop.wall_time if loop.wall_time > 0 else float("nan"),
+        "physics_ms_per_step": loop.physics_time / max(1, round(loop.sim_time / setup.sim.timestep)) * 1e3,
+    }

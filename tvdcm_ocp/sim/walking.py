@@ -1,0 +1,99 @@
+"""A closed-loop walk in MuJoCo: Talos, the terrain, the walking controller, the DCM law and the QP.
+
+:func:`simulate_walk` builds everything from a :class:`WalkSetup` and runs
+:func:`~tvdcm_ocp.sim.loop.run_closed_loop`; a fall is an outcome in the result, not an exception.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from tvdcm_ocp.control.dcm_controller import DcmController, DcmGains
+from tvdcm_ocp.control.walking.controller import WalkingController, WalkingParams
+from tvdcm_ocp.control.wbc.controller import WbcConfig, WholeBodyController
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan
+from tvdcm_ocp.references.terrain import Terrain
+from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
+from tvdcm_ocp.robot.talos import RobotConfig, Talos, load_talos
+from tvdcm_ocp.sim.fall import FallDetector
+from tvdcm_ocp.sim.loop import LoopResult, Push, run_closed_loop
+from tvdcm_ocp.sim.mujoco_sim import Simulator
+
+
+@dataclass(frozen=True)
+class WalkSetup:
+    """Everything a walk needs. ``settle``: time simulated after the plan's end [s]."""
+
+    footsteps: FootstepPlan
+    terrain: Terrain
+    walking: WalkingParams
+    robot: RobotConfig = RobotConfig()
+    sim: SimConfig = SimConfig()
+    control_decimation: int = 2
+    wbc: WbcConfig = WbcConfig()
+    dcm: DcmGains = DcmGains()
+    fall: FallDetector = FallDetector()
+    pushes: tuple[Push, ...] = ()
+    settle: float = 0.5
+
+    @property
+    def duration(self) -> float:
+        return self.footsteps.duration + self.settle
+
+
+@dataclass(frozen=True)
+class WalkResult:
+    loop: LoopResult
+    controller: WalkingController
+    robot: Talos
+    model: mujoco.MjModel
+
+
+def standing_feet(robot: Talos, terrain: Terrain | None = None) -> tuple[FootPose, FootPose]:
+    """(left, right) sole poses of the robot's standing posture at the origin [m, rad]."""
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, robot.q_standing)
+    feet = []
+    for f in robot.foot_frames:
+        pose = data.oMf[model.getFrameId(f)]
+        z = terrain.height_at(*pose.translation[:2]) if terrain is not None else 0.0
+        feet.append(FootPose(float(pose.translation[0]), float(pose.translation[1]), z,
+                             math.atan2(pose.rotation[1, 0], pose.rotation[0, 0])))
+    return feet[0], feet[1]
+
+
+def check_start(footsteps: FootstepPlan, robot: Talos, tolerance: float = 0.005) -> None:
+    """The footstep plan must start where the robot stands (within tolerance [m])."""
+    for name, planned, actual in zip(("left", "right"), (footsteps.initial_left, footsteps.initial_right),
+                                     standing_feet(robot)):
+        d = math.hypot(planned.x - actual.x, planned.y - actual.y)
+        if d > tolerance or abs(planned.z) > 1e-9:
+            raise ConfigError(f"footsteps.initial.{name}",
+                              f"the robot stands with its {name} sole at ({actual.x:.4f}, {actual.y:.4f}, 0), "
+                              f"the plan starts at ({planned.x:.4f}, {planned.y:.4f}, {planned.z:.4f})")
+
+
+def simulate_walk(setup: WalkSetup, progress: Callable[[str], None] | None = None,
+                  frame_callback: Callable[[float, mujoco.MjData], None] | None = None,
+                  robot: Talos | None = None) -> WalkResult:
+    """Run the walk; ``frame_callback(t, data)`` is called after every control tick."""
+    robot = robot or load_talos(setup.robot)
+    check_start(setup.footsteps, robot)
+    model = build_mujoco_model(robot, setup.terrain, setup.sim)
+    sim = Simulator(robot, model)
+    sim.reset(robot.q_standing)
+    period = setup.sim.timestep * setup.control_decimation
+    walker = WalkingController(setup.footsteps, setup.walking, control_period=period)
+    wbc = WholeBodyController(robot, setup.wbc)
+    dcm = DcmController(robot.mass, setup.dcm)
+    callback = None if frame_callback is None else (lambda t: frame_callback(t, sim.data))
+    loop = run_closed_loop(sim, wbc, dcm, walker, setup.duration, setup.control_decimation, setup.pushes,
+                           setup.fall, progress, callback)
+    return WalkResult(loop, walker, robot, model)
