@@ -14,7 +14,7 @@ mpc: {horizon: 100, vrp_weight: 1.0, input_weight: 1.0e-4, terminal_dcm_weight: 
 walking: {replan: double_support, preview_steps: 3}
 swing: {clearance: 0.06}
 dcm: {k_xi: 2.0, k_Xi: 0.3}
-video: {fps: 25, width: 512, height: 384}
+video: {fps: 20, width: 512, height: 384}
 variants:
   - {name: every_tick, walking: {replan: every_tick}}
   - {name: constant_omega, planner: {omega_mode: constant}}

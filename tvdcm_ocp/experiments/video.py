@@ -15,12 +15,13 @@ from tvdcm_ocp.errors import ConfigError
 
 @dataclass(frozen=True)
 class VideoConfig:
-    """enabled; fps [1/s]; width, height [px]."""
+    """enabled; fps [1/s]; width, height [px]; variants: also film every variant (not only the base walk)."""
 
     enabled: bool = True
-    fps: int = 25
+    fps: int = 20
     width: int = 512
     height: int = 384
+    variants: bool = False
 
     def __post_init__(self):
         if not 1 <= self.fps <= 60:
@@ -42,7 +43,7 @@ class VideoRecorder:
         self.next_time = 0.0
         self.frames = 0
         self._writer = None
-        self.grabber, self.note = offscreen_renderer(model, config.width, config.height)
+        self.grabber, self.note = offscreen_renderer(model, config.width, config.height, fast=True)
         if self.grabber is None:
             return
         try:

@@ -36,7 +36,8 @@ def _merge(base: dict, override: dict) -> dict:
 def _video_config(sec: Section) -> VideoConfig:
     d = VideoConfig()
     v = VideoConfig(enabled=sec.boolean("enabled", d.enabled), fps=sec.integer("fps", d.fps, minimum=1),
-                    width=sec.integer("width", d.width, minimum=16), height=sec.integer("height", d.height, minimum=16))
+                    width=sec.integer("width", d.width, minimum=16), height=sec.integer("height", d.height, minimum=16),
+                    variants=sec.boolean("variants", d.variants))
     sec.done()
     return v
 
@@ -122,7 +123,8 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     main = run_one(setup, out_dir, name, video, options)
     rows = {"base": _summary(main)}
     for vname, vsetup in variants:
-        rows[vname] = _summary(run_one(vsetup, out_dir / vname, f"{name}/{vname}", video, options))
+        film = video if video.variants else VideoConfig(enabled=False)
+        rows[vname] = _summary(run_one(vsetup, out_dir / vname, f"{name}/{vname}", film, options))
     if variants:
         write_json(out_dir / "comparison.json", rows)
         save_figure(walk_plots.comparison_figure(rows), out_dir / "comparison.png", dpi=80)

@@ -56,8 +56,9 @@ def _draw_boxes_top(ax, terrain: Terrain) -> None:
 
 
 def footholds_figure(footsteps: FootstepPlan, terrain: Terrain, landings: list[dict], log: dict, title: str):
-    """Top view (soles: planned outlines, landed centres; blocks) and side view (x-z: blocks, sole path)."""
-    fig, (top, side) = plt.subplots(2, 1, figsize=(11, 7.5), gridspec_kw={"height_ratios": [1.2, 1]})
+    """Top view (soles: planned outlines, landed centres; blocks) and side view (x-z: blocks, sole path;
+    the vertical axis is stretched 3x so that clearances are visible)."""
+    fig, (top, side) = plt.subplots(2, 1, figsize=(11, 7.0), gridspec_kw={"height_ratios": [1.0, 0.8]})
     _draw_boxes_top(top, terrain)
     for i, st in enumerate(footsteps.steps):
         c = st.pose.sole_corners(footsteps.sole)[:, :2]
@@ -91,9 +92,9 @@ def footholds_figure(footsteps: FootstepPlan, terrain: Terrain, landings: list[d
     planned = np.array([s.pose.position for s in footsteps.steps])
     if len(planned):
         side.plot(planned[:, 0], planned[:, 2], "kv", ms=4, label="planned foothold")
-    side.set_aspect("equal")
+    side.set_aspect(3.0)
     side.set_xlabel("x [m]")
-    side.set_ylabel("z [m]")
+    side.set_ylabel("z [m] (scale x3)")
     side.legend(fontsize=7, loc="upper right", ncol=2)
     side.autoscale_view()
     fig.suptitle(title)

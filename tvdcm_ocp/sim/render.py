@@ -13,10 +13,12 @@ import numpy as np
 
 
 class FrameGrabber:
-    """Renders the current state from a camera that follows the pelvis."""
+    """Renders the current state from a camera that follows the pelvis. ``fast``: no shadows or
+    reflections (3x faster under software OpenGL, for videos)."""
 
-    def __init__(self, model: mujoco.MjModel, width: int = 480, height: int = 360):
+    def __init__(self, model: mujoco.MjModel, width: int = 480, height: int = 360, fast: bool = False):
         self.renderer = mujoco.Renderer(model, height, width)
+        self.fast = fast
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.camera.distance = 2.8
@@ -27,18 +29,22 @@ class FrameGrabber:
         """(height, width, 3) uint8 image."""
         self.camera.lookat[:] = data.qpos[:3] - np.array([0.0, 0.0, 0.25])
         self.renderer.update_scene(data, self.camera)
+        if self.fast:
+            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
         return self.renderer.render().copy()
 
     def close(self) -> None:
         self.renderer.close()
 
 
-def offscreen_renderer(model: mujoco.MjModel, width: int = 480, height: int = 360) -> tuple[FrameGrabber | None, str]:
+def offscreen_renderer(model: mujoco.MjModel, width: int = 480, height: int = 360,
+                       fast: bool = False) -> tuple[FrameGrabber | None, str]:
     """(grabber, note): grabber is None where no offscreen OpenGL context can be made."""
     if os.environ.get("MUJOCO_GL", "") not in ("egl", "osmesa") and not os.environ.get("DISPLAY"):
         return None, "offscreen frames skipped: set MUJOCO_GL=egl or MUJOCO_GL=osmesa (no display)"
     try:
-        return FrameGrabber(model, width, height), f"frames rendered with MUJOCO_GL={os.environ.get('MUJOCO_GL', 'glfw')}"
+        return FrameGrabber(model, width, height, fast), f"frames rendered with MUJOCO_GL={os.environ.get('MUJOCO_GL', 'glfw')}"
     except Exception as exc:  # any GL backend failure means: no frames, not no run
         return None, f"offscreen frames skipped: MuJoCo cannot render here ({str(exc).splitlines()[0][:100]})"
 
