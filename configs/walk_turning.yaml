@@ -10,4 +10,5 @@ footsteps:
 terrain: {friction: 0.8}
 planner: {dt: 0.005, com_height: 0.81, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}, backend: compiled}
 walking: {replan: double_support, preview_steps: 3}
+sim: {cone: elliptic, impratio: 10.0}   # pyramidal cones let a loaded sole creep ~6 mm per step up a block
 video: {fps: 20, width: 512, height: 384}

@@ -8,8 +8,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "tvdcm_ocp"
 # within a layer data flows one way too: references -> planning, robot -> control -> sim
-LAYER = {"errors": 0, "_atomic": 0, "dynamics": 1, "references": 2.0, "planning": 2.5, "codegen": 3, "compiled": 3.5,
-         "robot": 4.0, "control": 4.3, "sim": 4.6, "experiments": 5}
+LAYER = {"errors": 0, "_atomic": 0, "dynamics": 1, "references": 2.0, "planning": 2.5, "codegen": 3,
+         "compiled": 3.5, "robot": 4.0, "control": 4.3, "sim": 4.6, "experiments": 5}
 # codegen compiles any CasADi Function: it may use the base modules only
 ALLOWED = {"codegen": {"errors", "_atomic", "codegen"}}
 

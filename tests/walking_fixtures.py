@@ -8,6 +8,7 @@ from tvdcm_ocp.planning import PlannerParams
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
 from tvdcm_ocp.references.generators import on_terrain
 from tvdcm_ocp.references.terrain import Box, Terrain
+from tvdcm_ocp.robot.mjcf import SimConfig
 from tvdcm_ocp.robot.talos import load_talos
 from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
 
@@ -36,4 +37,4 @@ def walk_setup(n_steps=3, stride=0.25, block_height=None, replan="double_support
     fs = on_terrain(straight_steps(left, right, n_steps, stride), terrain)
     params = PlannerParams(dt=0.005, com_height=0.81, mass=robot.mass)
     walking = WalkingParams(params, replan=replan, codegen=CodegenOptions(mode="vm"))
-    return WalkSetup(fs, terrain, walking, settle=0.3)
+    return WalkSetup(fs, terrain, walking, sim=SimConfig(cone="elliptic", impratio=10.0), settle=0.3)

@@ -1,8 +1,8 @@
-"""Layer 4: DCM tracking (Sec. IV-D), references, and the whole-body QP (:mod:`.wbc`)."""
+"""Layer 4: DCM tracking (Sec. IV-D), references, the whole-body QP (:mod:`.wbc`) and walking (:mod:`.walking`)."""
 
 from tvdcm_ocp.control.balance_reference import CoMWaypointReference, natural_frequency, standing_reference
 from tvdcm_ocp.control.dcm_controller import DcmCommand, DcmController, DcmGains, DcmReference
-from tvdcm_ocp.control.reference import ControlTarget, PlanSampler
+from tvdcm_ocp.control.reference import ControlTarget, Measurement, PlanSampler
 
 __all__ = [
     "CoMWaypointReference",
@@ -11,6 +11,7 @@ __all__ = [
     "DcmController",
     "DcmGains",
     "DcmReference",
+    "Measurement",
     "PlanSampler",
     "natural_frequency",
     "standing_reference",

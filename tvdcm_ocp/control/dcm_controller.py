@@ -76,7 +76,7 @@ class DcmController:
         com = np.asarray(com, dtype=float)
         xi = com + np.asarray(com_velocity, dtype=float) / omega  # eq. 6
         err = np.asarray(ref.dcm, dtype=float) - xi
-        if not (np.all(np.isfinite(err)) and np.all(np.isfinite(ref.dcm_rate))):
+        if not (np.isfinite(err).all() and np.isfinite(ref.dcm_rate).all()):
             # a bad measurement must not poison the integral; the non-finite command makes the
             # whole-body controller fall back
             nan = np.full(3, np.nan)

@@ -56,7 +56,9 @@ def sim_config(sec: Section) -> tuple[SimConfig, int]:
                                           choices=("Euler", "RK4", "implicit", "implicitfast")),
                     contact_timeconst=sec.number("contact_timeconst", d.contact_timeconst, positive=True),
                     contact_dampratio=sec.number("contact_dampratio", d.contact_dampratio, positive=True),
-                    visual_meshes=sec.boolean("visual_meshes", d.visual_meshes))
+                    visual_meshes=sec.boolean("visual_meshes", d.visual_meshes),
+                    cone=sec.string("cone", d.cone, choices=("pyramidal", "elliptic")),
+                    impratio=sec.number("impratio", d.impratio, minimum=1.0, maximum=100.0))
     decimation = sec.integer("control_decimation", 2, minimum=1)
     if cfg.timestep * decimation > 0.002 + 1e-12:
         raise ConfigError(sec._field("control_decimation"),

@@ -52,7 +52,7 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
     variants = []
     for v in config.sections("variants", []):
         name = v.string("name")
-        if not name.replace("_", "").replace("-", "").isalnum():
+        if name.startswith(".") or not name.replace("_", "").replace("-", "").replace(".", "").isalnum():
             raise ConfigError(v._field("name"), f"must be a plain file name, got {name!r}")
         overrides = {k: val for k, val in v.data.items() if k != "name"}
         bad = [k for k in overrides if k in _RESERVED]

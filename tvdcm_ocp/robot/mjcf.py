@@ -33,6 +33,9 @@ class SimConfig:
     contact_timeconst: contact solref time constant [s] (>= 2 timesteps)
     contact_dampratio: contact solref damping ratio [-]
     visual_meshes: attach the URDF's meshes as non-colliding visual geoms
+    cone: friction cone of MuJoCo's contacts, "pyramidal" or "elliptic"
+    impratio: frictional-to-normal impedance ratio (> 1 makes friction stiffer: less creep of a
+        loaded sole; MuJoCo recommends it with elliptic cones)
     """
 
     timestep: float = 0.001
@@ -40,8 +43,14 @@ class SimConfig:
     contact_timeconst: float = 0.005
     contact_dampratio: float = 1.0
     visual_meshes: bool = True
+    cone: str = "pyramidal"
+    impratio: float = 1.0
 
     def __post_init__(self):
+        if self.cone not in ("pyramidal", "elliptic"):
+            raise ConfigError("sim.cone", f"must be pyramidal or elliptic; got {self.cone!r}")
+        if not math.isfinite(self.impratio) or not 1.0 <= self.impratio <= 100.0:
+            raise ConfigError("sim.impratio", f"must lie in [1, 100], got {self.impratio}")
         if not math.isfinite(self.timestep) or not 1e-4 <= self.timestep <= 1e-3:
             raise ConfigError("sim.timestep", f"must lie in [1e-4, 1e-3] s (physics >= 1 kHz), got {self.timestep}")
         if self.integrator not in ("Euler", "RK4", "implicit", "implicitfast"):
@@ -164,7 +173,8 @@ def build_mjcf(robot: Talos, terrain: Terrain, sim: SimConfig | None = None) -> 
     return "\n".join([
         '<mujoco model="talos">',
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true" balanceinertia="false"/>',
-        f'  <option timestep="{sim.timestep:.17g}" integrator="{sim.integrator}" cone="pyramidal"/>',
+        f'  <option timestep="{sim.timestep:.17g}" integrator="{sim.integrator}" cone="{sim.cone}" '
+        f'impratio="{sim.impratio:.17g}"/>',
         '  <visual><global offwidth="960" offheight="720"/><quality shadowsize="2048"/></visual>',
         '  <default>',
         '    <default class="visual"><geom contype="0" conaffinity="0" group="1" rgba="0.75 0.75 0.8 1"/></default>',

@@ -45,14 +45,14 @@ class Simulator:
     def step(self, tau: np.ndarray, n_steps: int = 1) -> None:
         """Hold the torques tau (nu,) [N m] for n_steps physics steps. Non-finite torques are refused."""
         tau = np.asarray(tau, dtype=float)
-        if tau.shape != (self.model.nu,) or not np.all(np.isfinite(tau)):
+        if tau.shape != (self.model.nu,) or not np.isfinite(tau).all():
             raise SimulationError(f"refusing torque command of shape {tau.shape} with non-finite entries")
         self.data.ctrl[:] = tau
         start = time.perf_counter()
         for _ in range(n_steps):
             mujoco.mj_step(self.model, self.data)
         self.physics_time += time.perf_counter() - start
-        if not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
+        if not np.isfinite(self.data.qpos).all() or not np.isfinite(self.data.qvel).all():
             raise SimulationError(f"MuJoCo state became non-finite at t = {self.time:.3f} s")
 
     def push(self, delta_velocity: np.ndarray) -> None:

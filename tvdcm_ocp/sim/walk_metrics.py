@@ -28,19 +28,22 @@ def measured_vrp(log: dict, mass: float) -> np.ndarray:
     return log["com"] - accel / lam[:, None]
 
 
-def stance_slip(log: dict, settle: float = 0.05) -> list[dict]:
-    """Per stance interval of each foot: largest horizontal drift of the sole from where it was
-    ``settle`` [s] after the interval began (touch-down transients excluded) [m]."""
+def stance_slip(log: dict, weight: float, settle: float = 0.05, loaded: float = 0.1) -> list[dict]:
+    """Per stance interval of each foot: largest horizontal drift of the sole while it carries at
+    least ``loaded`` body weights (MuJoCo force), from where it was ``settle`` [s] after the interval
+    began. A foot that is being unloaded for lift-off and peels off is not slipping [m]."""
     out = []
     t, stance, feet = log["t"], log["ref_stance"] > 0.5, log["foot_pos"]
+    fz = log["force_meas"][:, :, 2]
     for i, side in enumerate(("left", "right")):
         s = stance[:, i]
         edges = np.flatnonzero(np.diff(np.concatenate([[0], s.astype(int), [0]])))
         for a, b in zip(edges[::2], edges[1::2]):
             k0 = int(np.searchsorted(t, t[a] + settle))
-            if k0 >= b:
+            keep = np.flatnonzero(fz[k0:b, i] >= loaded * weight) + k0
+            if keep.size == 0:
                 continue
-            drift = np.linalg.norm(feet[k0:b, i, :2] - feet[k0, i, :2], axis=1)
+            drift = np.linalg.norm(feet[keep, i, :2] - feet[keep[0], i, :2], axis=1)
             out.append({"foot": side, "t0": float(t[a]), "t1": float(t[b - 1]), "slip": float(drift.max())})
     return out
 
@@ -55,7 +58,7 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
                  "landed": [d.landed.x, d.landed.y, d.landed.z]} for d in ctrl.landings]
     n_steps = len(setup.footsteps.steps)
     reached = [d for d in landings if d["error"] <= 0.02 and d["timing"] != "forced"]
-    slips = stance_slip(L)
+    slips = stance_slip(L, weight)
     fz = L["force_meas"][:, :, 2]
     replan_ms = np.array([r.wall_time for r in ctrl.replans]) * 1e3
     mpc_ms = np.array(ctrl.mpc_wall_time) * 1e3

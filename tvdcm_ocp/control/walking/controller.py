@@ -164,7 +164,7 @@ class WalkingController:
         """(xi, xi_dot) (3,) from the measured CoM (eq. 6) and the last commanded VRP (eq. 10)."""
         omega, omega_dot = self._omega_now(tau)
         xi = m.com + m.com_velocity / omega
-        if not np.all(np.isfinite(m.vrp_command)):
+        if not np.isfinite(m.vrp_command).all():
             return xi, np.zeros(3)
         return xi, (omega - omega_dot / omega) * (xi - m.vrp_command)
 

@@ -228,7 +228,7 @@ class WholeBodyController:
         """Stiff joint PD to the posture reference (20x / 5x the task gains as N m/rad, N m s/rad):
         keeps a robot in the air or a collapsing one from flailing until the QP recovers."""
         q, v = self.terms.q, self.terms.v
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
             return np.zeros(self.robot.nu)
         c = self.config
         return c.kp_posture * 20.0 * (self.posture.reference - q[7:]) - c.kd_posture * 5.0 * v[6:]
@@ -238,7 +238,7 @@ class WholeBodyController:
         convention); False (and nothing computed) if the state is not finite."""
         start = time.perf_counter()
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
-        self._finite_state = bool(np.all(np.isfinite(q)) and np.all(np.isfinite(v)))
+        self._finite_state = bool(np.isfinite(q).all() and np.isfinite(v).all())
         if self._finite_state:
             self.terms.update(q, v)
         else:
@@ -249,12 +249,12 @@ class WholeBodyController:
     def solve(self, command: WbcCommand) -> WbcOutput:
         """Torques for the command, using the terms of the last :meth:`update`."""
         t_terms = self._time_terms
-        if not self._finite_state or not np.all(np.isfinite(command.linear_momentum_rate)):
+        if not self._finite_state or not np.isfinite(command.linear_momentum_rate).all():
             return self._fallback("non-finite input", t_terms, 0.0, 0.0)
         t1 = time.perf_counter()
         H, g, A, lba, uba = self.build(command)
         t2 = time.perf_counter()
-        if not (np.all(np.isfinite(H)) and np.all(np.isfinite(g)) and np.all(np.isfinite(A))):
+        if not (np.isfinite(H).all() and np.isfinite(g).all() and np.isfinite(A).all()):
             return self._fallback("non-finite QP data", t_terms, t2 - t1, 0.0)
         sol = self.qp.solve(H, g, A, lba, uba)
         t3 = time.perf_counter()
@@ -262,7 +262,7 @@ class WholeBodyController:
             return self._fallback(f"qp failed: {sol.status}", t_terms, t2 - t1, t3 - t2)
         G, b = self._torque_map
         tau = G @ sol.x + b
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             return self._fallback("non-finite torque", t_terms, t2 - t1, t3 - t2)
         tau = np.clip(tau, -self.robot.effort_limit, self.robot.effort_limit)
         self.last_tau = tau

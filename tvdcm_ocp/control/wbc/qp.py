@@ -96,7 +96,7 @@ class DenseQp:
         x = out["x"].copy()
         lam_a = out["lam_a"].copy()
         if success:
-            if not np.all(np.isfinite(x)):
+            if not np.isfinite(x).all():
                 success, status = False, f"{status} (non-finite x)"
             else:
                 r = A @ x
