@@ -20,4 +20,3 @@ variants:
   - {name: step_0.6s, footsteps: {generator: {ds_duration: 0.12, ss_duration: 0.48}, final_ds_duration: 0.12}}
   - {name: step_0.5s, footsteps: {generator: {ds_duration: 0.10, ss_duration: 0.40}, final_ds_duration: 0.10}}
   - {name: step_0.4s, footsteps: {generator: {ds_duration: 0.08, ss_duration: 0.32}, final_ds_duration: 0.08}}
-  - {name: step_0.3s, footsteps: {generator: {ds_duration: 0.06, ss_duration: 0.24}, final_ds_duration: 0.06}}

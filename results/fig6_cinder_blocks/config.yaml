@@ -20,6 +20,7 @@ mpc: {horizon: 100, vrp_weight: 1.0, input_weight: 1.0e-4, terminal_dcm_weight: 
 walking: {replan: double_support, preview_steps: 3}
 swing: {clearance: 0.06}
 dcm: {k_xi: 2.0, k_Xi: 0.3}
+sim: {cone: elliptic, impratio: 10.0}   # pyramidal cones let a loaded sole creep ~6 mm per step up a block
 video: {fps: 20, width: 512, height: 384}
 variants:
   - {name: every_tick, walking: {replan: every_tick}}
