@@ -19,3 +19,4 @@ variants:
   - {name: step_0.7s, footsteps: {generator: {ds_duration: 0.14, ss_duration: 0.56}, final_ds_duration: 0.14}}
   - {name: step_0.6s, footsteps: {generator: {ds_duration: 0.12, ss_duration: 0.48}, final_ds_duration: 0.12}}
   - {name: step_0.5s, footsteps: {generator: {ds_duration: 0.10, ss_duration: 0.40}, final_ds_duration: 0.10}}
+  - {name: step_0.4s, footsteps: {generator: {ds_duration: 0.08, ss_duration: 0.32}, final_ds_duration: 0.08}}
