@@ -30,7 +30,7 @@ from tvdcm_ocp.robot.talos import Talos, load_talos
 from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
 
 
-def _dataclass_from(sec: Section, cls, prefix: str):
+def _dataclass_from(sec: Section, cls):
     """Every float field of a frozen dataclass may be given; others keep their defaults."""
     d = cls()
     kwargs = {f.name: sec.number(f.name, getattr(d, f.name)) for f in fields(cls)}
@@ -107,8 +107,8 @@ def walk_setup(config: Section, robot: Talos | None = None) -> WalkSetup:
 
     w = config.section("walking")
     d = WalkingParams(params)
-    swing = _dataclass_from(config.section("swing"), SwingParams, "swing")
-    contact = _dataclass_from(config.section("contact"), ContactParams, "contact")
+    swing = _dataclass_from(config.section("swing"), SwingParams)
+    contact = _dataclass_from(config.section("contact"), ContactParams)
     walking = WalkingParams(params, mpc, replan=w.string("replan", d.replan, choices=REPLAN_MODES),
                             preview_steps=w.integer("preview_steps", d.preview_steps, minimum=1),
                             swing=swing, contact=contact,

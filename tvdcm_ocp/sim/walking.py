@@ -11,7 +11,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import mujoco
-import numpy as np
 import pinocchio as pin
 
 from tvdcm_ocp.control.dcm_controller import DcmController, DcmGains

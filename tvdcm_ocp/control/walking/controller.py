@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -142,9 +142,11 @@ class WalkingController:
         if params.replan == "every_tick":
             self._mpc_kernel = CompiledKernel.build(riccati_function(params.mpc.horizon), params.codegen)
         self.mpc_wall_time: list[float] = []
+        feet = [footsteps.initial_left, footsteps.initial_right]
         for i in range(len(footsteps.steps) + 1):  # build every kernel the walk needs before it starts
-            self._planner_for(preview(footsteps, i, (footsteps.initial_left, footsteps.initial_right),
-                                      params.preview_steps))
+            self._planner_for(preview(footsteps, i, (feet[0], feet[1]), params.preview_steps))
+            if i < len(footsteps.steps):
+                feet[0 if footsteps.steps[i].side is Side.LEFT else 1] = footsteps.steps[i].pose
 
     # -- planning -----------------------------------------------------------------------------
     def _planner_for(self, plan: FootstepPlan) -> CompiledPlanner:
@@ -275,6 +277,7 @@ class WalkingController:
         p = self.plan
         info = {"phase": {GaitPhase.DOUBLE: 0, GaitPhase.SINGLE: 1, GaitPhase.STOP: 2}[gait.phase],
                 "step": gait.step, "plan_time": tau, "stance": np.array(gait.stance, dtype=float),
-                "vrp": p.vrp[k], "dcm_plan": p.dcm[k], "dcm_rk2": p.extra["dcm_rk2"][k], "vrp_rk2": p.extra["vrp_rk2"][k],
+                "vrp": p.vrp[k], "dcm_plan": p.dcm[k],
+                "dcm_rk2": p.extra["dcm_rk2"][k], "vrp_rk2": p.extra["vrp_rk2"][k],
                 "omega": dcm.omega, "omega_dot": dcm.omega_rate, "swing_target": swing_target}
         return ControlTarget(dcm, gait.stance, targets, R, R, (limits[0], limits[1]), info)

@@ -127,7 +127,8 @@ class SwingTrajectory:
         v, a = self.peak_vertical_speed(), self.peak_vertical_acceleration()
         p = self.params
         if v > p.max_speed or a > p.max_acceleration:
-            raise ConfigError(field, f"swing of {self.duration:.3f} s is too short for a {self.apex - min(self.start.z, self.target.z):.3f} m "
+            rise = self.apex - min(self.start.z, self.target.z)
+            raise ConfigError(field, f"swing of {self.duration:.3f} s is too short for a {rise:.3f} m "
                                      f"rise: peak foot speed {v:.2f} m/s (limit {p.max_speed:g}), acceleration "
                                      f"{a:.1f} m/s^2 (limit {p.max_acceleration:g})")
 
