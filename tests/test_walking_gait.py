@@ -23,7 +23,7 @@ def _drive(sm, until, contact_at, sole=TARGET.position):
         swinging = DS <= t < contact_at
         force = np.array([700.0, 0.0 if swinging else 500.0])
         pos = np.array([LEFT.position, RIGHT.position if t < DS else sole])
-        out += sm.update(t, force, pos)
+        out += sm.update(t, force, pos, np.zeros(2))
     return out
 
 

@@ -31,19 +31,24 @@ def test_replanning_from_a_perturbed_dcm_starts_there_and_keeps_the_commanded_vr
     walker(DS + 0.01, _standing())  # lift-off
     t = DS + 0.9 * SS
     tau = walker.plan_time(t)
-    ref = walker._sample(tau)
+    ref = walker._sampler(tau).dcm
     # the robot is pushed: 3 cm ahead of the plan and moving 0.1 m/s faster sideways
-    com = ref.dcm + np.array([0.03, 0.0, 0.0]) - 0.0
+    com = ref.dcm + np.array([0.03, 0.0, 0.0])
     com_vel = np.array([0.0, 0.1, 0.0])
     vrp_cmd = walker.plan.vrp[int(round(tau / walker.plan.dt))] + np.array([0.01, -0.005, 0.0])
     m = _measurement(com, com_vel, FS.steps[0].pose.position, 300.0, vrp_cmd)
     xi, xi_dot = walker.measured_dcm(m, tau)
+    omega, omega_dot = walker._omega_now(tau)
+    rate_old = omega - omega_dot / omega
     target = walker(t, m)  # touchdown -> replan
     assert len(walker.replans) == 2 and walker.plan_start == pytest.approx(t)
     new = walker.plan
     np.testing.assert_allclose(new.dcm[0], xi, atol=1e-12)  # the MPC starts at the measured DCM
     np.testing.assert_allclose(new.dcm_dot[0], xi_dot, atol=1e-12)
-    # eq. 10 at the switch: the VRP of the new reference is the VRP the robot was commanded
+    # eq. 10 at the switch: the new reference's VRP is the commanded one, up to the change of
+    # omega between the two plans: vrp_0 - vrp_cmd = xi_dot (1 / rate_old - 1 / rate_new) exactly
+    rate_new = new.omega[0] - new.omega_dot[0] / new.omega[0]
+    np.testing.assert_allclose(new.vrp[0] - vrp_cmd, xi_dot * (1 / rate_old - 1 / rate_new), atol=1e-12)
     np.testing.assert_allclose(new.vrp[0], vrp_cmd, atol=2e-3)
     # and the reference tracked right after the switch is that state
     np.testing.assert_allclose(target.dcm.dcm, xi, atol=1e-12)

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory, min_jerk
+from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory
+from tvdcm_ocp.references.polynomials import min_jerk
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.footsteps import FootPose, SoleGeometry
 from tvdcm_ocp.references.terrain import Box, Terrain

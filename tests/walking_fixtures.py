@@ -5,27 +5,22 @@ from __future__ import annotations
 from tvdcm_ocp.codegen import CodegenOptions
 from tvdcm_ocp.control.walking import WalkingParams
 from tvdcm_ocp.planning import PlannerParams
-from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
-from tvdcm_ocp.references.generators import on_terrain
+from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, SoleGeometry
+from tvdcm_ocp.references.generators import on_terrain, translated, walk_footsteps
 from tvdcm_ocp.references.terrain import Box, Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig
 from tvdcm_ocp.robot.talos import load_talos
 from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
 
-SOLE = SoleGeometry(0.105, 0.105, 0.13)
+SOLE = SoleGeometry(0.105, 0.105, 0.13)  # the Talos sole box (RobotConfig defaults)
 
 
 def straight_steps(left: FootPose, right: FootPose, n: int, stride: float, ds=0.32, ss=1.28,
                    final_hold=0.5) -> FootstepPlan:
-    """n forward steps starting with the right foot, then the trailing foot closes."""
-    steps, side = [], Side.RIGHT
-    for i in range(n):
-        y = right.y if side is Side.RIGHT else left.y
-        steps.append(Footstep(side, FootPose(left.x + (i + 1) * stride, y, 0.0, 0.0), ds, ss))
-        side = side.other
-    y = right.y if side is Side.RIGHT else left.y
-    steps.append(Footstep(side, FootPose(left.x + n * stride, y, 0.0, 0.0), ds, ss))
-    return FootstepPlan(left, right, tuple(steps), SOLE, 0.32, final_hold)
+    """n forward steps from the feet (left, right), right foot first, then the trailing foot closes."""
+    plan = walk_footsteps(n, stride, left.y - right.y, ds_duration=ds, ss_duration=ss, close_feet=True, sole=SOLE,
+                          final_ds_duration=0.32, final_hold=final_hold)
+    return translated(plan, 0.5 * (left.x + right.x), 0.5 * (left.y + right.y))
 
 
 def walk_setup(n_steps=3, stride=0.25, block_height=None, replan="double_support") -> WalkSetup:

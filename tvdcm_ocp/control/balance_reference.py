@@ -16,6 +16,7 @@ from tvdcm_ocp.control.dcm_controller import DcmReference
 from tvdcm_ocp.control.reference import ControlTarget, Measurement
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.references.polynomials import min_jerk
 
 
 def natural_frequency(com_height: float) -> float:
@@ -23,13 +24,6 @@ def natural_frequency(com_height: float) -> float:
     if not math.isfinite(com_height) or com_height <= 0:
         raise ConfigError("reference.com_height", f"must be positive, got {com_height}")
     return math.sqrt(GRAVITY / com_height)
-
-
-def _min_jerk(s: float) -> tuple[float, float, float]:
-    """Position, velocity and acceleration of the quintic 0 -> 1 on s in [0, 1] (per unit time)."""
-    s = min(max(s, 0.0), 1.0)
-    return (10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4,
-            60 * s - 180 * s**2 + 120 * s**3)
 
 
 @dataclass(frozen=True)
@@ -60,7 +54,7 @@ class CoMWaypointReference:
         tau = max(t, 0.0) - k * period - self.hold_time
         if tau <= 0:
             return w[k].copy(), np.zeros(3), np.zeros(3)
-        s, ds, dds = _min_jerk(tau / self.move_time)
+        s, ds, dds = min_jerk(tau / self.move_time)
         d = w[k + 1] - w[k]
         return w[k] + s * d, ds / self.move_time * d, dds / self.move_time**2 * d
 
@@ -126,7 +120,7 @@ class FootLiftReference:
         half = duration / 2
         u = tau / half if tau <= half else (duration - tau) / half
         sign = 1.0 if tau <= half else -1.0
-        s, ds, dds = _min_jerk(u)
+        s, ds, dds = min_jerk(u)
         pose0 = self.feet[swing]
         pose = pose0.copy()
         pose.translation = pose0.translation + np.array([0.0, 0.0, self.lift_height * s])

@@ -33,34 +33,45 @@ class VideoConfig:
 
 
 class VideoRecorder:
-    """``recorder(t, data)`` grabs a frame every 1/fps of simulated time; :meth:`close` writes the
-    mp4 atomically (a temporary file renamed into place). ``note`` says why there is no video."""
+    """``recorder(t, data)`` grabs a frame every 1/fps of simulated time from the simulation's own
+    model (``data.model``); :meth:`close` writes the mp4 atomically (a temporary file renamed into
+    place) and returns its path, or None with the reason in ``note``."""
 
-    def __init__(self, model: mujoco.MjModel, path: Path, config: VideoConfig):
-        from tvdcm_ocp.sim.render import offscreen_renderer
-
+    def __init__(self, path: Path, config: VideoConfig):
         self.path, self.config = Path(path), config
         self.next_time = 0.0
         self.frames = 0
+        self.grabber = None
         self._writer = None
-        self.grabber, self.note = offscreen_renderer(model, config.width, config.height, fast=True)
+        self._opened = False
+        self.note = "no frame recorded"
+
+    def _open(self, model: mujoco.MjModel) -> bool:
+        from tvdcm_ocp.sim.render import offscreen_renderer
+
+        self.grabber, self.note = offscreen_renderer(model, self.config.width, self.config.height, fast=True)
         if self.grabber is None:
-            return
+            return False
         try:
             import imageio_ffmpeg
         except ImportError:
             self.grabber.close()
             self.grabber, self.note = None, "video skipped: pip install imageio-ffmpeg"
-            return
+            return False
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(suffix=".mp4", dir=self.path.parent, prefix=".tmp-")
         os.close(fd)
         self._tmp = Path(tmp)
-        self._writer = imageio_ffmpeg.write_frames(str(self._tmp), (config.width, config.height), fps=config.fps,
-                                                   quality=6, macro_block_size=16, ffmpeg_log_level="error")
+        c = self.config
+        self._writer = imageio_ffmpeg.write_frames(str(self._tmp), (c.width, c.height), fps=c.fps, quality=6,
+                                                   macro_block_size=16, ffmpeg_log_level="error")
         self._writer.send(None)
+        return True
 
     def __call__(self, t: float, data: mujoco.MjData) -> None:
+        if not self._opened:
+            self._opened = True
+            self._open(data.model)
         if self._writer is None or t + 1e-9 < self.next_time:
             return
         self._writer.send(np.ascontiguousarray(self.grabber.grab(data)))
@@ -70,6 +81,7 @@ class VideoRecorder:
     def close(self) -> Path | None:
         if self.grabber is not None:
             self.grabber.close()
+            self.grabber = None
         if self._writer is None:
             return None
         self._writer.close()

@@ -46,8 +46,7 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
     """The base walk, the (name, walk) variants and the video settings; everything validated."""
     read_header(config, "walk")
     base_data = {k: v for k, v in config.data.items() if k not in _RESERVED}
-    robot = load_talos()
-    setup = walk_setup(config, robot)
+    setup = walk_setup(config)
     video = _video_config(config.section("video"))
     variants = []
     for v in config.sections("variants", []):
@@ -59,7 +58,7 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
         if bad:
             raise ConfigError(v._field(bad[0]), "cannot be overridden in a variant")
         sec = Section(_merge(base_data, overrides), v.path)
-        variants.append((name, walk_setup(sec, robot)))
+        variants.append((name, walk_setup(sec)))
         sec.done()
     config.done()
     return setup, variants, video
@@ -75,7 +74,6 @@ def _summary(m: dict) -> dict:
 def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions) -> dict:
     from tvdcm_ocp.experiments import walk_plots
     from tvdcm_ocp.experiments.video import VideoRecorder
-    from tvdcm_ocp.robot.mjcf import build_mujoco_model
     from tvdcm_ocp.sim.walk_metrics import walk_metrics
     from tvdcm_ocp.sim.walking import simulate_walk
 
@@ -84,16 +82,13 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
             print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
 
     robot = load_talos(setup.robot)
-    recorder = None
-    if video.enabled:
-        recorder = VideoRecorder(build_mujoco_model(robot, setup.terrain, setup.sim), out_dir / "walk.mp4", video)
-        if recorder.note and recorder.grabber is None:
-            progress(recorder.note)
+    recorder = VideoRecorder(out_dir / "walk.mp4", video) if video.enabled else None
     try:
-        result = simulate_walk(setup, progress, recorder if recorder is not None and recorder.grabber else None,
-                               robot)
+        result = simulate_walk(setup, progress, recorder, robot)
     finally:
         path = recorder.close() if recorder is not None else None
+    if recorder is not None and path is None:
+        progress(recorder.note)
     metrics = walk_metrics(setup, result)
     metrics["video"] = str(path.name) if path else (recorder.note if recorder else "disabled")
     log = result.loop.log

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import fields, replace
+from dataclasses import fields
 
 from tvdcm_ocp.control.walking.controller import REPLAN_MODES, WalkingParams
 from tvdcm_ocp.control.walking.feasibility import LegGeometry, check_reach, check_swings
@@ -24,8 +24,8 @@ from tvdcm_ocp.experiments.mpc_config import mpc_from_config
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.planning.planner import PlannerParams
-from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan
-from tvdcm_ocp.references.generators import check_on_terrain, on_terrain
+from tvdcm_ocp.references.footsteps import FootstepPlan
+from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, translated
 from tvdcm_ocp.robot.talos import Talos, load_talos
 from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
 
@@ -63,12 +63,7 @@ def _place(plan: FootstepPlan, robot: Talos, generated: bool) -> FootstepPlan:
     left, right = standing_feet(robot)
     dx = 0.5 * (left.x + right.x - plan.initial_left.x - plan.initial_right.x)
     dy = 0.5 * (left.y + right.y - plan.initial_left.y - plan.initial_right.y)
-
-    def moved(p: FootPose) -> FootPose:
-        return replace(p, x=p.x + dx, y=p.y + dy)
-
-    return replace(plan, initial_left=moved(plan.initial_left), initial_right=moved(plan.initial_right),
-                   steps=tuple(replace(s, pose=moved(s.pose)) for s in plan.steps))
+    return translated(plan, dx, dy)
 
 
 def _check_sole(plan: FootstepPlan, robot: Talos) -> None:
@@ -79,10 +74,11 @@ def _check_sole(plan: FootstepPlan, robot: Talos) -> None:
                                             f"robot's sole ({half:g}, {half:g}, {width:g} m)")
 
 
-def walk_setup(config: Section, robot: Talos | None = None) -> WalkSetup:
-    """Parse every walk section (the header is read by the caller); ConfigError names the field."""
+def walk_setup(config: Section) -> WalkSetup:
+    """Parse every walk section (the header is read by the caller); ConfigError names the field.
+    The robot of the ``robot:`` section gives the stance, the sole and the leg geometry."""
     robot_cfg = rc.robot_config(config.section("robot"))
-    robot = robot or load_talos(robot_cfg)
+    robot = load_talos(robot_cfg)
     config.data = _robot_defaults(config.data, robot)
     terrain = rc.terrain_config(config.section("terrain"))
     fs_sec = config.section("footsteps", required=True)

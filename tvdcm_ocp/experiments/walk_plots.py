@@ -25,11 +25,11 @@ def fig7_dcm_vrp(log: dict, title: str, fall_time: float | None = None):
     t = log["t"]
     fig, ax = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
     for j, axis in enumerate("xyz"):
-        for col, (meas, des, lab) in enumerate(((log["dcm"], log["dcm_ref"], "DCM"),
+        for col, (meas, des, lab) in enumerate(((log["dcm"], log["ref_dcm_plan"], "DCM"),
                                                 (log["vrp_cmd"], log["ref_vrp"], "VRP"))):
             a = ax[j, col]
             _shade_double_support(a, t, log["ref_phase"])
-            a.plot(t, (log["ref_dcm_plan"] if col == 0 else des)[:, j], "k--", lw=1.0, label=f"{lab} desired")
+            a.plot(t, des[:, j], "k--", lw=1.0, label=f"{lab} desired")
             a.plot(t, meas[:, j], "C0" if col == 0 else "C2", lw=1.1,
                    label=f"{lab} estimated" if col == 0 else f"{lab} commanded")
             if col == 0:

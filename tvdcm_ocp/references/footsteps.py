@@ -128,6 +128,17 @@ class Phase:
         return self.left if side is Side.LEFT else self.right
 
 
+def yaw_matrix(yaw: float) -> np.ndarray:
+    """Rotation (3, 3) about world z by yaw [rad]."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def mean_yaw(a: float, b: float) -> float:
+    """Circular mean of two headings [rad] (the heading half-way between two feet)."""
+    return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
+
+
 def _overlap(a: np.ndarray, b: np.ndarray) -> bool:
     """Separating-axis test for two convex polygons given as (K, 2+) corner arrays."""
     for poly in (a, b):

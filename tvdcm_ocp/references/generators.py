@@ -100,6 +100,15 @@ def terrain_for(plan: FootstepPlan, margin: float = 0.05, friction: float = 1.0)
     return Terrain(tuple(boxes), friction)
 
 
+def translated(plan: FootstepPlan, dx: float, dy: float) -> FootstepPlan:
+    """The plan moved by (dx, dy) [m] in the horizontal plane (initial feet and every footstep)."""
+    def moved(p: FootPose) -> FootPose:
+        return replace(p, x=p.x + dx, y=p.y + dy)
+
+    return replace(plan, initial_left=moved(plan.initial_left), initial_right=moved(plan.initial_right),
+                   steps=tuple(replace(s, pose=moved(s.pose)) for s in plan.steps))
+
+
 def _surface_under(pose: FootPose, sole: SoleGeometry, terrain: Terrain, field: str, tolerance: float) -> float:
     """Height of the one surface under the whole sole (corners and centre) [m], else ConfigError."""
     points = np.vstack([pose.sole_corners(sole), pose.sole_center(sole)[None, :]])

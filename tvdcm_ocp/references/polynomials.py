@@ -97,3 +97,21 @@ def piecewise_hermite(breaks, knots: np.ndarray, order: int) -> PiecewisePolynom
         for i in range(breaks.size - 1)
     ]
     return PiecewisePolynomial(breaks, np.array(coeffs))
+
+
+def min_jerk(s: float) -> tuple[float, float, float]:
+    """(p, dp/ds, d2p/ds2) of the minimum-jerk quintic 0 -> 1 (zero rate and curvature at both ends)
+    on s in [0, 1], clamped outside."""
+    if s <= 0.0:
+        return 0.0, 0.0, 0.0
+    if s >= 1.0:
+        return 1.0, 0.0, 0.0
+    s2 = s * s
+    return (s2 * s * (10 - 15 * s + 6 * s2), 30 * s2 * (1 - 2 * s + s2), 60 * s * (1 - 3 * s + 2 * s2))
+
+
+def min_jerk_integral(s: float) -> float:
+    """int_0^s p(u) du of :func:`min_jerk` for s >= 0 (p = 1 beyond 1)."""
+    if s <= 1.0:
+        return s**4 * (2.5 - 3 * s + s * s)
+    return 0.5 + (s - 1.0)

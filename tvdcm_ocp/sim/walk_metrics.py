@@ -61,6 +61,7 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
     slips = stance_slip(L, weight)
     fz = L["force_meas"][:, :, 2]
     replan_ms = np.array([r.wall_time for r in ctrl.replans]) * 1e3
+    offsets = [float(np.linalg.norm((r.dcm_measured - r.dcm_planned)[:2])) for r in ctrl.replans]
     mpc_ms = np.array(ctrl.mpc_wall_time) * 1e3
     tick = {k: float(np.median(L[k]) * 1e3) for k in ("time_terms", "time_build", "time_qp", "time_tick")}
     tick["time_tick_p90"] = _pct(L["time_tick"] * 1e3, 90)
@@ -91,6 +92,7 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
                                    "per_foot": float(fz.max() / weight) if len(fz) else float("nan")},
         "qp_failures": int(np.sum(L["qp_success"] == 0)), "fallbacks": loop.n_fallbacks,
         "fallback_statuses": loop.fallback_statuses,
+        "replan_dcm_offset_m": {"median": _pct(offsets, 50), "max": max(offsets, default=float("nan"))},
         "planner_ms": {"replans": len(replan_ms), "median": _pct(replan_ms, 50), "p90": _pct(replan_ms, 90),
                        "max": float(replan_ms.max()) if len(replan_ms) else float("nan")},
         "mpc_every_tick_ms": {"median": _pct(mpc_ms, 50), "p90": _pct(mpc_ms, 90)} if len(mpc_ms) else None,

@@ -55,15 +55,14 @@ class WalkResult:
     model: mujoco.MjModel
 
 
-def standing_feet(robot: Talos, terrain: Terrain | None = None) -> tuple[FootPose, FootPose]:
+def standing_feet(robot: Talos) -> tuple[FootPose, FootPose]:
     """(left, right) sole poses of the robot's standing posture at the origin [m, rad]."""
     model, data = robot.model, robot.model.createData()
     pin.framesForwardKinematics(model, data, robot.q_standing)
     feet = []
     for f in robot.foot_frames:
         pose = data.oMf[model.getFrameId(f)]
-        z = terrain.height_at(*pose.translation[:2]) if terrain is not None else 0.0
-        feet.append(FootPose(float(pose.translation[0]), float(pose.translation[1]), z,
+        feet.append(FootPose(float(pose.translation[0]), float(pose.translation[1]), 0.0,
                              math.atan2(pose.rotation[1, 0], pose.rotation[0, 0])))
     return feet[0], feet[1]
 

@@ -2,7 +2,7 @@
 
 from tvdcm_ocp.control.walking.controller import REPLAN_MODES, Replan, WalkingController, WalkingParams, preview
 from tvdcm_ocp.control.walking.gait import ContactParams, GaitPhase, GaitStateMachine, Transition
-from tvdcm_ocp.control.walking.swing import SwingParams, SwingSample, SwingTrajectory, min_jerk
+from tvdcm_ocp.control.walking.swing import SwingParams, SwingSample, SwingTrajectory
 
 __all__ = [
     "REPLAN_MODES",
@@ -16,6 +16,5 @@ __all__ = [
     "Transition",
     "WalkingController",
     "WalkingParams",
-    "min_jerk",
     "preview",
 ]

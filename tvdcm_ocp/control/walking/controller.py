@@ -25,9 +25,9 @@ import pinocchio as pin
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
 from tvdcm_ocp.compiled.planner import CompiledPlanner
 from tvdcm_ocp.control.dcm_controller import DcmReference
-from tvdcm_ocp.control.reference import ControlTarget, Measurement
+from tvdcm_ocp.control.reference import ControlTarget, Measurement, PlanSampler
 from tvdcm_ocp.control.walking.gait import ContactParams, GaitPhase, GaitStateMachine, Transition
-from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory, min_jerk
+from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.planning.mpc_problem import MpcParams
@@ -35,7 +35,8 @@ from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams
 from tvdcm_ocp.planning.references_casadi import n_samples
 from tvdcm_ocp.planning.riccati import riccati_function
-from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side
+from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side, mean_yaw, yaw_matrix
+from tvdcm_ocp.references.polynomials import min_jerk
 
 REPLAN_MODES = ("double_support", "every_tick")
 
@@ -100,15 +101,6 @@ class Landing:
         return math.hypot(self.landed.x - self.target.x, self.landed.y - self.target.y)
 
 
-def _yaw_rotation(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _mean_yaw(a: float, b: float) -> float:
-    return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
-
-
 def preview(footsteps: FootstepPlan, step: int, feet: tuple[FootPose, FootPose], n_steps: int) -> FootstepPlan:
     """The footstep plan seen from the start of step ``step``'s double support: the landed
     ``feet`` (left, right) and the next ``n_steps`` footsteps, then the final double support and hold."""
@@ -132,6 +124,7 @@ class WalkingController:
         self.replans: list[Replan] = []
         self.landings: list[Landing] = []
         self.plan: Plan | None = None
+        self._sampler: PlanSampler | None = None
         self.plan_start = 0.0
         self.swing: SwingTrajectory | None = None
         self._planners: dict[tuple[int, int], CompiledPlanner] = {}
@@ -157,10 +150,10 @@ class WalkingController:
 
     def _omega_now(self, tau: float) -> tuple[float, float]:
         """(omega, omega_dot) of the current plan at plan time tau, nominal before the first plan."""
-        if self.plan is None:
+        if self._sampler is None:
             return math.sqrt(GRAVITY / self.params.planner.com_height), 0.0
-        k = min(int(round(tau / self.plan.dt)), self.plan.n - 1)
-        return float(self.plan.omega[k]), float(self.plan.omega_dot[k])
+        ref = self._sampler(tau).dcm
+        return ref.omega, ref.omega_rate
 
     def measured_dcm(self, m: Measurement, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """(xi, xi_dot) (3,) from the measured CoM (eq. 6) and the last commanded VRP (eq. 10)."""
@@ -180,22 +173,13 @@ class WalkingController:
         wall = time.perf_counter() - start
         self.replans.append(Replan(t, self.gait.step, len(steps.steps), wall, xi, plan.extra["dcm_rk2"][0]))
         self.plan, self.plan_start = plan, t
+        self._sampler = PlanSampler(plan.t, plan.dcm, plan.dcm_dot, plan.omega, plan.omega_dot)
 
     # -- the DCM reference --------------------------------------------------------------------
-    def _sample(self, tau: float) -> DcmReference:
-        p = self.plan
-        s = min(max(tau / p.dt, 0.0), p.n - 1.0)
-        i = min(int(s), p.n - 2)
-        w = s - i
-
-        def lerp(a):
-            return (1 - w) * a[i] + w * a[i + 1]
-
-        return DcmReference(lerp(p.dcm), lerp(p.dcm_dot), float(lerp(p.omega)), float(lerp(p.omega_dot)))
-
     def _mpc_now(self, tau: float, m: Measurement, dt_tick: float) -> DcmReference:
         """Eq. 19 re-solved on the window starting at plan time tau from the measured DCM; the
         reference is its solution one control tick ahead (the first input held for dt_tick)."""
+        start = time.perf_counter()
         p, n = self.plan, self.params.mpc.horizon
         s = np.minimum(tau / p.dt + np.arange(n + 1), p.n - 1.0)
         i = np.minimum(s.astype(int), p.n - 2)
@@ -207,14 +191,14 @@ class WalkingController:
 
         omega, omega_dot = window(p.omega), window(p.omega_dot)
         xi, xi_dot = self.measured_dcm(m, tau)
-        start = time.perf_counter()
         u, *_ = self._mpc_kernel(omega, omega_dot, window(p.extra["dcm_rk2"]), window(p.extra["dcm_dot_rk2"]),
                                  window(p.extra["vrp_rk2"]), xi, xi_dot, p.dt, *self._mpc_weights)
-        self.mpc_wall_time.append(time.perf_counter() - start)
         u0 = u[:, 0]
         h = dt_tick
-        return DcmReference(xi + xi_dot * h + 0.5 * u0 * h * h, xi_dot + u0 * h,
-                            float(omega[0, 0]), float(omega_dot[0, 0]))
+        ref = DcmReference(xi + xi_dot * h + 0.5 * u0 * h * h, xi_dot + u0 * h,
+                           float(omega[0, 0]), float(omega_dot[0, 0]))
+        self.mpc_wall_time.append(time.perf_counter() - start)  # window, measurement and solve
+        return ref
 
     # -- the tick -------------------------------------------------------------------------------
     def plan_time(self, t: float) -> float:
@@ -224,19 +208,15 @@ class WalkingController:
     def __call__(self, t: float, m: Measurement) -> ControlTarget:
         gait = self.gait
         tau_before = self.plan_time(t) if self.plan is not None else 0.0
-        transitions: list[Transition] = gait.update(t, m.sole_forces[:, 2], m.sole_positions)
+        transitions: list[Transition] = gait.update(t, m.sole_forces[:, 2], m.sole_positions, m.sole_yaws)
         for tr in transitions:
-            if tr.kind == "lift_off":
-                step = self.footsteps.steps[tr.step]
-                i = 0 if step.side is Side.LEFT else 1
+            step = self.footsteps.steps[tr.step] if tr.kind != "stop" else None
+            i = 0 if step is not None and step.side is Side.LEFT else 1
+            if tr.kind == "lift_off":  # from where the foot is, which is where it landed up to slip
                 start = FootPose(*m.sole_positions[i], float(m.sole_yaws[i]))
                 self.swing = SwingTrajectory(start, step.pose, step.ss_duration, self.params.swing)
             elif tr.kind == "touchdown":
-                side = self.footsteps.steps[tr.step].side
-                i = 0 if side is Side.LEFT else 1
-                landed = FootPose(*m.sole_positions[i], float(m.sole_yaws[i]))
-                gait.anchor(side, landed)
-                self.landings.append(Landing(tr.step, tr.time, tr.timing, self.footsteps.steps[tr.step].pose, landed))
+                self.landings.append(Landing(tr.step, tr.time, tr.timing, step.pose, gait.landed[i]))
                 self.swing = None
         if self.plan is None or any(tr.kind == "touchdown" for tr in transitions):
             self._replan(t, m, tau_before)
@@ -244,7 +224,7 @@ class WalkingController:
         if self._mpc_kernel is not None:
             dcm = self._mpc_now(tau, m, self.control_period)
         else:
-            dcm = self._sample(tau)
+            dcm = self._sampler(tau).dcm
         return self._target(t, dcm, tau)
 
     def _target(self, t: float, dcm: DcmReference, tau: float) -> ControlTarget:
@@ -258,7 +238,7 @@ class WalkingController:
             side = gait.swing_side
             i = 0 if side is Side.LEFT else 1
             s = self.swing(phase_t)
-            pose = pin.SE3(_yaw_rotation(s.yaw), s.position)
+            pose = pin.SE3(yaw_matrix(s.yaw), s.position)
             targets[side.value] = (pose, s.velocity, s.acceleration)
             swing_target = s.position
             yaws[i] = s.yaw
@@ -272,7 +252,7 @@ class WalkingController:
                 ramp = self.params.load_fraction * ds
                 if phase_t < ramp:
                     limits[landed] = self._full_load * min_jerk(phase_t / ramp)[0]
-        R = _yaw_rotation(_mean_yaw(*yaws))
+        R = yaw_matrix(mean_yaw(*yaws))
         k = min(int(round(tau / self.plan.dt)), self.plan.n - 1)
         p = self.plan
         info = {"phase": {GaitPhase.DOUBLE: 0, GaitPhase.SINGLE: 1, GaitPhase.STOP: 2}[gait.phase],

@@ -10,7 +10,6 @@ be walked, one accepted may still be hard.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +17,7 @@ import pinocchio as pin
 
 from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.references.footsteps import FootstepPlan, Side
+from tvdcm_ocp.references.footsteps import FootstepPlan, Side, mean_yaw, yaw_matrix
 from tvdcm_ocp.robot.talos import Talos
 
 _HIP, _KNEE, _ANKLE = "leg_{}_1_joint", "leg_{}_4_joint", "leg_{}_5_joint"
@@ -47,11 +46,6 @@ class LegGeometry:
         return cls(float(length), float(joint(_ANKLE.format("left"))[2] - sole[2]), hip - com)
 
 
-def _rot(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def check_reach(footsteps: FootstepPlan, legs: LegGeometry, com_height: float, reach_margin: float = 1.0) -> None:
     """ConfigError naming the first footstep whose touch-down posture over-stretches a leg."""
     feet = {Side.LEFT: footsteps.initial_left, Side.RIGHT: footsteps.initial_right}
@@ -61,7 +55,7 @@ def check_reach(footsteps: FootstepPlan, legs: LegGeometry, com_height: float, r
         left, right = feet[Side.LEFT], feet[Side.RIGHT]
         com = 0.5 * (left.position + right.position)
         com[2] = stance.z + com_height
-        R = _rot(math.atan2(math.sin(left.yaw) + math.sin(right.yaw), math.cos(left.yaw) + math.cos(right.yaw)))
+        R = yaw_matrix(mean_yaw(left.yaw, right.yaw))
         for k, foot in enumerate((left, right)):
             hip = com + R @ legs.hip_from_com[k]
             ankle = foot.position + np.array([0.0, 0.0, legs.ankle_height])

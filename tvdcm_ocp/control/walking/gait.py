@@ -10,7 +10,7 @@ Time-driven where the plan decides, event-driven where the robot does:
   support waits for contact, up to ``max_late`` seconds. The plan clock of a late swing is held at
   the swing's end, so the plan never runs ahead of the robot.
 
-The machine is pure logic on (time, sole forces, sole positions): it can be driven by synthetic
+The machine is pure logic on (time, sole forces, sole poses): it can be driven by synthetic
 signals (tests) or by the simulator.
 """
 
@@ -103,20 +103,21 @@ class GaitStateMachine:
         return s.ds_duration if self.phase is GaitPhase.DOUBLE else s.ss_duration
 
     # -- update -----------------------------------------------------------------------------
-    def update(self, t: float, normal_force: np.ndarray, sole_position: np.ndarray) -> list[Transition]:
-        """Advance to time t [s]. normal_force (2,) [N], sole_position (2, 3) [m], left then right.
-        Returns the transitions that happened (in order)."""
+    def update(self, t: float, normal_force: np.ndarray, sole_position: np.ndarray,
+               sole_yaw: np.ndarray) -> list[Transition]:
+        """Advance to time t [s]. normal_force (2,) [N], sole_position (2, 3) [m], sole_yaw (2,) [rad],
+        left then right. Returns the transitions that happened (in order)."""
         out: list[Transition] = []
         if self.phase is GaitPhase.DOUBLE and self.phase_time(t) >= self.planned_duration() - 1e-9:
             self.phase_start += self.planned_duration()
             self.phase = GaitPhase.SINGLE
             out.append(Transition("lift_off", self.phase_start, self.step))
         if self.phase is GaitPhase.SINGLE:
-            out += self._check_touchdown(t, normal_force, sole_position)
+            out += self._check_touchdown(t, normal_force, sole_position, sole_yaw)
         self.transitions += out
         return out
 
-    def _check_touchdown(self, t: float, normal_force, sole_position) -> list[Transition]:
+    def _check_touchdown(self, t: float, normal_force, sole_position, sole_yaw) -> list[Transition]:
         p = self.params
         step = self.footsteps.steps[self.step]
         i = 0 if step.side is Side.LEFT else 1
@@ -130,9 +131,7 @@ class GaitStateMachine:
             timing, offset = "forced", planned - elapsed
         else:
             return []
-        # the landed pose: measured x, y, z; yaw is set by the caller through `anchor` when known
-        landed = FootPose(*np.asarray(sole_position[i], dtype=float), step.pose.yaw)
-        self.landed[i] = landed
+        self.landed[i] = FootPose(*np.asarray(sole_position[i], dtype=float), float(sole_yaw[i]))  # as measured
         tr = Transition("touchdown", t, self.step, timing, offset)
         self.step += 1
         self.phase_start = t
@@ -141,10 +140,6 @@ class GaitStateMachine:
             return [tr, Transition("stop", t, self.step)]
         self.phase = GaitPhase.DOUBLE
         return [tr]
-
-    def anchor(self, side: Side, pose: FootPose) -> None:
-        """Replace the landed pose of ``side`` by a measured one (e.g. with the measured yaw)."""
-        self.landed[0 if side is Side.LEFT else 1] = pose
 
     def plan_time(self, t: float) -> float:
         """Time into the current phase, held at the planned end of a late swing [s]."""

@@ -24,23 +24,7 @@ import numpy as np
 
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.footsteps import FootPose
-
-
-def min_jerk(s: float) -> tuple[float, float, float]:
-    """(p, dp/ds, d2p/ds2) of the quintic 0 -> 1 on s in [0, 1], clamped outside."""
-    if s <= 0.0:
-        return 0.0, 0.0, 0.0
-    if s >= 1.0:
-        return 1.0, 0.0, 0.0
-    s2 = s * s
-    return (s2 * s * (10 - 15 * s + 6 * s2), 30 * s2 * (1 - 2 * s + s2), 60 * s * (1 - 3 * s + 2 * s2))
-
-
-def _min_jerk_integral(s: float) -> float:
-    """int_0^s p(u) du of :func:`min_jerk` (s >= 0; p = 1 beyond 1)."""
-    if s <= 1.0:
-        return s**4 * (2.5 - 3 * s + s * s)
-    return 0.5 + (s - 1.0)
+from tvdcm_ocp.references.polynomials import min_jerk, min_jerk_integral
 
 
 @dataclass(frozen=True)
@@ -157,7 +141,7 @@ class SwingTrajectory:
             z, vz, accz = top + w * (s1.z - top), dw / t_dn * (s1.z - top), ddw / t_dn**2 * (s1.z - top)
         else:  # late: keep descending, speed ramped in smoothly, down to max_late_depth
             tau, ramp, v = t - T, p.late_ramp, p.late_descent_speed
-            depth = v * ramp * _min_jerk_integral(tau / ramp)
+            depth = v * ramp * min_jerk_integral(tau / ramp)
             if depth >= p.max_late_depth:
                 z, vz, accz = s1.z - p.max_late_depth, 0.0, 0.0
             else:
