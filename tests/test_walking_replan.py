@@ -31,7 +31,7 @@ def test_replanning_from_a_perturbed_dcm_starts_there_and_keeps_the_commanded_vr
     walker(DS + 0.01, _standing())  # lift-off
     t = DS + 0.9 * SS
     tau = walker.plan_time(t)
-    ref = walker._sampler(tau).dcm
+    ref = walker._sampler.reference(tau)
     # the robot is pushed: 3 cm ahead of the plan and moving 0.1 m/s faster sideways
     com = ref.dcm + np.array([0.03, 0.0, 0.0])
     com_vel = np.array([0.0, 0.1, 0.0])

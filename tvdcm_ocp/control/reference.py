@@ -15,6 +15,10 @@ from tvdcm_ocp.control.dcm_controller import DcmReference
 from tvdcm_ocp.errors import ConfigError
 
 
+_IDENTITY = np.eye(3)
+_IDENTITY.setflags(write=False)  # shared by every target that keeps the default orientation
+
+
 @dataclass(frozen=True)
 class Measurement:
     """What a reactive reference sees each tick (world frame, SI units).
@@ -42,8 +46,8 @@ class ControlTarget:
     dcm: DcmReference
     stance: tuple[bool, bool] = (True, True)
     foot_targets: dict = field(default_factory=dict)
-    pelvis_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
-    torso_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    pelvis_rotation: np.ndarray = field(default_factory=lambda: _IDENTITY)
+    torso_rotation: np.ndarray = field(default_factory=lambda: _IDENTITY)
     normal_force_limit: tuple[float, float] = (np.inf, np.inf)
     info: dict = field(default_factory=dict)  # scalars/arrays the loop logs as "ref_<key>"
 
@@ -75,25 +79,30 @@ class PlanSampler:
         if bad.size:
             raise ConfigError("plan.omega", f"uncontrollable DCM (omega <= 0 or omega - omega_dot/omega <= 0) "
                                             f"at t = {self.t[bad[0]]:.3f} s")
+        self._rows = np.hstack([self.dcm, self.dcm_dot, self.omega[:, None], self.omega_dot[:, None]])  # (N, 8)
         self.stance = None if stance is None else np.asarray(stance, dtype=bool)
         if self.stance is not None and self.stance.shape != (n, 2):
             raise ConfigError("plan.stance", f"must have shape {(n, 2)}, got {self.stance.shape}")
 
-    def __call__(self, t: float, measurement: Measurement | None = None) -> ControlTarget:
+    def _segment(self, t: float) -> tuple[int, float]:
         tt = self.t
         if t <= tt[0]:
-            i, s = 0, 0.0
-        elif t >= tt[-1]:
-            i, s = len(tt) - 2, 1.0
-        else:
-            i = int(np.searchsorted(tt, t, side="right") - 1)
-            s = (t - tt[i]) / (tt[i + 1] - tt[i])
+            return 0, 0.0
+        if t >= tt[-1]:
+            return len(tt) - 2, 1.0
+        i = int(np.searchsorted(tt, t, side="right") - 1)
+        return i, (t - tt[i]) / (tt[i + 1] - tt[i])
 
-        def lerp(a):
-            return (1 - s) * a[i] + s * a[i + 1]
+    def reference(self, t: float) -> DcmReference:
+        """The DCM sample at t [s] (one interpolation of the packed rows)."""
+        i, s = self._segment(t)
+        row = (1 - s) * self._rows[i] + s * self._rows[i + 1]
+        return DcmReference(row[0:3], row[3:6], float(row[6]), float(row[7]))
 
-        ref = DcmReference(lerp(self.dcm), lerp(self.dcm_dot), float(lerp(self.omega)), float(lerp(self.omega_dot)))
+    def __call__(self, t: float, measurement: Measurement | None = None) -> ControlTarget:
+        ref = self.reference(t)
         if self.stance is None:
             return ControlTarget(ref)
+        i, s = self._segment(t)
         k = i + 1 if s >= 1.0 else i
         return ControlTarget(ref, (bool(self.stance[k, 0]), bool(self.stance[k, 1])))

@@ -64,13 +64,16 @@ class Simulator:
         """(2, 3) world-frame contact force on each sole [N] (left, right), measured by MuJoCo."""
         out = np.zeros((2, 3))
         d = self.data
+        left, right = self.sole_geoms
         for i in range(d.ncon):
             c = d.contact[i]
-            for side, geom in enumerate(self.sole_geoms):
-                if c.geom2 == geom or c.geom1 == geom:
-                    mujoco.mj_contactForce(self.model, d, i, self._f6)
-                    force = c.frame.reshape(3, 3).T @ self._f6[:3]  # on geom2, along the normal 1 -> 2
-                    out[side] += force if c.geom2 == geom else -force
+            g1, g2 = c.geom1, c.geom2
+            side = 0 if left in (g1, g2) else 1 if right in (g1, g2) else -1
+            if side < 0:
+                continue
+            mujoco.mj_contactForce(self.model, d, i, self._f6)
+            force = self._f6[:3] @ c.frame.reshape(3, 3)  # on geom2, along the normal 1 -> 2
+            out[side] += force if g2 == self.sole_geoms[side] else -force
         return out
 
     def com(self) -> np.ndarray:

@@ -152,7 +152,7 @@ class WalkingController:
         """(omega, omega_dot) of the current plan at plan time tau, nominal before the first plan."""
         if self._sampler is None:
             return math.sqrt(GRAVITY / self.params.planner.com_height), 0.0
-        ref = self._sampler(tau).dcm
+        ref = self._sampler.reference(tau)
         return ref.omega, ref.omega_rate
 
     def measured_dcm(self, m: Measurement, tau: float) -> tuple[np.ndarray, np.ndarray]:
@@ -224,7 +224,7 @@ class WalkingController:
         if self._mpc_kernel is not None:
             dcm = self._mpc_now(tau, m, self.control_period)
         else:
-            dcm = self._sampler(tau).dcm
+            dcm = self._sampler.reference(tau)
         return self._target(t, dcm, tau)
 
     def _target(self, t: float, dcm: DcmReference, tau: float) -> ControlTarget:
