@@ -1,0 +1,41 @@
+"""Print the README's walking table from the committed results/*/metrics.json (run the walk configs first).
+
+    python scripts/walk_summary.py
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+RUNS = [("fig6_cinder_blocks", "Fig. 6 blocks, replan at double support"),
+        ("fig6_cinder_blocks/every_tick", "Fig. 6 blocks, MPC every tick"),
+        ("fig6_cinder_blocks/constant_omega", "Fig. 6 blocks, constant ω"),
+        ("walk_flat", "flat 12 × 0.30 m, replan at double support"),
+        ("walk_flat/every_tick", "flat, MPC every tick"),
+        ("walk_flat/constant_omega", "flat, constant ω"),
+        ("walk_turning", "turn, 10 × 0.25 m on r = 1.5 m"),
+        ("walk_fast", "flat 8 × 0.25 m, 1.0 s steps (0.2 s DS)"),
+        ("walk_fast/step_0.4s", "flat, 0.4 s steps (0.08 s DS): fastest")]
+
+
+def row(label: str, m: dict) -> str:
+    e, tick = m["dcm_error_m"], m["tick_ms_median"]
+    return (f"| {label} | {m['footholds_reached']}/{m['steps_planned']} | {e['horizontal_rms'] * 100:.2f} / "
+            f"{e['horizontal_max'] * 100:.1f} cm | {m['landing_error_m']['max'] * 1e3:.1f} mm | "
+            f"{m['stance_slip_m']['max'] * 1e3:.2f} mm | {m['peak_vertical_force_mg']['total']:.2f} m g | "
+            f"{m['qp_failures']} | {tick['time_tick']:.3f} ms | {m['real_time_factor']:.2f} |")
+
+
+def main() -> None:
+    root = Path(__file__).resolve().parents[1] / "results"
+    print("| run | footholds | DCM error | landing max | slip max | peak F_z | QP failures | tick median | RTF |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for path, label in RUNS:
+        f = root / path / "metrics.json"
+        if f.is_file():
+            print(row(label, json.loads(f.read_text())))
+
+
+if __name__ == "__main__":
+    main()
