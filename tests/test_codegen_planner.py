@@ -9,7 +9,7 @@ import pytest
 
 from tvdcm_ocp.codegen import CodegenOptions
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
-from tvdcm_ocp.experiments.cli import load_yaml
+from tvdcm_ocp.experiments.config_file import load_yaml
 from tvdcm_ocp.compiled.planner import CompiledPlanner
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.planning import PlannerParams, plan_walk

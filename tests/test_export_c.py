@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from tvdcm_ocp.errors import InadmissiblePlanError
-from tvdcm_ocp.experiments.cli import load_yaml, main
+from tvdcm_ocp.experiments.cli import main
+from tvdcm_ocp.experiments.config_file import load_yaml
 from tvdcm_ocp.experiments.export_c import export_for, read_plan_text, write_request
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.planning import plan_walk

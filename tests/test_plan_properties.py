@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tvdcm_ocp.experiments.cli import load_yaml
+from tvdcm_ocp.experiments.config_file import load_yaml
 from tvdcm_ocp.experiments.planning import read_planning
 from tvdcm_ocp.planning.planner import PlannerParams, plan_walk
 from tvdcm_ocp.planning.residuals import plan_residuals

@@ -12,23 +12,9 @@ import shutil
 import sys
 from pathlib import Path
 
-import yaml
-
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError, TvdcmError
+from tvdcm_ocp.experiments.config_file import load_yaml
 from tvdcm_ocp.experiments.registry import RunOptions, read_header, runner
-from tvdcm_ocp.experiments.schema import Section
-
-
-def load_yaml(path: Path) -> Section:
-    """Read a config file into a :class:`Section`; YAML syntax errors become ConfigError."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(str(path), "config file not found")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(str(path), f"invalid YAML: {exc}".splitlines()[0]) from None
-    return Section(data, "")
 
 
 def _cmd_plan(args) -> int:
@@ -45,7 +31,9 @@ def _cmd_run(args) -> int:
     header = read_header(config, Path(args.config).stem)
     run = runner(header.kind)
     out_dir = Path(args.results) / header.name
-    metrics = run(config, out_dir, RunOptions(view=args.view, quiet=args.quiet))
+    options = RunOptions(view=args.view, quiet=args.quiet, workers=args.workers, serial=args.serial,
+                         scheduler=args.scheduler)
+    metrics = run(config, out_dir, options)
     out_dir.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(args.config, out_dir / "config.yaml")
     if not args.quiet:
@@ -96,7 +84,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("config", type=Path)
     r.add_argument("--results", type=Path, default=Path("results"), help="results root (default: results)")
     r.add_argument("--view", action="store_true", help="open the MuJoCo viewer (needs a display)")
-    r.add_argument("--quiet", action="store_true")
+    r.add_argument("--quiet", action="store_true", help="no progress output")
+    r.add_argument("--workers", type=int, help="sweeps: Dask worker processes (default: one per core)")
+    r.add_argument("--serial", action="store_true", help="sweeps: run every case in this process (debugging)")
+    r.add_argument("--scheduler", help="sweeps: address of a running Dask scheduler, e.g. tcp://host:8786")
     r.set_defaults(func=_cmd_run)
 
     e = sub.add_parser("export-c", help="write the planner as a standalone C library (make; ./tvdcm_plan request.txt)")

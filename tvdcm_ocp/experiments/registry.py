@@ -30,6 +30,9 @@ class RunOptions:
 
     view: bool = False  # open the MuJoCo viewer where a display exists
     quiet: bool = False  # no progress output
+    workers: int | None = None  # sweeps: Dask worker processes (None: one per core)
+    serial: bool = False  # sweeps: run the cases in the calling process
+    scheduler: str | None = None  # sweeps: address of an existing Dask scheduler
 
 
 @dataclass(frozen=True)
