@@ -32,7 +32,7 @@ def _cmd_run(args) -> int:
     run = runner(header.kind)
     out_dir = Path(args.results) / header.name
     options = RunOptions(view=args.view, quiet=args.quiet, workers=args.workers, serial=args.serial,
-                         scheduler=args.scheduler)
+                         scheduler=args.scheduler, config_dir=Path(args.config).parent)
     metrics = run(config, out_dir, options)
     out_dir.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(args.config, out_dir / "config.yaml")

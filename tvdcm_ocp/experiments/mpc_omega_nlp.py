@@ -72,11 +72,17 @@ def _figure(t, ref, result, bounds, nominal_omega):
     return fig
 
 
-def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
+def parse(config: Section):
+    """Footsteps, planner parameters, bounds and NLP settings; everything validated."""
     footsteps, params = read_planning(config)
     bounds = _bounds(config.section("bounds"))
     nlp = _nlp(config.section("nlp"))
     config.done()
+    return footsteps, params, bounds, nlp
+
+
+def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
+    footsteps, params, bounds, nlp = parse(config)
 
     ref = height_reference(footsteps, params.dt, params.com_height, params.mass, params.zmp)
     t = params.dt * np.arange(ref.z.size)

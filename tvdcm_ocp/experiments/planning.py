@@ -160,15 +160,21 @@ def plan_metrics(plan: Plan) -> dict:
     }
 
 
-def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
-    from tvdcm_ocp.experiments import plan_plots
-
+def parse(config: Section) -> tuple[PlanningSetup, list[str]]:
+    """The planning setup and the figures to draw; everything validated (raises ConfigError)."""
     setup = read_planning_setup(config)
-    footsteps, params = setup.footsteps, setup.params
     figures = config.raw("figures", list(FIGURES))
     if not isinstance(figures, list) or any(f not in FIGURES for f in figures):
         raise ConfigError("figures", f"must be a list drawn from {', '.join(FIGURES)}; got {figures!r}")
     config.done()
+    return setup, figures
+
+
+def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
+    from tvdcm_ocp.experiments import plan_plots
+
+    setup, figures = parse(config)
+    footsteps, params = setup.footsteps, setup.params
 
     plan = plan_setup(setup)
     other_mode = "constant" if params.omega_mode == "time_varying" else "time_varying"

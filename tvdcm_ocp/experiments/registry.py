@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 from tvdcm_ocp.errors import ConfigError
@@ -21,6 +22,7 @@ EXPERIMENTS: dict[str, str] = {
     "mpc_push_sweep": "tvdcm_ocp.experiments.mpc_push_sweep",
     "mpc_omega_nlp": "tvdcm_ocp.experiments.mpc_omega_nlp",
     "walk": "tvdcm_ocp.experiments.walk",
+    "sweep": "tvdcm_ocp.experiments.sweep",
 }
 
 
@@ -33,6 +35,7 @@ class RunOptions:
     workers: int | None = None  # sweeps: Dask worker processes (None: one per core)
     serial: bool = False  # sweeps: run the cases in the calling process
     scheduler: str | None = None  # sweeps: address of an existing Dask scheduler
+    config_dir: Path | None = None  # folder of the config file: relative paths in it start here
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,205 @@
+"""Runner ``kind: sweep``: one experiment config run over grid, zipped and random axes, on Dask.
+
+Config::
+
+    name: push_sweep
+    kind: sweep
+    base: push_base.yaml          # a config path (relative to this file) or an inline mapping
+    sweep:
+      grid: {pushes[0].delta_velocity[0]: [0.1, 0.2, 0.3]}
+      zip: {a.b: [1, 2], c: [3, 4]}                 # walked together
+      random: {n: 100, seed: 7, axes: {terrain.friction: {uniform: [0.4, 1.0]}}}
+      workers: 2                  # LocalCluster processes (default: one per core; --workers)
+      scheduler: tcp://host:8786  # an existing cluster instead (--scheduler)
+      retries: 1                  # runs of a case that raised or whose worker died
+    summary:
+      columns: [survived, dcm_error_max_m]          # metrics in the table (default: every scalar)
+      plots:
+        - {type: map, x: <axis>, y: <axis>, value: survived, facet: <axis>}
+        - {type: line, x: <axis>, y: <metric>, hue: <axis>}
+        - {type: rate, group: <axis>, value: survived}
+
+Writes ``cases/<case-id>/`` (each case's own outputs plus ``case.json``), ``table.csv`` and
+``table.json`` (one row per case: id, status, axis values, metrics), ``summary.json`` (counts,
+failures with their errors), ``timing.json`` (wall times, engine) and the summary figures.
+Rerunning skips every case whose folder exists; failed cases are run again.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from tvdcm_ocp.errors import ConfigError, TvdcmError
+from tvdcm_ocp.experiments.registry import EXPERIMENTS, RunOptions, read_header
+from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.sweep_axes import Case, expand
+from tvdcm_ocp.experiments.sweep_engine import (CaseOutcome, CaseTask, EngineConfig, SweepRun, clean_staging,
+                                                run_dask, run_serial)
+from tvdcm_ocp.experiments.sweep_summary import PlotSpec, case_row, plot_specs, write_summary
+
+WRITES_IN_PLACE = True  # finished cases are kept and skipped on rerun: never stage the whole folder
+_HEADER = ("name", "kind", "description")
+
+
+class SweepInterrupted(TvdcmError):
+    """Ctrl-C during a sweep: the finished cases are kept; rerun to resume."""
+
+    def __init__(self, done: int, total: int):
+        self.done, self.total = done, total
+        super().__init__(f"interrupted with {done} of {total} cases finished (kept); rerun to resume")
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    kind: str  # experiment kind of the base config
+    cases: tuple[Case, ...]
+    engine: EngineConfig
+    columns: tuple[str, ...] | None
+    plots: tuple[PlotSpec, ...]
+
+
+def _base_config(config: Section, options: RunOptions) -> dict:
+    raw = config.raw("base")
+    if isinstance(raw, dict):
+        return dict(raw)
+    if not isinstance(raw, str):
+        raise ConfigError("base", f"must be a config path or a mapping, got {type(raw).__name__}")
+    from tvdcm_ocp.experiments.config_file import load_yaml
+
+    path = Path(raw)
+    if not path.is_absolute():
+        path = (options.config_dir or Path(".")) / path
+    try:
+        return load_yaml(path).data
+    except ConfigError as exc:
+        raise ConfigError("base", f"{exc}") from None
+
+
+def _validate(kind: str, case: Case) -> None:
+    import importlib
+
+    module = importlib.import_module(EXPERIMENTS[kind])
+    parse = getattr(module, "parse", None)
+    if parse is None:
+        return
+    try:
+        sec = Section(json.loads(json.dumps(case.config)), "")
+        read_header(sec)  # as the CLI does before a runner sees the config
+        parse(sec)
+    except ConfigError as exc:
+        axes = ", ".join(f"{p}={v!r}" for p, v in case.values)[:300]
+        raise ConfigError(f"case {case.index} ({axes}): {exc.field}", exc.reason) from None
+
+
+def parse(config: Section, options: RunOptions = RunOptions()) -> SweepSpec:
+    """Read the sweep and expand and validate every case before anything runs. Raises ConfigError."""
+    read_header(config, "sweep")
+    base = _base_config(config, options)
+    kind = base.get("kind", "plan")
+    if kind == "sweep":
+        raise ConfigError("base.kind", "a sweep cannot sweep another sweep")
+    if kind not in EXPERIMENTS:
+        raise ConfigError("base.kind", f"unknown experiment kind {kind!r}; known: {', '.join(sorted(EXPERIMENTS))}")
+    sec = config.section("sweep", required=True)
+    cases = expand(base, sec)
+    workers = sec.raw("workers", None)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ConfigError("sweep.workers", f"must be a positive integer, got {workers!r}")
+    scheduler = sec.raw("scheduler", None)
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise ConfigError("sweep.scheduler", "must be an address such as tcp://host:8786")
+    retries = sec.integer("retries", 1, minimum=0)
+    sec.done()
+    if options.workers is not None and options.workers < 1:
+        raise ConfigError("--workers", f"must be >= 1, got {options.workers}")
+    engine = EngineConfig(serial=options.serial, workers=options.workers or workers,
+                          scheduler=options.scheduler or scheduler, retries=retries)
+    summary = config.section("summary")
+    columns = summary.raw("columns", None)
+    if columns is not None and (not isinstance(columns, list) or not all(isinstance(c, str) for c in columns)):
+        raise ConfigError("summary.columns", "must be a list of metric names")
+    axes = [p for p, _ in cases[0].values]
+    plots = plot_specs(summary.sections("plots", []), axes)
+    summary.done()
+    config.done()
+    for case in cases:
+        _validate(kind, case)
+    return SweepSpec(kind, tuple(cases), engine, tuple(columns) if columns else None, tuple(plots))
+
+
+def _progress(total: int, quiet: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="case", disable=quiet or not sys.stderr.isatty(), file=sys.stderr,
+                dynamic_ncols=True, smoothing=0.1)
+
+
+def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
+    from tvdcm_ocp.experiments.io import write_json
+
+    spec = parse(config, options)
+    out_dir = Path(out_dir)
+    cases_dir = out_dir / "cases"
+    clean_staging(cases_dir)
+    done_before = {c.case_id for c in spec.cases if (cases_dir / c.case_id / "case.json").is_file()}
+    todo = [c for c in spec.cases if c.case_id not in done_before]
+    by_id = {c.case_id: c for c in spec.cases}
+    failures: dict[str, dict] = {}
+    walls: list[float] = []
+    bar = _progress(len(todo), options.quiet)
+    bar.set_postfix_str(f"skipped {len(done_before)} finished")
+
+    def on_outcome(outcome: CaseOutcome, attempts: int) -> None:
+        case = by_id[outcome.case_id]
+        if outcome.ok:
+            walls.append(outcome.wall_s)
+            failures.pop(case.case_id, None)
+        else:
+            failures[case.case_id] = {"index": case.index, "values": dict(case.values), "error": outcome.error,
+                                      "attempts": attempts, "traceback": outcome.detail}
+            if not options.quiet:
+                bar.write(f"  case {case.index} ({case.case_id}) failed after {attempts} attempt(s): {outcome.error}")
+        bar.update(1)
+        bar.set_postfix_str(f"failed {len(failures)}")
+
+    def record(outcome: CaseOutcome, attempts: int) -> dict[str, bytes]:
+        case = by_id[outcome.case_id]
+        data = {"case_id": case.case_id, "index": case.index, "kind": spec.kind, "values": dict(case.values),
+                "returned": outcome.returned, "attempts": attempts, "wall_s": outcome.wall_s,
+                "worker": outcome.worker, "config": case.config}
+        return {"case.json": (json.dumps(data, indent=2, default=str) + "\n").encode()}
+
+    sweep_run = SweepRun(cases_dir, spec.engine.retries, on_outcome, record)
+    tasks = [CaseTask(c.case_id, spec.kind, c.config) for c in todo]
+    start = time.perf_counter()
+    interrupted = False
+    try:
+        if spec.engine.serial:
+            info = run_serial(tasks, sweep_run)
+        else:
+            info = run_dask(tasks, sweep_run, spec.engine)
+    except KeyboardInterrupt:
+        interrupted, info = True, {"engine": "interrupted"}
+    finally:
+        bar.close()
+    wall = time.perf_counter() - start
+    rows = [case_row(c, cases_dir, failures.get(c.case_id), spec.columns) for c in spec.cases]
+    finished = sum(r["status"] == "done" for r in rows)
+    summary = {"kind": spec.kind, "cases": len(rows), "finished": finished, "failed": len(failures),
+               "not_run": len(rows) - finished - len(failures),
+               "axes": [p for p, _ in spec.cases[0].values],
+               "failures": {cid: {k: v for k, v in f.items() if k != "traceback"} for cid, f in failures.items()}}
+    write_summary(out_dir, rows, summary, spec.plots, config.data.get("description", ""))
+    write_json(out_dir / "failures.json", failures)
+    write_json(out_dir / "timing.json", {
+        **info, "wall_s": wall, "cases_run": len(walls), "cases_skipped": len(done_before),
+        "case_wall_s_sum": sum(walls), "retried": sum(n > 1 for n in sweep_run.attempts.values()),
+        "attempts": sum(sweep_run.attempts.values())})
+    if interrupted:
+        raise SweepInterrupted(finished, len(rows))
+    return {"cases": len(rows), "finished": finished, "failed": len(failures), "skipped": len(done_before),
+            "ran": len(walls), "wall_s": round(wall, 2)}

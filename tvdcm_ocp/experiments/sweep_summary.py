@@ -1,0 +1,215 @@
+"""The table and figures of a sweep: one row per case (axes, status, metrics) and summary plots.
+
+Plots (``summary.plots`` of a sweep config):
+- ``map``: a metric (survived, or a number) over two axes, one panel per value of ``facet``;
+- ``line``: a metric against one axis, one line per value of ``hue``;
+- ``rate``: the share of cases where a boolean metric holds, per value of ``group``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.sweep_axes import Case
+
+_PLOTS = {"map": ("x", "y", "value", "facet"), "line": ("x", "y", "hue"), "rate": ("group", "value")}
+_AXIS_ROLES = {"map": ("x", "y", "facet"), "line": ("x", "hue"), "rate": ("group",)}
+
+
+@dataclass(frozen=True)
+class PlotSpec:
+    type: str  # map | line | rate
+    roles: tuple[tuple[str, str], ...]  # (role, axis path or metric name)
+    title: str = ""
+
+    def get(self, role: str) -> str | None:
+        return dict(self.roles).get(role)
+
+
+def plot_specs(sections: list[Section], axes: list[str]) -> list[PlotSpec]:
+    specs = []
+    for sec in sections:
+        kind = sec.string("type", choices=tuple(_PLOTS))
+        roles = []
+        for role in _PLOTS[kind]:
+            optional = role in ("facet", "hue")
+            value = sec.raw(role, None)
+            if value is None:
+                if not optional:
+                    raise ConfigError(sec._field(role), "is required")
+                continue
+            if not isinstance(value, str):
+                raise ConfigError(sec._field(role), f"must be a string, got {value!r}"[:200])
+            if role in _AXIS_ROLES[kind] and value not in axes:
+                raise ConfigError(sec._field(role), f"{value!r} is not an axis of this sweep; axes: {', '.join(axes)}")
+            roles.append((role, value))
+        title = sec.string("title", "")
+        sec.done()
+        specs.append(PlotSpec(kind, tuple(roles), title))
+    return specs
+
+
+def flatten(data: dict, prefix: str = "") -> dict[str, Any]:
+    """Nested mappings of scalars -> {"a.b": value}; lists are left out (they are per-sample data)."""
+    out = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, name + "."))
+        elif isinstance(value, (bool, int, float, str)) or value is None:
+            out[name] = value
+    return out
+
+
+def label(value: Any) -> Any:
+    """An axis value as a table cell: scalars as they are, anything else as compact JSON."""
+    return value if isinstance(value, (bool, int, float, str)) or value is None else json.dumps(value)
+
+
+def case_row(case: Case, cases_dir: Path, failure: dict | None, columns: tuple[str, ...] | None) -> dict:
+    row: dict[str, Any] = {"case_id": case.case_id, "index": case.index}
+    folder = Path(cases_dir) / case.case_id
+    metrics: dict[str, Any] = {}
+    if (folder / "case.json").is_file():
+        row["status"] = "done"
+        metrics.update(json.loads((folder / "case.json").read_text()).get("returned", {}))
+        if (folder / "metrics.json").is_file():
+            metrics.update(flatten(json.loads((folder / "metrics.json").read_text())))
+    else:
+        row["status"] = "failed" if failure else "not_run"
+    row["error"] = failure["error"] if failure and row["status"] == "failed" else ""
+    for path, value in case.values:
+        row[path] = label(value)
+    keys = columns if columns is not None else sorted(metrics)
+    for key in keys:  # a metric named like a fixed column or an axis keeps its value under metrics.<key>
+        row[f"metrics.{key}" if key in row else key] = metrics.get(key)
+    return row
+
+
+def table_csv(rows: list[dict]) -> str:
+    fields: list[str] = []
+    for r in rows:
+        fields += [k for k in r if k not in fields]
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=fields, restval="")
+    writer.writeheader()
+    writer.writerows(rows)
+    return buf.getvalue()
+
+
+def _number(value: Any) -> float:
+    if isinstance(value, bool):
+        return float(value)
+    if isinstance(value, (int, float)) and math.isfinite(value):
+        return float(value)
+    return math.nan
+
+
+def _ordered(values) -> list:
+    uniq = list(dict.fromkeys(values))
+    try:
+        return sorted(uniq)
+    except TypeError:
+        return uniq
+
+
+def _map(ax, rows: list[dict], spec: PlotSpec, facet_value=None) -> None:
+    import numpy as np
+
+    x, y, v = spec.get("x"), spec.get("y"), spec.get("value")
+    xs, ys = _ordered(r[x] for r in rows), _ordered(r[y] for r in rows)
+    grid = np.full((len(ys), len(xs)), np.nan)
+    for r in rows:
+        grid[ys.index(r[y]), xs.index(r[x])] = _number(r.get(v))
+    boolean = all(isinstance(r.get(v), bool) for r in rows if r.get(v) is not None)
+    cmap = "RdYlGn" if boolean else "viridis"
+    im = ax.imshow(grid, origin="lower", aspect="auto", cmap=cmap, vmin=0 if boolean else None,
+                   vmax=1 if boolean else None)
+    for (i, j), value in np.ndenumerate(grid):
+        text = "–" if np.isnan(value) else ("✓" if boolean and value else "✗" if boolean else f"{value:.3g}")
+        ax.text(j, i, text, ha="center", va="center", fontsize=9)
+    ax.set_xticks(range(len(xs)), [str(s) for s in xs], rotation=30 if len(xs) > 6 else 0)
+    ax.set_yticks(range(len(ys)), [str(s) for s in ys])
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    if facet_value is not None:
+        ax.set_title(f"{spec.get('facet')} = {facet_value}", fontsize=10)
+    if not boolean:
+        ax.figure.colorbar(im, ax=ax, label=v)
+
+
+def _line(ax, rows: list[dict], spec: PlotSpec) -> None:
+    x, y, hue = spec.get("x"), spec.get("y"), spec.get("hue")
+    groups = _ordered(r[hue] for r in rows) if hue else [None]
+    markers = "osd^vP*X"
+    for k, g in enumerate(groups):
+        sel = sorted((r for r in rows if hue is None or r[hue] == g), key=lambda r: _number(r[x]))
+        ax.plot([_number(r[x]) for r in sel], [_number(r.get(y)) for r in sel], marker=markers[k % len(markers)],
+                label=f"{hue} = {g}" if hue else None)
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.grid(alpha=0.3)
+    if hue:
+        ax.legend(fontsize=9)
+
+
+def _rate(ax, rows: list[dict], spec: PlotSpec) -> None:
+    group, v = spec.get("group"), spec.get("value")
+    groups = _ordered(r[group] for r in rows)
+    rates, counts = [], []
+    for g in groups:
+        vals = [bool(r.get(v)) for r in rows if r[group] == g and r.get(v) is not None]
+        rates.append(100.0 * sum(vals) / len(vals) if vals else math.nan)
+        counts.append(len(vals))
+    bars = ax.bar(range(len(groups)), rates, color="tab:green")
+    for b, rate, n in zip(bars, rates, counts):
+        ax.text(b.get_x() + b.get_width() / 2, (0 if math.isnan(rate) else rate) + 1, f"{rate:.0f} % of {n}",
+                ha="center", fontsize=9)
+    ax.set_xticks(range(len(groups)), [str(g) for g in groups])
+    ax.set_ylim(0, 110)
+    ax.set_xlabel(group)
+    ax.set_ylabel(f"{v} [% of cases]")
+
+
+def figure(rows: list[dict], spec: PlotSpec, description: str):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    done = [r for r in rows if r["status"] == "done"]
+    facet = spec.get("facet") if spec.type == "map" else None
+    facets = _ordered(r[facet] for r in done) if facet else [None]
+    fig, axes = plt.subplots(1, len(facets), figsize=(max(5.0, 4.2 * len(facets)), 4.0), squeeze=False,
+                             constrained_layout=True)
+    for ax, fv in zip(axes[0], facets):
+        sel = [r for r in done if facet is None or r[facet] == fv]
+        {"map": lambda: _map(ax, sel, spec, fv), "line": lambda: _line(ax, sel, spec),
+         "rate": lambda: _rate(ax, sel, spec)}[spec.type]()
+    value = spec.get("value") or spec.get("y")
+    fig.suptitle(spec.title or f"{description or 'sweep'}: {value} ({len(done)} of {len(rows)} cases)", fontsize=11)
+    return fig
+
+
+def write_summary(out_dir: Path, rows: list[dict], summary: dict, plots: tuple[PlotSpec, ...],
+                  description: str) -> list[Path]:
+    from tvdcm_ocp.experiments.io import save_figure, write_json, write_text
+
+    paths = [write_text(Path(out_dir) / "table.csv", table_csv(rows)),
+             write_json(Path(out_dir) / "table.json", rows),
+             write_json(Path(out_dir) / "summary.json", summary)]
+    if any(r["status"] == "done" for r in rows):
+        for k, spec in enumerate(plots):
+            name = f"{spec.type}_{(spec.get('value') or spec.get('y') or 'plot').replace('.', '_')}"
+            name = name if sum(p.type == spec.type and p.get("value") == spec.get("value") and
+                               p.get("y") == spec.get("y") for p in plots) == 1 else f"{name}_{k}"
+            paths.append(save_figure(figure(rows, spec, description), Path(out_dir) / f"{name}.png"))
+    return paths
