@@ -46,6 +46,49 @@ def test_point_mass_under_the_law_has_pi_error_dynamics(varying):
     assert np.abs(errs - expected).max() < 5e-4 * np.abs(e0).max() + 1e-6
 
 
+def test_the_integral_includes_the_error_of_the_current_tick():
+    """Hand-computed ticks of the law: omega = 3, omega_dot = 1.5 give the rate 3 - 1.5/3 = 2.5 of
+    eq. 10 and omega^2 - omega_dot = 7.5; the CoM state gives xi = (0.02, -0.02, 0.9) by eq. 6."""
+    ctrl = DcmController(90.0, DcmGains(k_xi=2.0, k_Xi=0.5, integral_limit=0.05))
+    ref = DcmReference(np.array([0.0, 0.0, 0.9]), np.array([0.05, 0.0, 0.0]), 3.0, 1.5)
+    com, vel = np.array([0.01, -0.02, 0.9]), np.array([0.03, 0.0, 0.0])
+    first = ctrl.step(com, vel, ref, 0.01)
+    np.testing.assert_allclose(first.dcm, [0.02, -0.02, 0.9], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(first.error, [-0.02, 0.02, 0.0], rtol=0, atol=1e-15)
+    # integral after the first tick: error * dt = (-2e-4, 2e-4, 0); x: 0.02 - (0.05 - 0.04 - 0.0001) / 2.5
+    np.testing.assert_allclose(ctrl.integral, [-2e-4, 2e-4, 0.0], rtol=0, atol=1e-18)
+    np.testing.assert_allclose(first.vrp, [0.01604, -0.03604, 0.9], rtol=0, atol=1e-15)
+    # l_dot_d = 90 * 7.5 * (com - vrp) = 675 * (-0.00604, 0.01604, 0)
+    np.testing.assert_allclose(first.momentum_rate, [-4.077, 10.827, 0.0], rtol=0, atol=1e-12)
+    second = ctrl.step(com, vel, ref, 0.01)  # the integral doubles: x: 0.02 - (0.01 - 0.0002) / 2.5
+    np.testing.assert_allclose(second.vrp, [0.01608, -0.03608, 0.9], rtol=0, atol=1e-15)
+
+
+def test_a_saturated_integral_leaves_the_offset_its_limit_predicts():
+    """Point mass with a constant disturbance acceleration d (x_ddot = l_dot_d / m + d). Fully
+    rejecting d needs k_Xi int e = -d / omega; along x that exceeds k_Xi * integral_limit, so the
+    integral stops at -limit and e'= -k_xi e - k_Xi (-limit) - d / omega settles at
+    e = -(d / omega - k_Xi limit) / k_xi. Along y it fits under the limit: no offset remains."""
+    m, omega, k, ki, limit = 90.0, 3.3, 4.0, 4.0, 0.01
+    d = np.array([0.3, 0.02, 0.0])  # needs int e = -d / (omega k_Xi) = (-0.0227, -0.0015, 0)
+    ctrl = DcmController(m, DcmGains(k, ki, integral_limit=limit))
+    ref = DcmReference(np.array([0.0, 0.0, 0.9]), np.zeros(3), omega, 0.0)
+    x, xd, dt = ref.dcm.copy(), np.zeros(3), 1e-3
+    largest = np.zeros(3)
+    for _ in range(8000):
+        cmd = ctrl.step(x, xd, ref, dt)
+        largest = np.maximum(largest, np.abs(ctrl.integral))
+        xdd = cmd.momentum_rate / m + d
+        x, xd = x + dt * xd + 0.5 * dt * dt * xdd, xd + dt * xdd
+    assert largest[0] == limit and ctrl.integral[0] == -limit  # the clip holds exactly
+    # the offset is the fixed point of the discrete loop too: left after 8 s, exp(-4 * 8) of 0.03 m
+    assert cmd.error[0] == pytest.approx(-(d[0] / omega - ki * limit) / k, abs=1e-12)
+    # y: double pole at -2 1/s; left at 8 s: e = -(d / omega) t exp(-2 t) = -5.5e-9 m (measured
+    # -5.6e-9) and 2.9e-9 m s of the integral's approach to its final value
+    assert abs(cmd.error[1]) < 1e-8
+    assert ctrl.integral[1] == pytest.approx(-d[1] / (omega * ki), abs=1e-8)
+
+
 def test_at_the_reference_the_vrp_is_the_dcm_minus_feedforward():
     ctrl = DcmController(90.0)
     omega = 3.0
