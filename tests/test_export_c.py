@@ -139,7 +139,7 @@ def test_exported_stages_compute_the_numbers_of_the_single_compiled_plan_functio
     from tvdcm_ocp.codegen import CodegenOptions
     from tvdcm_ocp.compiled.planner import CompiledPlanner
 
-    sec = load_yaml(ROOT / "configs" / "mpc_push_fig4.yaml")
+    sec = load_yaml(ROOT / "configs" / "mpc_push_fig4.yaml").section("base")
     footsteps = footsteps_from_config(sec.section("footsteps"))
     params = planner_params_from_config(sec.section("planner"))
     weights = _weights(sec)

@@ -18,8 +18,11 @@ ROOT = Path(__file__).resolve().parents[1]
 def _shortened(name: str, tmp_path: Path, **changes) -> Path:
     data = yaml.safe_load((ROOT / "configs" / f"{name}.yaml").read_text())
     for dotted, value in changes.items():
-        section, key = dotted.split(".")
-        data[section][key] = value
+        *sections, key = dotted.split(".")
+        node = data
+        for section in sections:
+            node = node[section]
+        node[key] = value
     path = tmp_path / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data))
     return path
@@ -41,18 +44,21 @@ def test_fig3_runs_from_its_config_and_writes_the_blended_plan(tmp_path):
 
 
 def test_push_sweep_table_shows_the_constraint_keeping_the_zmp_in_the_polygon(tmp_path):
-    path = _shortened("mpc_push_flat", tmp_path, **{"sweep.offsets": [0.0, 0.1],
-                                                    "constrained.timing_backends": ["daqp"]})
-    assert main(["run", str(path), "--results", str(tmp_path), "--quiet"]) == 0
+    path = _shortened("mpc_push_flat", tmp_path, **{"base.constrained.timing_backends": ["daqp"]})
+    data = yaml.safe_load(path.read_text())
+    data["sweep"]["grid"]["push.offset"] = [0.0, 0.1]
+    path.write_text(yaml.safe_dump(data))
+    assert main(["run", str(path), "--results", str(tmp_path), "--quiet", "--serial"]) == 0
     out = tmp_path / "mpc_push_flat"
     rows = json.loads((out / "table.json").read_text())
     assert len(rows) == 4 and (out / "table.csv").read_text().count("\n") == 5
-    assert (out / "push_sweep.png").exists()
-    pushed = [r for r in rows if r["offset_m"] == 0.1]
+    assert all(r["status"] == "done" for r in rows)
+    assert (out / "line_unconstrained_zmp_outside_m.png").exists()
+    pushed = [r for r in rows if r["push.offset"] == 0.1]
     assert all(r["constrained_zmp_outside_m"] <= 1e-6 for r in rows)
     assert max(r["unconstrained_zmp_outside_m"] for r in pushed) > 0.05  # measured 71 mm forward
-    metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["backend_solve_times"]["daqp"]["max_vrp_difference_to_primary_m"] < 1e-5
+    # every backend solves the same QP: 1e-5 m is DAQP's primal tolerance on the VRP
+    assert all(r["backend_solve_times.daqp.vrp_difference_to_primary_m"] < 1e-5 for r in rows)
 
 
 def test_omega_nlp_experiment_repairs_the_fast_step_down(tmp_path):
@@ -68,9 +74,10 @@ def test_omega_nlp_experiment_repairs_the_fast_step_down(tmp_path):
 @pytest.mark.parametrize("name,changes,field", [
     ("fig3_mpc_lateral", {"mpc.horizon": 401}, "mpc.horizon"),
     ("fig3_mpc_lateral", {"mpc.input_weight": -1.0}, "mpc.input_weight"),
-    ("mpc_push_flat", {"constrained.backend": "gurobi"}, "constrained.backend"),
-    ("mpc_push_flat", {"constrained.margin": 0.2}, "constrained.margin"),
-    ("mpc_push_flat", {"constrained.formulation": "stagewise", "constrained.backend": "daqp"},
+    ("mpc_push_flat", {"base.constrained.backend": "gurobi"}, "case 0 (push.direction='forward', "
+                                                              "push.offset=0.0): constrained.backend"),
+    ("mpc_push_flat", {"base.constrained.margin": 0.2}, "constrained.margin"),
+    ("mpc_push_flat", {"base.constrained.formulation": "stagewise", "base.constrained.backend": "daqp"},
      "constrained.formulation"),
     ("mpc_omega_nlp_step_down", {"bounds.rho": 0.0}, "bounds.rho"),
     ("mpc_omega_nlp_step_down", {"bounds.beta": -2.0}, "bounds.beta"),
@@ -79,5 +86,5 @@ def test_bad_mpc_configs_exit_with_status_2_naming_the_field(name, changes, fiel
     path = _shortened(name, tmp_path, **changes)
     assert main(["run", str(path), "--results", str(tmp_path), "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert f"tvdcm: error: {field}:" in err and "Traceback" not in err
+    assert f"{field}:" in err and err.startswith("tvdcm: error: ") and "Traceback" not in err
     assert not (tmp_path / name / "metrics.json").exists()

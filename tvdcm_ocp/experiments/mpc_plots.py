@@ -1,4 +1,4 @@
-"""Figures of the MPC experiments: Fig. 3 (lateral DCM/VRP, RK2 vs MPC) and the push sweep."""
+"""Figures of the MPC experiments: Fig. 3 (lateral DCM/VRP, RK2 vs MPC)."""
 
 from __future__ import annotations
 
@@ -35,25 +35,4 @@ def fig3_lateral(blended: Plan, axis: int = 1) -> plt.Figure:
     ax.set_title(f"DCM and VRP: reverse-time RK2 over {t[-1]:.1f} s, MPC over the first {t[n - 1]:.2f} s "
                  f"(N = {n - 1})", fontsize=9)
     ax.legend(fontsize=8, loc="best")
-    return fig
-
-
-def push_sweep(rows: list[dict], title: str) -> plt.Figure:
-    """Largest ZMP distance outside the polygon and terminal DCM error vs push, per direction."""
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
-    for i, direction in enumerate(sorted({r["direction"] for r in rows})):
-        sel = [r for r in rows if r["direction"] == direction]
-        off = [r["offset_m"] for r in sel]
-        for variant, ls in (("unconstrained", "--"), ("constrained", "-")):
-            a.plot(off, [1e3 * r[f"{variant}_zmp_outside_m"] for r in sel], ls, marker="o", color=f"C{i}",
-                   label=f"{direction}, {variant}")
-            b.semilogy(off, [max(r[f"{variant}_dcm_error_end_m"], 1e-9) for r in sel], ls, marker="o",
-                       color=f"C{i}", label=f"{direction}, {variant}")
-    a.set_xlabel("initial DCM offset [m]")
-    a.set_ylabel("largest ZMP distance outside the polygon [mm]")
-    b.set_xlabel("initial DCM offset [m]")
-    b.set_ylabel("DCM error at the end of the window [m]")
-    a.legend(fontsize=7)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     return fig

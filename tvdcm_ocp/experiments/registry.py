@@ -19,7 +19,7 @@ EXPERIMENTS: dict[str, str] = {
     "plan": "tvdcm_ocp.experiments.planning",
     "balance": "tvdcm_ocp.experiments.balance",
     "mpc_fig3": "tvdcm_ocp.experiments.mpc_fig3",
-    "mpc_push_sweep": "tvdcm_ocp.experiments.mpc_push_sweep",
+    "mpc_push": "tvdcm_ocp.experiments.mpc_push",
     "mpc_omega_nlp": "tvdcm_ocp.experiments.mpc_omega_nlp",
     "walk": "tvdcm_ocp.experiments.walk",
     "sweep": "tvdcm_ocp.experiments.sweep",

@@ -11,8 +11,10 @@ config, solver failure) is deterministic and is not retried. Both engines share
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+import sys
 import tempfile
 import time
 import traceback
@@ -77,11 +79,15 @@ def execute_case(task: CaseTask) -> CaseOutcome:
         try:
             config = Section(task.config, "")
             read_header(config)  # as the CLI does before a runner sees the config
-            returned = runner(task.kind)(config, Path(tmp), RunOptions(quiet=True)) or {}
+            with _output_to(Path(tmp) / "output.log"):
+                returned = runner(task.kind)(config, Path(tmp), RunOptions(quiet=True)) or {}
         except Exception as exc:  # one case must never end the sweep
             return CaseOutcome(task.case_id, False, error=f"{type(exc).__name__}: {exc}"[:500],
                                detail=traceback.format_exc()[-4000:], retryable=not isinstance(exc, TvdcmError),
                                wall_s=time.perf_counter() - start, worker=worker)
+        log = Path(tmp) / "output.log"
+        if log.is_file() and log.stat().st_size == 0:
+            log.unlink()
         files, skipped = {}, []
         for path in sorted(Path(tmp).rglob("*")):
             if path.is_file():
@@ -94,6 +100,26 @@ def execute_case(task: CaseTask) -> CaseOutcome:
     if skipped:
         scalars["files_left_out"] = ", ".join(skipped)
     return CaseOutcome(task.case_id, True, files, scalars, wall_s=time.perf_counter() - start, worker=worker)
+
+
+@contextlib.contextmanager
+def _output_to(path: Path):
+    """Send this process's stdout and stderr, C libraries included (solver banners), to ``path``."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    with open(path, "wb") as log:
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
 
 
 def killed_outcome(case_id: str, exc: BaseException) -> CaseOutcome:

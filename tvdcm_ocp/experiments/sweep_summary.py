@@ -2,7 +2,8 @@
 
 Plots (``summary.plots`` of a sweep config):
 - ``map``: a metric (survived, or a number) over two axes, one panel per value of ``facet``;
-- ``line``: a metric against one axis, one line per value of ``hue``;
+- ``line``: one or more metrics (``y``: a name or a list) against one axis, one line per metric and
+  value of ``hue``, ``logy: true`` for a log scale;
 - ``rate``: the share of cases where a boolean metric holds, per value of ``group``.
 """
 
@@ -29,6 +30,10 @@ class PlotSpec:
     type: str  # map | line | rate
     roles: tuple[tuple[str, str], ...]  # (role, axis path or metric name)
     title: str = ""
+    metrics: tuple[str, ...] = ()  # line: the y metrics
+    logy: bool = False
+    xlabel: str = ""  # default: the axis path
+    ylabel: str = ""  # default: the metric name
 
     def get(self, role: str) -> str | None:
         return dict(self.roles).get(role)
@@ -38,8 +43,14 @@ def plot_specs(sections: list[Section], axes: list[str]) -> list[PlotSpec]:
     specs = []
     for sec in sections:
         kind = sec.string("type", choices=tuple(_PLOTS))
-        roles = []
+        roles, metrics = [], ()
+        if kind == "line" and isinstance(sec.data.get("y"), list):
+            metrics = tuple(sec.raw("y"))
+            if not metrics or not all(isinstance(m, str) for m in metrics):
+                raise ConfigError(sec._field("y"), "must be a metric name or a non-empty list of names")
         for role in _PLOTS[kind]:
+            if role == "y" and metrics:
+                continue
             optional = role in ("facet", "hue")
             value = sec.raw(role, None)
             if value is None:
@@ -52,8 +63,12 @@ def plot_specs(sections: list[Section], axes: list[str]) -> list[PlotSpec]:
                 raise ConfigError(sec._field(role), f"{value!r} is not an axis of this sweep; axes: {', '.join(axes)}")
             roles.append((role, value))
         title = sec.string("title", "")
+        logy = sec.boolean("logy", False) if kind == "line" else False
+        xlabel, ylabel = sec.string("xlabel", ""), sec.string("ylabel", "")
         sec.done()
-        specs.append(PlotSpec(kind, tuple(roles), title))
+        if kind == "line" and not metrics:
+            metrics = (dict(roles)["y"],)
+        specs.append(PlotSpec(kind, tuple(roles), title, metrics, logy, xlabel, ylabel))
     return specs
 
 
@@ -138,8 +153,8 @@ def _map(ax, rows: list[dict], spec: PlotSpec, facet_value=None) -> None:
         ax.text(j, i, text, ha="center", va="center", fontsize=9)
     ax.set_xticks(range(len(xs)), [str(s) for s in xs], rotation=30 if len(xs) > 6 else 0)
     ax.set_yticks(range(len(ys)), [str(s) for s in ys])
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    ax.set_xlabel(spec.xlabel or x)
+    ax.set_ylabel(spec.ylabel or y)
     if facet_value is not None:
         ax.set_title(f"{spec.get('facet')} = {facet_value}", fontsize=10)
     if not boolean:
@@ -147,17 +162,23 @@ def _map(ax, rows: list[dict], spec: PlotSpec, facet_value=None) -> None:
 
 
 def _line(ax, rows: list[dict], spec: PlotSpec) -> None:
-    x, y, hue = spec.get("x"), spec.get("y"), spec.get("hue")
+    x, hue = spec.get("x"), spec.get("hue")
     groups = _ordered(r[hue] for r in rows) if hue else [None]
-    markers = "osd^vP*X"
-    for k, g in enumerate(groups):
-        sel = sorted((r for r in rows if hue is None or r[hue] == g), key=lambda r: _number(r[x]))
-        ax.plot([_number(r[x]) for r in sel], [_number(r.get(y)) for r in sel], marker=markers[k % len(markers)],
-                label=f"{hue} = {g}" if hue else None)
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    markers, styles = "osd^vP*X", ("-", "--", ":", "-.")
+    k = 0
+    for m, metric in enumerate(spec.metrics):  # each line its own colour and marker; style per metric
+        for g in groups:
+            sel = sorted((r for r in rows if hue is None or r[hue] == g), key=lambda r: _number(r[x]))
+            parts = ([metric] if len(spec.metrics) > 1 else []) + ([f"{hue} = {g}"] if hue else [])
+            ax.plot([_number(r[x]) for r in sel], [_number(r.get(metric)) for r in sel], styles[m % len(styles)],
+                    color=f"C{k % 10}", marker=markers[k % len(markers)], label=", ".join(parts) or None)
+            k += 1
+    if spec.logy:
+        ax.set_yscale("log")
+    ax.set_xlabel(spec.xlabel or x)
+    ax.set_ylabel(spec.ylabel or (spec.metrics[0] if len(spec.metrics) == 1 else "value"))
     ax.grid(alpha=0.3)
-    if hue:
+    if k > 1:
         ax.legend(fontsize=9)
 
 
@@ -194,7 +215,7 @@ def figure(rows: list[dict], spec: PlotSpec, description: str):
         sel = [r for r in done if facet is None or r[facet] == fv]
         {"map": lambda: _map(ax, sel, spec, fv), "line": lambda: _line(ax, sel, spec),
          "rate": lambda: _rate(ax, sel, spec)}[spec.type]()
-    value = spec.get("value") or spec.get("y")
+    value = spec.get("value") or ", ".join(spec.metrics)
     fig.suptitle(spec.title or f"{description or 'sweep'}: {value} ({len(done)} of {len(rows)} cases)", fontsize=11)
     return fig
 
@@ -208,8 +229,9 @@ def write_summary(out_dir: Path, rows: list[dict], summary: dict, plots: tuple[P
              write_json(Path(out_dir) / "summary.json", summary)]
     if any(r["status"] == "done" for r in rows):
         for k, spec in enumerate(plots):
-            name = f"{spec.type}_{(spec.get('value') or spec.get('y') or 'plot').replace('.', '_')}"
-            name = name if sum(p.type == spec.type and p.get("value") == spec.get("value") and
-                               p.get("y") == spec.get("y") for p in plots) == 1 else f"{name}_{k}"
+            what = spec.get("value") or (spec.metrics[0] if spec.metrics else "plot")
+            name = f"{spec.type}_{what.replace('.', '_')}"
+            name = name if sum(p.type == spec.type and (p.get("value") or (p.metrics or ("plot",))[0]) == what
+                               for p in plots) == 1 else f"{name}_{k}"
             paths.append(save_figure(figure(rows, spec, description), Path(out_dir) / f"{name}.png"))
     return paths
