@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from reference_numpy import omega_reverse_rk2
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError, SolverError
-from tvdcm_ocp.planning import PlannerParams, plan_residuals, plan_walk
+from tvdcm_ocp.planning import PlannerParams, plan_walk
 from tvdcm_ocp.planning.omega_nlp import (
     OmegaBounds,
     OmegaNlpParams,
@@ -49,11 +50,19 @@ def test_the_nlp_solution_keeps_both_bounds_and_the_height_limits(repaired):
     assert 0 < result.max_height_change < 0.01
 
 
+def _alpha2_and_heun_omega(result, ref):
+    """eq. 13 on the solved height, and omega by the plain-numpy Heun loop of the test oracle."""
+    alpha2 = (result.zdd + GRAVITY) / (result.z - ref.z_ecmp)
+    return alpha2, *omega_reverse_rk2(alpha2, np.sqrt(alpha2[-1]), DT)
+
+
 def test_the_nlp_solution_satisfies_the_rk2_omega_and_height_dynamics(repaired):
     ref, result = repaired
-    # independent RK2 of eq. 16 from omega_f = alpha_f, in numpy through the point-wise step
-    assert np.max(np.abs(reverse_time_omega(result.alpha2, DT) - result.omega)) < 1e-9
-    assert np.max(np.abs(result.omega_dot - (result.omega**2 - result.alpha2))) < 1e-12
+    alpha2, omega, omega_dot = _alpha2_and_heun_omega(result, ref)
+    np.testing.assert_allclose(result.alpha2, alpha2, rtol=0, atol=1e-12)  # measured 0
+    # IPOPT holds the RK2 rows to constr_viol_tol = 1e-10; measured 6.2e-13 (omega), 5.2e-12 (omega_dot)
+    assert np.max(np.abs(omega - result.omega)) < 1e-9
+    assert np.max(np.abs(omega_dot - result.omega_dot)) < 1e-9
     zd_trap = result.zd[:-1] + DT * 0.5 * (result.zdd[:-1] + result.zdd[1:])
     assert np.max(np.abs(zd_trap - result.zd[1:])) < 1e-9
     for arr, nominal in ((result.z, ref.z), (result.zd, ref.zd), (result.zdd, ref.zdd)):
@@ -61,11 +70,13 @@ def test_the_nlp_solution_satisfies_the_rk2_omega_and_height_dynamics(repaired):
 
 
 def test_the_repaired_height_gives_an_admissible_reverse_time_plan(repaired):
-    _, result = repaired
+    ref, result = repaired
     plan = plan_with_height(FAST_STEP_DOWN, result, PlannerParams())
-    assert np.max(np.abs(plan.omega - result.omega)) < 1e-9
+    alpha2, omega, _ = _alpha2_and_heun_omega(result, ref)
+    np.testing.assert_allclose(plan.alpha**2, alpha2, rtol=0, atol=1e-12)  # the NLP's height: measured 3.6e-15
+    assert np.max(np.abs(plan.omega - omega)) < 1e-12  # the same Heun recursion: measured 0
+    assert np.max(np.abs(plan.omega - result.omega)) < 1e-9  # IPOPT's tolerance as above
     assert plan.force[:, 2].min() > 0  # the feet keep pushing: no flight phase
-    assert plan_residuals(plan)["omega_identity"] < 1e-9
 
 
 def test_a_tight_rho_bound_becomes_active_where_the_plan_would_break_it():
