@@ -1,4 +1,5 @@
-"""The CasADi functions agree with independent numpy evaluations."""
+"""The CasADi functions give hand-computed values, the identities that define them, and the
+plain-numpy recursion of the test oracle."""
 
 import numpy as np
 import pytest
@@ -14,30 +15,57 @@ def _v(x):
     return np.asarray(x, dtype=float).ravel()
 
 
-@pytest.mark.parametrize("trial", range(20))
-def test_pointwise_functions_match_numpy_on_random_inputs(trial):
-    w, wd, a2 = rng.uniform(2, 5), rng.uniform(-3, 3), rng.uniform(5, 20)
-    x, xi, vrp, ecmp, f, zmp = (rng.normal(size=3) for _ in range(6))
-    m, zdd, tau = rng.uniform(20, 100), rng.uniform(-3, 3), rng.normal(size=2) * 20
-    lam = w**2 - wd
-    np.testing.assert_allclose(_v(dyn.omega_rate(w, a2)), w**2 - a2, rtol=1e-15)
-    np.testing.assert_allclose(_v(dyn.dcm_rate(xi, vrp, w, wd)), (w - wd / w) * (xi - vrp), rtol=1e-14)
-    np.testing.assert_allclose(_v(dyn.com_rate(x, xi, w)), w * (xi - x), rtol=1e-14)
-    np.testing.assert_allclose(_v(dyn.vrp_from_com(x, f, w, wd)), x - f / lam, rtol=1e-14)
-    np.testing.assert_allclose(_v(dyn.vrp_from_ecmp(ecmp, w, wd)), ecmp + [0, 0, G / lam], rtol=1e-14)
-    np.testing.assert_allclose(_v(dyn.ecmp_from_force(x, f, m, w, wd)), x - f / (m * lam), rtol=1e-14)
-    np.testing.assert_allclose(_v(dyn.ecmp_from_zmp(zmp, tau, m, zdd)),
-                               zmp + np.array([tau[1], -tau[0], 0]) / (m * (G + zdd)), rtol=1e-14)
-    np.testing.assert_allclose(_v(dyn.alpha_squared(1.0, zdd, 0.1)), (zdd + G) / 0.9, rtol=1e-15)
+def test_each_pointwise_function_gives_its_hand_computed_value():
+    # omega = 3, omega_dot = 1: omega - omega_dot / omega = 8/3, omega^2 - omega_dot = 8
+    np.testing.assert_allclose(_v(dyn.omega_rate(3.0, 5.0)), 4.0, rtol=0, atol=1e-15)  # 9 - 5
+    np.testing.assert_allclose(_v(dyn.alpha_squared(1.0, 0.19, 0.1)), 100 / 9, rtol=1e-15)  # 10 / 0.9
+    np.testing.assert_allclose(_v(dyn.dcm_rate([1.0, 2.0, 3.0], [0.5, 1.0, 1.0], 2.0, 1.0)),
+                               [0.75, 1.5, 3.0], rtol=1e-15)  # (2 - 1/2) (0.5, 1, 2)
+    np.testing.assert_allclose(_v(dyn.com_rate([0.0, 0.0, 1.0], [0.1, -0.2, 1.0], 3.0)),
+                               [0.3, -0.6, 0.0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(_v(dyn.vrp_from_com([0.1, 0.0, 0.9], [0.5, -1.0, 0.0], 3.0, 1.0)),
+                               [0.0375, 0.125, 0.9], rtol=0, atol=1e-15)  # x - xdd / 8
+    np.testing.assert_allclose(_v(dyn.vrp_from_ecmp([0.2, 0.1, 0.0], 3.0, 1.0)),
+                               [0.2, 0.1, 1.22625], rtol=0, atol=1e-15)  # + 9.81 / 8
+    np.testing.assert_allclose(_v(dyn.ecmp_from_force([0.1, 0.0, 0.9], [80.0, 0.0, 720.0], 90.0, 3.0, 1.0)),
+                               [0.1 - 1 / 9, 0.0, -0.1], rtol=0, atol=1e-15)  # x - f / 720
+    np.testing.assert_allclose(_v(dyn.ecmp_from_zmp([0.1, 0.2, 0.0], [9.0, -18.0], 90.0, 0.19)),
+                               [0.08, 0.19, 0.0], rtol=0, atol=1e-15)  # + (-18, -9, 0) / 900
 
 
-def test_vrp_from_com_and_from_ecmp_agree_for_the_same_contact_force():
-    """eq. 9 with xdd = f/m - g equals eq. 11 with the eCMP of eq. 12."""
-    x, f = np.array([0.1, -0.2, 0.9]), np.array([30.0, -12.0, 850.0])
-    m, w, wd = 80.0, 3.4, 0.7
-    xdd = f / m - [0, 0, G]
+@pytest.mark.parametrize("t", [0.0, 0.4, 1.3])
+def test_eqs_7_and_10_are_the_time_derivatives_of_the_dcm_of_eq_6(t):
+    """A smooth CoM path and omega(t) with analytic derivatives: xi = x + x_dot / omega (eq. 6) and
+    r_vrp = x - x_ddot / (omega^2 - omega_dot) (eq. 9) must give x_dot (eq. 7) and xi_dot (eq. 10)."""
+    P = np.polynomial.Polynomial
+    path = [P([0.1, 0.3, -0.2, 0.05]), P([-0.05, 0.1, 0.4, -0.1]), P([0.9, 0.02, -0.03, 0.01])]
+    om = P([3.3, 0.4, -0.2])
+    x, xd, xdd = (np.array([c.deriv(k)(t) for c in path]) for k in range(3))
+    w, wd = om(t), om.deriv(1)(t)
+    xi = x + xd / w
+    xi_dot = xd + xdd / w - xd * wd / w**2  # d/dt of eq. 6 by the quotient rule
+    vrp = x - xdd / (w**2 - wd)
+    np.testing.assert_allclose(_v(dyn.com_rate(x, xi, w)), xd, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(_v(dyn.dcm_rate(xi, vrp, w, wd)), xi_dot, rtol=1e-13, atol=1e-15)
+
+
+def test_the_ecmp_of_a_contact_wrench_lies_on_its_force_line_through_the_com():
+    """One total contact force f at the ZMP p with moment tau = (p - x) x f about the CoM: the eCMP of
+    eq. 14 (from the ZMP), of eq. 12 (from the force, with omega^2 - omega_dot from eq. 13) and the
+    geometric point x + (p_z - x_z) / f_z f coincide; eq. 9 and eq. 11 give the same VRP."""
+    x, f, p, m = np.array([0.1, -0.2, 0.9]), np.array([30.0, -12.0, 850.0]), np.array([0.15, -0.05, 0.02]), 80.0
+    zdd = f[2] / m - G
+    tau = np.cross(p - x, f)
+    on_line = x + (p[2] - x[2]) / f[2] * f
+    np.testing.assert_allclose(_v(dyn.ecmp_from_zmp(p, tau[:2], m, zdd)), on_line, rtol=0, atol=1e-15)
+    lam = float(_v(dyn.alpha_squared(x[2], zdd, p[2]))[0])
+    w = 3.4
+    wd = w**2 - lam  # any omega with omega^2 - omega_dot = alpha^2
     ecmp = _v(dyn.ecmp_from_force(x, f, m, w, wd))
-    np.testing.assert_allclose(_v(dyn.vrp_from_com(x, xdd, w, wd)), _v(dyn.vrp_from_ecmp(ecmp, w, wd)), atol=1e-14)
+    np.testing.assert_allclose(ecmp, on_line, rtol=0, atol=1e-15)
+    xdd = f / m - [0, 0, G]
+    np.testing.assert_allclose(_v(dyn.vrp_from_com(x, xdd, w, wd)), _v(dyn.vrp_from_ecmp(ecmp, w, wd)),
+                               rtol=0, atol=1e-14)
 
 
 @pytest.mark.parametrize("trial", range(5))
