@@ -79,4 +79,9 @@ def test_degenerate_polygons_are_rejected_naming_the_field(make, field):
 
 def test_convex_hull_drops_interior_and_collinear_points():
     pts = np.array([[0, 0], [1, 0], [2, 0], [2, 1], [0, 1], [1, 0.5]], dtype=float)
-    assert convex_hull(pts).shape == (4, 2)
+    hull = convex_hull(pts)
+    start = int(np.flatnonzero((hull == [0.0, 0.0]).all(axis=1))[0])
+    # the four corners counter-clockwise from the origin: (1, 0) lies on an edge, (1, 0.5) inside
+    assert np.array_equal(np.roll(hull, -start, axis=0), [[0, 0], [2, 0], [2, 1], [0, 1]])
+    x, y = hull.T
+    assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) == 2.0  # shoelace: CCW, area 2 x 1
