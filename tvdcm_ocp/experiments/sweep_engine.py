@@ -194,6 +194,8 @@ def run_dask(tasks: list[CaseTask], run: SweepRun, config: EngineConfig) -> dict
     # A worker that dies takes its case with it: hand the failure to SweepRun's retry instead of
     # letting the scheduler silently re-run it up to three times.
     with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                          # one case per worker at a time: a worker that dies holds no queued cases
+                          "distributed.scheduler.worker-saturation": 1.0,
                           "distributed.logging.distributed": "error"}):
         cluster = None
         if config.scheduler:
