@@ -13,6 +13,8 @@ from tvdcm_ocp.experiments.config_file import load_yaml
 from tvdcm_ocp.compiled.planner import CompiledPlanner
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.planning import PlannerParams, plan_walk
+from tvdcm_ocp.planning.mpc import plan_with_mpc
+from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.pipeline_casadi import heun_affine, heun_omega_reverse, plan_function
 from tvdcm_ocp.planning.references_casadi import pack_params, pack_window, reference_samples
 from tvdcm_ocp.references import Side, SoleGeometry, ZmpParams, sample_references, walk_footsteps
@@ -122,9 +124,6 @@ def test_constant_omega_mode_matches_the_numpy_planner(options):
 
 
 def test_compiled_mpc_pipeline_matches_the_vm_and_the_numpy_mpc_blend(options):
-    mpc = pytest.importorskip("tvdcm_ocp.planning.mpc")
-    from tvdcm_ocp.planning.mpc_problem import MpcParams
-
     rng = np.random.default_rng(11)
     footsteps, params = _random_walk(rng), _random_params(rng)
     weights = MpcParams(horizon=40)
@@ -135,7 +134,7 @@ def test_compiled_mpc_pipeline_matches_the_vm_and_the_numpy_mpc_blend(options):
     a = compiled.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0)
     b = vm.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0)
     assert _max_relative_error(a, b) <= 1e-12
-    reference, _ = mpc.plan_with_mpc(rk2, MpcParams(horizon=40), dcm0, dcm_dot0, solver="riccati")
+    reference, _ = plan_with_mpc(rk2, MpcParams(horizon=40), dcm0, dcm_dot0, solver="riccati")
     # eq. 19 has cond(H) ~ 1e7 (F = 1e6, R = 1e-4): rounding-level differences in the
     # reverse-time reference move its optimum by ~1e-12 relative (measured <= 3e-11)
     assert _max_relative_error(a, reference) <= 1e-9
@@ -143,7 +142,7 @@ def test_compiled_mpc_pipeline_matches_the_vm_and_the_numpy_mpc_blend(options):
     for key in ("dcm_rk2", "dcm_dot_rk2", "vrp_rk2"):
         np.testing.assert_allclose(a.extra[key], reference.extra[key], rtol=0, atol=1e-12)
     # without a measured state the window starts on the plan's own sample 0, as plan_with_mpc does
-    default, _ = mpc.plan_with_mpc(rk2, MpcParams(horizon=40))
+    default, _ = plan_with_mpc(rk2, MpcParams(horizon=40))
     assert _max_relative_error(compiled.plan(footsteps, params), default) <= 1e-9
 
 
