@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from tests.mpc_fixtures import reverse_time_plan
-from tvdcm_ocp.errors import SolverError
 from tvdcm_ocp.planning.mpc_problem import (MpcParams, MpcWindow, condense, output_rows, rollout,
                                             stationarity_residual, transition)
 from tvdcm_ocp.planning.riccati import solve_riccati
@@ -135,16 +134,20 @@ def test_a_cached_solver_re_solved_on_new_data_returns_the_new_optimum(backend):
     # the cached conic Functions are re-called with new data (Function.buffer() for all but hpipm,
     # whose buffered re-call returned the first call's solution): no state may leak between windows
     params = MpcParams(horizon=N)
-    options = ZmpQpParams(backend=backend)
-    fresh = ZmpQpParams(backend=backend, warm_start=False)
-    tol = 1e-5 if backend in ("osqp", "hpipm") else 1e-9
+    # OSQP (ADMM) at tolerance 1e-9 on this cond(H) ~ 1e7 QP needs more than the default 10000
+    # iterations on 2 of these 3 windows, warm or cold (measured: "maximum iterations reached");
+    # 100000 solves all three
+    limit = {"max_iter": 100_000} if backend == "osqp" else {}
+    options = ZmpQpParams(backend=backend, **limit)
+    fresh = ZmpQpParams(backend=backend, warm_start=False, **limit)
+    # the iterative backends stop at residual 1e-9 (ZmpQpParams.tolerance): measured <= 2.0e-8 m
+    # (hpipm), 6.1e-9 m (osqp), 4.3e-13 m (proxqp) from DAQP's exact active-set optimum; the
+    # active-set backends <= 6.7e-13 m. A leaked state would return the previous window's
+    # optimum, centimetres away.
+    tol = 1e-7 if backend in ("osqp", "hpipm", "proxqp") else 1e-9
     for push in [(0.0, 0.0), (0.03, 0.0), (0.06, -0.05)]:
-        try:
-            reused = solve_zmp_qp(_window(*push), params, CONSTRAINTS, options)
-        except SolverError:
-            # OSQP re-started from its own previous state can hit its iteration limit (also on main
-            # before these changes, measured): a reported failure, never a wrong optimum
-            assert backend == "osqp"
-            continue
+        reused = solve_zmp_qp(_window(*push), params, CONSTRAINTS, options)
         cold = solve_zmp_qp(_window(*push), params, CONSTRAINTS, fresh)
-        assert np.max(np.abs(reused.solution.vrp - cold.solution.vrp)) < tol, push
+        exact = solve_zmp_qp(_window(*push), params, CONSTRAINTS, PREVIOUS)
+        assert np.max(np.abs(reused.solution.vrp - cold.solution.vrp)) < tol, push  # measured <= 7.2e-14
+        assert np.max(np.abs(reused.solution.vrp - exact.solution.vrp)) < tol, push
