@@ -126,6 +126,8 @@ def test_the_moment_offset_of_eq_14_shifts_the_constrained_point():
     for backend in ("daqp", "hpipm"):
         a = solve_zmp_qp(window, MpcParams(horizon=N), with_offset, ZmpQpParams(backend=backend, warm_start=False))
         b = solve_zmp_qp(window, MpcParams(horizon=N), no_offset, ZmpQpParams(backend=backend, warm_start=False))
-        assert np.max(np.abs(a.solution.vrp - b.solution.vrp)) < 1e-6
+        # the same QP up to the rounding of the shifted halfspaces: measured 4.1e-14 m (daqp),
+        # 1.1e-16 m (hpipm); 1e-9 is hpipm's stopping residual (ZmpQpParams.tolerance)
+        assert np.max(np.abs(a.solution.vrp - b.solution.vrp)) < 1e-9
         assert np.allclose(a.zmp, a.solution.vrp[:, :2] - d, atol=1e-15)
-        assert a.max_violation <= 1e-6
+        assert a.max_violation <= 1e-9  # measured 1.5e-13 m (daqp), 2.8e-17 m (hpipm)
