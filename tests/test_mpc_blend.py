@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.planning import plan_residuals, plan_walk
+from tvdcm_ocp.planning import PlannerParams, plan_residuals, plan_walk
 from tvdcm_ocp.planning.mpc import blend, mpc_window, plan_with_mpc, solve_mpc
 from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.plan import Plan
@@ -36,8 +36,14 @@ def test_blended_plan_keeps_every_relation_of_the_plan(plan):
     assert after["vrp_offset"] < 1e-12 and after["omega_identity"] < 1e-12
     # eq. 10 holds exactly inside the window (double integrator + C_k); the junction adds
     # terminal_error / dt (measured 6.7e-7 m / 5 ms = 1.3e-4 m/s)
-    assert after["dcm_dynamics"] < 5e-4
-    assert after["com_dynamics"] < 5 * before["com_dynamics"]
+    assert after["dcm_dynamics"] < 2.5e-4
+    # the CoM is the same Heun integration of eq. 7 along the new DCM: its O(dt^2) residual is
+    # largest at t = 0, where the window's DCM starts 3 cm off the plan; measured 2.03e-5 m/s
+    # against 1.57e-5 before (1.29x), and 5.2e-6 at dt = 2.5 ms (ratio 3.93: second order)
+    assert after["com_dynamics"] < 1.5 * before["com_dynamics"]
+    finer = plan_walk(walk_footsteps(2, 0.25), PlannerParams(dt=plan.dt / 2))
+    fine, _ = plan_with_mpc(finer, MpcParams(), xi0=finer.dcm[0] + [0.0, 0.03, 0.0], xi_dot0=np.zeros(3))
+    assert 3.5 < after["com_dynamics"] / plan_residuals(fine)["com_dynamics"] < 4.5
     eq10 = (blended.omega - blended.omega_dot / blended.omega)[:, None] * (blended.dcm - blended.vrp)
     assert np.max(np.abs(eq10 - blended.dcm_dot)) < 1e-12
 
