@@ -1,4 +1,5 @@
-"""The whole-body QP's solution satisfies the robot's dynamics and every constraint to 1e-6.
+"""The whole-body QP's solution satisfies the robot's dynamics and every constraint to the tolerance
+of its backend.
 
 Residuals are checked against independent Pinocchio paths (RNEA for the dynamics, forward
 kinematics with the solved accelerations for the feet), not against the matrices the QP was built from.
@@ -26,11 +27,24 @@ def _perturbed_state(robot, seed):
     return q, v
 
 
-def _check_solution(robot, wbc, q, v, out, stance, tol=1e-6):
+# Row residual each backend guarantees, in the QP's own row units (N and N m for the floating base,
+# m/s^2 and rad/s^2 for the feet, N for the force rows), with the worst residual measured on the
+# cases below (3 double-support seeds, single support, a foot load limit).
+ROW_TOL = {
+    "daqp": 1e-6,  # DAQP's default primal_tol; measured 7.0e-8 N, 4.6e-10 m/s^2
+    "qpoases": 1e-9,  # terminationTolerance 1e-9 (control/wbc/qp.py); measured 3.4e-13 N, 1.8e-15 m/s^2
+    "proxqp": 1e-9,  # eps_abs 1e-9 (control/wbc/qp.py); measured 5.8e-11 N, 1.5e-12 m/s^2
+    # eps_abs + eps_rel * max |A x| = 1e-8 + 1e-8 * ~900 N (the weight on the normal-force rows);
+    # measured 3.1e-7 N, 6.0e-8 m/s^2
+    "osqp": 1e-5,
+}
+
+
+def _check_solution(robot, wbc, q, v, out, stance):
     model, data = robot.model, robot.model.createData()
     a = out.qdd
     f = out.forces  # (2, 4, 3) world-frame corner forces
-    scale = robot.mass * 9.81
+    tol = ROW_TOL[wbc.config.backend]
     # generalized contact force from corner points, computed from scratch
     pin.forwardKinematics(model, data, q, v, a)
     pin.computeJointJacobians(model, data, q)
@@ -46,9 +60,9 @@ def _check_solution(robot, wbc, q, v, out, stance, tol=1e-6):
             gen_force += Jp.T @ f[i, k]
     tau_full = pin.rnea(model, data, q, v, a)  # M a + h by recursion
     # floating base: no actuation on the first six rows
-    assert np.abs(tau_full[:6] - gen_force[:6]).max() <= tol * scale
+    assert np.abs(tau_full[:6] - gen_force[:6]).max() <= tol
     tau = tau_full[6:] + robot.damping * v[6:] - gen_force[6:]
-    assert np.abs(tau - out.tau).max() <= tol * scale
+    assert np.abs(tau - out.tau).max() <= tol  # the torques are this very row: measured <= 4.3e-14 N m
     assert np.all(np.abs(out.tau) <= robot.effort_limit * (1 + 1e-9))
     pin.forwardKinematics(model, data, q, v, a)
     pin.updateFramePlacements(model, data)
@@ -59,13 +73,13 @@ def _check_solution(robot, wbc, q, v, out, stance, tol=1e-6):
         R = data.oMf[fid].rotation
         local = f[i] @ R  # forces in the sole frame
         if stance[i]:
-            np.testing.assert_allclose(acc, -wbc.config.contact_kd * vel, rtol=0, atol=tol * 100)
+            np.testing.assert_allclose(acc, -wbc.config.contact_kd * vel, rtol=0, atol=tol)
             mu = wbc.config.friction / np.sqrt(2)
-            assert np.all(local[:, 2] >= wbc.config.min_normal_force - tol * scale)
-            assert np.all(np.abs(local[:, 0]) <= mu * local[:, 2] + tol * scale)
-            assert np.all(np.abs(local[:, 1]) <= mu * local[:, 2] + tol * scale)
+            assert np.all(local[:, 2] >= wbc.config.min_normal_force - tol)
+            assert np.all(np.abs(local[:, 0]) <= mu * local[:, 2] + tol)
+            assert np.all(np.abs(local[:, 1]) <= mu * local[:, 2] + tol)
         else:
-            assert np.abs(f[i]).max() <= tol * scale
+            assert np.abs(f[i]).max() <= tol
 
 
 @pytest.mark.parametrize("backend", ["daqp", "qpoases", "proxqp", "osqp"])
@@ -108,8 +122,9 @@ def test_all_backends_agree_on_the_same_problem(robot):
     for backend in ("daqp", "qpoases", "proxqp"):
         wbc = WholeBodyController(robot, WbcConfig(backend=backend))
         sols[backend] = wbc.step(q, v, WbcCommand(np.array([5.0, 5.0, 5.0]))).tau
-    np.testing.assert_allclose(sols["qpoases"], sols["daqp"], atol=1e-5)
-    np.testing.assert_allclose(sols["proxqp"], sols["daqp"], atol=1e-4)
+    # the same strictly convex QP: measured 1.4e-8 N m (qpoases), 3.5e-9 N m (proxqp) from daqp
+    np.testing.assert_allclose(sols["qpoases"], sols["daqp"], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(sols["proxqp"], sols["daqp"], rtol=0, atol=1e-7)
 
 
 def test_least_squares_objective_matches_its_definition():
@@ -131,5 +146,5 @@ def test_foot_normal_force_limit_bounds_the_total_load_of_that_foot(robot):
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
     n_left = data.oMf[robot.model.getFrameId(robot.foot_frames[0])].rotation[:, 2]
-    assert out.forces[0].sum(axis=0) @ n_left <= 120.0 + 1e-6 * robot.mass * 9.81
+    assert out.forces[0].sum(axis=0) @ n_left <= 120.0 + ROW_TOL["daqp"]  # measured 120 - 7e-14 N
     assert out.forces[1].sum(axis=0) @ n_left > robot.mass * 9.81 - 130.0  # the right foot takes the rest
