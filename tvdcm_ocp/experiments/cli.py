@@ -32,7 +32,7 @@ def _cmd_run(args) -> int:
     run = runner(header.kind)
     out_dir = Path(args.results) / header.name
     options = RunOptions(view=args.view, quiet=args.quiet, workers=args.workers, serial=args.serial,
-                         scheduler=args.scheduler, config_dir=Path(args.config).parent)
+                         scheduler=args.scheduler, video=not args.no_video, config_dir=Path(args.config).parent)
     metrics = run(config, out_dir, options)
     out_dir.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(args.config, out_dir / "config.yaml")
@@ -49,8 +49,10 @@ def _cmd_export_c(args) -> int:
     from tvdcm_ocp.planning.mpc_problem import MpcParams
 
     mpc = MpcParams()
+    out = args.out
+    initial = None
     if args.config is not None:
-        from tvdcm_ocp.experiments.planning import read_mpc
+        from tvdcm_ocp.experiments.planning import read_initial_state, read_mpc
         from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 
         config = load_yaml(args.config)
@@ -58,6 +60,8 @@ def _cmd_export_c(args) -> int:
         params = planner_params_from_config(config.section("planner"))
         mpc_config = read_mpc(config)  # the sizes and weights the config plans with; other sections are not needed
         mpc = None if mpc_config is None else mpc_config.params
+        # the DCM state the MPC starts from, as `tvdcm plan` resolves it (None: the plan's own)
+        initial = read_initial_state(config.section("initial")).resolve(footsteps, params)
     else:
         footsteps, params = paper_case()
     if args.mpc_horizon is not None:
@@ -65,34 +69,71 @@ def _cmd_export_c(args) -> int:
             raise ConfigError("--mpc-horizon", f"must be >= 0, got {args.mpc_horizon}")
         base = mpc or MpcParams()
         mpc = dataclasses.replace(base, horizon=args.mpc_horizon) if args.mpc_horizon > 0 else None
-    info = export_for(args.out, footsteps, params, mpc)
+    dcm0, dcm_dot0 = initial if initial is not None else (None, None)
+    info = export_for(out, footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0)
     print(f"wrote {info.out_dir}/ ({info.n_steps} steps, {info.n_samples} samples, MPC window {info.mpc_horizon}; "
           f"kernel {info.kernel_source_bytes / 1e3:.0f} kB of C): cd {info.out_dir} && make && ./tvdcm_plan request.txt")
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tvdcm", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+DESCRIPTION = ("Humanoid walking on uneven terrain with the time-varying DCM:\n"
+               "plan footsteps, run the experiments of the paper, export the planner as C.")
+EPILOG = """examples:
+  tvdcm plan configs/fig4_stairs_turn.yaml --out plan.npz
+  tvdcm run configs/fig4_stairs_turn.yaml
+  MUJOCO_GL=egl tvdcm run configs/fig6_cinder_blocks.yaml
+  tvdcm run configs/push_map.yaml --workers 2
+  tvdcm export-c --out build/planner --config configs/fig4_stairs_turn.yaml
 
-    p = sub.add_parser("plan", help="plan the DCM for a footstep config and write a plan file (.npz)")
-    p.add_argument("config", type=Path)
-    p.add_argument("--out", type=Path, required=True)
+exit status: 0 success, 2 bad config or input (nothing written), 1 failure during the run.
+"""
+RUN_EPILOG = """examples:
+  tvdcm run configs/fig3_mpc_lateral.yaml                  # a planning experiment, seconds
+  MUJOCO_GL=egl tvdcm run configs/stand.yaml               # MuJoCo balance with frames and video
+  tvdcm run configs/stand.yaml --no-video --quiet          # the same, fast and silent
+  tvdcm run configs/push_map.yaml --serial                 # a sweep in this process
+  tvdcm run configs/fig4_stairs_turn.yaml --results /tmp/r # write /tmp/r/fig4_stairs_turn/
+"""
+EXPORT_EPILOG = """examples:
+  tvdcm export-c --out build/planner            # the paper's 6 s case, MPC N = 100
+  tvdcm export-c --out build/fig4 --config configs/fig4_stairs_turn.yaml
+  cd build/fig4 && make && ./tvdcm_plan request.txt plan.txt
+  cmake -S build/fig4 -B build/fig4/cmake && cmake --build build/fig4/cmake
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    raw = argparse.RawDescriptionHelpFormatter
+    parser = argparse.ArgumentParser(prog="tvdcm", description=DESCRIPTION, epilog=EPILOG, formatter_class=raw)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("plan", help="plan the DCM for a footstep config and write a plan file (.npz)",
+                       description="Plan the DCM for a footstep config and write the plan file (.npz, SI units).",
+                       epilog="example:\n  tvdcm plan configs/fig4_stairs_turn.yaml --out plan.npz", formatter_class=raw)
+    p.add_argument("config", type=Path, help="YAML config with footsteps: (and planner:, mpc:, initial:)")
+    p.add_argument("--out", type=Path, required=True, help="plan file to write, e.g. plan.npz")
     p.set_defaults(func=_cmd_plan)
 
-    r = sub.add_parser("run", help="run an experiment into results/<name>/")
-    r.add_argument("config", type=Path)
+    r = sub.add_parser("run", help="run an experiment config into results/<name>/",
+                       description="Run the experiment a config describes (its kind:) and write its metrics,\n"
+                                   "figures and videos into RESULTS/<name>/.", epilog=RUN_EPILOG, formatter_class=raw)
+    r.add_argument("config", type=Path, help="YAML experiment config, e.g. configs/fig4_stairs_turn.yaml")
     r.add_argument("--results", type=Path, default=Path("results"), help="results root (default: results)")
     r.add_argument("--view", action="store_true", help="open the MuJoCo viewer (needs a display)")
     r.add_argument("--quiet", action="store_true", help="no progress output")
+    r.add_argument("--no-video", action="store_true", help="simulations: write no mp4 video (faster)")
     r.add_argument("--workers", type=int, help="sweeps: Dask worker processes (default: one per core)")
     r.add_argument("--serial", action="store_true", help="sweeps: run every case in this process (debugging)")
     r.add_argument("--scheduler", help="sweeps: address of a running Dask scheduler, e.g. tcp://host:8786")
     r.set_defaults(func=_cmd_run)
 
-    e = sub.add_parser("export-c", help="write the planner as a standalone C library (make; ./tvdcm_plan request.txt)")
+    e = sub.add_parser("export-c", help="write the planner as a standalone C library (Makefile and CMake)",
+                       description="Write the planner as a standalone C99 library sized for a footstep window,\n"
+                                   "with a Makefile, a CMakeLists.txt and an example request.",
+                       epilog=EXPORT_EPILOG, formatter_class=raw)
     e.add_argument("--out", type=Path, required=True, help="output directory")
-    e.add_argument("--config", type=Path, help="size the planner for this config's footsteps (default: the paper's 6 s case)")
+    e.add_argument("--config", type=Path, help="size the planner for this config's footsteps and write its initial "
+                                               "state into request.txt (default: the paper's 6 s case)")
     e.add_argument("--mpc-horizon", type=int, help="MPC window N in samples, 0: none "
                    "(default: the config's mpc.horizon, else 100)")
     e.set_defaults(func=_cmd_export_c)

@@ -11,7 +11,12 @@ tvdcm_planner.h, .c         the documented API: create/init, plan, destroy; inpu
                             driver that calls the stages block by block on the plan arrays
 main.c                      example: request text file -> plan text file; ``--bench REPS``
 Makefile                    ``make`` builds libtvdcm_planner.a and ./tvdcm_plan
-request.txt                 a request for the exported footstep window (runnable example)
+CMakeLists.txt              the same with CMake: static library target
+                            ``tvdcm_planner::tvdcm_planner``, the example executable, install
+                            rules and a package config (``find_package(tvdcm_planner)`` after
+                            ``cmake --install``, or ``add_subdirectory(DIR)``)
+request.txt                 a request for the exported footstep window (runnable example), with
+                            the initial DCM state of the config (``initial:``) when it has one
 README.md                   how to build, call and read the files
 ==========================  =================================================================
 
@@ -44,7 +49,8 @@ from tvdcm_ocp.planning.references_casadi import n_samples, n_segments, pack_win
 from tvdcm_ocp.references.footsteps import FootstepPlan, Side
 from tvdcm_ocp.references.generators import walk_footsteps
 
-TEMPLATES = ("tvdcm_planner.h", "tvdcm_planner.c", "main.c", "Makefile", "README.md")
+TEMPLATES = ("tvdcm_planner.h", "tvdcm_planner.c", "main.c", "Makefile", "CMakeLists.txt", "README.md")
+VERSIONED = ("CMakeLists.txt",)  # @TVDCM_VERSION@: the package version of the exporting tvdcm_ocp
 _UNUSED = re.compile(r"^(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
                      r"casadi_int\* iw, casadi_real\* w, int mem\) \{)$", re.M)
 _UNUSED_MEM = re.compile(r"^(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{)$", re.M)
@@ -163,6 +169,10 @@ def export_c(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100,
     (out_dir / "tvdcm_config.h").write_text("\n".join(config))
     templates = resources.files("tvdcm_ocp.experiments") / "c_planner"
     for name in TEMPLATES:
+        if name in VERSIONED:
+            text = (templates / name).read_text().replace("@TVDCM_VERSION@", _version())
+            (out_dir / name).write_text(text)
+            continue
         with resources.as_file(templates / name) as src:
             shutil.copyfile(src, out_dir / name)
     files = ["tvdcm_kernel.c", "tvdcm_kernel.h", "tvdcm_config.h", *TEMPLATES]
@@ -175,11 +185,26 @@ def export_c(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100,
 
 
 def export_for(out_dir: Path, footsteps: FootstepPlan, params: PlannerParams,
-               mpc: MpcParams | None = MpcParams()) -> ExportInfo:
-    """A planner sized for this footstep plan (window capped to the plan), with its request.txt."""
+               mpc: MpcParams | None = MpcParams(), dcm0=None, dcm_dot0=None) -> ExportInfo:
+    """A planner sized for this footstep plan (window capped to the plan), with its request.txt.
+
+    ``dcm0`` (3,) [m] and ``dcm_dot0`` (3,) [m/s]: the DCM state the MPC window starts from, as
+    ``tvdcm plan`` resolves the config's ``initial:`` section; None: the request has no dcm0 line
+    and the C planner starts the window on the reverse-time plan's own first sample."""
     n = n_samples(footsteps.duration, params.dt)
     if mpc is not None and mpc.horizon > n - 1:
         mpc = dataclasses.replace(mpc, horizon=n - 1)
     info = export_c(out_dir, len(footsteps.steps), n, 0 if mpc is None else mpc.horizon)
-    write_request(Path(out_dir) / "request.txt", footsteps, params, mpc)
+    write_request(Path(out_dir) / "request.txt", footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0)
     return info
+
+
+def _version() -> str:
+    """tvdcm_ocp's version (major.minor.patch), 0.0.0 where the package metadata is missing."""
+    from importlib import metadata
+
+    try:
+        match = re.match(r"\d+(\.\d+){0,2}", metadata.version("tvdcm_ocp"))
+    except metadata.PackageNotFoundError:
+        match = None
+    return match.group(0) if match else "0.0.0"

@@ -32,6 +32,7 @@ class RunOptions:
 
     view: bool = False  # open the MuJoCo viewer where a display exists
     quiet: bool = False  # no progress output
+    video: bool = True  # simulations: write an mp4 video where MuJoCo can render (--no-video: none)
     workers: int | None = None  # sweeps: Dask worker processes (None: one per core)
     serial: bool = False  # sweeps: run the cases in the calling process
     scheduler: str | None = None  # sweeps: address of an existing Dask scheduler

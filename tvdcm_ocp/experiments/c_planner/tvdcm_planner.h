@@ -28,63 +28,81 @@
 extern "C" {
 #endif
 
-/* A foot pose: ankle point projected on the sole [m] and yaw about world z [rad]. */
+/* A foot pose in the world frame: the ankle point projected on the sole and the foot's heading. */
 typedef struct {
-  double x, y, z, yaw;
+  double x, y, z;          /* ankle point on the sole [m]; z is the foothold height */
+  double yaw;              /* heading about world z [rad], 0 along +x */
 } tvdcm_pose;
 
-/* One footstep: a double support (ZMP to the stance foot) then a single support while the
- * swing foot `side` travels to `pose`. */
+/* One footstep: a double support (ZMP from the previous stance foot to the new one) then a single
+ * support while the swing foot `side` travels to `pose`. */
 typedef struct {
   int side;                /* swing foot: TVDCM_LEFT or TVDCM_RIGHT */
   tvdcm_pose pose;         /* where the swing foot lands */
   double ds_duration;      /* double support before the swing [s], > 0 */
-  double ss_duration;      /* single support (swing) [s], > 0 */
+  double ss_duration;      /* single support (the swing) [s], > 0 */
 } tvdcm_step;
 
 #define TVDCM_LEFT 0
 #define TVDCM_RIGHT 1
 
-/* Everything one plan needs. */
+/* Everything one plan needs (the fields of the Python planner's FootstepPlan, PlannerParams and
+ * MpcParams, and the measured state). tvdcm_request_defaults() fills the defaults noted here. */
 typedef struct {
-  tvdcm_pose initial_left, initial_right; /* feet at t = 0 (double support) */
-  double sole_heel, sole_toe, sole_width; /* ankle-to-heel, ankle-to-toe, width [m], > 0 */
-  double final_ds_duration;               /* last double support, ZMP to mid-feet [s], > 0 */
-  double final_hold;                      /* standing still at the end [s], >= 0 */
-  tvdcm_step steps[TVDCM_N_STEPS];
-  double dt;                              /* sample period [s] */
-  double com_height;                      /* CoM height above the stance foot [m] */
-  double mass;                            /* robot mass [kg] */
-  double zmp_ds_end, zmp_ss_end;          /* ZMP offsets from the sole centre along the foot [m] */
-  int constant_omega;                     /* 1: omega = sqrt(g / com_height) (time-invariant DCM) */
-  double com0[3];                         /* current CoM [m] */
-  int dcm0_from_plan;                     /* 1: start the MPC on the plan itself, ignore dcm0 */
-  double dcm0[3], dcm_dot0[3];            /* current DCM [m] and DCM velocity [m/s] */
-  double mpc_q, mpc_r, mpc_f_pos, mpc_f_vel; /* weights of eq. 19 (paper: 1, 1e-4, 1e6, 1e6) */
+  tvdcm_pose initial_left, initial_right; /* feet at t = 0, both in contact (double support) */
+  double sole_heel;                       /* ankle point to heel along the foot [m], > 0 (default 0.10) */
+  double sole_toe;                        /* ankle point to toe along the foot [m], > 0 (default 0.10) */
+  double sole_width;                      /* sole width [m], > 0 (default 0.13) */
+  double final_ds_duration;               /* last double support, ZMP to mid-feet [s], > 0 (default 0.33) */
+  double final_hold;                      /* standing still at the end [s], >= 0 (default 0) */
+  tvdcm_step steps[TVDCM_N_STEPS];        /* in walking order */
+  double dt;                              /* sample period [s], > 0 (default 0.005) */
+  double com_height;                      /* CoM height above the stance foot [m], > 0 (default 0.85) */
+  double mass;                            /* robot mass [kg], > 0 (default 90); scales the force only */
+  double zmp_ds_end;                      /* ZMP at the end of a double support: offset from the
+                                             sole centre along the new stance foot [m] (default 0) */
+  double zmp_ss_end;                      /* ZMP at the end of a single support (toe-off point):
+                                             offset from the sole centre along the stance foot [m]
+                                             (default 0.04; 0: flat-footed) */
+  int constant_omega;                     /* 1: omega = sqrt(g / com_height), the time-invariant DCM;
+                                             0: time-varying omega (default) */
+  double com0[3];                         /* CoM at t = 0, world frame [m]: the forward CoM
+                                             recursion starts here */
+  int dcm0_from_plan;                     /* 1 (default): start the MPC window on the reverse-time
+                                             plan's own sample 0 and ignore dcm0, dcm_dot0;
+                                             0: start it from dcm0, dcm_dot0 */
+  double dcm0[3];                         /* measured DCM x + xd / omega at t = 0 [m] */
+  double dcm_dot0[3];                     /* measured DCM velocity at t = 0 [m/s] */
+  double mpc_q;                           /* Q = q I on the VRP error, eq. 19 [1/m^2], >= 0 (default 1) */
+  double mpc_r;                           /* R = r I on the DCM acceleration [s^4/m^2], > 0 (default 1e-4) */
+  double mpc_f_pos;                       /* F on the DCM position at sample N [1/m^2], >= 0 (default 1e6) */
+  double mpc_f_vel;                       /* F on the DCM velocity at sample N [s^2/m^2], >= 0 (default 1e6) */
 } tvdcm_request;
 
-/* The plan on the grid; [k][0..2] = (x, y, z) at sample k. */
+/* The plan on the grid t_k = k dt, k = 0 .. TVDCM_N_SAMPLES - 1: the arrays of the Python Plan
+ * (tvdcm_ocp.planning.plan). [k][0..2] = (x, y, z) at sample k, world frame. */
 typedef struct {
-  double t[TVDCM_N_SAMPLES];              /* [s] */
+  double t[TVDCM_N_SAMPLES];              /* sample time [s] */
   double omega[TVDCM_N_SAMPLES];          /* natural frequency of the time-varying DCM [1/s] */
-  double omega_dot[TVDCM_N_SAMPLES];      /* [1/s^2] */
-  double alpha[TVDCM_N_SAMPLES];          /* LIPM frequency of the references [1/s] */
-  double zmp[TVDCM_N_SAMPLES][3];
-  double ecmp[TVDCM_N_SAMPLES][3];
-  double vrp[TVDCM_N_SAMPLES][3];
-  double dcm[TVDCM_N_SAMPLES][3];
-  double dcm_dot[TVDCM_N_SAMPLES][3];     /* [m/s] */
-  double com[TVDCM_N_SAMPLES][3];
-  double com_dot[TVDCM_N_SAMPLES][3];     /* [m/s] */
-  double com_ddot[TVDCM_N_SAMPLES][3];    /* [m/s^2] */
+  double omega_dot[TVDCM_N_SAMPLES];      /* its rate [1/s^2] */
+  double alpha[TVDCM_N_SAMPLES];          /* LIPM frequency sqrt((zdd + g) / (z - z_ecmp)) of the
+                                             references, eq. 13 [1/s] */
+  double zmp[TVDCM_N_SAMPLES][3];         /* ZMP reference [m] */
+  double ecmp[TVDCM_N_SAMPLES][3];        /* eCMP, eq. 14 [m] */
+  double vrp[TVDCM_N_SAMPLES][3];         /* VRP, eq. 11 [m] */
+  double dcm[TVDCM_N_SAMPLES][3];         /* DCM [m] */
+  double dcm_dot[TVDCM_N_SAMPLES][3];     /* DCM velocity, eq. 10 [m/s] */
+  double com[TVDCM_N_SAMPLES][3];         /* CoM, forward RK2 of eq. 7 [m] */
+  double com_dot[TVDCM_N_SAMPLES][3];     /* CoM velocity [m/s] */
+  double com_ddot[TVDCM_N_SAMPLES][3];    /* CoM acceleration, eq. 9 [m/s^2] */
   double force[TVDCM_N_SAMPLES][3];       /* total contact force m (xdd + g) [N] */
-  double com_height_ref[TVDCM_N_SAMPLES][3]; /* nominal CoM z, zd, zdd */
-  double phase[TVDCM_N_SAMPLES];          /* 0 double, 1 single support */
-  double step_index[TVDCM_N_SAMPLES];     /* footstep of each sample, -1 final double support */
+  double com_height_ref[TVDCM_N_SAMPLES][3]; /* nominal CoM z [m], zd [m/s], zdd [m/s^2] */
+  double phase[TVDCM_N_SAMPLES];          /* 0 double support, 1 single support */
+  double step_index[TVDCM_N_SAMPLES];     /* footstep of each sample (0-based), -1 final double support */
   double duration[1];                     /* plan duration [s] */
-  double dcm_rk2[TVDCM_N_SAMPLES][3];     /* reverse-time plan before the MPC blend */
-  double dcm_dot_rk2[TVDCM_N_SAMPLES][3];
-  double vrp_rk2[TVDCM_N_SAMPLES][3];
+  double dcm_rk2[TVDCM_N_SAMPLES][3];     /* reverse-time plan before the MPC blend: DCM [m], */
+  double dcm_dot_rk2[TVDCM_N_SAMPLES][3]; /* DCM velocity [m/s] */
+  double vrp_rk2[TVDCM_N_SAMPLES][3];     /* and VRP [m] (equal to dcm, dcm_dot, vrp after sample N) */
 } tvdcm_plan_result;
 
 /* Status codes of tvdcm_planner_plan (negative: bad request, nothing computed). */
