@@ -56,19 +56,21 @@ def _figure(t, ref, result, bounds, nominal_omega):
     a.plot(t, result.z, label="constrained CoM height")
     a.plot(t, ref.z_ecmp, ":", label="eCMP height")
     a.set_ylabel("height [m]")
-    a.legend(fontsize=8)
+    a.set_title(r"Step down repaired by the $\omega$ NLP: CoM height, $\omega^2-\dot\omega$ and $\omega$ "
+                "within their bounds", fontsize=10)
+    a.legend(fontsize=9)
     b.plot(t, ref.alpha2, "--", label=r"nominal $\alpha^2$")
     b.plot(t, result.alpha2, label=r"constrained $\omega^2-\dot\omega=\alpha^2$")
     b.axhline(bounds.beta, color="r", lw=0.8, label=r"$\beta$")
-    b.set_ylabel("[1/s$^2$]")
-    b.legend(fontsize=8)
+    b.set_ylabel(r"$\omega^2-\dot\omega$ [1/s$^2$]")
+    b.legend(fontsize=9)
     if nominal_omega is not None:
         c.plot(t, nominal_omega, "--", label=r"nominal $\omega$ (reverse RK2)")
     c.plot(t, result.omega, label=r"constrained $\omega$")
     c.axhline(bounds.rho, color="r", lw=0.8, label=r"$\rho$")
-    c.set_ylabel("[1/s]")
+    c.set_ylabel(r"DCM frequency $\omega$ [1/s]")
     c.set_xlabel("time [s]")
-    c.legend(fontsize=8)
+    c.legend(fontsize=9)
     return fig
 
 

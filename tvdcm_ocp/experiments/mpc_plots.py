@@ -8,6 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from tvdcm_ocp.experiments.plan_plots import COLORS  # noqa: E402
 from tvdcm_ocp.planning.plan import Plan  # noqa: E402
 
 
@@ -25,14 +26,15 @@ def fig3_lateral(blended: Plan, axis: int = 1) -> plt.Figure:
     t = blended.t
     fig, ax = plt.subplots(figsize=(8, 4))
     _mark_double_support(ax, blended)
-    ax.plot(t, blended.extra["dcm_rk2"][:, axis], color="C0", ls="--", label="DCM RK2")
-    ax.plot(t, blended.extra["vrp_rk2"][:, axis], color="C1", ls="--", label="VRP RK2")
-    ax.plot(t[:n], blended.dcm[:n, axis], color="C0", lw=2, label="DCM MPC")
-    ax.plot(t[:n], blended.vrp[:n, axis], color="C1", lw=2, label="VRP MPC")
-    ax.axvline(t[n - 1], color="k", lw=0.8, ls=":")
+    dcm, vrp = COLORS["DCM"], COLORS["VRP"]
+    ax.plot(t, blended.extra["dcm_rk2"][:, axis], color=dcm, ls="--", label="DCM, reverse-time RK2")
+    ax.plot(t, blended.extra["vrp_rk2"][:, axis], color=vrp, ls="--", label="VRP, reverse-time RK2")
+    ax.plot(t[:n], blended.dcm[:n, axis], color=dcm, lw=2, label="DCM, MPC")
+    ax.plot(t[:n], blended.vrp[:n, axis], color=vrp, lw=2, label="VRP, MPC")
+    ax.axvline(t[n - 1], color="k", lw=0.8, ls=":", label=f"end of the MPC window ({t[n - 1]:.2f} s)")
     ax.set_xlabel("time [s]")
     ax.set_ylabel(f"{'xyz'[axis]} [m]")
-    ax.set_title(f"DCM and VRP: reverse-time RK2 over {t[-1]:.1f} s, MPC over the first {t[n - 1]:.2f} s "
-                 f"(N = {n - 1})", fontsize=9)
-    ax.legend(fontsize=8, loc="best")
+    ax.set_title(f"Fig. 3: DCM and VRP, reverse-time RK2 over {t[-1]:.1f} s, MPC over the first {t[n - 1]:.2f} s "
+                 f"(N = {n - 1})", fontsize=10)
+    ax.legend(fontsize=9, loc="upper right")
     return fig
