@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tvdcm_ocp.experiments.balance import parse, simulate, metrics_of
+from tvdcm_ocp.experiments.balance import SETTLE_TIME, metrics_of, parse, simulate
 from tvdcm_ocp.experiments.schema import Section
 
 
@@ -81,12 +81,13 @@ def test_qp_failures_mid_run_fall_back_without_nan_and_are_reported(monkeypatch)
     def flaky(self, *args, **kwargs):
         calls["n"] += 1
         sol = real_solve(self, *args, **kwargs)
-        if 200 <= calls["n"] < 210:
+        if SETTLE_TICKS + 200 <= calls["n"] < SETTLE_TICKS + 210:  # after the settling before t = 0
             return qp_module.QpSolution(np.full_like(sol.x, np.nan), sol.lam_a, False, "injected failure", 0.0)
         return sol
 
     monkeypatch.setattr(qp_module.DenseQp, "solve", flaky)
     spec = _spec(duration=1.0)
+    SETTLE_TICKS = round(SETTLE_TIME / (spec.sim.timestep * spec.control_decimation))
     result, _ = simulate(spec)
     L = result.log
     assert not result.fell

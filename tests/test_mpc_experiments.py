@@ -58,7 +58,7 @@ def test_push_sweep_table_shows_the_constraint_keeping_the_zmp_in_the_polygon(tm
     assert all(r["constrained_zmp_outside_m"] <= 1e-6 for r in rows)
     assert max(r["unconstrained_zmp_outside_m"] for r in pushed) > 0.05  # measured 71 mm forward
     # every backend solves the same QP: 1e-5 m is DAQP's primal tolerance on the VRP
-    assert all(r["backend_solve_times.daqp.vrp_difference_to_primary_m"] < 1e-5 for r in rows)
+    assert all(r["backends.daqp.vrp_difference_to_primary_m"] < 1e-5 for r in rows)
 
 
 def test_omega_nlp_experiment_repairs_the_fast_step_down(tmp_path):

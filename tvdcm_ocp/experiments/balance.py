@@ -19,10 +19,11 @@ from tvdcm_ocp.control.balance_reference import CoMWaypointReference, FootLiftRe
 from tvdcm_ocp.control.dcm_controller import DcmController, DcmGains
 from tvdcm_ocp.control.wbc.controller import WbcConfig, WholeBodyController
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
-from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.errors import ConfigError, SimulationError
 from tvdcm_ocp.experiments import robot_config as rc
 from tvdcm_ocp.experiments.io import save_figure, write_json, write_npz
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
+from tvdcm_ocp.experiments.report import split_timings, write_report
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
@@ -30,8 +31,14 @@ from tvdcm_ocp.robot.talos import RobotConfig, Talos, load_talos
 from tvdcm_ocp.sim.fall import FallDetector
 from tvdcm_ocp.sim.loop import LoopResult, Push, run_closed_loop
 from tvdcm_ocp.sim.mujoco_sim import Simulator
+from tvdcm_ocp.sim.render import CameraView
 
 SCENARIOS = ("stand", "weight_shift")
+SETTLE_TIME = 0.5  # [s] standing in closed loop before t = 0 (the contacts take the weight in 50 ms)
+FRAME_SIZE = (640, 480)  # [px] of each frame in frames.png
+# from the front (the robot faces +x), fixed where the pelvis starts: the CoM shift and a lifted foot show
+BALANCE_VIEW = CameraView(distance=2.6, azimuth=180.0, elevation=-3.0, height=-0.3, follow=False)
+TIMING_KEYS = ("tick_ms_median", "physics_ms_per_step", "real_time_factor")  # wall times: timing.json
 
 
 @dataclass(frozen=True)
@@ -145,10 +152,42 @@ def reference_for(spec: BalanceSpec, robot: Talos, q0: np.ndarray):
     return FootLiftReference(com_ref, tuple(over), poses, w.lift_height, full_load=0.25 * robot.mass * GRAVITY)
 
 
-def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = False) -> tuple[LoopResult, dict]:
-    """Build robot, world and controllers from the spec and run the closed loop.
+def _settle(sim: Simulator, wbc: WholeBodyController, dcm: DcmController, spec: BalanceSpec, robot: Talos,
+            q0: np.ndarray) -> dict:
+    """Stand in closed loop for SETTLE_TIME [s] before t = 0 and return that start-up transient.
 
-    Returns the loop result and extras: frames [(t, image)], notes [str], reference."""
+    The robot starts with its soles just touching the ground: MuJoCo's soft contacts carry nothing
+    until they are pressed in, so the first 50 ms load the soles from a quarter of the weight to
+    the whole of it (an overshoot of ~3 % of m g, a 1-2 mm CoM dip, a DCM error of a few mm). That
+    is the start of the simulation, not the controller's response to the scenario: every run
+    starts its clock, its logs and its reference after it, on the settled state; the transient is
+    reported apart (``start_transient`` in metrics.json)."""
+    stand = BalanceSpec(**{**spec.__dict__, "scenario": "stand"})
+    result = run_closed_loop(sim, wbc, dcm, reference_for(stand, robot, q0), SETTLE_TIME, spec.control_decimation,
+                             (), spec.fall)
+    if result.fell:
+        raise SimulationError(f"the robot fell while settling on the ground before t = 0 ({result.fall_reason})")
+    wbc.n_fallbacks = 0  # the run counts its own fallbacks; the settling's are reported here
+    L = result.log
+    fz = L["force_meas"][:, :, 2].sum(axis=1)
+    err = np.linalg.norm(L["dcm"] - L["dcm_ref"], axis=1)
+    settled = L["t"] >= SETTLE_TIME - 0.1
+    return {"duration_s": SETTLE_TIME, "weight_N": float(robot.mass * GRAVITY),
+            "vertical_force_first_tick_N": float(fz[0]), "vertical_force_max_N": float(fz.max()),
+            "vertical_force_end_N": float(fz[-1]),
+            "com_height_change_m": float(L["com"][-1, 2] - L["com"][0, 2]),
+            "dcm_error_max_m": float(err.max()), "dcm_error_last_100ms_max_m": float(err[settled].max()),
+            "fallbacks": int(np.sum(L["fallback"] > 0))}
+
+
+def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = False,
+             recorder=None) -> tuple[LoopResult, dict]:
+    """Build robot, world and controllers from the spec, let the robot settle on the ground
+    (:func:`_settle`) and run the closed loop from that state; t = 0 is the end of the settling.
+
+    ``recorder(t, data)`` (a :class:`~tvdcm_ocp.experiments.video.VideoRecorder`) is called every
+    control tick. Returns the loop result and extras: frames [(t, image)], notes [str], reference,
+    robot, settle (the start-up transient)."""
     robot = load_talos(spec.robot)
     model = build_mujoco_model(robot, spec.terrain, spec.sim)
     sim = Simulator(robot, model)
@@ -156,13 +195,14 @@ def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = Fals
     sim.reset(q0)
     wbc = WholeBodyController(robot, spec.wbc)
     dcm = DcmController(robot.mass, spec.dcm)
-    reference = reference_for(spec, robot, q0)
+    settle = _settle(sim, wbc, dcm, spec, robot, q0)
+    reference = reference_for(spec, robot, sim.state()[0])
     notes, frames = [], []
     grabber = None
     if frame_times:
         from tvdcm_ocp.sim.render import offscreen_renderer
 
-        grabber, note = offscreen_renderer(model, 360, 270)
+        grabber, note = offscreen_renderer(model, *FRAME_SIZE, view=BALANCE_VIEW)
         notes.append(note)
     viewer = None
     if view:
@@ -177,23 +217,28 @@ def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = Fals
         if grabber is not None and pending and t >= pending[0] - 1e-9:
             pending.pop(0)
             frames.append((t, grabber.grab(sim.data)))
+        if recorder is not None:
+            recorder(t, sim.data)
         if viewer is not None:
             viewer.sync()
             ahead = t - (time.perf_counter() - wall0)
             if ahead > 0:  # the loop is faster than real time: pace it for the viewer
                 time.sleep(ahead)
 
+    t_start = sim.time
     try:
+        if recorder is not None:
+            recorder(0.0, sim.data)
         result = run_closed_loop(sim, wbc, dcm, reference, spec.duration, spec.control_decimation, spec.pushes,
-                                 spec.fall, progress, on_tick if (grabber or viewer) else None)
+                                 spec.fall, progress, on_tick if (grabber or viewer or recorder) else None)
         if grabber is not None and pending:
-            frames.append((sim.time, grabber.grab(sim.data)))
+            frames.append((sim.time - t_start, grabber.grab(sim.data)))
     finally:
         if grabber is not None:
             grabber.close()
         if viewer is not None:
             viewer.close()
-    return result, {"frames": frames, "notes": notes, "reference": reference, "robot": robot}
+    return result, {"frames": frames, "notes": notes, "reference": reference, "robot": robot, "settle": settle}
 
 
 def metrics_of(spec: BalanceSpec, result: LoopResult) -> dict:
@@ -244,16 +289,27 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
         if not options.quiet:
             print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
 
-    result, extras = simulate(spec, progress, _frame_times(spec) if spec.frames else (), options.view)
+    from tvdcm_ocp.experiments.video import VideoConfig, VideoRecorder
+
+    # frames: false (sweep cases) also means no video; --no-video drops the video only
+    recorder = VideoRecorder(out_dir / "balance.mp4", VideoConfig(), BALANCE_VIEW) \
+        if spec.frames and options.video else None
+    try:
+        result, extras = simulate(spec, progress, _frame_times(spec) if spec.frames else (), options.view, recorder)
+    finally:
+        video = recorder.close() if recorder is not None else None
     metrics = metrics_of(spec, result)
     metrics["notes"] = extras["notes"]
     for note in extras["notes"]:
         progress(note)
+    metrics["start_transient"] = extras["settle"]
+    metrics["video"] = video.name if video else (recorder.note if recorder is not None else "disabled")
     write_npz(out_dir / "log.npz", result.log)
     save_figure(balance_plots.balance_figure(result.log, metrics, label), out_dir / "balance.png", dpi=80)
     if extras["frames"]:
-        save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=75)
-    write_json(out_dir / "metrics.json", metrics)
+        save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=80)
+    stable, timing = split_timings(metrics, TIMING_KEYS)
+    write_report(out_dir, stable, timing)  # wall times in timing.json (not committed), the rest rounded
     if not options.quiet:
         state = "survived" if metrics["survived"] else f"FELL at {result.fall_time:.2f} s ({result.fall_reason})"
         print(f"  [{label}] {state}; CoM drift {metrics['com_drift_end_m'] * 1e3:.2f} mm, "

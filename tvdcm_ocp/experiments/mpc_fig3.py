@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.experiments.io import save_figure, write_json
+from tvdcm_ocp.experiments.io import save_figure
+from tvdcm_ocp.experiments.report import write_report
 from tvdcm_ocp.experiments.mpc_config import mpc_from_config
 from tvdcm_ocp.experiments.planning import read_initial_state, read_planning
 from tvdcm_ocp.experiments.registry import RunOptions
@@ -62,10 +63,10 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         },
         "riccati_numpy_vs_casadi_u_max_abs": float(np.abs(solutions["riccati_casadi"].u - ric.u).max()),
         "kkt_residual": {k: stationarity_residual(window, mpc.params, s.u) for k, s in solutions.items()},
-        "solve_time_median_s": {k: median_time(lambda k=k: solve_mpc(window, mpc.params, k), repeats)
-                                for k in solutions},
     }
-    write_json(out_dir / "metrics.json", metrics)
+    timing = {"solve_time_median_s": {k: median_time(lambda k=k: solve_mpc(window, mpc.params, k), repeats)
+                                      for k in solutions}}
+    metrics = write_report(out_dir, metrics, timing)  # wall times in timing.json, not committed
     if not options.quiet:
         print(f"  MPC N = {n}: terminal DCM error {metrics['terminal_dcm_error_m']:.2e} m, "
               f"dense vs Riccati u {metrics['dense_vs_riccati']['u_relative']:.1e} relative")

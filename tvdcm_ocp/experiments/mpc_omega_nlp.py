@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
-from tvdcm_ocp.experiments.io import save_figure, write_json
+from tvdcm_ocp.experiments.io import save_figure
+from tvdcm_ocp.experiments.report import write_report
 from tvdcm_ocp.experiments.planning import read_planning
 from tvdcm_ocp.experiments.registry import RunOptions
 from tvdcm_ocp.experiments.schema import Section
@@ -108,7 +109,7 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         "bounds": bounds.__dict__,
         "nominal": nominal,
         "constrained": {
-            "status": result.status, "iterations": result.iterations, "solve_time_s": result.solve_time,
+            "status": result.status, "iterations": result.iterations,
             "cost": result.cost, "max_height_change_m": result.max_height_change,
             "omega_min": float(result.omega.min()), "alpha2_min": float(result.alpha2.min()),
             "active_samples": result.active, "active_times_s": result.active_times,
@@ -116,7 +117,7 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
             "normal_force_min_N": float(plan.force[:, 2].min()),
         },
     }
-    write_json(out_dir / "metrics.json", metrics)
+    write_report(out_dir, metrics, {"solve_time_s": result.solve_time})  # wall time apart, not committed
     if not options.quiet:
         print(f"  nominal: {nominal['planner']}; constrained: {result.status}, height change "
               f"{1e3 * result.max_height_change:.1f} mm, active {result.active}")

@@ -4,8 +4,9 @@ The window at the start of the plan is solved from the pushed DCM (``push.offset
 ``push.direction``) by the unconstrained Riccati MPC (eqs. 18-19) and by the constrained QP (ZMP in
 the support polygon shrunk by ``constrained.margin``). Metrics: the largest ZMP distance outside the
 *unshrunk* polygon for each, the DCM error at the end of the window, the cost of eq. 19, and per
-``timing_backends`` entry the solve time cold (fresh solver) and warm (started from the unpushed
-window's solution). Push maps are sweeps over this kind (``configs/mpc_push_flat.yaml``).
+``timing_backends`` entry the iterations and the VRP difference to the primary backend (``backends``)
+and, in ``timing.json`` (not committed), the solve time cold (fresh solver) and warm (started from the
+unpushed window's solution). Push maps are sweeps over this kind (``configs/mpc_push_flat.yaml``).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from tvdcm_ocp.errors import ConfigError, SolverError
-from tvdcm_ocp.experiments.io import write_json
+from tvdcm_ocp.experiments.report import write_report
 from tvdcm_ocp.experiments.mpc_config import constrained_from_config, mpc_from_config
 from tvdcm_ocp.experiments.planning import read_planning
 from tvdcm_ocp.experiments.registry import RunOptions
@@ -85,19 +86,19 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     free = solve_mpc(window, mpc.params, mpc.solver)
     res = solve_zmp_qp(window, mpc.params, constraints, con.options)
     unpushed = mpc_window(plan, mpc.params, plan.dcm[0], plan.dcm_dot[0])
-    timing = {}
+    timing, agreement = {}, {}
     for backend in con.timing_backends:
         try:
             cold = _solve(window, mpc, constraints, con.options, backend)
             start = _solve(unpushed, mpc, constraints, con.options, backend)
             warm = _solve(window, mpc, constraints, con.options, backend, start)
         except SolverError as exc:  # recorded, not fatal: the primary backend decides the result
-            timing[backend] = {"failure": exc.status}
+            agreement[backend] = {"failure": exc.status}
             continue
         timing[backend] = {"cold_s": cold.solve_time, "warm_s": warm.solve_time, "cold_wall_s": cold.wall_time,
-                           "warm_wall_s": warm.wall_time, "cold_iterations": cold.iterations,
-                           "warm_iterations": warm.iterations,
-                           "vrp_difference_to_primary_m": float(np.abs(cold.solution.vrp - res.solution.vrp).max())}
+                           "warm_wall_s": warm.wall_time}
+        agreement[backend] = {"cold_iterations": cold.iterations, "warm_iterations": warm.iterations,
+                              "vrp_difference_to_primary_m": float(np.abs(cold.solution.vrp - res.solution.vrp).max())}
     metrics = {
         "direction": direction, "offset_m": offset, "horizon_samples": n, "margin_m": con.margin,
         "backend": con.options.backend,
@@ -108,7 +109,8 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         "constrained_dcm_error_end_m": float(np.linalg.norm(res.solution.dcm[-1] - plan.dcm[n])),
         "unconstrained_cost": free.total_cost, "constrained_cost": res.solution.total_cost,
         "constrained_status": res.status, "constrained_iterations": res.iterations,
-        "backend_solve_times": timing,
+        "backends": agreement,
     }
-    write_json(Path(out_dir) / "metrics.json", metrics)
+    # wall times in timing.json (not committed): metrics.json and the sweep's table repeat run to run
+    metrics = write_report(Path(out_dir), metrics, {"backend_solve_times": timing})
     return {k: metrics[k] for k in ("unconstrained_zmp_outside_m", "constrained_zmp_outside_m")}

@@ -14,6 +14,7 @@ from tvdcm_ocp.experiments.io import save_figure, write_json
 from tvdcm_ocp.experiments.mpc_config import MpcConfig, mpc_from_config
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
+from tvdcm_ocp.experiments.report import write_report
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.planning.mpc import plan_with_mpc
 from tvdcm_ocp.planning.plan import Plan
@@ -190,6 +191,6 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         save_figure(plan_plots.fig4_plan_3d(plan, footsteps), out_dir / "fig4_plan_3d.png")
     if "fig5" in figures:
         save_figure(plan_plots.fig5_constant_vs_time_varying(tv, const), out_dir / "fig5_constant_vs_time_varying.png")
-    write_json(out_dir / "metrics.json", metrics)
+    metrics = write_report(out_dir, metrics)  # rounded: the committed file repeats from run to run
     return {"samples": plan.n, "omega_identity_residual": metrics["plan"]["residuals"]["omega_identity"],
             "figures": len(figures)}

@@ -37,8 +37,9 @@ class VideoRecorder:
     model (``data.model``); :meth:`close` writes the mp4 atomically (a temporary file renamed into
     place) and returns its path, or None with the reason in ``note``."""
 
-    def __init__(self, path: Path, config: VideoConfig):
+    def __init__(self, path: Path, config: VideoConfig, view=None):
         self.path, self.config = Path(path), config
+        self.view = view  # sim.render.CameraView; None: the walking view that follows the pelvis
         self.next_time = 0.0
         self.frames = 0
         self.grabber = None
@@ -49,7 +50,10 @@ class VideoRecorder:
     def _open(self, model: mujoco.MjModel) -> bool:
         from tvdcm_ocp.sim.render import offscreen_renderer
 
-        self.grabber, self.note = offscreen_renderer(model, self.config.width, self.config.height, fast=True)
+        from tvdcm_ocp.sim.render import CameraView
+
+        self.grabber, self.note = offscreen_renderer(model, self.config.width, self.config.height, fast=True,
+                                                     view=self.view or CameraView())
         if self.grabber is None:
             return False
         try:
@@ -89,5 +93,8 @@ class VideoRecorder:
         if self.frames == 0:
             self._tmp.unlink(missing_ok=True)
             return None
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(self._tmp, 0o666 & ~umask)  # mkstemp makes it private; a video is an ordinary file
         os.replace(self._tmp, self.path)
         return self.path

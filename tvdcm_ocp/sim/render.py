@@ -1,4 +1,5 @@
-"""Offscreen frames (MUJOCO_GL=egl or osmesa) and the interactive viewer, both optional.
+"""Offscreen frames (MUJOCO_GL=egl, or osmesa with the system package libosmesa6) and the
+interactive viewer, both optional.
 
 Neither is needed for a run: :func:`offscreen_renderer` returns None with a reason where MuJoCo
 cannot render, and :func:`open_viewer` returns None where there is no display.
@@ -7,27 +8,47 @@ cannot render, and :func:`open_viewer` returns None where there is no display.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 
-class FrameGrabber:
-    """Renders the current state from a camera that follows the pelvis. ``fast``: no shadows or
-    reflections (3x faster under software OpenGL, for videos)."""
+@dataclass(frozen=True)
+class CameraView:
+    """A free camera looking at the pelvis: distance [m], azimuth and elevation [deg] (MuJoCo's:
+    azimuth 180 looks at the robot's front, which faces +x), ``height``: the point looked at, above
+    (or, negative, below) the pelvis [m]; ``follow``: move with the pelvis (walking) or stay where the
+    pelvis was at the first frame (balancing: the robot's own motion shows against the floor)."""
 
-    def __init__(self, model: mujoco.MjModel, width: int = 480, height: int = 360, fast: bool = False):
+    distance: float = 2.8
+    azimuth: float = 150.0
+    elevation: float = -10.0
+    height: float = -0.25
+    follow: bool = True
+
+
+class FrameGrabber:
+    """Renders the current state from a :class:`CameraView`. ``fast``: no shadows or reflections
+    (3x faster under software OpenGL, for videos)."""
+
+    def __init__(self, model: mujoco.MjModel, width: int = 480, height: int = 360, fast: bool = False,
+                 view: CameraView = CameraView()):
         self.renderer = mujoco.Renderer(model, height, width)
         self.fast = fast
+        self.view = view
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self.camera.distance = 2.8
-        self.camera.azimuth = 150.0
-        self.camera.elevation = -10.0
+        self.camera.distance = view.distance
+        self.camera.azimuth = view.azimuth
+        self.camera.elevation = view.elevation
+        self._lookat = None
 
     def grab(self, data: mujoco.MjData) -> np.ndarray:
         """(height, width, 3) uint8 image."""
-        self.camera.lookat[:] = data.qpos[:3] - np.array([0.0, 0.0, 0.25])
+        if self._lookat is None or self.view.follow:
+            self._lookat = data.qpos[:3] + np.array([0.0, 0.0, self.view.height])
+        self.camera.lookat[:] = self._lookat
         self.renderer.update_scene(data, self.camera)
         if self.fast:
             self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
@@ -39,12 +60,13 @@ class FrameGrabber:
 
 
 def offscreen_renderer(model: mujoco.MjModel, width: int = 480, height: int = 360,
-                       fast: bool = False) -> tuple[FrameGrabber | None, str]:
+                       fast: bool = False, view: CameraView = CameraView()) -> tuple[FrameGrabber | None, str]:
     """(grabber, note): grabber is None where no offscreen OpenGL context can be made."""
     if os.environ.get("MUJOCO_GL", "") not in ("egl", "osmesa") and not os.environ.get("DISPLAY"):
         return None, "offscreen frames skipped: set MUJOCO_GL=egl or MUJOCO_GL=osmesa (no display)"
     try:
-        return FrameGrabber(model, width, height, fast), f"frames rendered with MUJOCO_GL={os.environ.get('MUJOCO_GL', 'glfw')}"
+        return (FrameGrabber(model, width, height, fast, view),
+                f"frames rendered with MUJOCO_GL={os.environ.get('MUJOCO_GL', 'glfw')}")
     except Exception as exc:  # any GL backend failure means: no frames, not no run
         return None, f"offscreen frames skipped: MuJoCo cannot render here ({str(exc).splitlines()[0][:100]})"
 
