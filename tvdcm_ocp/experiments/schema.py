@@ -7,15 +7,37 @@ frozen dataclass handed to the inner layers.
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 from tvdcm_ocp.errors import ConfigError
 
 _REQUIRED = object()
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")  # a plain folder name, never "." or ".."
 
 
 def _type_name(value: Any) -> str:
     return type(value).__name__
+
+
+def excerpt(value: Any, limit: int = 60, quote: bool = True) -> str:
+    """``repr(value)`` (``str`` when not quote) cut to about ``limit`` characters: values quoted in
+    messages come from the user and may be megabytes long."""
+    text = repr(value) if quote else str(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit - 20]}...{text[-8:]} ({len(text)} characters)"
+
+
+def check_name(value: Any, field: str) -> str:
+    """A name used as a folder under the results root: 1-100 of A-Z a-z 0-9 _ . -, not starting
+    with '.' or '-' (so never '.', '..' or a hidden folder)."""
+    if not isinstance(value, str):
+        raise ConfigError(field, f"must be a string, got {_type_name(value)} {excerpt(value)}")
+    if not NAME_PATTERN.fullmatch(value):
+        raise ConfigError(field, f"must be a plain name of 1 to 100 letters, digits, '_', '.' or '-' that does "
+                                 f"not start with '.' or '-'; got {excerpt(value)}")
+    return value
 
 
 class Section:
@@ -60,7 +82,7 @@ class Section:
     def integer(self, key: str, default: Any = _REQUIRED, *, minimum: int | None = None) -> int:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(self._field(key), f"must be an integer, got {_type_name(value)} {value!r}")
+            raise ConfigError(self._field(key), f"must be an integer, got {_type_name(value)} {excerpt(value)}")
         if minimum is not None and value < minimum:
             raise ConfigError(self._field(key), f"must be >= {minimum}, got {value}")
         return value
@@ -68,15 +90,15 @@ class Section:
     def boolean(self, key: str, default: Any = _REQUIRED) -> bool:
         value = self.raw(key, default)
         if not isinstance(value, bool):
-            raise ConfigError(self._field(key), f"must be true or false, got {value!r}")
+            raise ConfigError(self._field(key), f"must be true or false, got {excerpt(value)}")
         return value
 
     def string(self, key: str, default: Any = _REQUIRED, *, choices: tuple[str, ...] | None = None) -> str:
         value = self.raw(key, default)
         if not isinstance(value, str):
-            raise ConfigError(self._field(key), f"must be a string, got {_type_name(value)} {value!r}")
+            raise ConfigError(self._field(key), f"must be a string, got {_type_name(value)} {excerpt(value)}")
         if choices is not None and value not in choices:
-            raise ConfigError(self._field(key), f"must be one of {', '.join(choices)}; got {value!r}")
+            raise ConfigError(self._field(key), f"must be one of {', '.join(choices)}; got {excerpt(value)}")
         return value
 
     def vector(self, key: str, length: int | None = None, default: Any = _REQUIRED) -> tuple[float, ...]:
@@ -94,17 +116,21 @@ class Section:
         return [Section(v, f"{self._field(key)}[{i}]") for i, v in enumerate(value)]
 
     def done(self) -> None:
-        unknown = sorted(set(self.data) - self._used)
+        unknown = sorted((k for k in self.data if k not in self._used), key=str)
         if unknown:
             known = ", ".join(sorted(self._used)) or "none"
-            raise ConfigError(self._field(unknown[0]), f"unknown key (known keys here: {known})")
+            raise ConfigError(self._field(excerpt(unknown[0], 60, quote=False)),
+                              f"unknown key (known keys here: {known})")
 
 
 def check_number(value: Any, field: str, *, positive: bool = False, nonnegative: bool = False,
                  minimum: float | None = None, maximum: float | None = None) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(field, f"must be a number, got {_type_name(value)} {value!r}")
-    value = float(value)
+        raise ConfigError(field, f"must be a number, got {_type_name(value)} {excerpt(value)}")
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond the float range
+        raise ConfigError(field, f"must be finite, got an integer of {value.bit_length()} bits") from None
     if not math.isfinite(value):
         raise ConfigError(field, f"must be finite, got {value}")
     if positive and value <= 0:
@@ -120,7 +146,7 @@ def check_number(value: Any, field: str, *, positive: bool = False, nonnegative:
 
 def check_vector(value: Any, field: str, length: int | None = None) -> tuple[float, ...]:
     if not isinstance(value, (list, tuple)):
-        raise ConfigError(field, f"must be a list of numbers, got {_type_name(value)} {value!r}")
+        raise ConfigError(field, f"must be a list of numbers, got {_type_name(value)} {excerpt(value)}")
     if length is not None and len(value) != length:
         raise ConfigError(field, f"must have {length} values, got {len(value)}")
     return tuple(check_number(v, f"{field}[{i}]") for i, v in enumerate(value))
