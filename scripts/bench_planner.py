@@ -1,6 +1,6 @@
 """Planner benchmark (issue 4) -> results/bench/planner.json and planner.png.
 
-    PYTHONPATH=. python scripts/bench_planner.py [--quick] [--keep-qp]
+    python scripts/bench_planner.py [--quick] [--keep-qp] [--plot-only]
 
 1. The paper's case (6.0 s horizon at dt = 5 ms, MPC window 0.5 s = 100 samples, 3 axes):
    a plain numpy implementation of the paper's method (Python RK2 loops, condensed MPC by dense
@@ -428,61 +428,113 @@ def qp_bench(reps: int) -> dict:
     return out
 
 
+def _log_ticks(ax, axis: str, values) -> None:
+    """Ticks at the measured points, plain numbers, no minor labels (log axes otherwise label
+    2x10^2, 3x10^2, ... on top of each other)."""
+    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+
+    target = ax.xaxis if axis == "x" else ax.yaxis
+    target.set_major_locator(FixedLocator(list(values)))
+    target.set_major_formatter(ScalarFormatter())
+    target.set_minor_formatter(NullFormatter())
+
+
+def _duration(us: float) -> str:
+    """A time given in µs, written in the unit that keeps it short: 154 µs, 6.5 ms, 7.1 s."""
+    if us < 1e3:
+        return f"{us:.0f} µs"
+    return f"{us / 1e3:.3g} ms" if us < 1e6 else f"{us / 1e6:.3g} s"
+
+
 def plot(results: dict, path: Path) -> None:
+    """planner.png from the results: the paper case per implementation, scaling with the horizon
+    and the MPC window, and the constrained ZMP QP per backend (times in µs, log scales)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.8))
+    fig, axes = plt.subplots(2, 2, figsize=(14, 10))
     pc = results["paper_case"]
-    labels = ["numpy dense\n(baseline)", "CasADi VM", "compiled\nfrom Python", "exported C\n-O2",
-              "exported C\n-O3", "exported C\n-O3 native"]
+    labels = ["numpy\n(baseline)", "CasADi VM", "compiled,\nfrom Python", "exported C\n-O2", "exported C\n-O3",
+              "exported C\n-O3 native"]
     keys = ["numpy_dense_baseline", "casadi_vm", "compiled_kernel_from_python", "exported_c", "exported_c_O3",
             "exported_c_native"]
     med = [pc[k]["median_us"] for k in keys]
-    ax = axes[0]
-    bars = ax.bar(labels, med, color=["0.5", "C1", "C0", "C2", "C2", "C2"])
-    ax.errorbar(range(len(keys)), med, yerr=[[m - pc[k]["min_us"] for m, k in zip(med, keys)],
-                                             [pc[k]["max_us"] - m if k.startswith("numpy") else 0 for m, k in zip(med, keys)]],
-                fmt="none", ecolor="k", capsize=3)
+    ax = axes[0, 0]
+    bars = ax.bar(range(len(keys)), med, color=["0.5", "C1", "C0", "C2", "C2", "C2"])
+    ax.set_xticks(range(len(keys)), labels, fontsize=9)
+    ax.errorbar(range(len(keys)), med, yerr=[[m - pc[k]["min_us"] for m, k in zip(med, keys)], [0] * len(keys)],
+                fmt="none", ecolor="k", capsize=3, label="bar: median; whisker: down to the minimum")
     for b, m in zip(bars, med):
-        ax.text(b.get_x() + b.get_width() / 2, m * 1.1, f"{m:.0f}", ha="center", fontsize=8)
-    ax.axhline(50, color="C2", ls="--", lw=0.8, label="target C 50 us")
-    ax.axhline(150, color="C0", ls="--", lw=0.8, label="target Python 150 us")
-    ax.axhline(2000, color="C3", ls=":", lw=0.8, label="paper (i7, unoptimised) 2 ms")
+        ax.text(b.get_x() + b.get_width() / 2, m * 1.12, f"{m:.0f}", ha="center", fontsize=9)
+    ax.axhline(50, color="C2", ls="--", lw=0.8, label="target, C: 50 µs")
+    ax.axhline(150, color="C0", ls="--", lw=0.8, label="target, from Python: 150 µs")
+    ax.axhline(2000, color="C3", ls=":", lw=0.8, label="paper (i7, unoptimised): 2 ms")
     ax.set_yscale("log")
-    ax.set_ylabel("full plan, median wall time [us]")
-    ax.set_title(f"paper case: 6 s horizon ({pc['samples']} samples), N = {pc['mpc_horizon']}, 3 axes", fontsize=9)
-    ax.legend(fontsize=7)
-    ax.tick_params(axis="x", labelsize=7)
+    ax.set_ylabel("one full plan [µs]")
+    ax.set_title(f"paper case: 6 s horizon ({pc['samples']} samples), MPC N = {pc['mpc_horizon']}, 3 axes",
+                 fontsize=10)
+    ax.legend(fontsize=8, loc="upper right")
 
     sc = results["scaling"]
-    ax = axes[1]
-    ax.loglog(sc["horizon"]["samples"], sc["horizon"]["exported_c_us"], "o-", color="C2", label="exported C, vs horizon")
-    ax.loglog(sc["horizon"]["samples"], sc["horizon"]["compiled_python_us"], "s-", color="C0", label="compiled (Python), vs horizon")
-    ax.loglog(sc["horizon"]["samples"], sc["horizon"]["numpy_dense_us"], "^-", color="0.5", label="numpy dense, vs horizon")
+    ax = axes[0, 1]
     ns = np.array(sc["horizon"]["samples"], dtype=float)
-    ax.loglog(ns, sc["horizon"]["exported_c_us"][0] * ns / ns[0], ":", color="C2", lw=0.8, label="linear")
-    ax.set_xlabel("plan samples (horizon 1.5 .. 24 s at 5 ms), N = 100")
-    ax.set_ylabel("median wall time [us]")
-    ax.legend(fontsize=7)
-    ax.set_title("scaling with the horizon", fontsize=9)
+    ax.loglog(ns, sc["horizon"]["exported_c_us"], "o-", color="C2", label="exported C")
+    ax.loglog(ns, sc["horizon"]["compiled_python_us"], "s-", color="C0", label="compiled, from Python")
+    ax.loglog(ns, sc["horizon"]["numpy_dense_us"], "^-", color="0.5", label="numpy baseline")
+    ax.loglog(ns, sc["horizon"]["exported_c_us"][0] * ns / ns[0], ":", color="C2", lw=0.8, label="linear in samples")
+    _log_ticks(ax, "x", [int(n) for n in ns])
+    ax.set_xlabel("plan samples (horizons " + ", ".join(f"{h:g}" for h in sc["horizon"]["seconds"])
+                  + " s at 5 ms), MPC N = 100")
+    ax.set_ylabel("one full plan [µs]")
+    ax.legend(fontsize=8)
+    ax.set_title("scaling with the horizon", fontsize=10)
 
-    ax = axes[2]
-    ax.loglog(sc["mpc_window"]["N"], sc["mpc_window"]["exported_c_us"], "o-", color="C2", label="exported C")
-    ax.loglog(sc["mpc_window"]["N"], sc["mpc_window"]["compiled_python_us"], "s-", color="C0", label="compiled (Python)")
-    ax.loglog(sc["mpc_window"]["N"], sc["mpc_window"]["numpy_dense_us"], "^-", color="0.5", label="numpy dense Cholesky")
-    qp = results["zmp_qp"]["backends"]
-    for i, (name, e) in enumerate(qp.items()):
-        for kind, marker in (("vm", "x"), ("compiled", "*")):
-            if "median_us" in e.get(kind, {}):
-                ax.plot([100 * (1 + 0.04 * i)], [e[kind]["median_us"]], marker, color=f"C{3 + i}",
-                        label=f"ZMP QP {name} ({kind})")
-    ax.set_xlabel("MPC window N (6 s horizon); markers: constrained ZMP QP at N = 100")
-    ax.set_ylabel("median wall time [us]")
-    ax.legend(fontsize=6, ncol=2)
-    ax.set_title("scaling with the MPC window; constrained QP per backend", fontsize=9)
+    ax = axes[1, 0]
+    windows = sc["mpc_window"]["N"]
+    ax.loglog(windows, sc["mpc_window"]["exported_c_us"], "o-", color="C2", label="exported C")
+    ax.loglog(windows, sc["mpc_window"]["compiled_python_us"], "s-", color="C0", label="compiled, from Python")
+    ax.loglog(windows, sc["mpc_window"]["numpy_dense_us"], "^-", color="0.5", label="numpy baseline (dense Cholesky)")
+    _log_ticks(ax, "x", windows)
+    ax.set_xlabel("MPC window N [samples] (6 s horizon)")
+    ax.set_ylabel("one full plan [µs]")
+    ax.legend(fontsize=8)
+    ax.set_title("scaling with the MPC window", fontsize=10)
+
+    ax = axes[1, 1]
+    qp = results["zmp_qp"]
+    default = qp.get("default_backend")
+    names = [n for n in qp["backends"] if n != "qrqp"] + (["qrqp"] if "qrqp" in qp["backends"] else [])
+    rows = (("end_to_end", "solve_zmp_qp end to end, the backend's default formulation", "C2"),
+            ("vm", "condensed (hpipm: stage-wise) QP, CasADi VM", "C0"),
+            ("compiled", "the same QP, code generated and compiled", "C1"))
+    height = 0.27
+    for j, (kind, label, color) in enumerate(rows):
+        ys, xs = [], []
+        for i, name in enumerate(names):
+            value = qp["backends"][name].get(kind) or {}
+            if isinstance(value, dict) and "median_us" in value:
+                ys.append(i + (j - 1) * height)
+                xs.append(value["median_us"])
+        ax.barh(ys, xs, height=height, color=color, label=label)
+        for y, x in zip(ys, xs):
+            ax.text(x * 1.1, y, _duration(x), va="center", fontsize=8)
+    tick_labels = []
+    for name in names:
+        e2e = qp["backends"][name].get("end_to_end") or {}
+        form = e2e.get("formulation", qp["backends"][name].get("formulation", ""))
+        tick_labels.append(f"{name} ({form})" + ("\ndefault" if name == default else ""))
+    ax.set_yticks(range(len(names)), tick_labels, fontsize=9)
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    ax.axvline(1000, color="k", ls="--", lw=0.8, label="target, default end to end: 1 ms")
+    ax.set_xlim(right=30 * max(b["vm"].get("median_us", 0) for b in qp["backends"].values()
+                               if isinstance(b.get("vm"), dict)))
+    ax.set_xlabel("one constrained QP [µs] (no bar: not supported)")
+    ax.set_title(f"ZMP-constrained MPC QP, N = {qp['N']}, DCM pushed {100 * qp['push_m']:g} cm sideways",
+                 fontsize=10)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
     fig.tight_layout()
     save_figure(fig, path)
 
@@ -493,7 +545,13 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench")
     parser.add_argument("--keep-qp", action="store_true",
                         help="do not rerun the constrained ZMP QP section: keep its numbers from the existing JSON")
+    parser.add_argument("--plot-only", action="store_true",
+                        help="measure nothing: redraw planner.png from the existing planner.json")
     args = parser.parse_args()
+    if args.plot_only:
+        plot(json.loads((args.out / "planner.json").read_text()), args.out / "planner.png")
+        print(f"wrote {args.out / 'planner.png'}")
+        return 0
     reps = 200 if args.quick else 2000
     results = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                            "python": platform.python_version(), "casadi": ca.__version__,
