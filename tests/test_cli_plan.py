@@ -81,9 +81,9 @@ def test_mpc_off_writes_the_reverse_time_plan_alone(tmp_path):
 
 
 def test_mpc_options_are_validated_with_their_path(tmp_path, capsys):
-    cfg = _write(tmp_path, FLAT % ("", "mpc: {horizon: 5000}"))
+    cfg = _write(tmp_path, FLAT % ("", "mpc: {horizon: 900}"))
     assert main(["plan", str(cfg), "--out", str(tmp_path / "p.npz")]) == 2
-    assert "mpc.horizon: window of N = 5000 steps" in capsys.readouterr().err
+    assert "mpc.horizon: window of N = 900 steps" in capsys.readouterr().err
     cfg = _write(tmp_path, FLAT % ("", "mpc: {input_weight: -1}"))
     assert main(["plan", str(cfg), "--out", str(tmp_path / "p.npz")]) == 2
     assert "mpc.input_weight: must be positive" in capsys.readouterr().err

@@ -59,9 +59,9 @@ CASES = [
      r"footsteps\.initial: left and right soles overlap"),
     (_explicit([_step("up", 0.3, -0.1)]), ConfigError, r"footsteps\.steps\[0\]\.side: must be one of left, right"),
     (_explicit([_step("right", 0.3, -0.1, z=float("nan"))]), ConfigError, r"footsteps\.steps\[0\]\.position\[2\]: must be finite"),
-    # a 0.5 m block under a CoM planned only 0.2 m above the stance foot: the CoM ends up below the eCMP
+    # a 0.5 m block under a CoM planned only 0.2 m above the stance foot: out of a leg's reach
     ({**_explicit([_step("right", 0.3, -0.1, z=0.5), _step("left", 0.6, 0.1, z=0.5)]), "planner": {"com_height": 0.2}},
-     InadmissiblePlanError, r"footsteps\.steps\[1\]: CoM height 0\.\d+ m is not above the eCMP \(0\.\d+ m\) at t = "),
+     ConfigError, r"footsteps\.steps\[0\]\.position: the foothold is .* beyond a leg's reach; at most 0\.2 m"),
     # a 0.4 m drop in a 0.25 s single support: the nominal CoM falls faster than gravity
     (_explicit([_step("right", 0.3, -0.1, z=-0.4), _step("left", 0.6, 0.1, z=-0.4, ss=0.25)]), InadmissiblePlanError,
      r"footsteps\.steps\[1\]\.ss_duration: CoM descends faster than free fall \(zdd = -\d+\.\d+ m/s\^2 <= -g\)"),

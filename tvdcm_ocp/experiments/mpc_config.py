@@ -10,6 +10,9 @@ from tvdcm_ocp.planning.mpc import SOLVERS
 from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.zmp_qp import BACKENDS, DEFAULT_BACKEND, FORMULATIONS, ZmpQpParams
 
+MAX_HORIZON = 1000  # [samples] 5 s at dt = 5 ms; the dense solver's matrices grow with its square
+MAX_ITERATIONS = 10_000  # of the constrained QP solvers
+
 
 def _named(sec: Section, cls, **kw):
     """Build a parameter dataclass; its ConfigError gets the YAML path of the field."""
@@ -17,6 +20,16 @@ def _named(sec: Section, cls, **kw):
         return cls(**kw)
     except ConfigError as exc:
         raise ConfigError(f"{sec.path}.{exc.field}", exc.reason) from None
+
+
+def _at_most(sec: Section, value: int, key: str, limit: int) -> int:
+    if value > limit:
+        raise ConfigError(sec._field(key), f"must be at most {limit}, got {value}")
+    return value
+
+
+def _horizon(sec: Section, default: int) -> int:
+    return _at_most(sec, sec.integer("horizon", default, minimum=1), "horizon", MAX_HORIZON)
 
 
 @dataclass(frozen=True)
@@ -30,7 +43,7 @@ def mpc_from_config(sec: Section) -> MpcConfig:
     terminal_dcm_velocity_weight (F), solver (riccati | dense | riccati_casadi)."""
     d = MpcParams()
     params = _named(sec, MpcParams,
-        horizon=sec.integer("horizon", d.horizon, minimum=1),
+        horizon=_horizon(sec, d.horizon),
         vrp_weight=sec.number("vrp_weight", d.vrp_weight, nonnegative=True),
         input_weight=sec.number("input_weight", d.input_weight, positive=True),
         terminal_dcm_weight=sec.number("terminal_dcm_weight", d.terminal_dcm_weight, nonnegative=True),
@@ -59,7 +72,7 @@ def constrained_from_config(sec: Section) -> ConstrainedConfig:
         slack_quadratic_weight=sec.number("slack_quadratic_weight", d.slack_quadratic_weight, positive=True),
         warm_start=sec.boolean("warm_start", d.warm_start),
         tolerance=sec.number("tolerance", d.tolerance, positive=True),
-        max_iter=sec.integer("max_iter", d.max_iter, minimum=1),
+        max_iter=_at_most(sec, sec.integer("max_iter", d.max_iter, minimum=1), "max_iter", MAX_ITERATIONS),
         formulation=sec.string("formulation", "auto", choices=("auto", *FORMULATIONS)),
     )
     margin = sec.number("margin", 0.01, nonnegative=True)

@@ -21,6 +21,8 @@ from tvdcm_ocp.planning.mpc import blend, mpc_window, solve_mpc
 from tvdcm_ocp.planning.mpc_problem import stationarity_residual
 from tvdcm_ocp.planning.planner import plan_walk
 
+MAX_REPEATS = 1000  # timing repeats of each of the three solvers
+
 
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     from tvdcm_ocp.experiments import mpc_plots
@@ -29,6 +31,8 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     mpc = mpc_from_config(config.section("mpc"))
     initial = read_initial_state(config.section("initial"))
     repeats = config.integer("timing_repeats", 20, minimum=1)
+    if repeats > MAX_REPEATS:
+        raise ConfigError("timing_repeats", f"must be at most {MAX_REPEATS}, got {repeats}")
     config.done()
 
     plan = plan_walk(footsteps, params)

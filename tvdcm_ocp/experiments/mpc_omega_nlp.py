@@ -23,6 +23,9 @@ from tvdcm_ocp.planning.omega_nlp import (
 )
 from tvdcm_ocp.planning.planner import plan_walk
 
+MAX_NLP_SAMPLES = 20_000  # 100 s at dt = 5 ms: four decision variables per sample for IPOPT
+MAX_ITERATIONS = 10_000
+
 
 def _bounds(sec: Section) -> OmegaBounds:
     d = OmegaBounds()
@@ -37,13 +40,38 @@ def _bounds(sec: Section) -> OmegaBounds:
 
 def _nlp(sec: Section) -> OmegaNlpParams:
     d = OmegaNlpParams()
+    max_iter = sec.integer("max_iter", d.max_iter, minimum=1)
+    if max_iter > MAX_ITERATIONS:
+        raise ConfigError(sec._field("max_iter"), f"must be at most {MAX_ITERATIONS}, got {max_iter}")
     p = OmegaNlpParams(sec.number("acceleration_weight", d.acceleration_weight, nonnegative=True),
                        sec.number("jerk_weight", d.jerk_weight, nonnegative=True),
-                       sec.number("tolerance", d.tolerance, positive=True),
-                       sec.integer("max_iter", d.max_iter, minimum=1),
+                       sec.number("tolerance", d.tolerance, minimum=1e-14, maximum=1.0), max_iter,
                        sec.number("active_margin", d.active_margin, positive=True))
     sec.done()
     return p
+
+
+def _check_bounds(ref, bounds: OmegaBounds, path: str = "bounds") -> None:
+    """The NLP keeps the nominal height (and so alpha^2 and omega_f = alpha_f) at both ends: bounds
+    those ends break make it infeasible before IPOPT is asked."""
+    gap = ref.z - ref.z_ecmp
+    alpha2 = ref.alpha2
+    ends = [0, ref.z.size - 1]
+    low_beta = float(min(alpha2[i] for i in ends))
+    if bounds.beta >= low_beta:
+        raise ConfigError(f"{path}.beta", f"{bounds.beta:g} 1/s^2 is not below alpha^2 = {low_beta:.3g} 1/s^2 of "
+                                          "the standing start or end, which the NLP keeps; the problem is infeasible")
+    omega_f = float(np.sqrt(alpha2[-1]))
+    if bounds.rho >= omega_f:
+        raise ConfigError(f"{path}.rho", f"{bounds.rho:g} 1/s is not below the final omega = alpha_f = "
+                                         f"{omega_f:.3g} 1/s, which the NLP keeps; the problem is infeasible")
+    for i in ends:
+        if gap[i] < bounds.dz_min:
+            raise ConfigError(f"{path}.dz_min", f"{bounds.dz_min:g} m is above the CoM height {gap[i]:.3g} m over the "
+                                                "eCMP at the start or end, which the NLP keeps; infeasible")
+        if gap[i] > bounds.dz_max:
+            raise ConfigError(f"{path}.dz_max", f"{bounds.dz_max:g} m is below the CoM height {gap[i]:.3g} m over the "
+                                                "eCMP at the start or end, which the NLP keeps; infeasible")
 
 
 def _figure(t, ref, result, bounds, nominal_omega):
@@ -88,6 +116,10 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     footsteps, params, bounds, nlp = parse(config)
 
     ref = height_reference(footsteps, params.dt, params.com_height, params.mass, params.zmp)
+    if ref.z.size > MAX_NLP_SAMPLES:
+        raise ConfigError("planner.dt", f"the NLP would have {ref.z.size} samples; at most {MAX_NLP_SAMPLES} "
+                                        "(a shorter plan or a larger dt)")
+    _check_bounds(ref, bounds)
     t = params.dt * np.arange(ref.z.size)
     nominal = {"alpha2_min": float(ref.alpha2.min()), "zdd_min": float(ref.zdd.min())}
     nominal_omega = None

@@ -2,21 +2,25 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from tvdcm_ocp.codegen import CodegenOptions
-from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.experiments.codegen_config import backend_from_config
 from tvdcm_ocp.experiments.io import save_figure, write_json
 from tvdcm_ocp.experiments.mpc_config import MpcConfig, mpc_from_config
-from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
+from tvdcm_ocp.experiments.planning_config import check_planning, footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.report import write_report
-from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.schema import Section, excerpt
 from tvdcm_ocp.planning.mpc import plan_with_mpc
+from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams, initial_com, plan_walk
 from tvdcm_ocp.planning.residuals import plan_residuals
@@ -24,6 +28,15 @@ from tvdcm_ocp.references.footsteps import FootstepPlan
 
 FIGURES = ("fig2", "fig4", "fig5")
 INITIAL_DCM_MODES = ("standing", "plan")
+CHECK_MODES = ("refuse", "warn")  # planner.checks: what a plan that fails its own checks does
+
+# Checks of a finished plan (planner.checks). Shipped configs at dt = 5 ms measure residuals of at
+# most 3.6e-4 m/s (eq. 10, with the MPC) and 3.3e-5 m/s (eq. 7); the MPC lands within 1.8e-6 m and
+# 6.8e-8 m/s of the reverse-time plan, with DCM speeds up to 0.64 m/s.
+RESIDUAL_TOLERANCE = {"dcm_dynamics": 5e-3, "com_dynamics": 5e-3}  # [m/s] eqs. 10 and 7 (trapezoid)
+MPC_END_TOLERANCE = (1e-3, 1e-2)  # DCM [m] and DCM velocity [m/s] at the end of the MPC window
+MAX_DCM_SPEED = 5.0  # [m/s] anywhere in the MPC window
+MAX_INITIAL_DCM_VELOCITY = 5.0  # [m/s] initial.dcm_velocity
 
 
 @dataclass(frozen=True)
@@ -51,13 +64,27 @@ def read_initial_state(sec: Section) -> InitialState:
     raw = sec.raw("dcm", "standing")
     if isinstance(raw, str):
         if raw not in INITIAL_DCM_MODES:
-            raise ConfigError(f"{sec.path}.dcm", f"must be 'standing', 'plan' or [x, y, z]; got {raw!r}")
+            raise ConfigError(f"{sec.path}.dcm", f"must be 'standing', 'plan' or [x, y, z]; got {excerpt(raw)}")
         dcm = raw
     else:
         dcm = sec.vector("dcm", 3)
-    state = InitialState(dcm, sec.vector("dcm_velocity", 3, (0.0, 0.0, 0.0)))
+    velocity = sec.vector("dcm_velocity", 3, (0.0, 0.0, 0.0))
+    if math.hypot(*velocity) > MAX_INITIAL_DCM_VELOCITY:
+        raise ConfigError(f"{sec.path}.dcm_velocity", f"{math.hypot(*velocity):.3g} m/s; at most "
+                                                      f"{MAX_INITIAL_DCM_VELOCITY:g} m/s")
+    state = InitialState(dcm, velocity)
     sec.done()
     return state
+
+
+def check_initial_state(initial: InitialState, footsteps: FootstepPlan, params: PlannerParams) -> None:
+    """An initial DCM within a leg's reach (com_height) of the standing CoM: farther, no step recovers."""
+    if isinstance(initial.dcm, str):
+        return
+    offset = np.array(initial.dcm) - initial_com(footsteps, params.com_height)
+    if np.linalg.norm(offset) > params.com_height:
+        raise ConfigError("initial.dcm", f"is {np.linalg.norm(offset):.3g} m from the standing CoM; at most "
+                                         f"{params.com_height:g} m (planner.com_height)")
 
 
 def read_mpc(config: Section) -> MpcConfig | None:
@@ -68,7 +95,7 @@ def read_mpc(config: Section) -> MpcConfig | None:
         return None
     if raw is None or isinstance(raw, dict):
         return mpc_from_config(Section(raw, "mpc"))
-    raise ConfigError("mpc", f"must be false or a mapping of MPC options, got {raw!r}")
+    raise ConfigError("mpc", f"must be false or a mapping of MPC options, got {excerpt(raw)}")
 
 
 @dataclass(frozen=True)
@@ -86,6 +113,8 @@ class PlanningSetup:
     initial: InitialState = InitialState()
     backend: str = "numpy"
     codegen: CodegenOptions = CodegenOptions()
+    checks: str = "refuse"  # a plan failing its own checks: "refuse" (exit 2) or "warn"
+    changed: tuple[str, ...] = ()  # MPC and initial-state fields the config sets away from their defaults
 
 
 def read_planning(config: Section) -> tuple[FootstepPlan, PlannerParams]:
@@ -94,18 +123,67 @@ def read_planning(config: Section) -> tuple[FootstepPlan, PlannerParams]:
     planner = config.section("planner")
     params = planner_params_from_config(planner)
     planner.done()
+    check_planning(footsteps, params, config)
     return footsteps, params
 
 
+def _changed(config: Section) -> tuple[str, ...]:
+    """The MPC and initial fields given with a value other than the default (blame candidates)."""
+    out = []
+    mpc = config.data.get("mpc")
+    if isinstance(mpc, dict):
+        d = MpcParams()
+        out += [f"mpc.{k}" for k in ("horizon", "terminal_dcm_weight", "terminal_dcm_velocity_weight",
+                                     "input_weight", "vrp_weight") if k in mpc and mpc[k] != getattr(d, k)]
+    initial = config.data.get("initial")
+    if isinstance(initial, dict):
+        if initial.get("dcm", "standing") != "standing":
+            out.append("initial.dcm")
+        if "dcm_velocity" in initial and list(initial["dcm_velocity"]) != [0, 0, 0]:
+            out.append("initial.dcm_velocity")
+    return tuple(out)
+
+
+def _check_window_fits(footsteps: FootstepPlan, params: PlannerParams, mpc: MpcConfig | None,
+                       changed: tuple[str, ...], config: Section) -> None:
+    """The MPC window needs horizon + 1 plan samples; name the horizon if the config changed it, else
+    the footsteps that make the plan so short."""
+    if mpc is None:
+        return
+    n = math.floor(footsteps.duration / params.dt + 1e-9) + 1
+    horizon = mpc.params.horizon
+    if horizon + 1 <= n:
+        return
+    if params.dt > PlannerParams().dt:
+        raise ConfigError("planner.dt", f"the MPC window of N = {horizon} samples lasts {horizon * params.dt:g} s at "
+                                        f"dt = {params.dt:g} s, longer than the {footsteps.duration:g} s plan")
+    if "mpc.horizon" in changed:
+        raise ConfigError("mpc.horizon", f"window of N = {horizon} steps from sample 0 needs {horizon + 1} plan "
+                                         f"samples, the plan has {n}")
+    fs = config.data.get("footsteps") if isinstance(config.data.get("footsteps"), dict) else {}
+    field = ("footsteps.steps" if not footsteps.steps else "footsteps") if "steps" in fs else \
+        ("footsteps.generator.n_steps" if not footsteps.steps else "footsteps")
+    what = "has no steps: " if not footsteps.steps else ""
+    raise ConfigError(field, f"{what}the plan lasts {footsteps.duration:g} s ({n} samples), shorter than the MPC "
+                             f"window of N = {horizon} steps (mpc.horizon); lengthen it (final_hold) or set mpc: false")
+
+
 def read_planning_setup(config: Section) -> PlanningSetup:
-    """footsteps, planner (with ``backend`` and ``codegen``), mpc and initial sections of a config."""
+    """footsteps, planner (with ``backend``, ``codegen`` and ``checks``), mpc and initial sections of a
+    config, with the plausibility checks of :func:`~tvdcm_ocp.experiments.planning_config.check_planning`."""
     footsteps = footsteps_from_config(config.section("footsteps", required=True))
     planner = config.section("planner")
     params = planner_params_from_config(planner)
     backend, codegen = backend_from_config(planner)
+    checks = planner.string("checks", "refuse", choices=CHECK_MODES)
     planner.done()
-    return PlanningSetup(footsteps, params, read_mpc(config), read_initial_state(config.section("initial")),
-                         backend, codegen)
+    check_planning(footsteps, params, config)
+    mpc = read_mpc(config)
+    initial = read_initial_state(config.section("initial"))
+    check_initial_state(initial, footsteps, params)
+    changed = _changed(config)
+    _check_window_fits(footsteps, params, mpc, changed, config)
+    return PlanningSetup(footsteps, params, mpc, initial, backend, codegen, checks, changed)
 
 
 def plan_setup(setup: PlanningSetup, params: PlannerParams | None = None) -> Plan:
@@ -128,13 +206,100 @@ def plan_setup(setup: PlanningSetup, params: PlannerParams | None = None) -> Pla
     return blended
 
 
+def _mpc_violations(plan: Plan) -> list[str]:
+    """How the MPC window fails to join the reverse-time plan (empty when it joins it)."""
+    if "mpc_samples" not in plan.extra:
+        return []
+    n = int(plan.extra["mpc_samples"]) - 1
+    out = []
+    jump = float(np.linalg.norm(plan.dcm[n] - plan.extra["dcm_rk2"][n]))
+    vjump = float(np.linalg.norm(plan.dcm_dot[n] - plan.extra["dcm_dot_rk2"][n]))
+    if not jump <= MPC_END_TOLERANCE[0]:
+        out.append(f"the DCM jumps by {jump:.3g} m at the end of the MPC window (tolerance {MPC_END_TOLERANCE[0]:g} m)")
+    if not vjump <= MPC_END_TOLERANCE[1]:
+        out.append(f"the DCM velocity jumps by {vjump:.3g} m/s at the end of the MPC window "
+                   f"(tolerance {MPC_END_TOLERANCE[1]:g} m/s)")
+    speed = float(np.linalg.norm(plan.dcm_dot[: n + 1], axis=1).max())
+    if not speed <= MAX_DCM_SPEED:
+        out.append(f"the DCM moves at {speed:.3g} m/s in the MPC window (at most {MAX_DCM_SPEED:g} m/s)")
+    return out
+
+
+def _residual_violations(plan: Plan) -> list[str]:
+    res = plan_residuals(plan)
+    return [f"the plan's {eq} residual is {res[key]:.3g} m/s (tolerance {RESIDUAL_TOLERANCE[key]:g} m/s)"
+            for key, eq in (("dcm_dynamics", "eq. 10 (DCM)"), ("com_dynamics", "eq. 7 (CoM)"))
+            if not res[key] <= RESIDUAL_TOLERANCE[key]]
+
+
+def _with_default(setup: PlanningSetup, field: str) -> PlanningSetup:
+    """The setup with one MPC or initial field back at its default."""
+    if field.startswith("mpc."):
+        key = field[4:]
+        params = dataclasses.replace(setup.mpc.params, **{key: getattr(MpcParams(), key)})
+        return dataclasses.replace(setup, mpc=dataclasses.replace(setup.mpc, params=params))
+    key = field[len("initial."):]
+    return dataclasses.replace(setup, initial=dataclasses.replace(setup.initial, **{key: getattr(InitialState(), key)}))
+
+
+def _culprit(setup: PlanningSetup, mpc_failed: bool) -> str:
+    """The field to blame for a plan failing its checks: the changed MPC / initial field whose default
+    alone makes the plan pass (solved with the numpy planner); else dt for residuals of the
+    reverse-time plan, or the MPC field whose default comes closest to joining the plan."""
+    if setup.mpc is None:
+        return "planner.dt"
+    reverse = plan_walk(setup.footsteps, setup.params)
+    best, best_score = "mpc", math.inf
+    for field in setup.changed:
+        trial = _with_default(setup, field)
+        state = trial.initial.resolve(trial.footsteps, trial.params)
+        xi0, xi_dot0 = (None, None) if state is None else state
+        try:
+            blended, _ = plan_with_mpc(reverse, trial.mpc.params, xi0, xi_dot0, trial.mpc.solver)
+        except ConfigError:
+            continue
+        if not _mpc_violations(blended) and not _residual_violations(blended):
+            return field
+        n = int(blended.extra["mpc_samples"]) - 1
+        score = float(np.linalg.norm(blended.dcm[n] - blended.extra["dcm_rk2"][n]))
+        if score < best_score:
+            best, best_score = field, score
+    return best if mpc_failed else "planner.dt"
+
+
+def check_plan(plan: Plan, setup: PlanningSetup) -> list[str]:
+    """Reasons the plan fails its own checks: the MPC window joining the reverse-time plan (DCM and
+    its velocity at the window's end, DCM speed in it) and the residuals of eqs. 10 and 7. Refused
+    with InadmissiblePlanError naming the responsible field (see :func:`_culprit`) unless
+    ``planner.checks: warn``, which prints them as warnings."""
+    mpc = _mpc_violations(plan)
+    failures = mpc + _residual_violations(plan)
+    if not failures:
+        return []
+    field = _culprit(setup, bool(mpc))
+    reason = "; ".join(failures)
+    if field == "planner.dt":
+        reason += f": dt = {setup.params.dt:g} s is too coarse for these phases"
+    if setup.checks == "refuse":
+        raise InadmissiblePlanError(field, f"{reason} (planner.checks: warn keeps such a plan)")
+    print(f"tvdcm: warning: {field}: {reason}", file=sys.stderr)
+    return failures
+
+
+def checked_plan(setup: PlanningSetup) -> Plan:
+    """The plan of the setup, refused when it fails :func:`check_plan`."""
+    plan = plan_setup(setup)
+    check_plan(plan, setup)
+    return plan
+
+
 def plan_from_config(config: Section) -> Plan:
     """``tvdcm plan``: the plan of a config (validates the whole file)."""
     read_header(config)
     setup = read_planning_setup(config)
     config.raw("figures", None)
     config.done()
-    return plan_setup(setup)
+    return checked_plan(setup)
 
 
 def plan_metrics(plan: Plan) -> dict:
@@ -166,7 +331,7 @@ def parse(config: Section) -> tuple[PlanningSetup, list[str]]:
     setup = read_planning_setup(config)
     figures = config.raw("figures", list(FIGURES))
     if not isinstance(figures, list) or any(f not in FIGURES for f in figures):
-        raise ConfigError("figures", f"must be a list drawn from {', '.join(FIGURES)}; got {figures!r}")
+        raise ConfigError("figures", f"must be a list drawn from {', '.join(FIGURES)}; got {excerpt(figures)}")
     config.done()
     return setup, figures
 
@@ -177,7 +342,7 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     setup, figures = parse(config)
     footsteps, params = setup.footsteps, setup.params
 
-    plan = plan_setup(setup)
+    plan = checked_plan(setup)
     other_mode = "constant" if params.omega_mode == "time_varying" else "time_varying"
     other = plan_setup(setup, PlannerParams(**{**params.__dict__, "omega_mode": other_mode}))
     plan.save(out_dir / "plan.npz")
