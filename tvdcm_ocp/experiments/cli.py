@@ -1,43 +1,81 @@
 """The ``tvdcm`` command line: ``plan``, ``run`` and the subcommands other modules register.
 
 Exit status: 0 on success, 2 for a bad config or inadmissible input (nothing is
-written), 1 for a failure during the run (solver, simulation).
+written), 1 for a failure during the run (solver, simulation). Either error is one line on
+stderr: ``tvdcm: error: <field>: <reason>`` or ``tvdcm: failed: <reason>``.
+
+``run`` writes ``<results>/<name>/`` as a whole: the runner fills a hidden folder beside it,
+which replaces the previous results only when the run succeeded. A runner module that writes
+and resumes its own cases declares ``WRITES_IN_PLACE = True`` and writes into the folder itself.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import shutil
+import importlib
+import os
 import sys
 from pathlib import Path
 
+from tvdcm_ocp._atomic import atomic_write
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError, TvdcmError
-from tvdcm_ocp.experiments.config_file import load_yaml
-from tvdcm_ocp.experiments.registry import RunOptions, read_header, runner
+from tvdcm_ocp.experiments.config_file import load_yaml, show_path
+from tvdcm_ocp.experiments.io import check_output_file, check_output_folder, staged_folder
+from tvdcm_ocp.experiments.registry import EXPERIMENTS, RunOptions, read_header, runner
+from tvdcm_ocp.experiments.schema import NAME_PATTERN, check_name, excerpt
+
+MAX_LINE = 400  # characters of the one error line
 
 
 def _cmd_plan(args) -> int:
     from tvdcm_ocp.experiments.planning import plan_from_config
 
+    out = check_output_file(args.out, "--out")
     plan = plan_from_config(load_yaml(args.config))
-    plan.save(args.out)
+    plan.save(out)
     print(f"wrote {args.out} ({plan.t.size} samples, {plan.t[-1]:.3f} s)")
     return 0
 
 
+def _results_folder(root: Path, config, config_path: Path) -> tuple[Path, str, str]:
+    """(results/<name>, name, kind) with the name a plain folder name and the folder inside root."""
+    given = config.has("name")
+    header = read_header(config, Path(config_path).stem)
+    if not given and not (isinstance(header.name, str) and NAME_PATTERN.fullmatch(header.name)):
+        raise ConfigError("name", f"is not given and the config file's name {excerpt(header.name)} is not a plain "
+                                  "name (letters, digits, '_', '.', '-'); add name: to the config")
+    check_name(header.name, "name")
+    final = root / header.name
+    if os.path.lexists(final) and (final.is_symlink() or not final.is_dir()):
+        raise ConfigError("name", f"{show_path(final)} exists and is not a folder (a link or a file); the results "
+                                  "of a run stay inside the results root")
+    if Path(os.path.realpath(final)).parent != Path(os.path.realpath(root)):
+        raise ConfigError("name", f"{show_path(final)} resolves outside the results root")
+    return final, header.name, header.kind
+
+
+def _copy_config(source: Path, target: Path) -> None:
+    data = Path(source).read_bytes()
+    atomic_write(target, lambda p: p.write_bytes(data), ".yaml")
+
+
 def _cmd_run(args) -> int:
+    root = check_output_folder(args.results, "--results")
     config = load_yaml(args.config)
-    header = read_header(config, Path(args.config).stem)
-    run = runner(header.kind)
-    out_dir = Path(args.results) / header.name
+    final, name, kind = _results_folder(root, config, args.config)
+    run = runner(kind)
     options = RunOptions(view=args.view, quiet=args.quiet, workers=args.workers, serial=args.serial,
                          scheduler=args.scheduler, video=not args.no_video, config_dir=Path(args.config).parent)
-    metrics = run(config, out_dir, options)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(args.config, out_dir / "config.yaml")
+    if getattr(importlib.import_module(EXPERIMENTS[kind]), "WRITES_IN_PLACE", False):
+        metrics = run(config, final, options)
+        _copy_config(args.config, final / "config.yaml")
+    else:
+        with staged_folder(final) as stage:
+            metrics = run(config, stage, options)
+            _copy_config(args.config, stage / "config.yaml")
     if not args.quiet:
-        print(f"results in {out_dir}/")
+        print(f"results in {Path(args.results) / name}/")
         for key, value in (metrics or {}).items():
             if isinstance(value, (int, float, str)):
                 print(f"  {key}: {value}")
@@ -46,18 +84,20 @@ def _cmd_run(args) -> int:
 
 def _cmd_export_c(args) -> int:
     from tvdcm_ocp.experiments.export_c import export_for, paper_case
+    from tvdcm_ocp.experiments.mpc_config import MAX_HORIZON
     from tvdcm_ocp.planning.mpc_problem import MpcParams
 
     mpc = MpcParams()
-    out = args.out
+    out = check_output_folder(args.out, "--out")
     initial = None
     if args.config is not None:
         from tvdcm_ocp.experiments.planning import read_initial_state, read_mpc
-        from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
+        from tvdcm_ocp.experiments.planning_config import check_planning, footsteps_from_config, planner_params_from_config
 
         config = load_yaml(args.config)
         footsteps = footsteps_from_config(config.section("footsteps", required=True))
         params = planner_params_from_config(config.section("planner"))
+        check_planning(footsteps, params, config)
         mpc_config = read_mpc(config)  # the sizes and weights the config plans with; other sections are not needed
         mpc = None if mpc_config is None else mpc_config.params
         # the DCM state the MPC starts from, as `tvdcm plan` resolves it (None: the plan's own)
@@ -65,8 +105,8 @@ def _cmd_export_c(args) -> int:
     else:
         footsteps, params = paper_case()
     if args.mpc_horizon is not None:
-        if args.mpc_horizon < 0:
-            raise ConfigError("--mpc-horizon", f"must be >= 0, got {args.mpc_horizon}")
+        if not 0 <= args.mpc_horizon <= MAX_HORIZON:
+            raise ConfigError("--mpc-horizon", f"must be in [0, {MAX_HORIZON}] samples, got {args.mpc_horizon}")
         base = mpc or MpcParams()
         mpc = dataclasses.replace(base, horizon=args.mpc_horizon) if args.mpc_horizon > 0 else None
     dcm0, dcm_dot0 = initial if initial is not None else (None, None)
@@ -140,15 +180,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(text: str) -> str:
+    """Messages may carry a compiler's output or a user's value: one line, at most MAX_LINE long."""
+    line = " | ".join(part.strip() for part in str(text).splitlines() if part.strip())
+    return line if len(line) <= MAX_LINE else f"{line[:MAX_LINE - 30]}... ({len(line)} characters)"
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except (ConfigError, InadmissiblePlanError) as exc:
-        print(f"tvdcm: error: {exc}", file=sys.stderr)
+        print(_one_line(f"tvdcm: error: {exc}"), file=sys.stderr)
         return 2
     except TvdcmError as exc:
-        print(f"tvdcm: failed: {exc}", file=sys.stderr)
+        print(_one_line(f"tvdcm: failed: {exc}"), file=sys.stderr)
+        return 1
+    except OSError as exc:  # the file system failed under a run (disk full, permissions changed)
+        where = f"{show_path(exc.filename)}: " if exc.filename else ""
+        print(_one_line(f"tvdcm: failed: {where}{exc.strerror or exc}"), file=sys.stderr)
+        return 1
+    except MemoryError:
+        print("tvdcm: failed: out of memory", file=sys.stderr)
         return 1
 
 
