@@ -60,3 +60,20 @@ class CodegenError(TvdcmError):
 
 class SimulationError(TvdcmError):
     """The simulation cannot continue (non-finite state, invalid command)."""
+
+
+class SimulationUnstable(SimulationError):
+    """MuJoCo flagged the simulation (``data.warning``): after a bad acceleration it resets the state.
+
+    Attributes:
+        warning: MuJoCo's warning name, e.g. ``BADQACC``.
+        time: simulated time of the step that raised it [s].
+        text: MuJoCo's own message, if it gave one.
+    """
+
+    def __init__(self, warning: str, time: float, text: str = ""):
+        self.warning = warning
+        self.time = time
+        self.text = text
+        detail = f": {text}" if text else ""
+        super().__init__(f"MuJoCo warning {warning} at t = {time:.3f} s{detail}")

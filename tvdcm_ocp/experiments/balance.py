@@ -21,10 +21,10 @@ from tvdcm_ocp.control.wbc.controller import WbcConfig, WholeBodyController
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, SimulationError
 from tvdcm_ocp.experiments import robot_config as rc
-from tvdcm_ocp.experiments.io import save_figure, write_json, write_npz
+from tvdcm_ocp.experiments.io import drop_non_finite, save_figure, write_json, write_npz
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.report import split_timings, write_report
-from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.schema import Section, check_name
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
 from tvdcm_ocp.robot.talos import RobotConfig, Talos, load_talos
@@ -39,6 +39,7 @@ FRAME_SIZE = (640, 480)  # [px] of each frame in frames.png
 # from the front (the robot faces +x), fixed where the pelvis starts: the CoM shift and a lifted foot show
 BALANCE_VIEW = CameraView(distance=2.6, azimuth=180.0, elevation=-3.0, height=-0.3, follow=False)
 TIMING_KEYS = ("tick_ms_median", "physics_ms_per_step", "real_time_factor")  # wall times: timing.json
+MAX_CYCLES = 1000  # weight-shift cycles (each adds four waypoints)
 
 
 @dataclass(frozen=True)
@@ -69,12 +70,19 @@ class BalanceSpec:
     frames: bool
 
 
+def _cycles(sec: Section, default: int) -> int:
+    cycles = sec.integer("cycles", default, minimum=1)
+    if cycles > MAX_CYCLES:
+        raise ConfigError(sec._field("cycles"), f"must be at most {MAX_CYCLES}, got {cycles}")
+    return cycles
+
+
 def _weight_shift(sec: Section) -> WeightShift:
     d = WeightShift()
     w = WeightShift(move_time=sec.number("move_time", d.move_time, positive=True),
                     hold_time=sec.number("hold_time", d.hold_time, nonnegative=True),
                     fraction=sec.number("fraction", d.fraction, minimum=0.0, maximum=1.0),
-                    cycles=sec.integer("cycles", d.cycles, minimum=1),
+                    cycles=_cycles(sec, d.cycles),
                     lift_height=sec.number("lift_height", d.lift_height, minimum=0.0, maximum=0.2))
     sec.done()
     return w
@@ -86,6 +94,7 @@ def parse(config: Section) -> tuple[BalanceSpec, list[tuple[str, BalanceSpec]]]:
     terrain = rc.terrain_config(config.section("terrain"))
     sim, decimation = rc.sim_config(config.section("sim"))
     duration = config.number("duration", 10.0, positive=True, maximum=600.0)
+    rc.check_ticks(duration, sim, decimation)  # at least one control tick, at most MAX_TICKS
     base = BalanceSpec(
         duration=duration,
         scenario=config.string("scenario", "stand", choices=SCENARIOS),
@@ -99,9 +108,7 @@ def parse(config: Section) -> tuple[BalanceSpec, list[tuple[str, BalanceSpec]]]:
         frames=config.boolean("frames", True))
     cases = []
     for c in config.sections("cases", []):
-        name = c.string("name")
-        if not name.replace("_", "").replace("-", "").replace(".", "").isalnum():
-            raise ConfigError(c._field("name"), f"must be a plain file name, got {name!r}")
+        name = check_name(c.raw("name"), c._field("name"))
         pushes = rc.pushes(c.sections("pushes", []), duration)
         scenario = c.string("scenario", base.scenario, choices=SCENARIOS)
         c.done()
@@ -165,8 +172,8 @@ def _settle(sim: Simulator, wbc: WholeBodyController, dcm: DcmController, spec: 
     stand = BalanceSpec(**{**spec.__dict__, "scenario": "stand"})
     result = run_closed_loop(sim, wbc, dcm, reference_for(stand, robot, q0), SETTLE_TIME, spec.control_decimation,
                              (), spec.fall)
-    if result.fell:
-        raise SimulationError(f"the robot fell while settling on the ground before t = 0 ({result.fall_reason})")
+    if not result.survived:  # fell, or the controller or MuJoCo failed: no settled state to start from
+        raise SimulationError(f"the robot did not settle on the ground before t = 0 ({result.outcome_reason})")
     wbc.n_fallbacks = 0  # the run counts its own fallbacks; the settling's are reported here
     L = result.log
     fz = L["force_meas"][:, :, 2].sum(axis=1)
@@ -181,12 +188,12 @@ def _settle(sim: Simulator, wbc: WholeBodyController, dcm: DcmController, spec: 
 
 
 def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = False,
-             recorder=None) -> tuple[LoopResult, dict]:
+             recorder=None, on_time=None) -> tuple[LoopResult, dict]:
     """Build robot, world and controllers from the spec, let the robot settle on the ground
     (:func:`_settle`) and run the closed loop from that state; t = 0 is the end of the settling.
 
-    ``recorder(t, data)`` (a :class:`~tvdcm_ocp.experiments.video.VideoRecorder`) is called every
-    control tick. Returns the loop result and extras: frames [(t, image)], notes [str], reference,
+    ``recorder(t, data)`` (a :class:`~tvdcm_ocp.experiments.video.VideoRecorder`) and
+    ``on_time(t)`` (a progress bar) are called every control tick. Returns the loop result and extras: frames [(t, image)], notes [str], reference,
     robot, settle (the start-up transient)."""
     robot = load_talos(spec.robot)
     model = build_mujoco_model(robot, spec.terrain, spec.sim)
@@ -219,6 +226,8 @@ def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = Fals
             frames.append((t, grabber.grab(sim.data)))
         if recorder is not None:
             recorder(t, sim.data)
+        if on_time is not None:
+            on_time(t)
         if viewer is not None:
             viewer.sync()
             ahead = t - (time.perf_counter() - wall0)
@@ -230,7 +239,7 @@ def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = Fals
         if recorder is not None:
             recorder(0.0, sim.data)
         result = run_closed_loop(sim, wbc, dcm, reference, spec.duration, spec.control_decimation, spec.pushes,
-                                 spec.fall, progress, on_tick if (grabber or viewer or recorder) else None)
+                                 spec.fall, progress, on_tick if (grabber or viewer or recorder or on_time) else None)
         if grabber is not None and pending:
             frames.append((sim.time - t_start, grabber.grab(sim.data)))
     finally:
@@ -249,10 +258,13 @@ def metrics_of(spec: BalanceSpec, result: LoopResult) -> dict:
     stand_drift = float(np.linalg.norm(com[-1] - com[0])) if len(com) else float("nan")
     med = {k: float(np.median(L[k]) * 1e3) for k in ("time_terms", "time_build", "time_qp", "time_tick")}
     med["control_tick"] = float(np.median(L["time_terms"] + L["time_build"] + L["time_qp"]) * 1e3)
+    outcome = {"outcome": result.outcome}
+    if not result.survived:
+        outcome.update(outcome_reason=result.outcome_reason, outcome_time=result.outcome_time)
     return {
         "scenario": spec.scenario,
         "pushes": [{"time": p.time, "delta_velocity": list(p.delta_velocity)} for p in spec.pushes],
-        "survived": not result.fell,
+        "survived": result.survived, **outcome,
         "fell": result.fell, "fall_time": result.fall_time, "fall_reason": result.fall_reason,
         "simulated_time": result.sim_time,
         "com_drift_end_m": stand_drift,
@@ -262,6 +274,7 @@ def metrics_of(spec: BalanceSpec, result: LoopResult) -> dict:
         "force_tracking_rms_N": float(np.sqrt(np.mean(np.sum((fmeas - fcmd) ** 2, axis=2)))) if len(err) else float("nan"),
         "qp_failures": int(np.sum(L["qp_success"] == 0)),
         "fallbacks": result.n_fallbacks, "fallback_statuses": result.fallback_statuses,
+        "longest_fallback_ticks": result.longest_fallback_ticks,
         "tick_ms_median": med,
         "physics_ms_per_step": result.physics_time / max(1, round(result.sim_time / spec.sim.timestep)) * 1e3,
         "real_time_factor": result.sim_time / result.wall_time if result.wall_time > 0 else float("nan"),
@@ -294,12 +307,24 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
     # frames: false (sweep cases) also means no video; --no-video drops the video only
     recorder = VideoRecorder(out_dir / "balance.mp4", VideoConfig(), BALANCE_VIEW) \
         if spec.frames and options.video else None
+    from tqdm import tqdm
+
+    # a progress bar on a terminal; nothing (not even the loop's progress lines) in a log or a pipe
+    bar = tqdm(total=spec.duration, desc=f"  [{label}]", unit="s", leave=False, file=sys.stderr,
+               disable=options.quiet or not sys.stderr.isatty(),
+               bar_format="{desc} {bar} {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]")
+
+    def on_time(t: float) -> None:
+        bar.update(t - bar.n)
+
     try:
-        result, extras = simulate(spec, progress, _frame_times(spec) if spec.frames else (), options.view, recorder)
+        result, extras = simulate(spec, None, _frame_times(spec) if spec.frames else (), options.view, recorder,
+                                  on_time if not bar.disable else None)
     finally:
+        bar.close()
         video = recorder.close() if recorder is not None else None
-    metrics = metrics_of(spec, result)
-    metrics["notes"] = extras["notes"]
+    metrics, dropped = drop_non_finite(metrics_of(spec, result))  # absent with a note, never NaN
+    metrics["notes"] = extras["notes"] + dropped
     for note in extras["notes"]:
         progress(note)
     metrics["start_transient"] = extras["settle"]
@@ -311,10 +336,11 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
     stable, timing = split_timings(metrics, TIMING_KEYS)
     write_report(out_dir, stable, timing)  # wall times in timing.json (not committed), the rest rounded
     if not options.quiet:
-        state = "survived" if metrics["survived"] else f"FELL at {result.fall_time:.2f} s ({result.fall_reason})"
-        print(f"  [{label}] {state}; CoM drift {metrics['com_drift_end_m'] * 1e3:.2f} mm, "
-              f"control tick {metrics['tick_ms_median']['control_tick']:.3f} ms, RTF {metrics['real_time_factor']:.2f}",
-              file=sys.stderr, flush=True)
+        state = "survived" if metrics["survived"] else \
+            f"{result.outcome.upper()} at {result.outcome_time:.2f} s ({result.outcome_reason})"
+        print(f"  [{label}] {state}; CoM drift {metrics.get('com_drift_end_m', float('nan')) * 1e3:.2f} mm, "
+              f"control tick {metrics['tick_ms_median'].get('control_tick', float('nan')):.3f} ms, "
+              f"RTF {metrics.get('real_time_factor', float('nan')):.2f}", file=sys.stderr, flush=True)
     return metrics
 
 
@@ -326,8 +352,8 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     summary = {}
     for name, spec in cases:
         summary[name] = _run_one(spec, out_dir / name, options, name)
-    table = {name: {"survived": m["survived"], "fall_time": m["fall_time"], "pushes": m["pushes"],
-                    "dcm_error_max_m": m["dcm_error_max_m"], "com_max_excursion_m": m["com_max_excursion_m"]}
+    table = {name: {k: m[k] for k in ("survived", "outcome", "fall_time", "pushes", "dcm_error_max_m",
+                                      "com_max_excursion_m") if k in m}
              for name, m in summary.items()}
     from tvdcm_ocp.experiments import balance_plots
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import fields
 
 from tvdcm_ocp.control.dcm_controller import DcmGains
@@ -13,9 +14,13 @@ from tvdcm_ocp.references.terrain import Box, Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig
 from tvdcm_ocp.robot.talos import RobotConfig
 from tvdcm_ocp.sim.fall import FallDetector
-from tvdcm_ocp.sim.loop import Push
+from tvdcm_ocp.sim.loop import MAX_TICKS, Push
 
 _GROUPS = ("leg", "torso", "arm", "gripper", "head")
+MAX_PUSH = 10.0  # [m/s] a base velocity change beyond this is a crash, not a push
+MAX_BOXES = 1000
+MAX_BOX_HEIGHT = 2.0  # [m]
+MAX_BOX_SIZE = 100.0  # [m]
 
 
 def _group_table(sec: Section, default: dict) -> dict:
@@ -39,10 +44,19 @@ def robot_config(sec: Section) -> RobotConfig:
 def terrain_config(sec: Section) -> Terrain:
     friction = sec.number("friction", 0.8, positive=True)
     boxes = []
-    for b in sec.sections("boxes", []):
+    listed = sec.sections("boxes", [])
+    if len(listed) > MAX_BOXES:
+        raise ConfigError(sec._field("boxes"), f"lists {len(listed)} boxes, at most {MAX_BOXES}")
+    for b in listed:
         name = b.string("name", b.path)
-        boxes.append(Box(center=b.vector("center", 2), size=b.vector("size", 2),
-                         height=b.number("height", positive=True), yaw=b.number("yaw", 0.0), name=name))
+        if len(name) > 100:
+            raise ConfigError(b._field("name"), f"is {len(name)} characters long, at most 100")
+        size = b.vector("size", 2)
+        if any(not 0 < v <= MAX_BOX_SIZE for v in size):
+            raise ConfigError(b._field("size"), f"must be 2 lengths in (0, {MAX_BOX_SIZE:g}] m, got {size}")
+        boxes.append(Box(center=b.vector("center", 2), size=size,
+                         height=b.number("height", positive=True, maximum=MAX_BOX_HEIGHT), yaw=b.number("yaw", 0.0),
+                         name=name))
         b.done()
     sec.done()
     return Terrain(tuple(boxes), friction)
@@ -65,6 +79,21 @@ def sim_config(sec: Section) -> tuple[SimConfig, int]:
                           f"control period {cfg.timestep * decimation:g} s is slower than 500 Hz")
     sec.done()
     return cfg, decimation
+
+
+def check_ticks(duration: float, sim: SimConfig, decimation: int, field: str = "duration") -> int:
+    """The number of control ticks of a run of ``duration`` [s]: at least one, at most MAX_TICKS.
+    ``field`` names the duration in errors (the sim fields are named when they are finer than default)."""
+    period = sim.timestep * decimation
+    ticks = int(round(duration / period))
+    if ticks < 1:
+        raise ConfigError(field, f"{duration:g} s is shorter than one control period ({period:g} s); "
+                                 f"at least {period:g} s")
+    if ticks > MAX_TICKS:
+        culprit = "sim.timestep" if sim.timestep < SimConfig().timestep else field
+        raise ConfigError(culprit, f"the run has {ticks} control ticks of {period:g} s; at most {MAX_TICKS} "
+                                   f"({MAX_TICKS * period:g} s at this rate)")
+    return ticks
 
 
 def wbc_config(sec: Section, friction: float) -> WbcConfig:
@@ -95,7 +124,10 @@ def fall_detector(sec: Section) -> FallDetector:
     d = FallDetector()
     f = FallDetector(min_base_height=sec.number("min_base_height", d.min_base_height, positive=True),
                      max_tilt=sec.number("max_tilt", d.max_tilt, positive=True),
-                     max_flight=sec.number("max_flight", d.max_flight, positive=True))
+                     max_flight=sec.number("max_flight", d.max_flight, positive=True),
+                     max_fallback_share=sec.number("max_fallback_share", d.max_fallback_share, minimum=0.0,
+                                                   maximum=1.0),
+                     max_fallback_time=sec.number("max_fallback_time", d.max_fallback_time, positive=True))
     sec.done()
     return f
 
@@ -107,6 +139,9 @@ def pushes(secs: list[Section], duration: float) -> tuple[Push, ...]:
         t = s.number("time", nonnegative=True)
         if t >= duration:
             raise ConfigError(s._field("time"), f"push at {t:g} s is not before the end ({duration:g} s)")
-        out.append(Push(time=t, delta_velocity=s.vector("delta_velocity", 3)))
+        dv = s.vector("delta_velocity", 3)
+        if math.hypot(*dv) > MAX_PUSH:
+            raise ConfigError(s._field("delta_velocity"), f"{math.hypot(*dv):.3g} m/s; at most {MAX_PUSH:g} m/s")
+        out.append(Push(time=t, delta_velocity=dv))
         s.done()
     return tuple(out)

@@ -15,15 +15,18 @@ import sys
 from pathlib import Path
 
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.experiments.io import save_figure, write_json, write_npz
+from tvdcm_ocp.experiments.io import drop_non_finite, save_figure, write_json, write_npz
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
-from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.robot_config import check_ticks
+from tvdcm_ocp.experiments.schema import Section, check_name
 from tvdcm_ocp.experiments.video import VideoConfig
 from tvdcm_ocp.experiments.walk_config import walk_setup
 from tvdcm_ocp.robot.talos import load_talos
 from tvdcm_ocp.sim.walking import WalkSetup
 
 _RESERVED = ("name", "kind", "description", "variants", "video")
+MAX_VIDEO_SIZE = 4096  # [pixels] width and height of the video frames
+MAX_FPS = 240
 
 
 def _merge(base: dict, override: dict) -> dict:
@@ -33,10 +36,18 @@ def _merge(base: dict, override: dict) -> dict:
     return out
 
 
+def _at_most(sec: Section, key: str, default: int, minimum: int, maximum: int) -> int:
+    value = sec.integer(key, default, minimum=minimum)
+    if value > maximum:
+        raise ConfigError(sec._field(key), f"must be at most {maximum}, got {value}")
+    return value
+
+
 def _video_config(sec: Section) -> VideoConfig:
     d = VideoConfig()
-    v = VideoConfig(enabled=sec.boolean("enabled", d.enabled), fps=sec.integer("fps", d.fps, minimum=1),
-                    width=sec.integer("width", d.width, minimum=16), height=sec.integer("height", d.height, minimum=16),
+    v = VideoConfig(enabled=sec.boolean("enabled", d.enabled), fps=_at_most(sec, "fps", d.fps, 1, MAX_FPS),
+                    width=_at_most(sec, "width", d.width, 16, MAX_VIDEO_SIZE),
+                    height=_at_most(sec, "height", d.height, 16, MAX_VIDEO_SIZE),
                     variants=sec.boolean("variants", d.variants))
     sec.done()
     return v
@@ -47,28 +58,42 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
     read_header(config, "walk")
     base_data = {k: v for k, v in config.data.items() if k not in _RESERVED}
     setup = walk_setup(config)
+    check_ticks(setup.duration, setup.sim, setup.control_decimation, "footsteps")
     video = _video_config(config.section("video"))
     variants = []
     for v in config.sections("variants", []):
-        name = v.string("name")
-        if name.startswith(".") or not name.replace("_", "").replace("-", "").replace(".", "").isalnum():
-            raise ConfigError(v._field("name"), f"must be a plain file name, got {name!r}")
+        name = check_name(v.raw("name"), v._field("name"))
         overrides = {k: val for k, val in v.data.items() if k != "name"}
         bad = [k for k in overrides if k in _RESERVED]
         if bad:
             raise ConfigError(v._field(bad[0]), "cannot be overridden in a variant")
         sec = Section(_merge(base_data, overrides), v.path)
         variants.append((name, walk_setup(sec)))
+        check_ticks(variants[-1][1].duration, variants[-1][1].sim, variants[-1][1].control_decimation, "footsteps")
         sec.done()
     config.done()
     return setup, variants, video
 
 
 def _summary(m: dict) -> dict:
-    return {k: m[k] for k in ("completed", "steps_completed", "footholds_reached", "fell", "fall_time",
+    return {k: m[k] for k in ("outcome", "completed", "steps_completed", "footholds_reached", "fell", "fall_time",
                               "fall_reason", "dcm_error_m", "dcm_error_vs_tracked_reference_m", "vrp_command_error_m",
                               "landing_error_m", "stance_slip_m", "peak_vertical_force_mg", "qp_failures",
-                              "fallbacks", "planner_ms", "mpc_every_tick_ms", "tick_ms_median", "real_time_factor")}
+                              "fallbacks", "planner_ms", "mpc_every_tick_ms", "tick_ms_median", "real_time_factor")
+            if k in m}
+
+
+def _honest(metrics: dict, loop) -> dict:
+    """A walk completes only if the loop's outcome is ok (upright, controller working, simulation
+    sound); the outcome is reported, and every quantity that is not a finite number is left out
+    with a note."""
+    metrics = {**metrics, "completed": bool(metrics["completed"] and loop.survived), "outcome": loop.outcome}
+    if not loop.survived:
+        metrics.update(outcome_reason=loop.outcome_reason, outcome_time=loop.outcome_time)
+    metrics["longest_fallback_ticks"] = loop.longest_fallback_ticks
+    metrics, notes = drop_non_finite(metrics)
+    metrics["notes"] = metrics.get("notes", []) + notes
+    return metrics
 
 
 def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions) -> dict:
@@ -89,7 +114,7 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
         path = recorder.close() if recorder is not None else None
     if recorder is not None and path is None:
         progress(recorder.note)
-    metrics = walk_metrics(setup, result)
+    metrics = _honest(walk_metrics(setup, result), result.loop)
     metrics["video"] = str(path.name) if path else (recorder.note if recorder else "disabled")
     log = result.loop.log
     write_npz(out_dir / "log.npz", log)
@@ -99,13 +124,16 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
                                             f"{label}: footholds"), out_dir / "footholds.png", dpi=80)
     write_json(out_dir / "metrics.json", metrics)
     if not options.quiet:
+        loop = result.loop
         state = "completed" if metrics["completed"] else (
-            f"FELL at {result.loop.fall_time:.2f} s ({result.loop.fall_reason})" if result.loop.fell else "incomplete")
-        e = metrics["dcm_error_m"]
+            f"{loop.outcome.upper()} at {loop.outcome_time:.2f} s ({loop.outcome_reason})" if not loop.survived
+            else "incomplete")
+        e = metrics.get("dcm_error_m", {})
         print(f"  [{label}] {state}: {metrics['footholds_reached']}/{metrics['steps_planned']} footholds, "
               f"DCM error RMS {e.get('horizontal_rms', float('nan')) * 100:.2f} cm, landing max "
-              f"{metrics['landing_error_m']['max'] * 1e3:.1f} mm, tick {metrics['tick_ms_median']['time_tick']:.3f} ms, "
-              f"RTF {metrics['real_time_factor']:.2f}", file=sys.stderr, flush=True)
+              f"{metrics.get('landing_error_m', {}).get('max', float('nan')) * 1e3:.1f} mm, tick "
+              f"{metrics.get('tick_ms_median', {}).get('time_tick', float('nan')):.3f} ms, "
+              f"RTF {metrics.get('real_time_factor', float('nan')):.2f}", file=sys.stderr, flush=True)
     return metrics
 
 
@@ -123,7 +151,8 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     if variants:
         write_json(out_dir / "comparison.json", rows)
         save_figure(walk_plots.comparison_figure(rows), out_dir / "comparison.png", dpi=80)
-    e = main["dcm_error_m"]
+    e = main.get("dcm_error_m", {})
     return {"completed": main["completed"], "footholds_reached": main["footholds_reached"],
-            "dcm_error_horizontal_rms_m": e.get("horizontal_rms"), "landing_error_max_m": main["landing_error_m"]["max"],
+            "dcm_error_horizontal_rms_m": e.get("horizontal_rms"),
+            "landing_error_max_m": main.get("landing_error_m", {}).get("max"),
             "variants_completed": sum(r["completed"] for r in rows.values()) - 1 if variants else 0}

@@ -13,6 +13,8 @@ import copy
 import math
 from dataclasses import fields
 
+import numpy as np
+
 from tvdcm_ocp.control.walking.controller import REPLAN_MODES, WalkingParams
 from tvdcm_ocp.control.walking.feasibility import LegGeometry, check_reach, check_swings
 from tvdcm_ocp.control.walking.gait import ContactParams
@@ -21,10 +23,10 @@ from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments import robot_config as rc
 from tvdcm_ocp.experiments.codegen_config import backend_from_config
 from tvdcm_ocp.experiments.mpc_config import mpc_from_config
-from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
+from tvdcm_ocp.experiments.planning_config import check_planning, footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.planning.planner import PlannerParams
-from tvdcm_ocp.references.footsteps import FootstepPlan
+from tvdcm_ocp.references.footsteps import FootstepPlan, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, translated
 from tvdcm_ocp.robot.talos import Talos, load_talos
 from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
@@ -74,6 +76,34 @@ def _check_sole(plan: FootstepPlan, robot: Talos) -> None:
                                             f"robot's sole ({half:g}, {half:g}, {width:g} m)")
 
 
+def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_height: float,
+                generated: bool) -> None:
+    """The robot can stand at com_height on its initial feet (else planner.com_height is named), reach
+    every foothold and swing in time; for a generated plan the generator's field is named."""
+    legs = LegGeometry.of(robot)
+    left, right = footsteps.initial_left, footsteps.initial_right
+    com = 0.5 * (left.position + right.position)
+    com[2] = max(left.z, right.z) + com_height
+    R = yaw_matrix(mean_yaw(left.yaw, right.yaw))
+    highest = math.inf
+    for k, foot in enumerate((left, right)):
+        hip_to_ankle = com + R @ legs.hip_from_com[k] - (foot.position + np.array([0.0, 0.0, legs.ankle_height]))
+        across = float(np.linalg.norm(hip_to_ankle[:2]))
+        up = math.sqrt(max(legs.length**2 - across**2, 0.0))
+        highest = min(highest, com_height - (hip_to_ankle[2] - up))
+    if com_height > highest + 1e-9:
+        raise ConfigError("planner.com_height", f"{com_height:g} m: standing on its initial feet the robot's legs "
+                                                f"({legs.length:.3f} m) hold the CoM at most {highest:.3f} m high")
+    try:
+        check_swings(footsteps, swing)
+        check_reach(footsteps, legs, com_height)
+    except ConfigError as exc:
+        if not generated or not exc.field.startswith("footsteps.steps"):
+            raise
+        key = "ss_duration" if exc.field.endswith("ss_duration") else "stride"
+        raise ConfigError(f"footsteps.generator.{key}", f"generated {exc.field}: {exc.reason}") from None
+
+
 def walk_setup(config: Section) -> WalkSetup:
     """Parse every walk section (the header is read by the caller); ConfigError names the field.
     The robot of the ``robot:`` section gives the stance, the sole and the leg geometry."""
@@ -111,8 +141,8 @@ def walk_setup(config: Section) -> WalkSetup:
                             load_fraction=w.number("load_fraction", d.load_fraction, positive=True),
                             full_load=w.number("full_load", d.full_load, positive=True), codegen=codegen)
     w.done()
-    check_swings(footsteps, swing)
-    check_reach(footsteps, LegGeometry.of(robot), params.com_height)
+    _check_legs(footsteps, robot, swing, params.com_height, gen is not None)
+    check_planning(footsteps, params, config)  # after the robot's own leg checks, which know its legs
 
     sim, decimation = rc.sim_config(config.section("sim"))
     settle = config.number("settle", 0.5, nonnegative=True, maximum=60.0)

@@ -2,6 +2,12 @@
 
 Physics runs at 1 / timestep; the controller runs every ``control_decimation`` physics steps and its
 torques are held in between (zero-order hold).  Everything is logged per control tick as arrays.
+
+The outcome of a run is one of :data:`OUTCOMES`: ``ok`` (ran to the end with a working controller),
+``fell`` (:class:`~tvdcm_ocp.sim.fall.FallDetector`), ``controller_failed`` (the whole-body QP fell
+back longer or more often than the detector allows), ``simulation_unstable`` (MuJoCo flagged the
+state, e.g. reset it after a bad acceleration) or ``simulation_failed`` (non-finite state). The run
+stops at the first of these events; the log ends at the last control tick before it.
 """
 
 from __future__ import annotations
@@ -16,9 +22,12 @@ import numpy as np
 from tvdcm_ocp.control.reference import ControlTarget, Measurement
 from tvdcm_ocp.control.dcm_controller import DcmController
 from tvdcm_ocp.control.wbc.controller import WbcCommand, WholeBodyController
-from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.errors import ConfigError, SimulationError, SimulationUnstable
 from tvdcm_ocp.sim.fall import FallDetector
 from tvdcm_ocp.sim.mujoco_sim import Simulator
+
+OUTCOMES = ("ok", "fell", "controller_failed", "simulation_unstable", "simulation_failed")
+MAX_TICKS = 300_000  # control ticks of one run (600 s at 500 Hz); the per-tick log is about 1 kB
 
 
 @dataclass(frozen=True)
@@ -48,6 +57,15 @@ class LoopResult:
     sim_time: float
     n_fallbacks: int
     fallback_statuses: dict = field(default_factory=dict)
+    outcome: str = "ok"  # one of OUTCOMES
+    outcome_reason: str | None = None  # why, when not "ok"
+    outcome_time: float | None = None  # when [s], when not "ok"
+    longest_fallback_ticks: int = 0  # the longest run of consecutive fallback ticks
+
+    @property
+    def survived(self) -> bool:
+        """Ran to the end, upright, with a working controller and a sound simulation."""
+        return self.outcome == "ok"
 
 
 def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController,
@@ -60,7 +78,10 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         raise ConfigError("control.decimation", f"must be >= 1, got {control_decimation}")
     fall = fall or FallDetector()
     dt_ctrl = sim.dt * control_decimation
-    n_ticks = int(round(duration / dt_ctrl))
+    n_ticks = int(round(duration / dt_ctrl)) if math.isfinite(duration) else 0
+    if not 1 <= n_ticks <= MAX_TICKS:
+        raise ConfigError("duration", f"{duration:g} s gives {n_ticks} control ticks of {dt_ctrl:g} s; "
+                                      f"between 1 and {MAX_TICKS}")
     nu = wbc.robot.nu
     L = {k: np.full((n_ticks,) + s, np.nan) for k, s in {
         "t": (), "com": (3,), "com_vel": (3,), "dcm": (3,), "dcm_ref": (3,), "vrp_cmd": (3,),
@@ -71,6 +92,9 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
     statuses: dict[str, int] = {}
     flight = 0.0
     fell_reason, fall_time = None, None
+    outcome, reason, when = "ok", None, None
+    fallback_run = longest_run = 0
+    sim_time = 0.0
     sim.physics_time = 0.0
     wall_start = time.perf_counter()
     t0 = sim.time
@@ -78,8 +102,12 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
     last_vrp = np.full(3, np.nan)
     for k in range(n_ticks):
         t = sim.time - t0
-        while pending and pending[0].time <= t + 1e-12:
-            sim.push(pending.pop(0).delta_velocity)
+        try:
+            while pending and pending[0].time <= t + 1e-12:
+                sim.push(pending.pop(0).delta_velocity)
+        except SimulationError as exc:
+            outcome, reason, when = _simulation_outcome(exc, t0, t)
+            break
         tick_start = time.perf_counter()
         q, v = sim.state()
         wbc.update(q, v)
@@ -115,20 +143,49 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         L["foot_pos"][k] = [p.translation for p in terms.foot_pose]
         L["angular_momentum"][k] = terms.hg[3:6]
         n_done = k + 1
-        sim.step(out.tau, control_decimation)
+        fallback_run = fallback_run + 1 if out.fallback else 0
+        longest_run = max(longest_run, fallback_run)
+        if fallback_run * dt_ctrl > fall.max_fallback_time + 1e-9:
+            outcome, when = "controller_failed", t
+            reason = (f"the whole-body QP fell back on {fallback_run} ticks in a row ({fallback_run * dt_ctrl:.3f} s > "
+                      f"fall.max_fallback_time = {fall.max_fallback_time:g} s), last status: {out.status}")
+            break
+        try:
+            sim.step(out.tau, control_decimation)
+        except SimulationError as exc:
+            outcome, reason, when = _simulation_outcome(exc, t0, t + dt_ctrl)
+            break
+        sim_time = sim.time - t0
         in_contact = np.any(L["force_meas"][k][:, 2] > 1.0)
         flight = 0.0 if in_contact else flight + dt_ctrl
         # base height above the lower sole: the stance surface, on flat ground or on a block
         sole_z = float(L["foot_pos"][k][:, 2].min())
         base_R = sim.data.xmat[1].reshape(3, 3)
-        reason = fall.check(float(sim.data.qpos[2]) - sole_z, base_R, flight)
+        fall_why = fall.check(float(sim.data.qpos[2]) - sole_z, base_R, flight)
         if frame_callback is not None:
             frame_callback(sim.time - t0)
-        if reason is not None:
-            fell_reason, fall_time = reason, sim.time - t0
+        if fall_why is not None:
+            fell_reason, fall_time = fall_why, sim.time - t0
+            outcome, when = "fell", fall_time
+            reason = f"fell: {fell_reason}"
             break
         if progress is not None and (k + 1) % max(1, n_ticks // 10) == 0:
             progress(f"t = {sim.time - t0:5.2f} s / {duration:.2f} s")
     log = {key: arr[:n_done] for key, arr in L.items()}
+    n_fallback_ticks = int(np.sum(log["fallback"] > 0.5))
+    if outcome == "ok" and n_fallback_ticks > fall.max_fallback_share * n_done:
+        outcome, when = "controller_failed", sim_time
+        reason = (f"the whole-body QP fell back on {n_fallback_ticks} of {n_done} ticks "
+                  f"({100 * n_fallback_ticks / n_done:.1f} % > fall.max_fallback_share = "
+                  f"{100 * fall.max_fallback_share:g} %)")
+    if outcome in ("simulation_unstable", "simulation_failed"):
+        sim_time = when
     return LoopResult(log, fell_reason is not None, fall_time, fell_reason, time.perf_counter() - wall_start,
-                      sim.physics_time, sim.time - t0, wbc.n_fallbacks, statuses)
+                      sim.physics_time, sim_time, wbc.n_fallbacks, statuses, outcome, reason, when, longest_run)
+
+
+def _simulation_outcome(exc: SimulationError, t0: float, t_next: float) -> tuple[str, str, float]:
+    """(outcome, reason, time) of a simulation that cannot go on; MuJoCo's own clock may have been reset."""
+    if isinstance(exc, SimulationUnstable):
+        return "simulation_unstable", str(exc), exc.time - t0
+    return "simulation_failed", str(exc), t_next

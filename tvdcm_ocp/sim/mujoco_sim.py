@@ -2,23 +2,41 @@
 
 from __future__ import annotations
 
+import collections
 import time
 
 import mujoco
 import numpy as np
 
-from tvdcm_ocp.errors import SimulationError
+from tvdcm_ocp.errors import SimulationError, SimulationUnstable
 from tvdcm_ocp.robot.state_map import mujoco_to_pinocchio, pinocchio_to_mujoco
 from tvdcm_ocp.robot.talos import Talos
+
+# MuJoCo's own warning handler prints and appends to MUJOCO_LOG.TXT in the working directory; ours
+# keeps the last messages for the error that reports them (data.warning counts them per data).
+_MESSAGES: collections.deque[str] = collections.deque(maxlen=8)
+_WARNINGS = tuple(mujoco.mjtWarning(i).name.removeprefix("mjWARN_") for i in range(int(mujoco.mjtWarning.mjNWARNING)))
+
+
+def _keep_warning(message: str) -> None:
+    _MESSAGES.append(" ".join(str(message).split()))
+
+
+def install_warning_handler() -> None:
+    """Route MuJoCo's warnings to memory instead of stdout and MUJOCO_LOG.TXT (process-wide)."""
+    if mujoco.get_mju_user_warning() is not _keep_warning:
+        mujoco.set_mju_user_warning(_keep_warning)
 
 
 class Simulator:
     """Wraps (MjModel, MjData). Torques are applied through the motor actuators only."""
 
     def __init__(self, robot: Talos, model: mujoco.MjModel):
+        install_warning_handler()
         self.robot = robot
         self.model = model
         self.data = mujoco.MjData(model)
+        self._warned = self._warning_counts()
         self.sole_geoms = (model.geom("left_sole").id, model.geom("right_sole").id)
         self._f6 = np.zeros(6)
         self.physics_time = 0.0  # accumulated wall time inside mj_step [s]
@@ -36,7 +54,21 @@ class Simulator:
         mujoco.mj_resetData(self.model, self.data)
         v = np.zeros(self.model.nv) if v is None else v
         self.data.qpos[:], self.data.qvel[:] = pinocchio_to_mujoco(q, v)
+        self._warned = self._warning_counts()  # mj_resetData cleared the counts
         mujoco.mj_forward(self.model, self.data)
+        self._raise_on_warning(self.time)
+
+    def _warning_counts(self) -> list[int]:
+        return self.data.warning.number[: len(_WARNINGS)].tolist()
+
+    def _raise_on_warning(self, t: float) -> None:
+        """SimulationUnstable if MuJoCo counted a new warning (e.g. BADQACC: it then reset the state,
+        time included, so the run cannot go on from here)."""
+        counts = self._warning_counts()
+        if counts != self._warned:
+            new = next(i for i, (a, b) in enumerate(zip(counts, self._warned)) if a != b)
+            self._warned = counts
+            raise SimulationUnstable(_WARNINGS[new], t, _MESSAGES[-1] if _MESSAGES else "")
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in Pinocchio's convention."""
@@ -49,9 +81,13 @@ class Simulator:
             raise SimulationError(f"refusing torque command of shape {tau.shape} with non-finite entries")
         self.data.ctrl[:] = tau
         start = time.perf_counter()
-        for _ in range(n_steps):
-            mujoco.mj_step(self.model, self.data)
-        self.physics_time += time.perf_counter() - start
+        try:
+            for _ in range(n_steps):
+                t = self.time
+                mujoco.mj_step(self.model, self.data)
+                self._raise_on_warning(t + self.dt)
+        finally:
+            self.physics_time += time.perf_counter() - start
         if not np.isfinite(self.data.qpos).all() or not np.isfinite(self.data.qvel).all():
             raise SimulationError(f"MuJoCo state became non-finite at t = {self.time:.3f} s")
 
@@ -59,6 +95,7 @@ class Simulator:
         """Add a world-frame velocity change (3,) [m/s] to the base (the whole robot moves with it)."""
         self.data.qvel[0:3] += np.asarray(delta_velocity, dtype=float)
         mujoco.mj_forward(self.model, self.data)
+        self._raise_on_warning(self.time)
 
     def foot_forces(self) -> np.ndarray:
         """(2, 3) world-frame contact force on each sole [N] (left, right), measured by MuJoCo."""
