@@ -24,6 +24,19 @@ The generated code keeps CasADi's fixed calling convention (arg, res, iw, w, mem
 function does not use get a ``(void)`` cast so that the library builds with
 ``-Wall -Wextra -Werror``. It holds no mutable static state: every work array lives in the
 planner struct the caller owns.
+
+Design: the library holds small SX stages (:func:`~tvdcm_ocp.planning.pipeline_casadi.c_stages`)
+rather than the single ``plan_function`` the Python path compiles, and ``tvdcm_planner.c`` drives
+them over the grid in blocks of ``TVDCM_BLOCK`` = 8 samples with pointers into the caller's plan
+arrays as their ``arg``/``res``: each number is written once where the caller reads it, the
+reverse-time recursion runs in time order (no reversal copies), and a sample's segment is found by
+a walk down the breaks (O(1) per sample). The latency-bound recursions and the throughput-bound
+per-sample arithmetic share each block, so the CPU overlaps them; blocks of 8 beat 2, 4 (call
+overhead), 16 and 32 (register pressure, code size). The floating-point operations are those of
+``plan_function`` in the same order. The build uses ``-O3`` (portable, vectorised stores, the same
+numbers as ``-O2``); ``-ffast-math`` is not used: it reorders operations and moves the plan by up
+to 6e-12 relative for no speed. CasADi's ``casadi_fmax``/``casadi_fmin`` are written out
+(:func:`_patch_generated`) so that they inline instead of calling libm.
 """
 
 from __future__ import annotations
