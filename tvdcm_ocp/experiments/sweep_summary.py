@@ -5,6 +5,9 @@ Plots (``summary.plots`` of a sweep config):
 - ``line``: one or more metrics (``y``: a name or a list) against one axis, one line per metric and
   value of ``hue``, ``logy: true`` for a log scale;
 - ``rate``: the share of cases where a boolean metric holds, per value of ``group``.
+
+An axis role (x, y, hue, facet, group) may name several zipped axes as a list: their values are
+joined into one label ("single 0.25"). ``where: {axis: value}`` keeps only the matching cases.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ class PlotSpec:
     logy: bool = False
     xlabel: str = ""  # default: the axis path
     ylabel: str = ""  # default: the metric name
+    where: tuple[tuple[str, Any], ...] = ()  # only the cases whose axes have these values
 
     def get(self, role: str) -> str | None:
         return dict(self.roles).get(role)
@@ -57,18 +61,25 @@ def plot_specs(sections: list[Section], axes: list[str]) -> list[PlotSpec]:
                 if not optional:
                     raise ConfigError(sec._field(role), "is required")
                 continue
-            if not isinstance(value, str):
-                raise ConfigError(sec._field(role), f"must be a string, got {value!r}"[:200])
-            if role in _AXIS_ROLES[kind] and value not in axes:
-                raise ConfigError(sec._field(role), f"{value!r} is not an axis of this sweep; axes: {', '.join(axes)}")
-            roles.append((role, value))
+            names = value if isinstance(value, list) and role in _AXIS_ROLES[kind] else [value]
+            if not names or not all(isinstance(v, str) for v in names):
+                raise ConfigError(sec._field(role), f"must be a name or a list of axis names, got {value!r}"[:200])
+            for name in names if role in _AXIS_ROLES[kind] else ():
+                if name not in axes:
+                    raise ConfigError(sec._field(role), f"{name!r} is not an axis of this sweep; axes: {', '.join(axes)}")
+            roles.append((role, " + ".join(names)))
         title = sec.string("title", "")
         logy = sec.boolean("logy", False) if kind == "line" else False
         xlabel, ylabel = sec.string("xlabel", ""), sec.string("ylabel", "")
+        where = sec.section("where")
+        for name in where.data:
+            if name not in axes:
+                raise ConfigError(f"{where.path}.{name}", f"is not an axis of this sweep; axes: {', '.join(axes)}")
+        where_items = tuple((k, label(v)) for k, v in where.data.items())
         sec.done()
         if kind == "line" and not metrics:
             metrics = (dict(roles)["y"],)
-        specs.append(PlotSpec(kind, tuple(roles), title, metrics, logy, xlabel, ylabel))
+        specs.append(PlotSpec(kind, tuple(roles), title, metrics, logy, xlabel, ylabel, where_items))
     return specs
 
 
@@ -200,13 +211,22 @@ def _rate(ax, rows: list[dict], spec: PlotSpec) -> None:
     ax.set_ylabel(f"{v} [% of cases]")
 
 
+def _joined(row: dict, spec: PlotSpec) -> dict:
+    """The row with a label column for every role that names several axes ("a + b")."""
+    out = dict(row)
+    for _, name in spec.roles:
+        if " + " in name:
+            out[name] = " ".join(str(row.get(part)) for part in name.split(" + "))
+    return out
+
+
 def figure(rows: list[dict], spec: PlotSpec, description: str):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    done = [r for r in rows if r["status"] == "done"]
+    done = [_joined(r, spec) for r in rows if r["status"] == "done" and all(r.get(k) == v for k, v in spec.where)]
     facet = spec.get("facet") if spec.type == "map" else None
     facets = _ordered(r[facet] for r in done) if facet else [None]
     fig, axes = plt.subplots(1, len(facets), figsize=(max(5.0, 4.2 * len(facets)), 4.0), squeeze=False,

@@ -2,7 +2,8 @@
 
 Sections: footsteps (as for planning; the initial feet, step width and sole default to where and
 how Talos stands, generated footholds take their heights from the terrain), terrain, planner
-(dt, com_height, omega_mode, zmp, backend, codegen; the mass is the robot's), mpc, walking
+(dt, com_height, omega_mode, zmp, backend, codegen; the mass is the robot's), mpc (with
+variant: unconstrained | zmp_polygon, margin, backend, step_change_gap), walking
 (replan, preview_steps, load_fraction, full_load), swing, contact, dcm, wbc, sim, robot, fall,
 pushes, settle.
 """
@@ -15,18 +16,21 @@ from dataclasses import fields
 
 import numpy as np
 
-from tvdcm_ocp.control.walking.controller import REPLAN_MODES, WalkingParams
+from tvdcm_ocp.control.walking.controller import REPLAN_MODES, VARIANTS, WalkingParams, ZmpLimit
 from tvdcm_ocp.control.walking.feasibility import LegGeometry, check_reach, check_swings
 from tvdcm_ocp.control.walking.gait import ContactParams
 from tvdcm_ocp.control.walking.swing import SwingParams
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments import robot_config as rc
 from tvdcm_ocp.experiments.codegen_config import backend_from_config
+from tvdcm_ocp.experiments.course_config import course_from_config, is_random_course
 from tvdcm_ocp.experiments.mpc_config import mpc_from_config
 from tvdcm_ocp.experiments.planning_config import check_planning, footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.walk_pushes import walk_pushes
 from tvdcm_ocp.planning.planner import PlannerParams
-from tvdcm_ocp.references.footsteps import FootstepPlan, mean_yaw, yaw_matrix
+from tvdcm_ocp.planning.zmp_qp import BACKENDS, ZmpQpParams
+from tvdcm_ocp.references.footsteps import FootstepPlan, SoleGeometry, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, translated
 from tvdcm_ocp.robot.talos import Talos, load_talos
 from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
@@ -76,6 +80,29 @@ def _check_sole(plan: FootstepPlan, robot: Talos) -> None:
                                             f"robot's sole ({half:g}, {half:g}, {width:g} m)")
 
 
+_VARIANT_KEYS = ("variant", "margin", "backend", "step_change_gap")
+
+
+def _variant(sec: Section) -> tuple[str, ZmpLimit]:
+    """``mpc.variant`` (unconstrained | zmp_polygon) and, for zmp_polygon, ``mpc.margin`` [m],
+    ``mpc.backend`` (the QP backend) and ``mpc.step_change_gap`` [m]; the keys are taken out of the
+    section so that the rest reads as any MPC section."""
+    own = Section({k: sec.data[k] for k in _VARIANT_KEYS if k in sec.data}, sec.path)
+    sec.data = {k: v for k, v in sec.data.items() if k not in _VARIANT_KEYS}
+    variant = own.string("variant", "unconstrained", choices=VARIANTS)
+    d = ZmpLimit()
+    backend = own.string("backend", d.options.backend, choices=BACKENDS)
+    try:
+        zmp = ZmpLimit(own.number("margin", d.margin), ZmpQpParams(backend=backend),
+                       own.number("step_change_gap", d.step_change_gap))
+    except ConfigError as exc:
+        raise ConfigError(f"{sec.path}.{exc.field.split('.')[-1]}", exc.reason) from None
+    own.done()
+    if variant == "unconstrained" and any(k in own.data for k in _VARIANT_KEYS[1:]):
+        raise ConfigError(f"{sec.path}.variant", "margin, backend and step_change_gap need variant: zmp_polygon")
+    return variant, zmp
+
+
 def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_height: float,
                 generated: bool) -> None:
     """The robot can stand at com_height on its initial feet (else planner.com_height is named), reach
@@ -114,10 +141,15 @@ def walk_setup(config: Section) -> WalkSetup:
     fs_sec = config.section("footsteps", required=True)
     gen = fs_sec.data.get("generator") if isinstance(fs_sec.data, dict) else None
     heights_given = isinstance(gen, dict) and any(k in gen for k in ("heights", "rise"))
-    footsteps = _place(footsteps_from_config(fs_sec), robot, gen is not None)
-    _check_sole(footsteps, robot)
-    if gen is not None and not heights_given:
-        footsteps = on_terrain(footsteps, terrain)
+    if is_random_course(fs_sec.data):  # the footsteps and the blocks come from one seeded draw
+        half = robot.config.sole_length / 2
+        footsteps, terrain = course_from_config(fs_sec, terrain, SoleGeometry(half, half, robot.config.sole_width),
+                                                *standing_feet(robot))
+    else:
+        footsteps = _place(footsteps_from_config(fs_sec), robot, gen is not None)
+        _check_sole(footsteps, robot)
+        if gen is not None and not heights_given:
+            footsteps = on_terrain(footsteps, terrain)
     check_on_terrain(footsteps, terrain)
 
     planner = config.section("planner")
@@ -129,13 +161,16 @@ def walk_setup(config: Section) -> WalkSetup:
     if backend == "numpy":
         raise ConfigError(f"{planner.path}.backend", "a walk replans in the loop: use compiled (or vm)")
     planner.done()
-    mpc = mpc_from_config(config.section("mpc")).params
+    mpc_sec = config.section("mpc")
+    variant, zmp = _variant(mpc_sec)
+    mpc = mpc_from_config(mpc_sec).params
 
     w = config.section("walking")
     d = WalkingParams(params)
     swing = _dataclass_from(config.section("swing"), SwingParams)
     contact = _dataclass_from(config.section("contact"), ContactParams)
     walking = WalkingParams(params, mpc, replan=w.string("replan", d.replan, choices=REPLAN_MODES),
+                            variant=variant, zmp=zmp,
                             preview_steps=w.integer("preview_steps", d.preview_steps, minimum=1),
                             swing=swing, contact=contact,
                             load_fraction=w.number("load_fraction", d.load_fraction, positive=True),
@@ -152,5 +187,5 @@ def walk_setup(config: Section) -> WalkSetup:
     setup = WalkSetup(footsteps=footsteps, terrain=terrain, walking=walking, robot=robot_cfg, sim=sim,
                       control_decimation=decimation, wbc=rc.wbc_config(config.section("wbc"), terrain.friction),
                       dcm=rc.dcm_gains(config.section("dcm")), fall=rc.fall_detector(config.section("fall")),
-                      pushes=rc.pushes(config.sections("pushes", []), duration), settle=settle)
+                      pushes=walk_pushes(config.sections("pushes", []), footsteps, duration), settle=settle)
     return setup

@@ -86,6 +86,27 @@ def blend(plan: Plan, solution: MpcSolution) -> Plan:
                         com_ddot=com_ddot, force=force, extra=extra)
 
 
+def unblended(plan: Plan) -> Plan:
+    """The reverse-time plan under a blended one: DCM, VRP and everything derived from them back on
+    the RK2 solution (the inverse of :func:`blend`, up to the CoM, integrated from the same start)."""
+    if "dcm_rk2" not in plan.extra:
+        return plan
+    n = plan.n
+    extra = {k: v for k, v in plan.extra.items() if k not in BLEND_KEYS}
+    lam = plan.omega**2 - plan.omega_dot
+    dcm, dcm_dot, vrp = plan.extra["dcm_rk2"], plan.extra["dcm_dot_rk2"], plan.extra["vrp_rk2"]
+    ecmp = vrp.copy()
+    ecmp[:, 2] -= GRAVITY / lam  # eq. 11
+    zmp = ecmp - (plan.ecmp - plan.zmp)  # eq. 14, the same moment offset
+    tail = _com_forward(n)(plan.com[0], dcm[:-1].T, plan.omega[None, :-1], dcm[1:].T, plan.omega[None, 1:], plan.dt)
+    com = np.vstack([plan.com[0], np.asarray(tail).T])
+    com_dot = plan.omega[:, None] * (dcm - com)  # eq. 7
+    com_ddot = lam[:, None] * (com - vrp)  # eq. 9
+    force = plan.mass * (com_ddot + np.array([0.0, 0.0, GRAVITY]))
+    return plan.replace(dcm=dcm, dcm_dot=dcm_dot, vrp=vrp, ecmp=ecmp, zmp=zmp, com=com, com_dot=com_dot,
+                        com_ddot=com_ddot, force=force, extra=extra)
+
+
 def plan_with_mpc(plan: Plan, params: MpcParams = MpcParams(), xi0=None, xi_dot0=None,
                   solver: str = "riccati") -> tuple[Plan, MpcSolution]:
     """Solve the MPC window from the measured state and blend it into the plan."""

@@ -87,7 +87,8 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         "t": (), "com": (3,), "com_vel": (3,), "dcm": (3,), "dcm_ref": (3,), "vrp_cmd": (3,),
         "lmom_rate_cmd": (3,), "force_cmd": (2, 3), "force_meas": (2, 3), "tau": (nu,), "qp_success": (),
         "fallback": (), "time_terms": (), "time_build": (), "time_qp": (), "time_tick": (),
-        "base_pos": (3,), "foot_pos": (2, 3), "angular_momentum": (3,)}.items()}
+        "base_pos": (3,), "foot_pos": (2, 3), "foot_yaw": (2,), "cop_meas": (2,),
+        "angular_momentum": (3,)}.items()}
     pending = sorted(pushes, key=lambda p: p.time)
     statuses: dict[str, int] = {}
     flight = 0.0
@@ -116,8 +117,8 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         com_vel = wbc.com_velocity if wbc.state_is_finite else np.full(3, np.nan)
         forces = sim.foot_forces()
         poses = terms.foot_pose
-        ref = target(t, Measurement(com, com_vel, np.array([p.translation for p in poses]),
-                                    np.array([math.atan2(p.rotation[1, 0], p.rotation[0, 0]) for p in poses]),
+        sole_yaws = np.array([math.atan2(p.rotation[1, 0], p.rotation[0, 0]) for p in poses])
+        ref = target(t, Measurement(com, com_vel, np.array([p.translation for p in poses]), sole_yaws,
                                     forces, last_vrp))
         cmd = dcm.step(com, com_vel, ref.dcm, dt_ctrl)
         out = wbc.solve(WbcCommand(cmd.momentum_rate, ref.stance, ref.foot_targets, ref.pelvis_rotation,
@@ -141,6 +142,8 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         L["time_tick"][k] = tick
         L["base_pos"][k] = q[:3]
         L["foot_pos"][k] = [p.translation for p in terms.foot_pose]
+        L["foot_yaw"][k] = sole_yaws
+        L["cop_meas"][k] = sim.sole_cop()
         L["angular_momentum"][k] = terms.hg[3:6]
         n_done = k + 1
         fallback_run = fallback_run + 1 if out.fallback else 0

@@ -113,5 +113,22 @@ class Simulator:
             out[side] += force if g2 == self.sole_geoms[side] else -force
         return out
 
+    def sole_cop(self) -> np.ndarray:
+        """(2,) horizontal centre of pressure of every sole contact [m]: the contact points weighted
+        by their normal force (world z), NaN without contact. On level ground it is the ZMP; on
+        blocks at two heights it is the force-weighted mean of the two soles' pressure centres."""
+        d = self.data
+        total, moment = 0.0, np.zeros(2)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            side = 0 if self.sole_geoms[0] in (c.geom1, c.geom2) else 1 if self.sole_geoms[1] in (c.geom1, c.geom2) else -1
+            if side < 0:
+                continue
+            mujoco.mj_contactForce(self.model, d, i, self._f6)
+            fz = abs(float(self._f6[:3] @ c.frame.reshape(3, 3)[:, 2]))
+            total += fz
+            moment += fz * c.pos[:2]
+        return moment / total if total > 1e-6 else np.full(2, np.nan)
+
     def com(self) -> np.ndarray:
         return self.data.subtree_com[1].copy()

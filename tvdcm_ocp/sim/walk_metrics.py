@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
+from tvdcm_ocp.planning.support_polygon import SoleRectangle, support_polygon
 from tvdcm_ocp.sim.walking import WalkResult, WalkSetup
 
 
@@ -26,6 +27,47 @@ def measured_vrp(log: dict, mass: float) -> np.ndarray:
     lam = log["ref_omega"] ** 2 - log["ref_omega_dot"]
     accel = log["force_meas"].sum(axis=1) / mass - np.array([0.0, 0.0, GRAVITY])
     return log["com"] - accel / lam[:, None]
+
+
+def cop_outside(log: dict, half_length: float, half_width: float, weight: float,
+                loaded: float = 0.02) -> np.ndarray:
+    """(K,) distance [m] of the measured CoP (MuJoCo contact forces) outside the support polygon of
+    the soles that carry at least ``loaded`` body weights, from the logged sole poses; 0 inside,
+    NaN for a tick without a loaded sole."""
+    out = np.full(len(log["t"]), np.nan)
+    fz, feet, yaws, cop = log["force_meas"][:, :, 2], log["foot_pos"], log["foot_yaw"], log["cop_meas"]
+    for k in range(len(out)):
+        soles = [SoleRectangle(feet[k, i, :2], yaws[k, i], half_length, half_width)
+                 for i in range(2) if fz[k, i] >= loaded * weight]
+        if soles and np.isfinite(cop[k]).all():
+            out[k] = float(support_polygon(soles).distance_outside(cop[k][None, :])[0])
+    return out
+
+
+def _outside_stats(values) -> dict | None:
+    """max and p99 of a per-tick distance outside the support [m], ticks over 5 mm; None if not logged."""
+    if values is None:
+        return None
+    v = np.asarray(values)[np.isfinite(values)]
+    if v.size == 0:
+        return None
+    return {"max": float(v.max()), "p99": _pct(v, 99), "ticks_over_5mm": int(np.sum(v > 0.005))}
+
+
+def _constrained_stats(ctrl) -> dict | None:
+    """How often the ZMP-constrained MPC had to act, whether it could keep the DCM on the plan, and
+    what it cost; None for the unconstrained variant."""
+    if ctrl.params.variant != "zmp_polygon":
+        return None
+    solves = ctrl.constrained
+    gaps = np.array([c.dcm_gap_end for c in solves if not c.fallback])
+    wall = np.array([c.wall_time for c in solves]) * 1e3
+    flagged = [c.time for c in solves if not c.fallback and c.dcm_gap_end > ctrl.params.zmp.step_change_gap]
+    return {"windows_checked": ctrl.constraint_checks, "active_solves": len(solves),
+            "qp_failures": sum(c.fallback for c in solves),
+            "step_change_needed": len(flagged), "step_change_first_time": flagged[0] if flagged else None,
+            "dcm_gap_end_max_m": float(gaps.max()) if gaps.size else 0.0,
+            "solve_ms": {"median": _pct(wall, 50), "p90": _pct(wall, 90)} if wall.size else None}
 
 
 def stance_slip(log: dict, weight: float, settle: float = 0.05, loaded: float = 0.1) -> list[dict]:
@@ -70,6 +112,9 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
     end = L["foot_pos"][-1] if len(L["t"]) else np.full((2, 3), np.nan)
     final_err = [float(np.linalg.norm(end[i] - final[i].position)) for i in range(2)]
     completed = not loop.fell and len(reached) == n_steps
+    cfg = result.robot.config
+    outside = cop_outside(L, cfg.sole_length / 2, cfg.sole_width / 2, weight)
+    outside = outside[np.isfinite(outside)]
     return {
         "completed": completed,
         "steps_planned": n_steps, "steps_completed": len(landings), "footholds_reached": len(reached),
@@ -88,6 +133,11 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
         "touchdown_timing": {k: sum(d["timing"] == k for d in landings) for k in ("early", "on_time", "late", "forced")},
         "stance_slip_m": {"max": max((s["slip"] for s in slips), default=float("nan")),
                           "per_stance": [s["slip"] for s in slips]},
+        "cop_outside_polygon_m": {"max": float(outside.max()) if outside.size else float("nan"),
+                                  "p99": _pct(outside, 99),
+                                  "ticks_over_5mm": int(np.sum(outside > 0.005))},
+        "mpc_zmp_outside_polygon_m": _outside_stats(L.get("ref_mpc_zmp_outside")),
+        "constrained_mpc": _constrained_stats(ctrl),
         "peak_vertical_force_mg": {"total": float(fz.sum(axis=1).max() / weight) if len(fz) else float("nan"),
                                    "per_foot": float(fz.max() / weight) if len(fz) else float("nan")},
         "qp_failures": int(np.sum(L["qp_success"] == 0)), "fallbacks": loop.n_fallbacks,

@@ -29,29 +29,69 @@ from tvdcm_ocp.control.reference import ControlTarget, Measurement, PlanSampler
 from tvdcm_ocp.control.walking.gait import ContactParams, GaitPhase, GaitStateMachine, Transition
 from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
-from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.planning.mpc_problem import MpcParams
+from tvdcm_ocp.errors import ConfigError, SolverError
+from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, unblended
+from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams
 from tvdcm_ocp.planning.references_casadi import n_samples
 from tvdcm_ocp.planning.riccati import riccati_function
+from tvdcm_ocp.planning.support_polygon import phase_polygons
+from tvdcm_ocp.planning.zmp_qp import ZmpConstraints, ZmpQpParams, ZmpQpResult, solve_zmp_qp
 from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.polynomials import min_jerk
 
 REPLAN_MODES = ("double_support", "every_tick")
+VARIANTS = ("unconstrained", "zmp_polygon")
+_INACTIVE = 1e-9  # [m] a ZMP this close to the polygon counts as inside: the unconstrained optimum stands
+
+
+@dataclass(frozen=True)
+class ZmpLimit:
+    """The ``zmp_polygon`` variant: the MPC window keeps the ZMP (eq. 14) inside the support
+    polygon of the preview's contacts, shrunk by ``margin`` [m]. ``step_change_gap`` [m]: a
+    horizontal DCM gap to the plan at the end of the window beyond which the solve is flagged:
+    no ZMP inside the polygon brings the DCM back, only a different step would."""
+
+    margin: float = 0.0  # pushed mid-swing at 0.3 m/s, 1 cm made the robot fall where 0 did not
+    options: ZmpQpParams = ZmpQpParams(backend="daqp")
+    step_change_gap: float = 0.01
+
+    def __post_init__(self):
+        if not 0.0 <= self.margin <= 0.05:
+            raise ConfigError("mpc.margin", f"must lie in [0, 0.05] m, got {self.margin}")
+        if not self.step_change_gap > 0.0:
+            raise ConfigError("mpc.step_change_gap", f"must be positive, got {self.step_change_gap}")
+
+
+@dataclass(frozen=True)
+class ConstrainedSolve:
+    """One solve of the ZMP-constrained window: walk time [s], horizontal DCM gap to the plan at the
+    window's end [m], largest ZMP distance outside the shrunk polygon [m], backend status, wall
+    time [s], and whether the unconstrained solution was used instead (the QP failed)."""
+
+    time: float
+    dcm_gap_end: float
+    max_violation: float
+    status: str
+    wall_time: float
+    fallback: bool = False
 
 
 @dataclass(frozen=True)
 class WalkingParams:
     """planner: the reverse-time planner; mpc: the blending MPC (eqs. 18-19);
     replan: "double_support" (plan + MPC at each touch-down) or "every_tick" (MPC re-solved from
-    the measured DCM at every control tick on top of that); preview_steps: footsteps per plan;
+    the measured DCM at every control tick on top of that); variant: "unconstrained" (eqs. 18-19)
+    or "zmp_polygon" (the ZMP kept in the support polygon, see :class:`ZmpLimit`); preview_steps: footsteps per plan;
     load_fraction: share of a double support over which the landed foot's normal-force bound ramps
     up [-]; full_load: that bound once loaded, in body weights [-]."""
 
     planner: PlannerParams
     mpc: MpcParams = MpcParams()
     replan: str = "double_support"
+    variant: str = "unconstrained"
+    zmp: ZmpLimit = ZmpLimit()
     preview_steps: int = 3
     swing: SwingParams = SwingParams()
     contact: ContactParams = ContactParams()
@@ -62,6 +102,8 @@ class WalkingParams:
     def __post_init__(self):
         if self.replan not in REPLAN_MODES:
             raise ConfigError("walking.replan", f"must be one of {', '.join(REPLAN_MODES)}; got {self.replan!r}")
+        if self.variant not in VARIANTS:
+            raise ConfigError("mpc.variant", f"must be one of {', '.join(VARIANTS)}; got {self.variant!r}")
         if isinstance(self.preview_steps, bool) or int(self.preview_steps) != self.preview_steps \
                 or not 1 <= self.preview_steps <= 10:
             raise ConfigError("walking.preview_steps", f"must be an integer in [1, 10], got {self.preview_steps!r}")
@@ -135,6 +177,12 @@ class WalkingController:
         if params.replan == "every_tick":
             self._mpc_kernel = CompiledKernel.build(riccati_function(params.mpc.horizon), params.codegen)
         self.mpc_wall_time: list[float] = []
+        self.constrained: list[ConstrainedSolve] = []
+        self._warm: ZmpQpResult | None = None
+        self._rows = None  # polygon rows at every sample of the current plan (zmp_polygon)
+        self._true_rows = None  # the same without the margin
+        self.mpc_zmp_outside = math.nan  # [m] the every-tick MPC's ZMP at its sample 1 outside the support
+        self.constraint_checks = 0  # windows checked against the polygons (zmp_polygon)
         feet = [footsteps.initial_left, footsteps.initial_right]
         for i in range(len(footsteps.steps) + 1):  # build every kernel the walk needs before it starts
             self._planner_for(preview(footsteps, i, (feet[0], feet[1]), params.preview_steps))
@@ -170,10 +218,87 @@ class WalkingController:
         planner = self._planner_for(steps)
         start = time.perf_counter()
         plan = planner.plan(steps, self.params.planner, com0=m.com, dcm0=xi, dcm_dot0=xi_dot)
+        if self.params.variant == "zmp_polygon":
+            plan = self._constrained_plan(t, plan, steps, xi, xi_dot)
         wall = time.perf_counter() - start
         self.replans.append(Replan(t, self.gait.step, len(steps.steps), wall, xi, plan.extra["dcm_rk2"][0]))
         self.plan, self.plan_start = plan, t
         self._sampler = PlanSampler(plan.t, plan.dcm, plan.dcm_dot, plan.omega, plan.omega_dot)
+        if self.params.replan == "every_tick" and self.params.variant == "unconstrained":
+            self._polygon_rows(plan, steps)  # for the diagnostics of the MPC's ZMP
+
+    # -- the ZMP-constrained variant ---------------------------------------------------------
+    @staticmethod
+    def _rows_of(plan: Plan, steps: FootstepPlan, margin: float) -> tuple[np.ndarray, ...]:
+        polygons = phase_polygons(steps, plan.t, margin)
+        rows = max(p.rows for p in polygons)
+        padded = [p.padded(rows) for p in polygons]
+        return np.stack([g for g, _ in padded]), np.stack([h for _, h in padded]), (plan.ecmp - plan.zmp)[:, :2]
+
+    def _polygon_rows(self, plan: Plan, steps: FootstepPlan) -> None:
+        """Padded polygon rows (G (K, M, 2), h (K, M)) at every sample of the plan, and its moment
+        offset (K, 2) of eq. 14: any window's constraints are then a slice. The unshrunk polygons
+        measure how far the MPC's ZMP leaves the support, whatever the variant."""
+        margin = self.params.zmp.margin
+        self._true_rows = self._rows_of(plan, steps, 0.0)
+        self._rows = self._rows_of(plan, steps, margin) if margin > 0 else self._true_rows
+
+    def _window_constraints(self, k: np.ndarray, rows=None) -> ZmpConstraints:
+        g, h, moment = self._rows if rows is None else rows
+        return ZmpConstraints(g[k[1:]], h[k[1:]], moment[k])
+
+    def _record(self, t: float, result: ZmpQpResult | None, target: np.ndarray, wall: float,
+                status: str = "") -> None:
+        if result is None:
+            self.constrained.append(ConstrainedSolve(t, math.nan, math.nan, status, wall, fallback=True))
+            return
+        gap = float(np.linalg.norm(result.solution.dcm[-1, :2] - target[:2]))
+        self.constrained.append(ConstrainedSolve(t, gap, result.max_violation, result.status, wall))
+
+    def _constrained_plan(self, t: float, plan: Plan, steps: FootstepPlan, xi, xi_dot) -> Plan:
+        """The compiled plan, or, where its ZMP leaves the polygons of the preview's feet, its window
+        re-solved with the ZMP kept inside. A feasible unconstrained optimum is the constrained one,
+        so the QP runs only when a constraint would be active."""
+        self._polygon_rows(plan, steps)
+        n = self.params.mpc.horizon
+        self.constraint_checks += 1
+        k = np.arange(n + 1)
+        if self._window_constraints(k).violation(plan.zmp[: n + 1, :2]).max() <= _INACTIVE:
+            return plan
+        start = time.perf_counter()
+        rk2 = unblended(plan)
+        z = self.params.zmp
+        try:
+            constrained, result = plan_with_constrained_mpc(rk2, steps, self.params.mpc, xi, xi_dot, z.margin,
+                                                            z.options)
+        except SolverError as exc:  # keep the unconstrained plan; the record says so
+            self._record(t, None, rk2.dcm[n], time.perf_counter() - start, exc.status)
+            return plan
+        self._record(t, result, rk2.dcm[n], time.perf_counter() - start)
+        return constrained
+
+    def _constrained_input(self, t, s, omega, omega_dot, rk2, xi, xi_dot, vrp):
+        """(first input (3,), VRP (3, N+1)) of the ZMP-constrained window; None when the unconstrained
+        one (VRP ``vrp`` (3, N+1)) is feasible or the QP failed. Polygons and moment offsets: the
+        plan's at the nearest samples of the window."""
+        p, z = self.plan, self.params.zmp
+        k = np.minimum(np.rint(s).astype(int), p.n - 1)
+        constraints = self._window_constraints(k)
+        self.constraint_checks += 1
+        if constraints.violation(vrp[:2].T - constraints.moment_offset).max() <= _INACTIVE:
+            self._warm = None
+            return None
+        start = time.perf_counter()
+        window = MpcWindow(omega[0], omega_dot[0], rk2[0].T, rk2[1].T, rk2[2].T, xi, xi_dot, p.dt)
+        try:
+            result = solve_zmp_qp(window, self.params.mpc, constraints, z.options, self._warm)
+        except SolverError as exc:
+            self._warm = None
+            self._record(t, None, rk2[0][:, -1], time.perf_counter() - start, exc.status)
+            return None
+        self._warm = result
+        self._record(t, result, rk2[0][:, -1], time.perf_counter() - start)
+        return result.solution.u[0], result.solution.vrp.T
 
     # -- the DCM reference --------------------------------------------------------------------
     def _mpc_now(self, tau: float, m: Measurement, dt_tick: float) -> DcmReference:
@@ -191,9 +316,16 @@ class WalkingController:
 
         omega, omega_dot = window(p.omega), window(p.omega_dot)
         xi, xi_dot = self.measured_dcm(m, tau)
-        u, *_ = self._mpc_kernel(omega, omega_dot, window(p.extra["dcm_rk2"]), window(p.extra["dcm_dot_rk2"]),
-                                 window(p.extra["vrp_rk2"]), xi, xi_dot, p.dt, *self._mpc_weights)
-        u0 = u[:, 0]
+        rk2 = window(p.extra["dcm_rk2"]), window(p.extra["dcm_dot_rk2"]), window(p.extra["vrp_rk2"])
+        u, _, _, vrp = self._mpc_kernel(omega, omega_dot, *rk2, xi, xi_dot, p.dt, *self._mpc_weights)
+        u0, vrp = u[:, 0], np.asarray(vrp)
+        if self.params.variant == "zmp_polygon":
+            constrained = self._constrained_input(self.plan_start + tau, s, omega, omega_dot, rk2, xi, xi_dot, vrp)
+            if constrained is not None:
+                u0, vrp = constrained
+        k = np.minimum(np.rint(s[:2]).astype(int), p.n - 1)  # the window's sample 1 leaves the support?
+        true = self._window_constraints(k, self._true_rows)
+        self.mpc_zmp_outside = float(true.violation(vrp[:2, :2].T - true.moment_offset)[0])
         h = dt_tick
         ref = DcmReference(xi + xi_dot * h + 0.5 * u0 * h * h, xi_dot + u0 * h,
                            float(omega[0, 0]), float(omega_dot[0, 0]))
@@ -259,5 +391,6 @@ class WalkingController:
                 "step": gait.step, "plan_time": tau, "stance": np.array(gait.stance, dtype=float),
                 "vrp": p.vrp[k], "dcm_plan": p.dcm[k],
                 "dcm_rk2": p.extra["dcm_rk2"][k], "vrp_rk2": p.extra["vrp_rk2"][k],
-                "omega": dcm.omega, "omega_dot": dcm.omega_rate, "swing_target": swing_target}
+                "omega": dcm.omega, "omega_dot": dcm.omega_rate, "swing_target": swing_target,
+                "mpc_zmp_outside": self.mpc_zmp_outside}
         return ControlTarget(dcm, gait.stance, targets, R, R, (limits[0], limits[1]), info)

@@ -1,0 +1,48 @@
+"""The ZMP-constrained MPC variant on the walking robot: identical to the unconstrained MPC while no
+constraint is active, and its ZMP stays in the support polygon where the unconstrained one leaves it."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from tvdcm_ocp.control.walking.controller import ZmpLimit
+from tvdcm_ocp.sim.loop import Push
+from tvdcm_ocp.sim.walk_metrics import walk_metrics
+from tvdcm_ocp.sim.walking import simulate_walk
+from walking_fixtures import walk_setup
+
+
+def walk(variant: str, pushes=(), n_steps=2):
+    setup = walk_setup(n_steps=n_steps, stride=0.25, replan="every_tick")
+    setup = dataclasses.replace(setup, walking=dataclasses.replace(setup.walking, variant=variant, zmp=ZmpLimit()),
+                                pushes=tuple(pushes))
+    result = simulate_walk(setup)
+    return result, walk_metrics(setup, result)
+
+
+def test_the_zmp_polygon_variant_walks_exactly_like_the_unconstrained_mpc_while_no_constraint_is_active():
+    free, free_m = walk("unconstrained")
+    con, con_m = walk("zmp_polygon")
+    assert free_m["completed"] and con_m["completed"]
+    assert con.controller.constraint_checks == len(con.loop.log["t"]) + len(con.controller.replans)
+    assert con_m["constrained_mpc"]["active_solves"] == 0
+    # the same optimum (a feasible unconstrained optimum is the constrained one): the same walk
+    for key in ("dcm_ref", "vrp_cmd", "tau"):
+        assert np.abs(con.loop.log[key] - free.loop.log[key]).max() <= 1e-9, key
+    assert free_m["mpc_zmp_outside_polygon_m"]["max"] == 0.0
+
+
+@pytest.mark.slow
+def test_pushed_mid_swing_the_constrained_mpc_keeps_its_zmp_in_the_support_polygon():
+    # right foot swings 0.32 .. 1.60 s; 0.3 m/s forward at mid-swing moves the DCM ~9 cm, past the toe
+    push = [Push(0.96, (0.3, 0.0, 0.0))]
+    _, free = walk("unconstrained", push)
+    con_result, con = walk("zmp_polygon", push)
+    assert free["mpc_zmp_outside_polygon_m"]["max"] > 0.02  # measured 0.1 m
+    # row generation solves the polygon rows exactly (DAQP, primal tolerance 1e-6 m)
+    assert con["mpc_zmp_outside_polygon_m"]["max"] <= 1e-6
+    assert con["constrained_mpc"]["active_solves"] > 0 and con["constrained_mpc"]["qp_failures"] == 0
+    assert con["completed"], con["fall_reason"]
+    # MuJoCo's CoP stays on the soles (5 mm: the contact points of the sole box sit at its corners)
+    assert con["cop_outside_polygon_m"]["max"] <= 0.005
