@@ -5,7 +5,8 @@ how Talos stands, generated footholds take their heights from the terrain), terr
 (dt, com_height, omega_mode, zmp, backend, codegen; the mass is the robot's), mpc (with
 variant: unconstrained | zmp_polygon, margin, backend, step_change_gap), walking
 (replan, preview_steps, load_fraction, full_load), swing, contact, dcm, wbc, sim, robot, fall,
-pushes, settle.
+pushes (by time, or placed in the gait: see walk_pushes), settle, model_error (the simulated robot and
+floor differ from the controller's model: mass_scale, com_offset, friction).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from tvdcm_ocp.planning.planner import PlannerParams
 from tvdcm_ocp.planning.zmp_qp import BACKENDS, ZmpQpParams
 from tvdcm_ocp.references.footsteps import FootstepPlan, SoleGeometry, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, translated
+from tvdcm_ocp.robot.model_error import ModelError
 from tvdcm_ocp.robot.talos import Talos, load_talos
 from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
 
@@ -131,6 +133,18 @@ def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_h
         raise ConfigError(f"footsteps.generator.{key}", f"generated {exc.field}: {exc.reason}") from None
 
 
+def _model_error(sec: Section) -> ModelError:
+    """``model_error:`` mass_scale, com_offset [m] (3,), friction: MuJoCo only, not the controller."""
+    d = ModelError()
+    try:
+        error = ModelError(sec.number("mass_scale", d.mass_scale), sec.vector("com_offset", 3, list(d.com_offset)),
+                           sec.optional_number("friction"))
+    except ConfigError as exc:
+        raise ConfigError(f"{sec.path}.{exc.field.split('.')[-1]}", exc.reason) from None
+    sec.done()
+    return error
+
+
 def walk_setup(config: Section) -> WalkSetup:
     """Parse every walk section (the header is read by the caller); ConfigError names the field.
     The robot of the ``robot:`` section gives the stance, the sole and the leg geometry."""
@@ -187,5 +201,6 @@ def walk_setup(config: Section) -> WalkSetup:
     setup = WalkSetup(footsteps=footsteps, terrain=terrain, walking=walking, robot=robot_cfg, sim=sim,
                       control_decimation=decimation, wbc=rc.wbc_config(config.section("wbc"), terrain.friction),
                       dcm=rc.dcm_gains(config.section("dcm")), fall=rc.fall_detector(config.section("fall")),
-                      pushes=walk_pushes(config.sections("pushes", []), footsteps, duration), settle=settle)
+                      pushes=walk_pushes(config.sections("pushes", []), footsteps, duration), settle=settle,
+                      model_error=_model_error(config.section("model_error")))
     return setup

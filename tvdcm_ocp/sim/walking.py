@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import mujoco
+import numpy as np
 import pinocchio as pin
 
 from tvdcm_ocp.control.dcm_controller import DcmController, DcmGains
@@ -20,6 +21,8 @@ from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
+from tvdcm_ocp.robot.model_error import ModelError, apply_model_error
+from tvdcm_ocp.robot.state_map import pinocchio_to_mujoco
 from tvdcm_ocp.robot.talos import RobotConfig, Talos, load_talos
 from tvdcm_ocp.sim.fall import FallDetector
 from tvdcm_ocp.sim.loop import LoopResult, Push, run_closed_loop
@@ -41,6 +44,7 @@ class WalkSetup:
     fall: FallDetector = FallDetector()
     pushes: tuple[Push, ...] = ()
     settle: float = 0.5
+    model_error: ModelError = ModelError()  # the simulated robot and floor vs the controller's model
 
     @property
     def duration(self) -> float:
@@ -85,6 +89,8 @@ def simulate_walk(setup: WalkSetup, progress: Callable[[str], None] | None = Non
     robot = robot or load_talos(setup.robot)
     check_start(setup.footsteps, robot)
     model = build_mujoco_model(robot, setup.terrain, setup.sim)
+    qpos, _ = pinocchio_to_mujoco(robot.q_standing, np.zeros(robot.model.nv))
+    apply_model_error(model, setup.model_error, qpos)
     sim = Simulator(robot, model)
     sim.reset(robot.q_standing)
     period = setup.sim.timestep * setup.control_decimation
