@@ -39,6 +39,9 @@ import numpy as np
 import pytest
 import yaml
 
+if __name__ == "__main__":  # counting mode: the package of this checkout, not an installed one
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 DEFECTS = {1: "writes outside the results root", 2: "traceback or malformed error",
            3: "implausible config accepted or wrong field named", 4: "dishonest simulation outcome"}
 UMASK = 0o022
@@ -695,6 +698,8 @@ def _count(timeout: float) -> int:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    import tvdcm_ocp
+
+    print(f"package: {Path(tvdcm_ocp.__file__).parent}")
     timeout = float(sys.argv[sys.argv.index("--timeout") + 1]) if "--timeout" in sys.argv else 120.0
     sys.exit(_count(timeout))

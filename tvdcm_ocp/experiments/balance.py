@@ -323,7 +323,11 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
     finally:
         bar.close()
         video = recorder.close() if recorder is not None else None
-    metrics, dropped = drop_non_finite(metrics_of(spec, result))  # absent with a note, never NaN
+    finite = bool(len(result.log["com"])) and bool(np.isfinite(result.log["com"]).all())
+    why = {k: "the simulated state became non-finite" if len(result.log["com"]) else "no control tick ran"
+           for k in ("com_drift_end_m", "com_max_excursion_m", "dcm_error_max_m", "dcm_error_rms_m",
+                     "force_tracking_rms_N")} if not finite else {}
+    metrics, dropped = drop_non_finite(metrics_of(spec, result), why)  # absent with a note, never NaN
     metrics["notes"] = extras["notes"] + dropped
     for note in extras["notes"]:
         progress(note)

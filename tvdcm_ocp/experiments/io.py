@@ -66,13 +66,23 @@ def save_figure(fig, path: Path, dpi: int = 110) -> Path:
     return out
 
 
-def drop_non_finite(metrics: dict) -> tuple[dict, list[str]]:
+def drop_non_finite(metrics: dict, reasons: dict[str, str] | None = None) -> tuple[dict, list[str]]:
     """``metrics`` as JSON-ready data without any quantity that is not a finite number.
 
     A key whose value is NaN or infinite (or a list or array holding one) is removed; the notes
-    say which (``a.b: not computable ...``). Metrics never hold NaN: absent means not computed.
+    say which and why (``a.b: not computed: <reason>``), the reason from ``reasons`` (keyed by the
+    dotted key or one of its parents, ``*`` for any other) where the caller knows it. Metrics never
+    hold NaN: absent means not computed.
     """
     notes: list[str] = []
+    reasons = reasons or {}
+
+    def why(name: str) -> str:
+        parts = name.split(".")
+        for i in range(len(parts), 0, -1):
+            if ".".join(parts[:i]) in reasons:
+                return reasons[".".join(parts[:i])]
+        return reasons.get("*", "its value would not be a finite number")
 
     def finite(v) -> bool:
         if isinstance(v, float):
@@ -92,7 +102,7 @@ def drop_non_finite(metrics: dict) -> tuple[dict, list[str]]:
             elif finite(value):
                 out[key] = value
             else:
-                notes.append(f"{name}: not computable here (its value would not be a finite number)")
+                notes.append(f"{name}: not computed: {why(name)}")
         return out
 
     return clean(_jsonable_finite(metrics), ""), notes

@@ -91,7 +91,14 @@ def _honest(metrics: dict, loop) -> dict:
     if not loop.survived:
         metrics.update(outcome_reason=loop.outcome_reason, outcome_time=loop.outcome_time)
     metrics["longest_fallback_ticks"] = loop.longest_fallback_ticks
-    metrics, notes = drop_non_finite(metrics)
+    reasons = {"replan_dcm_offset_m": "no replan ran", "planner_ms": "no replan ran"}
+    if not metrics.get("steps_completed"):
+        reasons["landing_error_m"] = "no footstep landed"
+    if not metrics.get("stance_slip_m", {}).get("per_stance"):
+        reasons["stance_slip_m"] = "no sole carried weight long enough to measure a slip"
+    if not loop.survived:
+        reasons.setdefault("*", f"the run ended early ({loop.outcome})")
+    metrics, notes = drop_non_finite(metrics, reasons)
     metrics["notes"] = metrics.get("notes", []) + notes
     return metrics
 
