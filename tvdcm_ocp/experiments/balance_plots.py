@@ -31,7 +31,7 @@ def balance_figure(log: dict, metrics: dict, title: str):
         a.plot(t, log["force_cmd"][:, i, 2], c + "--", lw=1, label=f"{side}, commanded")
         a.plot(t, log["force_meas"][:, i, 2], c, lw=1, alpha=0.8, label=f"{side}, MuJoCo")
     a.set_ylabel("vertical sole force [N]")
-    a.set_ylim(top=1.3 * np.nanmax(log["force_cmd"][:, :, 2]))  # room for the legend above the curves
+    a.set_ylim(0.0, 1.3 * np.nanmax(log["force_cmd"][:, :, 2]))  # from 0, room for the legend above
     a.legend(fontsize=fs, loc="upper center", ncol=2)
     a = ax[1, 1]
     a.plot(t, log["com"][:, 2], COLORS["CoM"], label="CoM z")
