@@ -94,3 +94,11 @@ def test_every_config_and_committed_result_is_documented():
     for name in named:
         first = name.split("/")[0]
         assert (ROOT / "results" / first).is_dir(), name
+
+
+def test_readme_config_example_is_a_valid_plan_config(tmp_path):
+    from tvdcm_ocp.experiments.cli import main
+
+    config = tmp_path / "example.yaml"
+    config.write_text(_blocks(README, "yaml")[0])
+    assert main(["plan", str(config), "--out", str(tmp_path / "plan.npz")]) == 0
