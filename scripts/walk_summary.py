@@ -1,4 +1,5 @@
-"""Print the README's walking table from the committed results/*/metrics.json (run the walk configs first).
+"""Print the walking table from results/*/metrics.json and the wall times of timing.json beside it
+(run the walk configs first: timing.json is not committed).
 
     python scripts/walk_summary.py
 """
@@ -20,11 +21,11 @@ RUNS = [("fig6_cinder_blocks", "Fig. 6 blocks, replan at double support"),
 
 
 def row(label: str, m: dict) -> str:
-    e, tick = m["dcm_error_m"], m["tick_ms_median"]
+    e, tick = m["dcm_error_m"], m.get("tick_ms_median", {"time_tick": float("nan")})
     return (f"| {label} | {m['footholds_reached']}/{m['steps_planned']} | {e['horizontal_rms'] * 100:.2f} / "
             f"{e['horizontal_max'] * 100:.1f} cm | {m['landing_error_m']['max'] * 1e3:.1f} mm | "
             f"{m['stance_slip_m']['max'] * 1e3:.2f} mm | {m['peak_vertical_force_mg']['total']:.2f} m g | "
-            f"{m['qp_failures']} | {tick['time_tick']:.3f} ms | {m['real_time_factor']:.2f} |")
+            f"{m['qp_failures']} | {tick['time_tick']:.3f} ms | {m.get('real_time_factor', float('nan')):.2f} |")
 
 
 def main() -> None:
@@ -34,7 +35,8 @@ def main() -> None:
     for path, label in RUNS:
         f = root / path / "metrics.json"
         if f.is_file():
-            print(row(label, json.loads(f.read_text())))
+            timing = f.with_name("timing.json")
+            print(row(label, {**json.loads(f.read_text()), **(json.loads(timing.read_text()) if timing.is_file() else {})}))
 
 
 if __name__ == "__main__":

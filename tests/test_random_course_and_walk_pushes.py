@@ -78,3 +78,18 @@ def test_a_bad_walk_push_names_its_field(push, field):
     with pytest.raises(ConfigError) as exc:
         walk_pushes([Section(push, "pushes[0]")], plan, plan.duration)
     assert exc.value.field == field
+
+
+def test_a_swing_clears_a_block_under_its_path_not_only_its_footholds():
+    from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory, swept_height
+    from tvdcm_ocp.references.footsteps import FootPose
+    from tvdcm_ocp.references.terrain import Box, Terrain
+
+    start, target = FootPose(0.0, 0.085, 0.0, 0.0), FootPose(0.5, 0.085, 0.05, 0.0)
+    beside = Terrain((Box((0.25, -0.02), (0.3, 0.17), 0.12),))  # the stance foot's block reaches under the path
+    clear = Terrain((Box((0.25, -0.2), (0.3, 0.17), 0.12),))  # 0.2 m aside: not under the swept sole
+    assert swept_height(beside, start, target, SOLE) == 0.12
+    assert swept_height(clear, start, target, SOLE) == 0.0  # only the ground under the path
+    swing = SwingTrajectory(start, target, 1.28, SwingParams(), swept_height(beside, start, target, SOLE))
+    assert swing.apex == pytest.approx(0.12 + SwingParams().clearance, abs=1e-15)
+    assert swing(0.64).position[2] == pytest.approx(swing.apex, abs=1e-12)

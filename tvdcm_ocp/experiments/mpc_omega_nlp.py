@@ -27,7 +27,8 @@ MAX_NLP_SAMPLES = 20_000  # 100 s at dt = 5 ms: four decision variables per samp
 MAX_ITERATIONS = 10_000
 
 
-def _bounds(sec: Section) -> OmegaBounds:
+def omega_bounds_from_config(sec: Section) -> OmegaBounds:
+    """``bounds:`` rho [1/s], beta [1/s^2], dz_min, dz_max [m]."""
     d = OmegaBounds()
     values = [sec.number(k, getattr(d, k)) for k in ("rho", "beta", "dz_min", "dz_max")]
     try:
@@ -38,7 +39,8 @@ def _bounds(sec: Section) -> OmegaBounds:
     return b
 
 
-def _nlp(sec: Section) -> OmegaNlpParams:
+def omega_nlp_from_config(sec: Section) -> OmegaNlpParams:
+    """``nlp:`` acceleration_weight, jerk_weight, tolerance, max_iter, active_margin."""
     d = OmegaNlpParams()
     max_iter = sec.integer("max_iter", d.max_iter, minimum=1)
     if max_iter > MAX_ITERATIONS:
@@ -106,8 +108,8 @@ def _figure(t, ref, result, bounds, nominal_omega):
 def parse(config: Section):
     """Footsteps, planner parameters, bounds and NLP settings; everything validated."""
     footsteps, params = read_planning(config)
-    bounds = _bounds(config.section("bounds"))
-    nlp = _nlp(config.section("nlp"))
+    bounds = omega_bounds_from_config(config.section("bounds"))
+    nlp = omega_nlp_from_config(config.section("nlp"))
     config.done()
     return footsteps, params, bounds, nlp
 

@@ -107,8 +107,9 @@ def case_row(case: Case, cases_dir: Path, failure: dict | None, columns: tuple[s
     if (folder / "case.json").is_file():
         row["status"] = "done"
         metrics.update(json.loads((folder / "case.json").read_text()).get("returned", {}))
-        if (folder / "metrics.json").is_file():
-            metrics.update(flatten(json.loads((folder / "metrics.json").read_text())))
+        for name in ("metrics.json", "timing.json"):  # a run's numbers, then its wall times
+            if (folder / name).is_file():
+                metrics.update(flatten(json.loads((folder / name).read_text())))
     else:
         row["status"] = "failed" if failure else "not_run"
     row["error"] = failure["error"] if failure and row["status"] == "failed" else ""

@@ -17,6 +17,7 @@ from pathlib import Path
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.io import drop_non_finite, save_figure, write_json, write_npz
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
+from tvdcm_ocp.experiments.report import rounded, split_timings, write_report
 from tvdcm_ocp.experiments.robot_config import check_ticks
 from tvdcm_ocp.experiments.schema import Section, check_name
 from tvdcm_ocp.experiments.video import VideoConfig
@@ -75,12 +76,26 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
     return setup, variants, video
 
 
+# wall times: timing.json (not committed); the nested solve times of the variants too
+TIMING_KEYS = ("planner_ms", "mpc_every_tick_ms", "tick_ms_median", "real_time_factor", "physics_ms_per_step")
+NESTED_TIMING = (("constrained_mpc", "solve_ms"), ("omega_bounds", "nlp_ms"))
+
+
+def _split(metrics: dict) -> tuple[dict, dict]:
+    """(metrics that repeat from run to run, wall times)."""
+    stable, timing = split_timings(metrics, TIMING_KEYS)
+    for outer, inner in NESTED_TIMING:
+        if isinstance(stable.get(outer), dict) and inner in stable[outer]:
+            stable[outer] = {k: v for k, v in stable[outer].items() if k != inner}
+            timing[f"{outer}.{inner}"] = metrics[outer][inner]
+    return stable, timing
+
+
 def _summary(m: dict) -> dict:
     return {k: m[k] for k in ("outcome", "completed", "steps_completed", "footholds_reached", "fell", "fall_time",
                               "fall_reason", "dcm_error_m", "dcm_error_vs_tracked_reference_m", "vrp_command_error_m",
                               "landing_error_m", "stance_slip_m", "peak_vertical_force_mg", "qp_failures",
-                              "fallbacks", "planner_ms", "mpc_every_tick_ms", "tick_ms_median", "real_time_factor")
-            if k in m}
+                              "fallbacks") if k in m}
 
 
 def _honest(metrics: dict, loop) -> dict:
@@ -114,7 +129,7 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
             print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
 
     robot = load_talos(setup.robot)
-    recorder = VideoRecorder(out_dir / "walk.mp4", video) if video.enabled else None
+    recorder = VideoRecorder(out_dir / "walk.mp4", video) if video.enabled and options.video else None
     try:
         result = simulate_walk(setup, progress, recorder, robot)
     finally:
@@ -123,13 +138,14 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
         progress(recorder.note)
     metrics = _honest(walk_metrics(setup, result), result.loop)
     metrics["video"] = str(path.name) if path else (recorder.note if recorder else "disabled")
+    stable, timing = _split(metrics)
     log = result.loop.log
     write_npz(out_dir / "log.npz", log)
     save_figure(walk_plots.fig7_dcm_vrp(log, f"{label}: DCM and VRP (Fig. 7)", result.loop.fall_time),
                 out_dir / "fig7_dcm_vrp.png", dpi=80)
     save_figure(walk_plots.footholds_figure(setup.footsteps, setup.terrain, metrics["landings"], log,
                                             f"{label}: footholds"), out_dir / "footholds.png", dpi=80)
-    write_json(out_dir / "metrics.json", metrics)
+    write_report(out_dir, stable, timing)  # metrics.json rounded, wall times in timing.json (not committed)
     if not options.quiet:
         loop = result.loop
         state = "completed" if metrics["completed"] else (
@@ -156,7 +172,7 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         film = video if video.variants else VideoConfig(enabled=False)
         rows[vname] = _summary(run_one(vsetup, out_dir / vname, f"{name}/{vname}", film, options))
     if variants:
-        write_json(out_dir / "comparison.json", rows)
+        write_json(out_dir / "comparison.json", rounded(rows))
         save_figure(walk_plots.comparison_figure(rows), out_dir / "comparison.png", dpi=80)
     e = main.get("dcm_error_m", {})
     return {"completed": main["completed"], "footholds_reached": main["footholds_reached"],

@@ -3,7 +3,7 @@
 Sections: footsteps (as for planning; the initial feet, step width and sole default to where and
 how Talos stands, generated footholds take their heights from the terrain), terrain, planner
 (dt, com_height, omega_mode, zmp, backend, codegen; the mass is the robot's), mpc (with
-variant: unconstrained | zmp_polygon, margin, backend, step_change_gap), walking
+variant: unconstrained | zmp_polygon (margin, backend, step_change_gap) | omega_bounds (bounds, nlp)), walking
 (replan, preview_steps, load_fraction, full_load), swing, contact, dcm, wbc, sim, robot, fall,
 pushes (by time, or placed in the gait: see walk_pushes), settle, model_error (the simulated robot and
 floor differ from the controller's model: mass_scale, com_offset, friction).
@@ -17,7 +17,7 @@ from dataclasses import fields
 
 import numpy as np
 
-from tvdcm_ocp.control.walking.controller import REPLAN_MODES, VARIANTS, WalkingParams, ZmpLimit
+from tvdcm_ocp.control.walking.controller import REPLAN_MODES, VARIANTS, OmegaLimit, WalkingParams, ZmpLimit
 from tvdcm_ocp.control.walking.feasibility import LegGeometry, check_reach, check_swings
 from tvdcm_ocp.control.walking.gait import ContactParams
 from tvdcm_ocp.control.walking.swing import SwingParams
@@ -26,12 +26,14 @@ from tvdcm_ocp.experiments import robot_config as rc
 from tvdcm_ocp.experiments.codegen_config import backend_from_config
 from tvdcm_ocp.experiments.course_config import course_from_config, is_random_course
 from tvdcm_ocp.experiments.mpc_config import mpc_from_config
+from tvdcm_ocp.experiments.mpc_omega_nlp import omega_bounds_from_config, omega_nlp_from_config
 from tvdcm_ocp.experiments.planning_config import check_planning, footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.experiments.walk_pushes import walk_pushes
 from tvdcm_ocp.planning.planner import PlannerParams
 from tvdcm_ocp.planning.zmp_qp import BACKENDS, ZmpQpParams
 from tvdcm_ocp.references.footsteps import FootstepPlan, SoleGeometry, mean_yaw, yaw_matrix
+from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, translated
 from tvdcm_ocp.robot.model_error import ModelError
 from tvdcm_ocp.robot.talos import Talos, load_talos
@@ -82,16 +84,23 @@ def _check_sole(plan: FootstepPlan, robot: Talos) -> None:
                                             f"robot's sole ({half:g}, {half:g}, {width:g} m)")
 
 
-_VARIANT_KEYS = ("variant", "margin", "backend", "step_change_gap")
+_ZMP_KEYS = ("margin", "backend", "step_change_gap")
+_OMEGA_KEYS = ("bounds", "nlp")
 
 
-def _variant(sec: Section) -> tuple[str, ZmpLimit]:
-    """``mpc.variant`` (unconstrained | zmp_polygon) and, for zmp_polygon, ``mpc.margin`` [m],
-    ``mpc.backend`` (the QP backend) and ``mpc.step_change_gap`` [m]; the keys are taken out of the
-    section so that the rest reads as any MPC section."""
-    own = Section({k: sec.data[k] for k in _VARIANT_KEYS if k in sec.data}, sec.path)
-    sec.data = {k: v for k, v in sec.data.items() if k not in _VARIANT_KEYS}
+def _variant(sec: Section) -> tuple[str, ZmpLimit, OmegaLimit]:
+    """``mpc.variant`` (unconstrained | zmp_polygon | omega_bounds); for zmp_polygon ``mpc.margin`` [m],
+    ``mpc.backend`` (the QP backend) and ``mpc.step_change_gap`` [m]; for omega_bounds ``mpc.bounds``
+    (rho, beta, dz_min, dz_max) and ``mpc.nlp`` (as in kind: mpc_omega_nlp). The keys are taken out
+    of the section so that the rest reads as any MPC section."""
+    keys = ("variant", *_ZMP_KEYS, *_OMEGA_KEYS)
+    own = Section({k: sec.data[k] for k in keys if k in sec.data}, sec.path)
+    sec.data = {k: v for k, v in sec.data.items() if k not in keys}
     variant = own.string("variant", "unconstrained", choices=VARIANTS)
+    for key in own.data:
+        needs = "zmp_polygon" if key in _ZMP_KEYS else "omega_bounds" if key in _OMEGA_KEYS else None
+        if needs is not None and variant != needs:
+            raise ConfigError(f"{sec.path}.{key}", f"belongs to variant: {needs}, not {variant}")
     d = ZmpLimit()
     backend = own.string("backend", d.options.backend, choices=BACKENDS)
     try:
@@ -99,14 +108,16 @@ def _variant(sec: Section) -> tuple[str, ZmpLimit]:
                        own.number("step_change_gap", d.step_change_gap))
     except ConfigError as exc:
         raise ConfigError(f"{sec.path}.{exc.field.split('.')[-1]}", exc.reason) from None
+    o = OmegaLimit()
+    bounds_sec = own.section("bounds")
+    bounds_sec.data = {**{k: getattr(o.bounds, k) for k in ("rho", "beta", "dz_min", "dz_max")}, **bounds_sec.data}
+    omega = OmegaLimit(omega_bounds_from_config(bounds_sec), omega_nlp_from_config(own.section("nlp")))
     own.done()
-    if variant == "unconstrained" and any(k in own.data for k in _VARIANT_KEYS[1:]):
-        raise ConfigError(f"{sec.path}.variant", "margin, backend and step_change_gap need variant: zmp_polygon")
-    return variant, zmp
+    return variant, zmp, omega
 
 
 def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_height: float,
-                generated: bool) -> None:
+                generated: bool, terrain: Terrain | None = None) -> None:
     """The robot can stand at com_height on its initial feet (else planner.com_height is named), reach
     every foothold and swing in time; for a generated plan the generator's field is named."""
     legs = LegGeometry.of(robot)
@@ -124,7 +135,7 @@ def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_h
         raise ConfigError("planner.com_height", f"{com_height:g} m: standing on its initial feet the robot's legs "
                                                 f"({legs.length:.3f} m) hold the CoM at most {highest:.3f} m high")
     try:
-        check_swings(footsteps, swing)
+        check_swings(footsteps, swing, terrain)
         check_reach(footsteps, legs, com_height)
     except ConfigError as exc:
         if not generated or not exc.field.startswith("footsteps.steps"):
@@ -176,7 +187,7 @@ def walk_setup(config: Section) -> WalkSetup:
         raise ConfigError(f"{planner.path}.backend", "a walk replans in the loop: use compiled (or vm)")
     planner.done()
     mpc_sec = config.section("mpc")
-    variant, zmp = _variant(mpc_sec)
+    variant, zmp, omega = _variant(mpc_sec)
     mpc = mpc_from_config(mpc_sec).params
 
     w = config.section("walking")
@@ -184,13 +195,13 @@ def walk_setup(config: Section) -> WalkSetup:
     swing = _dataclass_from(config.section("swing"), SwingParams)
     contact = _dataclass_from(config.section("contact"), ContactParams)
     walking = WalkingParams(params, mpc, replan=w.string("replan", d.replan, choices=REPLAN_MODES),
-                            variant=variant, zmp=zmp,
+                            variant=variant, zmp=zmp, omega=omega,
                             preview_steps=w.integer("preview_steps", d.preview_steps, minimum=1),
                             swing=swing, contact=contact,
                             load_fraction=w.number("load_fraction", d.load_fraction, positive=True),
                             full_load=w.number("full_load", d.full_load, positive=True), codegen=codegen)
     w.done()
-    _check_legs(footsteps, robot, swing, params.com_height, gen is not None)
+    _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain)
     check_planning(footsteps, params, config)  # after the robot's own leg checks, which know its legs
 
     sim, decimation = rc.sim_config(config.section("sim"))

@@ -70,6 +70,19 @@ def _constrained_stats(ctrl) -> dict | None:
             "solve_ms": {"median": _pct(wall, 50), "p90": _pct(wall, 90)} if wall.size else None}
 
 
+def _height_stats(ctrl) -> dict | None:
+    """How often the omega/height NLP re-planned the preview, how much it moved the height, what it
+    cost; None for the other variants."""
+    if ctrl.params.variant != "omega_bounds":
+        return None
+    h = ctrl.height_replans
+    ms = np.array([r.solve_time for r in h]) * 1e3
+    return {"replans": len(ctrl.replans), "nlp_replans": len(h),
+            "active_samples": {k: int(sum(r.active[k] for r in h)) for k in ("rho", "beta", "dz_min", "dz_max")},
+            "max_height_change_m": max((r.max_height_change for r in h), default=0.0),
+            "nlp_ms": {"median": _pct(ms, 50), "max": float(ms.max())} if ms.size else None}
+
+
 def stance_slip(log: dict, weight: float, settle: float = 0.05, loaded: float = 0.1) -> list[dict]:
     """Per stance interval of each foot: largest horizontal drift of the sole while it carries at
     least ``loaded`` body weights (MuJoCo force), from where it was ``settle`` [s] after the interval
@@ -141,6 +154,7 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
                                   "ticks_over_5mm": int(np.sum(outside > 0.005))},
         "mpc_zmp_outside_polygon_m": _outside_stats(L.get("ref_mpc_zmp_outside")),
         "constrained_mpc": _constrained_stats(ctrl),
+        "omega_bounds": _height_stats(ctrl),
         "peak_vertical_force_mg": {"total": float(fz.sum(axis=1).max() / weight) if len(fz) else float("nan"),
                                    "per_foot": float(fz.max() / weight) if len(fz) else float("nan")},
         "qp_failures": int(np.sum(L["qp_success"] == 0)), "fallbacks": loop.n_fallbacks,

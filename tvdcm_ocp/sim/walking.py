@@ -71,15 +71,26 @@ def standing_feet(robot: Talos) -> tuple[FootPose, FootPose]:
     return feet[0], feet[1]
 
 
-def check_start(footsteps: FootstepPlan, robot: Talos, tolerance: float = 0.005) -> None:
-    """The footstep plan must start where the robot stands (within tolerance [m])."""
+def check_start(footsteps: FootstepPlan, robot: Talos, tolerance: float = 0.005, height: float = 0.0) -> None:
+    """The footstep plan must start where the robot stands (within tolerance [m]), on a surface at
+    ``height`` [m] (the ground, or a platform)."""
     for name, planned, actual in zip(("left", "right"), (footsteps.initial_left, footsteps.initial_right),
                                      standing_feet(robot)):
         d = math.hypot(planned.x - actual.x, planned.y - actual.y)
-        if d > tolerance or abs(planned.z) > 1e-9:
+        if d > tolerance or abs(planned.z - height) > 1e-9:
             raise ConfigError(f"footsteps.initial.{name}",
-                              f"the robot stands with its {name} sole at ({actual.x:.4f}, {actual.y:.4f}, 0), "
-                              f"the plan starts at ({planned.x:.4f}, {planned.y:.4f}, {planned.z:.4f})")
+                              f"the robot stands with its {name} sole at ({actual.x:.4f}, {actual.y:.4f}, "
+                              f"{height:.4f}), the plan starts at ({planned.x:.4f}, {planned.y:.4f}, {planned.z:.4f})")
+
+
+def start_height(footsteps: FootstepPlan, terrain: Terrain) -> float:
+    """Height [m] of the one surface both initial soles stand on (the robot may start on a platform)."""
+    heights = {terrain.height_at(*p.sole_center(footsteps.sole)[:2])
+               for p in (footsteps.initial_left, footsteps.initial_right)}
+    if len(heights) != 1:
+        raise ConfigError("footsteps.initial", f"the robot must start with both soles on one surface, got "
+                                               f"heights {sorted(heights)}")
+    return heights.pop()
 
 
 def simulate_walk(setup: WalkSetup, progress: Callable[[str], None] | None = None,
@@ -87,14 +98,17 @@ def simulate_walk(setup: WalkSetup, progress: Callable[[str], None] | None = Non
                   robot: Talos | None = None) -> WalkResult:
     """Run the walk; ``frame_callback(t, data)`` is called after every control tick."""
     robot = robot or load_talos(setup.robot)
-    check_start(setup.footsteps, robot)
+    height = start_height(setup.footsteps, setup.terrain)
+    check_start(setup.footsteps, robot, height=height)
+    q0 = robot.q_standing.copy()
+    q0[2] += height
     model = build_mujoco_model(robot, setup.terrain, setup.sim)
-    qpos, _ = pinocchio_to_mujoco(robot.q_standing, np.zeros(robot.model.nv))
+    qpos, _ = pinocchio_to_mujoco(q0, np.zeros(robot.model.nv))
     apply_model_error(model, setup.model_error, qpos)
     sim = Simulator(robot, model)
-    sim.reset(robot.q_standing)
+    sim.reset(q0)
     period = setup.sim.timestep * setup.control_decimation
-    walker = WalkingController(setup.footsteps, setup.walking, control_period=period)
+    walker = WalkingController(setup.footsteps, setup.walking, control_period=period, terrain=setup.terrain)
     wbc = WholeBodyController(robot, setup.wbc)
     dcm = DcmController(robot.mass, setup.dcm)
     callback = None if frame_callback is None else (lambda t: frame_callback(t, sim.data))

@@ -27,10 +27,12 @@ from tvdcm_ocp.compiled.planner import CompiledPlanner
 from tvdcm_ocp.control.dcm_controller import DcmReference
 from tvdcm_ocp.control.reference import ControlTarget, Measurement, PlanSampler
 from tvdcm_ocp.control.walking.gait import ContactParams, GaitPhase, GaitStateMachine, Transition
-from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory
+from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory, swept_height
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, SolverError
-from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, unblended
+from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, plan_with_mpc, unblended
+from tvdcm_ocp.planning.omega_nlp import (OmegaBounds, OmegaNlpParams, height_reference, plan_with_height,
+                                          reverse_time_omega, solve_omega_nlp)
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams
@@ -40,9 +42,10 @@ from tvdcm_ocp.planning.support_polygon import phase_polygons
 from tvdcm_ocp.planning.zmp_qp import ZmpConstraints, ZmpQpParams, ZmpQpResult, solve_zmp_qp
 from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.polynomials import min_jerk
+from tvdcm_ocp.references.terrain import Terrain
 
 REPLAN_MODES = ("double_support", "every_tick")
-VARIANTS = ("unconstrained", "zmp_polygon")
+VARIANTS = ("unconstrained", "zmp_polygon", "omega_bounds")
 _INACTIVE = 1e-9  # [m] a ZMP this close to the polygon counts as inside: the unconstrained optimum stands
 
 
@@ -65,6 +68,28 @@ class ZmpLimit:
 
 
 @dataclass(frozen=True)
+class OmegaLimit:
+    """The ``omega_bounds`` variant: at every replan whose nominal CoM height breaks omega > rho or
+    omega^2 - omega_dot > beta (or is inadmissible, alpha^2 <= 0), the CoM height and omega of the
+    preview are re-planned by the NLP of :mod:`tvdcm_ocp.planning.omega_nlp` within ``bounds``."""
+
+    bounds: OmegaBounds = OmegaBounds(rho=2.5, beta=2.0)
+    nlp: OmegaNlpParams = OmegaNlpParams()
+
+
+@dataclass(frozen=True)
+class HeightReplan:
+    """One NLP re-plan of the CoM height: walk time [s], samples at each bound (rho, beta, dz_min,
+    dz_max), largest height change from the nominal quintic [m], NLP solve time [s], IPOPT status."""
+
+    time: float
+    active: dict
+    max_height_change: float
+    solve_time: float
+    status: str
+
+
+@dataclass(frozen=True)
 class ConstrainedSolve:
     """One solve of the ZMP-constrained window: walk time [s], horizontal DCM gap to the plan at the
     window's end [m], largest ZMP distance outside the shrunk polygon [m], backend status, wall
@@ -83,7 +108,8 @@ class WalkingParams:
     """planner: the reverse-time planner; mpc: the blending MPC (eqs. 18-19);
     replan: "double_support" (plan + MPC at each touch-down) or "every_tick" (MPC re-solved from
     the measured DCM at every control tick on top of that); variant: "unconstrained" (eqs. 18-19)
-    or "zmp_polygon" (the ZMP kept in the support polygon, see :class:`ZmpLimit`); preview_steps: footsteps per plan;
+    or "zmp_polygon" (the ZMP kept in the support polygon, see :class:`ZmpLimit`) or "omega_bounds"
+    (omega > rho, omega^2 - omega_dot > beta, see :class:`OmegaLimit`); preview_steps: footsteps per plan;
     load_fraction: share of a double support over which the landed foot's normal-force bound ramps
     up [-]; full_load: that bound once loaded, in body weights [-]."""
 
@@ -92,6 +118,7 @@ class WalkingParams:
     replan: str = "double_support"
     variant: str = "unconstrained"
     zmp: ZmpLimit = ZmpLimit()
+    omega: OmegaLimit = OmegaLimit()
     preview_steps: int = 3
     swing: SwingParams = SwingParams()
     contact: ContactParams = ContactParams()
@@ -158,8 +185,10 @@ class WalkingController:
     current preview, :class:`Plan`), ``plan_start`` (its t = 0 in walk time [s]).
     """
 
-    def __init__(self, footsteps: FootstepPlan, params: WalkingParams, control_period: float = 0.002):
+    def __init__(self, footsteps: FootstepPlan, params: WalkingParams, control_period: float = 0.002,
+                 terrain: Terrain | None = None):
         self.footsteps = footsteps
+        self.terrain = terrain  # swings clear the terrain under their path (None: only the footholds)
         self.control_period = control_period
         self.params = params
         self.gait = GaitStateMachine(footsteps, params.contact)
@@ -178,6 +207,7 @@ class WalkingController:
             self._mpc_kernel = CompiledKernel.build(riccati_function(params.mpc.horizon), params.codegen)
         self.mpc_wall_time: list[float] = []
         self.constrained: list[ConstrainedSolve] = []
+        self.height_replans: list[HeightReplan] = []
         self._warm: ZmpQpResult | None = None
         self._rows = None  # polygon rows at every sample of the current plan (zmp_polygon)
         self._true_rows = None  # the same without the margin
@@ -217,7 +247,9 @@ class WalkingController:
         steps = preview(self.footsteps, self.gait.step, feet, self.params.preview_steps)
         planner = self._planner_for(steps)
         start = time.perf_counter()
-        plan = planner.plan(steps, self.params.planner, com0=m.com, dcm0=xi, dcm_dot0=xi_dot)
+        plan = self._height_plan(t, steps, m.com, xi, xi_dot) if self.params.variant == "omega_bounds" else None
+        if plan is None:
+            plan = planner.plan(steps, self.params.planner, com0=m.com, dcm0=xi, dcm_dot0=xi_dot)
         if self.params.variant == "zmp_polygon":
             plan = self._constrained_plan(t, plan, steps, xi, xi_dot)
         wall = time.perf_counter() - start
@@ -226,6 +258,24 @@ class WalkingController:
         self._sampler = PlanSampler(plan.t, plan.dcm, plan.dcm_dot, plan.omega, plan.omega_dot)
         if self.params.replan == "every_tick" and self.params.variant == "unconstrained":
             self._polygon_rows(plan, steps)  # for the diagnostics of the MPC's ZMP
+
+    # -- the omega-bounds variant ----------------------------------------------------------------
+    def _height_plan(self, t: float, steps: FootstepPlan, com0, xi, xi_dot) -> Plan | None:
+        """The preview planned with the NLP's CoM height where the nominal one breaks the bounds;
+        None where it keeps them (the compiled plan is then the optimum, untouched)."""
+        p, limit = self.params.planner, self.params.omega
+        ref = height_reference(steps, p.dt, p.com_height, p.mass, p.zmp)
+        alpha2 = ref.alpha2
+        if alpha2.min() > limit.bounds.beta and reverse_time_omega(alpha2, p.dt).min() > limit.bounds.rho:
+            return None
+        result = solve_omega_nlp(ref, limit.bounds, limit.nlp)  # SolverError: the walk cannot go on
+        self.height_replans.append(HeightReplan(t, result.active, result.max_height_change, result.solve_time,
+                                                result.status))
+        rk2 = plan_with_height(steps, result, p)
+        com = rk2.com.copy()
+        com[0] = com0  # the blend integrates the CoM from the measured one, as the compiled planner does
+        plan, _ = plan_with_mpc(rk2.replace(com=com), self.params.mpc, xi, xi_dot)
+        return plan
 
     # -- the ZMP-constrained variant ---------------------------------------------------------
     @staticmethod
@@ -346,7 +396,9 @@ class WalkingController:
             i = 0 if step is not None and step.side is Side.LEFT else 1
             if tr.kind == "lift_off":  # from where the foot is, which is where it landed up to slip
                 start = FootPose(*m.sole_positions[i], float(m.sole_yaws[i]))
-                self.swing = SwingTrajectory(start, step.pose, step.ss_duration, self.params.swing)
+                floor = -math.inf if self.terrain is None else swept_height(self.terrain, start, step.pose,
+                                                                            self.footsteps.sole)
+                self.swing = SwingTrajectory(start, step.pose, step.ss_duration, self.params.swing, floor)
             elif tr.kind == "touchdown":
                 self.landings.append(Landing(tr.step, tr.time, tr.timing, step.pose, gait.landed[i]))
                 self.swing = None

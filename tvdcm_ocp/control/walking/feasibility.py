@@ -10,14 +10,16 @@ be walked, one accepted may still be hard.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory
+from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory, swept_height
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.footsteps import FootstepPlan, Side, mean_yaw, yaw_matrix
+from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.talos import Talos
 
 _HIP, _KNEE, _ANKLE = "leg_{}_1_joint", "leg_{}_4_joint", "leg_{}_5_joint"
@@ -67,10 +69,12 @@ def check_reach(footsteps: FootstepPlan, legs: LegGeometry, com_height: float, r
                                                            f"change too large, or planner.com_height too high)")
 
 
-def check_swings(footsteps: FootstepPlan, params: SwingParams) -> None:
-    """ConfigError naming the first single support too short for its swing (speed/acceleration limits)."""
+def check_swings(footsteps: FootstepPlan, params: SwingParams, terrain: Terrain | None = None) -> None:
+    """ConfigError naming the first single support too short for its swing (speed/acceleration
+    limits), the swing clearing the terrain under its path where ``terrain`` is given."""
     feet = {Side.LEFT: footsteps.initial_left, Side.RIGHT: footsteps.initial_right}
     for i, step in enumerate(footsteps.steps):
-        SwingTrajectory(feet[step.side], step.pose, step.ss_duration, params).check_feasible(
+        floor = -math.inf if terrain is None else swept_height(terrain, feet[step.side], step.pose, footsteps.sole)
+        SwingTrajectory(feet[step.side], step.pose, step.ss_duration, params, floor).check_feasible(
             f"footsteps.steps[{i}].ss_duration")
         feet[step.side] = step.pose

@@ -5,7 +5,8 @@ The motion is split in time so that the foot never moves sideways near the groun
     z:           rise  [0, f_up T]  ->  hold at z_top  ->  descend [T - f_down T, T]
     x, y, yaw:   still [0, f_a T]   ->  min-jerk transfer  ->  still [T - f_a T, T]
 
-with z_top = max(z_start, z_target) + clearance.  Each piece is a minimum-jerk quintic (zero
+with z_top = max(z_start, z_target, z_path) + clearance, z_path the highest terrain under the sole
+swept from the start to the target (a block beside the stance foot, say; see :func:`swept_height`).  Each piece is a minimum-jerk quintic (zero
 velocity and acceleration at both ends), so position, velocity and acceleration are continuous
 everywhere (C2) and vanish at lift-off and touch-down.  Because the horizontal transfer starts
 after the foot has risen part of the way and ends before it has come down, the toe and heel
@@ -23,7 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.references.footsteps import FootPose
+from tvdcm_ocp.references.footsteps import FootPose, SoleGeometry
+from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.references.polynomials import min_jerk, min_jerk_integral
 
 
@@ -84,6 +86,7 @@ class SwingTrajectory:
     target: FootPose
     duration: float
     params: SwingParams = SwingParams()
+    floor: float = -math.inf  # highest terrain under the swept sole [m] (-inf: only the footholds count)
 
     def __post_init__(self):
         if not math.isfinite(self.duration) or self.duration <= 0:
@@ -92,7 +95,7 @@ class SwingTrajectory:
     @property
     def apex(self) -> float:
         """z_top [m]."""
-        return max(self.start.z, self.target.z) + self.params.clearance
+        return max(self.start.z, self.target.z, self.floor) + self.params.clearance
 
     def peak_vertical_speed(self) -> float:
         """Largest |z_dot| of the nominal swing [m/s] (min-jerk peak = 1.875 x distance / time)."""
@@ -150,3 +153,21 @@ class SwingTrajectory:
         velocity = np.array([vxy[0], vxy[1], vz, 0.0, 0.0, wz])
         acceleration = np.array([axy[0], axy[1], accz, 0.0, 0.0, az])
         return SwingSample(np.array([xy[0], xy[1], z]), yaw, velocity, acceleration)
+
+
+def swept_height(terrain: Terrain, start: FootPose, target: FootPose, sole: SoleGeometry, margin: float = 0.02,
+                 samples: int = 24) -> float:
+    """Highest terrain [m] under the sole (enlarged by ``margin`` [m]) moved in a straight line, yaw
+    interpolated, from ``start`` to ``target``: what the swing foot must clear on its way."""
+    half_l, half_w = 0.5 * (sole.heel + sole.toe) + margin, 0.5 * sole.width + margin
+    local = np.array([(a * half_l, b * half_w) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)])
+    local[:, 0] += 0.5 * (sole.toe - sole.heel)
+    dyaw = math.remainder(target.yaw - start.yaw, 2 * math.pi)
+    top = -math.inf
+    for u in np.linspace(0.0, 1.0, samples + 1):
+        yaw = start.yaw + u * dyaw
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        x, y = start.x + u * (target.x - start.x), start.y + u * (target.y - start.y)
+        for px, py in local:
+            top = max(top, terrain.height_at(x + c * px - s_ * py, y + s_ * px + c * py))
+    return top
