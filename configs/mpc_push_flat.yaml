@@ -24,7 +24,9 @@ summary:
   plots:
     - {type: line, x: push.offset, y: [unconstrained_zmp_outside_m, constrained_zmp_outside_m], hue: push.direction,
        title: "flat walk: ZMP outside the support polygon",
-       xlabel: "initial DCM offset [m]", ylabel: "largest ZMP distance outside the polygon [m]"}
+       xlabel: "initial DCM offset [m]", ylabel: "largest ZMP distance outside the polygon [m]",
+       names: {unconstrained_zmp_outside_m: unconstrained, constrained_zmp_outside_m: ZMP-constrained}}
     - {type: line, x: push.offset, y: [unconstrained_dcm_error_end_m, constrained_dcm_error_end_m],
        hue: push.direction, logy: true, title: "flat walk: DCM error at the end of the window",
-       xlabel: "initial DCM offset [m]", ylabel: "DCM error at the end of the window [m]"}
+       xlabel: "initial DCM offset [m]", ylabel: "DCM error at the end of the window [m]",
+       names: {unconstrained_dcm_error_end_m: unconstrained, constrained_dcm_error_end_m: ZMP-constrained}}

@@ -95,9 +95,11 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         except SolverError as exc:  # recorded, not fatal: the primary backend decides the result
             agreement[backend] = {"failure": exc.status}
             continue
+        # warm iterations go with the times: qpOASES hot-starts from the active set it kept from the
+        # previous solve in this process, which depends on which cases a sweep worker ran before
         timing[backend] = {"cold_s": cold.solve_time, "warm_s": warm.solve_time, "cold_wall_s": cold.wall_time,
-                           "warm_wall_s": warm.wall_time}
-        agreement[backend] = {"cold_iterations": cold.iterations, "warm_iterations": warm.iterations,
+                           "warm_wall_s": warm.wall_time, "warm_iterations": warm.iterations}
+        agreement[backend] = {"cold_iterations": cold.iterations,
                               "vrp_difference_to_primary_m": float(np.abs(cold.solution.vrp - res.solution.vrp).max())}
     metrics = {
         "direction": direction, "offset_m": offset, "horizon_samples": n, "margin_m": con.margin,

@@ -203,7 +203,7 @@ def run_dask(tasks: list[CaseTask], run: SweepRun, config: EngineConfig) -> dict
         else:
             workers = config.workers or os.cpu_count() or 1
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=40)
+                                   dashboard_address=":0", silence_logs=40)  # any free port
             client = Client(cluster)
         futures = {}
         try:

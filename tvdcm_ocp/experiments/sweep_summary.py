@@ -7,7 +7,8 @@ Plots (``summary.plots`` of a sweep config):
 - ``rate``: the share of cases where a boolean metric holds, per value of ``group``.
 
 An axis role (x, y, hue, facet, group) may name several zipped axes as a list: their values are
-joined into one label ("single 0.25"). ``where: {axis: value}`` keeps only the matching cases.
+joined into one label ("single 0.25"). ``where: {axis: value}`` keeps only the matching cases;
+``names: {metric or value: legend name}`` names the lines.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.experiments.report import rounded
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.experiments.sweep_axes import Case
 
@@ -38,6 +40,7 @@ class PlotSpec:
     xlabel: str = ""  # default: the axis path
     ylabel: str = ""  # default: the metric name
     where: tuple[tuple[str, Any], ...] = ()  # only the cases whose axes have these values
+    names: tuple[tuple[str, str], ...] = ()  # legend name of a metric or an axis value
 
     def get(self, role: str) -> str | None:
         return dict(self.roles).get(role)
@@ -76,10 +79,12 @@ def plot_specs(sections: list[Section], axes: list[str]) -> list[PlotSpec]:
             if name not in axes:
                 raise ConfigError(f"{where.path}.{name}", f"is not an axis of this sweep; axes: {', '.join(axes)}")
         where_items = tuple((k, label(v)) for k, v in where.data.items())
+        names = sec.section("names")
+        name_items = tuple((str(k), str(v)) for k, v in names.data.items())
         sec.done()
         if kind == "line" and not metrics:
             metrics = (dict(roles)["y"],)
-        specs.append(PlotSpec(kind, tuple(roles), title, metrics, logy, xlabel, ylabel, where_items))
+        specs.append(PlotSpec(kind, tuple(roles), title, metrics, logy, xlabel, ylabel, where_items, name_items))
     return specs
 
 
@@ -104,20 +109,22 @@ def case_row(case: Case, cases_dir: Path, failure: dict | None, columns: tuple[s
     row: dict[str, Any] = {"case_id": case.case_id, "index": case.index}
     folder = Path(cases_dir) / case.case_id
     metrics: dict[str, Any] = {}
+    timing: dict[str, Any] = {}
     if (folder / "case.json").is_file():
         row["status"] = "done"
         metrics.update(json.loads((folder / "case.json").read_text()).get("returned", {}))
-        for name in ("metrics.json", "timing.json"):  # a run's numbers, then its wall times
-            if (folder / name).is_file():
-                metrics.update(flatten(json.loads((folder / name).read_text())))
+        if (folder / "metrics.json").is_file():
+            metrics.update(flatten(json.loads((folder / "metrics.json").read_text())))
+        if (folder / "timing.json").is_file():  # wall times: only where a column asks for one
+            timing = flatten(json.loads((folder / "timing.json").read_text()))
     else:
         row["status"] = "failed" if failure else "not_run"
     row["error"] = failure["error"] if failure and row["status"] == "failed" else ""
     for path, value in case.values:
         row[path] = label(value)
-    keys = columns if columns is not None else sorted(metrics)
+    keys = columns if columns is not None else sorted(k for k in metrics if k not in timing)
     for key in keys:  # a metric named like a fixed column or an axis keeps its value under metrics.<key>
-        row[f"metrics.{key}" if key in row else key] = metrics.get(key)
+        row[f"metrics.{key}" if key in row else key] = rounded(metrics[key] if key in metrics else timing.get(key))
     return row
 
 
@@ -181,7 +188,9 @@ def _line(ax, rows: list[dict], spec: PlotSpec) -> None:
     for m, metric in enumerate(spec.metrics):  # each line its own colour and marker; style per metric
         for g in groups:
             sel = sorted((r for r in rows if hue is None or r[hue] == g), key=lambda r: _number(r[x]))
-            parts = ([metric] if len(spec.metrics) > 1 else []) + ([f"{hue} = {g}"] if hue else [])
+            named = dict(spec.names)
+            parts = ([named.get(metric, metric)] if len(spec.metrics) > 1 else []) + (
+                [named.get(str(g), f"{hue} = {g}")] if hue else [])
             ax.plot([_number(r[x]) for r in sel], [_number(r.get(metric)) for r in sel], styles[m % len(styles)],
                     color=f"C{k % 10}", marker=markers[k % len(markers)], label=", ".join(parts) or None)
             k += 1
@@ -190,8 +199,8 @@ def _line(ax, rows: list[dict], spec: PlotSpec) -> None:
     ax.set_xlabel(spec.xlabel or x)
     ax.set_ylabel(spec.ylabel or (spec.metrics[0] if len(spec.metrics) == 1 else "value"))
     ax.grid(alpha=0.3)
-    if k > 1:
-        ax.legend(fontsize=9)
+    if k > 1:  # beside the axes: the curves stay visible
+        ax.legend(fontsize=9, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
 
 
 def _rate(ax, rows: list[dict], spec: PlotSpec) -> None:
@@ -230,7 +239,8 @@ def figure(rows: list[dict], spec: PlotSpec, description: str):
     done = [_joined(r, spec) for r in rows if r["status"] == "done" and all(r.get(k) == v for k, v in spec.where)]
     facet = spec.get("facet") if spec.type == "map" else None
     facets = _ordered(r[facet] for r in done) if facet else [None]
-    fig, axes = plt.subplots(1, len(facets), figsize=(max(5.0, 4.2 * len(facets)), 4.0), squeeze=False,
+    wide = 3.0 if spec.type == "line" else 0.0  # room for the legend beside the axes
+    fig, axes = plt.subplots(1, len(facets), figsize=(max(5.0, 4.2 * len(facets)) + wide, 4.0), squeeze=False,
                              constrained_layout=True)
     for ax, fv in zip(axes[0], facets):
         sel = [r for r in done if facet is None or r[facet] == fv]
