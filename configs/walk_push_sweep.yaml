@@ -1,7 +1,7 @@
 # Pushes while walking on flat ground: unconstrained vs ZMP-constrained MPC, re-solved from the
-# measured DCM every control tick. A base velocity change of 0.1-0.6 m/s, forward, backward, inward
+# measured DCM every control tick. A base velocity change of 0.2, 0.4 or 0.6 m/s, forward, backward, inward
 # (toward the swing leg) and outward, in the double support before footstep 1 or at 25/50/75 % of
-# its single support: 2 x 4 x 4 x 6 = 192 walks. Regenerates results/walk_push_sweep/ with:
+# its single support: 2 x 4 x 4 x 3 = 96 walks. Regenerates results/walk_push_sweep/ with:
 #   tvdcm run configs/walk_push_sweep.yaml
 name: walk_push_sweep
 kind: sweep
@@ -24,7 +24,7 @@ sweep:
   grid:
     mpc.variant: [unconstrained, zmp_polygon]
     pushes[0].direction: [forward, backward, inward, outward]
-    pushes[0].speed: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+    pushes[0].speed: [0.2, 0.4, 0.6]
   zip:
     pushes[0].at.phase: [double, single, single, single]
     pushes[0].at.fraction: [0.5, 0.25, 0.5, 0.75]
