@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tvdcm_ocp.compiled.omega_nlp import solve_omega_nlp  # nlp.solver: ipopt | compiled
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.experiments.io import save_figure
 from tvdcm_ocp.experiments.report import write_report
@@ -15,11 +16,11 @@ from tvdcm_ocp.experiments.registry import RunOptions
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.planning.omega_nlp import (
     OmegaBounds,
+    SOLVERS,
     OmegaNlpParams,
     height_reference,
     plan_with_height,
     reverse_time_omega,
-    solve_omega_nlp,
 )
 from tvdcm_ocp.planning.planner import plan_walk
 
@@ -48,7 +49,8 @@ def omega_nlp_from_config(sec: Section) -> OmegaNlpParams:
     p = OmegaNlpParams(sec.number("acceleration_weight", d.acceleration_weight, nonnegative=True),
                        sec.number("jerk_weight", d.jerk_weight, nonnegative=True),
                        sec.number("tolerance", d.tolerance, minimum=1e-14, maximum=1.0), max_iter,
-                       sec.number("active_margin", d.active_margin, positive=True))
+                       sec.number("active_margin", d.active_margin, positive=True),
+                       sec.string("solver", d.solver, choices=SOLVERS))
     sec.done()
     return p
 
@@ -143,7 +145,7 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         "bounds": bounds.__dict__,
         "nominal": nominal,
         "constrained": {
-            "status": result.status, "iterations": result.iterations,
+            "solver": nlp.solver, "status": result.status, "iterations": result.iterations,
             "cost": result.cost, "max_height_change_m": result.max_height_change,
             "omega_min": float(result.omega.min()), "alpha2_min": float(result.alpha2.min()),
             "active_samples": result.active, "active_times_s": result.active_times,

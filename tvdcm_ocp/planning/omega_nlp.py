@@ -12,7 +12,9 @@ Decision variables on the grid t_k = k dt (k = 0..K-1): CoM height z, velocity z
 a (piecewise linear: exact integration below) and omega. The height starts and ends as the nominal
 one (position, velocity, acceleration) so the plan joins the footstep plan at both ends.
 Cost: sum (z - z_nom)^2 + w_acc dt^2 sum (a - a_nom)^2 + w_jerk dt^2 sum (a_{k+1} - a_k)^2.
-Solved with IPOPT through CasADi ``nlpsol`` (SX graph).
+Solved with IPOPT through CasADi ``nlpsol`` (SX graph) here, or (``OmegaNlpParams.solver:
+compiled``) by the generated interior-point method of :mod:`tvdcm_ocp.compiled.omega_nlp` on the
+equivalent reverse-time formulation of :mod:`tvdcm_ocp.planning.omega_ocp` (same optimum).
 """
 
 from __future__ import annotations
@@ -49,18 +51,27 @@ class OmegaBounds:
             raise ConfigError("dz_max", f"must exceed dz_min = {self.dz_min:g}, got {self.dz_max:g}")
 
 
+SOLVERS = ("ipopt", "compiled")
+OBJECTIVE_SCALE = 1e4  # [1/m^2] IPOPT's objective scaling: (1 cm)^-2
+
+
 @dataclass(frozen=True)
 class OmegaNlpParams:
-    """Weights (acc, jerk: >= 0, relative to the height error), IPOPT tolerance and iteration limit,
-    and the margin [same units as the bound] at which a bound counts as active."""
+    """Weights (acc, jerk: >= 0, relative to the height error), solver tolerance and iteration limit,
+    the margin [same units as the bound] at which a bound counts as active, and the solver:
+    "ipopt" (this module, IPOPT over the SX graph) or "compiled" (the generated interior-point
+    method of :mod:`tvdcm_ocp.compiled.omega_nlp`, same optimum)."""
 
     acceleration_weight: float = 1e-4
     jerk_weight: float = 1e-3
     tolerance: float = 1e-10
     max_iter: int = 500
     active_margin: float = 1e-4
+    solver: str = "ipopt"
 
     def __post_init__(self):
+        if self.solver not in SOLVERS:
+            raise ConfigError("solver", f"must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
         for name in ("acceleration_weight", "jerk_weight"):
             v = float(getattr(self, name))
             if not np.isfinite(v) or v < 0:
@@ -145,15 +156,23 @@ def _solver(k: int, max_iter: int, tol: float):
     x = ca.vertcat(z, zd, a, om)
     g = ca.vertcat(g_zd, g_z, g_om, g_omf, alpha2, z - z_e)
     p = ca.vertcat(z_nom, a_nom, z_e, dt, w_acc, w_jerk)
+    # The cost is in m^2 of millimetre height changes (~1e-4): scaled by (1 cm)^-2 so that IPOPT's
+    # absolute tolerances act on a cost of order one. Unscaled, IPOPT stops with the barrier still
+    # 1.5e-6 (relative) above the optimum of the fast step down; scaled, 2.5e-10, in as many iterations.
     opts = {"ipopt": {"print_level": 0, "tol": tol, "max_iter": max_iter, "sb": "yes",
-                      "mu_strategy": "adaptive", "constr_viol_tol": tol},
+                      "mu_strategy": "adaptive", "constr_viol_tol": tol, "obj_scaling_factor": OBJECTIVE_SCALE},
             "print_time": False, "error_on_fail": False}
     return ca.nlpsol("omega_nlp", "ipopt", {"x": x, "f": cost, "g": g, "p": p}, opts)
 
 
 def solve_omega_nlp(ref: HeightReference, bounds: OmegaBounds = OmegaBounds(),
                     params: OmegaNlpParams = OmegaNlpParams()) -> OmegaNlpResult:
-    """Plan CoM height and omega together within the bounds (see module docstring)."""
+    """Plan CoM height and omega together within the bounds (see module docstring), with IPOPT.
+
+    ``params.solver == "compiled"`` is run by :func:`tvdcm_ocp.compiled.omega_nlp.solve_omega_nlp`
+    (a layer above this one), which also runs this path for "ipopt"."""
+    if params.solver != "ipopt":
+        raise ConfigError("solver", "the compiled solver is tvdcm_ocp.compiled.omega_nlp.solve_omega_nlp")
     k, dt = ref.z.size, float(ref.dt)
     solver = _solver(k, int(params.max_iter), float(params.tolerance))
     inf = np.inf
@@ -182,18 +201,27 @@ def solve_omega_nlp(ref: HeightReference, bounds: OmegaBounds = OmegaBounds(),
     if not stats.get("success", False) or not np.all(np.isfinite(x)):
         raise SolverError("ipopt", status, ref)
     z, zd, a, om = (x[i * k:(i + 1) * k] for i in range(4))
+    return nlp_result(ref, bounds, params, (z, zd, a, om), status, int(stats.get("iter_count", -1)), elapsed,
+                      float(sol["f"]))
+
+
+def nlp_result(ref: HeightReference, bounds: OmegaBounds, params: OmegaNlpParams, solution, status: str,
+               iterations: int, solve_time: float, cost: float) -> OmegaNlpResult:
+    """The :class:`OmegaNlpResult` of a solution (z, zd, a, omega) (K,) each, whichever solver found it:
+    alpha^2 by eq. 13, omega_dot = omega^2 - alpha^2 by eq. 15, the active bounds within the margin."""
+    z, zd, a, om = (np.asarray(v, dtype=float) for v in solution)
+    dt = float(ref.dt)
     alpha2 = (a + GRAVITY) / (z - ref.z_ecmp)
     gap = z - ref.z_ecmp
     m = params.active_margin
     masks = {"rho": om <= bounds.rho + m, "beta": alpha2 <= bounds.beta + m,
              "dz_min": gap <= bounds.dz_min + m, "dz_max": gap >= bounds.dz_max - m}
-    t = dt * np.arange(k)
+    t = dt * np.arange(z.size)
     active = {name: int(mask.sum()) for name, mask in masks.items()}
     active_times = {name: (float(t[mask][0]), float(t[mask][-1])) if mask.any() else None
                     for name, mask in masks.items()}
-    return OmegaNlpResult(z, zd, a, om, om**2 - alpha2, alpha2, status, True,
-                          int(stats.get("iter_count", -1)), elapsed, float(sol["f"]), active, active_times,
-                          float(np.max(np.abs(z - ref.z))))
+    return OmegaNlpResult(z, zd, a, om, om**2 - alpha2, alpha2, status, True, iterations, solve_time, cost,
+                          active, active_times, float(np.max(np.abs(z - ref.z))))
 
 
 def height_reference(footsteps, dt: float, com_height: float, mass: float, zmp=None) -> HeightReference:
