@@ -19,7 +19,7 @@ terrain:
     - {name: platform_0.30, center: [-0.28, 0.0], size: [0.8, 0.8], height: 0.30}
     - {name: block_0.15, center: [0.37, 0.0], size: [0.5, 0.8], height: 0.15}
 planner: {dt: 0.005, com_height: 0.76, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}}
-mpc: {horizon: 100, variant: unconstrained}
+mpc: {horizon: 100}
 walking: {replan: double_support}
 sim: {cone: elliptic, impratio: 10.0}
 video: {fps: 20, width: 512, height: 384, variants: true}

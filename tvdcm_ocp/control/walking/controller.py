@@ -31,8 +31,9 @@ from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory, swept_
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, SolverError
 from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, plan_with_mpc, unblended
+from tvdcm_ocp.compiled.omega_nlp import solve_omega_nlp  # IPOPT or the compiled solver, by nlp.solver
 from tvdcm_ocp.planning.omega_nlp import (OmegaBounds, OmegaNlpParams, height_reference, plan_with_height,
-                                          reverse_time_omega, solve_omega_nlp)
+                                          reverse_time_omega)
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams
@@ -268,7 +269,7 @@ class WalkingController:
         alpha2 = ref.alpha2
         if alpha2.min() > limit.bounds.beta and reverse_time_omega(alpha2, p.dt).min() > limit.bounds.rho:
             return None
-        result = solve_omega_nlp(ref, limit.bounds, limit.nlp)  # SolverError: the walk cannot go on
+        result = solve_omega_nlp(ref, limit.bounds, limit.nlp, self.params.codegen)  # SolverError: cannot go on
         self.height_replans.append(HeightReplan(t, result.active, result.max_height_change, result.solve_time,
                                                 result.status))
         rk2 = plan_with_height(steps, result, p)
