@@ -170,7 +170,8 @@ def _map(ax, rows: list[dict], spec: PlotSpec, facet_value=None) -> None:
     for (i, j), value in np.ndenumerate(grid):
         text = "–" if np.isnan(value) else ("✓" if boolean and value else "✗" if boolean else f"{value:.3g}")
         ax.text(j, i, text, ha="center", va="center", fontsize=9)
-    ax.set_xticks(range(len(xs)), [str(s) for s in xs], rotation=30 if len(xs) > 6 else 0)
+    long = len(xs) > 6 or max(len(str(v)) for v in xs) > 8
+    ax.set_xticks(range(len(xs)), [str(s) for s in xs], rotation=40 if long else 0, ha="right" if long else "center")
     ax.set_yticks(range(len(ys)), [str(s) for s in ys])
     ax.set_xlabel(spec.xlabel or x)
     ax.set_ylabel(spec.ylabel or y)
@@ -240,8 +241,10 @@ def figure(rows: list[dict], spec: PlotSpec, description: str):
     facet = spec.get("facet") if spec.type == "map" else None
     facets = _ordered(r[facet] for r in done) if facet else [None]
     wide = 3.0 if spec.type == "line" else 0.0  # room for the legend beside the axes
-    fig, axes = plt.subplots(1, len(facets), figsize=(max(5.0, 4.2 * len(facets)) + wide, 4.0), squeeze=False,
-                             constrained_layout=True)
+    columns = len(_ordered(r[spec.get("x")] for r in done)) if spec.type == "map" and done else 0
+    panel = max(4.2, 0.75 * columns + 1.5)  # a map cell per x value, wide enough for its label
+    fig, axes = plt.subplots(1, len(facets), figsize=(max(5.0, panel * len(facets)) + wide, 4.0 + (1.0 if columns > 6
+                             else 0.0)), squeeze=False, constrained_layout=True)
     for ax, fv in zip(axes[0], facets):
         sel = [r for r in done if facet is None or r[facet] == fv]
         {"map": lambda: _map(ax, sel, spec, fv), "line": lambda: _line(ax, sel, spec),
