@@ -39,8 +39,8 @@ def test_pushed_mid_swing_the_constrained_mpc_keeps_its_zmp_in_the_support_polyg
     push = [Push(0.96, (0.3, 0.0, 0.0))]
     _, free = walk("unconstrained", push)
     con_result, con = walk("zmp_polygon", push)
-    assert free["mpc_zmp_outside_polygon_m"]["max"] > 0.02  # measured 0.1 m
-    # row generation solves the polygon rows exactly (DAQP, primal tolerance 1e-6 m)
+    assert free["mpc_zmp_outside_polygon_m"]["max"] > 0.02  # measured 0.084 m (233 ticks over 5 mm)
+    # row generation solves the polygon rows exactly (DAQP, primal tolerance 1e-6 m; measured 4e-12 m)
     assert con["mpc_zmp_outside_polygon_m"]["max"] <= 1e-6
     assert con["constrained_mpc"]["active_solves"] > 0 and con["constrained_mpc"]["qp_failures"] == 0
     assert con["completed"], con["fall_reason"]
