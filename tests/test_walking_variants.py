@@ -46,3 +46,36 @@ def test_pushed_mid_swing_the_constrained_mpc_keeps_its_zmp_in_the_support_polyg
     assert con["completed"], con["fall_reason"]
     # MuJoCo's CoP stays on the soles (5 mm: the contact points of the sole box sit at its corners)
     assert con["cop_outside_polygon_m"]["max"] <= 0.005
+
+
+def _step_down_controller(bounds):
+    from tvdcm_ocp.codegen import CodegenOptions
+    from tvdcm_ocp.control.walking.controller import OmegaLimit, WalkingController, WalkingParams, preview
+    from tvdcm_ocp.planning import PlannerParams
+    from tvdcm_ocp.references.generators import walk_footsteps
+
+    steps = walk_footsteps(2, 0.25, 0.17, heights=[-0.15, -0.15], ds_duration=0.32, ss_duration=1.28,
+                           final_ds_duration=0.32, final_hold=0.3)
+    params = WalkingParams(PlannerParams(dt=0.005, com_height=0.76, mass=90.27), variant="omega_bounds",
+                           omega=OmegaLimit(bounds), codegen=CodegenOptions(mode="vm"))
+    ctrl = WalkingController(steps, params)
+    return ctrl, preview(steps, 0, (steps.initial_left, steps.initial_right), params.preview_steps)
+
+
+def test_omega_bounds_keep_the_nominal_plan_while_the_bounds_hold_and_enforce_them_when_they_do_not():
+    from tvdcm_ocp.planning.omega_nlp import OmegaBounds
+
+    # the nominal 0.15 m drop keeps omega >= 3.24 1/s and omega^2 - omega_dot >= 10.3 1/s^2
+    loose, steps = _step_down_controller(OmegaBounds(rho=2.5, beta=2.0))
+    com0 = np.array([0.0, 0.0, 0.76])
+    xi, xi_dot = com0 + np.array([0.01, 0.0, 0.0]), np.zeros(3)
+    assert loose._height_plan(0.0, steps, com0, xi, xi_dot) is None and loose.height_replans == []
+    tight, _ = _step_down_controller(OmegaBounds(rho=3.4, beta=11.5))
+    plan = tight._height_plan(0.0, steps, com0, xi, xi_dot)
+    (replan,) = tight.height_replans
+    assert replan.active["rho"] > 0 and replan.active["beta"] > 0
+    lam = plan.omega**2 - plan.omega_dot  # the plan's omega is the NLP's (same RK2, same omega_f)
+    assert plan.omega.min() >= 3.4 - 1e-9 and lam.min() >= 11.5 - 1e-9  # measured 1.0e-10 below: IPOPT tolerance
+    assert np.abs(plan.dcm[0] - xi).max() <= 1e-12, "the MPC window starts from the measured DCM"
+    assert np.abs(plan.com[0] - com0).max() <= 1e-12, "and the CoM from the measured CoM"
+    assert "dcm_rk2" in plan.extra
