@@ -38,7 +38,7 @@ TARGETS = {"control_tick_ms": 0.5, "physics_hz": 1000.0, "control_hz": 500.0, "r
 def closed_loop(backend: str, duration: float) -> dict:
     spec = parse(Section({"name": "bench", "kind": "balance", "duration": duration, "frames": False,
                           "sim": {"visual_meshes": False}, "wbc": {"backend": backend},
-                          "pushes": [{"time": 1.0, "delta_velocity": [0.2, 0.0, 0.0]}]}, ""))[0]
+                          "pushes": [{"time": 1.0, "delta_velocity": [0.2, 0.0, 0.0]}]}, ""))
     result, _ = simulate(spec)
     m = metrics_of(spec, result)
     L = result.log

@@ -4,7 +4,6 @@ refused naming the field, and a simulation only survives if its controller and M
 
 from __future__ import annotations
 
-import json
 import os
 import stat
 import sys

@@ -27,7 +27,7 @@ K_XI, K_INT = 3.0, 2.0
 
 def _run(gains: DcmGains, duration: float):
     spec = parse(Section({"name": "t", "kind": "balance", "duration": duration, "frames": False,
-                          "sim": {"visual_meshes": False}}, ""))[0]
+                          "sim": {"visual_meshes": False}}, ""))
     robot = load_talos(spec.robot)
     sim = Simulator(robot, build_mujoco_model(robot, spec.terrain, spec.sim))
     q0 = robot.q_standing.copy()  # flat ground: the soles rest on z = 0

@@ -39,7 +39,7 @@ def test_single_support_lifts_the_unloaded_foot_without_the_stance_foot_slipping
     spec = parse(Section({"name": "lift", "kind": "balance", "scenario": "weight_shift", "duration": 4.6,
                           "frames": False, "sim": {"visual_meshes": False},
                           "weight_shift": {"move_time": 1.5, "hold_time": 1.6, "cycles": 1,
-                                           "lift_height": 0.05}}, ""))[0]
+                                           "lift_height": 0.05}}, ""))
     result, _ = simulate(spec)
     L = result.log
     assert not result.fell and result.n_fallbacks == 0

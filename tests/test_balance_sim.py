@@ -11,7 +11,7 @@ def _spec(**over):
     data = {"name": "t", "kind": "balance", "duration": 2.0, "frames": False,
             "sim": {"visual_meshes": False}}
     data.update(over)
-    return parse(Section(data, ""))[0]
+    return parse(Section(data, ""))
 
 
 @pytest.fixture(scope="module")

@@ -31,7 +31,7 @@ import os
 import random
 import re
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -255,7 +255,7 @@ def _targeted() -> list[Case]:
     add(Case("partial-run", 1, PLAN, setup=_old_results, inject=_fail_after_writing, status=1,
              check=_old_results_kept))
     add(Case("rerun-replaces", 1, PLAN, setup=_old_results, status=0, check=_old_results_replaced))
-    add(Case("case-name", 1, _with(BALANCE, cases=[{"name": "../x", "pushes": []}]), field="cases[0].name"))
+    add(Case("case-name", 1, _with(BALANCE, cases=[{"name": "../x", "pushes": []}]), field="cases"))
     add(Case("variant-name", 1, _with(WALK, variants=[{"name": "../../v"}]), field="variants[0].name"))
     add(Case("mujoco-log", 1, BALANCE, inject=_mujoco_blows_up, status=0))  # MUJOCO_LOG.TXT in the cwd
     # -- 2. tracebacks instead of one-line errors

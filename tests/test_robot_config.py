@@ -40,15 +40,14 @@ def _parse(**over):
     ({"wbc": {"w_posture": -1.0}}, "wbc.w_posture"),
     ({"dcm": {"k_xi": "fast"}}, "dcm.k_xi"),
     ({"pushes": [{"time": 20.0, "delta_velocity": [0.1, 0, 0]}]}, "pushes[0].time"),
-    ({"cases": [{"name": "a", "pushes": [{"time": 11.0, "delta_velocity": [0, 0, 0]}]}]}, "cases[0].pushes[0].time"),
+    ({"cases": [{"name": "a", "pushes": []}]}, "cases"),  # push maps are sweeps: kind: sweep
     ({"pushes": [{"time": 1.0, "delta_velocity": [0.1, 0]}]}, "pushes[0].delta_velocity"),
     ({"scenario": "dance"}, "scenario"),
-    ({"cases": [{"name": "../x"}]}, "cases[0].name"),
     ({"duraton": 3.0}, "duraton"),
 ])
 def test_bad_config_raises_config_error_naming_the_field(over, field):
     with pytest.raises(ConfigError) as info:
-        spec, cases = _parse(**over)
+        spec = _parse(**over)
         if field == "terrain.boxes":  # only detectable once the robot is placed
             from tvdcm_ocp.experiments.balance import simulate
 

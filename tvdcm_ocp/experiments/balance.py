@@ -1,8 +1,8 @@
 """Runner ``kind: balance``: Talos standing, shifting its weight, or being pushed, in MuJoCo.
 
 Config keys (all strict): duration, scenario (stand | weight_shift), weight_shift, pushes, robot,
-terrain, sim, wbc, dcm, fall, frames, and ``cases`` (a list of {name, pushes, scenario?} run one
-after another into ``<out_dir>/<case name>/`` with a ``summary.json``).
+terrain, sim, wbc, dcm, fall, frames. Many runs (a push map) are a sweep over this config:
+``kind: sweep`` (configs/push_sweep.yaml).
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ from tvdcm_ocp.control.wbc.controller import WbcConfig, WholeBodyController
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, SimulationError
 from tvdcm_ocp.experiments import robot_config as rc
-from tvdcm_ocp.experiments.io import drop_non_finite, save_figure, write_json, write_npz
+from tvdcm_ocp.experiments.io import drop_non_finite, save_figure, write_npz
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.report import split_timings, write_report
-from tvdcm_ocp.experiments.schema import Section, check_name
+from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
 from tvdcm_ocp.robot.talos import RobotConfig, Talos, load_talos
@@ -88,8 +88,9 @@ def _weight_shift(sec: Section) -> WeightShift:
     return w
 
 
-def parse(config: Section) -> tuple[BalanceSpec, list[tuple[str, BalanceSpec]]]:
-    """The base spec and the (name, spec) cases (empty: run the base spec). Raises ConfigError."""
+def parse(config: Section) -> BalanceSpec:
+    """The balance run of a config, everything validated (raises ConfigError). Push maps and other
+    studies over many runs are sweeps (``kind: sweep``) over this config."""
     read_header(config, "balance")
     terrain = rc.terrain_config(config.section("terrain"))
     sim, decimation = rc.sim_config(config.section("sim"))
@@ -106,15 +107,8 @@ def parse(config: Section) -> tuple[BalanceSpec, list[tuple[str, BalanceSpec]]]:
         dcm=rc.dcm_gains(config.section("dcm")),
         fall=rc.fall_detector(config.section("fall")),
         frames=config.boolean("frames", True))
-    cases = []
-    for c in config.sections("cases", []):
-        name = check_name(c.raw("name"), c._field("name"))
-        pushes = rc.pushes(c.sections("pushes", []), duration)
-        scenario = c.string("scenario", base.scenario, choices=SCENARIOS)
-        c.done()
-        cases.append((name, BalanceSpec(**{**base.__dict__, "pushes": pushes, "scenario": scenario})))
     config.done()
-    return base, cases
+    return base
 
 
 def _standing_state(robot: Talos, terrain: Terrain) -> np.ndarray:
@@ -349,20 +343,4 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
 
 
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
-    base, cases = parse(config)
-    out_dir = Path(out_dir)
-    if not cases:
-        return _run_one(base, out_dir, options, config.data.get("name", "balance"))
-    summary = {}
-    for name, spec in cases:
-        summary[name] = _run_one(spec, out_dir / name, options, name)
-    table = {name: {k: m[k] for k in ("survived", "outcome", "fall_time", "pushes", "dcm_error_max_m",
-                                      "com_max_excursion_m") if k in m}
-             for name, m in summary.items()}
-    from tvdcm_ocp.experiments import balance_plots
-
-    save_figure(balance_plots.sweep_figure(summary), out_dir / "sweep.png")
-    write_json(out_dir / "summary.json", table)
-    survived = [n for n, m in summary.items() if m["survived"]]
-    return {"cases": len(cases), "survived": len(survived), "survived_cases": ", ".join(survived),
-            "fell_cases": ", ".join(n for n in summary if n not in survived)}
+    return _run_one(parse(config), Path(out_dir), options, config.data.get("name", "balance"))

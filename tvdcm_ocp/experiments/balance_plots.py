@@ -75,23 +75,3 @@ def frames_figure(frames: list, title: str):
     fig.suptitle(title, fontsize=13)
     fig.tight_layout()
     return fig
-
-
-def sweep_figure(summary: dict):
-    """DCM excursion per push case, survived (green) or fell (red)."""
-    names = list(summary)
-    vals = [summary[n].get("dcm_error_max_m", float("nan")) * 1e3 for n in names]
-    colors = ["C2" if summary[n]["survived"] else "C3" for n in names]
-    fig, ax = plt.subplots(figsize=(1.0 + 0.8 * len(names), 3.2))
-    ax.bar(range(len(names)), vals, color=colors)
-    for i, n in enumerate(names):
-        if not summary[n]["survived"]:
-            label = "fell" if summary[n].get("fall_time") is not None else summary[n].get("outcome", "failed")
-            when = summary[n].get("fall_time") or summary[n].get("outcome_time") or 0.0
-            ax.text(i, vals[i], f"{label}\n{when:.1f} s", ha="center", va="bottom", fontsize=7)
-    ax.set_yscale("log")
-    ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
-    ax.set_ylabel("max DCM error [mm]")
-    ax.set_title("pushes in double support (green: survived, red: fell)", fontsize=9)
-    fig.tight_layout()
-    return fig

@@ -13,7 +13,7 @@ import numpy as np
 from tvdcm_ocp.codegen import CodegenOptions
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.experiments.codegen_config import backend_from_config
-from tvdcm_ocp.experiments.io import save_figure, write_json
+from tvdcm_ocp.experiments.io import save_figure
 from tvdcm_ocp.experiments.mpc_config import MpcConfig, mpc_from_config
 from tvdcm_ocp.experiments.planning_config import check_planning, footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
