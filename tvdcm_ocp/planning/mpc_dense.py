@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
 
 from tvdcm_ocp.errors import SolverError
 from tvdcm_ocp.planning.mpc_problem import (
@@ -18,6 +17,8 @@ from tvdcm_ocp.planning.mpc_problem import (
 
 def solve_condensed(qp: CondensedMpc) -> np.ndarray:
     """Inputs v_u (N, 3) solving A_u v_u = b_u for each axis; O(N^3)."""
+    from scipy.linalg import cho_factor, cho_solve  # the dense solver only: the default Riccati needs no scipy
+
     try:
         factor = cho_factor(qp.hessian, lower=True, check_finite=True)
     except np.linalg.LinAlgError as exc:  # R > 0 makes this unreachable unless weights overflow

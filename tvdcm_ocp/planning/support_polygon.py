@@ -11,7 +11,6 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from scipy.optimize import linprog
 
 from tvdcm_ocp.errors import ConfigError
 
@@ -108,6 +107,8 @@ class Polygon:
 
 def inradius(normals: np.ndarray, offsets: np.ndarray) -> float:
     """Radius of the largest disc inside {G p <= h} (Chebyshev centre LP) [m]."""
+    from scipy.optimize import linprog  # here, not at import: a plan without polygons never pays for scipy
+
     m = normals.shape[0]
     res = linprog(c=[0, 0, -1], A_ub=np.hstack([normals, np.ones((m, 1))]), b_ub=offsets,
                   bounds=[(None, None), (None, None), (0, None)], method="highs")

@@ -28,7 +28,6 @@ from typing import Sequence
 
 import casadi as ca
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, cholesky, solve_triangular
 
 from tvdcm_ocp.errors import ConfigError, SolverError
 from tvdcm_ocp.planning.mpc_problem import (
@@ -222,6 +221,8 @@ def _factors(omega: bytes, omega_dot: bytes, dt: float, params: MpcParams) -> Co
     last = phi_xu[-2:, :]
     hessian = params.vrp_weight * phi_yu.T @ phi_yu + last.T @ (f[:, None] * last) \
         + params.input_weight * np.eye(n)  # as in condense()
+    from scipy.linalg import cholesky, solve_triangular  # scipy only where a constrained MPC is solved
+
     chol = cholesky(hessian, lower=True)
     l_inv_t = solve_triangular(chol, np.eye(n), lower=True).T
     out = CondensedFactors(l_inv_t, phi_yu @ l_inv_t, phi_y0, phi_x0[-2:, :], phi_yu, last, params)
@@ -569,6 +570,8 @@ def _verify_active_set(active, normals, y_v, g, rhs, row_excess):
     k, i = np.nonzero(active)
     if k.size == 0:
         return None
+    from scipy.linalg import cho_factor, cho_solve
+
     rows = np.hstack([normals[k, i, 0, None] * y_v[k], normals[k, i, 1, None] * y_v[k]])
     try:
         lam_w = cho_solve(cho_factor(rows @ rows.T), -(rows @ g) - rhs[k, i])
