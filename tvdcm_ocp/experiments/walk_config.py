@@ -6,7 +6,8 @@ how Talos stands, generated footholds take their heights from the terrain), terr
 variant: unconstrained | zmp_polygon (margin, backend, step_change_gap) | omega_bounds (bounds, nlp)), walking
 (replan, preview_steps, load_fraction, full_load), swing, contact, dcm, wbc, sim, robot, fall,
 pushes (by time, or placed in the gait: see walk_pushes), settle, model_error (the simulated robot and
-floor differ from the controller's model: mass_scale, com_offset, friction).
+floor differ from the controller's model: mass_scale, com_offset, friction), sensing (joint encoder
+noise and the Kalman filter on the joints: q_std, v_std, accel_std, filter, seed).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from tvdcm_ocp.references.footsteps import FootstepPlan, SoleGeometry, mean_yaw,
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, translated
 from tvdcm_ocp.robot.model_error import ModelError
+from tvdcm_ocp.sim.sensing import SensorNoise
 from tvdcm_ocp.robot.talos import Talos, load_talos
 from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
 
@@ -144,6 +146,20 @@ def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_h
         raise ConfigError(f"footsteps.generator.{key}", f"generated {exc.field}: {exc.reason}") from None
 
 
+def _sensing(sec: Section) -> SensorNoise:
+    """``sensing:`` q_std [rad], v_std [rad/s] joint encoder noise; accel_std [rad/s^2] the Kalman
+    filter's process noise; filter (true: estimate, false: raw); seed."""
+    d = SensorNoise()
+    try:
+        noise = SensorNoise(sec.number("q_std", d.q_std), sec.number("v_std", d.v_std),
+                            sec.number("accel_std", d.accel_std), sec.boolean("filter", d.filter),
+                            sec.integer("seed", d.seed, minimum=0))
+    except ConfigError as exc:
+        raise ConfigError(f"{sec.path}.{exc.field.split('.')[-1]}", exc.reason) from None
+    sec.done()
+    return noise
+
+
 def _model_error(sec: Section) -> ModelError:
     """``model_error:`` mass_scale, com_offset [m] (3,), friction: MuJoCo only, not the controller."""
     d = ModelError()
@@ -213,5 +229,6 @@ def walk_setup(config: Section) -> WalkSetup:
                       control_decimation=decimation, wbc=rc.wbc_config(config.section("wbc"), terrain.friction),
                       dcm=rc.dcm_gains(config.section("dcm")), fall=rc.fall_detector(config.section("fall")),
                       pushes=walk_pushes(config.sections("pushes", []), footsteps, duration), settle=settle,
-                      model_error=_model_error(config.section("model_error")))
+                      model_error=_model_error(config.section("model_error")),
+                      sensing=_sensing(config.section("sensing")))
     return setup

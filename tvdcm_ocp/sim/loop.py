@@ -72,8 +72,11 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
                     target: Callable[[float, Measurement], ControlTarget], duration: float,
                     control_decimation: int = 2, pushes: tuple[Push, ...] = (),
                     fall: FallDetector | None = None, progress: Callable[[str], None] | None = None,
-                    frame_callback: Callable[[float], None] | None = None) -> LoopResult:
-    """Simulate for ``duration`` [s]; stop early on a fall. Returns the logs and outcome."""
+                    frame_callback: Callable[[float], None] | None = None,
+                    sensing: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
+                    ) -> LoopResult:
+    """Simulate for ``duration`` [s]; stop early on a fall. Returns the logs and outcome.
+    ``sensing(q, v) -> (q, v)``: what the controller sees of the state (noise, filter); None: exact."""
     if control_decimation < 1:
         raise ConfigError("control.decimation", f"must be >= 1, got {control_decimation}")
     fall = fall or FallDetector()
@@ -111,6 +114,8 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
             break
         tick_start = time.perf_counter()
         q, v = sim.state()
+        if sensing is not None:
+            q, v = sensing(q, v)
         wbc.update(q, v)
         terms = wbc.terms
         com = wbc.com if wbc.state_is_finite else np.full(3, np.nan)

@@ -136,6 +136,7 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
         "final_foot_error_m": final_err,
         "replan": setup.walking.replan, "omega_mode": setup.walking.planner.omega_mode,
         "variant": setup.walking.variant,
+        "sensing": {"q_std": setup.sensing.q_std, "v_std": setup.sensing.v_std, "filter": setup.sensing.filter},
         "model_error": {"mass_scale": setup.model_error.mass_scale, "com_offset": list(setup.model_error.com_offset),
                         "friction": setup.model_error.friction},
         "dcm_error_m": _rms_max(L["ref_dcm_plan"] - L["dcm"]),

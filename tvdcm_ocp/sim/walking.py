@@ -27,6 +27,7 @@ from tvdcm_ocp.robot.talos import RobotConfig, Talos, load_talos
 from tvdcm_ocp.sim.fall import FallDetector
 from tvdcm_ocp.sim.loop import LoopResult, Push, run_closed_loop
 from tvdcm_ocp.sim.mujoco_sim import Simulator
+from tvdcm_ocp.sim.sensing import JointSensing, SensorNoise
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,7 @@ class WalkSetup:
     pushes: tuple[Push, ...] = ()
     settle: float = 0.5
     model_error: ModelError = ModelError()  # the simulated robot and floor vs the controller's model
+    sensing: SensorNoise = SensorNoise()  # encoder noise and the Kalman filter on the joints
 
     @property
     def duration(self) -> float:
@@ -112,6 +114,7 @@ def simulate_walk(setup: WalkSetup, progress: Callable[[str], None] | None = Non
     wbc = WholeBodyController(robot, setup.wbc)
     dcm = DcmController(robot.mass, setup.dcm)
     callback = None if frame_callback is None else (lambda t: frame_callback(t, sim.data))
+    sensing = None if setup.sensing.is_exact else JointSensing(setup.sensing, period, robot.model.nv - 6)
     loop = run_closed_loop(sim, wbc, dcm, walker, setup.duration, setup.control_decimation, setup.pushes,
-                           setup.fall, progress, callback)
+                           setup.fall, progress, callback, sensing)
     return WalkResult(loop, walker, robot, model)
