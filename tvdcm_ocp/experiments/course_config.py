@@ -13,7 +13,8 @@ import math
 
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.schema import Section
-from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, SoleGeometry
+from tvdcm_ocp.experiments.planning_config import sole_from_config
+from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan
 from tvdcm_ocp.references.random_course import CourseParams, random_course
 from tvdcm_ocp.references.terrain import Terrain
 
@@ -25,7 +26,7 @@ def is_random_course(footsteps: dict) -> bool:
     return isinstance(gen, dict) and gen.get("type") == TYPE
 
 
-def course_from_config(fs: Section, terrain: Terrain, sole: SoleGeometry, left: FootPose,
+def course_from_config(fs: Section, terrain: Terrain, left: FootPose,
                        right: FootPose) -> tuple[FootstepPlan, Terrain]:
     """The footsteps and the terrain of a random course; ``terrain`` must have no boxes of its own."""
     if terrain.boxes:
@@ -44,7 +45,6 @@ def course_from_config(fs: Section, terrain: Terrain, sole: SoleGeometry, left: 
     seed = gen.integer("seed", minimum=0)
     gen.done()
     hold = fs.number("final_hold", 0.5, nonnegative=True, maximum=10.0)
-    if fs.has("sole"):
-        fs.raw("sole")  # the robot's sole (read by the caller's defaults)
+    sole = sole_from_config(fs.section("sole"))
     fs.done()
     return random_course(seed, params, sole, left, right, terrain.friction, hold)

@@ -5,21 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.schema import Section, build
 from tvdcm_ocp.planning.mpc import SOLVERS
 from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.zmp_qp import BACKENDS, DEFAULT_BACKEND, FORMULATIONS, ZmpQpParams
 
 MAX_HORIZON = 1000  # [samples] 5 s at dt = 5 ms; the dense solver's matrices grow with its square
 MAX_ITERATIONS = 10_000  # of the constrained QP solvers
-
-
-def _named(sec: Section, cls, **kw):
-    """Build a parameter dataclass; its ConfigError gets the YAML path of the field."""
-    try:
-        return cls(**kw)
-    except ConfigError as exc:
-        raise ConfigError(f"{sec.path}.{exc.field}", exc.reason) from None
 
 
 def _at_most(sec: Section, value: int, key: str, limit: int) -> int:
@@ -42,7 +34,7 @@ def mpc_from_config(sec: Section) -> MpcConfig:
     """``mpc:`` horizon, vrp_weight (Q), input_weight (R), terminal_dcm_weight and
     terminal_dcm_velocity_weight (F), solver (riccati | dense | riccati_casadi)."""
     d = MpcParams()
-    params = _named(sec, MpcParams,
+    params = build(sec, MpcParams,
         horizon=_horizon(sec, d.horizon),
         vrp_weight=sec.number("vrp_weight", d.vrp_weight, nonnegative=True),
         input_weight=sec.number("input_weight", d.input_weight, positive=True),
@@ -66,7 +58,7 @@ def constrained_from_config(sec: Section) -> ConstrainedConfig:
     """``constrained:`` backend, formulation, margin [m], slack weights, warm_start, tolerance, max_iter and
     timing_backends (backends also timed on every case, for the backend comparison)."""
     d = ZmpQpParams()
-    options = _named(sec, ZmpQpParams,
+    options = build(sec, ZmpQpParams,
         backend=sec.string("backend", DEFAULT_BACKEND, choices=BACKENDS),
         slack_linear_weight=sec.number("slack_linear_weight", d.slack_linear_weight, positive=True),
         slack_quadratic_weight=sec.number("slack_quadratic_weight", d.slack_quadratic_weight, positive=True),

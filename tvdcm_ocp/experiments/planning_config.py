@@ -144,13 +144,18 @@ def _explicit(sec: Section, sole: SoleGeometry, final_ds: float, final_hold: flo
     return FootstepPlan(left, right, tuple(steps), sole, final_ds, final_hold)
 
 
-def footsteps_from_config(sec: Section) -> FootstepPlan:
-    """The ``footsteps:`` section: a ``generator`` or explicit ``initial`` + ``steps``."""
-    s = sec.section("sole")
+def sole_from_config(s: Section) -> SoleGeometry:
+    """``footsteps.sole``: heel, toe, width [m]."""
     sole = SoleGeometry(s.number("heel", 0.10, positive=True, maximum=MAX_SOLE),
                         s.number("toe", 0.10, positive=True, maximum=MAX_SOLE),
                         s.number("width", 0.13, positive=True, maximum=MAX_SOLE))
     s.done()
+    return sole
+
+
+def footsteps_from_config(sec: Section) -> FootstepPlan:
+    """The ``footsteps:`` section: a ``generator`` or explicit ``initial`` + ``steps``."""
+    sole = sole_from_config(sec.section("sole"))
     final_ds = sec.number("final_ds_duration", 0.33, positive=True, maximum=MAX_PHASE_DURATION)
     final_hold = sec.number("final_hold", 0.0, nonnegative=True, maximum=MAX_HOLD)
     if sec.has("generator") == sec.has("steps"):

@@ -123,6 +123,15 @@ class Section:
                               f"unknown key (known keys here: {known})")
 
 
+def build(sec: "Section", cls, **kwargs):
+    """``cls(**kwargs)``: a frozen dataclass that validates itself; its ConfigError is raised again
+    naming the field under the section's YAML path (its own field name is the last component)."""
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{sec.path}.{exc.field.split('.')[-1]}", exc.reason) from None
+
+
 def check_number(value: Any, field: str, *, positive: bool = False, nonnegative: bool = False,
                  minimum: float | None = None, maximum: float | None = None) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):

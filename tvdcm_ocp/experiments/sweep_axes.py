@@ -16,7 +16,7 @@ import itertools
 import json
 import re
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -82,7 +82,9 @@ def _values(sec: Section, key: str) -> list:
     return values
 
 
-def _draw(rng: np.random.Generator, spec: Section) -> Any:
+def _distribution(spec: Section) -> Callable[[np.random.Generator], Any]:
+    """The draw of one random axis (``uniform: [lo, hi]``, ``integers: [lo, hi]`` or ``choice: [...]``),
+    its spec validated once."""
     kinds = [k for k in _DISTRIBUTIONS if spec.has(k)]
     if len(kinds) != 1:
         raise ConfigError(spec.path, f"must give exactly one of {', '.join(_DISTRIBUTIONS)}")
@@ -90,7 +92,7 @@ def _draw(rng: np.random.Generator, spec: Section) -> Any:
     if kind == "choice":
         options = _values(spec, "choice")
         spec.done()
-        return copy.deepcopy(options[int(rng.integers(len(options)))])
+        return lambda rng: copy.deepcopy(options[int(rng.integers(len(options)))])
     lo, hi = spec.vector(kind, 2)
     spec.done()
     if hi < lo:
@@ -98,8 +100,8 @@ def _draw(rng: np.random.Generator, spec: Section) -> Any:
     if kind == "integers":
         if lo != int(lo) or hi != int(hi):
             raise ConfigError(f"{spec.path}.{kind}", "bounds must be integers")
-        return int(rng.integers(int(lo), int(hi), endpoint=True))
-    return float(rng.uniform(lo, hi))
+        return lambda rng: int(rng.integers(int(lo), int(hi), endpoint=True))
+    return lambda rng: float(rng.uniform(lo, hi))
 
 
 def _random_axis(sec: Section) -> tuple[list[str], list[tuple]]:
@@ -111,16 +113,11 @@ def _random_axis(sec: Section) -> tuple[list[str], list[tuple]]:
     paths = list(axes.data)
     if not paths:
         raise ConfigError(axes.path, "needs at least one axis")
-    specs = [axes.section(p, required=True) for p in paths]
-    rng = np.random.default_rng(seed)
-    samples = []
-    for _ in range(n):  # draws in axis order, sample after sample: reproducible for a given seed
-        samples.append(tuple(_draw(rng, Section(dict(s.data), s.path)) for s in specs))
-    for s in specs:  # validate keys once (the draws above used copies)
-        _draw(np.random.default_rng(0), s)
+    draws = [_distribution(axes.section(p, required=True)) for p in paths]
     axes.done()
     sec.done()
-    return paths, samples
+    rng = np.random.default_rng(seed)  # draws in axis order, sample after sample: reproducible
+    return paths, [tuple(draw(rng) for draw in draws) for _ in range(n)]
 
 
 def expand(base: dict, sweep: Section) -> list[Case]:

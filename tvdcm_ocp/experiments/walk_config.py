@@ -29,11 +29,11 @@ from tvdcm_ocp.experiments.course_config import course_from_config, is_random_co
 from tvdcm_ocp.experiments.mpc_config import mpc_from_config
 from tvdcm_ocp.experiments.mpc_omega_nlp import omega_bounds_from_config, omega_nlp_from_config
 from tvdcm_ocp.experiments.planning_config import check_planning, footsteps_from_config, planner_params_from_config
-from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.schema import Section, build
 from tvdcm_ocp.experiments.walk_pushes import walk_pushes
 from tvdcm_ocp.planning.planner import PlannerParams
 from tvdcm_ocp.planning.zmp_qp import BACKENDS, ZmpQpParams
-from tvdcm_ocp.references.footsteps import FootstepPlan, SoleGeometry, mean_yaw, yaw_matrix
+from tvdcm_ocp.references.footsteps import FootstepPlan, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, translated
 from tvdcm_ocp.robot.model_error import ModelError
@@ -47,10 +47,7 @@ def _dataclass_from(sec: Section, cls):
     d = cls()
     kwargs = {f.name: sec.number(f.name, getattr(d, f.name)) for f in fields(cls)}
     sec.done()
-    try:
-        return cls(**kwargs)
-    except ConfigError as exc:
-        raise ConfigError(f"{sec.path}.{exc.field.split('.')[-1]}", exc.reason) from None
+    return build(sec, cls, **kwargs)
 
 
 def _robot_defaults(data: dict, robot: Talos) -> dict:
@@ -105,11 +102,8 @@ def _variant(sec: Section) -> tuple[str, ZmpLimit, OmegaLimit]:
             raise ConfigError(f"{sec.path}.{key}", f"belongs to variant: {needs}, not {variant}")
     d = ZmpLimit()
     backend = own.string("backend", d.options.backend, choices=BACKENDS)
-    try:
-        zmp = ZmpLimit(own.number("margin", d.margin), ZmpQpParams(backend=backend),
-                       own.number("step_change_gap", d.step_change_gap))
-    except ConfigError as exc:
-        raise ConfigError(f"{sec.path}.{exc.field.split('.')[-1]}", exc.reason) from None
+    zmp = build(sec, ZmpLimit, margin=own.number("margin", d.margin), options=ZmpQpParams(backend=backend),
+                step_change_gap=own.number("step_change_gap", d.step_change_gap))
     o = OmegaLimit()
     bounds_sec = own.section("bounds")
     bounds_sec.data = {**{k: getattr(o.bounds, k) for k in ("rho", "beta", "dz_min", "dz_max")}, **bounds_sec.data}
@@ -150,12 +144,9 @@ def _sensing(sec: Section) -> SensorNoise:
     """``sensing:`` q_std [rad], v_std [rad/s] joint encoder noise; accel_std [rad/s^2] the Kalman
     filter's process noise; filter (true: estimate, false: raw); seed."""
     d = SensorNoise()
-    try:
-        noise = SensorNoise(sec.number("q_std", d.q_std), sec.number("v_std", d.v_std),
-                            sec.number("accel_std", d.accel_std), sec.boolean("filter", d.filter),
-                            sec.integer("seed", d.seed, minimum=0))
-    except ConfigError as exc:
-        raise ConfigError(f"{sec.path}.{exc.field.split('.')[-1]}", exc.reason) from None
+    noise = build(sec, SensorNoise, q_std=sec.number("q_std", d.q_std), v_std=sec.number("v_std", d.v_std),
+                  accel_std=sec.number("accel_std", d.accel_std), filter=sec.boolean("filter", d.filter),
+                  seed=sec.integer("seed", d.seed, minimum=0))
     sec.done()
     return noise
 
@@ -163,11 +154,8 @@ def _sensing(sec: Section) -> SensorNoise:
 def _model_error(sec: Section) -> ModelError:
     """``model_error:`` mass_scale, com_offset [m] (3,), friction: MuJoCo only, not the controller."""
     d = ModelError()
-    try:
-        error = ModelError(sec.number("mass_scale", d.mass_scale), sec.vector("com_offset", 3, list(d.com_offset)),
-                           sec.optional_number("friction"))
-    except ConfigError as exc:
-        raise ConfigError(f"{sec.path}.{exc.field.split('.')[-1]}", exc.reason) from None
+    error = build(sec, ModelError, mass_scale=sec.number("mass_scale", d.mass_scale),
+                  com_offset=sec.vector("com_offset", 3, list(d.com_offset)), friction=sec.optional_number("friction"))
     sec.done()
     return error
 
@@ -183,14 +171,12 @@ def walk_setup(config: Section) -> WalkSetup:
     gen = fs_sec.data.get("generator") if isinstance(fs_sec.data, dict) else None
     heights_given = isinstance(gen, dict) and any(k in gen for k in ("heights", "rise"))
     if is_random_course(fs_sec.data):  # the footsteps and the blocks come from one seeded draw
-        half = robot.config.sole_length / 2
-        footsteps, terrain = course_from_config(fs_sec, terrain, SoleGeometry(half, half, robot.config.sole_width),
-                                                *standing_feet(robot))
+        footsteps, terrain = course_from_config(fs_sec, terrain, *standing_feet(robot))
     else:
         footsteps = _place(footsteps_from_config(fs_sec), robot, gen is not None)
-        _check_sole(footsteps, robot)
         if gen is not None and not heights_given:
             footsteps = on_terrain(footsteps, terrain)
+    _check_sole(footsteps, robot)
     check_on_terrain(footsteps, terrain)
 
     planner = config.section("planner")

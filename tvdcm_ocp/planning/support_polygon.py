@@ -171,17 +171,30 @@ def phase_polygons(footsteps, times: np.ndarray, margin: float = 0.0) -> list[Po
     """Support polygon at each time (K,) [s] of a ``FootstepPlan``: the stance sole in single
     support, the hull of both soles in double support, shrunk by margin [m]. A sample on a phase
     boundary belongs to the phase that starts there; times past the end use the last phase."""
+    index, polygons = _phase_polygons(footsteps, times, margin)
+    return [polygons[i] for i in index]
+
+
+def _phase_polygons(footsteps, times: np.ndarray, margin: float) -> tuple[np.ndarray, list[Polygon]]:
+    """(phase index of each time (K,), the support polygon of each phase)."""
     from tvdcm_ocp.references.footsteps import PhaseKind
 
     phases = footsteps.phases()
     starts = np.array([p.t0 for p in phases])
-    cache: dict[int, Polygon] = {}
-    out = []
-    for t in np.asarray(times, dtype=float):
-        i = int(np.clip(np.searchsorted(starts, t + 1e-9, side="right") - 1, 0, len(phases) - 1))
-        if i not in cache:
-            ph = phases[i]
-            feet = [ph.foot(ph.stance)] if ph.kind is PhaseKind.SINGLE else [ph.left, ph.right]
-            cache[i] = support_polygon([sole_rectangle(f, footsteps.sole) for f in feet], margin)
-        out.append(cache[i])
-    return out
+    index = np.clip(np.searchsorted(starts, np.asarray(times, dtype=float) + 1e-9, side="right") - 1,
+                    0, len(phases) - 1)
+    polygons = []
+    for ph in phases:
+        feet = [ph.foot(ph.stance)] if ph.kind is PhaseKind.SINGLE else [ph.left, ph.right]
+        polygons.append(support_polygon([sole_rectangle(f, footsteps.sole) for f in feet], margin))
+    return index, polygons
+
+
+def phase_rows(footsteps, times: np.ndarray, margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The polygons of :func:`phase_polygons` as padded rows G p <= h: G (K, M, 2), h (K, M), with M
+    the most edges of any phase; one polygon per phase, then indexed (no per-sample work)."""
+    index, polygons = _phase_polygons(footsteps, times, margin)
+    rows = max(p.rows for p in polygons)
+    padded = [p.padded(rows) for p in polygons]
+    g, h = np.stack([a for a, _ in padded]), np.stack([b for _, b in padded])
+    return g[index], h[index]

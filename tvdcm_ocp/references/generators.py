@@ -109,10 +109,21 @@ def translated(plan: FootstepPlan, dx: float, dy: float) -> FootstepPlan:
                    steps=tuple(replace(s, pose=moved(s.pose)) for s in plan.steps))
 
 
+def sole_heights(pose: FootPose, sole: SoleGeometry, terrain: Terrain) -> np.ndarray:
+    """Terrain height under the sole's corners and centre (5,) [m]."""
+    points = np.vstack([pose.sole_corners(sole), pose.sole_center(sole)[None, :]])
+    return np.array([terrain.height_at(p[0], p[1]) for p in points])
+
+
+def surface_under(pose: FootPose, sole: SoleGeometry, terrain: Terrain, tolerance: float = 1e-9) -> float | None:
+    """Height of the one surface under the whole sole [m]; None when it straddles an edge."""
+    heights = sole_heights(pose, sole, terrain)
+    return float(heights.max()) if heights.max() - heights.min() <= tolerance else None
+
+
 def _surface_under(pose: FootPose, sole: SoleGeometry, terrain: Terrain, field: str, tolerance: float) -> float:
     """Height of the one surface under the whole sole (corners and centre) [m], else ConfigError."""
-    points = np.vstack([pose.sole_corners(sole), pose.sole_center(sole)[None, :]])
-    heights = np.array([terrain.height_at(p[0], p[1]) for p in points])
+    heights = sole_heights(pose, sole, terrain)
     if heights.max() - heights.min() > tolerance:
         raise ConfigError(field, f"sole at ({pose.x:.3f}, {pose.y:.3f}) straddles a block edge: the terrain under "
                                  f"it ranges from {heights.min():.3f} to {heights.max():.3f} m")

@@ -17,6 +17,7 @@ import numpy as np
 
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
+from tvdcm_ocp.references.generators import surface_under
 from tvdcm_ocp.references.terrain import Box, Terrain
 
 MAX_DRAWS = 50
@@ -70,13 +71,6 @@ def _block(pose: FootPose, sole: SoleGeometry, yaw: float, height: float, margin
                height, pose.yaw + yaw, name)
 
 
-def _flat_on(pose: FootPose, sole: SoleGeometry, terrain: Terrain) -> float | None:
-    """Height of the one surface under the whole sole, None if it straddles an edge."""
-    points = np.vstack([pose.sole_corners(sole), pose.sole_center(sole)[None, :]])
-    heights = {terrain.height_at(p[0], p[1]) for p in points}
-    return heights.pop() if len(heights) == 1 else None
-
-
 def random_course(seed: int, params: CourseParams = CourseParams(), sole: SoleGeometry = SoleGeometry(),
                   left: FootPose | None = None, right: FootPose | None = None, friction: float = 0.8,
                   final_hold: float = 0.5) -> tuple[FootstepPlan, Terrain]:
@@ -107,15 +101,15 @@ def random_course(seed: int, params: CourseParams = CourseParams(), sole: SoleGe
             trial = boxes if on_ground or height <= 0.0 else [*boxes, _block(pose, sole, yaw, height, params.margin,
                                                                              f"block{i}")]
             terrain = Terrain(tuple(trial), friction)
-            z = _flat_on(pose, sole, terrain)
-            if z is None or any(_flat_on(p, sole, terrain) != p.z for _, p in poses):
+            z = surface_under(pose, sole, terrain)
+            if z is None or any(surface_under(p, sole, terrain) != p.z for _, p in poses):
                 continue
-            if any(_flat_on(f, sole, terrain) != 0.0 for f in (left, right)):
+            if any(surface_under(f, sole, terrain) != 0.0 for f in (left, right)):
                 continue
             boxes, placed = trial, FootPose(px, py, z, heading)
             break
         if placed is None:  # on the ground if the ground there is free
-            z = _flat_on(pose, sole, Terrain(tuple(boxes), friction))
+            z = surface_under(pose, sole, Terrain(tuple(boxes), friction))
             if z is None:
                 raise ConfigError("footsteps.generator.seed", f"course {seed}: foothold {i} finds no flat surface")
             placed = FootPose(px, py, z, heading)

@@ -120,7 +120,7 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         terms = wbc.terms
         com = wbc.com if wbc.state_is_finite else np.full(3, np.nan)
         com_vel = wbc.com_velocity if wbc.state_is_finite else np.full(3, np.nan)
-        forces = sim.foot_forces()
+        forces, cop = sim.sole_contacts()
         poses = terms.foot_pose
         sole_yaws = np.array([math.atan2(p.rotation[1, 0], p.rotation[0, 0]) for p in poses])
         ref = target(t, Measurement(com, com_vel, np.array([p.translation for p in poses]), sole_yaws,
@@ -148,7 +148,7 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         L["base_pos"][k] = q[:3]
         L["foot_pos"][k] = [p.translation for p in terms.foot_pose]
         L["foot_yaw"][k] = sole_yaws
-        L["cop_meas"][k] = sim.sole_cop()
+        L["cop_meas"][k] = cop
         L["angular_momentum"][k] = terms.hg[3:6]
         n_done = k + 1
         fallback_run = fallback_run + 1 if out.fallback else 0

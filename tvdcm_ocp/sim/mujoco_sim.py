@@ -97,9 +97,12 @@ class Simulator:
         mujoco.mj_forward(self.model, self.data)
         self._raise_on_warning(self.time)
 
-    def foot_forces(self) -> np.ndarray:
-        """(2, 3) world-frame contact force on each sole [N] (left, right), measured by MuJoCo."""
-        out = np.zeros((2, 3))
+    def sole_contacts(self) -> tuple[np.ndarray, np.ndarray]:
+        """One pass over MuJoCo's contacts: the (2, 3) world-frame force on each sole [N] (left,
+        right), and the (2,) horizontal centre of pressure of all sole contacts [m]: the contact
+        points weighted by their normal (world z) force, NaN without contact. On level ground it is
+        the ZMP; on blocks at two heights, the force-weighted mean of the two soles' pressure centres."""
+        forces, moment, total = np.zeros((2, 3)), np.zeros(2), 0.0
         d = self.data
         left, right = self.sole_geoms
         for i in range(d.ncon):
@@ -110,25 +113,15 @@ class Simulator:
                 continue
             mujoco.mj_contactForce(self.model, d, i, self._f6)
             force = self._f6[:3] @ c.frame.reshape(3, 3)  # on geom2, along the normal 1 -> 2
-            out[side] += force if g2 == self.sole_geoms[side] else -force
-        return out
+            force = force if g2 == self.sole_geoms[side] else -force
+            forces[side] += force
+            total += abs(force[2])
+            moment += abs(force[2]) * c.pos[:2]
+        return forces, (moment / total if total > 1e-6 else np.full(2, np.nan))
 
-    def sole_cop(self) -> np.ndarray:
-        """(2,) horizontal centre of pressure of every sole contact [m]: the contact points weighted
-        by their normal force (world z), NaN without contact. On level ground it is the ZMP; on
-        blocks at two heights it is the force-weighted mean of the two soles' pressure centres."""
-        d = self.data
-        total, moment = 0.0, np.zeros(2)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            side = 0 if self.sole_geoms[0] in (c.geom1, c.geom2) else 1 if self.sole_geoms[1] in (c.geom1, c.geom2) else -1
-            if side < 0:
-                continue
-            mujoco.mj_contactForce(self.model, d, i, self._f6)
-            fz = abs(float(self._f6[:3] @ c.frame.reshape(3, 3)[:, 2]))
-            total += fz
-            moment += fz * c.pos[:2]
-        return moment / total if total > 1e-6 else np.full(2, np.nan)
+    def foot_forces(self) -> np.ndarray:
+        """(2, 3) world-frame contact force on each sole [N] (left, right), measured by MuJoCo."""
+        return self.sole_contacts()[0]
 
     def com(self) -> np.ndarray:
         return self.data.subtree_com[1].copy()

@@ -39,7 +39,7 @@ from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams
 from tvdcm_ocp.planning.references_casadi import n_samples
 from tvdcm_ocp.planning.riccati import riccati_function
-from tvdcm_ocp.planning.support_polygon import phase_polygons
+from tvdcm_ocp.planning.support_polygon import phase_rows
 from tvdcm_ocp.planning.zmp_qp import ZmpConstraints, ZmpQpParams, ZmpQpResult, solve_zmp_qp
 from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.polynomials import min_jerk
@@ -281,10 +281,7 @@ class WalkingController:
     # -- the ZMP-constrained variant ---------------------------------------------------------
     @staticmethod
     def _rows_of(plan: Plan, steps: FootstepPlan, margin: float) -> tuple[np.ndarray, ...]:
-        polygons = phase_polygons(steps, plan.t, margin)
-        rows = max(p.rows for p in polygons)
-        padded = [p.padded(rows) for p in polygons]
-        return np.stack([g for g, _ in padded]), np.stack([h for _, h in padded]), (plan.ecmp - plan.zmp)[:, :2]
+        return (*phase_rows(steps, plan.t, margin), (plan.ecmp - plan.zmp)[:, :2])
 
     def _polygon_rows(self, plan: Plan, steps: FootstepPlan) -> None:
         """Padded polygon rows (G (K, M, 2), h (K, M)) at every sample of the plan, and its moment
