@@ -1,0 +1,167 @@
+"""Capture with the time-varying DCM: where the DCM will be at touch-down, and how footholds move it.
+
+Two linear maps, both exact for the discrete plans of this package:
+
+* **Forward, during a step** (eq. 10): with the stance foot fixed, the DCM error e = xi - xi_plan
+  obeys e_dot = s(t) (e - dr), s = omega - omega_dot / omega, dr the CoP/VRP offset the feedback
+  adds to the plan. From plan time tau to T, for a constant dr::
+
+      e(T) = Phi e(tau) - (Phi - 1) dr,      Phi = exp(int_tau^T s dt)
+
+  (the constant-omega capture point is the special case Phi = exp(omega (T - tau))).
+* **Backward, over the plan** (eq. 17): the reverse-time RK2 recursion is linear in the VRP, so the
+  planned DCM at sample K is sum_m W_m vrp_m + W_f xi_f; and the ZMP (hence the horizontal VRP,
+  eq. 14 with no moments) is a Hermite blend of points fixed on the feet. Translating foot j by d
+  therefore moves the planned DCM at K by b_j d, with a scalar b_j (:func:`foot_sensitivity`).
+
+A step adjustment chooses foot translations d_j with sum_j b_j d_j equal to the DCM offset the
+current step cannot absorb (:func:`capture_offset`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from tvdcm_ocp.references.footsteps import FootstepPlan, PhaseKind, Side
+from tvdcm_ocp.references.zmp import ZmpParams
+
+
+def dcm_rate_coefficient(omega: np.ndarray, omega_dot: np.ndarray) -> np.ndarray:
+    """s = omega - omega_dot / omega of eq. 10 (N,) [1/s]."""
+    return np.asarray(omega) - np.asarray(omega_dot) / np.asarray(omega)
+
+
+def dcm_weights(omega: np.ndarray, omega_dot: np.ndarray, dt: float, k: int) -> tuple[np.ndarray, float]:
+    """(W (N,), W_f): the reverse-time RK2 DCM of eq. 17 at sample k is sum_m W_m vrp_m + W_f xi_f.
+
+    omega, omega_dot: (N,) [1/s], [1/s^2]; dt [s]. W_m = 0 for m < k. The Heun step from k+1 to k
+    (:data:`tvdcm_ocp.dynamics.symbolic.dcm_rk2_reverse_step`) expands to
+    xi_k = a_k xi_{k+1} + c_k v_{k+1} + d_k v_k, whose products give the weights.
+    """
+    s = dcm_rate_coefficient(omega, omega_dot)
+    n = s.size
+    if not 0 <= k < n:
+        raise ValueError(f"sample {k} outside the plan's 0 .. {n - 1}")
+    s0, s1 = s[:-1], s[1:]
+    a = 1.0 - 0.5 * dt * (s1 + s0 * (1.0 - dt * s1))
+    c = 0.5 * dt * s1 * (1.0 - dt * s0)
+    d = 0.5 * dt * s0
+    p = np.ones(n)  # p[i] = prod_{k <= j < i} a_j
+    p[k + 1:] = np.cumprod(a[k:])
+    w = np.zeros(n)
+    w[k:n - 1] += p[k:n - 1] * d[k:]
+    w[k + 1:] += p[k:n - 1] * c[k:]
+    return w, float(p[-1])
+
+
+def zmp_foot_weights(footsteps: FootstepPlan, t: np.ndarray, params: ZmpParams = ZmpParams()) -> np.ndarray:
+    """Share of each foot in the ZMP of :func:`~tvdcm_ocp.references.zmp.zmp_trajectory` (N, F).
+
+    Feet: 0 the initial left, 1 the initial right, 2 + j footstep j. Translating foot f by d moves
+    the ZMP at t_i by share[i, f] d (every ZMP knot is a point fixed on a foot, or the middle of two,
+    and the cubic between knots is the blend (1 - h) K_a + h K_b, h = 3u^2 - 2u^3).
+    """
+    params.check_within(footsteps)
+    feet = {Side.LEFT: 0, Side.RIGHT: 1}
+    n_feet = 2 + len(footsteps.steps)
+    times, owners = [0.0], [_mid(feet, n_feet)]
+    for ph in footsteps.phases():
+        times.append(ph.t1)
+        if ph.kind is PhaseKind.SINGLE:
+            owners.append(_one(feet[ph.stance], n_feet))
+            feet[footsteps.steps[ph.step_index].side] = 2 + ph.step_index  # lands at t1
+        elif ph.step_index >= 0:
+            owners.append(_one(feet[footsteps.steps[ph.step_index].side.other], n_feet))
+        else:
+            owners.append(_mid(feet, n_feet))
+    times, owners = np.array(times), np.array(owners)
+    t = np.asarray(t, dtype=float)
+    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2)
+    u = np.clip((t - times[i]) / (times[i + 1] - times[i]), 0.0, 1.0)
+    h = (u * u * (3.0 - 2.0 * u))[:, None]
+    return (1.0 - h) * owners[i] + h * owners[i + 1]
+
+
+def _one(foot: int, n: int) -> np.ndarray:
+    out = np.zeros(n)
+    out[foot] = 1.0
+    return out
+
+
+def _mid(feet: dict, n: int) -> np.ndarray:
+    out = np.zeros(n)
+    out[feet[Side.LEFT]] += 0.5
+    out[feet[Side.RIGHT]] += 0.5
+    return out
+
+
+def terminal_foot_weights(footsteps: FootstepPlan) -> np.ndarray:
+    """Share of each foot (F,) in the terminal DCM: the middle of the final soles
+    (:func:`tvdcm_ocp.planning.planner.terminal_dcm`)."""
+    feet = {Side.LEFT: 0, Side.RIGHT: 1}
+    for j, step in enumerate(footsteps.steps):
+        feet[step.side] = 2 + j
+    return _mid(feet, 2 + len(footsteps.steps))
+
+
+def foot_sensitivity(footsteps: FootstepPlan, t: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray,
+                     dt: float, k: int, zmp: ZmpParams = ZmpParams()) -> np.ndarray:
+    """b (F,): translating foot f horizontally by d [m] moves the plan's DCM at sample k by b_f d.
+
+    t, omega, omega_dot: the plan's grid (N,) [s, 1/s, 1/s^2] (the foot's height, which shapes
+    omega, is held). Feet numbered as in :func:`zmp_foot_weights`.
+    """
+    w, w_f = dcm_weights(omega, omega_dot, dt, k)
+    return w @ zmp_foot_weights(footsteps, t, zmp) + w_f * terminal_foot_weights(footsteps)
+
+
+def transition(t: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, tau: float, end: float) -> float:
+    """Phi = exp(int_tau^end s dt) of eq. 10, s linear between the plan's samples (exact for it) [-]."""
+    s = dcm_rate_coefficient(omega, omega_dot)
+    grid = np.concatenate(([tau], t[(t > tau) & (t < end)], [end]))
+    v = np.interp(grid, t, s)
+    return math.exp(float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(grid))))
+
+
+def constant_omega_transition(omega: float, tau: float, end: float) -> float:
+    """Phi of the constant-omega capture point, exp(omega (end - tau)) [-]."""
+    return math.exp(omega * (end - tau))
+
+
+@dataclass(frozen=True)
+class CopAuthority:
+    """The CoP offset the DCM feedback may add to the plan, as a box in the stance foot's frame:
+    heading ``yaw`` [rad], ``low``/``high`` (2,) [m] along (forward, left)."""
+
+    yaw: float
+    low: np.ndarray
+    high: np.ndarray
+
+    @classmethod
+    def on_sole(cls, zmp: np.ndarray, ankle: np.ndarray, yaw: float, heel: float, toe: float, width: float,
+                share: float) -> "CopAuthority":
+        """``share`` [0, 1] of the way from the planned ZMP (2,) to each edge of the stance sole."""
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = zmp[0] - ankle[0], zmp[1] - ankle[1]
+        u, v = c * dx + s * dy, -s * dx + c * dy
+        low = share * np.array([-heel - u, -0.5 * width - v])
+        high = share * np.array([toe - u, 0.5 * width - v])
+        return cls(yaw, np.minimum(low, 0.0), np.maximum(high, 0.0))
+
+
+def capture_offset(error: np.ndarray, phi: float, cop: CopAuthority | None = None) -> np.ndarray:
+    """DCM offset (2,) [m] from the plan left at touch-down: e(T) = Phi e - (Phi - 1) dr, with the
+    constant CoP offset dr inside ``cop`` that brings e(T) closest to 0 (None: dr = 0).
+
+    error: measured minus planned DCM now (2,) [m]; phi: :func:`transition` to touch-down."""
+    error = np.asarray(error, dtype=float)[:2]
+    if cop is None or phi <= 1.0:
+        return phi * error
+    c, s = math.cos(cop.yaw), math.sin(cop.yaw)
+    rot = np.array([[c, -s], [s, c]])
+    wanted = rot.T @ error * (phi / (phi - 1.0))  # the offset that would cancel e(T), foot frame
+    dr = rot @ np.clip(wanted, cop.low, cop.high)
+    return phi * error - (phi - 1.0) * dr
