@@ -6,10 +6,12 @@ This layer knows nothing of walking: it takes Functions and returns Functions.
 - :func:`compile_function`: Function -> (``casadi.external`` Function, :class:`BuildInfo`).
 - :class:`CompiledKernel`: preallocated-buffer call path on numpy arrays.
 - :func:`generate_c`: the C source of a Function.
+- :func:`build_library`: C sources -> cached shared library, keyed by what they are made from
+  (no source generated on a hit).
 """
 
-from tvdcm_ocp.codegen.build import BuildInfo, CodegenFallbackWarning, compile_function, generate_c
-from tvdcm_ocp.codegen.cache import default_cache_dir
+from tvdcm_ocp.codegen.build import BuildInfo, CodegenFallbackWarning, build_library, compile_function, generate_c
+from tvdcm_ocp.codegen.cache import default_cache_dir, sources_digest
 from tvdcm_ocp.codegen.kernel import CompiledKernel
 from tvdcm_ocp.codegen.options import DEFAULT_FLAGS, NATIVE_FLAGS, CodegenOptions, bundled_solver_flags
 
@@ -18,10 +20,12 @@ __all__ = [
     "CodegenFallbackWarning",
     "CodegenOptions",
     "CompiledKernel",
+    "build_library",
     "DEFAULT_FLAGS",
     "NATIVE_FLAGS",
     "bundled_solver_flags",
     "compile_function",
     "default_cache_dir",
     "generate_c",
+    "sources_digest",
 ]

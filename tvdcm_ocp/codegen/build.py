@@ -15,10 +15,11 @@ import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, Mapping, Sequence
 
 import casadi as ca
 
-from tvdcm_ocp.codegen.cache import cache_key, default_cache_dir, file_digest
+from tvdcm_ocp.codegen.cache import cache_key, default_cache_dir, file_digest, inputs_key
 from tvdcm_ocp.codegen.compiler import compile_shared, compiler_identity, resolve_compiler
 from tvdcm_ocp.codegen.options import CodegenOptions
 from tvdcm_ocp.errors import CodegenError
@@ -74,6 +75,78 @@ def _load(name: str, library: Path, digest: str | None) -> ca.Function | None:
         return None
 
 
+def _warn_no_compiler(options: CodegenOptions) -> None:
+    wanted = options.compiler or os.environ.get("CC") or "cc"
+    if wanted not in _WARNED:
+        _WARNED.add(wanted)
+        warnings.warn(
+            f"tvdcm_ocp.codegen: C compiler {wanted!r} not found; running CasADi kernels on the "
+            "virtual machine (same results, slower). Install a C compiler or set "
+            "planner.backend: vm to silence this.",
+            CodegenFallbackWarning, stacklevel=3,
+        )
+
+
+def _recorded_digest(meta: Path) -> str | None:
+    if not meta.is_file():
+        return None
+    try:
+        return json.loads(meta.read_text()).get("sha256")
+    except (OSError, ValueError):
+        return None
+
+
+def build_library(name: str, parts: Mapping, write_sources: Callable[[Path], Sequence[Path]],
+                  options: CodegenOptions = CodegenOptions()) -> BuildInfo:
+    """A shared library of C sources, cached under a key known before any source is generated.
+
+    ``parts`` describes the library (sizes, options, :func:`~tvdcm_ocp.codegen.cache.sources_digest`
+    of the generator's code); the key adds the compiler identity, the flags and the CasADi version
+    (:func:`~tvdcm_ocp.codegen.cache.inputs_key`). On a hit nothing is generated: the library on
+    disk (checked against its recorded SHA-256) is returned. On a miss ``write_sources(folder)``
+    writes the sources into the cache folder and returns the C files to compile.
+
+    Returns a :class:`BuildInfo` (``mode`` "vm" with no library when there is no compiler, after
+    one :class:`CodegenFallbackWarning` per process and compiler; the caller falls back).
+
+    Raises:
+        CodegenError: the compiler failed or the cache directory is unusable.
+    """
+    if options.mode == "vm":
+        return BuildInfo(name, "vm")
+    compiler = resolve_compiler(options.compiler)
+    if compiler is None:
+        _warn_no_compiler(options)
+        return BuildInfo(name, "vm")
+    key = inputs_key(parts, compiler_identity(compiler), options.flags + ("--link",) + options.link_flags)
+    root = options.cache_dir if options.cache_dir is not None else default_cache_dir()
+    folder = root / f"{name}-{key}"
+    library, meta = folder / f"{name}.so", folder / "meta.json"
+    digest = _recorded_digest(meta)
+    if digest is not None and library.is_file() and file_digest(library) == digest:
+        record = json.loads(meta.read_text())
+        return BuildInfo(name, "compiled", built=False, library=library, source=folder / record.get("source", ""),
+                         source_bytes=int(record.get("source_bytes", 0)), key=key)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        sources = [Path(p) for p in write_sources(folder)]
+    except OSError as exc:
+        raise CodegenError(f"cannot write generated code under {folder}: {exc}") from None
+    start = time.perf_counter()
+    compile_shared(compiler, options.flags, sources, library, options.link_flags)
+    seconds = time.perf_counter() - start
+    source_bytes = sum(p.stat().st_size for p in sources)
+    record = {"function": name, "sha256": file_digest(library), "compiler": compiler_identity(compiler),
+              "flags": list(options.flags), "link_flags": list(options.link_flags), "casadi": ca.__version__,
+              "compile_seconds": seconds, "parts": json.loads(json.dumps(parts, default=str)),
+              "source": sources[0].name, "source_bytes": source_bytes}
+    tmp_meta = meta.with_name(f".meta.{os.getpid()}.tmp")
+    tmp_meta.write_text(json.dumps(record, indent=1))
+    os.replace(tmp_meta, meta)
+    return BuildInfo(name, "compiled", built=True, library=library, source=sources[0], source_bytes=source_bytes,
+                     compile_seconds=seconds, key=key)
+
+
 def compile_function(
     function: ca.Function, options: CodegenOptions = CodegenOptions()
 ) -> tuple[ca.Function, BuildInfo]:
@@ -92,15 +165,7 @@ def compile_function(
         return function, BuildInfo(name, "vm")
     compiler = resolve_compiler(options.compiler)
     if compiler is None:
-        wanted = options.compiler or os.environ.get("CC") or "cc"
-        if wanted not in _WARNED:
-            _WARNED.add(wanted)
-            warnings.warn(
-                f"tvdcm_ocp.codegen: C compiler {wanted!r} not found; running CasADi kernels on the "
-                "virtual machine (same results, slower). Install a C compiler or set "
-                "planner.backend: vm to silence this.",
-                CodegenFallbackWarning, stacklevel=2,
-            )
+        _warn_no_compiler(options)
         return function, BuildInfo(name, "vm")
 
     source_text = generate_c(function)
@@ -112,12 +177,7 @@ def compile_function(
     root = options.cache_dir if options.cache_dir is not None else default_cache_dir()
     folder = root / f"{name}-{key}"
     source, library, meta = folder / f"{name}.c", folder / f"{name}.so", folder / "meta.json"
-    digest = None
-    if meta.is_file():
-        try:
-            digest = json.loads(meta.read_text()).get("sha256")
-        except (OSError, ValueError):
-            digest = None
+    digest = _recorded_digest(meta)
     loaded = _load(name, library, digest)
     info = dict(name=name, mode="compiled", library=library, source=source,
                 source_bytes=len(source_text.encode()), key=key)

@@ -7,6 +7,7 @@ import shutil
 import subprocess
 from functools import lru_cache
 from pathlib import Path
+from typing import Sequence
 
 from tvdcm_ocp.errors import CodegenError
 
@@ -34,15 +35,17 @@ def compiler_identity(path: str) -> str:
     return f"{path}: {first[0] if first else 'unknown'}"
 
 
-def compile_shared(compiler: str, flags: tuple[str, ...], source: Path, target: Path,
+def compile_shared(compiler: str, flags: tuple[str, ...], source: Path | Sequence[Path], target: Path,
                    link_flags: tuple[str, ...] = ()) -> None:
-    """Compile ``source`` into the shared library ``target`` (written atomically).
+    """Compile ``source`` (one C file or several) into the shared library ``target`` (written atomically).
 
     Raises:
         CodegenError: the compiler failed; the message carries the end of its output.
     """
+    sources = [source] if isinstance(source, (str, Path)) else list(source)
+    source = Path(sources[0])
     tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-    cmd = [compiler, *flags, str(source), "-o", str(tmp), *link_flags, "-lm"]
+    cmd = [compiler, *flags, *map(str, sources), "-o", str(tmp), *link_flags, "-lm"]
     try:
         out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     except (OSError, subprocess.TimeoutExpired) as exc:

@@ -7,19 +7,34 @@ of :func:`tvdcm_ocp.planning.mpc.plan_with_mpc` (Riccati solver).
 
 A kernel is built for a fixed number of footsteps S, grid size n and MPC window N; the
 footstep plan's durations and dt must give exactly n samples.
+
+Compiled mode calls the C planner that ``tvdcm export-c`` writes (the block stages of
+:func:`~tvdcm_ocp.planning.pipeline_casadi.c_stages` and their driver ``tvdcm_planner.c``, the
+same floating-point operations as ``plan_function``) through ctypes: the request goes in as one
+packed array, the C writes every plan array once into one fresh numpy buffer, and the
+:class:`Plan` holds views of it (no copies). The library is cached under a key of the planner's
+own inputs (steps, samples, window, block size, the generator's source digest, CasADi version,
+compiler, flags): a process that finds it builds no CasADi graph and generates no C. VM mode
+(or no C compiler) evaluates ``plan_function`` on CasADi's virtual machine.
 """
 
 from __future__ import annotations
 
+import ctypes
+import dataclasses
+import weakref
+from pathlib import Path
+
 import numpy as np
 
-from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
+import tvdcm_ocp
+from tvdcm_ocp.codegen import DEFAULT_FLAGS, BuildInfo, CodegenOptions, CompiledKernel, build_library, sources_digest
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
-from tvdcm_ocp.planning.pipeline_casadi import plan_function
+from tvdcm_ocp.planning.pipeline_casadi import C_BLOCK, plan_function
 from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams, initial_com
-from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window
+from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window, window_size
 from tvdcm_ocp.references.footsteps import FootstepPlan
 
 
@@ -32,6 +47,70 @@ def mpc_weight_vector(mpc: MpcParams | None) -> np.ndarray:
 def mpc_horizon(mpc: MpcParams | None) -> int:
     """The MPC window N, 0 without MPC."""
     return 0 if mpc is None else mpc.horizon
+
+
+_PACKAGE = Path(tvdcm_ocp.__file__).parent
+# The code that generates the C planner: its digest is part of the library's cache key.
+GENERATOR_SOURCES = tuple(_PACKAGE / p for p in (
+    "planning/pipeline_casadi.py", "planning/references_casadi.py", "planning/riccati.py", "dynamics/symbolic.py",
+    "experiments/export_c.py", "experiments/c_planner/tvdcm_planner.c", "experiments/c_planner/tvdcm_planner.h"))
+# tvdcm_plan_result: (name, rows) per field in struct order, 3 columns when rows == "3n".
+_RESULT_FIELDS = (("t", 1), ("omega", 1), ("omega_dot", 1), ("alpha", 1), ("zmp", 3), ("ecmp", 3), ("vrp", 3),
+                  ("dcm", 3), ("dcm_dot", 3), ("com", 3), ("com_dot", 3), ("com_ddot", 3), ("force", 3),
+                  ("com_height_ref", 3), ("phase", 1), ("step_index", 1), ("duration", 0), ("dcm_rk2", 3),
+                  ("dcm_dot_rk2", 3), ("vrp_rk2", 3))
+# With the default flags the planner library is built as the exported Makefile builds it: -O3
+# vectorises the stages' stores, -fno-math-errno makes sqrt one instruction; same numbers as -O2.
+PLANNER_FLAGS: tuple[str, ...] = ("-O3", "-fno-math-errno", "-fPIC", "-shared")
+_STATUS_CONFIG = {-3: "planner.dt", -4: "footsteps.steps", -5: "planner.dt"}
+
+
+def c_planner_key(n_steps: int, n: int, horizon: int) -> dict:
+    """What the compiled planner library is made from (without compiler, flags and CasADi version,
+    which :func:`~tvdcm_ocp.codegen.build_library` adds): the cache key's own inputs."""
+    return {"kind": "tvdcm_c_planner", "n_steps": int(n_steps), "n": int(n), "mpc_horizon": int(horizon),
+            "block": C_BLOCK, "generator": sources_digest(GENERATOR_SOURCES)}
+
+
+def _write_c_planner(n_steps: int, n: int, horizon: int, folder: Path) -> list[Path]:
+    from tvdcm_ocp.experiments.export_c import export_c  # the exporter imports this module
+
+    export_c(folder, n_steps, n, horizon)
+    return [folder / "tvdcm_kernel.c", folder / "tvdcm_planner.c"]
+
+
+class _CLibrary:
+    """The loaded C planner: one tvdcm_planner workspace, the packed-input buffer, the call."""
+
+    def __init__(self, library: Path, n_steps: int, n: int):
+        lib = ctypes.CDLL(str(library))
+        for name, res, args in (("tvdcm_planner_create", ctypes.c_void_p, []),
+                                ("tvdcm_planner_destroy", None, [ctypes.c_void_p]),
+                                ("tvdcm_plan_result_bytes", ctypes.c_size_t, []),
+                                ("tvdcm_status_string", ctypes.c_char_p, [ctypes.c_int]),
+                                ("tvdcm_planner_plan_packed", ctypes.c_int,
+                                 [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p])):
+            getattr(lib, name).restype = res
+            getattr(lib, name).argtypes = args
+        self.result_doubles = 45 * n + 1  # 4 + 2 scalars and 13 vectors per sample, the duration
+        if lib.tvdcm_plan_result_bytes() != 8 * self.result_doubles:
+            raise ConfigError("planner.backend", f"{library}: unexpected plan layout")
+        self.handle = lib.tvdcm_planner_create()
+        if not self.handle:
+            raise MemoryError("tvdcm_planner_create")
+        self._finalizer = weakref.finalize(self, lib.tvdcm_planner_destroy, self.handle)
+        self.lib, self.n = lib, n
+        self.status_string = lib.tvdcm_status_string
+        self.call = lib.tvdcm_planner_plan_packed
+        self.window = window_size(n_steps)
+        self.packed = np.zeros(self.window + 20)  # window, params (5), com0, constant, dcm0, dcm_dot0, from_plan, weights
+        self.packed_ptr = self.packed.ctypes.data
+        self.slices = {}
+        offset = 0
+        for name, rows in _RESULT_FIELDS:
+            size = n * max(rows, 1) if rows else 1
+            self.slices[name] = (offset, offset + size, rows)
+            offset += size
 
 
 class CompiledPlanner:
@@ -50,7 +129,19 @@ class CompiledPlanner:
                                              f"the plan has {n}")
         self.n_steps, self.n, self.mpc, self.horizon = int(n_steps), int(n), mpc, horizon
         self._weights = mpc_weight_vector(mpc)
-        self.kernel = CompiledKernel.build(plan_function(self.n_steps, self.n, horizon), options)
+        self.kernel: CompiledKernel | None = None  # the VM path (mode "vm", or no C compiler)
+        self._c: _CLibrary | None = None
+        if options.flags == DEFAULT_FLAGS:
+            options = dataclasses.replace(options, flags=PLANNER_FLAGS)
+        info = build_library("tvdcm_c_planner", c_planner_key(self.n_steps, self.n, horizon),
+                             lambda folder: _write_c_planner(self.n_steps, self.n, horizon, folder), options)
+        if info.mode == "compiled":
+            self._info = info
+            self._c = _CLibrary(info.library, self.n_steps, self.n)
+            self._c.packed[-4:] = self._weights
+        else:
+            self.kernel = CompiledKernel.build(plan_function(self.n_steps, self.n, horizon), CodegenOptions(mode="vm"))
+            self._info = BuildInfo("tvdcm_plan", "vm")
 
     @classmethod
     def for_footsteps(cls, footsteps: FootstepPlan, params: PlannerParams, mpc: MpcParams | None = None,
@@ -59,8 +150,9 @@ class CompiledPlanner:
         return cls(len(footsteps.steps), n_samples(footsteps.duration, params.dt), mpc, options)
 
     @property
-    def info(self):
-        return self.kernel.info
+    def info(self) -> BuildInfo:
+        """How the planner was built: mode "compiled" (library, cache hit or built) or "vm"."""
+        return self._info
 
     def _check(self, footsteps: FootstepPlan, params: PlannerParams) -> None:
         if len(footsteps.steps) != self.n_steps:
@@ -80,11 +172,13 @@ class CompiledPlanner:
         plan's own sample 0 (then the MPC returns the plan).
         """
         self._check(footsteps, params)
-        window = pack_window(footsteps)
-        com0 = initial_com(footsteps, params.com_height) if com0 is None else np.asarray(com0, dtype=float)
-        from_plan = 1.0 if dcm0 is None else 0.0
         if (dcm0 is None) != (dcm_dot0 is None):
             raise ConfigError("dcm_dot0", "give both the DCM and its velocity, or neither")
+        com0 = initial_com(footsteps, params.com_height) if com0 is None else np.asarray(com0, dtype=float)
+        if self._c is not None:
+            return self._plan_c(footsteps, params, com0, dcm0, dcm_dot0)
+        window = pack_window(footsteps)
+        from_plan = 1.0 if dcm0 is None else 0.0
         outs = self.kernel(
             window, pack_params(params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end),
             com0, 1.0 if params.omega_mode == "constant" else 0.0,
@@ -105,6 +199,53 @@ class CompiledPlanner:
             com_height_ref=col("com_height_ref"), phase=row("phase").astype(np.int8),
             step_index=row("step_index").astype(np.int32), dt=params.dt, mass=params.mass,
             omega_mode=params.omega_mode, extra=extra)
+
+    def _plan_c(self, footsteps: FootstepPlan, params: PlannerParams, com0: np.ndarray, dcm0, dcm_dot0) -> Plan:
+        """The C library's plan: one packed input array in, one fresh buffer out, the Plan views it."""
+        c = self._c
+        w, packed = c.window, c.packed
+        packed[:w] = pack_window(footsteps)
+        packed[w:w + 5] = (params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end)
+        packed[w + 5:w + 8] = com0
+        packed[w + 8] = 1.0 if params.omega_mode == "constant" else 0.0
+        if dcm0 is None:
+            packed[w + 15] = 1.0
+        else:
+            packed[w + 9:w + 12] = dcm0
+            packed[w + 12:w + 15] = dcm_dot0
+            packed[w + 15] = 0.0
+        buf = np.empty(c.result_doubles)
+        status = c.call(c.handle, c.packed_ptr, buf.ctypes.data)
+        n = self.n
+        views = {}
+        for name, (a, b, rows) in c.slices.items():
+            views[name] = buf[a:b].reshape(n, 3) if rows == 3 else buf[a:b]
+        if status != 0:
+            self._raise_c_status(status, footsteps, params, views)
+        extra = {}
+        if self.horizon:
+            extra = {"dcm_rk2": views["dcm_rk2"], "dcm_dot_rk2": views["dcm_dot_rk2"], "vrp_rk2": views["vrp_rk2"],
+                     "mpc_samples": np.int64(self.horizon + 1)}
+        return Plan(
+            t=views["t"], omega=views["omega"], omega_dot=views["omega_dot"], alpha=views["alpha"], zmp=views["zmp"],
+            ecmp=views["ecmp"], vrp=views["vrp"], dcm=views["dcm"], dcm_dot=views["dcm_dot"], com=views["com"],
+            com_dot=views["com_dot"], com_ddot=views["com_ddot"], force=views["force"],
+            com_height_ref=views["com_height_ref"], phase=views["phase"].astype(np.int8),
+            step_index=views["step_index"].astype(np.int32), dt=params.dt, mass=params.mass,
+            omega_mode=params.omega_mode, extra=extra)
+
+    def _raise_c_status(self, status: int, footsteps, params, views) -> None:
+        """A C status other than TVDCM_OK as the numpy planner's error (or the request's fault)."""
+        message = self._c.status_string(status).decode()
+        if status in _STATUS_CONFIG:
+            raise ConfigError(_STATUS_CONFIG[status], f"the C planner refuses the request: {message}")
+        from tvdcm_ocp.planning.planner import plan_walk
+
+        plan_walk(footsteps, params)  # raises the InadmissiblePlanError naming the footstep
+        omega = views["omega"]
+        bad = int(np.argmax(~np.isfinite(omega) | (omega <= 0))) if status == 2 else 0
+        raise InadmissiblePlanError("planner.dt", f"the compiled plan is not finite or has omega <= 0 ({message})",
+                                    float(views["t"][bad]) if status == 2 else 0.0)
 
     @staticmethod
     def _raise_if_inadmissible(footsteps, params, d) -> None:

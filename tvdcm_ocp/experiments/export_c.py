@@ -89,16 +89,87 @@ class ExportInfo:
     files: tuple[str, ...]
 
 
+_ASSIGN = re.compile(r"^  (a\d+)=.*;$")
+_STORE = re.compile(r"^  res\[\d+\]\[\d+\]=(a\d+);$")
+_LOAD = re.compile(r"^  (a\d+)=arg\[\d+\]\[\d+\];$")
+_VAR = re.compile(r"\ba\d+\b")
+_SX_BODY = re.compile(r"^(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
+                      r"casadi_int\* iw, casadi_real\* w, int mem\) \{\n)(.*?)^\}$", re.M | re.S)
+
+
+def _schedule(statements: list[str]) -> list[str]:
+    """Straight-line SX statements reordered for short live ranges, same operations.
+
+    CasADi writes a block's outputs at the end, in output order, so every value stays live
+    across the block and gcc spills it. Here each store moves up to just after the assignment
+    it reads (its value is the same there), and each input load sinks down to its first use.
+    Valid because the driver never lets a stage's outputs alias its inputs.
+    """
+    out: list[str] = []
+    defined: dict[str, int] = {}  # variable -> index in out of its latest assignment
+    pending: dict[str, str] = {}  # variable -> input load not emitted yet
+
+    def emit(line: str, var: str | None) -> None:
+        out.append(line)
+        if var is not None:
+            defined[var] = len(out) - 1
+
+    for line in statements:
+        store = _STORE.match(line)
+        if store:
+            var = store.group(1)
+            if var in pending:
+                emit(pending.pop(var), var)
+            at = defined.get(var)
+            if at is None:
+                out.append(line)
+                continue
+            out.insert(at + 1, line)
+            for name, index in defined.items():
+                if index > at:
+                    defined[name] = index + 1
+            continue
+        load = _LOAD.match(line)
+        if load:
+            pending[load.group(1)] = line
+            continue
+        assign = _ASSIGN.match(line)
+        for var in sorted(set(_VAR.findall(line.split("=", 1)[1])) & pending.keys()):
+            emit(pending.pop(var), var)
+        pending.pop(assign.group(1), None)
+        emit(line, assign.group(1))
+    for var, line in pending.items():  # loads never used (none in practice)
+        emit(line, var)
+    return out
+
+
+def _schedule_function(match: re.Match) -> str:
+    lines = match.group(2).rstrip("\n").split("\n")
+    head = [ln for ln in lines if ln.startswith(("  casadi_real ", "  (void)"))]
+    tail = [ln for ln in lines if ln.startswith("  return")]
+    body = [ln for ln in lines if ln not in head and ln not in tail]
+    if not body or not all(_ASSIGN.match(ln) or _STORE.match(ln) for ln in body):
+        return match.group(0)  # not a straight-line SX function (the MPC's MX code): unchanged
+    return match.group(1) + "\n".join(head + _schedule(body) + tail) + "\n}"
+
+
 def _patch_generated(source: str) -> str:
-    """``(void)`` casts for unused parameters; fmax/fmin written out so that they inline.
+    """``(void)`` casts for unused parameters; fmax/fmin written out so that they inline; no
+    NULL tests; the SX stages' statements scheduled for short live ranges (:func:`_schedule`).
 
     CasADi's C99 ``casadi_fmax``/``casadi_fmin`` call libm's fmax/fmin (a call per use; gcc does
     not inline them without -ffinite-math-only). The replacement has C99's semantics, a NaN
-    argument yields the other argument, except for the sign of a zero result.
+    argument yields the other argument, except for the sign of a zero result. The driver passes
+    every argument and result of every stage, so ``arg[i] ? arg[i][j] : 0`` and
+    ``if (res[i]!=0)`` are dropped. None of this changes a floating-point operation: the plan
+    is the same to the bit.
     """
     source = _UNUSED.sub(r"\1\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;", source)
     source = source.replace("  return fmax(x, y);", "  return (x > y || y != y) ? x : y;")
     source = source.replace("  return fmin(x, y);", "  return (x < y || y != y) ? x : y;")
+    source = re.sub(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0", r"arg[\1][\2]", source)
+    source = re.sub(r"if \(res\[(\d+)\]!=0\) (res\[\1\]\[\d+\]=)", r"\2", source)
+    source = _SX_BODY.sub(_schedule_function, source)
     return _UNUSED_MEM.sub(r"\1\n  (void)mem;", source)
 
 

@@ -15,7 +15,8 @@
 # Options: TVDCM_PLANNER_BUILD_EXAMPLE (the tvdcm_plan executable), TVDCM_PLANNER_INSTALL (install
 # rules), both ON when this is the top-level project; TVDCM_PLANNER_WERROR (warnings are errors).
 # Without CMAKE_BUILD_TYPE a top-level build is Release (-O3, as the Makefile). No -ffast-math: it
-# reorders floating-point operations and moves the plan away from the Python planner's.
+# reorders floating-point operations and moves the plan away from the Python planner's;
+# -fno-math-errno (GCC, Clang) only drops sqrt's errno branch: the same numbers.
 cmake_minimum_required(VERSION 3.14...3.31)
 project(tvdcm_planner VERSION @TVDCM_VERSION@ LANGUAGES C)
 
@@ -35,6 +36,7 @@ include(GNUInstallDirs)
 
 add_library(tvdcm_planner STATIC tvdcm_kernel.c tvdcm_planner.c)
 add_library(tvdcm_planner::tvdcm_planner ALIAS tvdcm_planner)
+target_compile_options(tvdcm_planner PRIVATE $<$<C_COMPILER_ID:GNU,Clang,AppleClang>:-fno-math-errno>)
 target_include_directories(tvdcm_planner PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/tvdcm_planner>)

@@ -3,9 +3,10 @@
 #   make CFLAGS="-O3 -march=native"   faster, not portable to other CPUs
 #   ./tvdcm_plan request.txt plan.txt
 # -O3 (portable) vectorises the block stages' stores: same results as -O2 (no -ffast-math: it
-# reorders floating-point operations), about 15 % faster.
+# reorders floating-point operations), about 15 % faster. -fno-math-errno: sqrt is one instruction
+# (no errno branch; IEEE sqrt is exact, so the same numbers).
 CC ?= cc
-CFLAGS ?= -O3
+CFLAGS ?= -O3 -fno-math-errno
 WARNINGS ?= -Wall -Wextra
 AR ?= ar
 

@@ -39,6 +39,8 @@ struct tvdcm_planner {
 
 size_t tvdcm_planner_workspace_bytes(void) { return sizeof(struct tvdcm_planner); }
 
+size_t tvdcm_plan_result_bytes(void) { return sizeof(tvdcm_plan_result); }
+
 tvdcm_planner* tvdcm_planner_init(void* memory, size_t bytes) {
   if (!memory || bytes < sizeof(struct tvdcm_planner) || ((uintptr_t)memory % sizeof(double)) != 0) return NULL;
   memset(memory, 0, sizeof(struct tvdcm_planner));
@@ -87,10 +89,33 @@ static void put_pose(double* out, const tvdcm_pose* p) {
   out[0] = p->x; out[1] = p->y; out[2] = p->z; out[3] = p->yaw;
 }
 
-/* Pack the request in the kernel's input layout (tvdcm_ocp.planning.references_casadi) and check it. */
-static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
+/* Check the packed inputs (the kernel's input layout, tvdcm_ocp.planning.references_casadi). */
+static int check(const tvdcm_planner* pl) {
   int i;
   double duration = 0.0;
+  const double* w = pl->window;
+  if (!all_finite(pl->window, WINDOW_SIZE) || !all_finite(pl->params, 5) || !all_finite(pl->com0, 3)
+      || !all_finite(pl->dcm0, 3) || !all_finite(pl->dcm_dot0, 3) || !all_finite(pl->weights, 4))
+    return TVDCM_ERR_NOT_FINITE;
+  for (i = 0; i < TVDCM_N_STEPS; ++i) {
+    const double* o = w + 13 + 7 * i;
+    if (o[0] != (double)TVDCM_LEFT && o[0] != (double)TVDCM_RIGHT) return TVDCM_ERR_SIDE;
+    if (!(o[5] > 0.0) || !(o[6] > 0.0)) return TVDCM_ERR_DURATION;
+    duration += o[5] + o[6];
+  }
+  if (!(w[11] > 0.0) || !(w[12] >= 0.0) || !(pl->params[0] > 0.0) || !(pl->params[1] > 0.0)
+      || !(pl->params[2] > 0.0) || !(w[8] > 0.0) || !(w[9] > 0.0) || !(w[10] > 0.0)
+      || !(pl->weights[1] > 0.0) || pl->weights[0] < 0.0 || pl->weights[2] < 0.0 || pl->weights[3] < 0.0)
+    return TVDCM_ERR_DURATION;
+  duration += w[11]; /* summed in the order of FootstepPlan.duration */
+  duration += w[12];
+  if ((long)floor(duration / pl->params[0] + 1e-9) + 1 != TVDCM_N_SAMPLES) return TVDCM_ERR_SAMPLES;
+  return TVDCM_OK;
+}
+
+/* Pack the request in the kernel's input layout (tvdcm_ocp.planning.references_casadi). */
+static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
+  int i;
   put_pose(pl->window + 0, &r->initial_left);
   put_pose(pl->window + 4, &r->initial_right);
   pl->window[8] = r->sole_heel; pl->window[9] = r->sole_toe; pl->window[10] = r->sole_width;
@@ -102,8 +127,6 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
     o[0] = (double)s->side;
     put_pose(o + 1, &s->pose);
     o[5] = s->ds_duration; o[6] = s->ss_duration;
-    if (!(s->ds_duration > 0.0) || !(s->ss_duration > 0.0)) return TVDCM_ERR_DURATION;
-    duration += s->ds_duration + s->ss_duration;
   }
   pl->params[0] = r->dt; pl->params[1] = r->com_height; pl->params[2] = r->mass;
   pl->params[3] = r->zmp_ds_end; pl->params[4] = r->zmp_ss_end;
@@ -113,17 +136,7 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
   pl->constant_omega[0] = r->constant_omega ? 1.0 : 0.0;
   pl->from_plan[0] = r->dcm0_from_plan ? 1.0 : 0.0;
   pl->weights[0] = r->mpc_q; pl->weights[1] = r->mpc_r; pl->weights[2] = r->mpc_f_pos; pl->weights[3] = r->mpc_f_vel;
-  if (!all_finite(pl->window, WINDOW_SIZE) || !all_finite(pl->params, 5) || !all_finite(pl->com0, 3)
-      || !all_finite(pl->dcm0, 3) || !all_finite(pl->dcm_dot0, 3) || !all_finite(pl->weights, 4))
-    return TVDCM_ERR_NOT_FINITE;
-  if (!(r->final_ds_duration > 0.0) || !(r->final_hold >= 0.0) || !(r->dt > 0.0) || !(r->com_height > 0.0)
-      || !(r->mass > 0.0) || !(r->sole_heel > 0.0) || !(r->sole_toe > 0.0) || !(r->sole_width > 0.0)
-      || !(r->mpc_r > 0.0) || r->mpc_q < 0.0 || r->mpc_f_pos < 0.0 || r->mpc_f_vel < 0.0)
-    return TVDCM_ERR_DURATION;
-  duration += r->final_ds_duration; /* summed in the order of FootstepPlan.duration */
-  duration += r->final_hold;
-  if ((long)floor(duration / r->dt + 1e-9) + 1 != TVDCM_N_SAMPLES) return TVDCM_ERR_SAMPLES;
-  return TVDCM_OK;
+  return check(pl);
 }
 
 #define CALL(f) do { if (f(pl->arg, pl->res, pl->iw, pl->w, 0)) return TVDCM_ERR_KERNEL; } while (0)
@@ -227,11 +240,9 @@ static int forward(tvdcm_planner* pl, tvdcm_plan_result* plan) {
   return TVDCM_OK;
 }
 
-int tvdcm_planner_plan(tvdcm_planner* pl, const tvdcm_request* r, tvdcm_plan_result* plan) {
+/* Every stage on the packed inputs already in pl, then the admissibility check. */
+static int run(tvdcm_planner* pl, tvdcm_plan_result* plan) {
   int status, k;
-  if (!pl || !r || !plan) return TVDCM_ERR_NULL;
-  status = pack(pl, r);
-  if (status != TVDCM_OK) return status;
   pl->arg[0] = pl->window; pl->arg[1] = pl->params;
   pl->res[0] = pl->table; pl->res[1] = pl->breaks;
   CALL(tvdcm_segments);
@@ -246,4 +257,27 @@ int tvdcm_planner_plan(tvdcm_planner* pl, const tvdcm_request* r, tvdcm_plan_res
       return TVDCM_ERR_INADMISSIBLE;
   }
   return TVDCM_OK;
+}
+
+int tvdcm_planner_plan(tvdcm_planner* pl, const tvdcm_request* r, tvdcm_plan_result* plan) {
+  int status;
+  if (!pl || !r || !plan) return TVDCM_ERR_NULL;
+  status = pack(pl, r);
+  if (status != TVDCM_OK) return status;
+  return run(pl, plan);
+}
+
+int tvdcm_planner_plan_packed(tvdcm_planner* pl, const double* in, tvdcm_plan_result* plan) {
+  int status;
+  if (!pl || !in || !plan) return TVDCM_ERR_NULL;
+  memcpy(pl->window, in, sizeof(pl->window)); in += WINDOW_SIZE;
+  memcpy(pl->params, in, sizeof(pl->params)); in += 5;
+  memcpy(pl->com0, in, sizeof(pl->com0)); in += 3;
+  pl->constant_omega[0] = *in++ > 0.5 ? 1.0 : 0.0;
+  memcpy(pl->dcm0, in, sizeof(pl->dcm0)); in += 3;
+  memcpy(pl->dcm_dot0, in, sizeof(pl->dcm_dot0)); in += 3;
+  pl->from_plan[0] = *in++ > 0.5 ? 1.0 : 0.0;
+  memcpy(pl->weights, in, sizeof(pl->weights));
+  if ((status = check(pl)) != TVDCM_OK) return status;
+  return run(pl, plan);
 }

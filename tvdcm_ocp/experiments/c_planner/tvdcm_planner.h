@@ -121,10 +121,17 @@ enum {
 typedef struct tvdcm_planner tvdcm_planner;
 
 size_t tvdcm_planner_workspace_bytes(void);
+size_t tvdcm_plan_result_bytes(void);                          /* sizeof(tvdcm_plan_result) */
 tvdcm_planner* tvdcm_planner_init(void* memory, size_t bytes); /* NULL if too small/misaligned */
 tvdcm_planner* tvdcm_planner_create(void);                     /* malloc once; NULL on failure */
 void tvdcm_planner_destroy(tvdcm_planner* planner);            /* for create() only */
 int tvdcm_planner_plan(tvdcm_planner* planner, const tvdcm_request* request, tvdcm_plan_result* plan);
+/* The same plan from the request packed as the Python kernel's inputs, one after the other:
+ * window (13 + 7 TVDCM_N_STEPS: initial left and right foot x, y, z, yaw; sole heel, toe, width;
+ * final_ds_duration, final_hold; per step side (0 left, 1 right), x, y, z, yaw, ds, ss), params
+ * (dt, com_height, mass, zmp_ds_end, zmp_ss_end), com0 (3), constant_omega (1: constant), dcm0 (3),
+ * dcm_dot0 (3), dcm0_from_plan (1: from the plan), mpc q, r, f_pos, f_vel (4). Same checks and codes. */
+int tvdcm_planner_plan_packed(tvdcm_planner* planner, const double* packed, tvdcm_plan_result* plan);
 const char* tvdcm_status_string(int status);
 /* A request with the paper's defaults and zero footsteps/durations, to be filled in. */
 void tvdcm_request_defaults(tvdcm_request* request);
