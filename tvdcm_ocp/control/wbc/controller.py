@@ -1,8 +1,13 @@
 """The whole-body controller: build the QP from Pinocchio terms, solve it, fall back safely.
 
-Build, then solve: :meth:`WholeBodyController.build` assembles (H, g, A, lba, uba) from the
-tasks and constraints; :meth:`WholeBodyController.step` solves it and returns torques that are
-always finite and within the effort limits (the fallback is reported in :class:`WbcOutput`).
+Build, then solve: the QP (H, g, A, lba, uba) is assembled from the tasks and constraints;
+:meth:`WholeBodyController.step` solves it and returns torques that are always finite and within
+the effort limits (the fallback is reported in :class:`WbcOutput`).
+
+Two assemblies give the same QP (to rounding, tested to 1e-12): ``"compiled"`` (the default), one
+generated CasADi function writing the solver's input buffers in place
+(:mod:`~tvdcm_ocp.control.wbc.assembly`), and ``"numpy"`` (:meth:`WholeBodyController.build_numpy`),
+the task and constraint objects summed in numpy: the readable definition, and the baseline.
 """
 
 from __future__ import annotations
@@ -11,14 +16,19 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
+from tvdcm_ocp.control.wbc import assembly as asm
 from tvdcm_ocp.control.wbc.constraints import FloatingBaseDynamics, FrictionPyramids, StanceFeetFixed, TorqueLimits
 from tvdcm_ocp.control.wbc.problem import N_CORNERS, RobotTerms
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
 from tvdcm_ocp.control.wbc.tasks import (AngularMomentumTask, FrameTask, LinearMomentumTask, PostureTask,
                                          RegularizationTask)
+from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.robot.talos import Talos
+
+ASSEMBLIES = ("compiled", "numpy")
 
 
 @dataclass(frozen=True)
@@ -101,9 +111,15 @@ class WbcOutput:
 
 
 class WholeBodyController:
-    """Momentum-based whole-body QP over x = [a (38); f (24)] for Talos."""
+    """Momentum-based whole-body QP over x = [a (38); f (24)] for Talos.
 
-    def __init__(self, robot: Talos, config: WbcConfig | None = None):
+    assembly: ``"compiled"`` (default) or ``"numpy"`` (the reference path, see the module doc);
+    codegen: how the compiled assembly is evaluated (:class:`~tvdcm_ocp.codegen.options.CodegenOptions`,
+    default: compiled C, cached on disk; CasADi's VM without a C compiler).
+    """
+
+    def __init__(self, robot: Talos, config: WbcConfig | None = None, assembly: str = "compiled",
+                 codegen=None):
         self.robot = robot
         self.config = config = config or WbcConfig()
         self.terms = RobotTerms(robot)
@@ -125,7 +141,13 @@ class WholeBodyController:
                                    robot.q_standing[7:].copy())
         self.regularization = RegularizationTask(config.w_acceleration, config.w_force)
         self.m = 6 + 12 + FrictionPyramids.rows() + robot.nu
-        self.qp = DenseQp(self.nx, self.m, config.backend)
+        if assembly not in ASSEMBLIES:
+            raise ConfigError("wbc.assembly", f"must be one of {', '.join(ASSEMBLIES)}; got {assembly!r}")
+        self.assembly = assembly
+        if assembly == "numpy":
+            self.qp = DenseQp(self.nx, self.m, config.backend)
+        else:
+            self._setup_compiled(codegen)
         self.last_tau: np.ndarray | None = None
         self.ticks_since_success = 10**9
         self.n_fallbacks = 0
@@ -147,9 +169,104 @@ class WholeBodyController:
         """(3,) CoM velocity of the last update (linear centroidal momentum / m) [m/s]."""
         return self.terms.hg[:3] / self.robot.mass
 
+    # -- compiled assembly -------------------------------------------------------------------
+    def _setup_compiled(self, codegen) -> None:
+        from tvdcm_ocp.codegen.build import compile_function
+        from tvdcm_ocp.codegen.options import CodegenOptions
+
+        options = codegen if codegen is not None else CodegenOptions()
+        terms, model = self.terms, self.robot.model
+        supports = [asm.supporting_dofs(model, fid) for fid in terms.frame_ids]
+        function = asm.assembly_function(terms.nv, self.robot.nu, supports, terms.corners_local,
+                                         asm.mass_matrix_pattern(model))
+        compiled, self.assembly_info = compile_function(function, options)
+        h_pattern, a_pattern = function.sparsity_out("H"), function.sparsity_out("A")
+        rows, _ = compile_function(asm.product_function(a_pattern), options)
+        self.qp = DenseQp(self.nx, self.m, self.config.backend, h_pattern=h_pattern, a_pattern=a_pattern,
+                          rows_function=rows)
+        self._cmd = np.zeros(asm.N_CMD)
+        self._par = np.zeros(len(asm.PARAMS))
+        self._par_key = None
+        self._qref = self.posture.reference.copy()
+        self._limits = (None, None)
+        self._damping = np.zeros(self.robot.nu)
+        self._effort = np.zeros(self.robot.nu)
+        self._b = np.zeros(self.robot.nu)
+        qp = self.qp
+        self._assemble = asm.BufferCall(compiled, {
+            "M": terms.M, "h": terms.h, "v": terms.v, "qj": terms.q[7:], "qref": self._qref, "J": terms.J,
+            "drift": terms.drift, "foot_R": terms.foot_R, "foot_p": terms.foot_p, "com": terms.com, "hg": terms.hg,
+            "cmd": self._cmd, "par": self._par, "damping": self._damping, "effort": self._effort},
+            {"H": qp.h, "g": qp.g, "A": qp.a, "lba": qp.lba, "uba": qp.uba, "b": self._b})
+
+    def _parameters(self) -> None:
+        """Copy the weights, gains and limits into the assembly's inputs when they changed."""
+        sl, sr, pe, to, po = self.swing["left"], self.swing["right"], self.pelvis, self.torso, self.posture
+        fr = self.friction
+        key = (self.linear_momentum.weight, self.angular_momentum.weight, self.angular_momentum.gain,
+               sl.weight, sl.kp, sl.kd, sr.weight, sr.kp, sr.kd, pe.weight, pe.kp, pe.kd, to.weight, to.kp, to.kd,
+               po.weight, po.kp, po.kd, self.regularization.acceleration_weight, self.regularization.force_weight,
+               self.contacts.kd, fr.mu, fr.min_normal_force, fr.max_normal_force, self.robot.mass * GRAVITY)
+        if key != self._par_key:
+            self._par[:] = key
+            self._par_key = key
+        limits = (self.torque_limits.limit, self.torque_limits.damping)
+        if limits[0] is not self._limits[0] or limits[1] is not self._limits[1]:
+            self._effort[:] = limits[0]
+            self._damping[:] = limits[1]
+            self._limits = limits
+
+    def _assemble_in_place(self, command: WbcCommand) -> None:
+        """Write the QP of the current terms and command into the solver's inputs."""
+        terms, c = self.terms, self._cmd
+        self._parameters()
+        if command.posture is not None:
+            self.posture.reference = np.asarray(command.posture, dtype=float)
+        self._qref[:] = self.posture.reference
+        c[0:3] = command.linear_momentum_rate
+        pelvis_R, torso_R = terms.frame["pelvis"][0].rotation, terms.frame["torso"][0].rotation
+        c[3:6] = pin.log3(np.asarray(command.pelvis_rotation, dtype=float) @ pelvis_R.T)
+        c[6:9] = pin.log3(np.asarray(command.torso_rotation, dtype=float) @ torso_R.T)
+        k = asm.CMD_FRAME_VA
+        for task in (self.pelvis, self.torso):
+            c[k:k + 3] = task.target_velocity[3:]
+            c[k + 3:k + 6] = task.target_acceleration[3:]
+            k += 6
+        stance = command.stance
+        for i, side in enumerate(("left", "right")):
+            k = asm.CMD_FOOT + 18 * i
+            if stance[i]:
+                c[k:k + 18] = 0.0
+                continue
+            if side in command.foot_targets:
+                pose, vel, acc = command.foot_targets[side]
+                foot = terms.foot_pose[i]
+                c[k:k + 3] = pose.translation - foot.translation
+                c[k + 3:k + 6] = pin.log3(pose.rotation @ foot.rotation.T)
+                c[k + 6:k + 12] = vel
+                c[k + 12:k + 18] = acc
+            else:  # no target given: hold the foot where it is
+                c[k:k + 18] = 0.0
+                c[k + 3:k + 6] = pin.log3(terms.foot_pose[i].rotation @ terms.foot_pose[i].rotation.T)
+        c[asm.CMD_STANCE] = 1.0 if stance[0] else 0.0
+        c[asm.CMD_STANCE + 1] = 1.0 if stance[1] else 0.0
+        c[asm.CMD_LIMIT] = command.normal_force_limit[0]
+        c[asm.CMD_LIMIT + 1] = command.normal_force_limit[1]
+        self._assemble()
+
     # -- build -------------------------------------------------------------------------------
     def build(self, command: WbcCommand):
-        """(H, g, A, lba, uba) of the QP for the current terms and command."""
+        """(H, g, A, lba, uba) of the QP for the current terms and command, dense copies (the
+        compiled assembly writes them into the solver's inputs; this reads them back)."""
+        if self.assembly == "numpy":
+            return self.build_numpy(command)
+        self._assemble_in_place(command)
+        qp = self.qp
+        return qp.dense_h(), qp.g.copy(), qp.dense_a(), qp.lba.copy(), qp.uba.copy()
+
+    def build_numpy(self, command: WbcCommand):
+        """(H, g, A, lba, uba) summed from the task and constraint objects in numpy (the reference
+        definition of the QP; also sets the torque map tau = G x + b used by the numpy path)."""
         terms = self.terms
         JcT = terms.contact_jacobian_transpose()
         self.linear_momentum.target = np.asarray(command.linear_momentum_rate, dtype=float)
@@ -241,8 +358,9 @@ class WholeBodyController:
         self._finite_state = bool(np.isfinite(q).all() and np.isfinite(v).all())
         if self._finite_state:
             self.terms.update(q, v)
-        else:
-            self.terms.q, self.terms.v = q, v
+        else:  # kept for the posture hold; the buffers are bound to the assembly: copy, do not rebind
+            self.terms.q[:] = q
+            self.terms.v[:] = v
         self._time_terms = time.perf_counter() - start
         return self._finite_state
 
@@ -252,16 +370,25 @@ class WholeBodyController:
         if not self._finite_state or not np.isfinite(command.linear_momentum_rate).all():
             return self._fallback("non-finite input", t_terms, 0.0, 0.0)
         t1 = time.perf_counter()
-        H, g, A, lba, uba = self.build(command)
+        qp = self.qp
+        if self.assembly == "numpy":
+            H, g, A, lba, uba = self.build_numpy(command)
+            finite = np.isfinite(H).all() and np.isfinite(g).all() and np.isfinite(A).all()
+        else:
+            self._assemble_in_place(command)
+            finite = np.isfinite(qp.h).all() and np.isfinite(qp.g).all() and np.isfinite(qp.a).all()
         t2 = time.perf_counter()
-        if not (np.isfinite(H).all() and np.isfinite(g).all() and np.isfinite(A).all()):
+        if not finite:
             return self._fallback("non-finite QP data", t_terms, t2 - t1, 0.0)
-        sol = self.qp.solve(H, g, A, lba, uba)
+        sol = qp.solve(H, g, A, lba, uba) if self.assembly == "numpy" else qp.solve()
         t3 = time.perf_counter()
         if not sol.success:
             return self._fallback(f"qp failed: {sol.status}", t_terms, t2 - t1, t3 - t2)
-        G, b = self._torque_map
-        tau = G @ sol.x + b
+        if self.assembly == "numpy":
+            G, b = self._torque_map
+            tau = G @ sol.x + b
+        else:  # the torque rows of A x, plus b
+            tau = qp.rows(sol.x)[-self.robot.nu:] + self._b
         if not np.isfinite(tau).all():
             return self._fallback("non-finite torque", t_terms, t2 - t1, t3 - t2)
         tau = np.clip(tau, -self.robot.effort_limit, self.robot.effort_limit)

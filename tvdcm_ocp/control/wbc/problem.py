@@ -60,6 +60,11 @@ class RobotTerms:
     [linear; angular about the CoM], foot_pose[i] (SE3), foot_jacobian[i] (6, nv) and
     foot_drift[i] (6,) (classical acceleration at a = 0), LOCAL_WORLD_ALIGNED, i = 0 left, 1 right;
     corner_offsets[i] (4, 3) world-frame vectors from sole origin to its corners.
+
+    Every array lives in a buffer allocated once and overwritten by each update (the compiled QP
+    assembly reads them in place): J (4, 6, nv) the Jacobians of the left sole, right sole, pelvis
+    and torso, drift (4, 6) their classical accelerations at a = 0, foot_R (2, 3, 3), foot_p (2, 3);
+    foot_jacobian, foot_drift and the Jacobians in ``frame`` are views of them. Copy what you keep.
     """
 
     def __init__(self, robot: Talos):
@@ -71,35 +76,56 @@ class RobotTerms:
         self.foot_ids = [self.model.getFrameId(f) for f in robot.foot_frames]
         self.pelvis_id = self.model.getFrameId(PELVIS_FRAME)
         self.torso_id = self.model.getFrameId(TORSO_FRAME)
+        self.frame_ids = (*self.foot_ids, self.pelvis_id, self.torso_id)  # rows of J and drift
         self.corners_local = robot.foot_corners()
-        self._zero = np.zeros(self.nv)
         self._force_sum = np.tile(np.eye(3), N_CORNERS)
+        nv = self.nv
         self.q = robot.q_standing.copy()
-        self.v = np.zeros(self.nv)
+        self.v = np.zeros(nv)
+        self.M = np.zeros((nv, nv), order="F")  # column-major, as Pinocchio and CasADi store it
+        self.h = np.zeros(nv)
+        self.com = np.zeros(3)
+        self.hg = np.zeros(6)
+        self.J = np.zeros((4, 6, nv))
+        self.drift = np.zeros((4, 6))
+        self.foot_R = np.zeros((2, 3, 3))
+        self.foot_p = np.zeros((2, 3))
+        self.foot_jacobian = [self.J[0], self.J[1]]
+        self.foot_drift = [self.drift[0], self.drift[1]]
+        self.foot_pose = [pin.SE3.Identity(), pin.SE3.Identity()]
+        self.frame = {}
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         model, data = self.model, self.data
-        self.q, self.v = q, v
+        self.q[:] = q
+        self.v[:] = v
+        q, v = self.q, self.v
+        # computeAllTerms leaves the forward kinematics of (q, v, a = 0) in data: the frames'
+        # classical accelerations below are the drifts J_dot v (tested against forwardKinematics)
         pin.computeAllTerms(model, data, q, v)
-        M = data.M
-        self.M = M.copy()  # Pinocchio >= 3 fills both triangles (checked in tests)
-        self.h = data.nle.copy()
-        self.com = data.com[0].copy()
-        self.hg = pin.computeCentroidalMomentum(model, data).np.copy()
-        pin.forwardKinematics(model, data, q, v, self._zero)
+        self.M[:] = data.M  # Pinocchio >= 3 fills both triangles (checked in tests)
+        self.h[:] = data.nle
+        self.com[:] = data.com[0]
+        self.hg[:] = pin.computeCentroidalMomentum(model, data).np
         pin.updateFramePlacements(model, data)
         rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        self.foot_pose, self.foot_jacobian, self.foot_drift, self.corner_offsets = [], [], [], []
-        for fid in self.foot_ids:
-            pose = data.oMf[fid]
-            self.foot_pose.append(pose.copy())
-            self.foot_jacobian.append(pin.getFrameJacobian(model, data, fid, rf))
-            self.foot_drift.append(pin.getFrameClassicalAcceleration(model, data, fid, rf).np.copy())
-            self.corner_offsets.append(self.corners_local @ pose.rotation.T)
-        self.frame = {}
-        for name, fid in (("pelvis", self.pelvis_id), ("torso", self.torso_id)):
-            self.frame[name] = (data.oMf[fid].copy(), pin.getFrameJacobian(model, data, fid, rf),
-                                pin.getFrameClassicalAcceleration(model, data, fid, rf).np.copy())
+        J, drift = self.J, self.drift
+        for k, fid in enumerate(self.frame_ids):
+            J[k] = pin.getFrameJacobian(model, data, fid, rf)
+            drift[k] = pin.getFrameClassicalAcceleration(model, data, fid, rf).np
+        oMf = data.oMf
+        for i, fid in enumerate(self.foot_ids):
+            pose = oMf[fid].copy()
+            self.foot_pose[i] = pose
+            self.foot_R[i] = pose.rotation
+            self.foot_p[i] = pose.translation
+        self.frame = {"pelvis": (oMf[self.pelvis_id].copy(), J[2], drift[2]),
+                      "torso": (oMf[self.torso_id].copy(), J[3], drift[3])}
+
+    @property
+    def corner_offsets(self) -> list[np.ndarray]:
+        """Per foot, (4, 3) world-frame vectors from the sole origin to its corners."""
+        return [self.corners_local @ self.foot_R[i].T for i in range(2)]
 
     def contact_wrench_map(self, i: int) -> np.ndarray:
         """W (6, 12): foot i's corner forces -> wrench [force; torque about the sole origin] (world)."""

@@ -1,0 +1,245 @@
+"""The whole-body QP assembled by one CasADi function that writes straight into the solver's buffers.
+
+The numpy assembly (:meth:`WholeBodyController.build_numpy`, one object per task and constraint)
+is the readable definition of each term; this module builds the same (H, g, A, lba, uba) and the
+torque offset b (tau = A[torque rows] x + b) as one SX function of the tick's inputs, evaluated
+through CasADi's zero-copy buffer interface: its arguments are the preallocated arrays that
+:class:`~tvdcm_ocp.control.wbc.problem.RobotTerms` fills from Pinocchio, and its results are the
+input arrays of the QP solver. A tick costs one call, no Python-side concatenation and no
+allocation.
+
+The graph uses the kinematic tree: a frame Jacobian has structural zeros outside the joints that
+support the frame (a foot: the base and its leg; the pelvis: the base), so J^T J of a foot task
+is a 12 x 12 block, not 38 x 38. Tasks whose presence changes with the contact state (swing feet)
+are always in the graph with weight (1 - stance) * w: a stance foot adds exact zeros.
+
+Rotation errors (log3) are computed with Pinocchio on the Python side and passed in.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from tvdcm_ocp.control.wbc.problem import N_CORNERS
+
+# frames in the stacked Jacobian / drift inputs (rows of RobotTerms.J)
+LEFT, RIGHT, PELVIS, TORSO = 0, 1, 2, 3
+# scalar parameters, in the order of the "par" input
+PARAMS = ("w_linear_momentum", "w_angular_momentum", "k_angular_momentum",
+          "w_swing_left", "kp_swing_left", "kd_swing_left", "w_swing_right", "kp_swing_right", "kd_swing_right",
+          "w_pelvis", "kp_pelvis", "kd_pelvis", "w_torso", "kp_torso", "kd_torso",
+          "w_posture", "kp_posture", "kd_posture", "w_acceleration", "w_force", "contact_kd",
+          "mu", "min_normal_force", "max_normal_force", "weight")
+# the per-tick command vector "cmd": linear momentum rate (3), pelvis and torso rotation errors (3 + 3),
+# pelvis and torso target velocity and acceleration (angular parts, 4 x 3),
+# per foot [swing error (6), target velocity (6), target acceleration (6)], stance (2), force limits (2)
+CMD_LMOM, CMD_ERR_PELVIS, CMD_ERR_TORSO, CMD_FRAME_VA = 0, 3, 6, 9
+CMD_FOOT = 21  # + 18 i: err, vel, acc of foot i
+CMD_STANCE = CMD_FOOT + 36
+CMD_LIMIT = CMD_STANCE + 2
+N_CMD = CMD_LIMIT + 2
+
+
+def supporting_dofs(model, frame_id: int) -> list[int]:
+    """Velocity indices of the joints between the root and a frame (where its Jacobian can be nonzero)."""
+    dofs = []
+    for j in model.supports[model.frames[frame_id].parentJoint]:
+        if j == 0:
+            continue
+        idx, nv = model.joints[j].idx_v, model.joints[j].nv
+        dofs.extend(range(idx, idx + nv))
+    return sorted(dofs)
+
+
+def _skew(p):
+    return ca.vertcat(ca.horzcat(0, -p[2], p[1]), ca.horzcat(p[2], 0, -p[0]), ca.horzcat(-p[1], p[0], 0))
+
+
+def mass_matrix_pattern(model) -> ca.Sparsity:
+    """Where the joint-space inertia matrix can be nonzero: M_ij with dof i on the path from the root
+    to dof j or the other way round (CRBA writes nothing else)."""
+    owner = np.empty(model.nv, dtype=int)  # joint of each velocity index
+    for j in range(1, model.njoints):
+        owner[model.joints[j].idx_v:model.joints[j].idx_v + model.joints[j].nv] = j
+    support = [set(model.supports[j]) for j in range(model.njoints)]
+    rows, cols = [], []
+    for c in range(model.nv):
+        for r in range(model.nv):
+            if owner[r] in support[owner[c]] or owner[c] in support[owner[r]]:
+                rows.append(r)
+                cols.append(c)
+    return ca.Sparsity.triplet(model.nv, model.nv, rows, cols)
+
+
+def assembly_function(nv: int, nu: int, supports: list[list[int]], corners: np.ndarray,
+                      mass_pattern: ca.Sparsity | None = None) -> ca.Function:
+    """(M, h, v, qj, qref, J, drift, foot_R, foot_p, com, hg, cmd, par, damping, effort) ->
+    (H, g, A, lba, uba, b) of the whole-body QP.
+
+    M (nv, nv); h, v (nv,); qj, qref (nu,) joint angles and posture reference; J: the four frame
+    Jacobians (left, right, pelvis, torso) row-major, as the (nv, 24) matrix of their transposes;
+    drift (24,); foot_R (18,) the soles' rotations row-major; foot_p (6,); com (3,); hg (6,);
+    cmd (N_CMD,), par (len(PARAMS),), damping and effort (nu,). supports: per frame, the velocity
+    indices its Jacobian may use; corners (4, 3): sole corners in the sole frame; mass_pattern:
+    where M can be nonzero (:func:`mass_matrix_pattern`; None: dense).
+
+    H and A are returned with their structural sparsity (the same for every tick): the QP solver is
+    created with these patterns, so only their nonzeros are written.
+    """
+    nf = 2 * N_CORNERS * 3
+    nx = nv + nf
+    SX = ca.SX
+    M_in = SX.sym("M", nv, nv)
+    M = M_in if mass_pattern is None else M_in[mass_pattern]  # dense input, structural zeros dropped
+    h, v = SX.sym("h", nv), SX.sym("v", nv)
+    qj, qref = SX.sym("qj", nu), SX.sym("qref", nu)
+    Jt = SX.sym("J", nv, 24)
+    drift = SX.sym("drift", 24)
+    Rflat, pf = SX.sym("foot_R", 18), SX.sym("foot_p", 6)
+    com, hg = SX.sym("com", 3), SX.sym("hg", 6)
+    cmd = SX.sym("cmd", N_CMD)
+    par = SX.sym("par", len(PARAMS))
+    damping, effort = SX.sym("damping", nu), SX.sym("effort", nu)
+    P = {name: par[i] for i, name in enumerate(PARAMS)}
+
+    def jac(k):  # (6, nv) with structural zeros outside the supporting joints
+        J = SX(6, nv)
+        cols = supports[k]
+        J[:, cols] = Jt[cols, 6 * k:6 * k + 6].T
+        return J
+
+    Js = [jac(k) for k in range(4)]
+    drifts = [drift[6 * k:6 * k + 6] for k in range(4)]
+    Rs = [ca.reshape(Rflat[9 * i:9 * i + 9], 3, 3).T for i in range(2)]  # row-major input
+    stance = [cmd[CMD_STANCE], cmd[CMD_STANCE + 1]]
+    limit = [cmd[CMD_LIMIT], cmd[CMD_LIMIT + 1]]
+
+    # -- objective ------------------------------------------------------------------------------
+    # constant part: regularization, linear momentum (J = [I I ... I]), posture (J = [0 I 0])
+    reg = ca.vertcat(ca.repmat(P["w_acceleration"], nv, 1), ca.repmat(P["w_force"], nf, 1))
+    H = SX(ca.diag(reg))
+    lm_block = ca.repmat(SX.eye(3), N_CORNERS * 2, N_CORNERS * 2)
+    H[nv:, nv:] = H[nv:, nv:] + P["w_linear_momentum"] * lm_block
+    H[6:nv, 6:nv] = H[6:nv, 6:nv] + P["w_posture"] * SX.eye(nu)
+    gravity = ca.vertcat(0, 0, P["weight"])
+    lm_r = cmd[CMD_LMOM:CMD_LMOM + 3] + gravity
+    g_force = -P["w_linear_momentum"] * ca.repmat(lm_r, 2 * N_CORNERS, 1)
+    posture_acc = P["kp_posture"] * (qref - qj) - P["kd_posture"] * v[6:]
+    g_acc = ca.vertcat(SX.zeros(6), -P["w_posture"] * posture_acc)
+
+    # frame tasks, stacked as in the numpy build: pelvis, torso (orientation), swing feet (full pose)
+    rows_J, rows_r = [], []
+    for k, name, err_at in ((PELVIS, "pelvis", CMD_ERR_PELVIS), (TORSO, "torso", CMD_ERR_TORSO)):
+        Jw = Js[k][3:6, :]
+        va = cmd[CMD_FRAME_VA + 6 * (k - PELVIS):CMD_FRAME_VA + 6 * (k - PELVIS) + 6]
+        a_des = va[3:6] + P[f"kp_{name}"] * cmd[err_at:err_at + 3] + P[f"kd_{name}"] * (va[0:3] - ca.mtimes(Jw, v))
+        w = ca.sqrt(P[f"w_{name}"])
+        rows_J.append(w * Jw)
+        rows_r.append(w * (a_des - drifts[k][3:6]))
+    for i, side in enumerate(("left", "right")):
+        base = CMD_FOOT + 18 * i
+        err, vel, acc = cmd[base:base + 6], cmd[base + 6:base + 12], cmd[base + 12:base + 18]
+        a_des = acc + P[f"kp_swing_{side}"] * err + P[f"kd_swing_{side}"] * (vel - ca.mtimes(Js[i], v))
+        w = ca.sqrt((1 - stance[i]) * P[f"w_swing_{side}"])
+        rows_J.append(w * Js[i])
+        rows_r.append(w * (a_des - drifts[i]))
+    Jtask, rtask = ca.vertcat(*rows_J), ca.vertcat(*rows_r)
+    JtJ = ca.mtimes(Jtask.T, Jtask)
+    H[:nv, :nv] = H[:nv, :nv] + JtJ
+    g_acc = g_acc - ca.mtimes(Jtask.T, rtask)
+
+    # corner offsets R c_k and the angular momentum task on the forces
+    offsets = [[ca.mtimes(Rs[i], ca.DM(corners[k])) for k in range(N_CORNERS)] for i in range(2)]
+    lever_blocks = [_skew(pf[3 * i:3 * i + 3] - com + offsets[i][k]) for i in range(2) for k in range(N_CORNERS)]
+    Jam = ca.horzcat(*lever_blocks)  # (3, nf)
+    ram = -P["k_angular_momentum"] * hg[3:6]
+    H[nv:, nv:] = H[nv:, nv:] + P["w_angular_momentum"] * ca.mtimes(Jam.T, Jam)
+    g_force = g_force - P["w_angular_momentum"] * ca.mtimes(Jam.T, ram)
+    H = ca.tril(H)
+    H = H + ca.tril(H, False).T  # symmetric by construction: each pair evaluated once
+    g = ca.vertcat(g_acc, g_force)
+
+    # -- constraints ----------------------------------------------------------------------------
+    # J_c^T: corner k of foot i -> J_lin^T + J_ang^T skew(r_k)
+    JcT_blocks = []
+    for i in range(2):
+        for k in range(N_CORNERS):
+            JcT_blocks.append(ca.mtimes(Js[i][3:6, :].T, _skew(offsets[i][k])) + Js[i][0:3, :].T)
+    JcT = ca.horzcat(*JcT_blocks)  # (nv, nf)
+    inf = ca.inf
+    # floating base
+    A_dyn = ca.horzcat(M[:6, :], -JcT[:6, :])
+    lo_dyn = -h[:6]
+    # feet in contact
+    A_con = ca.horzcat(ca.vertcat(Js[0], Js[1]), SX(12, nf))
+    lo_con, hi_con = [], []
+    for i in range(2):
+        target = -drifts[i] - P["contact_kd"] * ca.mtimes(Js[i], v)
+        lo_con.append(ca.if_else(stance[i], target, -inf * ca.DM.ones(6)))
+        hi_con.append(ca.if_else(stance[i], target, inf * ca.DM.ones(6)))
+    # friction pyramids, normal force bounds and each foot's total normal force
+    m = P["mu"] / np.sqrt(2.0)
+    per = 5 * N_CORNERS
+    A_fr = SX(2 * per + 2, nf)
+    lo_fr, hi_fr = [], []
+    for i in range(2):
+        R = Rs[i]
+        local = ca.vertcat(ca.horzcat(1, 0, -m), ca.horzcat(-1, 0, -m), ca.horzcat(0, 1, -m),
+                           ca.horzcat(0, -1, -m), ca.horzcat(0, 0, 1))
+        block = ca.mtimes(local, R.T)  # (5, 3) on the world-frame corner force
+        for k in range(N_CORNERS):
+            r0, c0 = per * i + 5 * k, 12 * i + 3 * k
+            A_fr[r0:r0 + 5, c0:c0 + 3] = block
+            A_fr[2 * per + i, c0:c0 + 3] = block[4, :]
+        floor = ca.if_else(stance[i], ca.fmin(P["min_normal_force"], limit[i] / N_CORNERS), 0)
+        ceiling = ca.if_else(stance[i], P["max_normal_force"], 0)
+        lo_fr.append(ca.repmat(ca.vertcat(-inf, -inf, -inf, -inf, floor), N_CORNERS, 1))
+        hi_fr.append(ca.repmat(ca.vertcat(0, 0, 0, 0, ceiling), N_CORNERS, 1))
+    lo_fr.append(-inf * ca.DM.ones(2))
+    hi_fr.append(ca.vertcat(limit[0], limit[1]))
+    A_fr = ca.horzcat(SX(2 * per + 2, nv), A_fr)
+    # torque limits on the eliminated torques tau = [M_a, -JcT_a] x + b
+    A_tau = ca.horzcat(M[6:, :], -JcT[6:, :])
+    b = h[6:] + damping * v[6:]
+
+    A = ca.vertcat(A_dyn, A_con, A_fr, A_tau)
+    lba = ca.vertcat(lo_dyn, *lo_con, *lo_fr, -effort - b)
+    uba = ca.vertcat(lo_dyn, *hi_con, *hi_fr, effort - b)
+    assert A.shape == (6 + 12 + 2 * per + 2 + nu, nx)
+    return ca.Function("wbc_assembly",
+                       [M_in, h, v, qj, qref, Jt, drift, Rflat, pf, com, hg, cmd, par, damping, effort],
+                       [H, ca.densify(g), A, ca.densify(lba), ca.densify(uba), b],
+                       ["M", "h", "v", "qj", "qref", "J", "drift", "foot_R", "foot_p", "com", "hg", "cmd", "par",
+                        "damping", "effort"],
+                       ["H", "g", "A", "lba", "uba", "b"])
+
+
+def product_function(pattern: ca.Sparsity) -> ca.Function:
+    """(a, x) -> A x for the nonzeros a of a matrix with the given pattern (the QP's row values)."""
+    a = ca.SX.sym("a", pattern.nnz())
+    x = ca.SX.sym("x", pattern.size2())
+    return ca.Function("wbc_rows", [a, x], [ca.mtimes(ca.SX(pattern, a), x)], ["a", "x"], ["r"])
+
+
+class BufferCall:
+    """A CasADi Function called through its zero-copy buffer: arguments and results are numpy
+    arrays bound once (their memory is read and written in place by :meth:`__call__`)."""
+
+    def __init__(self, function: ca.Function, args: dict, results: dict):
+        self.function = function
+        self._buffer, self._trigger = function.buffer()
+        self._keep = []  # the bound arrays must outlive the buffer
+        for i, name in enumerate(function.name_in()):
+            self._bind(args[name], function.nnz_in(i), name, self._buffer.set_arg, i)
+        for i, name in enumerate(function.name_out()):
+            self._bind(results[name], function.nnz_out(i), name, self._buffer.set_res, i)
+
+    def _bind(self, array: np.ndarray, nnz: int, name: str, setter, i: int) -> None:
+        if array.dtype != np.float64 or array.size != nnz or not (array.flags.c_contiguous or array.flags.f_contiguous):
+            raise ValueError(f"buffer {name!r}: need {nnz} contiguous float64, got {array.shape} {array.dtype}")
+        self._keep.append(array)
+        setter(i, memoryview(array.reshape(-1, order="A")))
+
+    def __call__(self) -> None:
+        self._trigger()
