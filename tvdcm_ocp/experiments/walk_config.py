@@ -4,7 +4,7 @@ Sections: footsteps (as for planning; the initial feet, step width and sole defa
 how Talos stands, generated footholds take their heights from the terrain), terrain, planner
 (dt, com_height, omega_mode, zmp, backend, codegen; the mass is the robot's), mpc (with
 variant: unconstrained | zmp_polygon (margin, backend, step_change_gap) | omega_bounds (bounds, nlp)), walking
-(replan, preview_steps, load_fraction, full_load), swing, contact, dcm, wbc, sim, robot, fall,
+(replan, preview_steps, load_fraction, full_load, step_adjustment), swing, contact, dcm, wbc, sim, robot, fall,
 pushes (by time, or placed in the gait: see walk_pushes), settle, model_error (the simulated robot and
 floor differ from the controller's model: mass_scale, com_offset, friction), sensing (joint encoder
 noise and the Kalman filter on the joints: q_std, v_std, accel_std, filter, seed).
@@ -21,7 +21,9 @@ import numpy as np
 from tvdcm_ocp.control.walking.controller import REPLAN_MODES, VARIANTS, OmegaLimit, WalkingParams, ZmpLimit
 from tvdcm_ocp.control.walking.feasibility import LegGeometry, check_reach, check_swings
 from tvdcm_ocp.control.walking.gait import ContactParams
+from tvdcm_ocp.control.walking.step_adjustment import StepAdjustmentParams
 from tvdcm_ocp.control.walking.swing import SwingParams
+from tvdcm_ocp.control.wbc.qp import BACKENDS as DENSE_BACKENDS
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments import robot_config as rc
 from tvdcm_ocp.experiments.codegen_config import backend_from_config
@@ -48,6 +50,19 @@ def _dataclass_from(sec: Section, cls):
     kwargs = {f.name: sec.number(f.name, getattr(d, f.name)) for f in fields(cls)}
     sec.done()
     return build(sec, cls, **kwargs)
+
+
+def _step_adjustment(sec: Section) -> StepAdjustmentParams:
+    """``walking.step_adjustment``: enabled, steps, timings, backend, and every number of
+    :class:`~tvdcm_ocp.control.walking.step_adjustment.StepAdjustmentParams`."""
+    d = StepAdjustmentParams()
+    kwargs = {"enabled": sec.boolean("enabled", d.enabled), "steps": sec.integer("steps", d.steps, minimum=1),
+              "timings": sec.integer("timings", d.timings, minimum=1),
+              "backend": sec.string("backend", d.backend, choices=DENSE_BACKENDS)}
+    kwargs.update({f.name: sec.number(f.name, getattr(d, f.name)) for f in fields(StepAdjustmentParams)
+                   if f.name not in kwargs})
+    sec.done()
+    return build(sec, StepAdjustmentParams, **kwargs)
 
 
 def _robot_defaults(data: dict, robot: Talos) -> dict:
@@ -201,7 +216,8 @@ def walk_setup(config: Section) -> WalkSetup:
                             preview_steps=w.integer("preview_steps", d.preview_steps, minimum=1),
                             swing=swing, contact=contact,
                             load_fraction=w.number("load_fraction", d.load_fraction, positive=True),
-                            full_load=w.number("full_load", d.full_load, positive=True), codegen=codegen)
+                            full_load=w.number("full_load", d.full_load, positive=True), codegen=codegen,
+                            step_adjustment=_step_adjustment(w.section("step_adjustment")))
     w.done()
     _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain)
     check_planning(footsteps, params, config)  # after the robot's own leg checks, which know its legs

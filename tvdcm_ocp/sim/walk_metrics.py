@@ -83,6 +83,28 @@ def _height_stats(ctrl) -> dict | None:
             "nlp_ms": {"median": _pct(ms, 50), "max": float(ms.max())} if ms.size else None}
 
 
+def _adjustment_stats(ctrl) -> dict | None:
+    """Where and how far the step adjustment moved the footholds and the step times, what it cost;
+    None when it is off."""
+    if ctrl.adjuster is None:
+        return None
+    done = [a for a in ctrl.adjustments if a.status == "adjusted"]
+    refused = [a for a in ctrl.adjustments if a.status.startswith("refused")]
+    ms = np.array([a.solve_time for a in done]) * 1e3
+    moved = []
+    for j, (a, b) in enumerate(zip(ctrl.nominal.steps, ctrl.footsteps.steps)):
+        d = float(np.hypot(b.pose.x - a.pose.x, b.pose.y - a.pose.y))
+        if d > 1e-9 or abs(b.ss_duration - a.ss_duration) > 1e-9:
+            moved.append({"step": j, "moved_m": d, "ss_duration": b.ss_duration, "nominal_ss_duration": a.ss_duration})
+    log = np.array(ctrl.capture_log) if ctrl.capture_log else np.zeros((0, 3))
+    return {"adjustments": len(done), "refusals": len(refused), "first_time": done[0].time if done else None,
+            "refusal_reasons": sorted({a.status for a in refused}),
+            "steps_changed": moved, "surfaces": sorted({a.surface for a in done}),
+            "max_capture_residual_m": max((a.residual for a in done), default=0.0),
+            "max_predicted_offset_m": float(log[:, 2].max()) if log.size else 0.0,
+            "tick_ms": {"median": _pct(ms, 50), "p90": _pct(ms, 90), "max": float(ms.max())} if ms.size else None}
+
+
 def stance_slip(log: dict, weight: float, settle: float = 0.05, loaded: float = 0.1) -> list[dict]:
     """Per stance interval of each foot: largest horizontal drift of the sole while it carries at
     least ``loaded`` body weights (MuJoCo force), from where it was ``settle`` [s] after the interval
@@ -121,7 +143,7 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
     tick = {k: float(np.median(L[k]) * 1e3) for k in ("time_terms", "time_build", "time_qp", "time_tick")}
     tick["time_tick_p90"] = _pct(L["time_tick"] * 1e3, 90)
     tick["replan_per_tick"] = float(replan_ms.sum() / max(1, len(L["t"])))
-    final = setup.footsteps.final_feet()
+    final = ctrl.footsteps.final_feet()  # the footholds as adjusted, if they were
     end = L["foot_pos"][-1] if len(L["t"]) else np.full((2, 3), np.nan)
     final_err = [float(np.linalg.norm(end[i] - final[i].position)) for i in range(2)]
     completed = not loop.fell and len(reached) == n_steps
@@ -156,6 +178,7 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
         "mpc_zmp_outside_polygon_m": _outside_stats(L.get("ref_mpc_zmp_outside")),
         "constrained_mpc": _constrained_stats(ctrl),
         "omega_bounds": _height_stats(ctrl),
+        "step_adjustment": _adjustment_stats(ctrl),
         "peak_vertical_force_mg": {"total": float(fz.sum(axis=1).max() / weight) if len(fz) else float("nan"),
                                    "per_foot": float(fz.max() / weight) if len(fz) else float("nan")},
         "qp_failures": int(np.sum(L["qp_success"] == 0)), "fallbacks": loop.n_fallbacks,

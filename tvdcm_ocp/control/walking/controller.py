@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -27,13 +27,16 @@ from tvdcm_ocp.compiled.planner import CompiledPlanner
 from tvdcm_ocp.control.dcm_controller import DcmReference
 from tvdcm_ocp.control.reference import ControlTarget, Measurement, PlanSampler
 from tvdcm_ocp.control.walking.gait import ContactParams, GaitPhase, GaitStateMachine, Transition
-from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory, swept_height
+from tvdcm_ocp.control.walking.step_adjustment import (StepAdjuster, StepAdjustment, StepAdjustmentParams,
+                                                       adjusted_plan, time_budget)
+from tvdcm_ocp.control.walking.swing import RetargetedSwing, SwingParams, SwingTrajectory, swept_height
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, SolverError
 from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, plan_with_mpc, unblended
 from tvdcm_ocp.compiled.omega_nlp import solve_omega_nlp  # IPOPT or the compiled solver, by nlp.solver
 from tvdcm_ocp.planning.omega_nlp import (OmegaBounds, OmegaNlpParams, height_reference, plan_with_height,
                                           reverse_time_omega)
+from tvdcm_ocp.planning.capture import CopAuthority, capture_offset, foot_sensitivity, transition
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams
@@ -112,7 +115,8 @@ class WalkingParams:
     or "zmp_polygon" (the ZMP kept in the support polygon, see :class:`ZmpLimit`) or "omega_bounds"
     (omega > rho, omega^2 - omega_dot > beta, see :class:`OmegaLimit`); preview_steps: footsteps per plan;
     load_fraction: share of a double support over which the landed foot's normal-force bound ramps
-    up [-]; full_load: that bound once loaded, in body weights [-]."""
+    up [-]; full_load: that bound once loaded, in body weights [-]; step_adjustment: moving the next
+    footholds and shortening the swing after a push (see :mod:`.step_adjustment`)."""
 
     planner: PlannerParams
     mpc: MpcParams = MpcParams()
@@ -126,6 +130,7 @@ class WalkingParams:
     load_fraction: float = 0.4
     full_load: float = 1.5
     codegen: CodegenOptions = CodegenOptions()
+    step_adjustment: StepAdjustmentParams = StepAdjustmentParams()
 
     def __post_init__(self):
         if self.replan not in REPLAN_MODES:
@@ -214,6 +219,15 @@ class WalkingController:
         self._true_rows = None  # the same without the margin
         self.mpc_zmp_outside = math.nan  # [m] the every-tick MPC's ZMP at its sample 1 outside the support
         self.constraint_checks = 0  # windows checked against the polygons (zmp_polygon)
+        self.nominal = footsteps  # the footsteps as given; self.footsteps follows the adjustments
+        self.adjustments: list[StepAdjustment] = []
+        self.adjuster = (StepAdjuster(params.step_adjustment, footsteps.sole, params.codegen)
+                         if params.step_adjustment.enabled else None)
+        self._preview: FootstepPlan | None = None  # the footsteps of the current plan
+        self._start_state = None  # (com, xi, xi_dot) the current plan started from
+        self._sensitivity = None  # (plan, touch-down sample, b) for the step adjustment
+        self._adjusting = -1  # the footstep whose adjustment has started
+        self.capture_log: list[tuple[float, float, float]] = []  # (t, |DCM error| now, |offset at touch-down|) [s, m]
         feet = [footsteps.initial_left, footsteps.initial_right]
         for i in range(len(footsteps.steps) + 1):  # build every kernel the walk needs before it starts
             self._planner_for(preview(footsteps, i, (feet[0], feet[1]), params.preview_steps))
@@ -246,19 +260,27 @@ class WalkingController:
         xi, xi_dot = self.measured_dcm(m, tau_old)
         feet = tuple(self.gait.landed)
         steps = preview(self.footsteps, self.gait.step, feet, self.params.preview_steps)
-        planner = self._planner_for(steps)
         start = time.perf_counter()
-        plan = self._height_plan(t, steps, m.com, xi, xi_dot) if self.params.variant == "omega_bounds" else None
-        if plan is None:
-            plan = planner.plan(steps, self.params.planner, com0=m.com, dcm0=xi, dcm_dot0=xi_dot)
-        if self.params.variant == "zmp_polygon":
-            plan = self._constrained_plan(t, plan, steps, xi, xi_dot)
+        plan = self._plan_preview(t, steps, m.com, xi, xi_dot)
         wall = time.perf_counter() - start
         self.replans.append(Replan(t, self.gait.step, len(steps.steps), wall, xi, plan.extra["dcm_rk2"][0]))
-        self.plan, self.plan_start = plan, t
+        self._start_state = (m.com, xi, xi_dot)
+        self._install(plan, steps, t)
+
+    def _plan_preview(self, t: float, steps: FootstepPlan, com0, xi, xi_dot) -> Plan:
+        """The preview's plan by the variant, its MPC window starting from (xi, xi_dot)."""
+        plan = self._height_plan(t, steps, com0, xi, xi_dot) if self.params.variant == "omega_bounds" else None
+        if plan is None:
+            plan = self._planner_for(steps).plan(steps, self.params.planner, com0=com0, dcm0=xi, dcm_dot0=xi_dot)
+        if self.params.variant == "zmp_polygon":
+            plan = self._constrained_plan(t, plan, steps, xi, xi_dot)
+        return plan
+
+    def _install(self, plan: Plan, steps: FootstepPlan, start: float, diagnostics: bool = True) -> None:
+        self.plan, self.plan_start, self._preview = plan, start, steps
         self._sampler = PlanSampler(plan.t, plan.dcm, plan.dcm_dot, plan.omega, plan.omega_dot)
-        if self.params.replan == "every_tick" and self.params.variant == "unconstrained":
-            self._polygon_rows(plan, steps)  # for the diagnostics of the MPC's ZMP
+        if diagnostics and self.params.replan == "every_tick" and self.params.variant == "unconstrained":
+            self._polygon_rows(plan, steps)  # for the diagnostics of the MPC's ZMP (12 ms)
 
     # -- the omega-bounds variant ----------------------------------------------------------------
     def _height_plan(self, t: float, steps: FootstepPlan, com0, xi, xi_dot) -> Plan | None:
@@ -348,6 +370,99 @@ class WalkingController:
         self._record(t, result, rk2[0][:, -1], time.perf_counter() - start)
         return result.solution.u[0], result.solution.vrp.T
 
+    # -- step adjustment ---------------------------------------------------------------------
+    def _touchdown_sensitivity(self, k: int) -> np.ndarray:
+        """b (F,) of the current plan's DCM at sample k to each foot of its preview (cached)."""
+        cached = self._sensitivity
+        if cached is None or cached[0] is not self.plan or cached[1] != k:
+            p = self.plan
+            b = foot_sensitivity(self._preview, p.t, p.omega, p.omega_dot, p.dt, k, self.params.planner.zmp)
+            self._sensitivity = cached = (self.plan, k, b)
+        return cached[2]
+
+    def _adjust(self, t: float, m: Measurement, tau: float) -> None:
+        """Predict the DCM offset at touch-down; past the trigger, move the next footholds and
+        shorten the swing (QP of :mod:`.step_adjustment`), re-plan and retarget the swing."""
+        start = time.perf_counter()
+        gait, p, plan, sole = self.gait, self.params.step_adjustment, self.plan, self.footsteps.sole
+        j = gait.step
+        elapsed = gait.phase_time(t)
+        ss_now = self.footsteps.steps[j].ss_duration
+        if ss_now - elapsed < p.freeze:
+            return
+        ds = self._preview.steps[0].ds_duration
+        touchdown = ds + ss_now  # plan time
+        xi, _ = self.measured_dcm(m, tau)
+        rk2 = plan.extra["dcm_rk2"]
+        planned = lambda time_: np.array([np.interp(time_, plan.t, rk2[:, i]) for i in range(2)])  # noqa: E731
+        error = xi[:2] - planned(tau)
+        side = gait.swing_side
+        stance = gait.landed[1 if side is Side.LEFT else 0]
+        vrp = plan.extra["vrp_rk2"]  # the reference ZMP (no moments): the blend's ZMP moves off the stance foot
+        zmp = np.array([np.interp(tau, plan.t, vrp[:, i]) for i in range(2)])
+        cop = CopAuthority.on_sole(zmp, np.array([stance.x, stance.y]), stance.yaw, sole.heel, sole.toe, sole.width,
+                                   p.cop_share)
+
+        def offset(duration: float) -> np.ndarray:
+            end = ds + duration
+            phi = transition(plan.t, plan.omega, plan.omega_dot, tau, end)
+            return capture_offset(error, phi, cop) + planned(end) - planned(touchdown)
+
+        now = offset(ss_now)
+        self.capture_log.append((t, float(np.linalg.norm(error)), float(np.linalg.norm(now))))
+        if self._adjusting != j and np.linalg.norm(now) <= p.trigger:
+            return
+        self._adjusting = j
+        nominal_ss = self.nominal.steps[j].ss_duration
+        candidates = [(d, offset(d), p.time_weight * (nominal_ss - d) ** 2)
+                      for d in time_budget(p, elapsed, ss_now, nominal_ss)]
+        k = min(int(round(touchdown / plan.dt)), plan.n - 1)
+        b = self._touchdown_sensitivity(k)
+        n_next = len(self._preview.steps)
+        foot2 = self.footsteps.steps[j + 1].pose if n_next > 1 and p.steps == 2 else None
+        b2 = float(b[3]) if foot2 is not None else 0.0
+        feet = (self.footsteps.steps[j].pose, foot2)
+        prior = np.zeros(4)
+        prior[:2] = [feet[0].x - self.nominal.steps[j].pose.x, feet[0].y - self.nominal.steps[j].pose.y]
+        if foot2 is not None:
+            prior[2:] = [foot2.x - self.nominal.steps[j + 1].pose.x, foot2.y - self.nominal.steps[j + 1].pose.y]
+        best, n_qps, reason = self.adjuster.solve(stance, side, feet, prior, (float(b[2]), b2), candidates,
+                                                  self.terrain)
+        if best is None:
+            self._record_adjustment(t, j, now, (), ss_now, math.nan, "", n_qps, start, f"refused: {reason}")
+            return
+        _, x, residual, duration, surface = best
+        if max(abs(x).max(), abs(duration - ss_now) * 10.0) < p.min_change:
+            return
+        poses = (FootPose(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw),)
+        shift = {side: x[:2]}
+        if foot2 is not None:
+            poses += (FootPose(foot2.x + x[2], foot2.y + x[3], foot2.z, foot2.yaw),)
+            shift[side.other] = x[2:]
+        try:
+            footsteps = adjusted_plan(self.footsteps, j, poses, duration, shift, self.terrain)
+            steps = preview(footsteps, j, tuple(gait.landed), self.params.preview_steps)
+            steps = replace(steps, final_hold=steps.final_hold + self._preview.duration - steps.duration)  # same n
+        except ConfigError as exc:  # soles that would overlap, a hold that would go negative
+            self._record_adjustment(t, j, now, poses, duration, residual, surface.name, n_qps, start,
+                                    f"refused: {exc.reason}")
+            return
+        self.footsteps = gait.footsteps = footsteps
+        floor = -math.inf if self.terrain is None else swept_height(self.terrain, stance, poses[0], sole)
+        self.swing = RetargetedSwing(self.swing(elapsed), elapsed, poses[0], duration, self.params.swing,
+                                     max(floor, self.swing.floor))
+        # the polygon diagnostics keep the touch-down's rows: the stance sole, which is what they measure, stays
+        self._install(self._plan_preview(self.plan_start, steps, *self._start_state), steps, self.plan_start,
+                      diagnostics=False)
+        self._record_adjustment(t, j, now, poses, duration, residual, surface.name, n_qps, start, "adjusted")
+
+    def _record_adjustment(self, t, j, offset, poses, duration, residual, surface, n_qps, start, status):
+        if status.startswith("refused") and self.adjustments and self.adjustments[-1].step == j \
+                and self.adjustments[-1].status == status:
+            return  # one record per reason and step
+        self.adjustments.append(StepAdjustment(t, j, np.asarray(offset, dtype=float), poses, duration, residual,
+                                               surface, n_qps, time.perf_counter() - start, status))
+
     # -- the DCM reference --------------------------------------------------------------------
     def _mpc_now(self, tau: float, m: Measurement, dt_tick: float) -> DcmReference:
         """Eq. 19 re-solved on the window starting at plan time tau from the measured DCM; the
@@ -402,6 +517,8 @@ class WalkingController:
                 self.swing = None
         if self.plan is None or any(tr.kind == "touchdown" for tr in transitions):
             self._replan(t, m, tau_before)
+        if self.adjuster is not None and gait.phase is GaitPhase.SINGLE:
+            self._adjust(t, m, self.plan_time(t))
         tau = self.plan_time(t)
         if self._mpc_kernel is not None:
             dcm = self._mpc_now(tau, m, self.control_period)

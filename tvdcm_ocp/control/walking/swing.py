@@ -26,7 +26,7 @@ import numpy as np
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.footsteps import FootPose, SoleGeometry
 from tvdcm_ocp.references.terrain import Terrain
-from tvdcm_ocp.references.polynomials import min_jerk, min_jerk_integral
+from tvdcm_ocp.references.polynomials import hermite_coefficients, min_jerk, min_jerk_integral
 
 
 @dataclass(frozen=True)
@@ -142,17 +142,104 @@ class SwingTrajectory:
         elif t <= T:
             w, dw, ddw = min_jerk((t - (T - t_dn)) / t_dn)
             z, vz, accz = top + w * (s1.z - top), dw / t_dn * (s1.z - top), ddw / t_dn**2 * (s1.z - top)
-        else:  # late: keep descending, speed ramped in smoothly, down to max_late_depth
-            tau, ramp, v = t - T, p.late_ramp, p.late_descent_speed
-            depth = v * ramp * min_jerk_integral(tau / ramp)
-            if depth >= p.max_late_depth:
-                z, vz, accz = s1.z - p.max_late_depth, 0.0, 0.0
-            else:
-                w, dw, _ = min_jerk(tau / ramp)
-                z, vz, accz = s1.z - depth, -v * w, -v * dw / ramp
+        else:
+            z, vz, accz = late_descent(t - T, s1.z, p)
         velocity = np.array([vxy[0], vxy[1], vz, 0.0, 0.0, wz])
         acceleration = np.array([axy[0], axy[1], accz, 0.0, 0.0, az])
         return SwingSample(np.array([xy[0], xy[1], z]), yaw, velocity, acceleration)
+
+
+def late_descent(tau: float, z_target: float, p: SwingParams) -> tuple[float, float, float]:
+    """(z, z_dot, z_ddot) ``tau`` [s] after a swing's planned end without contact: the foot keeps
+    descending, its speed ramped in smoothly, down to ``max_late_depth`` below the target."""
+    ramp, v = p.late_ramp, p.late_descent_speed
+    depth = v * ramp * min_jerk_integral(tau / ramp)
+    if depth >= p.max_late_depth:
+        return z_target - p.max_late_depth, 0.0, 0.0
+    w, dw, _ = min_jerk(tau / ramp)
+    return z_target - depth, -v * w, -v * dw / ramp
+
+
+class _Quintic:
+    """The quintic from (p, v, a) at t0 to (p1, v1, a1) at t1 in each of ``dim`` coordinates, held
+    at its ends outside [t0, t1]."""
+
+    def __init__(self, t0: float, t1: float, start: np.ndarray, end: np.ndarray):
+        self.t0, self.t1 = t0, t1
+        self.c = hermite_coefficients(t1 - t0, start, end)  # (6, dim)
+        self._end = np.asarray(end, dtype=float)
+
+    def __call__(self, t: float) -> np.ndarray:
+        """(3, dim): position, velocity, acceleration at t [s]."""
+        if t >= self.t1:
+            return self._end.copy()
+        tau = max(t - self.t0, 0.0)
+        powers = tau ** np.arange(6)
+        c = self.c
+        p = powers @ c
+        v = np.arange(1, 6) * powers[:5] @ c[1:]
+        a = np.arange(2, 6) * np.arange(1, 5) * powers[:4] @ c[2:]
+        return np.vstack([p, v, a])
+
+
+@dataclass(frozen=True)
+class RetargetedSwing:
+    """A swing sent to a new ``target`` mid-way, to land at ``duration`` [s after lift-off].
+
+    From the commanded sample ``now`` at ``t0`` [s after lift-off] (position, velocity and
+    acceleration match there: C2), x, y and yaw follow quintics to the target, reached
+    ``min(transfer_delay T, R / 4)`` before touch-down (R = duration - t0) so that the foot comes
+    down vertically; z rises or sinks to the apex above the higher of the target and the swept
+    terrain, then descends over the last ``min(descent_fraction T, 0.6 R)``; with too little time
+    left for that, z goes straight to the target. A late touch-down descends as
+    :class:`SwingTrajectory`'s does.
+    """
+
+    now: SwingSample
+    t0: float
+    target: FootPose
+    duration: float
+    params: SwingParams = SwingParams()
+    floor: float = -math.inf
+
+    def __post_init__(self):
+        p, T, t0 = self.params, self.duration, self.t0
+        if not math.isfinite(T) or T <= t0:
+            raise ConfigError("swing.duration", f"must end after the retarget at {t0:.3f} s, got {T}")
+        rest = T - t0
+        now, target = self.now, self.target
+        t_h = T - min(p.transfer_delay * T, 0.25 * rest)
+        yaw1 = now.yaw + math.remainder(target.yaw - now.yaw, 2 * math.pi)
+        start = np.array([[now.position[0], now.position[1], now.yaw],
+                          [now.velocity[0], now.velocity[1], now.velocity[5]],
+                          [now.acceleration[0], now.acceleration[1], now.acceleration[5]]])
+        end = np.array([[target.x, target.y, yaw1], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+        object.__setattr__(self, "_horizontal", _Quintic(t0, t_h, start, end))
+        top = max(target.z, self.floor) + p.clearance
+        t_d = T - min(p.descent_fraction * T, 0.6 * rest)
+        z_now = np.array([[now.position[2]], [now.velocity[2]], [now.acceleration[2]]])
+        if t_d - t0 >= 0.04:  # time to reach the apex, then come down as a nominal swing does
+            pieces = (_Quintic(t0, t_d, z_now, np.array([[top], [0.0], [0.0]])),
+                      _Quintic(t_d, T, np.array([[top], [0.0], [0.0]]), np.array([[target.z], [0.0], [0.0]])))
+        else:
+            pieces = (_Quintic(t0, T, z_now, np.array([[target.z], [0.0], [0.0]])),)
+        object.__setattr__(self, "_vertical", pieces)
+
+    @property
+    def apex(self) -> float:
+        return max(self.target.z, self.floor) + self.params.clearance
+
+    def __call__(self, t: float) -> SwingSample:
+        """The swing at time t [s] since lift-off (t >= t0); beyond the duration, the late descent."""
+        h = self._horizontal(t)
+        if t > self.duration:
+            z, vz, az = late_descent(t - self.duration, self.target.z, self.params)
+        else:
+            first = self._vertical[0]
+            z, vz, az = (first if t < first.t1 else self._vertical[-1])(t)[:, 0]
+        velocity = np.array([h[1, 0], h[1, 1], vz, 0.0, 0.0, h[1, 2]])
+        acceleration = np.array([h[2, 0], h[2, 1], az, 0.0, 0.0, h[2, 2]])
+        return SwingSample(np.array([h[0, 0], h[0, 1], z]), float(h[0, 2]), velocity, acceleration)
 
 
 def swept_height(terrain: Terrain, start: FootPose, target: FootPose, sole: SoleGeometry, margin: float = 0.02,

@@ -1,0 +1,155 @@
+"""The step-adjustment QP (control/walking/step_adjustment.py) and the retargeted swing, checked
+against closed forms and independent geometry."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tvdcm_ocp.codegen import CodegenOptions
+from tvdcm_ocp.control.walking.step_adjustment import (StepAdjuster, StepAdjustmentParams, adjusted_plan, flat_on,
+                                                       time_budget)
+from tvdcm_ocp.control.walking.swing import RetargetedSwing, SwingTrajectory
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.references.footsteps import FootPose, Side, SoleGeometry
+from tvdcm_ocp.references.generators import walk_footsteps
+from tvdcm_ocp.references.terrain import Box, Terrain
+
+SOLE = SoleGeometry(0.105, 0.105, 0.13)
+VM = CodegenOptions(mode="vm")
+STANCE = FootPose(0.0, 0.085, 0.0, 0.0)  # left foot stands, the right one swings
+FOOT1 = FootPose(0.25, -0.085, 0.0, 0.0)
+FOOT2 = FootPose(0.5, 0.085, 0.0, 0.0)
+B = (0.6, 0.25)
+
+
+def adjuster(**kw) -> StepAdjuster:
+    return StepAdjuster(StepAdjustmentParams(enabled=True, **kw), SOLE, VM)
+
+
+def solve(adj, e, terrain=None, feet=(FOOT1, FOOT2), prior=np.zeros(4)):
+    best, n, reason = adj.solve(STANCE, Side.RIGHT, feet, prior, B, [(1.0, np.asarray(e, float), 0.0)], terrain)
+    return best, reason
+
+
+def local(stance: FootPose, p) -> np.ndarray:
+    c, s = math.cos(stance.yaw), math.sin(stance.yaw)
+    d = np.asarray(p)[:2] - [stance.x, stance.y]
+    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+
+
+def test_without_an_offset_the_nominal_footholds_stand():
+    best, _ = solve(adjuster(), [0.0, 0.0])
+    np.testing.assert_allclose(best[1], 0.0, atol=1e-12)
+    assert best[2] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_an_unconstrained_adjustment_is_the_weighted_least_squares_split():
+    """min w_d |b1 d1 + b2 d2 - e|^2 + w1 |d1|^2 + w2 |d2|^2 has d_i = (b_i / w_i) e / (1/w_d + sum b_j^2 / w_j)."""
+    adj = adjuster(step_weight=1.0, next_step_weight=2.0, dcm_weight=500.0)
+    e = np.array([0.04, -0.01])
+    best, _ = solve(adj, e)
+    denom = 1 / 500.0 + B[0] ** 2 / 1.0 + B[1] ** 2 / 2.0
+    np.testing.assert_allclose(best[1][:2], B[0] / 1.0 * e / denom, atol=1e-10)
+    np.testing.assert_allclose(best[1][2:], B[1] / 2.0 * e / denom, atol=1e-10)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_every_adjusted_foothold_is_reachable_and_never_crosses(seed):
+    p = StepAdjustmentParams(enabled=True)
+    adj = StepAdjuster(p, SOLE, VM)
+    rng = np.random.default_rng(seed)
+    for _ in range(20):
+        e = rng.uniform(-0.5, 0.5, 2)
+        best, _ = solve(adj, e)
+        x = best[1]
+        p1 = np.array([FOOT1.x, FOOT1.y]) + x[:2]
+        p2 = np.array([FOOT2.x, FOOT2.y]) + x[2:]
+        u1 = local(STANCE, p1)  # right foot: outward is -y of the left stance foot
+        u2 = local(FootPose(*p1, 0.0, FOOT1.yaw), p2)
+        tol = 1e-7
+        assert -p.max_backward - tol <= u1[0] <= p.max_forward + tol
+        assert p.min_width - tol <= -u1[1] <= p.max_width + tol
+        assert -p.max_backward - tol <= u2[0] <= p.max_forward + tol
+        assert p.min_width - tol <= u2[1] <= p.max_width + tol
+
+
+def test_a_foothold_moved_onto_a_block_lies_inside_its_top_and_not_on_an_edge():
+    block = Box((0.45, -0.1), (0.30, 0.30), 0.1, yaw=math.radians(15), name="block")
+    terrain = Terrain((block,), 1.0)
+    adj = adjuster(surface_margin=0.02)
+    best, _ = solve(adj, [0.12, 0.0], terrain)  # the ideal foothold is ~0.2 m ahead: on the block
+    x, surface = best[1], best[4]
+    assert surface.name.startswith("block") and surface.height == 0.1
+    pose = FootPose(FOOT1.x + x[0], FOOT1.y + x[1], 0.1, FOOT1.yaw)
+    assert flat_on(terrain, pose, SOLE, 0.1, 0.0)
+    for corner in pose.sole_corners(SOLE):  # 2 cm inside the block's top
+        c, s = math.cos(block.yaw), math.sin(block.yaw)
+        d = corner[:2] - block.center
+        assert abs(c * d[0] + s * d[1]) <= 0.15 - 0.02 + 1e-7 and abs(-s * d[0] + c * d[1]) <= 0.15 - 0.02 + 1e-7
+
+
+def test_a_foothold_that_would_straddle_every_surface_is_refused_with_the_reason():
+    # a narrow block across the path: the ground around it is cut, its top is too small for the sole
+    terrain = Terrain((Box((0.35, -0.085), (0.12, 2.0), 0.1, name="beam"),), 1.0)
+    adj = adjuster(surface_margin=0.02, timings=1)
+    best, reason = solve(adj, [0.06, 0.0], terrain)
+    assert best is None
+    assert "straddle" in reason or "QP" in reason
+
+
+def test_the_step_times_run_from_the_shortest_admissible_swing_to_the_nominal_one():
+    p = StepAdjustmentParams(enabled=True, min_swing=0.5, min_remaining=0.2, timings=4)
+    np.testing.assert_allclose(time_budget(p, 0.1, 1.28, 1.28), np.linspace(0.5, 1.28, 4))
+    np.testing.assert_allclose(time_budget(p, 0.7, 1.28, 1.28), np.linspace(0.9, 1.28, 4))
+    # once a touch-down at 0.8 s is chosen it stays a candidate 0.7 s in, though only 0.1 s away
+    np.testing.assert_allclose(time_budget(p, 0.7, 0.8, 1.28), np.linspace(0.8, 1.28, 4))
+    np.testing.assert_allclose(time_budget(p, 1.2, 1.28, 1.28), [1.28])
+
+
+def test_later_footsteps_follow_an_adjustment_where_they_still_land_flat():
+    plan = walk_footsteps(4, 0.25, 0.17, ds_duration=0.32, ss_duration=1.28, close_feet=True, final_hold=0.5)
+    poses = (FootPose(plan.steps[1].pose.x - 0.2, plan.steps[1].pose.y + 0.05, 0.0, 0.0),)
+    out = adjusted_plan(plan, 1, poses, 0.9, {plan.steps[1].side: np.array([-0.2, 0.05])}, None)
+    assert out.steps[1].pose == poses[0] and out.steps[1].ss_duration == 0.9
+    assert out.steps[0] == plan.steps[0] and out.steps[2] == plan.steps[2]  # the other side: unchanged
+    same_side = [j for j in range(2, len(plan.steps)) if plan.steps[j].side is plan.steps[1].side]
+    for j in same_side:
+        assert out.steps[j].pose.x == pytest.approx(plan.steps[j].pose.x - 0.2, abs=1e-15)
+    with pytest.raises(ConfigError):  # onto the stance sole
+        adjusted_plan(plan, 1, (FootPose(plan.steps[0].pose.x, plan.steps[0].pose.y, 0.0, 0.0),), 0.9, {}, None)
+
+
+def test_bad_step_adjustment_settings_name_the_field():
+    with pytest.raises(ConfigError, match="walking.step_adjustment.steps"):
+        StepAdjustmentParams(steps=3)
+    with pytest.raises(ConfigError, match="walking.step_adjustment.min_width"):
+        StepAdjustmentParams(min_width=0.5, max_width=0.4)
+    with pytest.raises(ConfigError, match="walking.step_adjustment.cop_share"):
+        StepAdjustmentParams(cop_share=1.5)
+
+
+def test_a_retargeted_swing_is_continuous_to_the_acceleration_and_lands_at_rest_on_time():
+    swing = SwingTrajectory(FootPose(0.0, -0.085, 0.0, 0.0), FootPose(0.25, -0.085, 0.0, 0.0), 1.28)
+    t0, target = 0.55, FootPose(0.05, -0.2, 0.05, 0.1)
+    new = RetargetedSwing(swing(t0), t0, target, 0.85, swing.params)
+    a, b = swing(t0), new(t0)
+    np.testing.assert_allclose(b.position, a.position, atol=1e-12)
+    np.testing.assert_allclose(b.velocity, a.velocity, atol=1e-12)
+    np.testing.assert_allclose(b.acceleration, a.acceleration, atol=1e-9)
+    end = new(0.85)
+    np.testing.assert_allclose(end.position, target.position, atol=1e-12)
+    assert end.yaw == pytest.approx(0.1, abs=1e-12)
+    np.testing.assert_allclose(end.velocity, 0.0, atol=1e-12)
+    # the apex clears the target by the clearance; x and y arrive before the foot comes down
+    z = [new(t).position[2] for t in np.linspace(t0, 0.85, 200)]
+    assert max(z) == pytest.approx(0.05 + swing.params.clearance, abs=1e-6)
+    late = new(0.85 + 0.1)
+    assert late.position[2] < target.z and np.allclose(late.position[:2], target.position[:2])
+    # finite differences of the position give the commanded velocity everywhere
+    h = 1e-6
+    for t in np.linspace(t0 + 0.01, 0.84, 17):
+        fd = (new(t + h).position - new(t - h).position) / (2 * h)
+        np.testing.assert_allclose(fd, new(t).velocity[:3], atol=1e-6)

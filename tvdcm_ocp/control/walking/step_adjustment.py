@@ -1,0 +1,315 @@
+"""Step adjustment: move the next footholds (and shorten the swing) when a push leaves the DCM
+where the stance foot cannot bring it back.
+
+Each control tick of a single support the walking controller predicts the DCM offset from the
+plan at touch-down with the time-varying DCM (:mod:`tvdcm_ocp.planning.capture`): the measured
+error grows by Phi = exp(int s dt) and the stance foot's CoP takes off what it can. When the rest
+exceeds ``trigger``, the QP below chooses translations d_1 (the swinging foot) and d_2 (the one
+after) so that the planned DCM at touch-down moves by the same offset, b_1 d_1 + b_2 d_2 = e
+(b from the planner's exact sensitivity), and stays close to the nominal footholds:
+
+    min  w_dcm |b_1 d_1 + b_2 d_2 - e|^2 + w_1 |o_1 + d_1|^2 + w_2 |o_2 + d_2|^2
+    s.t. reach:    -max_backward <= forward(p_1 - p_stance) <= max_forward,
+                   min_width <= outward(p_1 - p_stance) <= max_width      (no crossing),
+                   the same for p_2 from p_1,
+         surface:  every sole corner inside the top of its block, shrunk by surface_margin,
+
+with o the offsets already applied (the cost is measured from the original footholds). It is
+posed once as a CasADi Function (Hessian, gradient and constraint rows by automatic
+differentiation), compiled through :mod:`tvdcm_ocp.codegen`, and solved with the package's dense
+QP backends. A step time is chosen among ``timings`` candidates between the shortest admissible
+swing and the nominal one (each changes e, not the QP's matrices), with cost w_time dT^2; each
+candidate surface (the ground, and every block within reach) is one more QP. A foothold that
+does not land flat on its surface is discarded; no admissible candidate is a refusal, recorded.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import casadi as ca
+import numpy as np
+
+from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
+from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
+from tvdcm_ocp.references.terrain import Box, Terrain
+
+N_ROWS = 20  # reach of foot 1 (2) and 2 (2), 4 sole corners x 2 axes on a surface, per foot (16)
+
+
+@dataclass(frozen=True)
+class StepAdjustmentParams:
+    """Config section ``walking.step_adjustment``.
+
+    enabled: adjust at all; steps: footholds adjusted, 1 (the swinging foot) or 2 (and the next);
+    trigger: DCM offset at touch-down the stance foot cannot absorb that starts an adjustment [m];
+    cop_share: share of the way from the planned ZMP to the sole's edges that the DCM feedback is
+    counted on to use [-]; max_forward, max_backward, min_width, max_width: foothold range from the
+    stance foot, along its heading and outward from it [m]; min_swing: shortest single support [s];
+    min_remaining: shortest time from now to the adjusted touch-down [s]; freeze: no change in the
+    last seconds of a swing [s]; timings: step-time candidates [-]; dcm_weight [1/m^2],
+    step_weight, next_step_weight [1/m^2], time_weight [1/s^2]: the QP's cost; surface_margin: how
+    far a sole stays inside a block's top [m]; reach: blocks farther from the stance foot are not
+    candidates [m]; min_change: smaller changes are not applied [m, and s / 10]; backend: QP solver.
+    """
+
+    enabled: bool = False
+    steps: int = 2
+    trigger: float = 0.02
+    cop_share: float = 0.5
+    max_forward: float = 0.5
+    max_backward: float = 0.35
+    min_width: float = 0.15
+    max_width: float = 0.45
+    min_swing: float = 0.5
+    min_remaining: float = 0.2
+    freeze: float = 0.12
+    timings: int = 5
+    dcm_weight: float = 1000.0
+    step_weight: float = 1.0
+    next_step_weight: float = 1.0
+    time_weight: float = 1.0
+    surface_margin: float = 0.02
+    reach: float = 0.9
+    min_change: float = 0.005
+    backend: str = "daqp"
+
+    def __post_init__(self):
+        f = "walking.step_adjustment"
+        if self.steps not in (1, 2) or isinstance(self.steps, bool):
+            raise ConfigError(f"{f}.steps", f"must be 1 or 2, got {self.steps!r}")
+        if isinstance(self.timings, bool) or int(self.timings) != self.timings or not 1 <= self.timings <= 20:
+            raise ConfigError(f"{f}.timings", f"must be an integer in [1, 20], got {self.timings!r}")
+        for name in ("trigger", "max_forward", "max_backward", "min_width", "max_width", "min_swing",
+                     "min_remaining", "dcm_weight", "step_weight", "next_step_weight", "reach", "min_change"):
+            v = getattr(self, name)
+            if not math.isfinite(v) or v <= 0:
+                raise ConfigError(f"{f}.{name}", f"must be positive, got {v}")
+        for name in ("freeze", "time_weight", "surface_margin"):
+            v = getattr(self, name)
+            if not math.isfinite(v) or v < 0:
+                raise ConfigError(f"{f}.{name}", f"must be non-negative, got {v}")
+        if not 0.0 <= self.cop_share <= 1.0:
+            raise ConfigError(f"{f}.cop_share", f"must lie in [0, 1], got {self.cop_share}")
+        if self.min_width >= self.max_width:
+            raise ConfigError(f"{f}.min_width", f"must be below max_width ({self.max_width}), got {self.min_width}")
+        if self.backend not in BACKENDS:
+            raise ConfigError(f"{f}.backend", f"must be one of {', '.join(BACKENDS)}; got {self.backend!r}")
+
+
+def step_qp_function() -> ca.Function:
+    """The adjustment QP's data as a CasADi Function of the walk's numbers.
+
+    Inputs: b (2,) sensitivities of the touch-down DCM to feet 1 and 2 [-]; e (2,) offset to absorb
+    [m]; w (3,) = (dcm, step, next_step) weights; prior (4,) offsets already applied to feet 1, 2
+    [m]; stance, foot1, foot2 (3,) = (x, y, yaw) of the stance foot and the current footholds;
+    side: +1 when foot 1 is the left foot; reach (4,) = (max_forward, max_backward, min_width,
+    max_width); box1, box2 (5,) = (cx, cy, yaw, half_length, half_width) of each foothold's surface
+    (shrunk); sole (3,) = (heel, toe, width).
+    Outputs: H (4, 4), g (4,), A (N_ROWS, 4), lba, uba (N_ROWS,), c0 (1,) the cost's constant.
+    Rows: [reach 1 forward, outward], [reach 2 forward, outward], then 8 surface rows per foot.
+    """
+    x = ca.SX.sym("x", 4)
+    b, e, w, prior = ca.SX.sym("b", 2), ca.SX.sym("e", 2), ca.SX.sym("w", 3), ca.SX.sym("prior", 4)
+    stance, f1, f2 = ca.SX.sym("stance", 3), ca.SX.sym("foot1", 3), ca.SX.sym("foot2", 3)
+    side, reach = ca.SX.sym("side"), ca.SX.sym("reach", 4)
+    box1, box2, sole = ca.SX.sym("box1", 5), ca.SX.sym("box2", 5), ca.SX.sym("sole", 3)
+
+    def rot_t(yaw, v):  # R(yaw)^T v
+        return ca.vertcat(ca.cos(yaw) * v[0] + ca.sin(yaw) * v[1], -ca.sin(yaw) * v[0] + ca.cos(yaw) * v[1])
+
+    def rot(yaw, v):
+        return ca.vertcat(ca.cos(yaw) * v[0] - ca.sin(yaw) * v[1], ca.sin(yaw) * v[0] + ca.cos(yaw) * v[1])
+
+    p1, p2 = f1[:2] + x[:2], f2[:2] + x[2:]
+    capture = b[0] * x[:2] + b[1] * x[2:] - e
+    cost = (w[0] * ca.sumsqr(capture) + w[1] * ca.sumsqr(prior[:2] + x[:2])
+            + w[2] * ca.sumsqr(prior[2:] + x[2:]))
+    u1, u2 = rot_t(stance[2], p1 - stance[:2]), rot_t(f1[2], p2 - p1)
+    rows, low, high = [u1[0], side * u1[1], u2[0], -side * u2[1]], [], []
+    for _ in range(2):
+        low += [-reach[1], reach[2]]
+        high += [reach[0], reach[3]]
+    for p, yaw, box in ((p1, f1[2], box1), (p2, f2[2], box2)):
+        for fwd, lat in ((-sole[0], -sole[2] / 2), (sole[1], -sole[2] / 2), (sole[1], sole[2] / 2),
+                         (-sole[0], sole[2] / 2)):
+            q = rot_t(box[2], p + rot(yaw, ca.vertcat(fwd, lat)) - box[:2])
+            rows += [q[0], q[1]]
+            low += [-box[3], -box[4]]
+            high += [box[3], box[4]]
+    r = ca.vertcat(*rows)
+    zero = ca.DM.zeros(4)
+    r0 = ca.substitute(r, x, zero)
+    hess, grad = ca.hessian(cost, x)
+    return ca.Function(
+        "step_adjustment_qp", [b, e, w, prior, stance, f1, f2, side, reach, box1, box2, sole],
+        [hess, ca.substitute(grad, x, zero), ca.jacobian(r, x), ca.vertcat(*low) - r0, ca.vertcat(*high) - r0,
+         ca.substitute(cost, x, zero)],
+        ["b", "e", "w", "prior", "stance", "foot1", "foot2", "side", "reach", "box1", "box2", "sole"],
+        ["H", "g", "A", "lba", "uba", "c0"])
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A candidate foothold surface: the ground (``box`` None) or a block's top."""
+
+    name: str
+    height: float
+    box: Box | None = None
+
+    def rows(self, margin: float) -> np.ndarray:
+        """(cx, cy, yaw, half_length, half_width) shrunk by ``margin`` [m]; unbounded for the ground."""
+        if self.box is None:
+            return np.array([0.0, 0.0, 0.0, 1e6, 1e6])
+        b = self.box
+        return np.array([b.center[0], b.center[1], b.yaw, b.size[0] / 2 - margin, b.size[1] / 2 - margin])
+
+
+def surfaces_near(terrain: Terrain | None, x: float, y: float, reach: float) -> list[Surface]:
+    """The ground and every block whose centre lies within ``reach`` [m] of (x, y)."""
+    out = [Surface("ground", 0.0)]
+    if terrain is None:
+        return out
+    for i, b in enumerate(terrain.boxes):
+        if math.hypot(b.center[0] - x, b.center[1] - y) <= reach + 0.5 * math.hypot(*b.size):
+            out.append(Surface(f"{b.name}[{i}]", b.height, b))
+    return out
+
+
+def surface_of(terrain: Terrain | None, pose: FootPose, sole: SoleGeometry) -> Surface:
+    """The surface a foothold stands on: the highest block containing its sole centre, or the ground."""
+    if terrain is None:
+        return Surface("ground", 0.0)
+    c = pose.sole_center(sole)
+    best = Surface("ground", 0.0)
+    for i, b in enumerate(terrain.boxes):
+        if b.contains(c[0], c[1]) and b.height > best.height:
+            best = Surface(f"{b.name}[{i}]", b.height, b)
+    return best
+
+
+def flat_on(terrain: Terrain | None, pose: FootPose, sole: SoleGeometry, height: float, margin: float) -> bool:
+    """True when the sole, enlarged by ``margin`` [m], lies on one surface at ``height`` [m]."""
+    if terrain is None:
+        return abs(height) < 1e-9
+    big = SoleGeometry(sole.heel + margin, sole.toe + margin, sole.width + 2 * margin)
+    points = np.vstack([pose.sole_corners(big), pose.sole_center(sole)[None]])
+    return all(abs(terrain.height_at(p[0], p[1]) - height) < 1e-9 for p in points)
+
+
+@dataclass(frozen=True)
+class StepAdjustment:
+    """One adjustment (or refusal): walk time [s]; footstep adjusted first; the DCM offset to absorb
+    at the nominal touch-down (2,) [m]; the new footholds; the new single-support duration [s];
+    the capture residual |b d - e| [m]; the first foothold's surface; QPs solved; wall time [s];
+    status: "adjusted", "unchanged" (below min_change), or "refused: <why>"."""
+
+    time: float
+    step: int
+    offset: np.ndarray
+    poses: tuple[FootPose, ...]
+    ss_duration: float
+    residual: float
+    surface: str
+    candidates: int
+    solve_time: float
+    status: str
+
+
+class StepAdjuster:
+    """Solves the adjustment QP over the candidate surfaces and step times (see the module doc)."""
+
+    def __init__(self, params: StepAdjustmentParams, sole: SoleGeometry, options: CodegenOptions = CodegenOptions()):
+        self.params, self.sole = params, sole
+        self.kernel = CompiledKernel.build(step_qp_function(), options)
+        self.qp = DenseQp(4, N_ROWS, params.backend)
+        p = params
+        self._reach = np.array([p.max_forward, p.max_backward, p.min_width, p.max_width])
+        self._weights = np.array([p.dcm_weight, p.step_weight, p.next_step_weight])
+        self._sole = np.array([sole.heel, sole.toe, sole.width])
+
+    def solve(self, stance: FootPose, side: Side, feet: tuple[FootPose, FootPose | None], prior: np.ndarray,
+              b: tuple[float, float], candidates: list[tuple[float, np.ndarray, float]], terrain: Terrain | None):
+        """(best, n_qps, reason): best = (cost, x (4,), residual [m], duration [s], Surface) over the
+        surfaces x step times, or None (then ``reason`` says why).
+
+        stance: the stance foot; side: the swinging foot's; feet: current footholds 1 and 2 (2 None
+        when there is no next step or steps = 1); prior (4,): offsets already applied to them [m];
+        b: their sensitivities [-]; candidates: (single-support duration [s], offset e (2,) [m] to
+        absorb if the foot lands then, time cost) per step time."""
+        p = self.params
+        second = feet[1] is not None and p.steps == 2
+        f2 = feet[1] if second else feet[0]
+        surface2 = surface_of(terrain, f2, self.sole) if second else None
+        lbx, ubx = np.full(4, -np.inf), np.full(4, np.inf)
+        if not second:
+            lbx[2:] = ubx[2:] = 0.0
+        best, n_qps, reason = None, 0, "no candidate surface within reach"
+        for surface in surfaces_near(terrain, stance.x, stance.y, p.reach):
+            H, g0, A, lba, uba, c0 = (np.array(v) for v in self.kernel(
+                np.array(b), np.zeros(2), self._weights, prior, _xyyaw(stance), _xyyaw(feet[0]), _xyyaw(f2),
+                1.0 if side is Side.LEFT else -1.0, self._reach, surface.rows(p.surface_margin),
+                (surface2 or surface).rows(p.surface_margin), self._sole))
+            lba, uba = lba.ravel(), uba.ravel()
+            if surface.box is None:
+                lba[4:12], uba[4:12] = -np.inf, np.inf
+            if not second:
+                lba[2:4], uba[2:4] = -np.inf, np.inf
+            if surface2 is None or surface2.box is None:
+                lba[12:], uba[12:] = -np.inf, np.inf
+            for duration, e, duration_cost in candidates:
+                g = g0.ravel() - 2.0 * p.dcm_weight * np.concatenate([b[0] * e, b[1] * e])
+                sol = self.qp.solve(H, g, A, lba, uba, lbx, ubx)
+                n_qps += 1
+                if not sol.success:
+                    reason = f"{surface.name}: QP {sol.status}"
+                    continue
+                x = sol.x
+                pose = FootPose(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw)
+                if not flat_on(terrain, pose, self.sole, surface.height, 0.5 * p.surface_margin):
+                    reason = f"{surface.name}: the foothold would straddle an edge"
+                    continue
+                residual = float(np.linalg.norm(b[0] * x[:2] + b[1] * x[2:] - e))
+                cost = 0.5 * x @ H @ x + (g @ x) + float(c0.ravel()[0]) + p.dcm_weight * float(e @ e) + duration_cost
+                if best is None or cost < best[0]:
+                    best = (cost, x.copy(), residual, duration, surface)
+        return best, n_qps, reason
+
+
+def _xyyaw(pose: FootPose) -> np.ndarray:
+    return np.array([pose.x, pose.y, pose.yaw])
+
+
+def adjusted_plan(footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...], ss_duration: float,
+                  shift: dict[Side, np.ndarray], terrain: Terrain | None) -> FootstepPlan:
+    """The walk's footsteps with footstep ``step`` (and ``step + 1``) at ``poses``, ``step``'s single
+    support lasting ``ss_duration`` [s], and every later footstep translated by ``shift[side]`` (2,)
+    [m] where it then still stands flat on a surface at its height (else it stays). ConfigError
+    when the soles would overlap."""
+    steps = list(footsteps.steps)
+    for i, pose in enumerate(poses):
+        s = steps[step + i]
+        steps[step + i] = Footstep(s.side, pose, s.ds_duration, ss_duration if i == 0 else s.ss_duration)
+    for j in range(step + len(poses), len(steps)):
+        s = steps[j]
+        d = shift.get(s.side)
+        if d is None:
+            continue
+        moved = replace(s.pose, x=s.pose.x + d[0], y=s.pose.y + d[1])
+        if flat_on(terrain, moved, footsteps.sole, s.pose.z, 0.0):
+            steps[j] = Footstep(s.side, moved, s.ds_duration, s.ss_duration)
+    return replace(footsteps, steps=tuple(steps))
+
+
+def time_budget(params: StepAdjustmentParams, elapsed: float, current: float, nominal: float) -> np.ndarray:
+    """Candidate single-support durations [s], ``elapsed`` [s] into the swing: from the shortest
+    admissible (min_swing, and min_remaining from now, or the ``current`` duration if that is
+    sooner: a touch-down time once chosen stays available) to the ``nominal`` one."""
+    shortest = max(params.min_swing, min(current, elapsed + params.min_remaining))
+    if shortest >= nominal or params.timings == 1:
+        return np.array([nominal])
+    return np.linspace(shortest, nominal, params.timings)
+
