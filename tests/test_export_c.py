@@ -153,6 +153,6 @@ def test_exported_stages_compute_the_numbers_of_the_single_compiled_plan_functio
     run = subprocess.run(["./tvdcm_plan", "push.txt", "plan.txt"], cwd=tmp_path, capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     c_plan = read_plan_text(tmp_path / "plan.txt")  # %.17g: the doubles exactly
-    planner = CompiledPlanner.for_footsteps(footsteps, params, weights, CodegenOptions(cache_dir=tmp_path / "cache"))
+    planner = CompiledPlanner.for_footsteps(footsteps, params, weights, CodegenOptions(mode="vm"))  # plan_function
     compiled = planner.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0)
     assert _compare(c_plan, compiled) <= 1e-14

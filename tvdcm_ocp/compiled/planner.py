@@ -21,6 +21,7 @@ compiler, flags): a process that finds it builds no CasADi graph and generates n
 from __future__ import annotations
 
 import ctypes
+import math
 import dataclasses
 import weakref
 from pathlib import Path
@@ -34,7 +35,7 @@ from tvdcm_ocp.planning.pipeline_casadi import C_BLOCK, plan_function
 from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams, initial_com
-from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window, window_size
+from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window, window_size, window_values
 from tvdcm_ocp.references.footsteps import FootstepPlan
 
 
@@ -53,15 +54,11 @@ _PACKAGE = Path(tvdcm_ocp.__file__).parent
 # The code that generates the C planner: its digest is part of the library's cache key.
 GENERATOR_SOURCES = tuple(_PACKAGE / p for p in (
     "planning/pipeline_casadi.py", "planning/references_casadi.py", "planning/riccati.py", "dynamics/symbolic.py",
-    "experiments/export_c.py", "experiments/c_planner/tvdcm_planner.c", "experiments/c_planner/tvdcm_planner.h"))
-# tvdcm_plan_result: (name, rows) per field in struct order, 3 columns when rows == "3n".
-_RESULT_FIELDS = (("t", 1), ("omega", 1), ("omega_dot", 1), ("alpha", 1), ("zmp", 3), ("ecmp", 3), ("vrp", 3),
-                  ("dcm", 3), ("dcm_dot", 3), ("com", 3), ("com_dot", 3), ("com_ddot", 3), ("force", 3),
-                  ("com_height_ref", 3), ("phase", 1), ("step_index", 1), ("duration", 0), ("dcm_rk2", 3),
-                  ("dcm_dot_rk2", 3), ("vrp_rk2", 3))
+    "compiled/c_sources.py", "compiled/c_planner/tvdcm_planner.c", "compiled/c_planner/tvdcm_planner.h"))
 # With the default flags the planner library is built as the exported Makefile builds it: -O3
-# vectorises the stages' stores, -fno-math-errno makes sqrt one instruction; same numbers as -O2.
-PLANNER_FLAGS: tuple[str, ...] = ("-O3", "-fno-math-errno", "-fPIC", "-shared")
+# vectorises the stages' stores, -fno-math-errno makes sqrt one instruction, -fno-semantic-interposition
+# lets the driver call the stages directly (not through the PLT); same numbers as -O2.
+PLANNER_FLAGS: tuple[str, ...] = ("-O3", "-fno-math-errno", "-fPIC", "-shared", "-fno-semantic-interposition")
 _STATUS_CONFIG = {-3: "planner.dt", -4: "footsteps.steps", -5: "planner.dt"}
 
 
@@ -72,10 +69,20 @@ def c_planner_key(n_steps: int, n: int, horizon: int) -> dict:
             "block": C_BLOCK, "generator": sources_digest(GENERATOR_SOURCES)}
 
 
-def _write_c_planner(n_steps: int, n: int, horizon: int, folder: Path) -> list[Path]:
-    from tvdcm_ocp.experiments.export_c import export_c  # the exporter imports this module
+def _initial_com_values(footsteps: FootstepPlan, com_height: float) -> tuple[float, float, float]:
+    """:func:`~tvdcm_ocp.planning.planner.initial_com` on floats (the same operations) [m]."""
+    left, right = footsteps.initial_left, footsteps.initial_right
+    forward = footsteps.sole.center_offset
+    cl, sl, cr, sr = math.cos(left.yaw), math.sin(left.yaw), math.cos(right.yaw), math.sin(right.yaw)
+    x = 0.5 * ((left.x + cl * forward - sl * 0.0) + (right.x + cr * forward - sr * 0.0))
+    y = 0.5 * ((left.y + sl * forward + cl * 0.0) + (right.y + sr * forward + cr * 0.0))
+    return x, y, com_height + 0.5 * (left.z + right.z)
 
-    export_c(folder, n_steps, n, horizon)
+
+def _write_c_planner(n_steps: int, n: int, horizon: int, folder: Path) -> list[Path]:
+    from tvdcm_ocp.compiled.c_sources import write_c_planner  # CasADi code generation: only on a cache miss
+
+    write_c_planner(folder, n_steps, n, horizon)
     return [folder / "tvdcm_kernel.c", folder / "tvdcm_planner.c"]
 
 
@@ -92,7 +99,9 @@ class _CLibrary:
                                  [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p])):
             getattr(lib, name).restype = res
             getattr(lib, name).argtypes = args
-        self.result_doubles = 45 * n + 1  # 4 + 2 scalars and 13 vectors per sample, the duration
+        # tvdcm_plan_result: t, omega, omega_dot, alpha (n); zmp .. com_height_ref (10 x (n, 3));
+        # phase, step_index (n); duration (1); dcm_rk2, dcm_dot_rk2, vrp_rk2 (3 x (n, 3))
+        self.result_doubles = 45 * n + 1
         if lib.tvdcm_plan_result_bytes() != 8 * self.result_doubles:
             raise ConfigError("planner.backend", f"{library}: unexpected plan layout")
         self.handle = lib.tvdcm_planner_create()
@@ -105,12 +114,7 @@ class _CLibrary:
         self.window = window_size(n_steps)
         self.packed = np.zeros(self.window + 20)  # window, params (5), com0, constant, dcm0, dcm_dot0, from_plan, weights
         self.packed_ptr = self.packed.ctypes.data
-        self.slices = {}
-        offset = 0
-        for name, rows in _RESULT_FIELDS:
-            size = n * max(rows, 1) if rows else 1
-            self.slices[name] = (offset, offset + size, rows)
-            offset += size
+        self.mpc_samples = None  # np.int64(N + 1), set by the planner
 
 
 class CompiledPlanner:
@@ -139,6 +143,7 @@ class CompiledPlanner:
             self._info = info
             self._c = _CLibrary(info.library, self.n_steps, self.n)
             self._c.packed[-4:] = self._weights
+            self._c.mpc_samples = np.int64(horizon + 1)
         else:
             self.kernel = CompiledKernel.build(plan_function(self.n_steps, self.n, horizon), CodegenOptions(mode="vm"))
             self._info = BuildInfo("tvdcm_plan", "vm")
@@ -174,9 +179,10 @@ class CompiledPlanner:
         self._check(footsteps, params)
         if (dcm0 is None) != (dcm_dot0 is None):
             raise ConfigError("dcm_dot0", "give both the DCM and its velocity, or neither")
-        com0 = initial_com(footsteps, params.com_height) if com0 is None else np.asarray(com0, dtype=float)
         if self._c is not None:
-            return self._plan_c(footsteps, params, com0, dcm0, dcm_dot0)
+            return self._plan_c(footsteps, params, None if com0 is None else np.asarray(com0, dtype=float).ravel(),
+                                dcm0, dcm_dot0)
+        com0 = initial_com(footsteps, params.com_height) if com0 is None else np.asarray(com0, dtype=float)
         window = pack_window(footsteps)
         from_plan = 1.0 if dcm0 is None else 0.0
         outs = self.kernel(
@@ -203,38 +209,35 @@ class CompiledPlanner:
     def _plan_c(self, footsteps: FootstepPlan, params: PlannerParams, com0: np.ndarray, dcm0, dcm_dot0) -> Plan:
         """The C library's plan: one packed input array in, one fresh buffer out, the Plan views it."""
         c = self._c
-        w, packed = c.window, c.packed
-        packed[:w] = pack_window(footsteps)
-        packed[w:w + 5] = (params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end)
-        packed[w + 5:w + 8] = com0
-        packed[w + 8] = 1.0 if params.omega_mode == "constant" else 0.0
+        values = window_values(footsteps)
+        values += (params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end)
+        values += _initial_com_values(footsteps, params.com_height) if com0 is None else com0.tolist()
+        values.append(1.0 if params.omega_mode == "constant" else 0.0)
         if dcm0 is None:
-            packed[w + 15] = 1.0
+            values += (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
         else:
-            packed[w + 9:w + 12] = dcm0
-            packed[w + 12:w + 15] = dcm_dot0
-            packed[w + 15] = 0.0
+            values += np.asarray(dcm0, dtype=float).tolist()
+            values += np.asarray(dcm_dot0, dtype=float).tolist()
+            values.append(0.0)
+        c.packed[:-4] = values
         buf = np.empty(c.result_doubles)
         status = c.call(c.handle, c.packed_ptr, buf.ctypes.data)
         n = self.n
-        views = {}
-        for name, (a, b, rows) in c.slices.items():
-            views[name] = buf[a:b].reshape(n, 3) if rows == 3 else buf[a:b]
         if status != 0:
-            self._raise_c_status(status, footsteps, params, views)
+            self._raise_c_status(status, footsteps, params, buf)
+        t, omega, omega_dot, alpha = buf[:4 * n].reshape(4, n)
+        zmp, ecmp, vrp, dcm, dcm_dot, com, com_dot, com_ddot, force, height = buf[4 * n:34 * n].reshape(10, n, 3)
+        phase, step_index = buf[34 * n:36 * n].reshape(2, n)
         extra = {}
         if self.horizon:
-            extra = {"dcm_rk2": views["dcm_rk2"], "dcm_dot_rk2": views["dcm_dot_rk2"], "vrp_rk2": views["vrp_rk2"],
-                     "mpc_samples": np.int64(self.horizon + 1)}
-        return Plan(
-            t=views["t"], omega=views["omega"], omega_dot=views["omega_dot"], alpha=views["alpha"], zmp=views["zmp"],
-            ecmp=views["ecmp"], vrp=views["vrp"], dcm=views["dcm"], dcm_dot=views["dcm_dot"], com=views["com"],
-            com_dot=views["com_dot"], com_ddot=views["com_ddot"], force=views["force"],
-            com_height_ref=views["com_height_ref"], phase=views["phase"].astype(np.int8),
-            step_index=views["step_index"].astype(np.int32), dt=params.dt, mass=params.mass,
-            omega_mode=params.omega_mode, extra=extra)
+            dcm_rk2, dcm_dot_rk2, vrp_rk2 = buf[36 * n + 1:].reshape(3, n, 3)
+            extra = {"dcm_rk2": dcm_rk2, "dcm_dot_rk2": dcm_dot_rk2, "vrp_rk2": vrp_rk2, "mpc_samples": c.mpc_samples}
+        return Plan(t=t, omega=omega, omega_dot=omega_dot, alpha=alpha, zmp=zmp, ecmp=ecmp, vrp=vrp, dcm=dcm,
+                    dcm_dot=dcm_dot, com=com, com_dot=com_dot, com_ddot=com_ddot, force=force, com_height_ref=height,
+                    phase=phase.astype(np.int8), step_index=step_index.astype(np.int32), dt=params.dt,
+                    mass=params.mass, omega_mode=params.omega_mode, extra=extra)
 
-    def _raise_c_status(self, status: int, footsteps, params, views) -> None:
+    def _raise_c_status(self, status: int, footsteps, params, buf: np.ndarray) -> None:
         """A C status other than TVDCM_OK as the numpy planner's error (or the request's fault)."""
         message = self._c.status_string(status).decode()
         if status in _STATUS_CONFIG:
@@ -242,10 +245,10 @@ class CompiledPlanner:
         from tvdcm_ocp.planning.planner import plan_walk
 
         plan_walk(footsteps, params)  # raises the InadmissiblePlanError naming the footstep
-        omega = views["omega"]
+        t, omega = buf[:self.n], buf[self.n:2 * self.n]
         bad = int(np.argmax(~np.isfinite(omega) | (omega <= 0))) if status == 2 else 0
         raise InadmissiblePlanError("planner.dt", f"the compiled plan is not finite or has omega <= 0 ({message})",
-                                    float(views["t"][bad]) if status == 2 else 0.0)
+                                    float(t[bad]))
 
     @staticmethod
     def _raise_if_inadmissible(footsteps, params, d) -> None:

@@ -448,3 +448,47 @@ def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[s
     if mpc_horizon:
         stages["mpc"] = _mpc_function(int(mpc_horizon))
     return stages
+
+
+# ---------------------------------------------------------------- plan_horizon's work as C stages
+def _horizon_reverse_block(block: int) -> ca.Function:
+    """``block`` reverse-time steps of ``_reverse_step`` (time-varying omega) on given samples.
+
+    Inputs: the state at k0 + block (9), eCMP (3 block) and alpha^2 (block) at k0 .. k0 + block - 1
+    in time order, dt. Outputs in time order: the state at k0, omega, omega_dot, DCM, VRP, DCM
+    velocity (the reverse recursion of :func:`plan_function` with the references given).
+    """
+    step = _reverse_step()
+    state = ca.SX.sym("state_next", 9)
+    ecmp, alpha2, dt = ca.SX.sym("ecmp", 3 * block), ca.SX.sym("alpha2", block), ca.SX.sym("dt")
+    outs = [[None] * block for _ in range(5)]
+    s = state
+    for i in reversed(range(block)):
+        s, *o = step(s, ca.vertcat(ecmp[3 * i: 3 * i + 3], alpha2[i]), dt, 0.0, 0.0)
+        for acc, v in zip(outs, o):
+            acc[i] = v
+    return ca.Function(f"tvdcm_horizon_reverse_b{block}", [state, ecmp, alpha2, dt], [s, *(_stacked(o) for o in outs)],
+                       ["state_next", "ecmp", "alpha2", "dt"], ["state", "omega", "omega_dot", "dcm", "vrp", "dcm_dot"])
+
+
+def _horizon_terminal() -> ca.Function:
+    """omega_f, alpha^2 and eCMP at t_f and the final DCM xi_f -> reverse state (9) and the last
+    sample's omega_dot = omega_f^2 - alpha^2 (eq. 15), VRP (eq. 11), DCM velocity (eq. 10)."""
+    w_f, a_f, e_f, xi_f = ca.SX.sym("omega_f"), ca.SX.sym("alpha2_f"), ca.SX.sym("ecmp_f", 3), ca.SX.sym("xi_f", 3)
+    vrp, b, omega_dot = _vrp_and_rate(e_f, a_f, w_f, 0.0)
+    return ca.Function("tvdcm_horizon_terminal", [w_f, a_f, e_f, xi_f],
+                       [ca.vertcat(w_f, a_f, xi_f, vrp, b), omega_dot, vrp, b * (xi_f - vrp)],
+                       ["omega_f", "alpha2_f", "ecmp_f", "xi_f"], ["state", "omega_dot", "vrp", "dcm_dot"])
+
+
+def horizon_stages(block: int = C_BLOCK) -> dict[str, ca.Function]:
+    """The work of :func:`tvdcm_ocp.dynamics.horizon.plan_horizon` (omega and the DCM by reverse
+    RK2 from omega_f and xi_f, the VRP, the CoM by forward RK2, its rates and the force) as C
+    stages for a driver: terminal, horizon_reverse_b{block} and _b1, forward_b{block} and _b1,
+    outputs_b1. The steps are those of :func:`plan_function` (the regrouped Heun steps, equal to
+    plan_horizon's to ~1e-14 relative)."""
+    stages = {"terminal": _horizon_terminal(), "outputs_b1": _output_block(1, with_ecmp=False)}
+    for b in sorted({int(block), 1}):
+        stages[f"reverse_b{b}"] = _horizon_reverse_block(b)
+        stages[f"forward_b{b}"] = _forward_block(b, with_ecmp=False)
+    return stages

@@ -67,10 +67,12 @@ class Plan:
     def __post_init__(self):
         n = np.asarray(self.t).shape[0]
         for name in _ARRAYS:
-            value = np.asarray(getattr(self, name))
+            value = getattr(self, name)
+            if type(value) is not np.ndarray:  # arrays are kept as given (no per-field re-wrap)
+                value = np.asarray(value)
+                object.__setattr__(self, name, value)
             if value.shape[0] != n:
                 raise ConfigError(f"plan.{name}", f"has {value.shape[0]} samples, expected {n}")
-            object.__setattr__(self, name, value)
 
     @property
     def n(self) -> int:

@@ -55,15 +55,21 @@ def n_segments(n_steps: int) -> int:
     return 2 * n_steps + 2
 
 
-def pack_window(plan: FootstepPlan) -> np.ndarray:
-    """A footstep plan as the flat window vector of the module docstring (13 + 7 S,)."""
-    out = [plan.initial_left.x, plan.initial_left.y, plan.initial_left.z, plan.initial_left.yaw,
-           plan.initial_right.x, plan.initial_right.y, plan.initial_right.z, plan.initial_right.yaw,
-           plan.sole.heel, plan.sole.toe, plan.sole.width, plan.final_ds_duration, plan.final_hold]
+def window_values(plan: FootstepPlan) -> list[float]:
+    """The window vector of :func:`pack_window` as a list of floats (13 + 7 S)."""
+    left, right, sole = plan.initial_left, plan.initial_right, plan.sole
+    out = [left.x, left.y, left.z, left.yaw, right.x, right.y, right.z, right.yaw,
+           sole.heel, sole.toe, sole.width, plan.final_ds_duration, plan.final_hold]
+    left_side = Side.LEFT
     for step in plan.steps:
         p = step.pose
-        out += [0.0 if step.side is Side.LEFT else 1.0, p.x, p.y, p.z, p.yaw, step.ds_duration, step.ss_duration]
-    return np.array(out, dtype=float)
+        out += (0.0 if step.side is left_side else 1.0, p.x, p.y, p.z, p.yaw, step.ds_duration, step.ss_duration)
+    return out
+
+
+def pack_window(plan: FootstepPlan) -> np.ndarray:
+    """A footstep plan as the flat window vector of the module docstring (13 + 7 S,)."""
+    return np.array(window_values(plan), dtype=float)
 
 
 def pack_params(dt: float, com_height: float, mass: float, zmp_ds_end: float, zmp_ss_end: float) -> np.ndarray:
