@@ -120,9 +120,12 @@ def foot_sensitivity(footsteps: FootstepPlan, t: np.ndarray, omega: np.ndarray, 
 
 def transition(t: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, tau: float, end: float) -> float:
     """Phi = exp(int_tau^end s dt) of eq. 10, s linear between the plan's samples (exact for it) [-]."""
-    s = dcm_rate_coefficient(omega, omega_dot)
-    grid = np.concatenate(([tau], t[(t > tau) & (t < end)], [end]))
-    v = np.interp(grid, t, s)
+    i0, i1 = np.searchsorted(t, (tau, end), side="right")
+    i1 = max(i1, i0)
+    lo, hi = max(i0 - 1, 0), min(i1 + 1, t.size)  # the samples that bracket [tau, end]
+    s = dcm_rate_coefficient(omega[lo:hi], omega_dot[lo:hi])
+    grid = np.concatenate(([tau], t[i0:i1][t[i0:i1] < end], [end]))
+    v = np.interp(grid, t[lo:hi], s)
     return math.exp(float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(grid))))
 
 

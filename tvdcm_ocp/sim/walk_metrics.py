@@ -96,12 +96,17 @@ def _adjustment_stats(ctrl) -> dict | None:
         d = float(np.hypot(b.pose.x - a.pose.x, b.pose.y - a.pose.y))
         if d > 1e-9 or abs(b.ss_duration - a.ss_duration) > 1e-9:
             moved.append({"step": j, "moved_m": d, "ss_duration": b.ss_duration, "nominal_ss_duration": a.ss_duration})
-    log = np.array(ctrl.capture_log) if ctrl.capture_log else np.zeros((0, 3))
+    log = np.array(ctrl.capture_log) if ctrl.capture_log else np.zeros((0, 4))
+    over = np.flatnonzero(log[:, 2] > ctrl.params.step_adjustment.trigger)
+    first = int(over[0]) if over.size else None
     return {"adjustments": len(done), "refusals": len(refused), "first_time": done[0].time if done else None,
             "refusal_reasons": sorted({a.status for a in refused}),
             "steps_changed": moved, "surfaces": sorted({a.surface for a in done}),
             "max_capture_residual_m": max((a.residual for a in done), default=0.0),
             "max_predicted_offset_m": float(log[:, 2].max()) if log.size else 0.0,
+            # at the first trigger: the offset by the time-varying DCM and by the constant-omega capture point
+            "trigger_offset_m": None if first is None else {"time_varying": float(log[first, 2]),
+                                                            "constant_omega": float(log[first, 3])},
             "tick_ms": {"median": _pct(ms, 50), "p90": _pct(ms, 90), "max": float(ms.max())} if ms.size else None}
 
 

@@ -36,7 +36,8 @@ from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, plan_with_mpc, unb
 from tvdcm_ocp.compiled.omega_nlp import solve_omega_nlp  # IPOPT or the compiled solver, by nlp.solver
 from tvdcm_ocp.planning.omega_nlp import (OmegaBounds, OmegaNlpParams, height_reference, plan_with_height,
                                           reverse_time_omega)
-from tvdcm_ocp.planning.capture import CopAuthority, capture_offset, foot_sensitivity, transition
+from tvdcm_ocp.planning.capture import (CopAuthority, capture_offset, constant_omega_transition, foot_sensitivity,
+                                        transition)
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams
@@ -227,7 +228,8 @@ class WalkingController:
         self._start_state = None  # (com, xi, xi_dot) the current plan started from
         self._sensitivity = None  # (plan, touch-down sample, b) for the step adjustment
         self._adjusting = -1  # the footstep whose adjustment has started
-        self.capture_log: list[tuple[float, float, float]] = []  # (t, |DCM error| now, |offset at touch-down|) [s, m]
+        # (t, |DCM error| now, |offset at touch-down|, the same by the constant-omega capture point) [s, m]
+        self.capture_log: list[tuple[float, float, float, float]] = []
         feet = [footsteps.initial_left, footsteps.initial_right]
         for i in range(len(footsteps.steps) + 1):  # build every kernel the walk needs before it starts
             self._planner_for(preview(footsteps, i, (feet[0], feet[1]), params.preview_steps))
@@ -394,12 +396,17 @@ class WalkingController:
         touchdown = ds + ss_now  # plan time
         xi, _ = self.measured_dcm(m, tau)
         rk2 = plan.extra["dcm_rk2"]
-        planned = lambda time_: np.array([np.interp(time_, plan.t, rk2[:, i]) for i in range(2)])  # noqa: E731
+
+        def at(a: np.ndarray, time_: float) -> np.ndarray:  # linear on the plan's uniform grid
+            i = min(max(int(time_ / plan.dt), 0), plan.n - 2)
+            w = min(max(time_ / plan.dt - i, 0.0), 1.0)
+            return (1.0 - w) * a[i, :2] + w * a[i + 1, :2]
+
+        planned = lambda time_: at(rk2, time_)  # noqa: E731
         error = xi[:2] - planned(tau)
         side = gait.swing_side
         stance = gait.landed[1 if side is Side.LEFT else 0]
-        vrp = plan.extra["vrp_rk2"]  # the reference ZMP (no moments): the blend's ZMP moves off the stance foot
-        zmp = np.array([np.interp(tau, plan.t, vrp[:, i]) for i in range(2)])
+        zmp = at(plan.extra["vrp_rk2"], tau)  # the reference ZMP (no moments): the blend's moves off the foot
         cop = CopAuthority.on_sole(zmp, np.array([stance.x, stance.y]), stance.yaw, sole.heel, sole.toe, sole.width,
                                    p.cop_share)
 
@@ -409,7 +416,10 @@ class WalkingController:
             return capture_offset(error, phi, cop) + planned(end) - planned(touchdown)
 
         now = offset(ss_now)
-        self.capture_log.append((t, float(np.linalg.norm(error)), float(np.linalg.norm(now))))
+        omega_now = float(np.interp(tau, plan.t, plan.omega))
+        const = capture_offset(error, constant_omega_transition(omega_now, tau, touchdown), cop)
+        self.capture_log.append((t, float(np.linalg.norm(error)), float(np.linalg.norm(now)),
+                                 float(np.linalg.norm(const))))
         if self._adjusting != j and np.linalg.norm(now) <= p.trigger:
             return
         self._adjusting = j

@@ -246,6 +246,8 @@ def swept_height(terrain: Terrain, start: FootPose, target: FootPose, sole: Sole
                  samples: int = 24) -> float:
     """Highest terrain [m] under the sole (enlarged by ``margin`` [m]) moved in a straight line, yaw
     interpolated, from ``start`` to ``target``: what the swing foot must clear on its way."""
+    if not terrain.boxes:
+        return 0.0
     half_l, half_w = 0.5 * (sole.heel + sole.toe) + margin, 0.5 * sole.width + margin
     local = np.array([(a * half_l, b * half_w) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)])
     local[:, 0] += 0.5 * (sole.toe - sole.heel)
