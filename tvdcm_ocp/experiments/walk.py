@@ -95,7 +95,7 @@ def _summary(m: dict) -> dict:
     return {k: m[k] for k in ("outcome", "completed", "steps_completed", "footholds_reached", "fell", "fall_time",
                               "fall_reason", "dcm_error_m", "dcm_error_vs_tracked_reference_m", "vrp_command_error_m",
                               "landing_error_m", "stance_slip_m", "peak_vertical_force_mg", "qp_failures",
-                              "fallbacks") if k in m}
+                              "fallbacks", "step_adjustment") if k in m}
 
 
 def _honest(metrics: dict, loop) -> dict:
@@ -118,7 +118,8 @@ def _honest(metrics: dict, loop) -> dict:
     return metrics
 
 
-def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions) -> dict:
+def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions,
+            logs: dict | None = None) -> dict:
     from tvdcm_ocp.experiments import walk_plots
     from tvdcm_ocp.experiments.video import VideoRecorder
     from tvdcm_ocp.sim.walk_metrics import walk_metrics
@@ -157,8 +158,11 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
     write_npz(out_dir / "log.npz", log)
     save_figure(walk_plots.fig7_dcm_vrp(log, f"{label}: DCM and VRP (Fig. 7)", result.loop.fall_time),
                 out_dir / "fig7_dcm_vrp.png", dpi=80)
+    adjusted = result.controller.footsteps if result.controller.adjuster is not None else None
     save_figure(walk_plots.footholds_figure(setup.footsteps, setup.terrain, metrics["landings"], log,
-                                            f"{label}: footholds"), out_dir / "footholds.png", dpi=80)
+                                            f"{label}: footholds", adjusted), out_dir / "footholds.png", dpi=80)
+    if logs is not None:
+        logs[label] = (log, result.loop.fall_time)
     write_report(out_dir, stable, timing)  # metrics.json rounded, wall times in timing.json (not committed)
     if not options.quiet:
         loop = result.loop
@@ -180,14 +184,21 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     setup, variants, video = parse(config)
     out_dir = Path(out_dir)
     name = config.data.get("name", "walk")
-    main = run_one(setup, out_dir, name, video, options)
+    logs: dict = {}
+    main = run_one(setup, out_dir, name, video, options, logs)
     rows = {"base": _summary(main)}
     for vname, vsetup in variants:
         film = video if video.variants else VideoConfig(enabled=False)
-        rows[vname] = _summary(run_one(vsetup, out_dir / vname, f"{name}/{vname}", film, options))
+        rows[vname] = _summary(run_one(vsetup, out_dir / vname, f"{name}/{vname}", film, options, logs))
     if variants:
         write_json(out_dir / "comparison.json", rounded(rows))
         save_figure(walk_plots.comparison_figure(rows), out_dir / "comparison.png", dpi=80)
+        if setup.pushes:  # the same push, each variant's response side by side
+            labels = {name: "base", **{f"{name}/{v}": v for v, _ in variants}}
+            save_figure(walk_plots.push_traces_figure({labels[k]: v[0] for k, v in logs.items()},
+                                                      [p.time for p in setup.pushes],
+                                                      {labels[k]: v[1] for k, v in logs.items()}),
+                        out_dir / "push_traces.png", dpi=80)
     e = main.get("dcm_error_m", {})
     return {"completed": main["completed"], "footholds_reached": main["footholds_reached"],
             "dcm_error_horizontal_rms_m": e.get("horizontal_rms"),

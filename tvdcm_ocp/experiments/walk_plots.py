@@ -55,9 +55,11 @@ def _draw_boxes_top(ax, terrain: Terrain) -> None:
                              ec="0.4", lw=0.8))
 
 
-def footholds_figure(footsteps: FootstepPlan, terrain: Terrain, landings: list[dict], log: dict, title: str):
+def footholds_figure(footsteps: FootstepPlan, terrain: Terrain, landings: list[dict], log: dict, title: str,
+                     adjusted: FootstepPlan | None = None):
     """Top view (soles: planned outlines, landed centres; blocks) and side view (x-z: blocks, sole path;
-    the vertical axis is stretched 3x so that clearances are visible)."""
+    the vertical axis is stretched 3x so that clearances are visible). ``adjusted``: the footsteps
+    as the step adjustment left them, drawn solid where they moved."""
     fig, (top, side) = plt.subplots(2, 1, figsize=(11, 7.0), gridspec_kw={"height_ratios": [1.0, 0.8]})
     _draw_boxes_top(top, terrain)
     for i, st in enumerate(footsteps.steps):
@@ -65,6 +67,13 @@ def footholds_figure(footsteps: FootstepPlan, terrain: Terrain, landings: list[d
         top.add_patch(Polygon(c, closed=True, fill=False, ec="C0" if st.side.value == "left" else "C3", lw=1,
                               ls="--"))
         top.annotate(str(i), st.pose.position[:2], fontsize=6, ha="center", va="center", color="0.3")
+    moved = [] if adjusted is None else [(i, b) for i, (a, b) in enumerate(zip(footsteps.steps, adjusted.steps))
+                                         if a.pose != b.pose]
+    for n, (i, st) in enumerate(moved):
+        c = st.pose.sole_corners(footsteps.sole)[:, :2]
+        top.add_patch(Polygon(c, closed=True, fill=False, ec="C0" if st.side.value == "left" else "C3", lw=1.6,
+                              label="adjusted soles (solid)" if n == 0 else None))
+        top.annotate(f"{i}'", st.pose.position[:2], fontsize=7, ha="center", va="center", color="k")
     for p in (footsteps.initial_left, footsteps.initial_right):
         top.add_patch(Polygon(p.sole_corners(footsteps.sole)[:, :2], closed=True, fill=False, ec="0.3", lw=1))
     if landings:
@@ -98,6 +107,33 @@ def footholds_figure(footsteps: FootstepPlan, terrain: Terrain, landings: list[d
     side.legend(fontsize=7, loc="upper right", ncol=2)
     side.autoscale_view()
     fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def push_traces_figure(logs: dict[str, dict], pushes: list[float], fall_times: dict[str, float | None]):
+    """Fig. 7-style traces of one push for each variant, side by side: DCM estimated vs desired and
+    VRP commanded, along x and y (double support shaded, push times blue, falls red)."""
+    names = list(logs)
+    fig, ax = plt.subplots(2, len(names), figsize=(5.5 * len(names), 5.5), sharex=True, squeeze=False)
+    for col, name in enumerate(names):
+        log = logs[name]
+        t = log["t"]
+        for j, axis in enumerate("xy"):
+            a = ax[j, col]
+            _shade_double_support(a, t, log["ref_phase"])
+            a.plot(t, log["ref_dcm_plan"][:, j], "k--", lw=1.0, label="DCM desired")
+            a.plot(t, log["dcm"][:, j], "C0", lw=1.1, label="DCM estimated")
+            a.plot(t, log["vrp_cmd"][:, j], "C2", lw=0.8, alpha=0.8, label="VRP commanded")
+            for p in pushes:
+                a.axvline(p, color="C9", lw=1.2)
+            if fall_times.get(name) is not None:
+                a.axvline(fall_times[name], color="r", lw=1)
+            a.set_ylabel(f"{axis} [m]")
+            if j == 0:
+                a.set_title(name + ("" if fall_times.get(name) is None else f" (fell at {fall_times[name]:.2f} s)"))
+                a.legend(fontsize=7, loc="best")
+        ax[1, col].set_xlabel("t [s]  (grey: double support, blue: push)")
     fig.tight_layout()
     return fig
 
