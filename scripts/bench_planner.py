@@ -1,19 +1,31 @@
-"""Planner benchmark (issue 4) -> results/bench/planner.json and planner.png.
+"""Planner benchmark (issues 4, 11) -> results/bench/planner.json and planner.png.
 
     python scripts/bench_planner.py [--quick] [--keep-qp] [--plot-only]
 
-1. The paper's case (6.0 s horizon at dt = 5 ms, MPC window 0.5 s = 100 samples, 3 axes):
-   a plain numpy implementation of the paper's method (Python RK2 loops, condensed MPC by dense
-   Cholesky: the baseline, measured in the same run), the CasADi virtual machine, the compiled
-   kernels called from Python, and the exported C library timed by its own harness
-   (``tvdcm_plan request.txt --bench REPS``). Every kernel of the planner is also timed alone.
-2. Per-call overhead of calling a compiled Function from Python (numpy, DM, CompiledKernel).
-3. Scaling: horizons 1.5 .. 24 s (N = 100) and MPC windows N = 50 .. 800 (6 s horizon).
-4. The constrained ZMP QP (issue 3) for N = 100 per backend, VM and compiled where CasADi can
-   generate C for the backend.
+1. The paper's case (6.0 s horizon at dt = 5 ms, MPC window 0.5 s = 100 samples, 3 axes, initial
+   DCM pushed 5 cm), end to end (the plan's arrays in hand), every implementation timed
+   interleaved in the same run (round robin, so a load burst hits them alike):
+   - baselines: the paper's method with its three RK2 loops on Python floats (the rest
+     vectorised: references, eq. 19 condensed and solved by dense Cholesky), the same with the
+     loops in numba (optional: ``pip install -e .[bench]``; "numba not installed" otherwise), and
+     the numpy version of issue 4 (numpy calls on 3-vectors inside Python loops), labelled as such;
+     the project's own numpy backend (plan_walk + plan_with_mpc) for reference;
+   - the project: ``CompiledPlanner.plan`` -> ``Plan`` (compiled C called in place by ctypes),
+     the same on CasADi's VM, and the exported C library timed by its own harness
+     (``tvdcm_plan request.txt --bench REPS``, runs interleaved with the Python rounds).
+   Outputs are checked in the script: floats = numpy loops to the bit, numba = floats to the bit,
+   the compiled plan = the floats baseline to <= 1e-12 relative (dense Cholesky vs Riccati).
+2. plan_horizon's work (omega and the DCM by reverse RK2, VRP, CoM by forward RK2, rates, force)
+   on the paper case's references: Python floats, numba, the compiled plan_horizon kernel
+   (CompiledKernel), and CompiledHorizon (the C stages called in place) - the same numbers.
+3. Per-call overhead of calling a compiled Function from Python (numpy, DM, CompiledKernel).
+4. Scaling: horizons 1.5 .. 24 s (N = 100) and MPC windows N = 50 .. 800 (6 s horizon):
+   CompiledPlanner.plan end to end, the exported C, the floats baseline.
+5. The constrained ZMP QP (issue 3) for N = 100 per backend.
 
-All times are wall-clock medians (and min, max) of repeated calls on this machine; it has 2 cores
-shared with other jobs, so the minimum is quoted too.
+Times are wall-clock medians and 90th percentiles of single calls; the machine has 2 cores shared
+with other jobs, so the minimum and the load average are recorded too. Instruction counts
+(callgrind) do not depend on the load.
 """
 
 from __future__ import annotations
@@ -21,12 +33,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one BLAS thread: the 2 shared cores, measured fairly
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import casadi as ca
 import numpy as np
@@ -36,24 +53,30 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags, compile_function  # noqa: E402
-from tvdcm_ocp.dynamics.horizon import dcm_com_horizon, omega_horizon  # noqa: E402
 from tvdcm_ocp.dynamics.symbolic import GRAVITY  # noqa: E402
 from tvdcm_ocp.errors import CodegenError  # noqa: E402
-from tvdcm_ocp.compiled.planner import CompiledPlanner, mpc_weight_vector  # noqa: E402
+from tvdcm_ocp.compiled.horizon import OUTPUTS as HORIZON_OUTPUTS, CompiledHorizon  # noqa: E402
+from tvdcm_ocp.compiled.planner import CompiledPlanner, mpc_weight_vector, plan_with_backend  # noqa: E402
+from tvdcm_ocp.dynamics.horizon import plan_horizon  # noqa: E402
 from tvdcm_ocp.experiments.export_c import export_for, paper_case  # noqa: E402
 from tvdcm_ocp.experiments.io import save_figure, write_json  # noqa: E402
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow, condense  # noqa: E402
 from tvdcm_ocp.planning.pipeline_casadi import plan_function  # noqa: E402
 from tvdcm_ocp.planning.planner import PlannerParams, initial_com, terminal_dcm  # noqa: E402
-from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window, reference_samples  # noqa: E402
-from tvdcm_ocp.planning.riccati import riccati_function  # noqa: E402
+from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window  # noqa: E402
 from tvdcm_ocp.references import sample_references, walk_footsteps  # noqa: E402
 
 PUSH = np.array([0.03, -0.04, 0.01])  # initial DCM offset from the plan [m]: the MPC has work to do
 
 
+def _stats(times) -> dict:
+    t = np.asarray(times) * 1e6
+    return {"median_us": float(np.median(t)), "p90_us": float(np.percentile(t, 90)), "min_us": float(t.min()),
+            "max_us": float(t.max()), "reps": int(t.size)}
+
+
 def timed(fn, reps: int, warmup: int = 3) -> dict:
-    """min / median / max wall time of fn() over reps calls [us]."""
+    """median / p90 / min / max wall time of fn() over reps calls [us]."""
     for _ in range(warmup):
         fn()
     times = np.empty(reps)
@@ -61,8 +84,43 @@ def timed(fn, reps: int, warmup: int = 3) -> dict:
         t0 = time.perf_counter()
         fn()
         times[i] = time.perf_counter() - t0
-    return {"median_us": float(np.median(times) * 1e6), "min_us": float(times.min() * 1e6),
-            "max_us": float(times.max() * 1e6), "reps": reps}
+    return _stats(times)
+
+
+def interleaved(fns: dict, per_round: dict, rounds: int, between=None) -> dict:
+    """Round-robin timing: each round calls every fn per_round[name] times (single calls timed),
+    the order rotating from round to round; ``between(r)`` runs after round r (e.g. a C harness
+    run). Returns name -> stats [us] over all rounds."""
+    names = list(fns)
+    samples = {name: [] for name in names}
+    for name in names:  # warm-up
+        fns[name]()
+    for r in range(rounds):
+        order = names[r % len(names):] + names[:r % len(names)]
+        for name in order:
+            fn = fns[name]
+            for _ in range(per_round[name]):
+                t0 = time.perf_counter()
+                fn()
+                samples[name].append(time.perf_counter() - t0)
+        if between is not None:
+            between(r)
+    return {name: _stats(v) for name, v in samples.items()}
+
+
+def ratios(stats: dict, ours: list[str], baselines: list[str]) -> dict:
+    """baseline median / our median (how many times faster), and the same for the p90."""
+    out = {}
+    for o in ours:
+        for b in baselines:
+            if o in stats and b in stats:
+                out[f"{b}/{o}"] = {"median": stats[b]["median_us"] / stats[o]["median_us"],
+                                   "p90": stats[b]["p90_us"] / stats[o]["p90_us"]}
+    return out
+
+
+def load_average() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
 
 
 # ---------------------------------------------------------------- the numpy baseline (paper's method)
@@ -106,6 +164,209 @@ def numpy_planner(footsteps, params: PlannerParams, horizon: int, dcm0, dcm_dot0
     return dcm, com
 
 
+def _references(footsteps, params):
+    return sample_references(footsteps, dt=params.dt, com_height=params.com_height, mass=params.mass, zmp=params.zmp)
+
+
+def _mpc_blend(footsteps, horizon, omega, omega_dot, lam, dcm, dcm_dot, vrp, dcm0, dcm_dot0, dt):
+    """Eq. 19 condensed and solved by dense Cholesky, blended into dcm, dcm_dot, vrp (in place):
+    the numpy baseline's code, shared by the floats and numba baselines."""
+    window = MpcWindow.from_plan_arrays(horizon, omega, omega_dot, dcm, dcm_dot, vrp, dcm0, dcm_dot0, dt)
+    qp = condense(window, MpcParams(horizon=horizon))
+    u = cho_solve(cho_factor(qp.hessian, lower=True), -qp.gradient)
+    x = qp.phi_x0 @ qp.x0 + qp.phi_xu @ u
+    dcm[1:horizon + 1], dcm_dot[1:horizon + 1] = x[0::2], x[1::2]
+    dcm[0], dcm_dot[0] = dcm0, dcm_dot0
+    vrp[:horizon + 1] = dcm[:horizon + 1] - (omega / lam)[:horizon + 1, None] * dcm_dot[:horizon + 1]
+
+
+def float_planner(footsteps, params: PlannerParams, horizon: int, dcm0, dcm_dot0):
+    """The paper's method as a Python user would write it well: references and the MPC
+    vectorised (numpy), the three RK2 recursions (eqs. 16, 17, 7) as loops on Python floats.
+    The same floating-point operations as :func:`numpy_planner` (x**2 written x*x, as numpy's
+    square is). Returns dcm, com (N, 3)."""
+    refs = _references(footsteps, params)
+    a2, dt = refs.alpha2.tolist(), refs.dt
+    n = len(a2)
+    h = 0.5 * dt
+    omega = [0.0] * n
+    w1 = omega[-1] = math.sqrt(a2[-1])
+    for k in range(n - 2, -1, -1):  # eq. 16, Heun
+        k1 = w1 * w1 - a2[k + 1]
+        wp = w1 - dt * k1
+        w1 = omega[k] = w1 - h * (k1 + wp * wp - a2[k])
+    omega = np.array(omega)
+    omega_dot = omega**2 - refs.alpha2
+    lam = omega**2 - omega_dot
+    vrp = refs.ecmp.copy()
+    vrp[:, 2] += GRAVITY / lam  # eq. 11
+    b = (omega - omega_dot / omega).tolist()
+    xi_f = terminal_dcm(footsteps, refs.ecmp[-1], lam[-1])
+    dcm_axes = []
+    for axis in range(3):  # eq. 17, Heun, one axis at a time
+        r = vrp[:, axis].tolist()
+        x = [0.0] * n
+        x1 = x[-1] = float(xi_f[axis])
+        for k in range(n - 2, -1, -1):
+            d1 = b[k + 1] * (x1 - r[k + 1])
+            xp = x1 - dt * d1
+            x1 = x[k] = x1 - h * (d1 + b[k] * (xp - r[k]))
+        dcm_axes.append(x)
+    dcm = np.array(dcm_axes).T.copy()
+    dcm_dot = np.asarray(b)[:, None] * (dcm - vrp)
+    _mpc_blend(footsteps, horizon, omega, omega_dot, lam, dcm, dcm_dot, vrp, dcm0, dcm_dot0, dt)
+    w = omega.tolist()
+    com0 = initial_com(footsteps, params.com_height)
+    com_axes = []
+    for axis in range(3):  # eq. 7, Heun forward
+        xi = dcm[:, axis].tolist()
+        c = [0.0] * n
+        c1 = c[0] = float(com0[axis])
+        for k in range(n - 1):
+            c0 = w[k] * (xi[k] - c1)
+            xp = c1 + dt * c0
+            c1 = c[k + 1] = c1 + h * (c0 + w[k + 1] * (xi[k + 1] - xp))
+        com_axes.append(c)
+    return dcm, np.array(com_axes).T.copy()
+
+
+def float_horizon(alpha2, ecmp, omega_f, xi_f, x0, mass, dt):
+    """plan_horizon's work on Python floats (loops) and numpy (per-sample algebra). -> dict."""
+    a2 = alpha2.tolist()
+    n = len(a2)
+    h = 0.5 * dt
+    omega = [0.0] * n
+    w1 = omega[-1] = omega_f
+    for k in range(n - 2, -1, -1):
+        k1 = w1 * w1 - a2[k + 1]
+        wp = w1 - dt * k1
+        w1 = omega[k] = w1 - h * (k1 + wp * wp - a2[k])
+    omega = np.array(omega)
+    omega_dot = omega**2 - alpha2
+    lam = omega**2 - omega_dot
+    vrp = ecmp.copy()
+    vrp[:, 2] += GRAVITY / lam
+    b = (omega - omega_dot / omega).tolist()
+    w = omega.tolist()
+    dcm, com = np.empty((n, 3)), np.empty((n, 3))
+    for axis in range(3):
+        r = vrp[:, axis].tolist()
+        x = [0.0] * n
+        x1 = x[-1] = float(xi_f[axis])
+        for k in range(n - 2, -1, -1):
+            d1 = b[k + 1] * (x1 - r[k + 1])
+            xp = x1 - dt * d1
+            x1 = x[k] = x1 - h * (d1 + b[k] * (xp - r[k]))
+        c = [0.0] * n
+        c1 = c[0] = float(x0[axis])
+        for k in range(n - 1):
+            c0 = w[k] * (x[k] - c1)
+            xp = c1 + dt * c0
+            c1 = c[k + 1] = c1 + h * (c0 + w[k + 1] * (x[k + 1] - xp))
+        dcm[:, axis], com[:, axis] = x, c
+    dcm_dot = np.asarray(b)[:, None] * (dcm - vrp)
+    com_dot = omega[:, None] * (dcm - com)
+    com_ddot = lam[:, None] * (com - vrp)
+    force = mass * (com_ddot + np.array([0.0, 0.0, GRAVITY]))
+    return {"omega": omega, "omega_dot": omega_dot, "vrp": vrp, "dcm": dcm, "dcm_dot": dcm_dot, "com": com,
+            "com_dot": com_dot, "com_ddot": com_ddot, "force": force}
+
+
+try:
+    import numba
+except ImportError:  # optional: pip install -e .[bench]
+    numba = None
+
+if numba is not None:
+    @numba.njit(cache=False)
+    def _nb_reverse(alpha2, ecmp, omega_f, xi_f, dt):
+        """omega (eq. 16), VRP (eq. 11), the DCM (eq. 17) by reverse Heun; the floats baseline's
+        operations, as a numba user writes them."""
+        n = alpha2.shape[0]
+        h = 0.5 * dt
+        omega = np.empty(n)
+        omega_dot = np.empty(n)
+        lam = np.empty(n)
+        b = np.empty(n)
+        vrp = np.empty((n, 3))
+        dcm = np.empty((n, 3))
+        w1 = omega_f
+        omega[n - 1] = w1
+        for k in range(n - 2, -1, -1):
+            k1 = w1 * w1 - alpha2[k + 1]
+            wp = w1 - dt * k1
+            w1 = w1 - h * (k1 + wp * wp - alpha2[k])
+            omega[k] = w1
+        for k in range(n):
+            omega_dot[k] = omega[k] * omega[k] - alpha2[k]
+            lam[k] = omega[k] * omega[k] - omega_dot[k]
+            b[k] = omega[k] - omega_dot[k] / omega[k]
+            vrp[k, 0] = ecmp[k, 0]
+            vrp[k, 1] = ecmp[k, 1]
+            vrp[k, 2] = ecmp[k, 2] + GRAVITY_NB / lam[k]
+        for axis in range(3):
+            x1 = xi_f[axis]
+            dcm[n - 1, axis] = x1
+            for k in range(n - 2, -1, -1):
+                d1 = b[k + 1] * (x1 - vrp[k + 1, axis])
+                xp = x1 - dt * d1
+                x1 = x1 - h * (d1 + b[k] * (xp - vrp[k, axis]))
+                dcm[k, axis] = x1
+        return omega, omega_dot, lam, b, vrp, dcm
+
+    @numba.njit(cache=False)
+    def _nb_forward(omega, dcm, x0, dt):
+        n = omega.shape[0]
+        h = 0.5 * dt
+        com = np.empty((n, 3))
+        for axis in range(3):
+            c1 = x0[axis]
+            com[0, axis] = c1
+            for k in range(n - 1):
+                c0 = omega[k] * (dcm[k, axis] - c1)
+                xp = c1 + dt * c0
+                c1 = c1 + h * (c0 + omega[k + 1] * (dcm[k + 1, axis] - xp))
+                com[k + 1, axis] = c1
+        return com
+
+    @numba.njit(cache=False)
+    def _nb_horizon(alpha2, ecmp, omega_f, xi_f, x0, mass, dt):
+        omega, omega_dot, lam, b, vrp, dcm = _nb_reverse(alpha2, ecmp, omega_f, xi_f, dt)
+        com = _nb_forward(omega, dcm, x0, dt)
+        n = omega.shape[0]
+        dcm_dot = np.empty((n, 3))
+        com_dot = np.empty((n, 3))
+        com_ddot = np.empty((n, 3))
+        force = np.empty((n, 3))
+        for k in range(n):
+            for axis in range(3):
+                dcm_dot[k, axis] = b[k] * (dcm[k, axis] - vrp[k, axis])
+                com_dot[k, axis] = omega[k] * (dcm[k, axis] - com[k, axis])
+                com_ddot[k, axis] = lam[k] * (com[k, axis] - vrp[k, axis])
+                force[k, axis] = mass * (com_ddot[k, axis] + (GRAVITY_NB if axis == 2 else 0.0))
+        return omega, omega_dot, vrp, dcm, dcm_dot, com, com_dot, com_ddot, force
+
+GRAVITY_NB = GRAVITY
+
+
+def numba_horizon(alpha2, ecmp, omega_f, xi_f, x0, mass, dt):
+    """plan_horizon's work in numba (compiled on first call). -> dict."""
+    return dict(zip(HORIZON_OUTPUTS, _nb_horizon(alpha2, ecmp, float(omega_f), xi_f, x0, float(mass), float(dt))))
+
+
+def numba_planner(footsteps, params: PlannerParams, horizon: int, dcm0, dcm_dot0):
+    """The floats baseline with its three recursions in numba: references and the MPC numpy."""
+    refs = _references(footsteps, params)
+    a2 = refs.alpha2
+    omega_f = math.sqrt(a2[-1])
+    lam_f = omega_f * omega_f - (omega_f * omega_f - a2[-1])
+    xi_f = terminal_dcm(footsteps, refs.ecmp[-1], lam_f)
+    omega, omega_dot, lam, b, vrp, dcm = _nb_reverse(a2, refs.ecmp, omega_f, xi_f, refs.dt)
+    dcm_dot = b[:, None] * (dcm - vrp)
+    _mpc_blend(footsteps, horizon, omega, omega_dot, lam, dcm, dcm_dot, vrp, dcm0, dcm_dot0, refs.dt)
+    return dcm, _nb_forward(omega, dcm, initial_com(footsteps, params.com_height), refs.dt)
+
+
 # ---------------------------------------------------------------- helpers
 def walk_of_duration(horizon: float):
     """Flat 1 s steps, a final double support and a hold adding up to ``horizon`` [s]."""
@@ -122,29 +383,37 @@ def kernel_inputs(footsteps, params, weights: MpcParams | None, dcm0, dcm_dot0):
 
 
 C_RUNS = 3  # harness runs per C measurement
+INSTRUCTIONS_BEFORE = {"plan": 671363, "stages": {"tvdcm_reverse_b8": 324300, "tvdcm_forward_b8": 160800,
+                                                  "tvdcm_mpc": 101384}}
+C_CFLAGS = "-O3 -fno-math-errno"  # the exported Makefile's default
 
 
-def c_bench(footsteps, params, horizon: int, reps: int, cflags: str, workdir: Path,
-            count_instructions: bool = False) -> dict:
+def export_c_dir(footsteps, params, horizon: int, workdir: Path, dcm0, cflags: str = C_CFLAGS) -> Path:
+    """Export and build the C planner for this case; its request starts the MPC from dcm0 (pushed)."""
     out = workdir / f"c_{len(footsteps.steps)}_{n_samples(footsteps.duration, params.dt)}_{horizon}_{abs(hash(cflags))}"
-    info = export_for(out, footsteps, params, MpcParams(horizon=horizon))
-    # the request's MPC starts from the pushed state, like every other implementation here
-    rk2 = CompiledPlanner.for_footsteps(footsteps, params, None, OPTIONS).plan(footsteps, params)
-    text = (out / "request.txt").read_text()
-    text += f"dcm0 {' '.join(map(repr, (rk2.dcm[0] + PUSH).tolist()))}\ndcm_dot0 0.0 0.0 0.0\n"
-    (out / "request.txt").write_text(text)
+    export_for(out, footsteps, params, MpcParams(horizon=horizon) if horizon else None, dcm0=dcm0,
+               dcm_dot0=np.zeros(3))
     subprocess.run(["make", f"CFLAGS={cflags}"], cwd=out, check=True, capture_output=True)
-    # the machine is shared: several harness runs, their median and the overall minimum
-    runs = [json.loads(subprocess.run(["./tvdcm_plan", "request.txt", "--bench", str(reps)], cwd=out, check=True,
-                                      capture_output=True, text=True).stdout) for _ in range(C_RUNS)]
-    result = dict(runs[0])
-    result.update(median_us=float(np.median([r["median_us"] for r in runs])),
-                  min_us=min(r["min_us"] for r in runs), max_us=max(r["max_us"] for r in runs),
-                  runs_median_us=[r["median_us"] for r in runs], runs=C_RUNS)
-    result["kernel_source_bytes"] = info.kernel_source_bytes
+    return out
+
+
+def c_harness(out: Path, reps: int) -> dict:
+    """One run of the exported harness: median/p90/min/max over ``reps`` plans [us]."""
+    return json.loads(subprocess.run(["./tvdcm_plan", "request.txt", "--bench", str(reps)], cwd=out, check=True,
+                                     capture_output=True, text=True).stdout)
+
+
+def merge_c_runs(runs: list[dict]) -> dict:
+    return {"median_us": float(np.median([r["median_us"] for r in runs])),
+            "p90_us": float(np.median([r.get("p90_us", r["max_us"]) for r in runs])),
+            "min_us": min(r["min_us"] for r in runs), "max_us": max(r["max_us"] for r in runs),
+            "runs_median_us": [r["median_us"] for r in runs], "runs": len(runs), "reps": runs[0]["reps"]}
+
+
+def c_bench(footsteps, params, horizon: int, reps: int, workdir: Path, dcm0, cflags: str = C_CFLAGS) -> dict:
+    out = export_c_dir(footsteps, params, horizon, workdir, dcm0, cflags)
+    result = merge_c_runs([c_harness(out, reps) for _ in range(C_RUNS)])
     result["cflags"] = cflags
-    if count_instructions:
-        result["instructions_per_plan"] = c_instructions(out)
     return result
 
 
@@ -185,6 +454,11 @@ OPTIONS = CodegenOptions()
 
 
 # ---------------------------------------------------------------- the benchmark
+def _rel(a, b) -> float:
+    """max |a - b| / max(1, max |b|)."""
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / max(1.0, float(np.max(np.abs(b)))))
+
+
 def paper_case_bench(reps: int, workdir: Path) -> dict:
     footsteps, params = paper_case()
     n, horizon = n_samples(footsteps.duration, params.dt), 100
@@ -192,75 +466,116 @@ def paper_case_bench(reps: int, workdir: Path) -> dict:
     rk2 = CompiledPlanner.for_footsteps(footsteps, params, None, OPTIONS).plan(footsteps, params)
     dcm0, dcm_dot0 = rk2.dcm[0] + PUSH, np.zeros(3)
     print(f"paper case: {len(footsteps.steps)} steps, {n} samples, MPC window {horizon}", flush=True)
+    out: dict = {"samples": n, "steps": len(footsteps.steps), "mpc_horizon": horizon, "dt": params.dt,
+                 "push_m": PUSH.tolist(), "load_average_before": load_average()}
 
-    out: dict = {"samples": n, "steps": len(footsteps.steps), "mpc_horizon": horizon, "dt": params.dt}
-    dcm_np, com_np = numpy_planner(footsteps, params, horizon, dcm0, dcm_dot0)
-    out["numpy_dense_baseline"] = timed(lambda: numpy_planner(footsteps, params, horizon, dcm0, dcm_dot0),
-                                        max(10, reps // 100), warmup=1)
-    print(f"  numpy dense baseline   {out['numpy_dense_baseline']['median_us']:9.1f} us", flush=True)
-
-    function = plan_function(len(footsteps.steps), n, horizon)
-    args = kernel_inputs(footsteps, params, weights, dcm0, dcm_dot0)
-    vm = CompiledKernel(function)
-    out["casadi_vm"] = timed(vm.evaluate, max(20, reps // 50))
     t0 = time.perf_counter()
-    compiled = CompiledKernel.build(function, OPTIONS)
-    out["compile"] = {"seconds_this_run": time.perf_counter() - t0, "cached": not compiled.info.built,
-                      "source_bytes": compiled.info.source_bytes}
-    compiled(*args)
-    vm(*args)
-    d = compiled.as_dict()
-    out["agreement"] = {
-        "compiled_vs_vm_max_abs": float(max(np.max(np.abs(a - b)) for a, b in zip(compiled.outputs, vm.outputs))),
-        "compiled_vs_numpy_baseline_dcm_max_abs": float(np.max(np.abs(d["dcm"].T - dcm_np))),
-        "compiled_vs_numpy_baseline_com_max_abs": float(np.max(np.abs(d["com"].T - com_np))),
-    }
-    out["compiled_kernel_from_python"] = timed(lambda: compiled(*args), reps)
-    out["compiled_kernel_evaluate_only"] = timed(compiled.evaluate, reps)
     planner = CompiledPlanner.for_footsteps(footsteps, params, weights, OPTIONS)
-    out["compiled_planner_plan_object"] = timed(lambda: planner.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0),
-                                                max(50, reps // 5))
-    print(f"  casadi VM              {out['casadi_vm']['median_us']:9.1f} us", flush=True)
-    print(f"  compiled from Python   {out['compiled_kernel_from_python']['median_us']:9.1f} us", flush=True)
-    out["exported_c"] = c_bench(footsteps, params, horizon, 5 * reps, "-O2", workdir, count_instructions=True)
-    out["exported_c_O3"] = c_bench(footsteps, params, horizon, 5 * reps, "-O3", workdir)  # the Makefile default
-    out["exported_c_native"] = c_bench(footsteps, params, horizon, 5 * reps, "-O3 -march=native", workdir)
-    print(f"  exported C (-O2)       {out['exported_c']['median_us']:9.1f} us", flush=True)
-    print(f"  exported C (-O3)       {out['exported_c_O3']['median_us']:9.1f} us", flush=True)
-    print(f"  exported C (native)    {out['exported_c_native']['median_us']:9.1f} us", flush=True)
-
-    # every kernel alone (compiled, evaluate on preallocated buffers) with its C source size
-    kernels = {
-        "references": reference_samples(len(footsteps.steps), n),
-        "omega_horizon": omega_horizon(n),
-        "dcm_com_horizon": dcm_com_horizon(n),
-        "mpc_riccati_N100": riccati_function(horizon),
-        "plan_without_mpc": plan_function(len(footsteps.steps), n, 0),
-        "plan_with_mpc": function,
+    out["compiled_planner_construction"] = {"seconds": time.perf_counter() - t0, "cached": not planner.info.built,
+                                            "source_bytes": planner.info.source_bytes}
+    vm = CompiledPlanner.for_footsteps(footsteps, params, weights, CodegenOptions(mode="vm"))
+    fns = {
+        "numpy_per_sample_loops": lambda: numpy_planner(footsteps, params, horizon, dcm0, dcm_dot0),
+        "python_floats": lambda: float_planner(footsteps, params, horizon, dcm0, dcm_dot0),
+        "project_numpy_backend": lambda: plan_with_backend(footsteps, params, "numpy", mpc=weights, dcm0=dcm0,
+                                                           dcm_dot0=dcm_dot0),
+        "casadi_vm_plan": lambda: vm.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0),
+        "compiled_planner_plan": lambda: planner.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0),
     }
-    rng = np.random.default_rng(0)
-    per_kernel = {}
-    for name, fn in kernels.items():
-        k = CompiledKernel.build(fn, OPTIONS)
-        if name in ("plan_without_mpc", "plan_with_mpc"):
-            k(*args)
-        elif name == "references":
-            k(*args[:2])
-        else:  # admissible positive inputs: omega ~ 3.4, alpha^2 ~ 11.5, small dt
-            for buf, nm in zip(k.inputs, k.names_in):
-                buf[...] = {"dt": params.dt, "mass": 90.0, "q": 1.0, "r": 1e-4, "f_pos": 1e6, "f_vel": 1e6,
-                            "omega_f": 3.4, "omega": 3.4, "alpha2": 11.5}.get(nm, 0.0) + (
-                    0.01 * rng.uniform(size=buf.shape) if nm not in ("dt", "q", "r", "f_pos", "f_vel", "mass") else 0.0)
-        kv = CompiledKernel(fn)
-        for src, dst in zip(k.inputs, kv.inputs):
-            dst[...] = src
-        per_kernel[name] = {"source_bytes": k.info.source_bytes, "compiled": timed(k.evaluate, reps // 2),
-                            "vm": timed(kv.evaluate, max(20, reps // 50))}
-        assert all(np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True) for a, b in zip(k.outputs, kv.outputs))
-        print(f"  kernel {name:18s} {per_kernel[name]['compiled']['median_us']:8.1f} us compiled, "
-              f"{per_kernel[name]['vm']['median_us']:8.1f} us VM, {k.info.source_bytes / 1e3:6.0f} kB C", flush=True)
-    out["kernels"] = per_kernel
+    per_round = {"numpy_per_sample_loops": 1, "python_floats": 2, "project_numpy_backend": 2, "casadi_vm_plan": 4,
+                 "compiled_planner_plan": 50}
+    if numba is not None:
+        numba_planner(footsteps, params, horizon, dcm0, dcm_dot0)  # JIT compile outside the timing
+        fns["numba"] = lambda: numba_planner(footsteps, params, horizon, dcm0, dcm_dot0)
+        per_round["numba"] = 10
+    else:
+        print("  numba not installed: its baseline is skipped (pip install -e .[bench])", flush=True)
+
+    # the numbers first: every implementation plans the same thing
+    dcm_np, com_np = numpy_planner(footsteps, params, horizon, dcm0, dcm_dot0)
+    dcm_f, com_f = float_planner(footsteps, params, horizon, dcm0, dcm_dot0)
+    plan = planner.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0)
+    plan_vm = vm.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0)
+    agreement = {
+        "floats_vs_numpy_loops_max_abs": float(max(np.max(np.abs(dcm_f - dcm_np)), np.max(np.abs(com_f - com_np)))),
+        "compiled_vs_vm_max_abs": float(max(np.max(np.abs(a - b)) for a, b in zip(
+            (plan.dcm, plan.com, plan.vrp, plan.force), (plan_vm.dcm, plan_vm.com, plan_vm.vrp, plan_vm.force)))),
+        "compiled_vs_floats_dcm_rel": _rel(plan.dcm, dcm_f), "compiled_vs_floats_com_rel": _rel(plan.com, com_f),
+    }
+    assert agreement["floats_vs_numpy_loops_max_abs"] == 0.0, agreement
+    assert agreement["compiled_vs_vm_max_abs"] <= 1e-14, agreement
+    assert max(agreement["compiled_vs_floats_dcm_rel"], agreement["compiled_vs_floats_com_rel"]) <= 1e-12, agreement
+    if numba is not None:
+        dcm_nb, com_nb = numba_planner(footsteps, params, horizon, dcm0, dcm_dot0)
+        agreement["numba_vs_floats_max_abs"] = float(max(np.max(np.abs(dcm_nb - dcm_f)), np.max(np.abs(com_nb - com_f))))
+        assert agreement["numba_vs_floats_max_abs"] == 0.0, agreement
+    out["agreement"] = agreement
+
+    # the exported C: its harness runs between the Python rounds
+    c_runs: list[dict] = []
+    c_dir = export_c_dir(footsteps, params, horizon, workdir, dcm0)
+    rounds = max(6, reps // 100)
+    c_every = max(1, rounds // C_RUNS)
+
+    def between(r):
+        if (r + 1) % c_every == 0 and len(c_runs) < C_RUNS:
+            c_runs.append(c_harness(c_dir, 5 * reps))
+
+    timing = interleaved(fns, per_round, rounds, between)
+    while len(c_runs) < C_RUNS:
+        c_runs.append(c_harness(c_dir, 5 * reps))
+    timing["exported_c"] = merge_c_runs(c_runs)
+    out["timing"] = timing
+    out["exported_c_instructions_per_plan"] = c_instructions(c_dir)
+    # the same callgrind count on the export of commit ddd414e (before issue 11's changes)
+    out["exported_c_instructions_per_plan_before"] = INSTRUCTIONS_BEFORE
+    out["exported_c_cflags"] = C_CFLAGS
+    out["ratios"] = ratios(timing, ["compiled_planner_plan", "exported_c"],
+                           ["numpy_per_sample_loops", "python_floats", "numba", "project_numpy_backend",
+                            "casadi_vm_plan"])
+    out["load_average_after"] = load_average()
+    for name, st in timing.items():
+        print(f"  {name:26s} median {st['median_us']:10.1f} us  p90 {st['p90_us']:10.1f} us", flush=True)
     return out
+
+
+def horizon_bench(reps: int) -> dict:
+    """plan_horizon's work on the paper case's references, four implementations interleaved."""
+    footsteps, params = paper_case()
+    refs = _references(footsteps, params)
+    n = refs.t.size
+    a2, ecmp = refs.alpha2, np.ascontiguousarray(refs.ecmp)
+    omega_f = math.sqrt(a2[-1])
+    xi_f = terminal_dcm(footsteps, ecmp[-1], omega_f * omega_f - (omega_f * omega_f - a2[-1]))
+    x0 = initial_com(footsteps, params.com_height)
+    args = (a2, ecmp, omega_f, xi_f, x0, params.mass, params.dt)
+    compiled = CompiledHorizon(n, OPTIONS)
+    kernel = CompiledKernel.build(plan_horizon(n), OPTIONS)
+    kernel_args = (a2[None], ecmp.T, omega_f, xi_f, x0, params.mass, params.dt)
+    fns = {"python_floats": lambda: float_horizon(*args),
+           "compiled_kernel_plan_horizon": lambda: kernel(*kernel_args, copy=True),
+           "compiled_horizon_ctypes": lambda: compiled(*args)}
+    per_round = {"python_floats": 2, "compiled_kernel_plan_horizon": 20, "compiled_horizon_ctypes": 20}
+    if numba is not None:
+        numba_horizon(*args)
+        fns["numba"] = lambda: numba_horizon(*args)
+        per_round["numba"] = 20
+    truth = float_horizon(*args)
+    agreement = {"compiled_horizon_vs_floats_rel": max(_rel(compiled(*args)[k], truth[k]) for k in HORIZON_OUTPUTS),
+                 "compiled_kernel_vs_floats_rel": max(_rel(np.asarray(v).T.reshape(truth[k].shape), truth[k])
+                                                      for k, v in zip(HORIZON_OUTPUTS, kernel(*kernel_args)))}
+    if numba is not None:
+        nb = numba_horizon(*args)
+        agreement["numba_vs_floats_max_abs"] = float(max(np.max(np.abs(nb[k] - truth[k])) for k in HORIZON_OUTPUTS))
+        assert agreement["numba_vs_floats_max_abs"] == 0.0, agreement
+    assert agreement["compiled_horizon_vs_floats_rel"] <= 1e-12 and agreement["compiled_kernel_vs_floats_rel"] <= 1e-12
+    timing = interleaved(fns, per_round, max(10, reps // 40))
+    for name, st in timing.items():
+        print(f"  horizon {name:28s} median {st['median_us']:9.1f} us  p90 {st['p90_us']:9.1f} us", flush=True)
+    return {"samples": n, "agreement": agreement, "timing": timing,
+            "ratios": ratios(timing, ["compiled_horizon_ctypes"],
+                             ["python_floats", "numba", "compiled_kernel_plan_horizon"]),
+            "load_average": load_average()}
 
 
 def overhead_bench(reps: int) -> dict:
@@ -298,29 +613,31 @@ def overhead_bench(reps: int) -> dict:
 
 
 def scaling_bench(reps: int, workdir: Path, quick: bool) -> dict:
+    """CompiledPlanner.plan -> Plan, the exported C and the floats baseline per horizon (N = 100)
+    and per MPC window (6 s); the Python implementations interleaved at each point."""
     horizons = [1.5, 3.0, 6.0, 12.0, 24.0]
     windows = [50, 100, 200, 400, 800]
-    out = {"horizon": {"seconds": horizons, "samples": [], "compiled_python_us": [], "exported_c_us": [],
-                       "exported_c_min_us": [], "numpy_dense_us": []},
-           "mpc_window": {"N": windows, "compiled_python_us": [], "exported_c_us": [], "exported_c_min_us": [],
-                          "numpy_dense_us": []}}
+    keys = ("compiled_planner_plan_us", "compiled_planner_plan_p90_us", "exported_c_us", "exported_c_p90_us",
+            "exported_c_min_us", "python_floats_us")
+    out = {"horizon": {"seconds": horizons, "samples": [], **{k: [] for k in keys}},
+           "mpc_window": {"N": windows, **{k: [] for k in keys}}}
     params = PlannerParams(dt=0.005)
     for horizon in horizons:
         footsteps = walk_of_duration(horizon)
         n = n_samples(footsteps.duration, params.dt)
         out["horizon"]["samples"].append(n)
         _scaling_point(out["horizon"], footsteps, params, 100, reps, workdir, quick)
-        print(f"  horizon {horizon:5.1f} s ({n} samples): compiled {out['horizon']['compiled_python_us'][-1]:8.1f} us, "
-              f"C {out['horizon']['exported_c_us'][-1]:8.1f} us, numpy {out['horizon']['numpy_dense_us'][-1]:9.0f} us",
-              flush=True)
+        h = out["horizon"]
+        print(f"  horizon {horizon:5.1f} s ({n} samples): plan {h['compiled_planner_plan_us'][-1]:8.1f} us, "
+              f"C {h['exported_c_us'][-1]:8.1f} us, floats {h['python_floats_us'][-1]:9.0f} us", flush=True)
     footsteps = walk_of_duration(6.0)
     for horizon in windows:
         _scaling_point(out["mpc_window"], footsteps, params, horizon, reps, workdir, quick)
-        print(f"  MPC window N = {horizon:4d}: compiled {out['mpc_window']['compiled_python_us'][-1]:8.1f} us, "
-              f"C {out['mpc_window']['exported_c_us'][-1]:8.1f} us, numpy {out['mpc_window']['numpy_dense_us'][-1]:9.0f} us",
-              flush=True)
+        w = out["mpc_window"]
+        print(f"  MPC window N = {horizon:4d}: plan {w['compiled_planner_plan_us'][-1]:8.1f} us, "
+              f"C {w['exported_c_us'][-1]:8.1f} us, floats {w['python_floats_us'][-1]:9.0f} us", flush=True)
     for key in ("horizon", "mpc_window"):
-        for impl in ("compiled_python_us", "exported_c_us", "exported_c_min_us", "numpy_dense_us"):
+        for impl in ("compiled_planner_plan_us", "exported_c_us", "exported_c_min_us", "python_floats_us"):
             out[key][impl.replace("_us", "_doubling_ratio")] = doubling_ratios(out[key].get("N", horizons),
                                                                                out[key][impl])
     return out
@@ -329,16 +646,18 @@ def scaling_bench(reps: int, workdir: Path, quick: bool) -> dict:
 def _scaling_point(store, footsteps, params, horizon, reps, workdir, quick):
     weights = MpcParams(horizon=horizon)
     rk2 = CompiledPlanner.for_footsteps(footsteps, params, None, OPTIONS).plan(footsteps, params)
-    dcm0 = rk2.dcm[0] + PUSH
-    k = CompiledKernel.build(plan_function(len(footsteps.steps), rk2.n, horizon), OPTIONS)
-    k(*kernel_inputs(footsteps, params, weights, dcm0, np.zeros(3)))
-    store["compiled_python_us"].append(timed(k.evaluate, reps // 2)["median_us"])
-    c = c_bench(footsteps, params, horizon, 2 * reps, "-O2", workdir)
+    dcm0, dcm_dot0 = rk2.dcm[0] + PUSH, np.zeros(3)
+    planner = CompiledPlanner.for_footsteps(footsteps, params, weights, OPTIONS)
+    fns = {"plan": lambda: planner.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0),
+           "floats": lambda: float_planner(footsteps, params, horizon, dcm0, dcm_dot0)}
+    timing = interleaved(fns, {"plan": 40, "floats": 1}, 4 if quick else 10)
+    store["compiled_planner_plan_us"].append(timing["plan"]["median_us"])
+    store["compiled_planner_plan_p90_us"].append(timing["plan"]["p90_us"])
+    store["python_floats_us"].append(timing["floats"]["median_us"])
+    c = c_bench(footsteps, params, horizon, 2 * reps, workdir, dcm0)
     store["exported_c_us"].append(c["median_us"])
+    store["exported_c_p90_us"].append(c["p90_us"])
     store["exported_c_min_us"].append(c["min_us"])
-    numpy_reps = 3 if quick else 8
-    store["numpy_dense_us"].append(timed(lambda: numpy_planner(footsteps, params, horizon, dcm0, np.zeros(3)),
-                                         numpy_reps, warmup=1)["median_us"])
 
 
 def qp_bench(reps: int) -> dict:
@@ -456,24 +775,27 @@ def plot(results: dict, path: Path) -> None:
 
     fig, axes = plt.subplots(2, 2, figsize=(14, 10))
     pc = results["paper_case"]
-    labels = ["numpy\n(baseline)", "CasADi VM", "compiled,\nfrom Python", "exported C\n-O2", "exported C\n-O3",
-              "exported C\n-O3 native"]
-    keys = ["numpy_dense_baseline", "casadi_vm", "compiled_kernel_from_python", "exported_c", "exported_c_O3",
-            "exported_c_native"]
-    med = [pc[k]["median_us"] for k in keys]
+    tm = pc["timing"]
+    names = [("numpy_per_sample_loops", "numpy, per-sample\nloops (issue 4)", "0.7"),
+             ("python_floats", "paper's method,\nPython floats", "0.45"),
+             ("numba", "numba loops", "0.3"), ("project_numpy_backend", "project numpy\nbackend", "0.55"),
+             ("casadi_vm_plan", "CasADi VM\n-> Plan", "C1"),
+             ("compiled_planner_plan", "CompiledPlanner\n.plan -> Plan", "C0"), ("exported_c", "exported C\n(harness)", "C2")]
+    names = [x for x in names if x[0] in tm]
+    med = [tm[k]["median_us"] for k, _, _ in names]
+    p90 = [tm[k]["p90_us"] for k, _, _ in names]
     ax = axes[0, 0]
-    bars = ax.bar(range(len(keys)), med, color=["0.5", "C1", "C0", "C2", "C2", "C2"])
-    ax.set_xticks(range(len(keys)), labels, fontsize=9)
-    ax.errorbar(range(len(keys)), med, yerr=[[m - pc[k]["min_us"] for m, k in zip(med, keys)], [0] * len(keys)],
-                fmt="none", ecolor="k", capsize=3, label="bar: median; whisker: down to the minimum")
+    bars = ax.bar(range(len(names)), med, color=[c for _, _, c in names])
+    ax.set_xticks(range(len(names)), [label for _, label, _ in names], fontsize=8)
+    ax.errorbar(range(len(names)), med, yerr=[[0] * len(names), [q - m for q, m in zip(p90, med)]],
+                fmt="none", ecolor="k", capsize=3, label="bar: median; whisker: up to the 90th percentile")
     for b, m in zip(bars, med):
-        ax.text(b.get_x() + b.get_width() / 2, m * 1.12, f"{m:.0f}", ha="center", fontsize=9)
-    ax.axhline(50, color="C2", ls="--", lw=0.8, label="target, C: 50 µs")
-    ax.axhline(150, color="C0", ls="--", lw=0.8, label="target, from Python: 150 µs")
-    ax.axhline(2000, color="C3", ls=":", lw=0.8, label="paper (i7, unoptimised): 2 ms")
+        ax.text(b.get_x() + b.get_width() / 2, m * 1.15, _duration(m), ha="center", fontsize=8)
+    ax.axhline(80, color="C0", ls="--", lw=0.8, label="target, CompiledPlanner.plan: 80 µs")
+    ax.axhline(25, color="C2", ls="--", lw=0.8, label="target, exported C: 25 µs")
     ax.set_yscale("log")
-    ax.set_ylabel("one full plan [µs]")
-    ax.set_title(f"paper case: 6 s horizon ({pc['samples']} samples), MPC N = {pc['mpc_horizon']}, 3 axes",
+    ax.set_ylabel("one full plan, arrays in hand [µs]")
+    ax.set_title(f"paper case: 6 s ({pc['samples']} samples), MPC N = {pc['mpc_horizon']}, 3 axes; interleaved",
                  fontsize=10)
     ax.legend(fontsize=8, loc="upper right")
 
@@ -481,8 +803,8 @@ def plot(results: dict, path: Path) -> None:
     ax = axes[0, 1]
     ns = np.array(sc["horizon"]["samples"], dtype=float)
     ax.loglog(ns, sc["horizon"]["exported_c_us"], "o-", color="C2", label="exported C")
-    ax.loglog(ns, sc["horizon"]["compiled_python_us"], "s-", color="C0", label="compiled, from Python")
-    ax.loglog(ns, sc["horizon"]["numpy_dense_us"], "^-", color="0.5", label="numpy baseline")
+    ax.loglog(ns, sc["horizon"]["compiled_planner_plan_us"], "s-", color="C0", label="CompiledPlanner.plan -> Plan")
+    ax.loglog(ns, sc["horizon"]["python_floats_us"], "^-", color="0.45", label="paper's method, Python floats")
     ax.loglog(ns, sc["horizon"]["exported_c_us"][0] * ns / ns[0], ":", color="C2", lw=0.8, label="linear in samples")
     _log_ticks(ax, "x", [int(n) for n in ns])
     ax.set_xlabel("plan samples (horizons " + ", ".join(f"{h:g}" for h in sc["horizon"]["seconds"])
@@ -494,8 +816,9 @@ def plot(results: dict, path: Path) -> None:
     ax = axes[1, 0]
     windows = sc["mpc_window"]["N"]
     ax.loglog(windows, sc["mpc_window"]["exported_c_us"], "o-", color="C2", label="exported C")
-    ax.loglog(windows, sc["mpc_window"]["compiled_python_us"], "s-", color="C0", label="compiled, from Python")
-    ax.loglog(windows, sc["mpc_window"]["numpy_dense_us"], "^-", color="0.5", label="numpy baseline (dense Cholesky)")
+    ax.loglog(windows, sc["mpc_window"]["compiled_planner_plan_us"], "s-", color="C0", label="CompiledPlanner.plan -> Plan")
+    ax.loglog(windows, sc["mpc_window"]["python_floats_us"], "^-", color="0.45",
+              label="Python floats (dense Cholesky MPC)")
     _log_ticks(ax, "x", windows)
     ax.set_xlabel("MPC window N [samples] (6 s horizon)")
     ax.set_ylabel("one full plan [µs]")
@@ -555,11 +878,15 @@ def main() -> int:
     reps = 200 if args.quick else 2000
     results = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                            "python": platform.python_version(), "casadi": ca.__version__,
-                           "note": "2 cores shared with other jobs: medians are noisy, min is the floor"}}
+                           "numba": None if numba is None else numba.__version__,
+                           "note": "2 cores shared with other jobs: medians are noisy, min is the floor; "
+                                   "implementations interleaved in the same run"}}
     with tempfile.TemporaryDirectory() as tmp:
         workdir = Path(tmp)
         print("paper case", flush=True)
         results["paper_case"] = paper_case_bench(reps, workdir)
+        print("plan_horizon's work", flush=True)
+        results["plan_horizon_work"] = horizon_bench(reps)
         print("per-call overhead", flush=True)
         results["call_overhead"] = overhead_bench(reps)
         print("scaling", flush=True)
@@ -572,21 +899,21 @@ def main() -> int:
     else:
         print("constrained ZMP QP", flush=True)
         results["zmp_qp"] = qp_bench(reps)
-    pc = results["paper_case"]
-    base = pc["numpy_dense_baseline"]["median_us"]
+    pc, hz = results["paper_case"], results["plan_horizon_work"]
+    tm = pc["timing"]
+    plan_us = tm["compiled_planner_plan"]["median_us"]
+    growth = results["scaling"]["horizon"]["compiled_planner_plan_doubling_ratio"]
+    numba_us = hz["timing"].get("numba", {}).get("median_us")
+    ours_us = hz["timing"]["compiled_horizon_ctypes"]["median_us"]
     results["targets"] = {
-        "exported_c_le_50us": {"median_us": pc["exported_c"]["median_us"], "met": pc["exported_c"]["median_us"] <= 50},
-        "compiled_python_le_150us": {"median_us": pc["compiled_kernel_from_python"]["median_us"],
-                                     "met": pc["compiled_kernel_from_python"]["median_us"] <= 150},
-        "speedup_vs_numpy_ge_20x": {"compiled_python": base / pc["compiled_kernel_from_python"]["median_us"],
-                                    "exported_c": base / pc["exported_c"]["median_us"],
-                                    "met": base / pc["compiled_kernel_from_python"]["median_us"] >= 20},
-        "linear_growth_doubling_le_2_2": {
-            "horizon_c": results["scaling"]["horizon"]["exported_c_doubling_ratio"],
-            "horizon_c_min": results["scaling"]["horizon"]["exported_c_min_doubling_ratio"],
-            "window_c": results["scaling"]["mpc_window"]["exported_c_doubling_ratio"],
-            "met": max(results["scaling"]["horizon"]["exported_c_doubling_ratio"]
-                       + results["scaling"]["mpc_window"]["exported_c_doubling_ratio"]) <= 2.2},
+        "plan_horizon_work_le_numba": {"compiled_horizon_ctypes_us": ours_us, "numba_us": numba_us,
+                                       "met": None if numba_us is None else ours_us <= numba_us},
+        "compiled_planner_plan_le_80us": {"median_us": plan_us, "p90_us": tm["compiled_planner_plan"]["p90_us"],
+                                          "met": plan_us <= 80},
+        "plan_doubling_growth_le_2_2": {"compiled_planner_plan": growth, "met": max(growth) <= 2.2},
+        "exported_c_le_25us": {"median_us": tm["exported_c"]["median_us"],
+                               "instructions_per_plan": (pc.get("exported_c_instructions_per_plan") or {}).get("plan"),
+                               "met": tm["exported_c"]["median_us"] <= 25},
         "zmp_qp_default_backend_le_1ms": {
             "backend": results["zmp_qp"]["default_backend"],
             "median_us": results["zmp_qp"]["backends"][results["zmp_qp"]["default_backend"]]["end_to_end"].get("median_us"),

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import struct
 import dataclasses
 import weakref
 from pathlib import Path
@@ -114,6 +115,7 @@ class _CLibrary:
         self.window = window_size(n_steps)
         self.packed = np.zeros(self.window + 20)  # window, params (5), com0, constant, dcm0, dcm_dot0, from_plan, weights
         self.packed_ptr = self.packed.ctypes.data
+        self.pack = struct.Struct(f"{self.window + 16}d").pack_into  # all but the weights, set once
         self.mpc_samples = None  # np.int64(N + 1), set by the planner
 
 
@@ -163,11 +165,15 @@ class CompiledPlanner:
         if len(footsteps.steps) != self.n_steps:
             raise ConfigError("footsteps.steps",
                               f"this compiled planner takes {self.n_steps} steps, got {len(footsteps.steps)}")
+        if params.moments is not None:
+            raise ConfigError("planner.moments", "desired moments are not supported by the compiled planner")
+        if self._c is None:  # the C library checks the sample count itself (TVDCM_ERR_SAMPLES)
+            self._check_samples(footsteps, params)
+
+    def _check_samples(self, footsteps: FootstepPlan, params: PlannerParams) -> None:
         n = n_samples(footsteps.duration, params.dt)
         if n != self.n:
             raise ConfigError("planner.dt", f"the footstep plan gives {n} samples, this compiled planner {self.n}")
-        if params.moments is not None:
-            raise ConfigError("planner.moments", "desired moments are not supported by the compiled planner")
 
     def plan(self, footsteps: FootstepPlan, params: PlannerParams, com0=None, dcm0=None, dcm_dot0=None) -> Plan:
         """The plan (and, with an MPC window, the blended plan) of ``footsteps``.
@@ -219,7 +225,7 @@ class CompiledPlanner:
             values += np.asarray(dcm0, dtype=float).tolist()
             values += np.asarray(dcm_dot0, dtype=float).tolist()
             values.append(0.0)
-        c.packed[:-4] = values
+        c.pack(c.packed.data, 0, *values)
         buf = np.empty(c.result_doubles)
         status = c.call(c.handle, c.packed_ptr, buf.ctypes.data)
         n = self.n
@@ -232,14 +238,17 @@ class CompiledPlanner:
         if self.horizon:
             dcm_rk2, dcm_dot_rk2, vrp_rk2 = buf[36 * n + 1:].reshape(3, n, 3)
             extra = {"dcm_rk2": dcm_rk2, "dcm_dot_rk2": dcm_dot_rk2, "vrp_rk2": vrp_rk2, "mpc_samples": c.mpc_samples}
-        return Plan(t=t, omega=omega, omega_dot=omega_dot, alpha=alpha, zmp=zmp, ecmp=ecmp, vrp=vrp, dcm=dcm,
-                    dcm_dot=dcm_dot, com=com, com_dot=com_dot, com_ddot=com_ddot, force=force, com_height_ref=height,
-                    phase=phase.astype(np.int8), step_index=step_index.astype(np.int32), dt=params.dt,
-                    mass=params.mass, omega_mode=params.omega_mode, extra=extra)
+        return Plan.from_checked_arrays({
+            "t": t, "omega": omega, "omega_dot": omega_dot, "alpha": alpha, "zmp": zmp, "ecmp": ecmp, "vrp": vrp,
+            "dcm": dcm, "dcm_dot": dcm_dot, "com": com, "com_dot": com_dot, "com_ddot": com_ddot, "force": force,
+            "com_height_ref": height, "phase": phase.astype(np.int8), "step_index": step_index.astype(np.int32),
+            "dt": params.dt, "mass": params.mass, "omega_mode": params.omega_mode, "extra": extra})
 
     def _raise_c_status(self, status: int, footsteps, params, buf: np.ndarray) -> None:
         """A C status other than TVDCM_OK as the numpy planner's error (or the request's fault)."""
         message = self._c.status_string(status).decode()
+        if status == -5:
+            self._check_samples(footsteps, params)  # raises the sample count's ConfigError
         if status in _STATUS_CONFIG:
             raise ConfigError(_STATUS_CONFIG[status], f"the C planner refuses the request: {message}")
         from tvdcm_ocp.planning.planner import plan_walk

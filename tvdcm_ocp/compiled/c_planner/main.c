@@ -141,9 +141,9 @@ int main(int argc, char** argv) {
       times[r] = now() - t0;
     }
     qsort(times, (size_t)reps, sizeof(double), by_value);
-    printf("{\"reps\": %d, \"min_us\": %.3f, \"median_us\": %.3f, \"max_us\": %.3f, \"samples\": %d, "
-           "\"mpc_horizon\": %d, \"steps\": %d}\n", reps, 1e6 * times[0], 1e6 * times[reps / 2],
-           1e6 * times[reps - 1], TVDCM_N_SAMPLES, TVDCM_MPC_HORIZON, TVDCM_N_STEPS);
+    printf("{\"reps\": %d, \"min_us\": %.3f, \"median_us\": %.3f, \"p90_us\": %.3f, \"max_us\": %.3f, "
+           "\"samples\": %d, \"mpc_horizon\": %d, \"steps\": %d}\n", reps, 1e6 * times[0], 1e6 * times[reps / 2],
+           1e6 * times[(9 * reps) / 10], 1e6 * times[reps - 1], TVDCM_N_SAMPLES, TVDCM_MPC_HORIZON, TVDCM_N_STEPS);
     free(times);
   } else {
     FILE* out = argc >= 3 ? fopen(argv[2], "w") : stdout;
