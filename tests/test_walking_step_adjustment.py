@@ -39,16 +39,17 @@ def test_without_a_push_step_adjustment_keeps_the_nominal_steps_and_the_walk_unc
 
 
 @pytest.mark.slow
-def test_a_backward_push_mid_swing_that_fells_the_robot_is_recovered_by_stepping():
-    _, plain = walk(False, "backward", 0.4)
-    result, adjusted = walk(True, "backward", 0.4)
+def test_a_forward_push_mid_swing_that_fells_the_robot_is_recovered_by_stepping():
+    # 0.6 m/s (IHMC's level) moves the DCM 0.17 m forward, 0.64 s before the planned touch-down
+    _, plain = walk(False, "forward", 0.6)
+    result, adjusted = walk(True, "forward", 0.6)
     assert plain["fell"]
     assert adjusted["completed"], adjusted["fall_reason"]
     sa = adjusted["step_adjustment"]
     assert sa["adjustments"] > 0 and sa["refusals"] == 0
     ctrl = result.controller
     moved = ctrl.footsteps.steps[1].pose.x - ctrl.nominal.steps[1].pose.x
-    assert moved < -0.1  # the swinging foot landed well behind its nominal foothold
+    assert moved > 0.1  # the swinging foot landed well ahead of its nominal foothold
     assert ctrl.footsteps.steps[1].ss_duration < ctrl.nominal.steps[1].ss_duration  # and early
     # it reached the adjusted foothold (landing error <= 2 cm, counted by footholds_reached)
     assert adjusted["footholds_reached"] == adjusted["steps_planned"]
