@@ -153,3 +153,15 @@ def test_a_retargeted_swing_is_continuous_to_the_acceleration_and_lands_at_rest_
     for t in np.linspace(t0 + 0.01, 0.84, 17):
         fd = (new(t + h).position - new(t - h).position) / (2 * h)
         np.testing.assert_allclose(fd, new(t).velocity[:3], atol=1e-6)
+
+
+def test_the_retargeting_quintic_is_the_hermite_quintic_of_its_boundary_values():
+    from tvdcm_ocp.control.walking.swing import _Quintic
+    from tvdcm_ocp.references.polynomials import hermite_coefficients
+
+    rng = np.random.default_rng(7)
+    start, end = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
+    q = _Quintic(0.4, 0.95, start, end)
+    np.testing.assert_allclose(q.c, hermite_coefficients(0.55, start, end), rtol=1e-11, atol=1e-11)
+    np.testing.assert_allclose(q(0.4), start, atol=1e-12)
+    np.testing.assert_allclose(q(0.95 - 1e-12), end, atol=1e-9)

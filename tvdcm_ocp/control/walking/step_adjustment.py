@@ -234,7 +234,8 @@ class StepAdjuster:
     def solve(self, stance: FootPose, side: Side, feet: tuple[FootPose, FootPose | None], prior: np.ndarray,
               b: tuple[float, float], candidates: list[tuple[float, np.ndarray, float]], terrain: Terrain | None):
         """(best, n_qps, reason): best = (cost, x (4,), residual [m], duration [s], Surface) over the
-        surfaces x step times, or None (then ``reason`` says why).
+        surfaces x step times, or None (then ``reason`` says why). n_qps counts the QPs solved: a
+        candidate whose unconstrained optimum keeps every row needs none.
 
         stance: the stance foot; side: the swinging foot's; feet: current footholds 1 and 2 (2 None
         when there is no next step or steps = 1); prior (4,): offsets already applied to them [m];
@@ -260,14 +261,20 @@ class StepAdjuster:
                 lba[2:4], uba[2:4] = -np.inf, np.inf
             if surface2 is None or surface2.box is None:
                 lba[12:], uba[12:] = -np.inf, np.inf
+            free = np.ones(4, dtype=bool) if second else np.array([True, True, False, False])
+            H_free = np.linalg.inv(H[np.ix_(free, free)])
             for duration, e, duration_cost in candidates:
                 g = g0.ravel() - 2.0 * p.dcm_weight * np.concatenate([b[0] * e, b[1] * e])
-                sol = self.qp.solve(H, g, A, lba, uba, lbx, ubx)
-                n_qps += 1
-                if not sol.success:
-                    reason = f"{surface.name}: QP {sol.status}"
-                    continue
-                x = sol.x
+                x = np.zeros(4)
+                x[free] = -H_free @ g[free]  # the unconstrained optimum: where it is feasible, it is the QP's
+                r = A @ x
+                if not (np.all(r >= lba - 1e-9) and np.all(r <= uba + 1e-9)):
+                    sol = self.qp.solve(H, g, A, lba, uba, lbx, ubx)
+                    n_qps += 1
+                    if not sol.success:
+                        reason = f"{surface.name}: QP {sol.status}"
+                        continue
+                    x = sol.x
                 pose = FootPose(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw)
                 if not flat_on(terrain, pose, self.sole, surface.height, 0.5 * p.surface_margin):
                     reason = f"{surface.name}: the foothold would straddle an edge"

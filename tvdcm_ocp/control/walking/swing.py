@@ -26,7 +26,7 @@ import numpy as np
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.footsteps import FootPose, SoleGeometry
 from tvdcm_ocp.references.terrain import Terrain
-from tvdcm_ocp.references.polynomials import hermite_coefficients, min_jerk, min_jerk_integral
+from tvdcm_ocp.references.polynomials import min_jerk, min_jerk_integral
 
 
 @dataclass(frozen=True)
@@ -166,7 +166,13 @@ class _Quintic:
 
     def __init__(self, t0: float, t1: float, start: np.ndarray, end: np.ndarray):
         self.t0, self.t1 = t0, t1
-        self.c = hermite_coefficients(t1 - t0, start, end)  # (6, dim)
+        (p0, v0, a0), (p1, v1, a1) = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+        T = t1 - t0  # the closed form of hermite_coefficients(T, start, end), without a linear solve
+        d = p1 - p0
+        self.c = np.array([p0, v0, 0.5 * a0,
+                           (20 * d - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T**2) / (2 * T**3),
+                           (-30 * d + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T**2) / (2 * T**4),
+                           (12 * d - 6 * (v1 + v0) * T - (a0 - a1) * T**2) / (2 * T**5)])  # (6, dim)
         self._end = np.asarray(end, dtype=float)
 
     def __call__(self, t: float) -> np.ndarray:
