@@ -400,25 +400,84 @@ def _output_block(block: int, with_ecmp: bool) -> ca.Function:
                        ["vrp", "dcm", "com", "omega", "omega_dot", "mass"], names)
 
 
-def _mpc_function(mpc_horizon: int) -> ca.Function:
-    """The MPC window of :func:`plan_function`: reverse-time plan on samples 0 .. N and the
-    measured state -> DCM, DCM velocity and VRP on 0 .. N (eq. 19, O(N) Riccati)."""
-    from tvdcm_ocp.planning.riccati import riccati_function  # issue 3's O(N) solver
+def _mpc_c1(omega, omega_dot):
+    """Second entry of C_k (eq. 18), as :func:`~tvdcm_ocp.planning.riccati.riccati_function` computes it."""
+    return -omega / (omega**2 - omega_dot)
 
-    m = mpc_horizon + 1
-    omega, omega_dot = ca.MX.sym("omega", 1, m), ca.MX.sym("omega_dot", 1, m)
-    dcm, dcm_dot, vrp = ca.MX.sym("dcm", 3, m), ca.MX.sym("dcm_dot", 3, m), ca.MX.sym("vrp", 3, m)
-    dcm0, dcm_dot0, from_plan = ca.MX.sym("dcm0", 3), ca.MX.sym("dcm_dot0", 3), ca.MX.sym("dcm0_from_plan")
-    params, weights = ca.MX.sym("params", len(PARAM_NAMES)), ca.MX.sym("mpc_weights", 4)
+
+def _mpc_ends() -> ca.Function:
+    """The MPC window's two ends, as in :func:`~tvdcm_ocp.planning.riccati.riccati_function`:
+    the Riccati terminal state s_N (9) from sample N of the reverse-time plan and the weights, and
+    the initial state x_0 (6: xi, xi_dot per axis) with the window's sample 0 (DCM, velocity, VRP)
+    from the measured state, or the plan's own sample 0 when dcm0_from_plan."""
+    omega_n, omega_dot_n = ca.SX.sym("omega_n"), ca.SX.sym("omega_dot_n")
+    dcm_n, dcm_dot_n, vrp_n = ca.SX.sym("dcm_n", 3), ca.SX.sym("dcm_dot_n", 3), ca.SX.sym("vrp_n", 3)
+    omega_0, omega_dot_0 = ca.SX.sym("omega_0"), ca.SX.sym("omega_dot_0")
+    plan_dcm0, plan_dcm_dot0 = ca.SX.sym("plan_dcm0", 3), ca.SX.sym("plan_dcm_dot0", 3)
+    dcm0, dcm_dot0, from_plan = ca.SX.sym("dcm0", 3), ca.SX.sym("dcm_dot0", 3), ca.SX.sym("dcm0_from_plan")
+    weights = ca.SX.sym("mpc_weights", 4)
+    q, f_pos, f_vel = weights[0], weights[2], weights[3]
+    cn = ca.vertcat(1, _mpc_c1(omega_n, omega_dot_n))
+    f = ca.diag(ca.vertcat(f_pos, f_vel))
+    x_ref = ca.vertcat(dcm_n.T, dcm_dot_n.T)
+    p_n = q * ca.mtimes(cn, cn.T) + f
+    sp_n = -q * ca.mtimes(cn, vrp_n.T) - ca.mtimes(f, x_ref)
+    s_n = ca.vertcat(p_n[0, 0], p_n[0, 1], p_n[1, 1], ca.reshape(sp_n, 6, 1))
     use_plan = from_plan > 0.5
-    xi0 = ca.if_else(use_plan, dcm[:, 0], dcm0)
-    xi_dot0 = ca.if_else(use_plan, dcm_dot[:, 0], dcm_dot0)
-    _, dcm_w, dcm_dot_w, vrp_w = riccati_function(mpc_horizon)(
-        omega, omega_dot, dcm, dcm_dot, vrp, xi0, xi_dot0, params[0], weights[0], weights[1], weights[2], weights[3])
-    return ca.Function("tvdcm_mpc", [omega, omega_dot, dcm, dcm_dot, vrp, dcm0, dcm_dot0, from_plan, params, weights],
-                       [dcm_w, dcm_dot_w, vrp_w],
-                       ["omega", "omega_dot", "dcm_rk2", "dcm_dot_rk2", "vrp_rk2", "dcm0", "dcm_dot0",
-                        "dcm0_from_plan", "params", "mpc_weights"], ["dcm", "dcm_dot", "vrp"])
+    xi0 = ca.if_else(use_plan, plan_dcm0, dcm0)
+    xi_dot0 = ca.if_else(use_plan, plan_dcm_dot0, dcm_dot0)
+    x0 = ca.reshape(ca.horzcat(xi0, xi_dot0).T, 6, 1)
+    vrp0 = xi0 + _mpc_c1(omega_0, omega_dot_0) * xi_dot0
+    return ca.Function("tvdcm_mpc_ends", [omega_n, omega_dot_n, dcm_n, dcm_dot_n, vrp_n, weights, omega_0, omega_dot_0,
+                                          plan_dcm0, plan_dcm_dot0, dcm0, dcm_dot0, from_plan],
+                       [s_n, x0, xi0, xi_dot0, vrp0],
+                       ["omega_n", "omega_dot_n", "dcm_n", "dcm_dot_n", "vrp_n", "mpc_weights", "omega_0",
+                        "omega_dot_0", "plan_dcm0", "plan_dcm_dot0", "dcm0", "dcm_dot0", "dcm0_from_plan"],
+                       ["s_n", "x0", "dcm", "dcm_dot", "vrp"])
+
+
+def _mpc_backward_block(block: int) -> ca.Function:
+    """``block`` backward Riccati steps (``riccati._backward_step``) over k = k0 + block - 1 .. k0.
+
+    Inputs: s_{k0+block} (9); omega, omega_dot (block), the reverse-time VRP (3 block) and the
+    stage flags (block: 1 for k >= 1, 0 for k = 0) at k0 ..; dt; q, r. Outputs: s_{k0} (9) and the
+    gains K_k (2), k_k (3) of k0 .. in time order (5 block)."""
+    from tvdcm_ocp.planning.riccati import _backward_step
+
+    step = _backward_step()
+    state = ca.SX.sym("s_next", 9)
+    omega, omega_dot, vrp = ca.SX.sym("omega", block), ca.SX.sym("omega_dot", block), ca.SX.sym("vrp", 3 * block)
+    stage, dt, q, r = ca.SX.sym("stage", block), ca.SX.sym("dt"), ca.SX.sym("q"), ca.SX.sym("r")
+    gains = [None] * block
+    s = state
+    for i in reversed(range(block)):
+        s, gains[i] = step(s, _mpc_c1(omega[i], omega_dot[i]), vrp[3 * i: 3 * i + 3], stage[i], dt, q, r)
+    return ca.Function(f"tvdcm_mpc_backward_b{block}", [state, omega, omega_dot, vrp, stage, dt, q, r],
+                       [s, _stacked(gains)], ["s_next", "omega", "omega_dot", "vrp", "stage", "dt", "q", "r"],
+                       ["s", "gains"])
+
+
+def _mpc_forward_block(block: int) -> ca.Function:
+    """``block`` rollout steps (``riccati._forward_step``) k0 -> k0 + block: state x (6) at k0,
+    gains (5 block) of k0 .., omega and omega_dot (block) at k0 + 1 ..; dt -> state at k0 + block,
+    the DCM, its velocity and the VRP (3 block each) at k0 + 1 .. k0 + block."""
+    from tvdcm_ocp.planning.riccati import _forward_step
+
+    step = _forward_step()
+    state = ca.SX.sym("x", 6)
+    gains, omega, omega_dot = ca.SX.sym("gains", 5 * block), ca.SX.sym("omega_next", block), ca.SX.sym(
+        "omega_dot_next", block)
+    dt = ca.SX.sym("dt")
+    dcm, dcm_dot, vrp = [], [], []
+    x = state
+    for i in range(block):
+        x, out = step(x, gains[5 * i: 5 * i + 5], _mpc_c1(omega[i], omega_dot[i]), dt)
+        dcm.append(out[3:6])
+        dcm_dot.append(out[6:9])
+        vrp.append(out[9:12])
+    return ca.Function(f"tvdcm_mpc_forward_b{block}", [state, gains, omega, omega_dot, dt],
+                       [x, _stacked(dcm), _stacked(dcm_dot), _stacked(vrp)],
+                       ["x", "gains", "omega_next", "omega_dot_next", "dt"], ["x_next", "dcm", "dcm_dot", "vrp"])
 
 
 def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[str, ca.Function]:
@@ -429,8 +488,10 @@ def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[s
     through the pointers it is given, so nothing is copied into and out of a work array, and the
     reverse-time recursion reads and writes its samples in time order (no reversal copies).
     Keys: segments, references_b1 and terminal (the last sample and t_f), reverse_b{block} and
-    reverse_b1 (references and reverse recursion), mpc (with an MPC), forward_b{block} and
-    forward_b1 (forward CoM recursion and per-sample outputs), outputs_b1 (the last sample).
+    reverse_b1 (references and reverse recursion), with an MPC mpc_ends, mpc_backward_b{block},
+    _b1 and mpc_forward_b{block}, _b1 (the Riccati sweeps of :func:`~tvdcm_ocp.planning.riccati.riccati_function`
+    in blocks: the same steps), forward_b{block} and forward_b1 (forward CoM recursion and per-sample outputs),
+    outputs_b1 (the last sample).
     """
     from tvdcm_ocp.planning.references_casadi import segment_table
 
@@ -445,8 +506,11 @@ def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[s
     for b in sorted({int(block), 1}):
         stages[f"reverse_b{b}"] = _reverse_block(b, with_ecmp=not mpc_horizon)
         stages[f"forward_b{b}"] = _forward_block(b, with_ecmp=bool(mpc_horizon))
-    if mpc_horizon:
-        stages["mpc"] = _mpc_function(int(mpc_horizon))
+    if mpc_horizon:  # the O(N) Riccati solve of eq. 19 in blocks, the numbers of riccati_function
+        stages["mpc_ends"] = _mpc_ends()
+        for b in sorted({int(block), 1}):
+            stages[f"mpc_backward_b{b}"] = _mpc_backward_block(b)
+            stages[f"mpc_forward_b{b}"] = _mpc_forward_block(b)
     return stages
 
 

@@ -34,6 +34,10 @@ struct tvdcm_planner {
   double alpha2[1];                   /* alpha^2 at t_f [1/s^2] */
   double state[2][9], omega0[1];      /* reverse-recursion state (double buffered) */
   double com_state[2][7];             /* forward CoM recursion state */
+#if TVDCM_MPC_HORIZON > 0
+  double mpc_s[2][9], mpc_x[2][6];    /* Riccati (P, p) and rollout states (double buffered) */
+  double gains[5 * TVDCM_MPC_HORIZON], stage[TVDCM_MPC_HORIZON]; /* K_k, k_k; stage flags */
+#endif
   casadi_real w[TVDCM_KERNEL_SZ_W + 1]; /* the stages' work array */
 };
 
@@ -176,7 +180,12 @@ static int reverse(tvdcm_planner* pl, tvdcm_plan_result* plan) {
     len = hi >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
     k0 = hi - len;
     pl->arg[0] = pl->state[cur];
-    for (i = len - 1; i >= 0; --i) pl->arg[1 + i] = segment(pl, plan->t[k0 + i], &seg);
+    if (plan->t[k0] >= pl->breaks[seg]) { /* the whole block in the current segment (the usual case) */
+      const double* column = pl->table + N_ROWS * seg;
+      for (i = 0; i < len; ++i) pl->arg[1 + i] = column;
+    } else {
+      for (i = len - 1; i >= 0; --i) pl->arg[1 + i] = segment(pl, plan->t[k0 + i], &seg);
+    }
     pl->arg[1 + len] = plan->t + k0; pl->arg[2 + len] = pl->params; pl->arg[3 + len] = pl->constant_omega;
     pl->arg[4 + len] = pl->omega0;
     r = 0;
@@ -194,14 +203,39 @@ static int reverse(tvdcm_planner* pl, tvdcm_plan_result* plan) {
   return TVDCM_OK;
 }
 
-/* The MPC window on samples 0..N (eq. 19) overwrites the plan there. */
+/* The MPC window on samples 0..N (eq. 19) overwrites the plan there: the window's ends, the
+ * backward Riccati sweep block by block from N down to 0 (gains into pl->gains), the rollout
+ * from the measured state block by block writing DCM, velocity and VRP at 1..N. */
 static int blend(tvdcm_planner* pl, tvdcm_plan_result* plan) {
 #if TVDCM_MPC_HORIZON > 0
-  pl->arg[0] = plan->omega; pl->arg[1] = plan->omega_dot; pl->arg[2] = plan->dcm_rk2[0];
-  pl->arg[3] = plan->dcm_dot_rk2[0]; pl->arg[4] = plan->vrp_rk2[0]; pl->arg[5] = pl->dcm0;
-  pl->arg[6] = pl->dcm_dot0; pl->arg[7] = pl->from_plan; pl->arg[8] = pl->params; pl->arg[9] = pl->weights;
-  pl->res[0] = plan->dcm[0]; pl->res[1] = plan->dcm_dot[0]; pl->res[2] = plan->vrp[0];
-  CALL(tvdcm_mpc);
+  int k, k0, hi, lo, len, cur = 0;
+  const int m = TVDCM_MPC_HORIZON;
+  pl->arg[0] = plan->omega + m; pl->arg[1] = plan->omega_dot + m; pl->arg[2] = plan->dcm_rk2[m];
+  pl->arg[3] = plan->dcm_dot_rk2[m]; pl->arg[4] = plan->vrp_rk2[m]; pl->arg[5] = pl->weights;
+  pl->arg[6] = plan->omega; pl->arg[7] = plan->omega_dot; pl->arg[8] = plan->dcm_rk2[0];
+  pl->arg[9] = plan->dcm_dot_rk2[0]; pl->arg[10] = pl->dcm0; pl->arg[11] = pl->dcm_dot0; pl->arg[12] = pl->from_plan;
+  pl->res[0] = pl->mpc_s[0]; pl->res[1] = pl->mpc_x[0]; pl->res[2] = plan->dcm[0]; pl->res[3] = plan->dcm_dot[0];
+  pl->res[4] = plan->vrp[0];
+  CALL(tvdcm_mpc_ends);
+  pl->stage[0] = 0.0; /* the cost of x_0 is irrelevant: it is fixed */
+  for (k = 1; k < m; ++k) pl->stage[k] = 1.0;
+  for (hi = m; hi > 0; hi = k0, cur = !cur) {
+    len = hi >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
+    k0 = hi - len;
+    pl->arg[0] = pl->mpc_s[cur]; pl->arg[1] = plan->omega + k0; pl->arg[2] = plan->omega_dot + k0;
+    pl->arg[3] = plan->vrp_rk2[k0]; pl->arg[4] = pl->stage + k0; pl->arg[5] = pl->params; pl->arg[6] = pl->weights;
+    pl->arg[7] = pl->weights + 1;
+    pl->res[0] = pl->mpc_s[!cur]; pl->res[1] = pl->gains + 5 * k0;
+    if (len == TVDCM_BLOCK) CALL(TVDCM_MPC_BACKWARD_BLOCK); else CALL(tvdcm_mpc_backward_b1);
+  }
+  for (lo = 0, cur = 0; lo < m; lo += len, cur = !cur) {
+    len = m - lo >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
+    pl->arg[0] = pl->mpc_x[cur]; pl->arg[1] = pl->gains + 5 * lo; pl->arg[2] = plan->omega + lo + 1;
+    pl->arg[3] = plan->omega_dot + lo + 1; pl->arg[4] = pl->params;
+    pl->res[0] = pl->mpc_x[!cur]; pl->res[1] = plan->dcm[lo + 1]; pl->res[2] = plan->dcm_dot[lo + 1];
+    pl->res[3] = plan->vrp[lo + 1];
+    if (len == TVDCM_BLOCK) CALL(TVDCM_MPC_FORWARD_BLOCK); else CALL(tvdcm_mpc_forward_b1);
+  }
 #else
   (void)pl; (void)plan;
 #endif
