@@ -262,27 +262,30 @@ class StepAdjuster:
             if surface2 is None or surface2.box is None:
                 lba[12:], uba[12:] = -np.inf, np.inf
             free = np.ones(4, dtype=bool) if second else np.array([True, True, False, False])
-            H_free = np.linalg.inv(H[np.ix_(free, free)])
-            for duration, e, duration_cost in candidates:
-                g = g0.ravel() - 2.0 * p.dcm_weight * np.concatenate([b[0] * e, b[1] * e])
-                x = np.zeros(4)
-                x[free] = -H_free @ g[free]  # the unconstrained optimum: where it is feasible, it is the QP's
-                r = A @ x
-                if not (np.all(r >= lba - 1e-9) and np.all(r <= uba + 1e-9)):
+            E = np.array([c[1] for c in candidates])  # (k, 2) offsets, one per step time
+            G = g0.ravel() - 2.0 * p.dcm_weight * np.hstack([b[0] * E, b[1] * E])  # (k, 4) gradients
+            X = np.zeros_like(G)
+            X[:, free] = -G[:, free] @ np.linalg.inv(H[np.ix_(free, free)])  # unconstrained optima (H symmetric)
+            R = X @ A.T
+            feasible = np.all(R >= lba - 1e-9, axis=1) & np.all(R <= uba + 1e-9, axis=1)
+            for i, (duration, e, duration_cost) in enumerate(candidates):
+                x, g = X[i], G[i]
+                if not feasible[i]:  # where the unconstrained optimum keeps every row, it is the QP's
                     sol = self.qp.solve(H, g, A, lba, uba, lbx, ubx)
                     n_qps += 1
                     if not sol.success:
                         reason = f"{surface.name}: QP {sol.status}"
                         continue
                     x = sol.x
+                cost = 0.5 * x @ H @ x + g @ x + c0.flat[0] + p.dcm_weight * (e @ e) + duration_cost
+                if best is not None and cost >= best[0]:
+                    continue
                 pose = FootPose(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw)
                 if not flat_on(terrain, pose, self.sole, surface.height, 0.5 * p.surface_margin):
                     reason = f"{surface.name}: the foothold would straddle an edge"
                     continue
-                residual = float(np.linalg.norm(b[0] * x[:2] + b[1] * x[2:] - e))
-                cost = 0.5 * x @ H @ x + (g @ x) + float(c0.ravel()[0]) + p.dcm_weight * float(e @ e) + duration_cost
-                if best is None or cost < best[0]:
-                    best = (cost, x.copy(), residual, duration, surface)
+                residual = float(np.hypot(*(b[0] * x[:2] + b[1] * x[2:] - e)))
+                best = (float(cost), x.copy(), residual, duration, surface)
         return best, n_qps, reason
 
 
