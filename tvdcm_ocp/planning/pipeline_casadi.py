@@ -320,8 +320,13 @@ def _terminal_function(n_steps: int) -> ca.Function:
                        ["state", "omega0", "omega", "omega_dot", "dcm", "vrp", "dcm_dot"])
 
 
-def _reverse_block(block: int, with_ecmp: bool) -> ca.Function:
+def _reverse_block(block: int, with_ecmp: bool, mode: str | None = None) -> ca.Function:
     """References and ``block`` reverse-time steps of ``_reverse_step`` on samples k0 .. k0 + block - 1.
+
+    ``mode``: None reads constant_omega at run time (``if_else`` in every step, as
+    :func:`plan_function`); "time_varying" or "constant" fixes it, so the step is the selected
+    branch alone (the same value: ``if_else`` adds the branch to a zero) and the omega chain is
+    shorter. The driver picks the block by the request's constant_omega.
 
     Inputs: the state at k0 + block, one segment column per sample (as :func:`_reference_block`),
     the sample times, dt, constant_omega, omega_0. The references are evaluated inside the block,
@@ -338,18 +343,20 @@ def _reverse_block(block: int, with_ecmp: bool) -> ca.Function:
     cols = [ca.SX.sym(f"segment_{i}", N_ROWS) for i in range(block)]
     t = ca.SX.sym("t", block)
     dt, constant, omega0 = ca.SX.sym("dt"), ca.SX.sym("constant_omega"), ca.SX.sym("omega0")
+    fixed = {None: constant, "time_varying": 0.0, "constant": 1.0}[mode]
     ref_out = refs(*cols, t)
     zmp, alpha2 = ref_out[0], ref_out[-3]
     outs = [[None] * block for _ in range(5)]
     s = state
     for i in reversed(range(block)):
-        s, *o = step(s, ca.vertcat(zmp[3 * i: 3 * i + 3], alpha2[i]), dt, constant, omega0)
+        s, *o = step(s, ca.vertcat(zmp[3 * i: 3 * i + 3], alpha2[i]), dt, fixed, omega0)
         for acc, v in zip(outs, o):
             acc[i] = v
     omega, omega_dot, dcm, vrp, dcm_dot = (_stacked(o) for o in outs)
     ref_names = [n for n in refs.name_out() if n != "alpha2"]
     ref_out = [o for n, o in zip(refs.name_out(), ref_out) if n != "alpha2"]
-    return ca.Function(f"tvdcm_reverse_b{block}", [state, *cols, t, dt, constant, omega0],
+    name = {None: "tvdcm_reverse", "time_varying": "tvdcm_reverse", "constant": "tvdcm_reverse_constant"}[mode]
+    return ca.Function(f"{name}_b{block}", [state, *cols, t, dt, constant, omega0],
                        [s, *ref_out, omega, omega_dot, dcm, vrp, dcm_dot, dcm, dcm_dot, vrp],
                        ["state_next", *[f"segment_{i}" for i in range(block)], "t", "dt", "constant_omega", "omega0"],
                        ["state", *ref_names, "omega", "omega_dot", "dcm_rk2", "vrp_rk2", "dcm_dot_rk2", "dcm",
@@ -488,7 +495,8 @@ def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[s
     through the pointers it is given, so nothing is copied into and out of a work array, and the
     reverse-time recursion reads and writes its samples in time order (no reversal copies).
     Keys: segments, references_b1 and terminal (the last sample and t_f), reverse_b{block} and
-    reverse_b1 (references and reverse recursion), with an MPC mpc_ends, mpc_backward_b{block},
+    reverse_b1 (references and reverse recursion, time-varying omega), reverse_constant_b{block}
+    and _b1 (the same with the constant omega_0), with an MPC mpc_ends, mpc_backward_b{block},
     _b1 and mpc_forward_b{block}, _b1 (the Riccati sweeps of :func:`~tvdcm_ocp.planning.riccati.riccati_function`
     in blocks: the same steps), forward_b{block} and forward_b1 (forward CoM recursion and per-sample outputs),
     outputs_b1 (the last sample).
@@ -504,7 +512,8 @@ def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[s
               "terminal": _terminal_function(n_steps),
               "outputs_b1": _output_block(1, with_ecmp=bool(mpc_horizon))}
     for b in sorted({int(block), 1}):
-        stages[f"reverse_b{b}"] = _reverse_block(b, with_ecmp=not mpc_horizon)
+        stages[f"reverse_b{b}"] = _reverse_block(b, with_ecmp=not mpc_horizon, mode="time_varying")
+        stages[f"reverse_constant_b{b}"] = _reverse_block(b, with_ecmp=not mpc_horizon, mode="constant")
         stages[f"forward_b{b}"] = _forward_block(b, with_ecmp=bool(mpc_horizon))
     if mpc_horizon:  # the O(N) Riccati solve of eq. 19 in blocks, the numbers of riccati_function
         stages["mpc_ends"] = _mpc_ends()

@@ -198,7 +198,11 @@ static int reverse(tvdcm_planner* pl, tvdcm_plan_result* plan) {
     pl->res[r++] = plan->step_index + k0; pl->res[r++] = plan->omega + k0; pl->res[r++] = plan->omega_dot + k0;
     pl->res[r++] = plan->dcm_rk2[k0]; pl->res[r++] = plan->vrp_rk2[k0]; pl->res[r++] = plan->dcm_dot_rk2[k0];
     pl->res[r++] = plan->dcm[k0]; pl->res[r++] = plan->dcm_dot[k0]; pl->res[r++] = plan->vrp[k0];
-    if (len == TVDCM_BLOCK) CALL(TVDCM_REVERSE_BLOCK); else CALL(tvdcm_reverse_b1);
+    if (pl->constant_omega[0] > 0.5) {
+      if (len == TVDCM_BLOCK) CALL(TVDCM_REVERSE_CONSTANT_BLOCK); else CALL(tvdcm_reverse_constant_b1);
+    } else {
+      if (len == TVDCM_BLOCK) CALL(TVDCM_REVERSE_BLOCK); else CALL(tvdcm_reverse_b1);
+    }
   }
   return TVDCM_OK;
 }
