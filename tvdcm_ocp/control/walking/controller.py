@@ -228,6 +228,7 @@ class WalkingController:
         self._start_state = None  # (com, xi, xi_dot) the current plan started from
         self._sensitivity = None  # (plan, touch-down sample, b) for the step adjustment
         self._adjusting = -1  # the footstep whose adjustment has started
+        self._qp_time = self._replan_time = 0.0  # [s] of the adjustment being recorded
         # (t, |DCM error| now, |offset at touch-down|, the same by the constant-omega capture point) [s, m]
         self.capture_log: list[tuple[float, float, float, float]] = []
         feet = [footsteps.initial_left, footsteps.initial_right]
@@ -436,8 +437,10 @@ class WalkingController:
         prior[:2] = [feet[0].x - self.nominal.steps[j].pose.x, feet[0].y - self.nominal.steps[j].pose.y]
         if foot2 is not None:
             prior[2:] = [foot2.x - self.nominal.steps[j + 1].pose.x, foot2.y - self.nominal.steps[j + 1].pose.y]
+        qp_start = time.perf_counter()
         best, n_qps, reason = self.adjuster.solve(stance, side, feet, prior, (float(b[2]), b2), candidates,
                                                   self.terrain)
+        self._qp_time = time.perf_counter() - qp_start
         if best is None:
             self._record_adjustment(t, j, now, (), ss_now, math.nan, "", n_qps, start, f"refused: {reason}")
             return
@@ -462,8 +465,10 @@ class WalkingController:
         self.swing = RetargetedSwing(self.swing(elapsed), elapsed, poses[0], duration, self.params.swing,
                                      max(floor, self.swing.floor))
         # the polygon diagnostics keep the touch-down's rows: the stance sole, which is what they measure, stays
+        replan_start = time.perf_counter()
         self._install(self._plan_preview(self.plan_start, steps, *self._start_state), steps, self.plan_start,
                       diagnostics=False)
+        self._replan_time = time.perf_counter() - replan_start
         self._record_adjustment(t, j, now, poses, duration, residual, surface.name, n_qps, start, "adjusted")
 
     def _record_adjustment(self, t, j, offset, poses, duration, residual, surface, n_qps, start, status):
@@ -471,7 +476,8 @@ class WalkingController:
                 and self.adjustments[-1].status == status:
             return  # one record per reason and step
         self.adjustments.append(StepAdjustment(t, j, np.asarray(offset, dtype=float), poses, duration, residual,
-                                               surface, n_qps, time.perf_counter() - start, status))
+                                               surface, n_qps, time.perf_counter() - start, status,
+                                               self._qp_time, self._replan_time if status == "adjusted" else 0.0))
 
     # -- the DCM reference --------------------------------------------------------------------
     def _mpc_now(self, tau: float, m: Measurement, dt_tick: float) -> DcmReference:

@@ -204,8 +204,9 @@ def flat_on(terrain: Terrain | None, pose: FootPose, sole: SoleGeometry, height:
 class StepAdjustment:
     """One adjustment (or refusal): walk time [s]; footstep adjusted first; the DCM offset to absorb
     at the nominal touch-down (2,) [m]; the new footholds; the new single-support duration [s];
-    the capture residual |b d - e| [m]; the first foothold's surface; QPs solved; wall time [s];
-    status: "adjusted", "unchanged" (below min_change), or "refused: <why>"."""
+    the capture residual |b d - e| [m]; the first foothold's surface; QPs solved; wall time of the
+    whole adjustment [s]; status: "adjusted" or "refused: <why>"; of which the QP search and the
+    re-plan (compiled planner, plan installed) [s]."""
 
     time: float
     step: int
@@ -217,6 +218,8 @@ class StepAdjustment:
     candidates: int
     solve_time: float
     status: str
+    qp_time: float = 0.0
+    replan_time: float = 0.0
 
 
 class StepAdjuster:
