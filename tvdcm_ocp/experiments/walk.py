@@ -14,6 +14,8 @@ import copy
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.io import drop_non_finite, save_figure, write_json, write_npz
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
@@ -161,6 +163,12 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
     adjusted = result.controller.footsteps if result.controller.adjuster is not None else None
     save_figure(walk_plots.footholds_figure(setup.footsteps, setup.terrain, metrics["landings"], log,
                                             f"{label}: footholds", adjusted), out_dir / "footholds.png", dpi=80)
+    ctrl = result.controller
+    if ctrl.adjuster is not None and ctrl.capture_log:
+        save_figure(walk_plots.capture_figure(np.array(ctrl.capture_log), setup.walking.step_adjustment.trigger,
+                                              [a.time for a in ctrl.adjustments if a.status == "adjusted"],
+                                              f"{label}: step adjustment, predicted DCM offset"),
+                    out_dir / "capture.png", dpi=80)
     if logs is not None:
         logs[label] = (log, result.loop.fall_time)
     write_report(out_dir, stable, timing)  # metrics.json rounded, wall times in timing.json (not committed)

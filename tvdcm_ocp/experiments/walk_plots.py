@@ -138,6 +138,27 @@ def push_traces_figure(logs: dict[str, dict], pushes: list[float], fall_times: d
     return fig
 
 
+def capture_figure(capture_log: np.ndarray, trigger: float, adjusted: list[float], title: str):
+    """The DCM offset predicted at touch-down on every single-support tick, by the time-varying DCM
+    (the adjustment's) and by the constant-omega capture point, with the measured DCM error, the
+    trigger and the ticks where footholds changed. capture_log: (K, 4) [s, m, m, m]."""
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    t = capture_log[:, 0]
+    ax.plot(t, capture_log[:, 2] * 100, ".", ms=2, color="C0", label="offset at touch-down, time-varying DCM")
+    ax.plot(t, capture_log[:, 3] * 100, ".", ms=1.5, color="C1", alpha=0.7, label="same, constant-omega capture point")
+    ax.plot(t, capture_log[:, 1] * 100, ".", ms=1.5, color="0.5", label="DCM error now")
+    ax.axhline(trigger * 100, color="k", lw=0.8, ls="--", label="trigger")
+    for i, a in enumerate(adjusted):
+        ax.axvline(a, color="C3", lw=0.5, alpha=0.5, label="footholds changed" if i == 0 else None)
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_xlabel("t [s] (single support ticks)")
+    ax.set_ylabel("[cm]")
+    ax.set_title(title)
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    return fig
+
+
 def comparison_figure(rows: dict[str, dict]):
     """Horizontal DCM error (RMS, max) and landing error per variant."""
     names = list(rows)
