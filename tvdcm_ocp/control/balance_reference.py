@@ -43,26 +43,40 @@ class CoMWaypointReference:
         object.__setattr__(self, "waypoints", w)
         if self.move_time <= 0 or self.hold_time < 0 or self.omega <= 0:
             raise ConfigError("reference.move_time", "needs move_time > 0, hold_time >= 0, omega > 0")
+        object.__setattr__(self, "_holds", {})  # waypoint -> its (constant) target while held
+
+    def _held(self, t: float) -> int | None:
+        """The waypoint held at t [s], None while moving."""
+        period = self.hold_time + self.move_time
+        k = int(max(t, 0.0) // period)
+        if k >= len(self.waypoints) - 1:
+            return len(self.waypoints) - 1
+        return k if max(t, 0.0) - k * period - self.hold_time <= 0 else None
 
     def com(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """CoM position, velocity, acceleration at t [s]."""
         w = self.waypoints
+        held = self._held(t)
+        if held is not None:
+            return w[held].copy(), np.zeros(3), np.zeros(3)
         period = self.hold_time + self.move_time
         k = int(max(t, 0.0) // period)
-        if k >= len(w) - 1:
-            return w[-1].copy(), np.zeros(3), np.zeros(3)
         tau = max(t, 0.0) - k * period - self.hold_time
-        if tau <= 0:
-            return w[k].copy(), np.zeros(3), np.zeros(3)
         s, ds, dds = min_jerk(tau / self.move_time)
         d = w[k + 1] - w[k]
         return w[k] + s * d, ds / self.move_time * d, dds / self.move_time**2 * d
 
     def __call__(self, t: float, measurement: Measurement | None = None) -> ControlTarget:
+        held = self._held(t)
+        if held is not None and held in self._holds:  # the same target for the whole hold
+            return self._holds[held]
         c, cd, cdd = self.com(t)
         xi = c + cd / self.omega
         xid = cd + cdd / self.omega
-        return ControlTarget(DcmReference(xi, xid, self.omega, 0.0))
+        target = ControlTarget(DcmReference(xi, xid, self.omega, 0.0))
+        if held is not None:
+            self._holds[held] = target
+        return target
 
 
 def standing_reference(com: np.ndarray, omega: float) -> CoMWaypointReference:

@@ -1,7 +1,10 @@
 """The closed loop: MuJoCo physics, DCM control and the whole-body QP, with pushes and fall detection.
 
 Physics runs at 1 / timestep; the controller runs every ``control_decimation`` physics steps and its
-torques are held in between (zero-order hold).  Everything is logged per control tick as arrays.
+torques are held in between (zero-order hold).  Everything is logged per control tick as arrays,
+wall times [s] included: ``time_tick`` the whole tick (MuJoCo's state read to the torques written
+into it), ``time_state`` the state read (and sensing), ``time_terms`` Pinocchio, ``time_reference``
+the contact forces, the reference and the DCM law, ``time_build`` and ``time_qp`` the whole-body QP.
 
 The outcome of a run is one of :data:`OUTCOMES`: ``ok`` (ran to the end with a working controller),
 ``fell`` (:class:`~tvdcm_ocp.sim.fall.FallDetector`), ``controller_failed`` (the whole-body QP fell
@@ -12,6 +15,7 @@ stops at the first of these events; the log ends at the last control tick before
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass, field
@@ -28,6 +32,63 @@ from tvdcm_ocp.sim.mujoco_sim import Simulator
 
 OUTCOMES = ("ok", "fell", "controller_failed", "simulation_unstable", "simulation_failed")
 MAX_TICKS = 300_000  # control ticks of one run (600 s at 500 Hz); the per-tick log is about 1 kB
+# BLAS threads inside the loop: its matrices are tiny, and a second BLAS thread only competes with
+# MuJoCo and other processes for the cores (None: leave the library's setting alone)
+BLAS_THREADS: int | None = 1
+
+
+@contextlib.contextmanager
+def blas_threads(n: int | None):
+    """Limit the BLAS libraries loaded in this process to n threads inside the block (threadpoolctl
+    if installed, else OpenBLAS's own setter found by ctypes); restored on exit. None: no change."""
+    if n is None:
+        yield
+        return
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        threadpool_limits = None
+    if threadpool_limits is not None:
+        with threadpool_limits(limits=n, user_api="blas"):
+            yield
+        return
+    handles = _openblas_setters()
+    before = [get() for _, get in handles]
+    for set_, _ in handles:
+        set_(n)
+    try:
+        yield
+    finally:
+        for (set_, _), k in zip(handles, before):
+            set_(k)
+
+
+def blas_thread_counts() -> list[int]:
+    """Threads of each OpenBLAS loaded in this process (ctypes; empty if none is found)."""
+    return [get() for _, get in _openblas_setters()]
+
+
+def _openblas_setters() -> list:
+    """(set_num_threads, get_num_threads) of each OpenBLAS library mapped into this process."""
+    import ctypes
+
+    try:
+        with open("/proc/self/maps") as maps:
+            paths = sorted({line.split()[-1] for line in maps if "openblas" in line.lower() and "/" in line})
+    except OSError:
+        return []
+    found = []
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for prefix, suffix in (("openblas", ""), ("scipy_openblas", "64_"), ("openblas", "64_")):
+            setter, getter = f"{prefix}_set_num_threads{suffix}", f"{prefix}_get_num_threads{suffix}"
+            if hasattr(lib, setter) and hasattr(lib, getter):
+                found.append((getattr(lib, setter), getattr(lib, getter)))
+                break
+    return found
 
 
 @dataclass(frozen=True)
@@ -61,6 +122,7 @@ class LoopResult:
     outcome_reason: str | None = None  # why, when not "ok"
     outcome_time: float | None = None  # when [s], when not "ok"
     longest_fallback_ticks: int = 0  # the longest run of consecutive fallback ticks
+    cpu_time: float = 0.0  # CPU time of this process during the run [s] (wall_time minus waiting for a core)
 
     @property
     def survived(self) -> bool:
@@ -76,7 +138,17 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
                     sensing: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
                     ) -> LoopResult:
     """Simulate for ``duration`` [s]; stop early on a fall. Returns the logs and outcome.
-    ``sensing(q, v) -> (q, v)``: what the controller sees of the state (noise, filter); None: exact."""
+    ``sensing(q, v) -> (q, v)``: what the controller sees of the state (noise, filter); None: exact.
+
+    BLAS runs on :data:`BLAS_THREADS` threads meanwhile. ``time_tick`` is the whole control tick,
+    from reading MuJoCo's state to writing the torques into it."""
+    with blas_threads(BLAS_THREADS):
+        return _run(sim, wbc, dcm, target, duration, control_decimation, pushes, fall, progress, frame_callback,
+                    sensing)
+
+
+def _run(sim, wbc, dcm, target, duration, control_decimation, pushes, fall, progress, frame_callback,
+         sensing) -> LoopResult:
     if control_decimation < 1:
         raise ConfigError("control.decimation", f"must be >= 1, got {control_decimation}")
     fall = fall or FallDetector()
@@ -89,7 +161,8 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
     L = {k: np.full((n_ticks,) + s, np.nan) for k, s in {
         "t": (), "com": (3,), "com_vel": (3,), "dcm": (3,), "dcm_ref": (3,), "vrp_cmd": (3,),
         "lmom_rate_cmd": (3,), "force_cmd": (2, 3), "force_meas": (2, 3), "tau": (nu,), "qp_success": (),
-        "fallback": (), "time_terms": (), "time_build": (), "time_qp": (), "time_tick": (),
+        "fallback": (), "time_terms": (), "time_build": (), "time_qp": (), "time_tick": (), "time_state": (),
+        "time_reference": (),
         "base_pos": (3,), "foot_pos": (2, 3), "foot_yaw": (2,), "cop_meas": (2,),
         "angular_momentum": (3,)}.items()}
     pending = sorted(pushes, key=lambda p: p.time)
@@ -101,6 +174,7 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
     sim_time = 0.0
     sim.physics_time = 0.0
     wall_start = time.perf_counter()
+    cpu_start = time.process_time()
     t0 = sim.time
     n_done = 0
     last_vrp = np.full(3, np.nan)
@@ -116,18 +190,26 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         q, v = sim.state()
         if sensing is not None:
             q, v = sensing(q, v)
+        t_state = time.perf_counter()
         wbc.update(q, v)
+        t_terms = time.perf_counter()
         terms = wbc.terms
         com = wbc.com if wbc.state_is_finite else np.full(3, np.nan)
         com_vel = wbc.com_velocity if wbc.state_is_finite else np.full(3, np.nan)
         forces, cop = sim.sole_contacts()
-        poses = terms.foot_pose
-        sole_yaws = np.array([math.atan2(p.rotation[1, 0], p.rotation[0, 0]) for p in poses])
-        ref = target(t, Measurement(com, com_vel, np.array([p.translation for p in poses]), sole_yaws,
-                                    forces, last_vrp))
+        R = terms.foot_R.tolist()  # (2, 3, 3): the soles' rotations
+        sole_yaws = np.array([math.atan2(R[0][1][0], R[0][0][0]), math.atan2(R[1][1][0], R[1][0][0])])
+        sole_pos = terms.foot_p.copy()
+        ref = target(t, Measurement(com, com_vel, sole_pos, sole_yaws, forces, last_vrp))
         cmd = dcm.step(com, com_vel, ref.dcm, dt_ctrl)
+        t_reference = time.perf_counter()
         out = wbc.solve(WbcCommand(cmd.momentum_rate, ref.stance, ref.foot_targets, ref.pelvis_rotation,
                                    ref.torso_rotation, normal_force_limit=ref.normal_force_limit))
+        try:
+            sim.set_torques(out.tau)
+            torque_error = None
+        except SimulationError as exc:  # raised where the physics would have run
+            torque_error = exc
         tick = time.perf_counter() - tick_start
         last_vrp = cmd.vrp
         for key, value in ref.info.items():
@@ -145,8 +227,9 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
         L["qp_success"][k], L["fallback"][k] = out.success, out.fallback
         L["time_terms"][k], L["time_build"][k], L["time_qp"][k] = out.time_terms, out.time_build, out.time_qp
         L["time_tick"][k] = tick
+        L["time_state"][k], L["time_reference"][k] = t_state - tick_start, t_reference - t_terms
         L["base_pos"][k] = q[:3]
-        L["foot_pos"][k] = [p.translation for p in terms.foot_pose]
+        L["foot_pos"][k] = sole_pos
         L["foot_yaw"][k] = sole_yaws
         L["cop_meas"][k] = cop
         L["angular_momentum"][k] = terms.hg[3:6]
@@ -159,7 +242,9 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
                       f"fall.max_fallback_time = {fall.max_fallback_time:g} s), last status: {out.status}")
             break
         try:
-            sim.step(out.tau, control_decimation)
+            if torque_error is not None:
+                raise torque_error
+            sim.advance(control_decimation)
         except SimulationError as exc:
             outcome, reason, when = _simulation_outcome(exc, t0, t + dt_ctrl)
             break
@@ -189,7 +274,8 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
     if outcome in ("simulation_unstable", "simulation_failed"):
         sim_time = when
     return LoopResult(log, fell_reason is not None, fall_time, fell_reason, time.perf_counter() - wall_start,
-                      sim.physics_time, sim_time, wbc.n_fallbacks, statuses, outcome, reason, when, longest_run)
+                      sim.physics_time, sim_time, wbc.n_fallbacks, statuses, outcome, reason, when, longest_run,
+                      time.process_time() - cpu_start)
 
 
 def _simulation_outcome(exc: SimulationError, t0: float, t_next: float) -> tuple[str, str, float]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import math
 import time
 
 import mujoco
@@ -39,6 +40,11 @@ class Simulator:
         self._warned = self._warning_counts()
         self.sole_geoms = (model.geom("left_sole").id, model.geom("right_sole").id)
         self._f6 = np.zeros(6)
+        self._weights: dict = {}
+        self._forces = np.zeros((16, 6))  # per contact [force; torque] in its frame, grown as needed
+        # Pinocchio's q from MuJoCo's qpos: quaternion (w, x, y, z) -> (x, y, z, w)
+        self._q_index = np.r_[0:3, 4:7, 3, 7:model.nq]
+        self._R = np.zeros(9)
         self.physics_time = 0.0  # accumulated wall time inside mj_step [s]
 
     @property
@@ -71,15 +77,30 @@ class Simulator:
             raise SimulationUnstable(_WARNINGS[new], t, _MESSAGES[-1] if _MESSAGES else "")
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
-        """(q, v) in Pinocchio's convention."""
-        return mujoco_to_pinocchio(self.data.qpos, self.data.qvel)
+        """(q, v) in Pinocchio's convention (new arrays; the same numbers as
+        :func:`~tvdcm_ocp.robot.state_map.mujoco_to_pinocchio`, in fewer calls)."""
+        qpos, qvel = self.data.qpos, self.data.qvel
+        q = qpos[self._q_index]
+        quat = qpos[3:7]
+        mujoco.mju_quat2Mat(self._R, quat / math.sqrt(quat.dot(quat)))
+        v = qvel.copy()
+        v[0:3] = self._R.reshape(3, 3).T @ qvel[0:3]
+        return q, v
 
     def step(self, tau: np.ndarray, n_steps: int = 1) -> None:
         """Hold the torques tau (nu,) [N m] for n_steps physics steps. Non-finite torques are refused."""
+        self.set_torques(tau)
+        self.advance(n_steps)
+
+    def set_torques(self, tau: np.ndarray) -> None:
+        """Write the torques tau (nu,) [N m] to the motors; non-finite torques are refused."""
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (self.model.nu,) or not np.isfinite(tau).all():
             raise SimulationError(f"refusing torque command of shape {tau.shape} with non-finite entries")
         self.data.ctrl[:] = tau
+
+    def advance(self, n_steps: int = 1) -> None:
+        """n_steps physics steps with the torques last written."""
         start = time.perf_counter()
         try:
             for _ in range(n_steps):
@@ -102,22 +123,43 @@ class Simulator:
         right), and the (2,) horizontal centre of pressure of all sole contacts [m]: the contact
         points weighted by their normal (world z) force, NaN without contact. On level ground it is
         the ZMP; on blocks at two heights, the force-weighted mean of the two soles' pressure centres."""
-        forces, moment, total = np.zeros((2, 3)), np.zeros(2), 0.0
         d = self.data
-        left, right = self.sole_geoms
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = c.geom1, c.geom2
-            side = 0 if left in (g1, g2) else 1 if right in (g1, g2) else -1
-            if side < 0:
-                continue
-            mujoco.mj_contactForce(self.model, d, i, self._f6)
-            force = self._f6[:3] @ c.frame.reshape(3, 3)  # on geom2, along the normal 1 -> 2
-            force = force if g2 == self.sole_geoms[side] else -force
-            forces[side] += force
-            total += abs(force[2])
-            moment += abs(force[2]) * c.pos[:2]
-        return forces, (moment / total if total > 1e-6 else np.full(2, np.nan))
+        n = d.ncon
+        if n == 0:
+            return np.zeros((2, 3)), np.full(2, np.nan)
+        if n > self._forces.shape[0]:
+            self._forces = np.zeros((n, 6))
+        f6 = self._forces
+        for i in range(n):
+            mujoco.mj_contactForce(self.model, d, i, f6[i])
+        con = d.contact
+        W, on_sole = self._sole_weights(con.geom)
+        # contact frame rows: normal first; the force on geom2, along the normal 1 -> 2
+        world = np.matmul(f6[:n, None, :3], con.frame.reshape(n, 3, 3))[:, 0, :]
+        forces = W @ world
+        fz = np.abs(world[:, 2]) * on_sole
+        total = fz.sum()
+        if total <= 1e-6:
+            return forces, np.full(2, np.nan)
+        return forces, fz @ con.pos[:, :2] / total
+
+    def _sole_weights(self, geom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For the contacts' geom pairs (n, 2): W (2, n) with +-1 where contact i is on sole j (the
+        sign makes it the force on the sole) and (n,) 1 on a sole, 0 elsewhere. Cached per list of
+        pairs (the same contacts persist from tick to tick)."""
+        key = geom.tobytes()
+        cached = self._weights.get(key)
+        if cached is None:
+            left, right = self.sole_geoms
+            W = np.zeros((2, len(geom)))
+            for i, (g1, g2) in enumerate(geom.tolist()):
+                side = 0 if left in (g1, g2) else 1 if right in (g1, g2) else -1
+                if side >= 0:
+                    W[side, i] = 1.0 if g2 == self.sole_geoms[side] else -1.0
+            if len(self._weights) >= 256:
+                self._weights.clear()
+            cached = self._weights[key] = (W, np.abs(W).sum(axis=0))
+        return cached
 
     def foot_forces(self) -> np.ndarray:
         """(2, 3) world-frame contact force on each sole [N] (left, right), measured by MuJoCo."""

@@ -73,7 +73,7 @@ def mass_matrix_pattern(model) -> ca.Sparsity:
 
 
 def assembly_function(nv: int, nu: int, supports: list[list[int]], corners: np.ndarray,
-                      mass_pattern: ca.Sparsity | None = None) -> ca.Function:
+                      mass_pattern: ca.Sparsity | None = None, ldp: bool = False) -> ca.Function:
     """(M, h, v, qj, qref, J, drift, foot_R, foot_p, com, hg, cmd, par, damping, effort) ->
     (H, g, A, lba, uba, b) of the whole-body QP.
 
@@ -86,6 +86,10 @@ def assembly_function(nv: int, nu: int, supports: list[list[int]], corners: np.n
 
     H and A are returned with their structural sparsity (the same for every tick): the QP solver is
     created with these patterns, so only their nonzeros are written.
+
+    ldp: return the least-distance form instead (:func:`ldp_transform` in :func:`elimination_order`):
+    outputs (L, g = v, A = M, lba, uba, b); the QP's Hessian is then the identity.
+    The last output, checksum (:func:`checksum` of the first three), is finite when they are.
     """
     nf = 2 * N_CORNERS * 3
     nx = nv + nf
@@ -207,19 +211,135 @@ def assembly_function(nv: int, nu: int, supports: list[list[int]], corners: np.n
     lba = ca.vertcat(lo_dyn, *lo_con, *lo_fr, -effort - b)
     uba = ca.vertcat(lo_dyn, *hi_con, *hi_fr, effort - b)
     assert A.shape == (6 + 12 + 2 * per + 2 + nu, nx)
-    return ca.Function("wbc_assembly",
+    first = "H"
+    if ldp:
+        H, g, A = ldp_transform(H, g, A, elimination_order(nv, nx))
+        first = "L"
+    return ca.Function("wbc_assembly_ldp" if ldp else "wbc_assembly",
                        [M_in, h, v, qj, qref, Jt, drift, Rflat, pf, com, hg, cmd, par, damping, effort],
-                       [H, ca.densify(g), A, ca.densify(lba), ca.densify(uba), b],
+                       [H, ca.densify(g), A, ca.densify(lba), ca.densify(uba), b, checksum(H, g, A)],
                        ["M", "h", "v", "qj", "qref", "J", "drift", "foot_R", "foot_p", "com", "hg", "cmd", "par",
                         "damping", "effort"],
-                       ["H", "g", "A", "lba", "uba", "b"])
+                       [first, "g", "A", "lba", "uba", "b", "checksum"])
+
+
+def elimination_order(nv: int, nx: int) -> list[int]:
+    """Order of the decision variables for the Cholesky factor of H: the joints first, the floating
+    base after them (H couples the base with every task's joints: eliminated last, it makes no
+    fill-in), then the forces (H has no acceleration-force terms)."""
+    return list(range(6, nv)) + list(range(6)) + list(range(nv, nx))
+
+
+def _entries(X: ca.SX) -> dict:
+    rows, cols = X.sparsity().get_triplet()
+    return {(r, c): X.nz[k] for k, (r, c) in enumerate(zip(rows, cols))}
+
+
+def ldp_transform(H: ca.SX, g: ca.SX, A: ca.SX, order: list[int]):
+    """The QP min 1/2 x^T H x + g^T x, lba <= A x <= uba as a least-distance problem in u = L^T x_o
+    (x_o = x[order], H[order, order] = L L^T): min 1/2 u^T u + v^T u, lba <= M u <= uba with
+    v = L^{-1} g_o and M = A[:, order] L^{-T}. Returns (L, v, M) as sparse SX; only structural
+    nonzeros are computed (the order decides the fill-in)."""
+    n = len(order)
+    pos = {var: k for k, var in enumerate(order)}
+    Hp = {(pos[r], pos[c]): e for (r, c), e in _entries(H).items()}
+    L: dict = {}
+    col_rows: list[list[int]] = [[] for _ in range(n)]  # rows i > j with L[i, j] != 0, per column j
+    row_cols: list[list[int]] = [[] for _ in range(n)]  # columns p < i with L[i, p] != 0, per row i
+    for j in range(n):
+        d = Hp[(j, j)]
+        for p in row_cols[j]:
+            d = d - L[(j, p)] * L[(j, p)]
+        L[(j, j)] = ca.sqrt(d)
+        # rows below j reached through H or through fill-in from earlier columns
+        reach = {i for (i, c) in Hp if c == j and i > j}
+        for p in row_cols[j]:
+            reach.update(i for i in col_rows[p] if i > j)
+        for i in sorted(reach):
+            t = Hp.get((i, j), 0)
+            for p in row_cols[j]:
+                if (i, p) in L:
+                    t = t - L[(i, p)] * L[(j, p)]
+            L[(i, j)] = t / L[(j, j)]
+            col_rows[j].append(i)
+            row_cols[i].append(j)
+
+    def forward(b: dict) -> dict:  # solve L y = b for a sparse b {index: SX}
+        y = {}
+        for i in range(n):
+            t = b.get(i)
+            for p in row_cols[i]:
+                if p in y:
+                    t = -L[(i, p)] * y[p] if t is None else t - L[(i, p)] * y[p]
+            if t is not None:
+                y[i] = t / L[(i, i)]
+        return y
+
+    Lkeys = sorted(L, key=lambda rc: (rc[1], rc[0]))
+    Lsp = ca.Sparsity.triplet(n, n, [r for r, _ in Lkeys], [c for _, c in Lkeys])
+    Lm = ca.SX(Lsp, ca.vertcat(*[L[k] for k in Lkeys]))
+    # L^{-1} column by column (the same pattern as L for this order), then v = L^{-1} g_o and
+    # M = A_o L^{-T} as sparse products: fewer operations than a solve per row of A
+    inv = {}
+    for j in range(n):
+        for i, e in forward({j: ca.SX(1)}).items():
+            inv[(i, j)] = e
+    ikeys = sorted(inv, key=lambda rc: (rc[1], rc[0]))
+    Linv = ca.SX(ca.Sparsity.triplet(n, n, [r for r, _ in ikeys], [c for _, c in ikeys]),
+                 ca.vertcat(*[inv[k] for k in ikeys]))
+    perm = ca.Sparsity.triplet(n, n, list(range(n)), list(order))  # P with P x = x[order]
+    P = ca.SX(perm, ca.SX.ones(n))
+    v = ca.densify(ca.mtimes(Linv, ca.mtimes(P, g)))
+    M = ca.mtimes(ca.mtimes(A, P.T), Linv.T)
+    return Lm, v, M
+
+
+def recover_function(L_pattern: ca.Sparsity, order: list[int]) -> ca.Function:
+    """(L, u) -> x: the solution of the QP from the least-distance solution u (x[order] = L^{-T} u)."""
+    Lnz = ca.SX.sym("L", L_pattern.nnz())
+    u = ca.SX.sym("u", L_pattern.size1())
+    L = ca.SX(L_pattern, Lnz)
+    n = L_pattern.size1()
+    e = _entries(L)
+    below: list[list[int]] = [[] for _ in range(n)]  # rows i > p of column p
+    for (i, p) in e:
+        if i > p:
+            below[p].append(i)
+    xo = [None] * n
+    for i in reversed(range(n)):  # back substitution L^T x_o = u
+        t = u[i]
+        for k in below[i]:
+            t = t - e[(k, i)] * xo[k]
+        xo[i] = t / e[(i, i)]
+    x = [None] * n
+    for k, var in enumerate(order):
+        x[var] = xo[k]
+    return ca.Function("wbc_recover", [Lnz, u], [ca.vertcat(*x)], ["L", "u"], ["x"])
 
 
 def product_function(pattern: ca.Sparsity) -> ca.Function:
-    """(a, x) -> A x for the nonzeros a of a matrix with the given pattern (the QP's row values)."""
+    """(a, x, lba, uba) -> (r, violation, r_max): the rows r = A x of a matrix given by its nonzeros a
+    in the pattern, the largest bound violation max(0, lba - r, r - uba) and max(1, |r|)."""
     a = ca.SX.sym("a", pattern.nnz())
     x = ca.SX.sym("x", pattern.size2())
-    return ca.Function("wbc_rows", [a, x], [ca.mtimes(ca.SX(pattern, a), x)], ["a", "x"], ["r"])
+    lba, uba = ca.SX.sym("lba", pattern.size1()), ca.SX.sym("uba", pattern.size1())
+    r = ca.mtimes(ca.SX(pattern, a), x)
+    viol, rmax = ca.SX(0), ca.SX(1)
+    for i in range(pattern.size1()):
+        viol = ca.fmax(viol, ca.fmax(lba[i] - r[i], r[i] - uba[i]))
+        rmax = ca.fmax(rmax, ca.fabs(r[i]))
+    return ca.Function("wbc_rows", [a, x, lba, uba], [r, viol, rmax], ["a", "x", "lba", "uba"],
+                       ["r", "violation", "r_max"])
+
+
+def checksum(*parts: ca.SX) -> ca.SX:
+    """The sum of every nonzero of the parts, added pairwise: finite exactly when all of them are
+    (an infinite or NaN entry makes it inf or NaN; finite entries could only overflow near 1e308)."""
+    terms = [part.nz[k] for part in parts for k in range(part.nnz())]
+    while len(terms) > 1:
+        pairs = [terms[i] + terms[i + 1] for i in range(0, len(terms) - 1, 2)]
+        terms = pairs + ([terms[-1]] if len(terms) % 2 else [])
+    return terms[0] if terms else ca.SX(0)
 
 
 class BufferCall:

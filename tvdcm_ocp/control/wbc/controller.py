@@ -12,6 +12,7 @@ the task and constraint objects summed in numpy: the readable definition, and th
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -21,7 +22,8 @@ import pinocchio as pin
 from tvdcm_ocp.control.wbc import assembly as asm
 from tvdcm_ocp.control.wbc.constraints import FloatingBaseDynamics, FrictionPyramids, StanceFeetFixed, TorqueLimits
 from tvdcm_ocp.control.wbc.problem import N_CORNERS, RobotTerms
-from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
+from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp, QpSolution
+from tvdcm_ocp.control.reference import _IDENTITY
 from tvdcm_ocp.control.wbc.tasks import (AngularMomentumTask, FrameTask, LinearMomentumTask, PostureTask,
                                          RegularizationTask)
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
@@ -118,6 +120,8 @@ class WholeBodyController:
     default: compiled C, cached on disk; CasADi's VM without a C compiler).
     """
 
+    LDP_BACKENDS = ("daqp",)  # backends given the least-distance form by the compiled assembly
+
     def __init__(self, robot: Talos, config: WbcConfig | None = None, assembly: str = "compiled",
                  codegen=None):
         self.robot = robot
@@ -161,8 +165,8 @@ class WholeBodyController:
 
     @property
     def com(self) -> np.ndarray:
-        """(3,) CoM of the last update [m]."""
-        return self.terms.com
+        """(3,) CoM of the last update [m] (a copy)."""
+        return self.terms.com.copy()
 
     @property
     def com_velocity(self) -> np.ndarray:
@@ -171,33 +175,55 @@ class WholeBodyController:
 
     # -- compiled assembly -------------------------------------------------------------------
     def _setup_compiled(self, codegen) -> None:
+        import casadi as ca
+
         from tvdcm_ocp.codegen.build import compile_function
         from tvdcm_ocp.codegen.options import CodegenOptions
 
-        options = codegen if codegen is not None else CodegenOptions()
-        terms, model = self.terms, self.robot.model
+        # straight-line code: -O1 runs as fast as -O2 here and compiles in half the time
+        options = codegen if codegen is not None else CodegenOptions(flags=("-O1", "-fPIC", "-shared"))
+        terms, model, nx = self.terms, self.robot.model, self.nx
         supports = [asm.supporting_dofs(model, fid) for fid in terms.frame_ids]
+        # DAQP factors a general H itself, in dense loops (~3/4 of its time here); given the
+        # least-distance form (H = I, found diagonal) it skips that: the factor comes from the
+        # assembly, where H's structure makes it cheap. Other backends get the QP as it is.
+        self.ldp = self.config.backend in self.LDP_BACKENDS
         function = asm.assembly_function(terms.nv, self.robot.nu, supports, terms.corners_local,
-                                         asm.mass_matrix_pattern(model))
+                                         asm.mass_matrix_pattern(model), ldp=self.ldp)
         compiled, self.assembly_info = compile_function(function, options)
-        h_pattern, a_pattern = function.sparsity_out("H"), function.sparsity_out("A")
+        a_pattern = function.sparsity_out("A")
+        if self.ldp:
+            h_pattern = ca.Sparsity.diag(nx)
+            self._order = asm.elimination_order(terms.nv, nx)
+            self._L = np.zeros(function.nnz_out(0))
+            self._u = np.zeros(nx)
+            self._x = np.zeros(nx)
+            recover, _ = compile_function(asm.recover_function(function.sparsity_out(0), self._order), options)
+            self._recover = asm.BufferCall(recover, {"L": self._L, "u": self._u}, {"x": self._x})
+        else:
+            h_pattern = function.sparsity_out("H")
         rows, _ = compile_function(asm.product_function(a_pattern), options)
-        self.qp = DenseQp(self.nx, self.m, self.config.backend, h_pattern=h_pattern, a_pattern=a_pattern,
+        self.qp = DenseQp(nx, self.m, self.config.backend, h_pattern=h_pattern, a_pattern=a_pattern,
                           rows_function=rows)
+        if self.ldp:
+            self.qp.h[:] = 1.0  # the identity, for every tick
         self._cmd = np.zeros(asm.N_CMD)
         self._par = np.zeros(len(asm.PARAMS))
         self._par_key = None
         self._qref = self.posture.reference.copy()
         self._limits = (None, None)
+        self._frame_va = (None,) * 4
         self._damping = np.zeros(self.robot.nu)
         self._effort = np.zeros(self.robot.nu)
         self._b = np.zeros(self.robot.nu)
+        self._checksum = np.zeros(1)
         qp = self.qp
         self._assemble = asm.BufferCall(compiled, {
             "M": terms.M, "h": terms.h, "v": terms.v, "qj": terms.q[7:], "qref": self._qref, "J": terms.J,
             "drift": terms.drift, "foot_R": terms.foot_R, "foot_p": terms.foot_p, "com": terms.com, "hg": terms.hg,
             "cmd": self._cmd, "par": self._par, "damping": self._damping, "effort": self._effort},
-            {"H": qp.h, "g": qp.g, "A": qp.a, "lba": qp.lba, "uba": qp.uba, "b": self._b})
+            {"L" if self.ldp else "H": self._L if self.ldp else qp.h, "g": qp.g, "A": qp.a, "lba": qp.lba,
+             "uba": qp.uba, "b": self._b, "checksum": self._checksum})
 
     def _parameters(self) -> None:
         """Copy the weights, gains and limits into the assembly's inputs when they changed."""
@@ -224,14 +250,18 @@ class WholeBodyController:
             self.posture.reference = np.asarray(command.posture, dtype=float)
         self._qref[:] = self.posture.reference
         c[0:3] = command.linear_momentum_rate
-        pelvis_R, torso_R = terms.frame["pelvis"][0].rotation, terms.frame["torso"][0].rotation
-        c[3:6] = pin.log3(np.asarray(command.pelvis_rotation, dtype=float) @ pelvis_R.T)
-        c[6:9] = pin.log3(np.asarray(command.torso_rotation, dtype=float) @ torso_R.T)
-        k = asm.CMD_FRAME_VA
-        for task in (self.pelvis, self.torso):
-            c[k:k + 3] = task.target_velocity[3:]
-            c[k + 3:k + 6] = task.target_acceleration[3:]
-            k += 6
+        for k, name, target in ((3, "pelvis", command.pelvis_rotation), (6, "torso", command.torso_rotation)):
+            R = terms.frame[name][0].rotation
+            # I @ R^T is R^T to the bit: skip the product for the default (identity) orientation
+            c[k:k + 3] = pin.log3(R.T if target is _IDENTITY else np.asarray(target, dtype=float) @ R.T)
+        frame_va = (self.pelvis.target_velocity, self.pelvis.target_acceleration, self.torso.target_velocity,
+                    self.torso.target_acceleration)
+        if any(a is not b for a, b in zip(frame_va, self._frame_va)):  # the arrays of these tasks were replaced
+            k = asm.CMD_FRAME_VA
+            for a in frame_va:
+                c[k:k + 3] = a[3:]
+                k += 3
+            self._frame_va = frame_va
         stance = command.stance
         for i, side in enumerate(("left", "right")):
             k = asm.CMD_FOOT + 18 * i
@@ -262,7 +292,19 @@ class WholeBodyController:
             return self.build_numpy(command)
         self._assemble_in_place(command)
         qp = self.qp
-        return qp.dense_h(), qp.g.copy(), qp.dense_a(), qp.lba.copy(), qp.uba.copy()
+        H, g, A = qp.dense_h(), qp.g.copy(), qp.dense_a()
+        if self.ldp:  # back from the least-distance form: H_o = L L^T, g_o = L v, A_o = M L^T
+            from tvdcm_ocp.control.wbc.qp import _densify
+
+            L, order = _densify(self._L, self._ldp_pattern()), self._order
+            H, g, A = np.empty_like(H), np.empty_like(g), np.empty_like(A)
+            H[np.ix_(order, order)] = L @ L.T
+            g[order] = L @ qp.g
+            A[:, order] = qp.dense_a() @ L.T
+        return H, g, A, qp.lba.copy(), qp.uba.copy()
+
+    def _ldp_pattern(self):
+        return self._assemble.function.sparsity_out(0)
 
     def build_numpy(self, command: WbcCommand):
         """(H, g, A, lba, uba) summed from the task and constraint objects in numpy (the reference
@@ -376,7 +418,7 @@ class WholeBodyController:
             finite = np.isfinite(H).all() and np.isfinite(g).all() and np.isfinite(A).all()
         else:
             self._assemble_in_place(command)
-            finite = np.isfinite(qp.h).all() and np.isfinite(qp.g).all() and np.isfinite(qp.a).all()
+            finite = math.isfinite(self._checksum[0])
         t2 = time.perf_counter()
         if not finite:
             return self._fallback("non-finite QP data", t_terms, t2 - t1, 0.0)
@@ -388,10 +430,16 @@ class WholeBodyController:
             G, b = self._torque_map
             tau = G @ sol.x + b
         else:  # the torque rows of A x, plus b
-            tau = qp.rows(sol.x)[-self.robot.nu:] + self._b
+            rows = sol.rows if sol.rows is not None else qp.rows(sol.x)
+            tau = rows[-self.robot.nu:] + self._b
+            if self.ldp:  # the QP's x from the least-distance solution
+                self._u[:] = sol.x
+                self._recover()
+                sol = QpSolution(self._x.copy(), sol.lam_a, sol.success, sol.status, sol.solve_time)
         if not np.isfinite(tau).all():
             return self._fallback("non-finite torque", t_terms, t2 - t1, t3 - t2)
-        tau = np.clip(tau, -self.robot.effort_limit, self.robot.effort_limit)
+        limit = self.robot.effort_limit
+        tau = tau.clip(-limit, limit, out=tau)
         self.last_tau = tau
         self.ticks_since_success = 0
         nv = self.terms.nv

@@ -36,13 +36,15 @@ def _options(backend: str) -> dict:
 
 @dataclass(frozen=True)
 class QpSolution:
-    """x: (n,) primal, lam_a: (m,) constraint multipliers, success, status string, solve_time [s]."""
+    """x: (n,) primal, lam_a: (m,) constraint multipliers, success, status string, solve_time [s];
+    rows: (m,) A x when the feasibility check computed it (else None)."""
 
     x: np.ndarray
     lam_a: np.ndarray
     success: bool
     status: str
     solve_time: float
+    rows: np.ndarray | None = None
 
 
 class DenseQp:
@@ -92,7 +94,9 @@ class DenseQp:
 
             fn = rows_function if rows_function is not None else product_function(self.a_pattern)
             self._x_rows = np.zeros(n)
-            self._rows = BufferCall(fn, {"a": self.a, "x": self._x_rows}, {"r": self._r})
+            self._viol, self._rmax = np.zeros(1), np.zeros(1)
+            self._rows = BufferCall(fn, {"a": self.a, "x": self._x_rows, "lba": self.lba, "uba": self.uba},
+                                    {"r": self._r, "violation": self._viol, "r_max": self._rmax})
         self._success_status: str | None = None  # the backend's status of a successful solve
 
     def dense_h(self) -> np.ndarray:
@@ -110,6 +114,14 @@ class DenseQp:
         self._x_rows[:] = x
         self._rows()
         return self._r
+
+    def _violation(self, x: np.ndarray) -> tuple[float, float]:
+        """(max(0, lba - A x, A x - uba), max(1, |A x|))."""
+        r = self.rows(x)
+        if self._dense_a:
+            viol = max(0.0, float((self.lba - r).max()), float((r - self.uba).max()))
+            return viol, max(1.0, float(np.abs(r).max()))
+        return float(self._viol[0]), float(self._rmax[0])
 
     def solve(self, H=None, g=None, A=None, lba=None, uba=None, lbx=None, ubx=None) -> QpSolution:
         """Solve; success needs the backend's flag, a finite x and lba - tol <= A x <= uba + tol.
@@ -151,19 +163,19 @@ class DenseQp:
         elapsed = time.perf_counter() - start
         x = out["x"].copy()
         lam_a = out["lam_a"].copy()
+        rows = None
         if success:
             if not np.isfinite(x).all():
                 success, status = False, f"{status} (non-finite x)"
             else:
-                r = self.rows(x)
-                lo, hi = inp["lba"], inp["uba"]
-                viol = max(float(np.max(lo - r, initial=0.0)), float(np.max(r - hi, initial=0.0)))
-                if viol > self.feasibility_tol * max(1.0, float(np.max(np.abs(r), initial=0.0))):
+                viol, scale = self._violation(x)
+                rows = self._r.copy()
+                if viol > self.feasibility_tol * scale:
                     success, status = False, f"{status} (constraint violation {viol:.2e})"
         if not success:  # never warm-start from a failed solution
             for k in ("x", "lam_x", "lam_a"):
                 out[k][:] = 0.0
-        return QpSolution(x, lam_a, success, status, elapsed)
+        return QpSolution(x, lam_a, success, status, elapsed, rows if success else None)
 
 
 def _dense_index(pattern: ca.Sparsity) -> np.ndarray:
