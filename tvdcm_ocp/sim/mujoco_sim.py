@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 from tvdcm_ocp.errors import SimulationError, SimulationUnstable
-from tvdcm_ocp.robot.state_map import mujoco_to_pinocchio, pinocchio_to_mujoco
+from tvdcm_ocp.robot.state_map import pinocchio_to_mujoco
 from tvdcm_ocp.robot.talos import Talos
 
 # MuJoCo's own warning handler prints and appends to MUJOCO_LOG.TXT in the working directory; ours
