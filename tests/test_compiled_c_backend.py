@@ -168,3 +168,24 @@ def test_compiled_horizon_computes_plan_horizons_numbers(options):
         assert np.max(np.abs(out[name] - value)) <= 1e-12 * max(1.0, np.max(np.abs(value))), name
     again = horizon(refs.alpha2, refs.ecmp, omega_f, xi_f, com0, params.mass, params.dt)
     assert not np.shares_memory(out["dcm"], again["dcm"]) and np.array_equal(out["dcm"], again["dcm"])
+
+
+def test_a_plan_keeps_its_numbers_while_it_or_any_view_of_it_lives_and_dropped_plans_lend_their_buffer(options):
+    rng = np.random.default_rng(13)
+    footsteps, params = _walk(rng), _params(rng)
+    planner = CompiledPlanner.for_footsteps(footsteps, params, MpcParams(horizon=20), options)
+    push = lambda: {"dcm0": rng.uniform(-0.1, 0.1, 3), "dcm_dot0": rng.uniform(-0.1, 0.1, 3)}  # noqa: E731
+    held = planner.plan(footsteps, params, **push())
+    kept = {"plan": held, "slice": planner.plan(footsteps, params, **push()).dcm[5:9],
+            "extra": planner.plan(footsteps, params, **push()).extra["vrp_rk2"],
+            "replaced": planner.plan(footsteps, params, **push()).replace(mass=1.0).com,
+            "memoryview": memoryview(planner.plan(footsteps, params, **push()).force)}
+    snapshot = {k: np.array(v.dcm if k == "plan" else v) for k, v in kept.items()}
+    for _ in range(12):  # more plans than buffers kept for reuse
+        planner.plan(footsteps, params, **push())
+    for key, value in kept.items():
+        np.testing.assert_array_equal(np.array(value.dcm if key == "plan" else value), snapshot[key], err_msg=key)
+    addresses = set()
+    for _ in range(5):
+        addresses.add(planner.plan(footsteps, params, **push()).dcm.__array_interface__["data"][0])
+    assert len(addresses) == 1  # each dropped plan's buffer serves the next

@@ -11,8 +11,8 @@ footstep plan's durations and dt must give exactly n samples.
 Compiled mode calls the C planner that ``tvdcm export-c`` writes (the block stages of
 :func:`~tvdcm_ocp.planning.pipeline_casadi.c_stages` and their driver ``tvdcm_planner.c``, the
 same floating-point operations as ``plan_function``) through ctypes: the request goes in as one
-packed array, the C writes every plan array once into one fresh numpy buffer, and the
-:class:`Plan` holds views of it (no copies). The library is cached under a key of the planner's
+packed array, the C writes every plan array once into one numpy buffer (a fresh one, or one
+whose earlier Plan is gone), and the :class:`Plan` holds views of it (no copies). The library is cached under a key of the planner's
 own inputs (steps, samples, window, block size, the generator's source digest, CasADi version,
 compiler, flags): a process that finds it builds no CasADi graph and generates no C. VM mode
 (or no C compiler) evaluates ``plan_function`` on CasADi's virtual machine.
@@ -23,6 +23,7 @@ from __future__ import annotations
 import ctypes
 import math
 import struct
+import sys
 import dataclasses
 import weakref
 from pathlib import Path
@@ -60,6 +61,7 @@ GENERATOR_SOURCES = tuple(_PACKAGE / p for p in (
 # vectorises the stages' stores, -fno-math-errno makes sqrt one instruction, -fno-semantic-interposition
 # lets the driver call the stages directly (not through the PLT); same numbers as -O2.
 PLANNER_FLAGS: tuple[str, ...] = ("-O3", "-fno-math-errno", "-fPIC", "-shared", "-fno-semantic-interposition")
+RING = 4  # result buffers kept for reuse once no Plan views them (a controller holds its last plan or two)
 _STATUS_CONFIG = {-3: "planner.dt", -4: "footsteps.steps", -5: "planner.dt"}
 
 
@@ -117,6 +119,46 @@ class _CLibrary:
         self.packed_ptr = self.packed.ctypes.data
         self.pack = struct.Struct(f"{self.window + 16}d").pack_into  # all but the weights, set once
         self.mpc_samples = None  # np.int64(N + 1), set by the planner
+        self._slots: list[_Slot] = []
+        self._next = 0
+
+    def slot(self) -> "_Slot":
+        """A result buffer with its views that no Plan uses any more, else a new one."""
+        for slot in self._slots:
+            if slot.free():
+                return slot
+        slot = _Slot(self.result_doubles, self.n)
+        if len(self._slots) < RING:
+            self._slots.append(slot)
+        else:  # every cached buffer is held: forget one (its Plans keep their arrays)
+            self._slots[self._next] = slot
+            self._next = (self._next + 1) % RING
+        return slot
+
+
+class _Slot:
+    """One tvdcm_plan_result buffer, its address and its field views (N,) or (N, 3).
+
+    A Plan's arrays are these views (or new views of the buffer, whose base numpy collapses to the
+    buffer itself), so while any Plan, array or slice of this buffer lives, the buffer's or a
+    view's reference count is above the one recorded here: only then is the slot handed out
+    again, and the C overwrites memory nobody can read any more (warm in the cache, no allocation,
+    no view construction: about 10 µs per plan)."""
+
+    def __init__(self, doubles: int, n: int):
+        self.buf = np.empty(doubles)
+        self.ptr = self.buf.ctypes.data
+        b = self.buf
+        self.views = (*b[:4 * n].reshape(4, n), *b[4 * n:34 * n].reshape(10, n, 3), *b[34 * n:36 * n].reshape(2, n),
+                      *b[36 * n + 1:].reshape(3, n, 3))
+        del b
+        self._refs = self._counts()  # the counts with nobody but this slot holding the buffer
+
+    def _counts(self) -> list[int]:
+        return [sys.getrefcount(self.buf), *(sys.getrefcount(v) for v in self.views)]
+
+    def free(self) -> bool:
+        return self._counts() == self._refs
 
 
 class CompiledPlanner:
@@ -213,7 +255,8 @@ class CompiledPlanner:
             omega_mode=params.omega_mode, extra=extra)
 
     def _plan_c(self, footsteps: FootstepPlan, params: PlannerParams, com0: np.ndarray, dcm0, dcm_dot0) -> Plan:
-        """The C library's plan: one packed input array in, one fresh buffer out, the Plan views it."""
+        """The C library's plan: one packed input array in, one result buffer out (one no Plan uses
+        any more, :meth:`_CLibrary.slot`), the Plan views it."""
         c = self._c
         values = window_values(footsteps)
         values += (params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end)
@@ -226,17 +269,14 @@ class CompiledPlanner:
             values += np.asarray(dcm_dot0, dtype=float).tolist()
             values.append(0.0)
         c.pack(c.packed.data, 0, *values)
-        buf = np.empty(c.result_doubles)
-        status = c.call(c.handle, c.packed_ptr, buf.ctypes.data)
-        n = self.n
+        slot = c.slot()
+        status = c.call(c.handle, c.packed_ptr, slot.ptr)
         if status != 0:
-            self._raise_c_status(status, footsteps, params, buf)
-        t, omega, omega_dot, alpha = buf[:4 * n].reshape(4, n)
-        zmp, ecmp, vrp, dcm, dcm_dot, com, com_dot, com_ddot, force, height = buf[4 * n:34 * n].reshape(10, n, 3)
-        phase, step_index = buf[34 * n:36 * n].reshape(2, n)
+            self._raise_c_status(status, footsteps, params, slot.buf.copy())
+        (t, omega, omega_dot, alpha, zmp, ecmp, vrp, dcm, dcm_dot, com, com_dot, com_ddot, force, height, phase,
+         step_index, dcm_rk2, dcm_dot_rk2, vrp_rk2) = slot.views
         extra = {}
         if self.horizon:
-            dcm_rk2, dcm_dot_rk2, vrp_rk2 = buf[36 * n + 1:].reshape(3, n, 3)
             extra = {"dcm_rk2": dcm_rk2, "dcm_dot_rk2": dcm_dot_rk2, "vrp_rk2": vrp_rk2, "mpc_samples": c.mpc_samples}
         return Plan.from_checked_arrays({
             "t": t, "omega": omega, "omega_dot": omega_dot, "alpha": alpha, "zmp": zmp, "ecmp": ecmp, "vrp": vrp,
