@@ -211,16 +211,16 @@ def assembly_function(nv: int, nu: int, supports: list[list[int]], corners: np.n
     lba = ca.vertcat(lo_dyn, *lo_con, *lo_fr, -effort - b)
     uba = ca.vertcat(lo_dyn, *hi_con, *hi_fr, effort - b)
     assert A.shape == (6 + 12 + 2 * per + 2 + nu, nx)
-    first = "H"
+    inputs = [M_in, h, v, qj, qref, Jt, drift, Rflat, pf, com, hg, cmd, par, damping, effort]
+    names_in = ["M", "h", "v", "qj", "qref", "J", "drift", "foot_R", "foot_p", "com", "hg", "cmd", "par", "damping",
+                "effort"]
+    names_out = ["L" if ldp else "H", "g", "A", "lba", "uba", "b", "checksum"]
+    g, lba, uba = ca.densify(g), ca.densify(lba), ca.densify(uba)
+    order = elimination_order(nv, nx)
     if ldp:
-        H, g, A = ldp_transform(H, g, A, elimination_order(nv, nx))
-        first = "L"
-    return ca.Function("wbc_assembly_ldp" if ldp else "wbc_assembly",
-                       [M_in, h, v, qj, qref, Jt, drift, Rflat, pf, com, hg, cmd, par, damping, effort],
-                       [H, ca.densify(g), A, ca.densify(lba), ca.densify(uba), b, checksum(H, g, A)],
-                       ["M", "h", "v", "qj", "qref", "J", "drift", "foot_R", "foot_p", "com", "hg", "cmd", "par",
-                        "damping", "effort"],
-                       [first, "g", "A", "lba", "uba", "b", "checksum"])
+        H, g, A = ldp_transform(H, g, A, order)
+    return ca.Function("wbc_assembly_ldp" if ldp else "wbc_assembly", inputs,
+                       [H, g, A, lba, uba, b, checksum(H, g, A)], names_in, names_out)
 
 
 def elimination_order(nv: int, nx: int) -> list[int]:
@@ -235,10 +235,8 @@ def _entries(X: ca.SX) -> dict:
     return {(r, c): X.nz[k] for k, (r, c) in enumerate(zip(rows, cols))}
 
 
-def ldp_transform(H: ca.SX, g: ca.SX, A: ca.SX, order: list[int]):
-    """The QP min 1/2 x^T H x + g^T x, lba <= A x <= uba as a least-distance problem in u = L^T x_o
-    (x_o = x[order], H[order, order] = L L^T): min 1/2 u^T u + v^T u, lba <= M u <= uba with
-    v = L^{-1} g_o and M = A[:, order] L^{-T}. Returns (L, v, M) as sparse SX; only structural
+def ldp_factor(H: ca.SX, order: list[int]) -> tuple[ca.SX, ca.SX]:
+    """(L, L^{-1}) with H[order, order] = L L^T, lower triangular, as sparse SX: only structural
     nonzeros are computed (the order decides the fill-in)."""
     n = len(order)
     pos = {var: k for k, var in enumerate(order)}
@@ -287,6 +285,16 @@ def ldp_transform(H: ca.SX, g: ca.SX, A: ca.SX, order: list[int]):
     ikeys = sorted(inv, key=lambda rc: (rc[1], rc[0]))
     Linv = ca.SX(ca.Sparsity.triplet(n, n, [r for r, _ in ikeys], [c for _, c in ikeys]),
                  ca.vertcat(*[inv[k] for k in ikeys]))
+    return Lm, Linv
+
+
+def ldp_transform(H: ca.SX, g: ca.SX, A: ca.SX, order: list[int]):
+    """The QP min 1/2 x^T H x + g^T x, lba <= A x <= uba as a least-distance problem in u = L^T x_o
+    (x_o = x[order], H[order, order] = L L^T): min 1/2 u^T u + v^T u, lba <= M u <= uba with
+    v = L^{-1} g_o and M = A[:, order] L^{-T}. Returns (L, v, M) as sparse SX. (As sparse MX
+    products the code is half the size but runs at half the speed.)"""
+    Lm, Linv = ldp_factor(H, order)
+    n = len(order)
     perm = ca.Sparsity.triplet(n, n, list(range(n)), list(order))  # P with P x = x[order]
     P = ca.SX(perm, ca.SX.ones(n))
     v = ca.densify(ca.mtimes(Linv, ca.mtimes(P, g)))
@@ -317,9 +325,14 @@ def recover_function(L_pattern: ca.Sparsity, order: list[int]) -> ca.Function:
     return ca.Function("wbc_recover", [Lnz, u], [ca.vertcat(*x)], ["L", "u"], ["x"])
 
 
-def product_function(pattern: ca.Sparsity) -> ca.Function:
+def product_function(pattern: ca.Sparsity, n_torques: int = 0, L_pattern: ca.Sparsity | None = None,
+                     order: list[int] | None = None) -> ca.Function:
     """(a, x, lba, uba) -> (r, violation, r_max): the rows r = A x of a matrix given by its nonzeros a
-    in the pattern, the largest bound violation max(0, lba - r, r - uba) and max(1, |r|)."""
+    in the pattern, the largest bound violation max(0, lba - r, r - uba) and max(1, |r|).
+
+    n_torques > 0 adds the input b and the output tau = r[-n_torques:] + b (the eliminated torques);
+    with L_pattern (the least-distance form) also the input L and the output x_qp, the solution of
+    the QP (:func:`recover_function`)."""
     a = ca.SX.sym("a", pattern.nnz())
     x = ca.SX.sym("x", pattern.size2())
     lba, uba = ca.SX.sym("lba", pattern.size1()), ca.SX.sym("uba", pattern.size1())
@@ -328,8 +341,21 @@ def product_function(pattern: ca.Sparsity) -> ca.Function:
     for i in range(pattern.size1()):
         viol = ca.fmax(viol, ca.fmax(lba[i] - r[i], r[i] - uba[i]))
         rmax = ca.fmax(rmax, ca.fabs(r[i]))
-    return ca.Function("wbc_rows", [a, x, lba, uba], [r, viol, rmax], ["a", "x", "lba", "uba"],
-                       ["r", "violation", "r_max"])
+    args, results = [a, x, lba, uba], [r, viol, rmax]
+    names_in, names_out = ["a", "x", "lba", "uba"], ["r", "violation", "r_max"]
+    if n_torques:
+        b = ca.SX.sym("b", n_torques)
+        args.append(b)
+        results.append(r[pattern.size1() - n_torques:] + b)
+        names_in.append("b")
+        names_out.append("tau")
+    if L_pattern is not None:
+        Lnz = ca.SX.sym("L", L_pattern.nnz())
+        args.append(Lnz)
+        results.append(recover_function(L_pattern, order)(Lnz, x))
+        names_in.append("L")
+        names_out.append("x_qp")
+    return ca.Function("wbc_rows", args, results, names_in, names_out)
 
 
 def checksum(*parts: ca.SX) -> ca.SX:

@@ -192,19 +192,21 @@ class WholeBodyController:
                                          asm.mass_matrix_pattern(model), ldp=self.ldp)
         compiled, self.assembly_info = compile_function(function, options)
         a_pattern = function.sparsity_out("A")
+        nu = self.robot.nu
+        self._b, self._tau, self._x = np.zeros(nu), np.zeros(nu), np.zeros(nx)
+        self._L = np.zeros(function.nnz_out(0) if self.ldp else 0)
         if self.ldp:
             h_pattern = ca.Sparsity.diag(nx)
             self._order = asm.elimination_order(terms.nv, nx)
-            self._L = np.zeros(function.nnz_out(0))
-            self._u = np.zeros(nx)
-            self._x = np.zeros(nx)
-            recover, _ = compile_function(asm.recover_function(function.sparsity_out(0), self._order), options)
-            self._recover = asm.BufferCall(recover, {"L": self._L, "u": self._u}, {"x": self._x})
+            product = asm.product_function(a_pattern, nu, function.sparsity_out(0), self._order)
         else:
             h_pattern = function.sparsity_out("H")
-        rows, _ = compile_function(asm.product_function(a_pattern), options)
+            product = asm.product_function(a_pattern, nu)
+        # the feasibility check's product A x also gives the torques (and, least-distance, the QP's x)
+        rows, _ = compile_function(product, options)
         self.qp = DenseQp(nx, self.m, self.config.backend, h_pattern=h_pattern, a_pattern=a_pattern,
-                          rows_function=rows)
+                          rows_function=rows, rows_extra={"b": self._b, "tau": self._tau, "L": self._L,
+                                                          "x_qp": self._x})
         if self.ldp:
             self.qp.h[:] = 1.0  # the identity, for every tick
         self._cmd = np.zeros(asm.N_CMD)
@@ -215,7 +217,6 @@ class WholeBodyController:
         self._frame_va = (None,) * 4
         self._damping = np.zeros(self.robot.nu)
         self._effort = np.zeros(self.robot.nu)
-        self._b = np.zeros(self.robot.nu)
         self._checksum = np.zeros(1)
         qp = self.qp
         self._assemble = asm.BufferCall(compiled, {
@@ -429,12 +430,11 @@ class WholeBodyController:
         if self.assembly == "numpy":
             G, b = self._torque_map
             tau = G @ sol.x + b
-        else:  # the torque rows of A x, plus b
-            rows = sol.rows if sol.rows is not None else qp.rows(sol.x)
-            tau = rows[-self.robot.nu:] + self._b
+        else:  # the torque rows of A x plus b, from the feasibility check's product (done for sol.x)
+            if sol.rows is None:
+                qp.rows(sol.x)
+            tau = self._tau.copy()
             if self.ldp:  # the QP's x from the least-distance solution
-                self._u[:] = sol.x
-                self._recover()
                 sol = QpSolution(self._x.copy(), sol.lam_a, sol.success, sol.status, sol.solve_time)
         if not np.isfinite(tau).all():
             return self._fallback("non-finite torque", t_terms, t2 - t1, t3 - t2)

@@ -56,12 +56,15 @@ class DenseQp:
     The bound input arrays are attributes: ``h`` and ``a`` (the nonzeros of H and A, column-major),
     ``g``, ``lba``, ``uba``, ``lbx``, ``ubx``. A caller may fill them in place (the compiled
     whole-body assembly writes them directly) and call :meth:`solve` without arguments.
-    ``rows(x)`` gives A x from the bound nonzeros (a compiled product for sparse A).
+    ``rows(x)`` gives A x from the bound nonzeros (a compiled product for sparse A). A sparse A's
+    product is ``rows_function`` (default :func:`~tvdcm_ocp.control.wbc.assembly.product_function`):
+    (a, x, lba, uba, ...) -> (r, violation, r_max, ...), its further inputs and outputs bound to the
+    arrays of ``rows_extra`` (the whole-body controller gets its torques from the same call).
     """
 
     def __init__(self, n: int, m: int, backend: str = "daqp", feasibility_tol: float = 1e-6,
                  h_pattern: ca.Sparsity | None = None, a_pattern: ca.Sparsity | None = None,
-                 rows_function: ca.Function | None = None):
+                 rows_function: ca.Function | None = None, rows_extra: dict | None = None):
         if backend not in BACKENDS:
             raise ConfigError("wbc.backend", f"must be one of {', '.join(BACKENDS)}; got {backend!r}")
         self.n, self.m, self.backend = n, m, backend
@@ -95,8 +98,12 @@ class DenseQp:
             fn = rows_function if rows_function is not None else product_function(self.a_pattern)
             self._x_rows = np.zeros(n)
             self._viol, self._rmax = np.zeros(1), np.zeros(1)
-            self._rows = BufferCall(fn, {"a": self.a, "x": self._x_rows, "lba": self.lba, "uba": self.uba},
-                                    {"r": self._r, "violation": self._viol, "r_max": self._rmax})
+            extra = dict(rows_extra or {})  # further arguments and results of rows_function, by name
+            args = {"a": self.a, "x": self._x_rows, "lba": self.lba, "uba": self.uba}
+            results = {"r": self._r, "violation": self._viol, "r_max": self._rmax}
+            args.update({k: extra[k] for k in fn.name_in() if k not in args})
+            results.update({k: extra[k] for k in fn.name_out() if k not in results})
+            self._rows = BufferCall(fn, args, results)
         self._success_status: str | None = None  # the backend's status of a successful solve
 
     def dense_h(self) -> np.ndarray:
