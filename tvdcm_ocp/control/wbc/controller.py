@@ -31,6 +31,7 @@ from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.robot.talos import Talos
 
 ASSEMBLIES = ("compiled", "numpy")
+_KERNELS: dict = {}  # compiled assembly and product Functions, per robot structure and codegen options
 
 
 @dataclass(frozen=True)
@@ -182,28 +183,34 @@ class WholeBodyController:
 
         # straight-line code: -O1 runs as fast as -O2 here and compiles in half the time
         options = codegen if codegen is not None else CodegenOptions(flags=("-O1", "-fPIC", "-shared"))
-        terms, model, nx = self.terms, self.robot.model, self.nx
-        supports = [asm.supporting_dofs(model, fid) for fid in terms.frame_ids]
+        terms, model, nx, nu = self.terms, self.robot.model, self.nx, self.robot.nu
+        supports = tuple(tuple(asm.supporting_dofs(model, fid)) for fid in terms.frame_ids)
         # DAQP factors a general H itself, in dense loops (~3/4 of its time here); given the
         # least-distance form (H = I, found diagonal) it skips that: the factor comes from the
         # assembly, where H's structure makes it cheap. Other backends get the QP as it is.
         self.ldp = self.config.backend in self.LDP_BACKENDS
-        function = asm.assembly_function(terms.nv, self.robot.nu, supports, terms.corners_local,
-                                         asm.mass_matrix_pattern(model), ldp=self.ldp)
-        compiled, self.assembly_info = compile_function(function, options)
-        a_pattern = function.sparsity_out("A")
-        nu = self.robot.nu
+        pattern = asm.mass_matrix_pattern(model)
+        key = (terms.nv, nu, supports, terms.corners_local.tobytes(), tuple(pattern.get_triplet()[0]),
+               tuple(pattern.get_triplet()[1]), self.ldp, options)
+        if key not in _KERNELS:  # the graphs and the cache lookup cost ~1 s: once per process
+            function = asm.assembly_function(terms.nv, nu, [list(s) for s in supports], terms.corners_local,
+                                             pattern, ldp=self.ldp)
+            compiled, info = compile_function(function, options)
+            a_pattern = function.sparsity_out("A")
+            order = asm.elimination_order(terms.nv, nx)
+            # the feasibility check's product A x also gives the torques (least-distance: and the QP's x)
+            product = asm.product_function(a_pattern, nu, function.sparsity_out(0), order) if self.ldp \
+                else asm.product_function(a_pattern, nu)
+            _KERNELS[key] = (compiled, info, compile_function(product, options)[0])
+        compiled, self.assembly_info, rows = _KERNELS[key]
+        a_pattern = compiled.sparsity_out("A")
         self._b, self._tau, self._x = np.zeros(nu), np.zeros(nu), np.zeros(nx)
-        self._L = np.zeros(function.nnz_out(0) if self.ldp else 0)
+        self._L = np.zeros(compiled.nnz_out(0) if self.ldp else 0)
         if self.ldp:
             h_pattern = ca.Sparsity.diag(nx)
             self._order = asm.elimination_order(terms.nv, nx)
-            product = asm.product_function(a_pattern, nu, function.sparsity_out(0), self._order)
         else:
-            h_pattern = function.sparsity_out("H")
-            product = asm.product_function(a_pattern, nu)
-        # the feasibility check's product A x also gives the torques (and, least-distance, the QP's x)
-        rows, _ = compile_function(product, options)
+            h_pattern = compiled.sparsity_out("H")
         self.qp = DenseQp(nx, self.m, self.config.backend, h_pattern=h_pattern, a_pattern=a_pattern,
                           rows_function=rows, rows_extra={"b": self._b, "tau": self._tau, "L": self._L,
                                                           "x_qp": self._x})
