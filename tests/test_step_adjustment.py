@@ -29,8 +29,10 @@ def adjuster(**kw) -> StepAdjuster:
     return StepAdjuster(StepAdjustmentParams(enabled=True, **kw), SOLE, VM)
 
 
-def solve(adj, e, terrain=None, feet=(FOOT1, FOOT2), prior=np.zeros(4)):
-    best, n, reason = adj.solve(STANCE, Side.RIGHT, feet, prior, B, [(1.0, np.asarray(e, float), 0.0)], terrain)
+def solve(adj, e, terrain=None, feet=(FOOT1, FOOT2), prior=np.zeros(4), dcm=(STANCE.x, STANCE.y)):
+    """The QP for one step time; the predicted DCM defaults to a point on the stance sole."""
+    best, n, reason = adj.solve(STANCE, Side.RIGHT, feet, prior, B,
+                                [(1.0, np.asarray(e, float), 0.0, np.asarray(dcm, float))], terrain)
     return best, reason
 
 
@@ -165,3 +167,15 @@ def test_the_retargeting_quintic_is_the_hermite_quintic_of_its_boundary_values()
     np.testing.assert_allclose(q.c, hermite_coefficients(0.55, start, end), rtol=1e-11, atol=1e-11)
     np.testing.assert_allclose(q(0.4), start, atol=1e-12)
     np.testing.assert_allclose(q(0.95 - 1e-12), end, atol=1e-9)
+
+
+def test_a_dcm_headed_beyond_the_stance_foot_is_not_chased_by_the_swing_foot():
+    """Pushed toward the stance side, the swing foot cannot get under the DCM without crossing:
+    the adjustment declines (landing sooner would only take the support away from the DCM)."""
+    adj = adjuster()
+    beyond = (STANCE.x, STANCE.y + 0.065 + 0.08)  # 8 cm outside the stance sole's outer edge
+    best, reason = solve(adj, [0.0, 0.15], dcm=beyond)
+    assert best is None and "outside the next support polygon" in reason
+    near = (STANCE.x, STANCE.y + 0.065 + 0.03)  # within capture_margin (5 cm): a step still helps
+    best, _ = solve(adj, [0.0, 0.15], dcm=near)
+    assert best is not None

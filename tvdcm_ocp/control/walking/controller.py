@@ -411,12 +411,15 @@ class WalkingController:
         cop = CopAuthority.on_sole(zmp, np.array([stance.x, stance.y]), stance.yaw, sole.heel, sole.toe, sole.width,
                                    p.cop_share)
 
-        def offset(duration: float) -> np.ndarray:
+        def predicted(duration: float) -> tuple[np.ndarray, np.ndarray]:
+            """(offset from the plan's touch-down DCM to absorb, the DCM itself) if the foot lands
+            ``duration`` into the swing (2,) [m]."""
             end = ds + duration
             phi = transition(plan.t, plan.omega, plan.omega_dot, tau, end)
-            return capture_offset(error, phi, cop) + planned(end) - planned(touchdown)
+            dcm = planned(end) + capture_offset(error, phi, cop)
+            return dcm - planned(touchdown), dcm
 
-        now = offset(ss_now)
+        now = predicted(ss_now)[0]
         omega_now = float(np.interp(tau, plan.t, plan.omega))
         const = capture_offset(error, constant_omega_transition(omega_now, tau, touchdown), cop)
         self.capture_log.append((t, float(np.linalg.norm(error)), float(np.linalg.norm(now)),
@@ -425,8 +428,9 @@ class WalkingController:
             return
         self._adjusting = j
         nominal_ss = self.nominal.steps[j].ss_duration
-        candidates = [(d, offset(d), p.time_weight * (nominal_ss - d) ** 2)
+        candidates = [(d, *predicted(d), p.time_weight * (nominal_ss - d) ** 2)
                       for d in time_budget(p, elapsed, ss_now, nominal_ss)]
+        candidates = [(d, e, cost, dcm) for d, e, dcm, cost in candidates]
         k = min(int(round(touchdown / plan.dt)), plan.n - 1)
         b = self._touchdown_sensitivity(k)
         n_next = len(self._preview.steps)

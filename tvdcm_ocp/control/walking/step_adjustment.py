@@ -34,6 +34,7 @@ import numpy as np
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
 from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.planning.support_polygon import sole_rectangle, support_polygon
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
 from tvdcm_ocp.references.terrain import Box, Terrain
 
@@ -53,7 +54,9 @@ class StepAdjustmentParams:
     last seconds of a swing [s]; timings: step-time candidates [-]; dcm_weight [1/m^2],
     step_weight, next_step_weight [1/m^2], time_weight [1/s^2]: the QP's cost; surface_margin: how
     far a sole stays inside a block's top [m]; reach: blocks farther from the stance foot are not
-    candidates [m]; min_change: smaller changes are not applied [m, and s / 10]; backend: QP solver.
+    candidates [m]; min_change: smaller changes are not applied [m, and s / 10]; capture_margin: how
+    far outside the next double-support polygon (stance and adjusted soles) the predicted DCM at
+    touch-down may lie for a candidate to count as capturing [m]; backend: QP solver.
     """
 
     enabled: bool = False
@@ -75,6 +78,7 @@ class StepAdjustmentParams:
     surface_margin: float = 0.02
     reach: float = 0.9
     min_change: float = 0.005
+    capture_margin: float = 0.05
     backend: str = "daqp"
 
     def __post_init__(self):
@@ -88,7 +92,7 @@ class StepAdjustmentParams:
             v = getattr(self, name)
             if not math.isfinite(v) or v <= 0:
                 raise ConfigError(f"{f}.{name}", f"must be positive, got {v}")
-        for name in ("freeze", "time_weight", "surface_margin"):
+        for name in ("freeze", "time_weight", "surface_margin", "capture_margin"):
             v = getattr(self, name)
             if not math.isfinite(v) or v < 0:
                 raise ConfigError(f"{f}.{name}", f"must be non-negative, got {v}")
@@ -235,7 +239,8 @@ class StepAdjuster:
         self._sole = np.array([sole.heel, sole.toe, sole.width])
 
     def solve(self, stance: FootPose, side: Side, feet: tuple[FootPose, FootPose | None], prior: np.ndarray,
-              b: tuple[float, float], candidates: list[tuple[float, np.ndarray, float]], terrain: Terrain | None):
+              b: tuple[float, float], candidates: list[tuple[float, np.ndarray, float, np.ndarray]],
+              terrain: Terrain | None):
         """(best, n_qps, reason): best = (cost, x (4,), residual [m], duration [s], Surface) over the
         surfaces x step times, or None (then ``reason`` says why). n_qps counts the QPs solved: a
         candidate whose unconstrained optimum keeps every row needs none.
@@ -243,7 +248,10 @@ class StepAdjuster:
         stance: the stance foot; side: the swinging foot's; feet: current footholds 1 and 2 (2 None
         when there is no next step or steps = 1); prior (4,): offsets already applied to them [m];
         b: their sensitivities [-]; candidates: (single-support duration [s], offset e (2,) [m] to
-        absorb if the foot lands then, time cost) per step time."""
+        absorb if the foot lands then, time cost, the DCM predicted then (2,) [m]) per step time. A
+        candidate whose predicted DCM lies more than ``capture_margin`` outside the double-support
+        polygon of the stance and the adjusted sole does not capture it: the swing foot cannot
+        reach it (no crossing), so landing there (or sooner) would not help; it is discarded."""
         p = self.params
         second = feet[1] is not None and p.steps == 2
         f2 = feet[1] if second else feet[0]
@@ -271,7 +279,7 @@ class StepAdjuster:
             X[:, free] = -G[:, free] @ np.linalg.inv(H[np.ix_(free, free)])  # unconstrained optima (H symmetric)
             R = X @ A.T
             feasible = np.all(R >= lba - 1e-9, axis=1) & np.all(R <= uba + 1e-9, axis=1)
-            for i, (duration, e, duration_cost) in enumerate(candidates):
+            for i, (duration, e, duration_cost, dcm) in enumerate(candidates):
                 x, g = X[i], G[i]
                 if not feasible[i]:  # where the unconstrained optimum keeps every row, it is the QP's
                     sol = self.qp.solve(H, g, A, lba, uba, lbx, ubx)
@@ -286,6 +294,12 @@ class StepAdjuster:
                 pose = FootPose(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw)
                 if not flat_on(terrain, pose, self.sole, surface.height, 0.5 * p.surface_margin):
                     reason = f"{surface.name}: the foothold would straddle an edge"
+                    continue
+                outside = support_polygon([sole_rectangle(stance, self.sole), sole_rectangle(pose, self.sole)]) \
+                    .distance_outside(np.asarray(dcm, dtype=float)[None, :2])[0]
+                if outside > p.capture_margin:
+                    reason = (f"the DCM at touch-down would be {outside:.3f} m outside the next support polygon "
+                              f"(beyond the stance foot: no crossing)")
                     continue
                 residual = float(np.hypot(*(b[0] * x[:2] + b[1] * x[2:] - e)))
                 best = (float(cost), x.copy(), residual, duration, surface)
