@@ -172,10 +172,12 @@ def test_the_retargeting_quintic_is_the_hermite_quintic_of_its_boundary_values()
 def test_a_dcm_headed_beyond_the_stance_foot_is_not_chased_by_the_swing_foot():
     """Pushed toward the stance side, the swing foot cannot get under the DCM without crossing:
     the adjustment declines (landing sooner would only take the support away from the DCM)."""
-    adj = adjuster()
+    adj = adjuster(capture_margin=0.05)
     beyond = (STANCE.x, STANCE.y + 0.065 + 0.08)  # 8 cm outside the stance sole's outer edge
     best, reason = solve(adj, [0.0, 0.15], dcm=beyond)
     assert best is None and "outside the next support polygon" in reason
-    near = (STANCE.x, STANCE.y + 0.065 + 0.03)  # within capture_margin (5 cm): a step still helps
+    near = (STANCE.x, STANCE.y + 0.065 + 0.03)  # within capture_margin: a step still helps
     best, _ = solve(adj, [0.0, 0.15], dcm=near)
     assert best is not None
+    best, _ = solve(adjuster(), [0.0, 0.15], dcm=near)  # the default margin, 0: not even that
+    assert best is None

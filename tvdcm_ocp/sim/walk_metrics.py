@@ -99,7 +99,8 @@ def _adjustment_stats(ctrl) -> dict | None:
     log = np.array(ctrl.capture_log) if ctrl.capture_log else np.zeros((0, 4))
     over = np.flatnonzero(log[:, 2] > ctrl.params.step_adjustment.trigger)
     first = int(over[0]) if over.size else None
-    return {"adjustments": len(done), "refusals": len(refused), "first_time": done[0].time if done else None,
+    return {"adjustments": len(done), "refusals": len(refused), "refused_ticks": ctrl.refused_ticks,
+            "first_time": done[0].time if done else None,
             "refusal_reasons": sorted({a.status for a in refused}),
             "steps_changed": moved, "surfaces": sorted({a.surface for a in done}),
             "max_capture_residual_m": max((a.residual for a in done), default=0.0),

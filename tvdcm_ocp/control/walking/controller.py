@@ -229,6 +229,8 @@ class WalkingController:
         self._sensitivity = None  # (plan, touch-down sample, b) for the step adjustment
         self._adjusting = -1  # the footstep whose adjustment has started
         self._qp_time = self._replan_time = 0.0  # [s] of the adjustment being recorded
+        self.refused_ticks = 0  # ticks on which the adjustment found no admissible candidate
+        self._refused_steps: set[int] = set()
         # (t, |DCM error| now, |offset at touch-down|, the same by the constant-omega capture point) [s, m]
         self.capture_log: list[tuple[float, float, float, float]] = []
         feet = [footsteps.initial_left, footsteps.initial_right]
@@ -476,9 +478,11 @@ class WalkingController:
         self._record_adjustment(t, j, now, poses, duration, residual, surface.name, n_qps, start, "adjusted")
 
     def _record_adjustment(self, t, j, offset, poses, duration, residual, surface, n_qps, start, status):
-        if status.startswith("refused") and self.adjustments and self.adjustments[-1].step == j \
-                and self.adjustments[-1].status == status:
-            return  # one record per reason and step
+        if status.startswith("refused"):
+            self.refused_ticks += 1
+            if j in self._refused_steps:
+                return  # the first refusal of a step is recorded, the rest counted
+            self._refused_steps.add(j)
         self.adjustments.append(StepAdjustment(t, j, np.asarray(offset, dtype=float), poses, duration, residual,
                                                surface, n_qps, time.perf_counter() - start, status,
                                                self._qp_time, self._replan_time if status == "adjusted" else 0.0))

@@ -78,7 +78,7 @@ class StepAdjustmentParams:
     surface_margin: float = 0.02
     reach: float = 0.9
     min_change: float = 0.005
-    capture_margin: float = 0.05
+    capture_margin: float = 0.0
     backend: str = "daqp"
 
     def __post_init__(self):
