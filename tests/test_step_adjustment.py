@@ -181,3 +181,17 @@ def test_a_dcm_headed_beyond_the_stance_foot_is_not_chased_by_the_swing_foot():
     assert best is not None
     best, _ = solve(adjuster(), [0.0, 0.15], dcm=near)  # the default margin, 0: not even that
     assert best is None
+
+
+def test_an_offset_across_the_stance_foot_is_recognised_in_the_stance_frame():
+    from tvdcm_ocp.control.walking.step_adjustment import points_across
+
+    left_stance = FootPose(0.0, 0.085, 0.0, 0.0)  # the right foot swings: across = +y
+    assert points_across(np.array([0.0, 0.1]), left_stance, Side.RIGHT, 0.5)
+    assert not points_across(np.array([0.0, -0.1]), left_stance, Side.RIGHT, 0.5)  # toward the swing side
+    assert not points_across(np.array([0.1, 0.04]), left_stance, Side.RIGHT, 0.5)  # mostly forward
+    turned = FootPose(0.0, 0.0, 0.0, math.pi / 2)  # heading +y: its left (+y local) is world -x
+    assert points_across(np.array([-0.1, 0.0]), turned, Side.RIGHT, 0.5)
+    right_stance = FootPose(0.0, -0.085, 0.0, 0.0)
+    assert points_across(np.array([0.0, -0.1]), right_stance, Side.LEFT, 0.5)
+    assert not points_across(np.zeros(2), right_stance, Side.LEFT, 0.5)

@@ -28,7 +28,7 @@ from tvdcm_ocp.control.dcm_controller import DcmReference
 from tvdcm_ocp.control.reference import ControlTarget, Measurement, PlanSampler
 from tvdcm_ocp.control.walking.gait import ContactParams, GaitPhase, GaitStateMachine, Transition
 from tvdcm_ocp.control.walking.step_adjustment import (StepAdjuster, StepAdjustment, StepAdjustmentParams,
-                                                       adjusted_plan, time_budget)
+                                                       adjusted_plan, points_across, time_budget)
 from tvdcm_ocp.control.walking.swing import RetargetedSwing, SwingParams, SwingTrajectory, swept_height
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, SolverError
@@ -427,6 +427,10 @@ class WalkingController:
         self.capture_log.append((t, float(np.linalg.norm(error)), float(np.linalg.norm(now)),
                                  float(np.linalg.norm(const))))
         if self._adjusting != j and np.linalg.norm(now) <= p.trigger:
+            return
+        if points_across(now, stance, side, p.across):
+            self._record_adjustment(t, j, now, (), ss_now, math.nan, "", 0, start,
+                                    "refused: the DCM heads beyond the stance foot (no crossing): balance only")
             return
         self._adjusting = j
         nominal_ss = self.nominal.steps[j].ss_duration

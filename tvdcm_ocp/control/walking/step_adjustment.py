@@ -56,7 +56,10 @@ class StepAdjustmentParams:
     far a sole stays inside a block's top [m]; reach: blocks farther from the stance foot are not
     candidates [m]; min_change: smaller changes are not applied [m, and s / 10]; capture_margin: how
     far outside the next double-support polygon (stance and adjusted soles) the predicted DCM at
-    touch-down may lie for a candidate to count as capturing [m]; backend: QP solver.
+    touch-down may lie for a candidate to count as capturing [m]; across: an offset pointing toward
+    the stance foot's side with a lateral share beyond this (0.5: within 60 degrees of the lateral
+    axis) is not stepped for: the swing foot cannot get under it without crossing, and landing it
+    sooner would only take support away from the DCM [-]; backend: QP solver.
     """
 
     enabled: bool = False
@@ -79,6 +82,7 @@ class StepAdjustmentParams:
     reach: float = 0.9
     min_change: float = 0.005
     capture_margin: float = 0.0
+    across: float = 0.5
     backend: str = "daqp"
 
     def __post_init__(self):
@@ -96,6 +100,8 @@ class StepAdjustmentParams:
             v = getattr(self, name)
             if not math.isfinite(v) or v < 0:
                 raise ConfigError(f"{f}.{name}", f"must be non-negative, got {v}")
+        if not 0.0 <= self.across <= 1.0:
+            raise ConfigError(f"{f}.across", f"must lie in [0, 1], got {self.across}")
         if not 0.0 <= self.cop_share <= 1.0:
             raise ConfigError(f"{f}.cop_share", f"must lie in [0, 1], got {self.cop_share}")
         if self.min_width >= self.max_width:
@@ -329,6 +335,17 @@ def adjusted_plan(footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...
         if flat_on(terrain, moved, footsteps.sole, s.pose.z, 0.0):
             steps[j] = Footstep(s.side, moved, s.ds_duration, s.ss_duration)
     return replace(footsteps, steps=tuple(steps))
+
+
+def points_across(offset: np.ndarray, stance: FootPose, swing: Side, share: float) -> bool:
+    """True when ``offset`` (2,) [m] points toward the stance foot's outer side with a lateral share
+    (of its length) beyond ``share``."""
+    norm = float(np.hypot(offset[0], offset[1]))
+    if norm == 0.0:
+        return False
+    outer = 1.0 if swing is Side.RIGHT else -1.0  # the stance foot's outer side, in its frame (+y: left)
+    lateral = -math.sin(stance.yaw) * offset[0] + math.cos(stance.yaw) * offset[1]
+    return outer * lateral > share * norm
 
 
 def time_budget(params: StepAdjustmentParams, elapsed: float, current: float, nominal: float) -> np.ndarray:
