@@ -251,7 +251,11 @@ class WholeBodyController:
             self._limits = limits
 
     def _assemble_in_place(self, command: WbcCommand) -> None:
-        """Write the QP of the current terms and command into the solver's inputs."""
+        """Write the QP of the current terms and command into the solver's inputs.
+
+        Scalar weights, gains and limits are read from the task and constraint objects every tick;
+        array-valued ones (the effort limits and damping, the pelvis and torso target velocity and
+        acceleration) when the object holds a new array: assign a new array to change them."""
         terms, c = self.terms, self._cmd
         self._parameters()
         if command.posture is not None:
