@@ -776,11 +776,10 @@ def plot(results: dict, path: Path) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(14, 10))
     pc = results["paper_case"]
     tm = pc["timing"]
-    names = [("numpy_per_sample_loops", "numpy, per-sample\nloops (issue 4)", "0.7"),
-             ("python_floats", "paper's method,\nPython floats", "0.45"),
-             ("numba", "numba loops", "0.3"), ("project_numpy_backend", "project numpy\nbackend", "0.55"),
-             ("casadi_vm_plan", "CasADi VM\n-> Plan", "C1"),
-             ("compiled_planner_plan", "CompiledPlanner\n.plan -> Plan", "C0"), ("exported_c", "exported C\n(harness)", "C2")]
+    names = [("numpy_per_sample_loops", "numpy\nper-sample", "0.7"), ("python_floats", "Python\nfloats", "0.45"),
+             ("numba", "numba", "0.3"), ("project_numpy_backend", "project\nnumpy", "0.55"),
+             ("casadi_vm_plan", "CasADi\nVM", "C1"), ("compiled_planner_plan", "Compiled\nPlanner", "C0"),
+             ("exported_c", "exported\nC", "C2")]
     names = [x for x in names if x[0] in tm]
     med = [tm[k]["median_us"] for k, _, _ in names]
     p90 = [tm[k]["p90_us"] for k, _, _ in names]
@@ -794,6 +793,7 @@ def plot(results: dict, path: Path) -> None:
     ax.axhline(80, color="C0", ls="--", lw=0.8, label="target, CompiledPlanner.plan: 80 µs")
     ax.axhline(25, color="C2", ls="--", lw=0.8, label="target, exported C: 25 µs")
     ax.set_yscale("log")
+    ax.set_ylim(top=40 * max(p90))
     ax.set_ylabel("one full plan, arrays in hand [µs]")
     ax.set_title(f"paper case: 6 s ({pc['samples']} samples), MPC N = {pc['mpc_horizon']}, 3 axes; interleaved",
                  fontsize=10)
