@@ -12,7 +12,7 @@ footsteps:
   final_hold: 0.5
 terrain: {friction: 0.8}
 planner: {dt: 0.005, com_height: 0.81, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}}
-mpc: {horizon: 100, variant: unconstrained}
+mpc: {horizon: 100}
 walking: {replan: every_tick, step_adjustment: {enabled: true}}
 dcm: {k_xi: 2.0, k_Xi: 0.3}
 sim: {cone: elliptic, impratio: 10.0}
