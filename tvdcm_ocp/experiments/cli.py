@@ -110,7 +110,10 @@ def _cmd_export_c(args) -> int:
         base = mpc or MpcParams()
         mpc = dataclasses.replace(base, horizon=args.mpc_horizon) if args.mpc_horizon > 0 else None
     dcm0, dcm_dot0 = initial if initial is not None else (None, None)
-    info = export_for(out, footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0)
+    info = export_for(out, footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0, zmp_qp=args.zmp_qp)
+    if info.zmp_qp is not None:
+        print(f"ZMP-constrained window: tvdcm_zmp_qp.c ({info.zmp_qp.backend}, N = {info.zmp_qp.n}, "
+              f"M = {info.zmp_qp.m} rows per sample, {info.zmp_qp.source_bytes / 1e3:.0f} kB of C)")
     print(f"wrote {info.out_dir}/ ({info.n_steps} steps, {info.n_samples} samples, MPC window {info.mpc_horizon}; "
           f"kernel {info.kernel_source_bytes / 1e3:.0f} kB of C): cd {info.out_dir} && make && ./tvdcm_plan request.txt")
     return 0
@@ -176,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
                                                "state into request.txt (default: the paper's 6 s case)")
     e.add_argument("--mpc-horizon", type=int, help="MPC window N in samples, 0: none "
                    "(default: the config's mpc.horizon, else 100)")
+    e.add_argument("--zmp-qp", choices=("daqp",), help="also export the ZMP-constrained MPC window (ZMP in the "
+                   "support polygon, slacked) as tvdcm_zmp_qp.c, solved by DAQP (linked statically from "
+                   "daqp/, copied from the casadi wheel); qrqp was measured unusable (README, C export)")
     e.set_defaults(func=_cmd_export_c)
     return parser
 

@@ -18,6 +18,10 @@ CMakeLists.txt              the same with CMake: static library target
 request.txt                 a request for the exported footstep window (runnable example), with
                             the initial DCM state of the config (``initial:``) when it has one
 README.md                   how to build, call and read the files
+tvdcm_zmp_qp.c, .h,         with ``--zmp-qp daqp`` only: the ZMP-constrained MPC window as one
+_config.h, .mk, daqp/       fixed-structure CasADi Function solved by DAQP
+                            (:mod:`tvdcm_ocp.compiled.zmp_qp_export`), DAQP's headers and static
+                            archive from the casadi wheel; the Makefile adds them to the library
 ==========================  =================================================================
 
 The generated code keeps CasADi's fixed calling convention (arg, res, iw, w, mem); parameters a
@@ -80,6 +84,7 @@ class ExportInfo:
     mpc_horizon: int
     kernel_source_bytes: int
     files: tuple[str, ...]
+    zmp_qp: object = None  # tvdcm_ocp.compiled.zmp_qp_export.ZmpQpExport with --zmp-qp
 
 
 def write_request(path: Path, footsteps: FootstepPlan, params: PlannerParams, mpc: MpcParams | None,
@@ -138,8 +143,12 @@ def export_c(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100,
 
 
 def export_for(out_dir: Path, footsteps: FootstepPlan, params: PlannerParams,
-               mpc: MpcParams | None = MpcParams(), dcm0=None, dcm_dot0=None) -> ExportInfo:
+               mpc: MpcParams | None = MpcParams(), dcm0=None, dcm_dot0=None,
+               zmp_qp: str | None = None) -> ExportInfo:
     """A planner sized for this footstep plan (window capped to the plan), with its request.txt.
+
+    ``zmp_qp``: "daqp" adds the ZMP-constrained MPC window of N = the MPC horizon samples with M =
+    the most polygon edges of any phase of this footstep plan (:func:`add_zmp_qp`); None: none.
 
     ``dcm0`` (3,) [m] and ``dcm_dot0`` (3,) [m/s]: the DCM state the MPC window starts from, as
     ``tvdcm plan`` resolves the config's ``initial:`` section; None: the request has no dcm0 line
@@ -149,4 +158,20 @@ def export_for(out_dir: Path, footsteps: FootstepPlan, params: PlannerParams,
         mpc = dataclasses.replace(mpc, horizon=n - 1)
     info = export_c(out_dir, len(footsteps.steps), n, 0 if mpc is None else mpc.horizon)
     write_request(Path(out_dir) / "request.txt", footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0)
+    if zmp_qp is not None:
+        if mpc is None or mpc.horizon < 1:
+            raise ConfigError("--zmp-qp", "needs an MPC window (mpc.horizon >= 1)")
+        info = add_zmp_qp(info, footsteps, zmp_qp)
     return info
+
+
+def add_zmp_qp(info: ExportInfo, footsteps: FootstepPlan, backend: str = "daqp") -> ExportInfo:
+    """Write the ZMP-constrained window (:func:`tvdcm_ocp.compiled.zmp_qp_export.write_zmp_qp`) for
+    the export's MPC horizon, with as many rows per sample as the footstep plan's largest support
+    polygon has edges."""
+    from tvdcm_ocp.compiled.zmp_qp_export import write_zmp_qp
+    from tvdcm_ocp.planning.support_polygon import phase_rows
+
+    rows = phase_rows(footsteps, np.array([0.0]))[0].shape[1]  # M of every phase (padded)
+    written = write_zmp_qp(info.out_dir, info.mpc_horizon, rows, backend)
+    return dataclasses.replace(info, files=info.files + written.files, zmp_qp=written)

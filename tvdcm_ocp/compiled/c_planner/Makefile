@@ -14,16 +14,19 @@ OBJS = tvdcm_kernel.o tvdcm_planner.o
 
 all: tvdcm_plan
 
+# written by `tvdcm export-c --zmp-qp daqp`: the ZMP-constrained MPC window and DAQP join the library
+-include tvdcm_zmp_qp.mk
+
 %.o: %.c tvdcm_planner.h tvdcm_config.h tvdcm_kernel.h
 	$(CC) $(CFLAGS) $(WARNINGS) -std=c99 -D_POSIX_C_SOURCE=199309L -c $< -o $@
 
-libtvdcm_planner.a: $(OBJS)
-	$(AR) rcs $@ $(OBJS)
+libtvdcm_planner.a: $(OBJS) $(ZMP_QP_OBJS)
+	$(AR) rcs $@ $(OBJS) $(ZMP_QP_ARCHIVE_OBJS)
 
 tvdcm_plan: main.o libtvdcm_planner.a
 	$(CC) $(CFLAGS) main.o libtvdcm_planner.a -lm -o $@
 
 clean:
-	rm -f *.o libtvdcm_planner.a tvdcm_plan
+	rm -rf *.o libtvdcm_planner.a tvdcm_plan daqp_objs daqp_objs.stamp
 
 .PHONY: all clean
