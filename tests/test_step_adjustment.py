@@ -195,3 +195,17 @@ def test_an_offset_across_the_stance_foot_is_recognised_in_the_stance_frame():
     right_stance = FootPose(0.0, -0.085, 0.0, 0.0)
     assert points_across(np.array([0.0, -0.1]), right_stance, Side.LEFT, 0.5)
     assert not points_across(np.zeros(2), right_stance, Side.LEFT, 0.5)
+
+
+def test_the_hull_distance_of_the_capture_check_equals_the_support_polygons():
+    from tvdcm_ocp.control.walking.step_adjustment import distance_outside_hull
+    from tvdcm_ocp.planning.support_polygon import sole_rectangle, support_polygon
+
+    rng = np.random.default_rng(11)
+    a, b = FootPose(0.0, 0.085, 0.0, 0.1), FootPose(0.3, -0.1, 0.0, -0.2)
+    poly = support_polygon([sole_rectangle(a, SOLE), sole_rectangle(b, SOLE)])
+    corners = np.vstack([a.sole_corners(SOLE)[:, :2], b.sole_corners(SOLE)[:, :2]])
+    points = rng.uniform([-0.4, -0.5], [0.7, 0.5], size=(300, 2))
+    ours = np.array([distance_outside_hull(p, corners) for p in points])
+    np.testing.assert_allclose(ours, poly.distance_outside(points), atol=1e-12)
+    assert (ours == 0).sum() > 20 and (ours > 0).sum() > 20  # both sides sampled

@@ -34,7 +34,7 @@ import numpy as np
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.planning.support_polygon import sole_rectangle, support_polygon
+from tvdcm_ocp.planning.support_polygon import convex_hull
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
 from tvdcm_ocp.references.terrain import Box, Terrain
 
@@ -301,8 +301,9 @@ class StepAdjuster:
                 if not flat_on(terrain, pose, self.sole, surface.height, 0.5 * p.surface_margin):
                     reason = f"{surface.name}: the foothold would straddle an edge"
                     continue
-                outside = support_polygon([sole_rectangle(stance, self.sole), sole_rectangle(pose, self.sole)]) \
-                    .distance_outside(np.asarray(dcm, dtype=float)[None, :2])[0]
+                outside = distance_outside_hull(np.asarray(dcm, dtype=float)[:2],
+                                                np.vstack([stance.sole_corners(self.sole)[:, :2],
+                                                           pose.sole_corners(self.sole)[:, :2]]))
                 if outside > p.capture_margin:
                     reason = (f"the DCM at touch-down would be {outside:.3f} m outside the next support polygon "
                               f"(beyond the stance foot: no crossing)")
@@ -335,6 +336,19 @@ def adjusted_plan(footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...
         if flat_on(terrain, moved, footsteps.sole, s.pose.z, 0.0):
             steps[j] = Footstep(s.side, moved, s.ds_duration, s.ss_duration)
     return replace(footsteps, steps=tuple(steps))
+
+
+def distance_outside_hull(point: np.ndarray, corners: np.ndarray) -> float:
+    """Distance [m] from ``point`` (2,) to the convex hull of ``corners`` (K, 2); 0 inside. (The
+    support polygon's own constructor also checks its inradius by an LP: 5 ms, too slow per tick.)"""
+    hull = convex_hull(corners)  # counter-clockwise
+    a, b = hull, np.roll(hull, -1, axis=0)
+    edge = b - a
+    rel = point - a
+    if np.all(edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0] >= 0.0):
+        return 0.0
+    u = np.clip(np.sum(rel * edge, axis=1) / np.sum(edge * edge, axis=1), 0.0, 1.0)
+    return float(np.min(np.hypot(*(a + u[:, None] * edge - point).T)))
 
 
 def points_across(offset: np.ndarray, stance: FootPose, swing: Side, share: float) -> bool:
