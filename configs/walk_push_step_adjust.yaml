@@ -3,8 +3,9 @@
 # whenever the stance foot cannot absorb the predicted DCM offset at touch-down. A base velocity
 # change of 0.2-0.6 m/s, forward, backward, inward (toward the swing leg) and outward, at 25/50/75 %
 # of footstep 1's single support: 4 x 5 x 3 = 60 walks. The same walks without adjustment are
-# the unconstrained half of results/walk_push_sweep/. Regenerates results/walk_push_step_adjust/ with:
-#   tvdcm run configs/walk_push_step_adjust.yaml
+# the unconstrained half of results/walk_push_sweep/. What adjustment costs per tick is measured by
+# scripts/bench_step_adjustment.py. Regenerates results/walk_push_step_adjust/ with:
+#   tvdcm run configs/walk_push_step_adjust.yaml   (~15 min on 2 cores)
 name: walk_push_step_adjust
 kind: sweep
 description: "pushes in swing with step adjustment (flat, 4 steps of 0.25 m)"
@@ -29,8 +30,8 @@ sweep:
     pushes[0].at.fraction: [0.25, 0.5, 0.75]
 summary:
   columns: [completed, fell, fall_time, footholds_reached, dcm_error_m.horizontal_max, cop_outside_polygon_m.max,
-            step_adjustment.adjustments, step_adjustment.refusals, step_adjustment.max_capture_residual_m,
-            step_adjustment.tick_ms.median, step_adjustment.tick_ms.p90, qp_failures, fallbacks]
+            step_adjustment.adjustments, step_adjustment.refusals, step_adjustment.refusal_reasons,
+            step_adjustment.max_capture_residual_m, step_adjustment.steps_changed, qp_failures, fallbacks]
   plots:
     - {type: map, x: "pushes[0].speed", y: "pushes[0].at.fraction", facet: "pushes[0].direction", value: completed,
        title: "with step adjustment: walk completed after a push in single support",

@@ -320,9 +320,10 @@ def _xyyaw(pose: FootPose) -> np.ndarray:
 def adjusted_plan(footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...], ss_duration: float,
                   shift: dict[Side, np.ndarray], terrain: Terrain | None) -> FootstepPlan:
     """The walk's footsteps with footstep ``step`` (and ``step + 1``) at ``poses``, ``step``'s single
-    support lasting ``ss_duration`` [s], and every later footstep translated by ``shift[side]`` (2,)
-    [m] where it then still stands flat on a surface at its height (else it stays). ConfigError
-    when the soles would overlap."""
+    support lasting ``ss_duration`` [s], and every later footstep translated along its own heading by
+    that component of ``shift[side]`` (2,) [m] (the walk goes on from where the feet are; the step
+    width returns to the nominal one), where it then still stands flat on a surface at its height
+    (else it stays). ConfigError when the soles would overlap."""
     steps = list(footsteps.steps)
     for i, pose in enumerate(poses):
         s = steps[step + i]
@@ -332,7 +333,9 @@ def adjusted_plan(footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...
         d = shift.get(s.side)
         if d is None:
             continue
-        moved = replace(s.pose, x=s.pose.x + d[0], y=s.pose.y + d[1])
+        c, sn = math.cos(s.pose.yaw), math.sin(s.pose.yaw)
+        along = c * d[0] + sn * d[1]
+        moved = replace(s.pose, x=s.pose.x + along * c, y=s.pose.y + along * sn)
         if flat_on(terrain, moved, footsteps.sole, s.pose.z, 0.0):
             steps[j] = Footstep(s.side, moved, s.ds_duration, s.ss_duration)
     return replace(footsteps, steps=tuple(steps))
