@@ -385,6 +385,9 @@ def kernel_inputs(footsteps, params, weights: MpcParams | None, dcm0, dcm_dot0):
 C_RUNS = 3  # harness runs per C measurement
 INSTRUCTIONS_BEFORE = {"plan": 671363, "stages": {"tvdcm_reverse_b8": 324300, "tvdcm_forward_b8": 160800,
                                                   "tvdcm_mpc": 101384}}
+# callgrind on commit 70fb3d0's export (the generated reverse/forward blocks, before the driver's own passes)
+INSTRUCTIONS_PREVIOUS = {"commit": "70fb3d0", "plan": 496267, "stages": {"tvdcm_reverse_b8": 265662,
+                                                                        "tvdcm_forward_b8": 140550}}
 C_CFLAGS = "-O3 -fno-math-errno"  # the exported Makefile's default
 
 
@@ -529,6 +532,7 @@ def paper_case_bench(reps: int, workdir: Path) -> dict:
     out["exported_c_instructions_per_plan"] = c_instructions(c_dir)
     # the same callgrind count on the export of commit ddd414e (before issue 11's changes)
     out["exported_c_instructions_per_plan_before"] = INSTRUCTIONS_BEFORE
+    out["exported_c_instructions_per_plan_previous"] = INSTRUCTIONS_PREVIOUS
     out["exported_c_cflags"] = C_CFLAGS
     out["ratios"] = ratios(timing, ["compiled_planner_plan", "exported_c"],
                            ["numpy_per_sample_loops", "python_floats", "numba", "project_numpy_backend",

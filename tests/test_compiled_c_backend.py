@@ -49,6 +49,27 @@ def _params(rng):
                          zmp=ZmpParams(rng.uniform(-0.03, 0.02), rng.uniform(0.0, 0.06)))
 
 
+# The exported C's contract with plan_function (issue 11): every signal within 1e-12 of it relative
+# to the signal's own largest magnitude (normwise; a signal that is zero throughout must be zero);
+# the reverse-time plan, which the MPC window amplifies ~1e5-fold (a last-bit change of the
+# terminal DCM velocity moves the window's DCM velocity by ~2e-11), to the bit.
+BIT_EXACT = ("t", "omega", "omega_dot", "alpha", "zmp", "vrp", "dcm", "dcm_dot", "phase", "step_index")
+
+
+def _per_signal(a, b) -> dict[str, float]:
+    """max |a - b| / max |b| per plan array (max |a - b| where b is zero throughout)."""
+    out = {}
+    for key in KEYS:
+        x, y = np.asarray(getattr(a, key), float), np.asarray(getattr(b, key), float)
+        scale = float(np.max(np.abs(y)))
+        out[key] = float(np.max(np.abs(x - y))) / (scale if scale > 0 else 1.0)
+    for key in b.extra:
+        if key != "mpc_samples":
+            scale = float(np.max(np.abs(b.extra[key])))
+            out[key] = float(np.max(np.abs(a.extra[key] - b.extra[key]))) / (scale if scale > 0 else 1.0)
+    return out
+
+
 def _worst(a, b) -> float:
     """Largest difference over every plan array, relative to max(1, |b|)."""
     out = 0.0
@@ -75,7 +96,10 @@ def test_compiled_planner_is_the_c_library_and_plans_plan_functions_numbers_on_t
         push = {} if trial == 0 else {"dcm0": plan_walk(footsteps, params).dcm[0] + rng.uniform(-0.04, 0.04, 3),
                                       "dcm_dot0": rng.uniform(-0.1, 0.1, 3), "com0": rng.uniform(-0.1, 0.1, 3)}
         a, b = compiled.plan(footsteps, params, **push), vm.plan(footsteps, params, **push)
-        assert _worst(a, b) <= 1e-14  # same operations in the same order (measured: 0)
+        errors = _per_signal(a, b)
+        # the forward CoM recursion and the outputs hoist constants (measured <= 2e-14)
+        assert max(errors.values()) <= 1e-12, errors
+        assert all(errors[k] == 0.0 for k in BIT_EXACT + ("dcm_rk2", "dcm_dot_rk2", "vrp_rk2") if k in errors), errors
         assert a.phase.dtype == b.phase.dtype and a.step_index.dtype == b.step_index.dtype
         assert all(getattr(a, k).shape == getattr(b, k).shape for k in KEYS) and set(a.extra) == set(b.extra)
     first = compiled.plan(footsteps, params)

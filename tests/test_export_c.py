@@ -112,7 +112,7 @@ def test_exported_sources_hold_no_mutable_static_state_and_allocate_only_at_crea
     for name in ("tvdcm_kernel.c", "tvdcm_planner.c"):
         text = (tmp_path / name).read_text()
         statics = [ln for ln in text.splitlines() if re.match(r"\s*static\s", ln) and not allowed.match(ln)
-                   and not re.match(r"\s*static\s+\w+\s+\w+\(.*\)\s*\{?$", ln)]  # function definitions
+                   and not re.match(r"\s*static\s+(inline\s+)?\w+\s+\w+\(", ln)]  # function definitions
         assert statics == [], (name, statics[:3])
     planner_c = (tmp_path / "tvdcm_planner.c").read_text()
     assert planner_c.count("malloc(") == 1
@@ -163,4 +163,13 @@ def test_exported_stages_compute_the_numbers_of_the_single_compiled_plan_functio
     c_plan = read_plan_text(tmp_path / "plan.txt")  # %.17g: the doubles exactly
     planner = CompiledPlanner.for_footsteps(footsteps, params, weights, CodegenOptions(mode="vm"))  # plan_function
     compiled = planner.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0)
-    assert _compare(c_plan, compiled) <= 1e-14
+    # issue 11's contract: every signal within 1e-12 of plan_function relative to its own largest
+    # magnitude (the forward CoM recursion and the outputs hoist constants: measured <= 2e-14); the
+    # reverse-time plan and the MPC window to the bit (the window amplifies a last-bit change ~1e5-fold)
+    for key in KEYS + ("dcm_rk2", "dcm_dot_rk2", "vrp_rk2"):
+        ref = np.asarray(compiled.arrays()[key] if key in KEYS else compiled.extra[key], dtype=float)
+        error = float(np.max(np.abs(c_plan[key] - ref)))
+        scale = float(np.max(np.abs(ref)))
+        assert error <= 1e-12 * scale if scale > 0 else error == 0.0, (key, error, scale)
+        if key not in ("com", "com_dot", "com_ddot", "force", "ecmp", "zmp", "com_height_ref"):
+            assert error == 0.0, (key, error)

@@ -148,7 +148,7 @@ def write_c_planner(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100)
         f"#define TVDCM_MPC_HORIZON {int(mpc_horizon)}", f"#define TVDCM_GRAVITY {GRAVITY!r}",
         f"#define TVDCM_N_SEGMENTS {n_segments(int(n_steps))}", f"#define TVDCM_BLOCK {C_BLOCK}",
         *(f"#define TVDCM_{stage.upper()}_BLOCK tvdcm_{stage}_b{C_BLOCK}"
-          for stage in ("reverse", "reverse_constant", "forward") + (("mpc_backward", "mpc_forward") if mpc_horizon else ())),
+          for stage in (("mpc_backward", "mpc_forward") if mpc_horizon else ())),
         f"#define TVDCM_KERNEL_SZ_ARG {size['sz_arg']}", f"#define TVDCM_KERNEL_SZ_RES {size['sz_res']}",
         f"#define TVDCM_KERNEL_SZ_IW {size['sz_iw']}", f"#define TVDCM_KERNEL_SZ_W {size['sz_w']}",
         "#endif", ""]

@@ -8,9 +8,10 @@ of :func:`tvdcm_ocp.planning.mpc.plan_with_mpc` (Riccati solver).
 A kernel is built for a fixed number of footsteps S, grid size n and MPC window N; the
 footstep plan's durations and dt must give exactly n samples.
 
-Compiled mode calls the C planner that ``tvdcm export-c`` writes (the block stages of
-:func:`~tvdcm_ocp.planning.pipeline_casadi.c_stages` and their driver ``tvdcm_planner.c``, the
-same floating-point operations as ``plan_function``) through ctypes: the request goes in as one
+Compiled mode calls the C planner that ``tvdcm export-c`` writes (the stages of
+:func:`~tvdcm_ocp.planning.pipeline_casadi.c_stages` and the driver ``tvdcm_planner.c``: the
+reverse-time plan and the MPC window with ``plan_function``'s floating-point operations, the same
+bits; the forward CoM and the outputs within ~2e-14 relative) through ctypes: the request goes in as one
 packed array, the C writes every plan array once into one numpy buffer (a fresh one, or one
 whose earlier Plan is gone), and the :class:`Plan` holds views of it (no copies). The library is cached under a key of the planner's
 own inputs (steps, samples, window, block size, the generator's source digest, CasADi version,

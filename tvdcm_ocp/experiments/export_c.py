@@ -4,11 +4,12 @@ Writes into DIR:
 
 ==========================  =================================================================
 tvdcm_kernel.c, .h          the CasADi-generated stages of the planner (segment table,
-                            reference, reverse omega/DCM, forward CoM and output blocks, MPC:
+                            terminal conditions, MPC Riccati blocks:
                             :func:`tvdcm_ocp.planning.pipeline_casadi.c_stages`)
 tvdcm_config.h              sizes fixed at export: steps, samples, MPC window, work sizes
 tvdcm_planner.h, .c         the documented API: create/init, plan, destroy; input checks; the
-                            driver that calls the stages block by block on the plan arrays
+                            driver: references, reverse and forward recursions, outputs, and
+                            the calls of the stages, on the plan arrays
 main.c                      example: request text file -> plan text file; ``--bench REPS``
 Makefile                    ``make`` builds libtvdcm_planner.a and ./tvdcm_plan
 CMakeLists.txt              the same with CMake: static library target
@@ -29,21 +30,23 @@ function does not use get a ``(void)`` cast so that the library builds with
 ``-Wall -Wextra -Werror``. It holds no mutable static state: every work array lives in the
 planner struct the caller owns.
 
-Design: the library holds small SX stages (:func:`~tvdcm_ocp.planning.pipeline_casadi.c_stages`)
-rather than the single ``plan_function`` the Python path compiles, and ``tvdcm_planner.c`` drives
-them over the grid in blocks of ``TVDCM_BLOCK`` = 8 samples with pointers into the caller's plan
-arrays as their ``arg``/``res``: each number is written once where the caller reads it, the
-reverse-time recursion runs in time order (no reversal copies), and a sample's segment is found by
-a walk down the breaks (O(1) per sample). The latency-bound recursions and the throughput-bound
-per-sample arithmetic share each block, so the CPU overlaps them; blocks of 8 beat 2, 4 (call
-overhead), 16 and 32 (register pressure, code size). The floating-point operations are those of
-``plan_function`` in the same order. The build uses ``-O3 -fno-math-errno`` (portable, vectorised
-stores, sqrt one instruction, the same numbers as ``-O2``); ``-ffast-math`` is not used: it
-reorders operations and moves the plan by up to 6e-12 relative for no speed. The generated
-source is patched (:func:`tvdcm_ocp.compiled.c_sources.patch_generated`): fmax/fmin inline, no
-NULL tests, each store right after the value it writes and each load at its first use (CasADi
-writes a block's outputs at its end, so gcc spilled every value); the floating-point operations
-stay the same, bit for bit. The files themselves are written by
+Design: the generated stages (:func:`~tvdcm_ocp.planning.pipeline_casadi.c_stages`) are the
+segment table, the terminal conditions and the MPC's Riccati sweeps (blocks of ``TVDCM_BLOCK`` = 8
+samples); the per-sample work is in the driver ``tvdcm_planner.c``, written for the CPU: per
+segment its constants and sample range once; from t_f down, blocks of 64 samples whose references
+are computed (vectorised) just before the reverse-time omega recursion reaches them, the DCM
+recursion trailing it by 4 samples so that the two chains and the divisions overlap; from t_0 up,
+blocks whose forward CoM recursion is followed by their outputs and checks while they are in L1.
+The reverse-time plan (references, omega, the DCM, its velocity, the VRP) takes the floating-point
+operations of ``plan_function`` in its order, the same bits: the MPC window's weights (F = 1e6,
+R = 1e-4) amplify a last-bit change of the terminal DCM velocity to ~2e-11 relative in the window.
+The forward CoM recursion and the outputs (CoM rates, force, eCMP) hoist constants and reuse
+g / lambda from the reverse pass, within ~2e-14 relative (normwise per signal) of ``plan_function``.
+The build uses ``-O3 -fno-math-errno`` (portable, vectorised loops, sqrt one instruction);
+``-ffast-math`` is not used: it reorders operations and would move the reverse-time plan. The
+generated source is patched (:func:`tvdcm_ocp.compiled.c_sources.patch_generated`): fmax/fmin
+inline, no NULL tests, each store right after the value it writes and each load at its first use;
+its floating-point operations stay the same, bit for bit. The files themselves are written by
 :func:`tvdcm_ocp.compiled.c_sources.write_c_planner`, which the compiled Python backend
 (:class:`tvdcm_ocp.compiled.CompiledPlanner`) builds too.
 """

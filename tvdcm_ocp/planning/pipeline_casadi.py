@@ -279,35 +279,6 @@ def _stacked(parts: list) -> ca.SX:
     return ca.vertcat(*parts)
 
 
-def _reference_block(block: int, with_ecmp: bool) -> ca.Function:
-    """``block`` samples of :func:`~tvdcm_ocp.planning.references_casadi.reference_sample`.
-
-    Inputs: one segment column (12,) per sample (the C driver passes pointers into the segment
-    table: no gather) and the sample times t (block,). Outputs in time order: zmp (3 block),
-    [ecmp = zmp (3 block) without MPC], com_height (3 block), alpha (block) = sqrt(alpha^2),
-    alpha2 (block), phase (block), step_index (block).
-    """
-    from tvdcm_ocp.planning.references_casadi import N_ROWS, reference_sample
-
-    sample = reference_sample()
-    cols = [ca.SX.sym(f"segment_{i}", N_ROWS) for i in range(block)]
-    t = ca.SX.sym("t", block)
-    zmp, height, alpha2, phase, step = [], [], [], [], []
-    for i in range(block):
-        z, h, a2, ph, st, _ = sample(cols[i], t[i])
-        zmp.append(z)
-        height.append(h)
-        alpha2.append(a2)
-        phase.append(ph)
-        step.append(st)
-    zmp, alpha2 = _stacked(zmp), _stacked(alpha2)
-    outs = [zmp] + ([zmp] if with_ecmp else []) + [_stacked(height), ca.sqrt(alpha2), alpha2, _stacked(phase),
-                                                   _stacked(step)]
-    names = ["zmp"] + (["ecmp"] if with_ecmp else []) + ["com_height", "alpha", "alpha2", "phase", "step_index"]
-    return ca.Function(f"tvdcm_references_b{block}", [*cols, t], outs, [f"segment_{i}" for i in range(block)] + ["t"],
-                       names)
-
-
 def _terminal_function(n_steps: int) -> ca.Function:
     """Window, params, constant_omega, alpha^2 and ZMP at t_f -> reverse state (9), omega_0 and
     the terminal samples omega, omega_dot, DCM, VRP, DCM velocity (as in :func:`plan_function`)."""
@@ -318,49 +289,6 @@ def _terminal_function(n_steps: int) -> ca.Function:
     return ca.Function("tvdcm_terminal", [window, params, constant, a_f, e_f], [state_f, omega0, *terminal],
                        ["window", "params", "constant_omega", "alpha2_f", "zmp_f"],
                        ["state", "omega0", "omega", "omega_dot", "dcm", "vrp", "dcm_dot"])
-
-
-def _reverse_block(block: int, with_ecmp: bool, mode: str | None = None) -> ca.Function:
-    """References and ``block`` reverse-time steps of ``_reverse_step`` on samples k0 .. k0 + block - 1.
-
-    ``mode``: None reads constant_omega at run time (``if_else`` in every step, as
-    :func:`plan_function`); "time_varying" or "constant" fixes it, so the step is the selected
-    branch alone (the same value: ``if_else`` adds the branch to a zero) and the omega chain is
-    shorter. The driver picks the block by the request's constant_omega.
-
-    Inputs: the state at k0 + block, one segment column per sample (as :func:`_reference_block`),
-    the sample times, dt, constant_omega, omega_0. The references are evaluated inside the block,
-    so their (throughput-bound) arithmetic overlaps the (latency-bound) omega recursion. Outputs
-    in time order: the state at k0, the references of :func:`_reference_block` (without alpha2),
-    omega, omega_dot, DCM, VRP, DCM velocity, and DCM, DCM velocity, VRP again (the plan arrays
-    equal the reverse-time ones outside the MPC window: two stores instead of a copy pass).
-    """
-    from tvdcm_ocp.planning.references_casadi import N_ROWS
-
-    refs = _reference_block(block, with_ecmp)
-    step = _reverse_step()
-    state = ca.SX.sym("state_next", 9)
-    cols = [ca.SX.sym(f"segment_{i}", N_ROWS) for i in range(block)]
-    t = ca.SX.sym("t", block)
-    dt, constant, omega0 = ca.SX.sym("dt"), ca.SX.sym("constant_omega"), ca.SX.sym("omega0")
-    fixed = {None: constant, "time_varying": 0.0, "constant": 1.0}[mode]
-    ref_out = refs(*cols, t)
-    zmp, alpha2 = ref_out[0], ref_out[-3]
-    outs = [[None] * block for _ in range(5)]
-    s = state
-    for i in reversed(range(block)):
-        s, *o = step(s, ca.vertcat(zmp[3 * i: 3 * i + 3], alpha2[i]), dt, fixed, omega0)
-        for acc, v in zip(outs, o):
-            acc[i] = v
-    omega, omega_dot, dcm, vrp, dcm_dot = (_stacked(o) for o in outs)
-    ref_names = [n for n in refs.name_out() if n != "alpha2"]
-    ref_out = [o for n, o in zip(refs.name_out(), ref_out) if n != "alpha2"]
-    name = {None: "tvdcm_reverse", "time_varying": "tvdcm_reverse", "constant": "tvdcm_reverse_constant"}[mode]
-    return ca.Function(f"{name}_b{block}", [state, *cols, t, dt, constant, omega0],
-                       [s, *ref_out, omega, omega_dot, dcm, vrp, dcm_dot, dcm, dcm_dot, vrp],
-                       ["state_next", *[f"segment_{i}" for i in range(block)], "t", "dt", "constant_omega", "omega0"],
-                       ["state", *ref_names, "omega", "omega_dot", "dcm_rk2", "vrp_rk2", "dcm_dot_rk2", "dcm",
-                        "dcm_dot", "vrp"])
 
 
 def _forward_block(block: int, with_ecmp: bool) -> ca.Function:
@@ -488,18 +416,16 @@ def _mpc_forward_block(block: int) -> ca.Function:
 
 
 def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[str, ca.Function]:
-    """The stages of :func:`plan_function` as Functions a C driver chains sample block by block.
+    """The generated stages of the exported C planner (the rest is its driver ``tvdcm_planner.c``).
 
-    The numbers are those of :func:`plan_function` (the same SX steps in the same order); what
-    changes is who owns the arrays: every stage reads and writes the caller's plan arrays
-    through the pointers it is given, so nothing is copied into and out of a work array, and the
-    reverse-time recursion reads and writes its samples in time order (no reversal copies).
-    Keys: segments, references_b1 and terminal (the last sample and t_f), reverse_b{block} and
-    reverse_b1 (references and reverse recursion, time-varying omega), reverse_constant_b{block}
-    and _b1 (the same with the constant omega_0), with an MPC mpc_ends, mpc_backward_b{block},
-    _b1 and mpc_forward_b{block}, _b1 (the Riccati sweeps of :func:`~tvdcm_ocp.planning.riccati.riccati_function`
-    in blocks: the same steps), forward_b{block} and forward_b1 (forward CoM recursion and per-sample outputs),
-    outputs_b1 (the last sample).
+    The driver evaluates the references and the reverse-time omega/DCM recursion itself, with the
+    operations of :func:`plan_function` in the same order (the same bits: the MPC window
+    amplifies a last-bit change of the reverse-time plan to ~1e-11 relative), and the forward CoM
+    recursion and per-sample outputs with per-segment and per-sample constants hoisted (within
+    ~1e-15 relative). The stages here are the small or branchy parts: segments (the segment
+    table), terminal (the conditions at t_f), and with an MPC mpc_ends, mpc_backward_b{block},
+    _b1 and mpc_forward_b{block}, _b1 (the Riccati sweeps of
+    :func:`~tvdcm_ocp.planning.riccati.riccati_function` in blocks: the same steps).
     """
     from tvdcm_ocp.planning.references_casadi import segment_table
 
@@ -508,13 +434,7 @@ def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[s
     window, params = ca.SX.sym("window", window_size(n_steps)), ca.SX.sym("params", len(PARAM_NAMES))
     stages = {"segments": ca.Function("tvdcm_segments", [window, params], segment_table(n_steps)(window, params),
                                       ["window", "params"], ["table", "breaks"]),
-              "references_b1": _reference_block(1, with_ecmp=not mpc_horizon),
-              "terminal": _terminal_function(n_steps),
-              "outputs_b1": _output_block(1, with_ecmp=bool(mpc_horizon))}
-    for b in sorted({int(block), 1}):
-        stages[f"reverse_b{b}"] = _reverse_block(b, with_ecmp=not mpc_horizon, mode="time_varying")
-        stages[f"reverse_constant_b{b}"] = _reverse_block(b, with_ecmp=not mpc_horizon, mode="constant")
-        stages[f"forward_b{b}"] = _forward_block(b, with_ecmp=bool(mpc_horizon))
+              "terminal": _terminal_function(n_steps)}
     if mpc_horizon:  # the O(N) Riccati solve of eq. 19 in blocks, the numbers of riccati_function
         stages["mpc_ends"] = _mpc_ends()
         for b in sorted({int(block), 1}):

@@ -1,15 +1,18 @@
-/* tvdcm_planner.c - API and driver of the CasADi-generated planner stages (see the header).
+/* tvdcm_planner.c - API and driver of the planner (see the header).
  *
- * The stages (tvdcm_kernel.c, tvdcm_ocp.planning.pipeline_casadi.c_stages) compute blocks of
- * TVDCM_BLOCK samples; this driver walks the grid and hands each stage pointers into the
- * caller's plan arrays, so every number is written once where the caller reads it:
- *   1. segment table of the footstep window;
- *   2. references of the last sample and the terminal conditions at t_f;
- *   3. references and the reverse-time omega/DCM recursion, block by block from t_f down to 0
- *      (the segment of each t_k found by a walk down the breaks);
- *   4. the MPC window (if TVDCM_MPC_HORIZON > 0) overwrites samples 0..N of DCM, velocity, VRP;
- *   5. the forward CoM recursion with the per-sample CoM rates, force (and eCMP with the MPC).
- * Latency-bound recursions and throughput-bound per-sample arithmetic share each block. */
+ * The generated stages (tvdcm_kernel.c, tvdcm_ocp.planning.pipeline_casadi.c_stages) compute the
+ * segment table, the terminal conditions and the MPC's Riccati sweeps; this driver computes the
+ * per-sample work itself, writing every number once where the caller reads it:
+ *   1. segment table of the footstep window (stage), each segment's constants and sample range;
+ *   2. from t_f down to 0, block by block: the references of the block (vectorised), then the
+ *      reverse-time omega recursion over it with the DCM recursion LAG samples behind (the
+ *      terminal conditions at t_f from a stage). The operations are plan_function's in its order:
+ *      the reverse-time plan is the Python planner's to the bit (the MPC window amplifies a
+ *      last-bit change of it to ~1e-11 relative);
+ *   3. the MPC window (if TVDCM_MPC_HORIZON > 0) overwrites samples 0..N of DCM, velocity, VRP;
+ *   4. block by block from 0: the forward CoM recursion, then the per-sample CoM rates, force (and
+ *      eCMP with the MPC) and the admissibility checks, with constants hoisted out of the samples
+ *      (within ~1e-15 relative of plan_function). */
 #include "tvdcm_planner.h"
 
 #include <math.h>
@@ -23,6 +26,12 @@
 #define N_ROWS 12 /* rows of a segment column */
 #define N TVDCM_N_SAMPLES
 
+/* A segment of the references: local time s = (t - t0) / dur; ZMP p0 + dp h(s); height z0 + dz q(s),
+ * dz1 = dz / dur; dur2 = dur^2; phase kind, step index. */
+struct segment_constants {
+  double t0, dur, dur2, p0[3], dp[3], z0, dz, dz1, kind, step;
+};
+
 struct tvdcm_planner {
   const casadi_real* arg[TVDCM_KERNEL_SZ_ARG];
   casadi_real* res[TVDCM_KERNEL_SZ_RES];
@@ -31,9 +40,12 @@ struct tvdcm_planner {
   double params[5];
   double com0[3], constant_omega[1], dcm0[3], dcm_dot0[3], from_plan[1], weights[4];
   double table[N_ROWS * TVDCM_N_SEGMENTS], breaks[TVDCM_N_SEGMENTS + 1];
-  double alpha2[1];                   /* alpha^2 at t_f [1/s^2] */
-  double state[2][9], omega0[1];      /* reverse-recursion state (double buffered) */
-  double com_state[2][7];             /* forward CoM recursion state */
+  double alpha2[N];                   /* alpha^2 of the references [1/s^2] */
+  double g_lambda[N];                 /* g / lambda, lambda = omega^2 - omega_dot (eq. 11) [m] */
+  double rate[N];                     /* b = omega - omega_dot / omega (eq. 10) [1/s] */
+  double state[9], omega0[1], vrp_f[3]; /* reverse-recursion state at t_f */
+  struct segment_constants seg[TVDCM_N_SEGMENTS];
+  int first[TVDCM_N_SEGMENTS + 1], full[TVDCM_N_SEGMENTS]; /* sample ranges of the segments */
 #if TVDCM_MPC_HORIZON > 0
   double mpc_s[2][9], mpc_x[2][6];    /* Riccati (P, p) and rollout states (double buffered) */
   double gains[5 * TVDCM_MPC_HORIZON], stage[TVDCM_MPC_HORIZON]; /* K_k, k_k; stage flags */
@@ -145,66 +157,169 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
 
 #define CALL(f) do { if (f(pl->arg, pl->res, pl->iw, pl->w, 0)) return TVDCM_ERR_KERNEL; } while (0)
 
-/* The segment of t: the last one starting at or before t (CasADi's low, numpy's searchsorted
- * right - 1), walking down from *seg: the reverse recursion visits the samples backwards. */
-static const double* segment(const tvdcm_planner* pl, double t, int* seg) {
-  while (*seg > 0 && t < pl->breaks[*seg]) --*seg;
-  return pl->table + N_ROWS * *seg;
+/* Samples per block: the passes over a block (references, then the reverse recursion over them;
+ * the forward recursion, then the outputs and the checks) find its arrays in L1. */
+#define BLOCK 64
+
+/* The segments' constants and sample ranges (eqs. 13, 14, Sec. IV-A).
+ *
+ * Sample k belongs to the last segment starting at or before t_k (CasADi's low, numpy's
+ * searchsorted right - 1; a zero-length segment gets no sample): segment j holds the samples
+ * first[j] .. first[j + 1] - 1. There t_k >= t0 = breaks[j], so the local time s = (t_k - t0) / T
+ * is >= 0; s >= 1 only at the segment's end (s grows with k): from sample full[j] on s = 1, before
+ * it no clamp is needed. Per segment 1 / T and the ZMP and height steps (scaled by 1 / T, 1 / T^2)
+ * are computed once, so a sample costs multiplications only, besides one division and a sqrt. */
+static void segments(tvdcm_planner* pl, tvdcm_plan_result* plan) {
+  const double dt = pl->params[0];
+  int j, k, hi = 0;
+  for (k = 0; k < N; ++k) plan->t[k] = (double)k * dt;
+  pl->first[0] = 0;
+  for (j = 0; j < TVDCM_N_SEGMENTS; ++j) {
+    const double* col = pl->table + N_ROWS * j;
+    const double t0 = col[0], dur = col[1] > 1e-9 ? col[1] : 1e-9, inv = 1.0 / dur;
+    struct segment_constants* c = &pl->seg[j];
+    int lo = hi;
+    c->t0 = t0; c->dur = dur; c->dur2 = dur * dur;
+    c->p0[0] = col[2]; c->p0[1] = col[3]; c->p0[2] = col[4];
+    c->dp[0] = col[5] - col[2]; c->dp[1] = col[6] - col[3]; c->dp[2] = col[7] - col[4];
+    c->z0 = col[8]; c->dz = col[9] - col[8]; c->dz1 = c->dz * inv;
+    c->kind = col[10]; c->step = col[11];
+    if (j == TVDCM_N_SEGMENTS - 1) hi = N;
+    else while (hi < N && plan->t[hi] < pl->breaks[j + 1]) ++hi;
+    pl->first[j + 1] = hi;
+    for (k = hi; k > lo && (plan->t[k - 1] - t0) / dur >= 1.0; --k) {}
+    pl->full[j] = k;
+  }
 }
 
-/* The references of the last sample, the terminal conditions at t_f, then the references and
- * the reverse-time omega/DCM recursion block by block from t_f down to t_0. */
-static int reverse(tvdcm_planner* pl, tvdcm_plan_result* plan) {
-  int k, k0, i, len, r, hi = N - 1, cur = 0, seg = TVDCM_N_SEGMENTS - 1;
-  const double dt = pl->params[0];
-  for (k = 0; k < N; ++k) plan->t[k] = (double)k * dt;
-  pl->arg[0] = segment(pl, plan->t[N - 1], &seg); pl->arg[1] = plan->t + N - 1;
-  r = 0;
-  pl->res[r++] = plan->zmp[N - 1];
+/* One sample at the segment's local time s in [0, 1]: the operations of reference_sample in its
+ * order (the same bits: the MPC window amplifies a last-bit change of the reverse-time plan to
+ * ~1e-11), except zd, an output only, scaled by 1 / T instead of divided by T. `height` is a literal
+ * at the call sites (a loop per case): without a height change (double support) z = z0 and
+ * zd = zdd = 0, as reference_sample gives them. */
+static inline void reference_at(tvdcm_planner* pl, tvdcm_plan_result* plan, const struct segment_constants* c,
+                                int k, double s, const int height) {
+  const double h = s * s * (3.0 - 2.0 * s);  /* zero-velocity Hermite cubic */
+  const double zx = c->p0[0] + c->dp[0] * h, zy = c->p0[1] + c->dp[1] * h, zz = c->p0[2] + c->dp[2] * h;
+  double z = c->z0, zd = 0.0, zdd = 0.0, a2;
+  if (height) {  /* zero-velocity, zero-acceleration Hermite quintic */
+    z = c->z0 + c->dz * (s * (s * s) * (10.0 + s * (-15.0 + 6.0 * s)));
+    zd = c->dz1 * (s * s * (30.0 + s * (-60.0 + 30.0 * s)));
+    zdd = c->dz * (s * (60.0 + s * (-180.0 + 120.0 * s))) / c->dur2;
+  }
+  plan->zmp[k][0] = zx; plan->zmp[k][1] = zy; plan->zmp[k][2] = zz;
 #if TVDCM_MPC_HORIZON == 0
-  pl->res[r++] = plan->ecmp[N - 1];
+  plan->ecmp[k][0] = zx; plan->ecmp[k][1] = zy; plan->ecmp[k][2] = zz;
 #endif
-  pl->res[r++] = plan->com_height_ref[N - 1]; pl->res[r++] = plan->alpha + N - 1; pl->res[r++] = pl->alpha2;
-  pl->res[r++] = plan->phase + N - 1; pl->res[r++] = plan->step_index + N - 1;
-  CALL(tvdcm_references_b1);
+  plan->com_height_ref[k][0] = z; plan->com_height_ref[k][1] = zd; plan->com_height_ref[k][2] = zdd;
+  a2 = (zdd + TVDCM_GRAVITY) / (z - zz);  /* eq. 13 with the eCMP = ZMP */
+  pl->alpha2[k] = a2;
+  plan->alpha[k] = sqrt(a2);
+  /* the VRP's x, y (eq. 11) of the reverse-time plan and of the plan (the MPC overwrites 0..N) */
+  plan->vrp_rk2[k][0] = plan->vrp[k][0] = zx; plan->vrp_rk2[k][1] = plan->vrp[k][1] = zy;
+  plan->phase[k] = c->kind; plan->step_index[k] = c->step;
+}
+
+static inline void segment_range(tvdcm_planner* pl, tvdcm_plan_result* plan, const struct segment_constants* c,
+                                 int lo, int full, int hi) {
+  int k;
+  if (c->dz != 0.0) {
+    for (k = lo; k < full; ++k) reference_at(pl, plan, c, k, (plan->t[k] - c->t0) / c->dur, 1);
+  } else {
+    for (k = lo; k < full; ++k) reference_at(pl, plan, c, k, (plan->t[k] - c->t0) / c->dur, 0);
+  }
+  for (k = full; k < hi; ++k) reference_at(pl, plan, c, k, 1.0, 1);
+}
+
+/* The references of samples lo .. hi - 1, segment by segment. */
+static void references(tvdcm_planner* pl, tvdcm_plan_result* plan, int lo, int hi) {
+  int j;
+  for (j = 0; j < TVDCM_N_SEGMENTS; ++j) {
+    const int a = pl->first[j] > lo ? pl->first[j] : lo, b = pl->first[j + 1] < hi ? pl->first[j + 1] : hi;
+    const int full = pl->full[j] < a ? a : pl->full[j] > b ? b : pl->full[j];
+    if (a < b) segment_range(pl, plan, &pl->seg[j], a, full, b);
+  }
+}
+
+/* The reverse-time omega/DCM recursion from t_f down to t_0 (eqs. 10, 11, 16, 17), the operations
+ * of plan_function's reverse step in its order (the same bits, see reference_at).
+ *
+ * The omega step (heun_omega_reverse) is the latency-bound chain; from omega_k follow
+ * omega_dot = omega^2 - alpha^2, b = omega - omega_dot / omega (eq. 10) and the VRP's z (eq. 11).
+ * The DCM step (heun_affine) trails it by LAG samples, so its divisions are long done when it
+ * needs them and the two chains overlap. The references of a block are computed (vectorised)
+ * when the omega step reaches it. `constant` is a literal at both call sites (a loop per mode). */
+static inline void dcm_step(tvdcm_planner* pl, tvdcm_plan_result* plan, int k, double h, double dt, double hdt,
+                            double* x1, double* y1, double* z1) {
+  const double b0 = pl->rate[k], b1 = pl->rate[k + 1];
+  const double vx0 = plan->vrp_rk2[k][0], vy0 = plan->vrp_rk2[k][1], vz0 = plan->vrp_rk2[k][2];
+  const double* v1 = plan->vrp_rk2[k + 1];
+  const double A = ((1.0 - h * b1) - h * b0) + hdt * (b0 * b1), c1 = b1 * (1.0 - dt * b0);
+  const double x0 = A * *x1 + h * (c1 * v1[0] + b0 * vx0);
+  const double y0 = A * *y1 + h * (c1 * v1[1] + b0 * vy0);
+  const double z0 = A * *z1 + h * (c1 * v1[2] + b0 * vz0);
+  const double xd = b0 * (x0 - vx0), yd = b0 * (y0 - vy0), zd = b0 * (z0 - vz0);
+  /* the plan equals the reverse-time plan outside the MPC window (which overwrites 0..N) */
+  plan->dcm_rk2[k][0] = plan->dcm[k][0] = x0; plan->dcm_rk2[k][1] = plan->dcm[k][1] = y0;
+  plan->dcm_rk2[k][2] = plan->dcm[k][2] = z0;
+  plan->dcm_dot_rk2[k][0] = plan->dcm_dot[k][0] = xd; plan->dcm_dot_rk2[k][1] = plan->dcm_dot[k][1] = yd;
+  plan->dcm_dot_rk2[k][2] = plan->dcm_dot[k][2] = zd;
+  *x1 = x0; *y1 = y0; *z1 = z0;
+}
+
+#define LAG 4
+
+static inline int reverse_loop(tvdcm_planner* pl, tvdcm_plan_result* plan, const int constant) {
+  const double dt = pl->params[0], h = 0.5 * dt, hdt = h * dt, g = TVDCM_GRAVITY;
+  const double* s = pl->state;
+  double w1, a1, x1, y1, z1, g_constant = 0.0;
+  int k, lo = N > BLOCK ? N - BLOCK : 0;
+  references(pl, plan, lo, N);
   pl->arg[0] = pl->window; pl->arg[1] = pl->params; pl->arg[2] = pl->constant_omega;
-  pl->arg[3] = pl->alpha2; pl->arg[4] = plan->zmp[N - 1];
-  pl->res[0] = pl->state[0]; pl->res[1] = pl->omega0; pl->res[2] = plan->omega + N - 1;
+  pl->arg[3] = pl->alpha2 + N - 1; pl->arg[4] = plan->zmp[N - 1];
+  pl->res[0] = pl->state; pl->res[1] = pl->omega0; pl->res[2] = plan->omega + N - 1;
   pl->res[3] = plan->omega_dot + N - 1; pl->res[4] = plan->dcm_rk2[N - 1]; pl->res[5] = plan->vrp_rk2[N - 1];
   pl->res[6] = plan->dcm_dot_rk2[N - 1];
-  CALL(tvdcm_terminal);
+  CALL(tvdcm_terminal); /* omega, omega_dot, DCM, VRP, DCM velocity at t_f */
   memcpy(plan->dcm[N - 1], plan->dcm_rk2[N - 1], sizeof(plan->dcm[0]));
-  memcpy(plan->vrp[N - 1], plan->vrp_rk2[N - 1], sizeof(plan->vrp[0]));
   memcpy(plan->dcm_dot[N - 1], plan->dcm_dot_rk2[N - 1], sizeof(plan->dcm_dot[0]));
-  for (; hi > 0; hi = k0, cur = !cur) {
-    len = hi >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
-    k0 = hi - len;
-    pl->arg[0] = pl->state[cur];
-    if (plan->t[k0] >= pl->breaks[seg]) { /* the whole block in the current segment (the usual case) */
-      const double* column = pl->table + N_ROWS * seg;
-      for (i = 0; i < len; ++i) pl->arg[1 + i] = column;
-    } else {
-      for (i = len - 1; i >= 0; --i) pl->arg[1 + i] = segment(pl, plan->t[k0 + i], &seg);
+  memcpy(plan->vrp[N - 1], plan->vrp_rk2[N - 1], sizeof(plan->vrp[0]));
+  w1 = s[0]; a1 = s[1]; x1 = s[2]; y1 = s[3]; z1 = s[4];
+  pl->rate[N - 1] = s[8];
+  pl->g_lambda[N - 1] = g / (plan->omega[N - 1] * plan->omega[N - 1] - plan->omega_dot[N - 1]);
+  if (constant) g_constant = g / (w1 * w1);
+  for (k = N - 2; k >= 0; --k) {
+    double a0, w0, od, b0, gl;
+    if (k < lo) {
+      const int hi = lo;
+      lo = hi > BLOCK ? hi - BLOCK : 0;
+      references(pl, plan, lo, hi);
     }
-    pl->arg[1 + len] = plan->t + k0; pl->arg[2 + len] = pl->params; pl->arg[3 + len] = pl->constant_omega;
-    pl->arg[4 + len] = pl->omega0;
-    r = 0;
-    pl->res[r++] = pl->state[!cur];
-    pl->res[r++] = plan->zmp[k0];
-#if TVDCM_MPC_HORIZON == 0
-    pl->res[r++] = plan->ecmp[k0];
-#endif
-    pl->res[r++] = plan->com_height_ref[k0]; pl->res[r++] = plan->alpha + k0; pl->res[r++] = plan->phase + k0;
-    pl->res[r++] = plan->step_index + k0; pl->res[r++] = plan->omega + k0; pl->res[r++] = plan->omega_dot + k0;
-    pl->res[r++] = plan->dcm_rk2[k0]; pl->res[r++] = plan->vrp_rk2[k0]; pl->res[r++] = plan->dcm_dot_rk2[k0];
-    pl->res[r++] = plan->dcm[k0]; pl->res[r++] = plan->dcm_dot[k0]; pl->res[r++] = plan->vrp[k0];
-    if (pl->constant_omega[0] > 0.5) {
-      if (len == TVDCM_BLOCK) CALL(TVDCM_REVERSE_CONSTANT_BLOCK); else CALL(tvdcm_reverse_constant_b1);
+    a0 = pl->alpha2[k];
+    if (constant) {
+      w0 = w1; od = 0.0; b0 = w1; gl = g_constant;
     } else {
-      if (len == TVDCM_BLOCK) CALL(TVDCM_REVERSE_BLOCK); else CALL(tvdcm_reverse_b1);
+      const double wp = w1 * (1.0 - dt * w1) + dt * a1;
+      double u0;
+      w0 = ((w1 - h * (w1 * w1)) + h * (a1 + a0)) - h * (wp * wp);
+      u0 = w0 * w0;
+      od = u0 - a0;
+      b0 = w0 - od / w0;
+      gl = g / (u0 - od);
+      w1 = w0; a1 = a0;
     }
+    plan->omega[k] = w0; plan->omega_dot[k] = od; pl->rate[k] = b0; pl->g_lambda[k] = gl;
+    plan->vrp_rk2[k][2] = plan->vrp[k][2] = plan->zmp[k][2] + gl;
+    if (k + LAG <= N - 2) dcm_step(pl, plan, k + LAG, h, dt, hdt, &x1, &y1, &z1);
   }
+  for (k = (LAG <= N - 2 ? LAG : N - 1) - 1; k >= 0; --k) dcm_step(pl, plan, k, h, dt, hdt, &x1, &y1, &z1);
   return TVDCM_OK;
+}
+
+/* The segments, then block by block from t_f: the references and the reverse recursion. */
+static int references_and_reverse(tvdcm_planner* pl, tvdcm_plan_result* plan) {
+  segments(pl, plan);
+  return pl->constant_omega[0] > 0.5 ? reverse_loop(pl, plan, 1) : reverse_loop(pl, plan, 0);
 }
 
 /* The MPC window on samples 0..N (eq. 19) overwrites the plan there: the window's ends, the
@@ -246,54 +361,68 @@ static int blend(tvdcm_planner* pl, tvdcm_plan_result* plan) {
   return TVDCM_OK;
 }
 
-static void output_results(tvdcm_planner* pl, tvdcm_plan_result* plan, int k, int r) {
-#if TVDCM_MPC_HORIZON > 0
-  pl->res[r++] = plan->ecmp[k];
-  pl->res[r++] = plan->zmp[k];
-#endif
-  pl->res[r++] = plan->com_dot[k]; pl->res[r++] = plan->com_ddot[k]; pl->res[r++] = plan->force[k];
+/* 1 if alpha^2 <= 0, zdd <= -g or omega <= 0 at a sample of lo .. hi - 1, or a DCM, CoM or force
+ * there is not finite (x - x is 0 for a finite x only). */
+static int inadmissible(const tvdcm_plan_result* plan, int lo, int hi) {
+  int k, bad = 0;
+  for (k = lo; k < hi; ++k) {
+    const double f = plan->dcm[k][0] + plan->dcm[k][1] + plan->dcm[k][2] + plan->com[k][0] + plan->com[k][1]
+                     + plan->com[k][2] + plan->force[k][2];
+    bad |= !isgreater(plan->alpha[k], 0.0) | !isgreater(plan->omega[k], 0.0)
+           | !isgreater(plan->com_height_ref[k][2] + TVDCM_GRAVITY, 0.0) | !(f - f == 0.0);
+  }
+  return bad;
 }
 
-/* CoM by forward RK2 (eq. 7) from com0 and, in the same blocks, the per-sample CoM rates, force
- * (and eCMP with the MPC) of eqs. 7, 9, 11; the last sample's outputs alone. */
+/* CoM by forward RK2 (eq. 7) from com0: x1 = a x0 + beta xi0 + gamma xi1 (heun_affine with
+ * b = omega, r = xi: gamma = h omega1, beta = h omega0 (1 - dt omega1), a = (1 - gamma) - beta),
+ * then per sample the CoM rates, force (eqs. 7, 9) and, with the MPC, the eCMP (eq. 11) of the
+ * blended plan (g / lambda from the references), and the admissibility checks, block by block. */
 static int forward(tvdcm_planner* pl, tvdcm_plan_result* plan) {
-  int lo, len, cur = 0;
+  const double dt = pl->params[0], h = 0.5 * dt, mass = pl->params[2], g = TVDCM_GRAVITY;
+  double x = pl->com0[0], y = pl->com0[1], z = pl->com0[2];
+  int k, lo, hi, bad = 0;
   memcpy(plan->com[0], pl->com0, sizeof(pl->com0));
-  memcpy(pl->com_state[0], pl->com0, sizeof(pl->com0));
-  memcpy(pl->com_state[0] + 3, plan->dcm[0], sizeof(plan->dcm[0]));
-  pl->com_state[0][6] = plan->omega[0];
-  for (lo = 0; lo < N - 1; lo += len, cur = !cur) {
-    len = N - 1 - lo >= TVDCM_BLOCK ? TVDCM_BLOCK : 1;
-    pl->arg[0] = pl->com_state[cur]; pl->arg[1] = plan->omega + lo + 1; pl->arg[2] = plan->dcm[lo + 1];
-    pl->arg[3] = plan->vrp[lo]; pl->arg[4] = plan->dcm[lo]; pl->arg[5] = plan->omega + lo;
-    pl->arg[6] = plan->omega_dot + lo; pl->arg[7] = pl->params; pl->arg[8] = pl->params + 2;
-    pl->res[0] = pl->com_state[!cur]; pl->res[1] = plan->com[lo + 1];
-    output_results(pl, plan, lo, 2);
-    if (len == TVDCM_BLOCK) CALL(TVDCM_FORWARD_BLOCK); else CALL(tvdcm_forward_b1);
+  for (lo = 0; lo < N; lo = hi) {
+    hi = N - lo > BLOCK ? lo + BLOCK : N;
+    for (k = lo; k < hi && k < N - 1; ++k) {
+      const double w1 = plan->omega[k + 1], g0 = h * plan->omega[k], g1 = h * w1;
+      const double beta = g0 * (1.0 - dt * w1), a = (1.0 - g1) - beta;
+      x = a * x + (beta * plan->dcm[k][0] + g1 * plan->dcm[k + 1][0]);
+      y = a * y + (beta * plan->dcm[k][1] + g1 * plan->dcm[k + 1][1]);
+      z = a * z + (beta * plan->dcm[k][2] + g1 * plan->dcm[k + 1][2]);
+      plan->com[k + 1][0] = x; plan->com[k + 1][1] = y; plan->com[k + 1][2] = z;
+    }
+    for (k = lo; k < hi; ++k) {
+      const double w = plan->omega[k], lam = w * w - plan->omega_dot[k];
+      const double xdd = lam * (plan->com[k][0] - plan->vrp[k][0]), ydd = lam * (plan->com[k][1] - plan->vrp[k][1]);
+      const double zdd = lam * (plan->com[k][2] - plan->vrp[k][2]);
+      plan->com_dot[k][0] = w * (plan->dcm[k][0] - plan->com[k][0]);
+      plan->com_dot[k][1] = w * (plan->dcm[k][1] - plan->com[k][1]);
+      plan->com_dot[k][2] = w * (plan->dcm[k][2] - plan->com[k][2]);
+      plan->com_ddot[k][0] = xdd; plan->com_ddot[k][1] = ydd; plan->com_ddot[k][2] = zdd;
+      plan->force[k][0] = mass * xdd; plan->force[k][1] = mass * ydd; plan->force[k][2] = mass * (zdd + g);
+#if TVDCM_MPC_HORIZON > 0
+      plan->ecmp[k][0] = plan->zmp[k][0] = plan->vrp[k][0];
+      plan->ecmp[k][1] = plan->zmp[k][1] = plan->vrp[k][1];
+      plan->ecmp[k][2] = plan->zmp[k][2] = plan->vrp[k][2] - pl->g_lambda[k];
+#endif
+    }
+    bad |= inadmissible(plan, lo, hi);
   }
-  pl->arg[0] = plan->vrp[N - 1]; pl->arg[1] = plan->dcm[N - 1]; pl->arg[2] = plan->com[N - 1];
-  pl->arg[3] = plan->omega + N - 1; pl->arg[4] = plan->omega_dot + N - 1; pl->arg[5] = pl->params + 2;
-  output_results(pl, plan, N - 1, 0);
-  CALL(tvdcm_outputs_b1);
-  return TVDCM_OK;
+  return bad ? TVDCM_ERR_INADMISSIBLE : TVDCM_OK;
 }
 
 /* Every stage on the packed inputs already in pl, then the admissibility check. */
 static int run(tvdcm_planner* pl, tvdcm_plan_result* plan) {
-  int status, k;
+  int status;
   pl->arg[0] = pl->window; pl->arg[1] = pl->params;
   pl->res[0] = pl->table; pl->res[1] = pl->breaks;
   CALL(tvdcm_segments);
   plan->duration[0] = pl->breaks[TVDCM_N_SEGMENTS];
-  if ((status = reverse(pl, plan)) != TVDCM_OK || (status = blend(pl, plan)) != TVDCM_OK
+  if ((status = references_and_reverse(pl, plan)) != TVDCM_OK || (status = blend(pl, plan)) != TVDCM_OK
       || (status = forward(pl, plan)) != TVDCM_OK)
     return status;
-  for (k = 0; k < TVDCM_N_SAMPLES; ++k) {
-    if (!(plan->alpha[k] > 0.0) || !(plan->omega[k] > 0.0) || !(plan->com_height_ref[k][2] + TVDCM_GRAVITY > 0.0)
-        || !isfinite(plan->dcm[k][0] + plan->dcm[k][1]
-        + plan->dcm[k][2] + plan->com[k][0] + plan->com[k][1] + plan->com[k][2] + plan->force[k][2]))
-      return TVDCM_ERR_INADMISSIBLE;
-  }
   return TVDCM_OK;
 }
 
