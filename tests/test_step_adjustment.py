@@ -116,11 +116,12 @@ def test_later_footsteps_follow_an_adjustment_where_they_still_land_flat():
     poses = (FootPose(plan.steps[1].pose.x - 0.2, plan.steps[1].pose.y + 0.05, 0.0, 0.0),)
     out = adjusted_plan(plan, 1, poses, 0.9, {plan.steps[1].side: np.array([-0.2, 0.05])}, None)
     assert out.steps[1].pose == poses[0] and out.steps[1].ss_duration == 0.9
-    assert out.steps[0] == plan.steps[0] and out.steps[2] == plan.steps[2]  # the other side: unchanged
-    same_side = [j for j in range(2, len(plan.steps)) if plan.steps[j].side is plan.steps[1].side]
-    for j in same_side:  # along their heading (x) only: the step width comes back
-        assert out.steps[j].pose.x == pytest.approx(plan.steps[j].pose.x - 0.2, abs=1e-15)
-        assert out.steps[j].pose.y == pytest.approx(plan.steps[j].pose.y, abs=1e-15)
+    assert out.steps[0] == plan.steps[0]
+    for j in range(2, len(plan.steps)):
+        same = plan.steps[j].side is plan.steps[1].side
+        # along the heading (x) by the own side's shift; sideways both feet alike: the nominal width
+        assert out.steps[j].pose.x == pytest.approx(plan.steps[j].pose.x - (0.2 if same else 0.0), abs=1e-15)
+        assert out.steps[j].pose.y == pytest.approx(plan.steps[j].pose.y + 0.05, abs=1e-15)
     with pytest.raises(ConfigError):  # onto the stance sole
         adjusted_plan(plan, 1, (FootPose(plan.steps[0].pose.x, plan.steps[0].pose.y, 0.0, 0.0),), 0.9, {}, None)
 

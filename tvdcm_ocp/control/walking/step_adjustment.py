@@ -321,21 +321,24 @@ def adjusted_plan(footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...
                   shift: dict[Side, np.ndarray], terrain: Terrain | None) -> FootstepPlan:
     """The walk's footsteps with footstep ``step`` (and ``step + 1``) at ``poses``, ``step``'s single
     support lasting ``ss_duration`` [s], and every later footstep translated along its own heading by
-    that component of ``shift[side]`` (2,) [m] (the walk goes on from where the feet are; the step
-    width returns to the nominal one), where it then still stands flat on a surface at its height
-    (else it stays). ConfigError when the soles would overlap."""
+    that component of ``shift[side]`` (2,) [m], and sideways by the mean sideways shift of the
+    adjusted feet (the walk goes on from where the feet are, at the nominal step width), where it
+    then still stands flat on a surface at its height (else it stays). ConfigError when the soles
+    would overlap."""
     steps = list(footsteps.steps)
     for i, pose in enumerate(poses):
         s = steps[step + i]
         steps[step + i] = Footstep(s.side, pose, s.ds_duration, ss_duration if i == 0 else s.ss_duration)
+    lateral = np.mean([d for d in shift.values()], axis=0) if shift else np.zeros(2)
     for j in range(step + len(poses), len(steps)):
         s = steps[j]
-        d = shift.get(s.side)
-        if d is None:
+        d = shift.get(s.side, np.zeros(2))
+        if not shift:
             continue
         c, sn = math.cos(s.pose.yaw), math.sin(s.pose.yaw)
         along = c * d[0] + sn * d[1]
-        moved = replace(s.pose, x=s.pose.x + along * c, y=s.pose.y + along * sn)
+        side = -sn * lateral[0] + c * lateral[1]  # the same sideways shift for both feet: nominal width
+        moved = replace(s.pose, x=s.pose.x + along * c - side * sn, y=s.pose.y + along * sn + side * c)
         if flat_on(terrain, moved, footsteps.sole, s.pose.z, 0.0):
             steps[j] = Footstep(s.side, moved, s.ds_duration, s.ss_duration)
     return replace(footsteps, steps=tuple(steps))
