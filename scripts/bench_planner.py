@@ -501,12 +501,15 @@ def paper_case_bench(reps: int, workdir: Path) -> dict:
     plan_vm = vm.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0)
     agreement = {
         "floats_vs_numpy_loops_max_abs": float(max(np.max(np.abs(dcm_f - dcm_np)), np.max(np.abs(com_f - com_np)))),
-        "compiled_vs_vm_max_abs": float(max(np.max(np.abs(a - b)) for a, b in zip(
-            (plan.dcm, plan.com, plan.vrp, plan.force), (plan_vm.dcm, plan_vm.com, plan_vm.vrp, plan_vm.force)))),
+        # issue 11's contract: per signal, max |C - VM| / max |VM|; the reverse-time plan and the MPC
+        # window (dcm, vrp) to the bit, the forward CoM and outputs within 1e-12
+        "compiled_vs_vm_rel": {k: float(np.max(np.abs(getattr(plan, k) - getattr(plan_vm, k)))
+                                        / np.max(np.abs(getattr(plan_vm, k)))) for k in ("dcm", "vrp", "com", "force")},
         "compiled_vs_floats_dcm_rel": _rel(plan.dcm, dcm_f), "compiled_vs_floats_com_rel": _rel(plan.com, com_f),
     }
     assert agreement["floats_vs_numpy_loops_max_abs"] == 0.0, agreement
-    assert agreement["compiled_vs_vm_max_abs"] <= 1e-14, agreement
+    assert agreement["compiled_vs_vm_rel"]["dcm"] == agreement["compiled_vs_vm_rel"]["vrp"] == 0.0, agreement
+    assert max(agreement["compiled_vs_vm_rel"].values()) <= 1e-12, agreement
     assert max(agreement["compiled_vs_floats_dcm_rel"], agreement["compiled_vs_floats_com_rel"]) <= 1e-12, agreement
     if numba is not None:
         dcm_nb, com_nb = numba_planner(footsteps, params, horizon, dcm0, dcm_dot0)
