@@ -71,14 +71,15 @@ def test_casadi_references_equal_the_numpy_references_on_every_shipped_config(co
               pack_params(params.dt, params.com_height, params.mass, params.zmp.ds_end, params.zmp.ss_end))
     try:
         refs = sample_references(footsteps, dt=params.dt, com_height=params.com_height, mass=params.mass,
-                                 zmp=params.zmp)
+                                 zmp=params.zmp, descent=params.com_height_descent)
     except InadmissiblePlanError:  # inadmissible on purpose: the CasADi references show why
         from tvdcm_ocp.references.sampled import time_grid
 
-        out = reference_samples(len(footsteps.steps), time_grid(footsteps.duration, params.dt).size)(*packed)
+        out = reference_samples(len(footsteps.steps), time_grid(footsteps.duration, params.dt).size,
+                                params.com_height_descent.fraction)(*packed)
         assert np.min(np.array(out[2])[2] + 9.81) <= 0 or np.min(np.array(out[3])) <= 0
         return
-    out = reference_samples(len(footsteps.steps), refs.t.size)(*packed)
+    out = reference_samples(len(footsteps.steps), refs.t.size, params.com_height_descent.fraction)(*packed)
     t, zmp, height, alpha2, phase, step, duration, _ = (np.array(o) for o in out)
     np.testing.assert_array_equal(t.ravel(), refs.t)
     np.testing.assert_allclose(zmp.T, refs.zmp, rtol=0, atol=1e-12)

@@ -116,9 +116,11 @@ def patch_generated(source: str) -> str:
     return _UNUSED_MEM.sub(r"\1\n  (void)mem;", source)
 
 
-def write_c_planner(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100) -> tuple[int, list[str]]:
+def write_c_planner(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100,
+                    descent: float = 0.0) -> tuple[int, list[str]]:
     """Write the C planner for ``n_steps`` footsteps, ``n`` samples and an MPC window of
-    ``mpc_horizon`` samples into ``out_dir`` (created; existing files are replaced).
+    ``mpc_horizon`` samples into ``out_dir`` (created; existing files are replaced); ``descent``:
+    the CoM height's early descent onto lower footholds, built into the segment table (0: none).
 
     Returns the patched kernel source size [bytes] and the names of the files written."""
     if int(n_steps) != n_steps or n_steps < 0:
@@ -129,7 +131,7 @@ def write_c_planner(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100)
         raise ConfigError("mpc_horizon", f"must be an integer in [0, {n - 1}], got {mpc_horizon}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    stages = c_stages(int(n_steps), int(mpc_horizon), C_BLOCK)
+    stages = c_stages(int(n_steps), int(mpc_horizon), C_BLOCK, float(descent))
     gen = ca.CodeGenerator("tvdcm_kernel.c", {"with_header": True, "casadi_real": "double"})
     for function in stages.values():
         gen.add(function)

@@ -39,6 +39,7 @@ from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams, initial_com
 from tvdcm_ocp.planning.references_casadi import n_samples, pack_params, pack_window, window_size, window_values
+from tvdcm_ocp.references.com_height import NO_DESCENT, ComHeightDescent
 from tvdcm_ocp.references.footsteps import FootstepPlan
 
 
@@ -66,11 +67,15 @@ RING = 4  # result buffers kept for reuse once no Plan views them (a controller 
 _STATUS_CONFIG = {-3: "planner.dt", -4: "footsteps.steps", -5: "planner.dt"}
 
 
-def c_planner_key(n_steps: int, n: int, horizon: int) -> dict:
+def c_planner_key(n_steps: int, n: int, horizon: int, descent: float = 0.0) -> dict:
     """What the compiled planner library is made from (without compiler, flags and CasADi version,
-    which :func:`~tvdcm_ocp.codegen.build_library` adds): the cache key's own inputs."""
-    return {"kind": "tvdcm_c_planner", "n_steps": int(n_steps), "n": int(n), "mpc_horizon": int(horizon),
-            "block": C_BLOCK, "generator": sources_digest(GENERATOR_SOURCES)}
+    which :func:`~tvdcm_ocp.codegen.build_library` adds): the cache key's own inputs. The CoM
+    height's early descent (a build-time constant) enters only when there is one."""
+    key = {"kind": "tvdcm_c_planner", "n_steps": int(n_steps), "n": int(n), "mpc_horizon": int(horizon),
+           "block": C_BLOCK, "generator": sources_digest(GENERATOR_SOURCES)}
+    if descent:
+        key["com_height_descent"] = float(descent)
+    return key
 
 
 def _initial_com_values(footsteps: FootstepPlan, com_height: float) -> tuple[float, float, float]:
@@ -83,10 +88,10 @@ def _initial_com_values(footsteps: FootstepPlan, com_height: float) -> tuple[flo
     return x, y, com_height + 0.5 * (left.z + right.z)
 
 
-def _write_c_planner(n_steps: int, n: int, horizon: int, folder: Path) -> list[Path]:
+def _write_c_planner(n_steps: int, n: int, horizon: int, folder: Path, descent: float = 0.0) -> list[Path]:
     from tvdcm_ocp.compiled.c_sources import write_c_planner  # CasADi code generation: only on a cache miss
 
-    write_c_planner(folder, n_steps, n, horizon)
+    write_c_planner(folder, n_steps, n, horizon, descent)
     return [folder / "tvdcm_kernel.c", folder / "tvdcm_planner.c"]
 
 
@@ -171,8 +176,13 @@ class CompiledPlanner:
         plan = planner.plan(footsteps, params, dcm0=measured_dcm, dcm_dot0=measured_dcm_dot)
     """
 
-    def __init__(self, n_steps: int, n: int, mpc: MpcParams | None = None, options: CodegenOptions = CodegenOptions()):
+    def __init__(self, n_steps: int, n: int, mpc: MpcParams | None = None, options: CodegenOptions = CodegenOptions(),
+                 descent: ComHeightDescent = NO_DESCENT):
         horizon = mpc_horizon(mpc)
+        if not isinstance(descent, ComHeightDescent):
+            raise ConfigError("planner.com_height_descent", f"must be a ComHeightDescent, got {descent!r}")
+        self.descent = descent
+        f = descent.fraction
         if horizon > n - 1:
             raise ConfigError("mpc.horizon", f"window of {horizon} steps needs {horizon + 1} samples, "
                                              f"the plan has {n}")
@@ -182,22 +192,23 @@ class CompiledPlanner:
         self._c: _CLibrary | None = None
         if options.flags == DEFAULT_FLAGS:
             options = dataclasses.replace(options, flags=PLANNER_FLAGS)
-        info = build_library("tvdcm_c_planner", c_planner_key(self.n_steps, self.n, horizon),
-                             lambda folder: _write_c_planner(self.n_steps, self.n, horizon, folder), options)
+        info = build_library("tvdcm_c_planner", c_planner_key(self.n_steps, self.n, horizon, f),
+                             lambda folder: _write_c_planner(self.n_steps, self.n, horizon, folder, f), options)
         if info.mode == "compiled":
             self._info = info
             self._c = _CLibrary(info.library, self.n_steps, self.n)
             self._c.packed[-4:] = self._weights
             self._c.mpc_samples = np.int64(horizon + 1)
         else:
-            self.kernel = CompiledKernel.build(plan_function(self.n_steps, self.n, horizon), CodegenOptions(mode="vm"))
+            self.kernel = CompiledKernel.build(plan_function(self.n_steps, self.n, horizon, f), CodegenOptions(mode="vm"))
             self._info = BuildInfo("tvdcm_plan", "vm")
 
     @classmethod
     def for_footsteps(cls, footsteps: FootstepPlan, params: PlannerParams, mpc: MpcParams | None = None,
                       options: CodegenOptions = CodegenOptions()) -> "CompiledPlanner":
         """A planner sized for this footstep plan (number of steps, grid size)."""
-        return cls(len(footsteps.steps), n_samples(footsteps.duration, params.dt), mpc, options)
+        return cls(len(footsteps.steps), n_samples(footsteps.duration, params.dt), mpc, options,
+                   params.com_height_descent)
 
     @property
     def info(self) -> BuildInfo:
@@ -210,6 +221,9 @@ class CompiledPlanner:
                               f"this compiled planner takes {self.n_steps} steps, got {len(footsteps.steps)}")
         if params.moments is not None:
             raise ConfigError("planner.moments", "desired moments are not supported by the compiled planner")
+        if params.com_height_descent != self.descent:
+            raise ConfigError("planner.com_height_descent",
+                              f"this compiled planner was built for {self.descent}, got {params.com_height_descent}")
         if self._c is None:  # the C library checks the sample count itself (TVDCM_ERR_SAMPLES)
             self._check_samples(footsteps, params)
 
@@ -340,7 +354,7 @@ def plan_with_backend(footsteps: FootstepPlan, params: PlannerParams, backend: s
     if backend not in ("vm", "compiled"):
         raise ConfigError("planner.backend", f"must be one of numpy, vm, compiled; got {backend!r}")
     options = options if backend == "compiled" else CodegenOptions(mode="vm")
-    key = (len(footsteps.steps), n_samples(footsteps.duration, params.dt), mpc, options)
+    key = (len(footsteps.steps), n_samples(footsteps.duration, params.dt), mpc, options, params.com_height_descent)
     if key not in _PLANNERS:
-        _PLANNERS[key] = CompiledPlanner(key[0], key[1], mpc, options)
+        _PLANNERS[key] = CompiledPlanner(key[0], key[1], mpc, options, params.com_height_descent)
     return _PLANNERS[key].plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0)

@@ -119,7 +119,7 @@ def parse(config: Section):
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     footsteps, params, bounds, nlp = parse(config)
 
-    ref = height_reference(footsteps, params.dt, params.com_height, params.mass, params.zmp)
+    ref = height_reference(footsteps, params.dt, params.com_height, params.mass, params.zmp, params.com_height_descent)
     if ref.z.size > MAX_NLP_SAMPLES:
         raise ConfigError("planner.dt", f"the NLP would have {ref.z.size} samples; at most {MAX_NLP_SAMPLES} "
                                         "(a shorter plan or a larger dt)")

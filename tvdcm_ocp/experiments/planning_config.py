@@ -7,6 +7,7 @@ Limits (each refusal names the field and the admissible range):
 planner.dt                     1e-4 .. 0.05 s, and every double / single support at least
                                MIN_PHASE_SAMPLES = 10 samples long
 planner.com_height             0.2 .. 2.0 m above the stance foot
+planner.com_height_descent     fraction 0 .. 1 of a step down taken in the swing onto it
 planner.mass                   1 .. 1000 kg
 phase durations                ds, ss, final_ds_duration at most 10 s; final_hold at most 600 s
 sole                           heel, toe, width at most 0.5 m; listed yaws at most 1000 rad
@@ -30,8 +31,9 @@ import math
 import numpy as np
 
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.schema import Section, build
 from tvdcm_ocp.planning.planner import OMEGA_MODES, PlannerParams
+from tvdcm_ocp.references.com_height import ComHeightDescent
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
 from tvdcm_ocp.references.generators import walk_footsteps
 from tvdcm_ocp.references.polynomials import piecewise_hermite
@@ -189,9 +191,17 @@ def planner_params_from_config(sec: Section) -> PlannerParams:
                               maximum=COM_HEIGHT_RANGE[1]),
         mass=sec.number("mass", 90.0, positive=True, minimum=MASS_RANGE[0], maximum=MASS_RANGE[1]),
         omega_mode=sec.string("omega_mode", "time_varying", choices=OMEGA_MODES),
-        zmp=zmp, moments=moments,
+        zmp=zmp, moments=moments, com_height_descent=_descent(sec.section("com_height_descent")),
     )
     return params
+
+
+def _descent(sec: Section) -> ComHeightDescent:
+    """``planner.com_height_descent``: fraction (0..1) of a step down taken during the swing onto it."""
+    d = ComHeightDescent()
+    descent = build(sec, ComHeightDescent, fraction=sec.number("fraction", d.fraction, nonnegative=True, maximum=1.0))
+    sec.done()
+    return descent
 
 
 # -- plausibility of a footstep plan for a planner -------------------------------------------------

@@ -35,6 +35,7 @@ from tvdcm_ocp.experiments.schema import Section, build
 from tvdcm_ocp.experiments.walk_pushes import walk_pushes
 from tvdcm_ocp.planning.planner import PlannerParams
 from tvdcm_ocp.planning.zmp_qp import BACKENDS, ZmpQpParams
+from tvdcm_ocp.references.com_height import NO_DESCENT, ComHeightDescent
 from tvdcm_ocp.references.footsteps import FootstepPlan, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, translated
@@ -128,7 +129,7 @@ def _variant(sec: Section) -> tuple[str, ZmpLimit, OmegaLimit]:
 
 
 def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_height: float,
-                generated: bool, terrain: Terrain | None = None) -> None:
+                generated: bool, terrain: Terrain | None = None, descent: ComHeightDescent = NO_DESCENT) -> None:
     """The robot can stand at com_height on its initial feet (else planner.com_height is named), reach
     every foothold and swing in time; for a generated plan the generator's field is named."""
     legs = LegGeometry.of(robot)
@@ -147,7 +148,7 @@ def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_h
                                                 f"({legs.length:.3f} m) hold the CoM at most {highest:.3f} m high")
     try:
         check_swings(footsteps, swing, terrain)
-        check_reach(footsteps, legs, com_height)
+        check_reach(footsteps, legs, com_height, descent=descent)
     except ConfigError as exc:
         if not generated or not exc.field.startswith("footsteps.steps"):
             raise
@@ -219,7 +220,7 @@ def walk_setup(config: Section) -> WalkSetup:
                             full_load=w.number("full_load", d.full_load, positive=True), codegen=codegen,
                             step_adjustment=_step_adjustment(w.section("step_adjustment")))
     w.done()
-    _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain)
+    _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain, params.com_height_descent)
     check_planning(footsteps, params, config)  # after the robot's own leg checks, which know its legs
 
     sim, decimation = rc.sim_config(config.section("sim"))

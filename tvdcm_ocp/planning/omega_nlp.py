@@ -224,14 +224,16 @@ def nlp_result(ref: HeightReference, bounds: OmegaBounds, params: OmegaNlpParams
                           active, active_times, float(np.max(np.abs(z - ref.z))))
 
 
-def height_reference(footsteps, dt: float, com_height: float, mass: float, zmp=None) -> HeightReference:
+def height_reference(footsteps, dt: float, com_height: float, mass: float, zmp=None, descent=None) -> HeightReference:
     """Nominal quintic CoM height and eCMP height of a footstep plan, without the admissibility
-    check of :func:`tvdcm_ocp.references.sample_references` (the NLP is what repairs it)."""
+    check of :func:`tvdcm_ocp.references.sample_references` (the NLP is what repairs it); descent:
+    the height's early descent onto lower footholds (``ComHeightDescent``, default none)."""
+    from tvdcm_ocp.references.com_height import NO_DESCENT
     from tvdcm_ocp.references.sampled import sample_references
     from tvdcm_ocp.references.zmp import ZmpParams
 
     refs = sample_references(footsteps, dt=dt, com_height=com_height, mass=mass, zmp=zmp or ZmpParams(),
-                             check=False)
+                             check=False, descent=descent or NO_DESCENT)
     z, zd, zdd = refs.com_height.T
     return HeightReference(z, zd, zdd, refs.ecmp[:, 2], dt)
 

@@ -196,7 +196,7 @@ def blocked_recursion(step: ca.Function, state0: ca.MX, samples: list[ca.MX], *p
 
 
 @lru_cache(maxsize=None)
-def plan_function(n_steps: int, n: int, mpc_horizon: int = 0) -> ca.Function:
+def plan_function(n_steps: int, n: int, mpc_horizon: int = 0, descent: float = 0.0) -> ca.Function:
     """Footstep window (S steps) -> the plan on n samples, optionally blended with the MPC.
 
     Inputs:  window (13 + 7 S,) and params (5,) as in :mod:`~tvdcm_ocp.planning.references_casadi`;
@@ -204,7 +204,8 @@ def plan_function(n_steps: int, n: int, mpc_horizon: int = 0) -> ca.Function:
              dcm0, dcm_dot0 (3,) measured DCM [m] and DCM velocity [m/s] (MPC initial state);
              dcm0_from_plan (1,): 1 to start the MPC on the reverse-time plan's own sample 0
              instead; mpc_weights (4,) q, r, f_pos, f_vel of eq. 19. The last four are unused
-             when ``mpc_horizon`` = 0.
+             when ``mpc_horizon`` = 0. ``descent``: the CoM height's early descent onto lower
+             footholds, a build-time constant (:func:`~tvdcm_ocp.planning.references_casadi.segment_table`).
     Outputs: the keys of :data:`PLAN_OUTPUTS`: scalars per sample (1, n), 3D signals (3, n),
              ``com_height_ref`` (3, n) rows z, zd, zdd; ``duration`` (1, 1) of the window [s].
 
@@ -232,7 +233,7 @@ def plan_function(n_steps: int, n: int, mpc_horizon: int = 0) -> ca.Function:
     dt, com_height, mass = params[0], params[1], params[2]
     omega0 = ca.sqrt(GRAVITY / com_height)
 
-    t, zmp, height, alpha2, phase, step_index, duration, stacked = reference_graph(n_steps, n, window, params)
+    t, zmp, height, alpha2, phase, step_index, duration, stacked = reference_graph(n_steps, n, window, params, descent)
 
     rev = list(range(n - 2, -1, -1))
     state_f, terminal = _terminal_conditions(window, n_steps, alpha2[0, n - 1], zmp[:, n - 1], constant, omega0)
@@ -415,7 +416,7 @@ def _mpc_forward_block(block: int) -> ca.Function:
                        ["x", "gains", "omega_next", "omega_dot_next", "dt"], ["x_next", "dcm", "dcm_dot", "vrp"])
 
 
-def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[str, ca.Function]:
+def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK, descent: float = 0.0) -> dict[str, ca.Function]:
     """The generated stages of the exported C planner (the rest is its driver ``tvdcm_planner.c``).
 
     The driver evaluates the references and the reverse-time omega/DCM recursion itself, with the
@@ -425,14 +426,15 @@ def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK) -> dict[s
     ~1e-15 relative). The stages here are the small or branchy parts: segments (the segment
     table), terminal (the conditions at t_f), and with an MPC mpc_ends, mpc_backward_b{block},
     _b1 and mpc_forward_b{block}, _b1 (the Riccati sweeps of
-    :func:`~tvdcm_ocp.planning.riccati.riccati_function` in blocks: the same steps).
+    :func:`~tvdcm_ocp.planning.riccati.riccati_function` in blocks: the same steps). ``descent``
+    (a build-time constant of the segment table) as in :func:`plan_function`.
     """
     from tvdcm_ocp.planning.references_casadi import segment_table
 
     if int(block) != block or block < 1:
         raise ValueError(f"block must be a positive integer, got {block}")
     window, params = ca.SX.sym("window", window_size(n_steps)), ca.SX.sym("params", len(PARAM_NAMES))
-    stages = {"segments": ca.Function("tvdcm_segments", [window, params], segment_table(n_steps)(window, params),
+    stages = {"segments": ca.Function("tvdcm_segments", [window, params], segment_table(n_steps, descent)(window, params),
                                       ["window", "params"], ["table", "breaks"]),
               "terminal": _terminal_function(n_steps)}
     if mpc_horizon:  # the O(N) Riccati solve of eq. 19 in blocks, the numbers of riccati_function

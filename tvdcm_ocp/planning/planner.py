@@ -11,7 +11,7 @@ from tvdcm_ocp.dynamics.horizon import dcm_com_horizon, omega_horizon
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.planning.plan import Plan
-from tvdcm_ocp.references.com_height import initial_com_height
+from tvdcm_ocp.references.com_height import NO_DESCENT, ComHeightDescent, initial_com_height
 from tvdcm_ocp.references.footsteps import FootstepPlan
 from tvdcm_ocp.references.polynomials import PiecewisePolynomial
 from tvdcm_ocp.references.sampled import References, sample_references
@@ -24,7 +24,8 @@ OMEGA_MODES = ("time_varying", "constant")
 class PlannerParams:
     """dt: sample period [s]; com_height: CoM height above the stance foot [m]; mass [kg];
     omega_mode: "time_varying" (eqs. 15-16) or "constant" (omega = sqrt(g / com_height), Fig. 5);
-    zmp: where the ZMP travels on each sole; moments: desired (tau_x, tau_y)(t) [N m] or None."""
+    zmp: where the ZMP travels on each sole; moments: desired (tau_x, tau_y)(t) [N m] or None;
+    com_height_descent: the CoM height's early descent onto lower footholds (default none)."""
 
     dt: float = 0.005
     com_height: float = 0.85
@@ -32,6 +33,7 @@ class PlannerParams:
     omega_mode: str = "time_varying"
     zmp: ZmpParams = ZmpParams()
     moments: PiecewisePolynomial | None = None
+    com_height_descent: ComHeightDescent = NO_DESCENT
 
     def __post_init__(self):
         for name in ("dt", "com_height", "mass"):
@@ -42,6 +44,8 @@ class PlannerParams:
             raise ConfigError("planner.omega_mode", f"must be one of {', '.join(OMEGA_MODES)}; got {self.omega_mode!r}")
         if self.moments is not None and self.moments.dim != 2:
             raise ConfigError("planner.moments", "must be a 2-D (tau_x, tau_y) trajectory")
+        if not isinstance(self.com_height_descent, ComHeightDescent):
+            raise ConfigError("planner.com_height_descent", f"must be a ComHeightDescent, got {self.com_height_descent!r}")
 
 
 def terminal_dcm(footsteps: FootstepPlan, ecmp_final: np.ndarray, lam_final: float) -> np.ndarray:
@@ -99,5 +103,5 @@ def plan_from_references(footsteps: FootstepPlan, refs: References, params: Plan
 def plan_walk(footsteps: FootstepPlan, params: PlannerParams = PlannerParams()) -> Plan:
     """Footsteps -> references -> reverse-time plan (no MPC)."""
     refs = sample_references(footsteps, dt=params.dt, com_height=params.com_height, mass=params.mass,
-                             zmp=params.zmp, moments=params.moments)
+                             zmp=params.zmp, moments=params.moments, descent=params.com_height_descent)
     return plan_from_references(footsteps, refs, params)

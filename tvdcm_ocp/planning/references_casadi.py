@@ -9,7 +9,8 @@ The numbers are those of the numpy references (``zmp_knots``/``zmp_trajectory``,
   the toe-off point), then the final double support (ZMP to the middle of the feet) and a hold;
 - ZMP: C1 piecewise cubic with zero velocity at the phase boundaries (Sec. IV-A);
 - CoM height: C2 piecewise quintic, rising to ``com_height`` above the stance foot in single
-  support, constant in double support;
+  support (less ``descent`` times a step down onto the swing foot's foothold, a build-time constant:
+  ``ComHeightDescent.fraction``), constant in double support;
 - alpha^2 = (zdd + g) / (z - z_ecmp) (eq. 13), eCMP = ZMP (eq. 14 with zero moments).
 
 Per sample the segment is found with ``low`` (a binary/linear search, the same tie rule as
@@ -89,8 +90,11 @@ def _point(pose, forward):
 
 
 @lru_cache(maxsize=None)
-def segment_table(n_steps: int) -> ca.Function:
+def segment_table(n_steps: int, descent: float = 0.0) -> ca.Function:
     """Footstep window -> per-segment table (12, 2S + 2) and the breaks (1, 2S + 3) [s].
+
+    descent: the fraction of a step down the CoM descends in the single support swinging onto it
+    (:func:`~tvdcm_ocp.references.com_height.single_support_end_height`); 0 gives the graph without it.
 
     Columns are segments in time order; rows: t0, T, ZMP start (3), ZMP end (3), CoM height start
     and end [m], phase kind (0 double, 1 single), step index (-1 final). Breaks are the
@@ -98,6 +102,8 @@ def segment_table(n_steps: int) -> ca.Function:
     """
     if int(n_steps) != n_steps or n_steps < 0:
         raise ValueError(f"n_steps must be a non-negative integer, got {n_steps}")
+    if not 0.0 <= descent <= 1.0:
+        raise ValueError(f"descent must be in [0, 1], got {descent}")
     window = ca.SX.sym("window", window_size(n_steps))
     params = ca.SX.sym("params", len(PARAM_NAMES))
     height, ds_end, ss_end = params[1], params[3], params[4]
@@ -125,7 +131,10 @@ def segment_table(n_steps: int) -> ca.Function:
         swing_is_right = side > 0.5
         stance = ca.if_else(swing_is_right, left, right)  # the foot that stays: the other side
         segment(ds, _point(stance, centre + ds_end), z, 0.0, float(i))
-        segment(ss, _point(stance, centre + ss_end), stance[2] + height, 1.0, float(i))
+        z_end = stance[2] + height
+        if descent > 0.0:
+            z_end = z_end - descent * ca.fmax(stance[2] - pose[2], 0.0)
+        segment(ss, _point(stance, centre + ss_end), z_end, 1.0, float(i))
         left = ca.if_else(swing_is_right, left, pose)
         right = ca.if_else(swing_is_right, pose, right)
     mid = middle(left, right)
@@ -183,21 +192,21 @@ def gather_segments(table: ca.MX, breaks: ca.MX, t: ca.MX) -> ca.MX:
     return ca.reshape(ca.vec(table)[ca.vec(index)], N_ROWS, n)
 
 
-def reference_graph(n_steps: int, n: int, window: ca.MX, params: ca.MX) -> tuple[ca.MX, ...]:
+def reference_graph(n_steps: int, n: int, window: ca.MX, params: ca.MX, descent: float = 0.0) -> tuple[ca.MX, ...]:
     """The expressions of :func:`reference_samples` on symbolic ``window`` and ``params``.
 
     For embedding in a larger Function without a call node (whose outputs would be copied).
     """
     if int(n) != n or n < 2:
         raise ValueError(f"n must be an integer >= 2, got {n}")
-    table, breaks = segment_table(n_steps)(window, params)
+    table, breaks = segment_table(n_steps, descent)(window, params)
     t = ca.DM(np.arange(n)).T * params[0]
     zmp, height, alpha2, phase, step, stacked = _sample_function().map(n)(gather_segments(table, breaks, t), t)
     return t, zmp, height, alpha2, phase, step, breaks[-1], stacked
 
 
 @lru_cache(maxsize=None)
-def reference_samples(n_steps: int, n: int) -> ca.Function:
+def reference_samples(n_steps: int, n: int, descent: float = 0.0) -> ca.Function:
     """Footstep window + params -> references on the grid t_k = k dt, k = 0..n-1.
 
     Inputs:  window (13 + 7 S,); params (5,) (see the module docstring).
@@ -206,12 +215,13 @@ def reference_samples(n_steps: int, n: int) -> ca.Function:
              step_index (1, n) (-1 in the final double support and hold); duration (1, 1) [s];
              zmp_alpha2 (4, n): zmp and alpha2 stacked (what the reverse-time recursion reads).
     ``n`` must equal ``n_samples(duration, dt)`` for the numbers to be those of
-    :func:`~tvdcm_ocp.references.sampled.sample_references` (checked by the callers).
+    :func:`~tvdcm_ocp.references.sampled.sample_references` (checked by the callers);
+    ``descent`` as in :func:`segment_table`.
     """
     window = ca.MX.sym("window", window_size(n_steps))
     params = ca.MX.sym("params", len(PARAM_NAMES))
     return ca.Function(
-        "references", [window, params], list(reference_graph(n_steps, n, window, params)),
+        "references", [window, params], list(reference_graph(n_steps, n, window, params, descent)),
         ["window", "params"],
         ["t", "zmp", "com_height", "alpha2", "phase", "step_index", "duration", "zmp_alpha2"],
     )

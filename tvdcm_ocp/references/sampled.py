@@ -9,7 +9,7 @@ import numpy as np
 
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
-from tvdcm_ocp.references.com_height import com_height_trajectory
+from tvdcm_ocp.references.com_height import NO_DESCENT, ComHeightDescent, com_height_trajectory
 from tvdcm_ocp.references.footsteps import FootstepPlan
 from tvdcm_ocp.references.polynomials import PiecewisePolynomial
 from tvdcm_ocp.references.zmp import ZmpParams, ecmp_from_zmp, zmp_trajectory
@@ -113,12 +113,14 @@ def sample_references(
     zmp: ZmpParams = ZmpParams(),
     moments: PiecewisePolynomial | None = None,
     check: bool = True,
+    descent: ComHeightDescent = NO_DESCENT,
 ) -> References:
     """Sample ZMP, eCMP (eq. 14), the nominal quintic CoM height and alpha^2 (eq. 13) on the
-    planning grid; ``check`` as in :func:`references_from_height`."""
+    planning grid; ``check`` as in :func:`references_from_height`; ``descent``: the CoM height's
+    early descent onto lower footholds (:class:`~tvdcm_ocp.references.com_height.ComHeightDescent`)."""
     if not math.isfinite(com_height) or com_height <= 0:
         raise ConfigError("planner.com_height", f"must be positive, got {com_height}")
     t = time_grid(plan.duration, dt)
-    height = com_height_trajectory(plan, com_height)
+    height = com_height_trajectory(plan, com_height, descent)
     z = np.column_stack([height(t, d)[:, 0] for d in range(3)])
     return references_from_height(plan, t, z, mass=mass, zmp=zmp, moments=moments, check=check)

@@ -243,7 +243,8 @@ class WalkingController:
     def _planner_for(self, plan: FootstepPlan) -> CompiledPlanner:
         key = (len(plan.steps), n_samples(plan.duration, self.params.planner.dt))
         if key not in self._planners:
-            self._planners[key] = CompiledPlanner(key[0], key[1], self.params.mpc, self.params.codegen)
+            self._planners[key] = CompiledPlanner(key[0], key[1], self.params.mpc, self.params.codegen,
+                                                  self.params.planner.com_height_descent)
         return self._planners[key]
 
     def _omega_now(self, tau: float) -> tuple[float, float]:
@@ -292,7 +293,7 @@ class WalkingController:
         """The preview planned with the NLP's CoM height where the nominal one breaks the bounds;
         None where it keeps them (the compiled plan is then the optimum, untouched)."""
         p, limit = self.params.planner, self.params.omega
-        ref = height_reference(steps, p.dt, p.com_height, p.mass, p.zmp)
+        ref = height_reference(steps, p.dt, p.com_height, p.mass, p.zmp, p.com_height_descent)
         alpha2 = ref.alpha2
         if alpha2.min() > limit.bounds.beta and reverse_time_omega(alpha2, p.dt).min() > limit.bounds.rho:
             return None

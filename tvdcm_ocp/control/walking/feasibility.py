@@ -1,7 +1,9 @@
 """Checks of a footstep plan against the robot before anything runs: leg reach and swing timing.
 
 Reach (Pinocchio model): at each touch-down both feet are on the ground with the CoM over the
-middle of the two soles at the planned height (``com_height`` above the foot it stood on). The hip
+middle of the two soles at the planned height (the nominal CoM height reference's knot there:
+``com_height`` above the foot it stood on, less the early descent of
+:class:`~tvdcm_ocp.references.com_height.ComHeightDescent` onto a lower foothold). The hip
 joint sits at its standing offset from the CoM (rotated by the walking yaw); the distance from hip
 to ankle must not exceed the leg (thigh + shank, from the model's joint placements) times
 ``reach_margin``. The check is the straight-leg bound of that posture: a plan refused by it cannot
@@ -18,6 +20,7 @@ import pinocchio as pin
 
 from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory, swept_height
 from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.references.com_height import NO_DESCENT, ComHeightDescent, touchdown_com_heights
 from tvdcm_ocp.references.footsteps import FootstepPlan, Side, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.talos import Talos
@@ -48,15 +51,17 @@ class LegGeometry:
         return cls(float(length), float(joint(_ANKLE.format("left"))[2] - sole[2]), hip - com)
 
 
-def check_reach(footsteps: FootstepPlan, legs: LegGeometry, com_height: float, reach_margin: float = 1.0) -> None:
-    """ConfigError naming the first footstep whose touch-down posture over-stretches a leg."""
+def check_reach(footsteps: FootstepPlan, legs: LegGeometry, com_height: float, reach_margin: float = 1.0,
+                descent: ComHeightDescent = NO_DESCENT) -> None:
+    """ConfigError naming the first footstep whose touch-down posture over-stretches a leg; the CoM
+    is at the planned height of the nominal reference at the touch-down (``descent`` as the planner's)."""
     feet = {Side.LEFT: footsteps.initial_left, Side.RIGHT: footsteps.initial_right}
+    heights = touchdown_com_heights(footsteps, com_height, descent)
     for i, step in enumerate(footsteps.steps):
-        stance = feet[step.side.other]
         feet[step.side] = step.pose
         left, right = feet[Side.LEFT], feet[Side.RIGHT]
         com = 0.5 * (left.position + right.position)
-        com[2] = stance.z + com_height
+        com[2] = heights[i]
         R = yaw_matrix(mean_yaw(left.yaw, right.yaw))
         for k, foot in enumerate((left, right)):
             hip = com + R @ legs.hip_from_com[k]
@@ -66,7 +71,9 @@ def check_reach(footsteps: FootstepPlan, legs: LegGeometry, com_height: float, r
                 raise ConfigError(f"footsteps.steps[{i}]", f"out of reach: at touch-down the {('left', 'right')[k]} "
                                                            f"hip is {need:.3f} m from its ankle, the leg reaches "
                                                            f"{reach_margin * legs.length:.3f} m (stride or height "
-                                                           f"change too large, or planner.com_height too high)")
+                                                           f"change too large, or planner.com_height too high; on a "
+                                                           f"step down planner.com_height_descent lowers the CoM "
+                                                           f"before the touch-down)")
 
 
 def check_swings(footsteps: FootstepPlan, params: SwingParams, terrain: Terrain | None = None) -> None:
