@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from tvdcm_ocp.planning import PlannerParams, plan_walk
-from tvdcm_ocp.planning.capture import (CopAuthority, capture_offset, constant_omega_transition, dcm_rate_coefficient,
-                                        dcm_weights, foot_sensitivity, transition, zmp_foot_weights)
+from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset, constant_omega_transition,
+                                        dcm_rate_coefficient, dcm_weights, foot_sensitivity, transition,
+                                        zmp_foot_weights)
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side
 from tvdcm_ocp.references.generators import walk_footsteps
 from tvdcm_ocp.references.zmp import ZmpParams, zmp_trajectory
@@ -139,3 +140,13 @@ def test_the_cop_absorbs_what_it_can_and_leaves_the_rest_to_the_step():
     np.testing.assert_allclose(capture_offset(big, phi), phi * big)
     turned = CopAuthority(math.pi / 2, cop.low, cop.high)  # foot facing +y: forward is world y
     np.testing.assert_allclose(capture_offset(np.array([0.0, 0.1]), phi, turned), [0.0, 0.25], atol=1e-15)
+
+
+def test_the_precomputed_rate_integral_gives_the_same_transition():
+    plan = plan_walk(stepping_down(), PARAMS)
+    rate = RateIntegral(plan.t, plan.omega, plan.omega_dot)
+    rng = np.random.default_rng(5)
+    for tau, end in np.sort(rng.uniform(0.0, plan.t[-1], size=(50, 2)), axis=1):
+        assert rate.transition(tau, end) == pytest.approx(transition(plan.t, plan.omega, plan.omega_dot, tau, end),
+                                                          rel=1e-12)
+    assert rate.transition(1.0, 1.0) == 1.0

@@ -129,6 +129,28 @@ def transition(t: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, tau: flo
     return math.exp(float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(grid))))
 
 
+class RateIntegral:
+    """int_0^t s dt of eq. 10's rate s = omega - omega_dot / omega, s linear between the plan's
+    samples: computed once per plan, so :meth:`transition` costs O(1) per call (the same value as
+    :func:`transition`, to rounding)."""
+
+    def __init__(self, t: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray):
+        self.t = np.asarray(t, dtype=float)
+        self.s = dcm_rate_coefficient(omega, omega_dot)
+        self.slope = np.diff(self.s) / np.diff(self.t)
+        self.cumulative = np.concatenate(([0.0], np.cumsum(0.5 * (self.s[1:] + self.s[:-1]) * np.diff(self.t))))
+
+    def __call__(self, time_: float) -> float:
+        t = self.t
+        k = min(max(int(np.searchsorted(t, time_, side="right")) - 1, 0), t.size - 2)
+        h = min(max(time_, t[0]), t[-1]) - t[k]
+        return float(self.cumulative[k] + self.s[k] * h + 0.5 * self.slope[k] * h * h)
+
+    def transition(self, tau: float, end: float) -> float:
+        """Phi = exp(int_tau^end s dt) [-]."""
+        return math.exp(self(end) - self(tau))
+
+
 def constant_omega_transition(omega: float, tau: float, end: float) -> float:
     """Phi of the constant-omega capture point, exp(omega (end - tau)) [-]."""
     return math.exp(omega * (end - tau))

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -36,8 +36,8 @@ from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, plan_with_mpc, unb
 from tvdcm_ocp.compiled.omega_nlp import solve_omega_nlp  # IPOPT or the compiled solver, by nlp.solver
 from tvdcm_ocp.planning.omega_nlp import (OmegaBounds, OmegaNlpParams, height_reference, plan_with_height,
                                           reverse_time_omega)
-from tvdcm_ocp.planning.capture import (CopAuthority, capture_offset, constant_omega_transition, foot_sensitivity,
-                                        transition)
+from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset, constant_omega_transition,
+                                        foot_sensitivity)
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams
@@ -177,11 +177,16 @@ class Landing:
         return math.hypot(self.landed.x - self.target.x, self.landed.y - self.target.y)
 
 
-def preview(footsteps: FootstepPlan, step: int, feet: tuple[FootPose, FootPose], n_steps: int) -> FootstepPlan:
+def preview(footsteps: FootstepPlan, step: int, feet: tuple[FootPose, FootPose], n_steps: int,
+            duration: float | None = None) -> FootstepPlan:
     """The footstep plan seen from the start of step ``step``'s double support: the landed
-    ``feet`` (left, right) and the next ``n_steps`` footsteps, then the final double support and hold."""
-    return FootstepPlan(feet[0], feet[1], footsteps.steps[step:step + n_steps], footsteps.sole,
-                        footsteps.final_ds_duration, footsteps.final_hold)
+    ``feet`` (left, right) and the next ``n_steps`` footsteps, then the final double support and hold
+    (lengthened to make the preview last ``duration`` [s], if given: the same grid)."""
+    steps = footsteps.steps[step:step + n_steps]
+    hold = footsteps.final_hold
+    if duration is not None:
+        hold += duration - (sum(s.ds_duration + s.ss_duration for s in steps) + footsteps.final_ds_duration + hold)
+    return FootstepPlan(feet[0], feet[1], steps, footsteps.sole, footsteps.final_ds_duration, hold)
 
 
 class WalkingController:
@@ -227,6 +232,7 @@ class WalkingController:
         self._preview: FootstepPlan | None = None  # the footsteps of the current plan
         self._start_state = None  # (com, xi, xi_dot) the current plan started from
         self._sensitivity = None  # (plan, touch-down sample, b) for the step adjustment
+        self._rate = None  # (plan, RateIntegral of eq. 10's rate)
         self._adjusting = -1  # the footstep whose adjustment has started
         self._qp_time = self._replan_time = 0.0  # [s] of the adjustment being recorded
         self.refused_ticks = 0  # ticks on which the adjustment found no admissible candidate
@@ -414,11 +420,15 @@ class WalkingController:
         cop = CopAuthority.on_sole(zmp, np.array([stance.x, stance.y]), stance.yaw, sole.heel, sole.toe, sole.width,
                                    p.cop_share)
 
+        if self._rate is None or self._rate[0] is not plan:
+            self._rate = (plan, RateIntegral(plan.t, plan.omega, plan.omega_dot))
+        rate = self._rate[1]
+
         def predicted(duration: float) -> tuple[np.ndarray, np.ndarray]:
             """(offset from the plan's touch-down DCM to absorb, the DCM itself) if the foot lands
             ``duration`` into the swing (2,) [m]."""
             end = ds + duration
-            phi = transition(plan.t, plan.omega, plan.omega_dot, tau, end)
+            phi = rate.transition(tau, end)
             dcm = planned(end) + capture_offset(error, phi, cop)
             return dcm - planned(touchdown), dcm
 
@@ -465,8 +475,7 @@ class WalkingController:
             shift[side.other] = x[2:]
         try:
             footsteps = adjusted_plan(self.footsteps, j, poses, duration, shift, self.terrain)
-            steps = preview(footsteps, j, tuple(gait.landed), self.params.preview_steps)
-            steps = replace(steps, final_hold=steps.final_hold + self._preview.duration - steps.duration)  # same n
+            steps = preview(footsteps, j, tuple(gait.landed), self.params.preview_steps, self._preview.duration)
         except ConfigError as exc:  # soles that would overlap, a hold that would go negative
             self._record_adjustment(t, j, now, poses, duration, residual, surface.name, n_qps, start,
                                     f"refused: {exc.reason}")
