@@ -19,8 +19,11 @@ posed once as a CasADi Function (Hessian, gradient and constraint rows by automa
 differentiation), compiled through :mod:`tvdcm_ocp.codegen`, and solved with the package's dense
 QP backends. A step time is chosen among ``timings`` candidates between the shortest admissible
 swing and the nominal one (each changes e, not the QP's matrices), with cost w_time dT^2; each
-candidate surface (the ground, and every block within reach) is one more QP. A foothold that
-does not land flat on its surface is discarded; no admissible candidate is a refusal, recorded.
+candidate surface (the ground, and every block within reach) is one more QP; where the
+unconstrained optimum keeps every row it is taken without a QP. A foothold that does not land flat
+on its surface, or whose predicted DCM lies outside the next double-support polygon, is discarded;
+no admissible candidate is a refusal, recorded. An offset heading beyond the stance foot
+(:func:`points_across`) is not stepped for at all: without crossing, balance alone must take it.
 """
 
 from __future__ import annotations
