@@ -80,7 +80,7 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
 
 # wall times: timing.json (not committed); the nested solve times of the variants too
 TIMING_KEYS = ("planner_ms", "mpc_every_tick_ms", "tick_ms_median", "real_time_factor", "physics_ms_per_step")
-NESTED_TIMING = (("constrained_mpc", "solve_ms"), ("omega_bounds", "nlp_ms"))
+NESTED_TIMING = (("constrained_mpc", "solve_ms"), ("omega_bounds", "nlp_ms"), ("step_adjustment", "tick_ms"))
 
 
 def _split(metrics: dict) -> tuple[dict, dict]:
@@ -94,6 +94,8 @@ def _split(metrics: dict) -> tuple[dict, dict]:
 
 
 def _summary(m: dict) -> dict:
+    """The comparison row of a walk: repeatable numbers only (no wall times)."""
+    m = _split(m)[0]
     return {k: m[k] for k in ("outcome", "completed", "steps_completed", "footholds_reached", "fell", "fall_time",
                               "fall_reason", "dcm_error_m", "dcm_error_vs_tracked_reference_m", "vrp_command_error_m",
                               "landing_error_m", "stance_slip_m", "peak_vertical_force_mg", "qp_failures",
