@@ -187,61 +187,61 @@ def float_planner(footsteps, params: PlannerParams, horizon: int, dcm0, dcm_dot0
     square is). Returns dcm, com (N, 3)."""
     refs = _references(footsteps, params)
     a2, dt = refs.alpha2.tolist(), refs.dt
-    n = len(a2)
-    h = 0.5 * dt
-    omega = [0.0] * n
-    w1 = omega[-1] = math.sqrt(a2[-1])
-    for k in range(n - 2, -1, -1):  # eq. 16, Heun
-        k1 = w1 * w1 - a2[k + 1]
-        wp = w1 - dt * k1
-        w1 = omega[k] = w1 - h * (k1 + wp * wp - a2[k])
-    omega = np.array(omega)
+    omega = np.array(_omega_floats(a2, math.sqrt(a2[-1]), dt))
     omega_dot = omega**2 - refs.alpha2
     lam = omega**2 - omega_dot
     vrp = refs.ecmp.copy()
     vrp[:, 2] += GRAVITY / lam  # eq. 11
     b = (omega - omega_dot / omega).tolist()
     xi_f = terminal_dcm(footsteps, refs.ecmp[-1], lam[-1])
-    dcm_axes = []
-    for axis in range(3):  # eq. 17, Heun, one axis at a time
-        r = vrp[:, axis].tolist()
-        x = [0.0] * n
-        x1 = x[-1] = float(xi_f[axis])
-        for k in range(n - 2, -1, -1):
-            d1 = b[k + 1] * (x1 - r[k + 1])
-            xp = x1 - dt * d1
-            x1 = x[k] = x1 - h * (d1 + b[k] * (xp - r[k]))
-        dcm_axes.append(x)
-    dcm = np.array(dcm_axes).T.copy()
+    dcm = np.array([_dcm_floats(b, vrp[:, axis].tolist(), float(xi_f[axis]), dt) for axis in range(3)]).T.copy()
     dcm_dot = np.asarray(b)[:, None] * (dcm - vrp)
     _mpc_blend(footsteps, horizon, omega, omega_dot, lam, dcm, dcm_dot, vrp, dcm0, dcm_dot0, dt)
     w = omega.tolist()
     com0 = initial_com(footsteps, params.com_height)
-    com_axes = []
-    for axis in range(3):  # eq. 7, Heun forward
-        xi = dcm[:, axis].tolist()
-        c = [0.0] * n
-        c1 = c[0] = float(com0[axis])
-        for k in range(n - 1):
-            c0 = w[k] * (xi[k] - c1)
-            xp = c1 + dt * c0
-            c1 = c[k + 1] = c1 + h * (c0 + w[k + 1] * (xi[k + 1] - xp))
-        com_axes.append(c)
-    return dcm, np.array(com_axes).T.copy()
+    return dcm, np.array([_com_floats(w, dcm[:, axis].tolist(), float(com0[axis]), dt) for axis in range(3)]).T.copy()
 
 
-def float_horizon(alpha2, ecmp, omega_f, xi_f, x0, mass, dt):
-    """plan_horizon's work on Python floats (loops) and numpy (per-sample algebra). -> dict."""
-    a2 = alpha2.tolist()
-    n = len(a2)
-    h = 0.5 * dt
+def _omega_floats(a2: list, omega_f: float, dt: float) -> list:
+    """Eq. 16 by reverse Heun, Python floats: alpha^2 samples, omega at the end."""
+    n, h = len(a2), 0.5 * dt
     omega = [0.0] * n
     w1 = omega[-1] = omega_f
     for k in range(n - 2, -1, -1):
         k1 = w1 * w1 - a2[k + 1]
         wp = w1 - dt * k1
         w1 = omega[k] = w1 - h * (k1 + wp * wp - a2[k])
-    omega = np.array(omega)
+    return omega
+
+
+def _dcm_floats(b: list, r: list, xi_f: float, dt: float) -> list:
+    """Eq. 17 by reverse Heun on one axis, Python floats: b = omega - omega_dot/omega, r the VRP."""
+    n, h = len(r), 0.5 * dt
+    x = [0.0] * n
+    x1 = x[-1] = xi_f
+    for k in range(n - 2, -1, -1):
+        d1 = b[k + 1] * (x1 - r[k + 1])
+        xp = x1 - dt * d1
+        x1 = x[k] = x1 - h * (d1 + b[k] * (xp - r[k]))
+    return x
+
+
+def _com_floats(w: list, xi: list, x0: float, dt: float) -> list:
+    """Eq. 7 by forward Heun on one axis, Python floats: w = omega, xi the DCM."""
+    n, h = len(xi), 0.5 * dt
+    c = [0.0] * n
+    c1 = c[0] = x0
+    for k in range(n - 1):
+        c0 = w[k] * (xi[k] - c1)
+        xp = c1 + dt * c0
+        c1 = c[k + 1] = c1 + h * (c0 + w[k + 1] * (xi[k + 1] - xp))
+    return c
+
+
+def float_horizon(alpha2, ecmp, omega_f, xi_f, x0, mass, dt):
+    """plan_horizon's work on Python floats (loops) and numpy (per-sample algebra). -> dict."""
+    omega = np.array(_omega_floats(alpha2.tolist(), omega_f, dt))
+    n = omega.size
     omega_dot = omega**2 - alpha2
     lam = omega**2 - omega_dot
     vrp = ecmp.copy()
@@ -250,20 +250,8 @@ def float_horizon(alpha2, ecmp, omega_f, xi_f, x0, mass, dt):
     w = omega.tolist()
     dcm, com = np.empty((n, 3)), np.empty((n, 3))
     for axis in range(3):
-        r = vrp[:, axis].tolist()
-        x = [0.0] * n
-        x1 = x[-1] = float(xi_f[axis])
-        for k in range(n - 2, -1, -1):
-            d1 = b[k + 1] * (x1 - r[k + 1])
-            xp = x1 - dt * d1
-            x1 = x[k] = x1 - h * (d1 + b[k] * (xp - r[k]))
-        c = [0.0] * n
-        c1 = c[0] = float(x0[axis])
-        for k in range(n - 1):
-            c0 = w[k] * (x[k] - c1)
-            xp = c1 + dt * c0
-            c1 = c[k + 1] = c1 + h * (c0 + w[k + 1] * (x[k + 1] - xp))
-        dcm[:, axis], com[:, axis] = x, c
+        x = _dcm_floats(b, vrp[:, axis].tolist(), float(xi_f[axis]), dt)
+        dcm[:, axis], com[:, axis] = x, _com_floats(w, x, float(x0[axis]), dt)
     dcm_dot = np.asarray(b)[:, None] * (dcm - vrp)
     com_dot = omega[:, None] * (dcm - com)
     com_ddot = lam[:, None] * (com - vrp)

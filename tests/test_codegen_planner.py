@@ -18,17 +18,10 @@ from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.pipeline_casadi import heun_affine, heun_omega_reverse, plan_function
 from tvdcm_ocp.planning.references_casadi import pack_params, pack_window, reference_samples
 from tvdcm_ocp.references import Side, SoleGeometry, ZmpParams, sample_references, walk_footsteps
+from shipped_configs import PLANNABLE_CONFIGS
 
 ROOT = Path(__file__).resolve().parents[1]
-def _plannable(path) -> bool:
-    """Configs whose footsteps the planner reads alone (a random block course is drawn together
-    with its terrain by the walk runner)."""
-    sec = load_yaml(path)
-    gen = sec.data.get("footsteps", {}).get("generator") if sec.has("footsteps") else None
-    return sec.has("footsteps") and not (isinstance(gen, dict) and gen.get("type") == "random_blocks")
-
-
-CONFIGS = sorted(p for p in (ROOT / "configs").glob("*.yaml") if _plannable(p))
+CONFIGS = PLANNABLE_CONFIGS
 FLOATS = ("t", "omega", "omega_dot", "alpha", "zmp", "ecmp", "vrp", "dcm", "dcm_dot", "com", "com_dot",
           "com_ddot", "force", "com_height_ref")
 

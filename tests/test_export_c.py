@@ -17,17 +17,10 @@ from tvdcm_ocp.experiments.config_file import load_yaml
 from tvdcm_ocp.experiments.export_c import export_for, read_plan_text, write_request
 from tvdcm_ocp.experiments.planning_config import footsteps_from_config, planner_params_from_config
 from tvdcm_ocp.planning import plan_walk
+from shipped_configs import PLANNABLE_CONFIGS
 
 ROOT = Path(__file__).resolve().parents[1]
-def _plannable(path) -> bool:
-    """Configs whose footsteps the planner reads alone (a random block course is drawn together
-    with its terrain by the walk runner)."""
-    sec = load_yaml(path)
-    gen = sec.data.get("footsteps", {}).get("generator") if sec.has("footsteps") else None
-    return sec.has("footsteps") and not (isinstance(gen, dict) and gen.get("type") == "random_blocks")
-
-
-CONFIGS = sorted(p for p in (ROOT / "configs").glob("*.yaml") if _plannable(p))
+CONFIGS = PLANNABLE_CONFIGS
 STRICT = ["CC=gcc", "CFLAGS=-O2", "WARNINGS=-Wall -Wextra -Werror"]
 KEYS = ("t", "omega", "omega_dot", "alpha", "zmp", "ecmp", "vrp", "dcm", "dcm_dot", "com", "com_dot", "com_ddot",
         "force", "com_height_ref", "phase", "step_index")

@@ -151,6 +151,7 @@ def capture_figure(capture_log: np.ndarray, trigger: float, adjusted: list[float
     for i, a in enumerate(adjusted):
         ax.axvline(a, color="C3", lw=0.5, alpha=0.5, label="footholds changed" if i == 0 else None)
     ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_ylim(bottom=0.0, top=max(2.0 * trigger * 100, float(np.nanmax(capture_log[:, 1:])) * 100 * 1.5))
     ax.set_xlabel("t [s] (single support ticks)")
     ax.set_ylabel("[cm]")
     ax.set_title(title)
