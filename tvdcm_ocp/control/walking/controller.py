@@ -234,7 +234,6 @@ class WalkingController:
         self._sensitivity = None  # (plan, touch-down sample, b) for the step adjustment
         self._rate = None  # (plan, RateIntegral of eq. 10's rate)
         self._adjusting = -1  # the footstep whose adjustment has started
-        self._qp_time = self._replan_time = 0.0  # [s] of the adjustment being recorded
         self.refused_ticks = 0  # ticks on which the adjustment found no admissible candidate
         self._refused_steps: set[int] = set()
         # (t, |DCM error| now, |offset at touch-down|, the same by the constant-omega capture point) [s, m]
@@ -445,9 +444,10 @@ class WalkingController:
             return
         self._adjusting = j
         nominal_ss = self.nominal.steps[j].ss_duration
-        candidates = [(d, *predicted(d), p.time_weight * (nominal_ss - d) ** 2)
-                      for d in time_budget(p, elapsed, ss_now, nominal_ss)]
-        candidates = [(d, e, cost, dcm) for d, e, dcm, cost in candidates]
+        candidates = []  # (duration, offset to absorb, time cost, predicted DCM)
+        for d in time_budget(p, elapsed, ss_now, nominal_ss):
+            e, dcm = predicted(d)
+            candidates.append((d, e, p.time_weight * (nominal_ss - d) ** 2, dcm))
         k = min(int(round(touchdown / plan.dt)), plan.n - 1)
         b = self._touchdown_sensitivity(k)
         n_next = len(self._preview.steps)
@@ -461,9 +461,10 @@ class WalkingController:
         qp_start = time.perf_counter()
         best, n_qps, reason = self.adjuster.solve(stance, side, feet, prior, (float(b[2]), b2), candidates,
                                                   self.terrain)
-        self._qp_time = time.perf_counter() - qp_start
+        qp_time = time.perf_counter() - qp_start
         if best is None:
-            self._record_adjustment(t, j, now, (), ss_now, math.nan, "", n_qps, start, f"refused: {reason}")
+            self._record_adjustment(t, j, now, (), ss_now, math.nan, "", n_qps, start, f"refused: {reason}",
+                                    qp_time)
             return
         _, x, residual, duration, surface = best
         if max(abs(x).max(), abs(duration - ss_now) * 10.0) < p.min_change:
@@ -478,7 +479,7 @@ class WalkingController:
             steps = preview(footsteps, j, tuple(gait.landed), self.params.preview_steps, self._preview.duration)
         except ConfigError as exc:  # soles that would overlap, a hold that would go negative
             self._record_adjustment(t, j, now, poses, duration, residual, surface.name, n_qps, start,
-                                    f"refused: {exc.reason}")
+                                    f"refused: {exc.reason}", qp_time)
             return
         self.footsteps = gait.footsteps = footsteps
         now_swing = self.swing(elapsed)
@@ -490,10 +491,11 @@ class WalkingController:
         replan_start = time.perf_counter()
         self._install(self._plan_preview(self.plan_start, steps, *self._start_state), steps, self.plan_start,
                       diagnostics=False)
-        self._replan_time = time.perf_counter() - replan_start
-        self._record_adjustment(t, j, now, poses, duration, residual, surface.name, n_qps, start, "adjusted")
+        self._record_adjustment(t, j, now, poses, duration, residual, surface.name, n_qps, start, "adjusted",
+                                qp_time, time.perf_counter() - replan_start)
 
-    def _record_adjustment(self, t, j, offset, poses, duration, residual, surface, n_qps, start, status):
+    def _record_adjustment(self, t, j, offset, poses, duration, residual, surface, n_qps, start, status,
+                           qp_time=0.0, replan_time=0.0):
         if status.startswith("refused"):
             self.refused_ticks += 1
             if j in self._refused_steps:
@@ -501,7 +503,7 @@ class WalkingController:
             self._refused_steps.add(j)
         self.adjustments.append(StepAdjustment(t, j, np.asarray(offset, dtype=float), poses, duration, residual,
                                                surface, n_qps, time.perf_counter() - start, status,
-                                               self._qp_time, self._replan_time if status == "adjusted" else 0.0))
+                                               qp_time, replan_time))
 
     # -- the DCM reference --------------------------------------------------------------------
     def _mpc_now(self, tau: float, m: Measurement, dt_tick: float) -> DcmReference:

@@ -39,6 +39,7 @@ from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.planning.support_polygon import convex_hull
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
+from tvdcm_ocp.references.generators import sole_heights
 from tvdcm_ocp.references.terrain import Box, Terrain
 
 N_ROWS = 20  # reach of foot 1 (2) and 2 (2), 4 sole corners x 2 axes on a surface, per foot (16)
@@ -208,9 +209,8 @@ def flat_on(terrain: Terrain | None, pose: FootPose, sole: SoleGeometry, height:
     """True when the sole, enlarged by ``margin`` [m], lies on one surface at ``height`` [m]."""
     if terrain is None:
         return abs(height) < 1e-9
-    big = SoleGeometry(sole.heel + margin, sole.toe + margin, sole.width + 2 * margin)
-    points = np.vstack([pose.sole_corners(big), pose.sole_center(sole)[None]])
-    return all(abs(terrain.height_at(p[0], p[1]) - height) < 1e-9 for p in points)
+    big = SoleGeometry(sole.heel + margin, sole.toe + margin, sole.width + 2 * margin)  # same centre
+    return bool(np.all(np.abs(sole_heights(pose, big, terrain) - height) < 1e-9))
 
 
 @dataclass(frozen=True)
