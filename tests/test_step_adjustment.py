@@ -211,3 +211,29 @@ def test_the_hull_distance_of_the_capture_check_equals_the_support_polygons():
     ours = np.array([distance_outside_hull(p, corners) for p in points])
     np.testing.assert_allclose(ours, poly.distance_outside(points), atol=1e-12)
     assert (ours == 0).sum() > 20 and (ours > 0).sum() > 20  # both sides sampled
+
+
+@pytest.mark.parametrize("steps", [1, 2])
+def test_the_compiled_search_finds_every_step_times_qp_optimum(steps):
+    """DAQP mapped over the step times inside one compiled Function (the adjusting tick's path)
+    against the Python path: the unconstrained closed form where it keeps every row, else one
+    QP of the dense backend per candidate; on flat ground and with a yawed block in reach."""
+    block = Box((0.45, -0.1), (0.30, 0.30), 0.1, yaw=math.radians(15), name="block")
+    rng = np.random.default_rng(steps)
+    compiled = StepAdjuster(StepAdjustmentParams(enabled=True, steps=steps, timings=5), SOLE, CodegenOptions())
+    assert compiled.search is not None and compiled.search.info.mode == "compiled"
+    python = StepAdjuster(StepAdjustmentParams(enabled=True, steps=steps, timings=5), SOLE, VM)
+    python.search = None
+    compared = 0
+    for terrain in (None, Terrain((block,), 1.0)):
+        for _ in range(8):
+            E = rng.uniform(-0.3, 0.3, (5, 2))
+            candidates = [(0.6 + 0.1 * i, E[i], 0.01 * i, np.array([STANCE.x, STANCE.y])) for i in range(5)]
+            args = (STANCE, Side.RIGHT, (FOOT1, FOOT2), rng.uniform(-0.02, 0.02, 4), B, candidates, terrain)
+            a, b = compiled.solve(*args)[0], python.solve(*args)[0]
+            assert (a is None) == (b is None)
+            if a is not None:
+                np.testing.assert_allclose(a[1], b[1], atol=1e-9)
+                assert a[0] == pytest.approx(b[0], rel=1e-9, abs=1e-12) and a[3] == b[3] and a[4].name == b[4].name
+                compared += 1
+    assert compared >= 12

@@ -92,9 +92,14 @@ class FootPose:
 
     def sole_corners(self, sole: SoleGeometry) -> np.ndarray:
         """Sole rectangle corners, counter-clockwise, in the world (4, 3)."""
-        w = 0.5 * sole.width
-        return np.array([self.point(-sole.heel, -w), self.point(sole.toe, -w),
-                         self.point(sole.toe, w), self.point(-sole.heel, w)])
+        return np.array([(x, y, self.z) for x, y in self.sole_xy(sole)])
+
+    def sole_xy(self, sole: SoleGeometry) -> tuple[tuple[float, float], ...]:
+        """The corners of :meth:`sole_corners` in the ground plane, as floats (4 × (x, y)) [m]: the
+        per-tick checks (footstep validation, step adjustment) stay clear of small-array overheads."""
+        c, s, w = math.cos(self.yaw), math.sin(self.yaw), 0.5 * sole.width
+        return tuple((self.x + c * f - s * lat, self.y + s * f + c * lat)
+                     for f, lat in ((-sole.heel, -w), (sole.toe, -w), (sole.toe, w), (-sole.heel, w)))
 
     def sole_center(self, sole: SoleGeometry) -> np.ndarray:
         return self.point(sole.center_offset)
@@ -139,14 +144,15 @@ def mean_yaw(a: float, b: float) -> float:
     return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
 
 
-def _overlap(a: np.ndarray, b: np.ndarray) -> bool:
-    """Separating-axis test for two convex polygons given as (K, 2+) corner arrays."""
+def _overlap(a, b) -> bool:
+    """Separating-axis test for two convex polygons given as corner sequences ((x, y, ...), ...)."""
     for poly in (a, b):
-        for i in range(len(poly)):
-            edge = poly[(i + 1) % len(poly), :2] - poly[i, :2]
-            axis = np.array([-edge[1], edge[0]])
-            pa, pb = a[:, :2] @ axis, b[:, :2] @ axis
-            if pa.max() < pb.min() or pb.max() < pa.min():
+        k = len(poly)
+        for i in range(k):
+            ex, ey = poly[(i + 1) % k][0] - poly[i][0], poly[(i + 1) % k][1] - poly[i][1]
+            pa = [ey * -p[0] + ex * p[1] for p in a]  # projections on the edge's normal (-ey, ex)
+            pb = [ey * -p[0] + ex * p[1] for p in b]
+            if max(pa) < min(pb) or max(pb) < min(pa):
                 return False
     return True
 
@@ -176,7 +182,7 @@ class FootstepPlan:
         if hold < 0:
             raise ConfigError("footsteps.final_hold", f"must be non-negative, got {hold:g}")
         feet = {Side.LEFT: self.initial_left, Side.RIGHT: self.initial_right}
-        if _overlap(self.initial_left.sole_corners(self.sole), self.initial_right.sole_corners(self.sole)):
+        if _overlap(self.initial_left.sole_xy(self.sole), self.initial_right.sole_xy(self.sole)):
             raise ConfigError("footsteps.initial", "left and right soles overlap")
         for i, step in enumerate(self.steps):
             field = f"footsteps.steps[{i}]"
@@ -186,7 +192,7 @@ class FootstepPlan:
             _check_positive(f"{field}.ds_duration", step.ds_duration)
             _check_positive(f"{field}.ss_duration", step.ss_duration)
             stance = feet[step.side.other]
-            if _overlap(step.pose.sole_corners(self.sole), stance.sole_corners(self.sole)):
+            if _overlap(step.pose.sole_xy(self.sole), stance.sole_xy(self.sole)):
                 raise ConfigError(field, f"{step.side.value} sole overlaps the {step.side.other.value} (stance) sole")
             feet[step.side] = step.pose
 

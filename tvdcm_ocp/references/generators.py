@@ -111,8 +111,8 @@ def translated(plan: FootstepPlan, dx: float, dy: float) -> FootstepPlan:
 
 def sole_heights(pose: FootPose, sole: SoleGeometry, terrain: Terrain) -> np.ndarray:
     """Terrain height under the sole's corners and centre (5,) [m]."""
-    points = np.vstack([pose.sole_corners(sole), pose.sole_center(sole)[None, :]])
-    return np.array([terrain.height_at(p[0], p[1]) for p in points])
+    c = pose.sole_center(sole)
+    return np.array([terrain.height_at(x, y) for x, y in pose.sole_xy(sole)] + [terrain.height_at(c[0], c[1])])
 
 
 def surface_under(pose: FootPose, sole: SoleGeometry, terrain: Terrain, tolerance: float = 1e-9) -> float | None:

@@ -34,10 +34,9 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
-from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
+from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.planning.support_polygon import convex_hull
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
 from tvdcm_ocp.references.generators import sole_heights
 from tvdcm_ocp.references.terrain import Box, Terrain
@@ -166,6 +165,42 @@ def step_qp_function() -> ca.Function:
         ["H", "g", "A", "lba", "uba", "c0"])
 
 
+def step_search_function(k: int) -> ca.Function:
+    """Every step-time candidate of one surface in one call: the QP of :func:`step_qp_function`
+    for k offsets E (2, k), each solved by DAQP (the conic mapped over the candidates), with its
+    cost and row violation, so that an adjusting tick pays one compiled call, not k solver calls.
+
+    Inputs: those of :func:`step_qp_function` without ``e``, then E (2, k) [m], time_cost (1, k),
+    rows_on (N_ROWS,) 1 where a row applies (else unbounded), second: 1 when foot 2 moves (else
+    fixed). Outputs: X (4, k) [m], cost (1, k) (the full objective, constants included) and
+    violation (1, k) = max(0, lba - A x, A x - uba) [m]: a solver failure shows there (or as a
+    non-finite X), which the caller checks.
+    """
+    qp = step_qp_function()
+    names = [n for n in qp.name_in() if n != "e"]
+    sym = {n: ca.MX.sym(n, qp.sparsity_in(n).shape) for n in names}
+    E, time_cost = ca.MX.sym("E", 2, k), ca.MX.sym("time_cost", 1, k)
+    rows_on, second = ca.MX.sym("rows_on", N_ROWS), ca.MX.sym("second")
+    out = qp(**sym, e=ca.DM.zeros(2))
+    H, g0, A, c0 = out["H"], out["g"], out["A"], out["c0"]
+    v, on = ca.SX.sym("v", N_ROWS), ca.SX.sym("on", N_ROWS)
+    unbounded = ca.Function("unbounded", [v, on], [ca.vertcat(*[ca.if_else(on[i], v[i], ca.inf) for i in range(N_ROWS)])])
+    lba, uba = -unbounded(-out["lba"], rows_on), unbounded(out["uba"], rows_on)
+    b, w = sym["b"], sym["w"]
+    G = ca.repmat(g0, 1, k) - 2.0 * w[0] * ca.vertcat(b[0] * E, b[1] * E)  # (4, k)
+    fixed2 = ca.if_else(second, -ca.inf, 0.0)
+    lbx = ca.vertcat(-ca.inf, -ca.inf, fixed2, fixed2)
+    solver = ca.conic("step_adjustment", "daqp", {"h": ca.Sparsity.dense(4, 4), "a": ca.Sparsity.dense(N_ROWS, 4)},
+                      {"error_on_fail": False})
+    X = solver.map(k)(h=ca.repmat(H, 1, k), g=G, a=ca.repmat(A, 1, k), lba=ca.repmat(lba, 1, k),
+                      uba=ca.repmat(uba, 1, k), lbx=ca.repmat(lbx, 1, k), ubx=ca.repmat(-lbx, 1, k))["x"]
+    R = A @ X
+    violation = ca.horzcat(*[ca.mmax(ca.vertcat(0.0, lba - R[:, j], R[:, j] - uba)) for j in range(k)])
+    cost = (0.5 * ca.sum1(X * (H @ X)) + ca.sum1(G * X) + c0 + w[0] * ca.sum1(E * E) + time_cost)
+    return ca.Function("step_adjustment_search", [*sym.values(), E, time_cost, rows_on, second], [X, cost, violation],
+                       [*names, "E", "time_cost", "rows_on", "second"], ["X", "cost", "violation"])
+
+
 @dataclass(frozen=True)
 class Surface:
     """A candidate foothold surface: the ground (``box`` None) or a block's top."""
@@ -207,7 +242,7 @@ def surface_of(terrain: Terrain | None, pose: FootPose, sole: SoleGeometry) -> S
 
 def flat_on(terrain: Terrain | None, pose: FootPose, sole: SoleGeometry, height: float, margin: float) -> bool:
     """True when the sole, enlarged by ``margin`` [m], lies on one surface at ``height`` [m]."""
-    if terrain is None:
+    if terrain is None or not terrain.boxes:
         return abs(height) < 1e-9
     big = SoleGeometry(sole.heel + margin, sole.toe + margin, sole.width + 2 * margin)  # same centre
     return bool(np.all(np.abs(sole_heights(pose, big, terrain) - height) < 1e-9))
@@ -241,6 +276,10 @@ class StepAdjuster:
     def __init__(self, params: StepAdjustmentParams, sole: SoleGeometry, options: CodegenOptions = CodegenOptions()):
         self.params, self.sole = params, sole
         self.kernel = CompiledKernel.build(step_qp_function(), options)
+        self.search = None  # DAQP: the whole search compiled, the solver linked in (other backends: Python)
+        if params.backend == "daqp":
+            self.search = CompiledKernel.build(step_search_function(params.timings), replace(
+                options, link_flags=options.link_flags + bundled_solver_flags("daqp")))
         self.qp = DenseQp(4, N_ROWS, params.backend)
         p = params
         self._reach = np.array([p.max_forward, p.max_backward, p.min_width, p.max_width])
@@ -251,8 +290,9 @@ class StepAdjuster:
               b: tuple[float, float], candidates: list[tuple[float, np.ndarray, float, np.ndarray]],
               terrain: Terrain | None):
         """(best, n_qps, reason): best = (cost, x (4,), residual [m], duration [s], Surface) over the
-        surfaces x step times, or None (then ``reason`` says why). n_qps counts the QPs solved: a
-        candidate whose unconstrained optimum keeps every row needs none.
+        surfaces x step times, or None (then ``reason`` says why). n_qps counts the QPs solved: with
+        DAQP one per candidate, all in one compiled call (:func:`step_search_function`); with the
+        other backends one per candidate whose unconstrained optimum breaks a row.
 
         stance: the stance foot; side: the swinging foot's; feet: current footholds 1 and 2 (2 None
         when there is no next step or steps = 1); prior (4,): offsets already applied to them [m];
@@ -268,52 +308,77 @@ class StepAdjuster:
         lbx, ubx = np.full(4, -np.inf), np.full(4, np.inf)
         if not second:
             lbx[2:] = ubx[2:] = 0.0
-        best, n_qps, reason = None, 0, "no candidate surface within reach"
+        free = np.ones(4, dtype=bool) if second else np.array([True, True, False, False])
+        E = np.array([c[1] for c in candidates])  # (k, 2) offsets, one per step time
+        fixed = p.dcm_weight * np.einsum("ij,ij->i", E, E) + np.array([c[2] for c in candidates])  # (k,)
+        n_qps, reason = 0, "no candidate surface within reach"
+        ranked = []  # (cost, surface, candidate index, x)
+        k = len(candidates)
         for surface in surfaces_near(terrain, stance.x, stance.y, p.reach):
-            H, g0, A, lba, uba, c0 = (np.array(v) for v in self.kernel(
-                np.array(b), np.zeros(2), self._weights, prior, _xyyaw(stance), _xyyaw(feet[0]), _xyyaw(f2),
-                1.0 if side is Side.LEFT else -1.0, self._reach, surface.rows(p.surface_margin),
-                (surface2 or surface).rows(p.surface_margin), self._sole))
-            lba, uba = lba.ravel(), uba.ravel()
+            rows_on = np.ones(N_ROWS)
             if surface.box is None:
-                lba[4:12], uba[4:12] = -np.inf, np.inf
+                rows_on[4:12] = 0.0
             if not second:
-                lba[2:4], uba[2:4] = -np.inf, np.inf
+                rows_on[2:4] = 0.0
             if surface2 is None or surface2.box is None:
-                lba[12:], uba[12:] = -np.inf, np.inf
-            free = np.ones(4, dtype=bool) if second else np.array([True, True, False, False])
-            E = np.array([c[1] for c in candidates])  # (k, 2) offsets, one per step time
-            G = g0.ravel() - 2.0 * p.dcm_weight * np.hstack([b[0] * E, b[1] * E])  # (k, 4) gradients
-            X = np.zeros_like(G)
-            X[:, free] = -G[:, free] @ np.linalg.inv(H[np.ix_(free, free)])  # unconstrained optima (H symmetric)
-            R = X @ A.T
-            feasible = np.all(R >= lba - 1e-9, axis=1) & np.all(R <= uba + 1e-9, axis=1)
-            for i, (duration, e, duration_cost, dcm) in enumerate(candidates):
-                x, g = X[i], G[i]
-                if not feasible[i]:  # where the unconstrained optimum keeps every row, it is the QP's
-                    sol = self.qp.solve(H, g, A, lba, uba, lbx, ubx)
-                    n_qps += 1
-                    if not sol.success:
-                        reason = f"{surface.name}: QP {sol.status}"
-                        continue
-                    x = sol.x
-                cost = 0.5 * x @ H @ x + g @ x + c0.flat[0] + p.dcm_weight * (e @ e) + duration_cost
-                if best is not None and cost >= best[0]:
-                    continue
-                pose = FootPose(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw)
-                if not flat_on(terrain, pose, self.sole, surface.height, 0.5 * p.surface_margin):
-                    reason = f"{surface.name}: the foothold would straddle an edge"
-                    continue
-                outside = distance_outside_hull(np.asarray(dcm, dtype=float)[:2],
-                                                np.vstack([stance.sole_corners(self.sole)[:, :2],
-                                                           pose.sole_corners(self.sole)[:, :2]]))
-                if outside > p.capture_margin:
-                    reason = (f"the DCM at touch-down would be {outside:.3f} m outside the next support polygon "
-                              f"(beyond the stance foot: no crossing)")
-                    continue
-                residual = float(np.hypot(*(b[0] * x[:2] + b[1] * x[2:] - e)))
-                best = (float(cost), x.copy(), residual, duration, surface)
+                rows_on[12:] = 0.0
+            data = (np.array(b), self._weights, prior, _xyyaw(stance), _xyyaw(feet[0]), _xyyaw(f2),
+                    1.0 if side is Side.LEFT else -1.0, self._reach, surface.rows(p.surface_margin),
+                    (surface2 or surface).rows(p.surface_margin), self._sole)
+            if self.search is not None:  # every candidate in one compiled call (DAQP inside)
+                pad = [min(i, k - 1) for i in range(self.params.timings)]  # fewer candidates: the last repeated
+                X, costs, violation = self.search(*data, E[pad].T, np.array([c[2] for c in candidates])[pad][None, :],
+                                                  rows_on, 1.0 if second else 0.0)
+                X, costs, violation = X.T[:k].copy(), costs.ravel()[:k].copy(), violation.ravel()[:k].copy()
+                n_qps += k
+                ok = np.isfinite(costs) & np.isfinite(X).all(axis=1) & (violation <= self.qp.feasibility_tol)
+                if not ok.all():
+                    reason = f"{surface.name}: QP without a feasible foothold (row violation {np.nanmax(violation):.2e} m)"
+            else:  # a QP per candidate whose unconstrained optimum breaks a row
+                X, costs, solved = self._solve_each(data, E, fixed, rows_on, free, lbx, ubx, surface.name)
+                n_qps += solved[0]
+                reason = solved[1] or reason
+                ok = np.isfinite(costs)
+            ranked += [(float(costs[i]), surface, i, X[i]) for i in range(k) if ok[i]]
+        best = None
+        for cost, surface, i, x in sorted(ranked, key=lambda item: item[0]):  # the cheapest admissible one
+            duration, e, _, dcm = candidates[i]
+            pose = FootPose(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw)
+            if not flat_on(terrain, pose, self.sole, surface.height, 0.5 * p.surface_margin):
+                reason = f"{surface.name}: the foothold would straddle an edge"
+                continue
+            outside = distance_outside_hull(dcm, stance.sole_xy(self.sole) + pose.sole_xy(self.sole))
+            if outside > p.capture_margin:
+                reason = (f"the DCM at touch-down would be {outside:.3f} m outside the next support polygon "
+                          f"(beyond the stance foot: no crossing)")
+                continue
+            residual = float(math.hypot(*(b[0] * x[:2] + b[1] * x[2:] - e)))
+            best = (cost, x.copy(), residual, duration, surface)
+            break
         return best, n_qps, reason
+
+
+    def _solve_each(self, data, E, fixed, rows_on, free, lbx, ubx, name):
+        """(X (k, 4), costs (k,) (nan where the QP failed), (QPs solved, last failure or "")) on the
+        Python path: the unconstrained optimum where it keeps every row, else a QP of the backend."""
+        p = self.params
+        H, g0, A, lba, uba, c0 = (np.array(v) for v in self.kernel(data[0], np.zeros(2), *data[1:]))
+        lba, uba = np.where(rows_on > 0, lba.ravel(), -np.inf), np.where(rows_on > 0, uba.ravel(), np.inf)
+        b = data[0]
+        G = g0.ravel() - 2.0 * p.dcm_weight * np.hstack([b[0] * E, b[1] * E])  # (k, 4) gradients
+        X = np.zeros_like(G)
+        X[:, free] = -G[:, free] @ np.linalg.inv(H[np.ix_(free, free)])  # unconstrained optima (H symmetric)
+        R = X @ A.T
+        keeps = np.all(R >= lba - 1e-9, axis=1) & np.all(R <= uba + 1e-9, axis=1)
+        n, failure = 0, ""
+        for i in np.flatnonzero(~keeps):
+            sol = self.qp.solve(g=G[i]) if n else self.qp.solve(H, G[i], A, lba, uba, lbx, ubx)
+            n += 1
+            X[i] = sol.x if sol.success else np.nan
+            if not sol.success:
+                failure = f"{name}: QP {sol.status}"
+        costs = 0.5 * np.einsum("ij,jk,ik->i", X, H, X) + np.einsum("ij,ij->i", G, X) + c0.flat[0] + fixed
+        return X, costs, (n, failure)
 
 
 def _xyyaw(pose: FootPose) -> np.ndarray:
@@ -347,17 +412,38 @@ def adjusted_plan(footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...
     return replace(footsteps, steps=tuple(steps))
 
 
-def distance_outside_hull(point: np.ndarray, corners: np.ndarray) -> float:
-    """Distance [m] from ``point`` (2,) to the convex hull of ``corners`` (K, 2); 0 inside. (The
-    support polygon's own constructor also checks its inradius by an LP: 5 ms, too slow per tick.)"""
-    hull = convex_hull(corners)  # counter-clockwise
-    a, b = hull, np.roll(hull, -1, axis=0)
-    edge = b - a
-    rel = point - a
-    if np.all(edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0] >= 0.0):
-        return 0.0
-    u = np.clip(np.sum(rel * edge, axis=1) / np.sum(edge * edge, axis=1), 0.0, 1.0)
-    return float(np.min(np.hypot(*(a + u[:, None] * edge - point).T)))
+def distance_outside_hull(point, corners) -> float:
+    """Distance [m] from ``point`` (x, y) to the convex hull of ``corners`` ((x, y), ...); 0 inside.
+    In float arithmetic: it runs on every candidate of an adjusting tick (the support polygon's own
+    constructor also checks its inradius by an LP, 5 ms)."""
+    px, py = float(point[0]), float(point[1])
+    hull = _hull_xy(sorted((float(c[0]), float(c[1])) for c in corners))  # counter-clockwise
+    best, inside = math.inf, True
+    for i, (ax, ay) in enumerate(hull):
+        bx, by = hull[(i + 1) % len(hull)]
+        ex, ey, rx, ry = bx - ax, by - ay, px - ax, py - ay
+        if ex * ry - ey * rx < 0.0:
+            inside = False
+        u = min(max((rx * ex + ry * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+        best = min(best, math.hypot(ax + u * ex - px, ay + u * ey - py))
+    return 0.0 if inside else best
+
+
+def _hull_xy(pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Monotone chain over sorted points: the hull's vertices, counter-clockwise, collinear dropped."""
+    def turn(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and turn(lower[-2], lower[-1], p) <= 1e-15:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and turn(upper[-2], upper[-1], p) <= 1e-15:
+            upper.pop()
+        upper.append(p)
+    return lower[:-1] + upper[:-1]
 
 
 def points_across(offset: np.ndarray, stance: FootPose, swing: Side, share: float) -> bool:
