@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from tvdcm_ocp.planning import PlannerParams, plan_walk
-from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset, constant_omega_transition,
+from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset, capture_offsets,
+                                        constant_omega_transition,
                                         dcm_rate_coefficient, dcm_weights, foot_sensitivity, transition,
                                         zmp_foot_weights)
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side
@@ -150,3 +151,21 @@ def test_the_precomputed_rate_integral_gives_the_same_transition():
         assert rate.transition(tau, end) == pytest.approx(transition(plan.t, plan.omega, plan.omega_dot, tau, end),
                                                           rel=1e-12)
     assert rate.transition(1.0, 1.0) == 1.0
+
+
+def test_the_batched_capture_offsets_equal_the_one_at_a_time_ones():
+    """Every candidate touch-down of an adjusting tick at once: the same Phi and offsets (1e-15 relative)."""
+    plan = plan_walk(stepping_down(), PARAMS)
+    rate = RateIntegral(plan.t, plan.omega, plan.omega_dot)
+    rng = np.random.default_rng(11)
+    ends = np.concatenate([rng.uniform(0.4, plan.t[-1] + 0.5, 12), [0.4]])  # past the end, and Phi = 1
+    phis = rate.transitions(0.4, ends)
+    np.testing.assert_allclose(phis, [rate.transition(0.4, e) for e in ends], rtol=1e-15, atol=0)
+    for yaw in (0.0, 0.7, -2.5):
+        cop = CopAuthority.on_sole(np.array([0.01, -0.02]), np.zeros(2), yaw, heel=0.1, toe=0.12, width=0.12, share=0.5)
+        for error in (np.array([0.05, -0.01]), np.array([-0.2, 0.3]), np.zeros(2)):
+            batch = capture_offsets(error, phis, cop)
+            one = np.array([capture_offset(error, phi, cop) for phi in phis])
+            np.testing.assert_allclose(batch, one, rtol=1e-15, atol=1e-15)  # the rotation's rounding
+            np.testing.assert_allclose(capture_offsets(error, phis), np.array([capture_offset(error, f) for f in phis]),
+                                       rtol=1e-15, atol=1e-15)

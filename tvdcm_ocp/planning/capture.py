@@ -41,19 +41,19 @@ def dcm_weights(omega: np.ndarray, omega_dot: np.ndarray, dt: float, k: int) -> 
     (:data:`tvdcm_ocp.dynamics.symbolic.dcm_rk2_reverse_step`) expands to
     xi_k = a_k xi_{k+1} + c_k v_{k+1} + d_k v_k, whose products give the weights.
     """
-    s = dcm_rate_coefficient(omega, omega_dot)
-    n = s.size
+    n = np.size(omega)
     if not 0 <= k < n:
         raise ValueError(f"sample {k} outside the plan's 0 .. {n - 1}")
+    s = dcm_rate_coefficient(omega[k:], omega_dot[k:])  # samples before k carry no weight
     s0, s1 = s[:-1], s[1:]
     a = 1.0 - 0.5 * dt * (s1 + s0 * (1.0 - dt * s1))
     c = 0.5 * dt * s1 * (1.0 - dt * s0)
     d = 0.5 * dt * s0
-    p = np.ones(n)  # p[i] = prod_{k <= j < i} a_j
-    p[k + 1:] = np.cumprod(a[k:])
+    p = np.ones(n - k)  # p[i] = prod_{k <= j < k + i} a_j
+    p[1:] = np.cumprod(a)
     w = np.zeros(n)
-    w[k:n - 1] += p[k:n - 1] * d[k:]
-    w[k + 1:] += p[k:n - 1] * c[k:]
+    w[k:n - 1] += p[:-1] * d
+    w[k + 1:] += p[:-1] * c
     return w, float(p[-1])
 
 
@@ -64,25 +64,42 @@ def zmp_foot_weights(footsteps: FootstepPlan, t: np.ndarray, params: ZmpParams =
     the ZMP at t_i by share[i, f] d (every ZMP knot is a point fixed on a foot, or the middle of two,
     and the cubic between knots is the blend (1 - h) K_a + h K_b, h = 3u^2 - 2u^3).
     """
+    times, owners = _knot_owners(footsteps, params)
+    t = np.asarray(t, dtype=float)
+    i, h = _blend(times, t)
+    return (1.0 - h[:, None]) * owners[i] + h[:, None] * owners[i + 1]
+
+
+def _knot_owners(footsteps: FootstepPlan, params: ZmpParams) -> tuple[np.ndarray, np.ndarray]:
+    """The ZMP knots' times (M + 1,) [s] (the phase boundaries of ``footsteps.phases()``) and each
+    knot's share of every foot (M + 1, F): a point on one foot, or the middle of two."""
     params.check_within(footsteps)
     feet = {Side.LEFT: 0, Side.RIGHT: 1}
     n_feet = 2 + len(footsteps.steps)
-    times, owners = [0.0], [_mid(feet, n_feet)]
-    for ph in footsteps.phases():
-        times.append(ph.t1)
-        if ph.kind is PhaseKind.SINGLE:
-            owners.append(_one(feet[ph.stance], n_feet))
-            feet[footsteps.steps[ph.step_index].side] = 2 + ph.step_index  # lands at t1
-        elif ph.step_index >= 0:
-            owners.append(_one(feet[footsteps.steps[ph.step_index].side.other], n_feet))
-        else:
-            owners.append(_mid(feet, n_feet))
-    times, owners = np.array(times), np.array(owners)
-    t = np.asarray(t, dtype=float)
+    times, owners, t = [0.0], [_mid(feet, n_feet)], 0.0
+    for j, step in enumerate(footsteps.steps):
+        stance = _one(feet[step.side.other], n_feet)  # the double support moves the ZMP to it, the single stays
+        t += step.ds_duration
+        times.append(t)
+        owners.append(stance)
+        t += step.ss_duration
+        times.append(t)
+        owners.append(stance)
+        feet[step.side] = 2 + j  # lands at the end of the single support
+    t += footsteps.final_ds_duration
+    times.append(t)
+    owners.append(_mid(feet, n_feet))
+    if footsteps.final_hold > 0:
+        times.append(t + footsteps.final_hold)
+        owners.append(_mid(feet, n_feet))
+    return np.array(times), np.array(owners)
+
+
+def _blend(times: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(segment i, Hermite blend h = 3u^2 - 2u^3) of each time t between the knots ``times``."""
     i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2)
     u = np.clip((t - times[i]) / (times[i + 1] - times[i]), 0.0, 1.0)
-    h = (u * u * (3.0 - 2.0 * u))[:, None]
-    return (1.0 - h) * owners[i] + h * owners[i + 1]
+    return i, u * u * (3.0 - 2.0 * u)
 
 
 def _one(foot: int, n: int) -> np.ndarray:
@@ -115,7 +132,13 @@ def foot_sensitivity(footsteps: FootstepPlan, t: np.ndarray, omega: np.ndarray, 
     omega, is held). Feet numbered as in :func:`zmp_foot_weights`.
     """
     w, w_f = dcm_weights(omega, omega_dot, dt, k)
-    return w @ zmp_foot_weights(footsteps, t, zmp) + w_f * terminal_foot_weights(footsteps)
+    times, owners = _knot_owners(footsteps, zmp)
+    i, h = _blend(times, np.asarray(t, dtype=float)[k:])
+    wk = w[k:]
+    # sum_m w_m share_m = sum over knots of the weight each one gets through the blends next to it
+    per_knot = (np.bincount(i, wk * (1.0 - h), minlength=times.size)
+                + np.bincount(i + 1, wk * h, minlength=times.size))
+    return per_knot @ owners + w_f * terminal_foot_weights(footsteps)
 
 
 def transition(t: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, tau: float, end: float) -> float:
@@ -149,6 +172,14 @@ class RateIntegral:
     def transition(self, tau: float, end: float) -> float:
         """Phi = exp(int_tau^end s dt) [-]."""
         return math.exp(self(end) - self(tau))
+
+    def transitions(self, tau: float, ends: np.ndarray) -> np.ndarray:
+        """Phi (k,) from tau to each of ``ends`` (k,) [s]: :meth:`transition` for every candidate
+        touch-down time at once."""
+        t, ends = self.t, np.asarray(ends, dtype=float)
+        k = np.clip(np.searchsorted(t, ends, side="right") - 1, 0, t.size - 2)
+        h = np.clip(ends, t[0], t[-1]) - t[k]
+        return np.exp(self.cumulative[k] + self.s[k] * h + 0.5 * self.slope[k] * h * h - self(tau))
 
 
 def constant_omega_transition(omega: float, tau: float, end: float) -> float:
@@ -190,3 +221,19 @@ def capture_offset(error: np.ndarray, phi: float, cop: CopAuthority | None = Non
     wanted = rot.T @ error * (phi / (phi - 1.0))  # the offset that would cancel e(T), foot frame
     dr = rot @ np.clip(wanted, cop.low, cop.high)
     return phi * error - (phi - 1.0) * dr
+
+
+def capture_offsets(error: np.ndarray, phi: np.ndarray, cop: CopAuthority | None = None) -> np.ndarray:
+    """:func:`capture_offset` (k, 2) [m] for k transitions ``phi`` (k,) at once (one per candidate
+    touch-down time)."""
+    e = np.asarray(error, dtype=float)[:2]
+    phi = np.asarray(phi, dtype=float)[:, None]
+    if cop is None:
+        return phi * e
+    c, s = math.cos(cop.yaw), math.sin(cop.yaw)
+    local = np.array([c * e[0] + s * e[1], -s * e[0] + c * e[1]])  # R^T e: the foot frame
+    grows = phi > 1.0
+    gain = np.divide(phi, phi - 1.0, out=np.zeros_like(phi), where=grows)
+    d = np.clip(local * gain, cop.low, cop.high)
+    dr = np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]], axis=1)
+    return np.where(grows, phi * e - (phi - 1.0) * dr, phi * e)

@@ -36,8 +36,8 @@ from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, plan_with_mpc, unb
 from tvdcm_ocp.compiled.omega_nlp import solve_omega_nlp  # IPOPT or the compiled solver, by nlp.solver
 from tvdcm_ocp.planning.omega_nlp import (OmegaBounds, OmegaNlpParams, height_reference, plan_with_height,
                                           reverse_time_omega)
-from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset, constant_omega_transition,
-                                        foot_sensitivity)
+from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset, capture_offsets,
+                                        constant_omega_transition, foot_sensitivity)
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams
@@ -404,34 +404,29 @@ class WalkingController:
         ds = self._preview.steps[0].ds_duration
         touchdown = ds + ss_now  # plan time
         xi, _ = self.measured_dcm(m, tau)
-        rk2 = plan.extra["dcm_rk2"]
+        rk2, dt, n = plan.extra["dcm_rk2"], plan.dt, plan.n
 
-        def at(a: np.ndarray, time_: float) -> np.ndarray:  # linear on the plan's uniform grid
-            i = min(max(int(time_ / plan.dt), 0), plan.n - 2)
-            w = min(max(time_ / plan.dt - i, 0.0), 1.0)
-            return (1.0 - w) * a[i, :2] + w * a[i + 1, :2]
+        def planned(times: np.ndarray) -> np.ndarray:  # (k, 2): the plan's DCM, linear on its uniform grid
+            u = np.asarray(times, dtype=float) / dt
+            i = np.clip(u.astype(int), 0, n - 2)
+            w = np.clip(u - i, 0.0, 1.0)[:, None]
+            return (1.0 - w) * rk2[i, :2] + w * rk2[i + 1, :2]
 
-        planned = lambda time_: at(rk2, time_)  # noqa: E731
-        error = xi[:2] - planned(tau)
+        here, nominal_dcm = planned((tau, touchdown))
+        error = xi[:2] - here
         side = gait.swing_side
         stance = gait.landed[1 if side is Side.LEFT else 0]
-        zmp = at(plan.extra["vrp_rk2"], tau)  # the reference ZMP (no moments): the blend's moves off the foot
+        vrp = plan.extra["vrp_rk2"]  # the reference ZMP (no moments): the blend's moves off the foot
+        i = min(max(int(tau / dt), 0), n - 2)
+        w = min(max(tau / dt - i, 0.0), 1.0)
+        zmp = (1.0 - w) * vrp[i, :2] + w * vrp[i + 1, :2]
         cop = CopAuthority.on_sole(zmp, np.array([stance.x, stance.y]), stance.yaw, sole.heel, sole.toe, sole.width,
                                    p.cop_share)
 
         if self._rate is None or self._rate[0] is not plan:
             self._rate = (plan, RateIntegral(plan.t, plan.omega, plan.omega_dot))
         rate = self._rate[1]
-
-        def predicted(duration: float) -> tuple[np.ndarray, np.ndarray]:
-            """(offset from the plan's touch-down DCM to absorb, the DCM itself) if the foot lands
-            ``duration`` into the swing (2,) [m]."""
-            end = ds + duration
-            phi = rate.transition(tau, end)
-            dcm = planned(end) + capture_offset(error, phi, cop)
-            return dcm - planned(touchdown), dcm
-
-        now = predicted(ss_now)[0]
+        now = capture_offset(error, rate.transition(tau, touchdown), cop)  # the DCM offset at the nominal touch-down
         omega_now = float(np.interp(tau, plan.t, plan.omega))
         const = capture_offset(error, constant_omega_transition(omega_now, tau, touchdown), cop)
         self.capture_log.append((t, float(np.linalg.norm(error)), float(np.linalg.norm(now)),
@@ -444,10 +439,9 @@ class WalkingController:
             return
         self._adjusting = j
         nominal_ss = self.nominal.steps[j].ss_duration
-        candidates = []  # (duration, offset to absorb, time cost, predicted DCM)
-        for d in time_budget(p, elapsed, ss_now, nominal_ss):
-            e, dcm = predicted(d)
-            candidates.append((d, e, p.time_weight * (nominal_ss - d) ** 2, dcm))
+        durations = time_budget(p, elapsed, ss_now, nominal_ss)  # every candidate touch-down at once:
+        dcms = planned(ds + durations) + capture_offsets(error, rate.transitions(tau, ds + durations), cop)
+        candidates = list(zip(durations, dcms - nominal_dcm, p.time_weight * (nominal_ss - durations) ** 2, dcms))
         k = min(int(round(touchdown / plan.dt)), plan.n - 1)
         b = self._touchdown_sensitivity(k)
         n_next = len(self._preview.steps)
