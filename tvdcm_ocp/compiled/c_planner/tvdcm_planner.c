@@ -10,9 +10,11 @@
  *      the reverse-time plan is the Python planner's to the bit (the MPC window amplifies a
  *      last-bit change of it to ~1e-11 relative);
  *   3. the MPC window (if TVDCM_MPC_HORIZON > 0) overwrites samples 0..N of DCM, velocity, VRP;
- *   4. block by block from 0: the forward CoM recursion, then the per-sample CoM rates, force (and
- *      eCMP with the MPC) and the admissibility checks, with constants hoisted out of the samples
- *      (within ~1e-15 relative of plan_function). */
+ *   4. block by block from 0: the forward CoM recursion, then two samples at a time the CoM rates,
+ *      force (and eCMP with the MPC) and the admissibility checks, with constants hoisted out of the
+ *      samples (within ~1e-15 relative of plan_function).
+ * x and y (or two samples' coordinates) go through SSE2's packed doubles where the operations match
+ * lane by lane: each lane does the scalar code's IEEE operations, so the numbers are the same. */
 #include "tvdcm_planner.h"
 
 #include <math.h>
@@ -21,6 +23,57 @@
 #include <string.h>
 
 #include "tvdcm_kernel.h"
+
+/* Two doubles, each lane doing the IEEE operations scalar code would do (so the same bits): SSE2's
+ * packed doubles on x86 (all of x86-64), a pair of doubles elsewhere or with -DTVDCM_NO_SSE2. */
+#if defined(__SSE2__) && !defined(TVDCM_NO_SSE2)
+#include <emmintrin.h>
+typedef __m128d v2;
+static inline v2 v2_set(double lo, double hi) { return _mm_set_pd(hi, lo); }
+static inline v2 v2_dup(double x) { return _mm_set1_pd(x); }
+static inline v2 v2_load(const double* p) { return _mm_loadu_pd(p); }
+static inline void v2_store(double* p, v2 a) { _mm_storeu_pd(p, a); }
+static inline void v2_store_lo(double* p, v2 a) { _mm_store_sd(p, a); }
+static inline void v2_store_hi(double* p, v2 a) { _mm_storeh_pd(p, a); }
+static inline void v2_store_lane(double* p, v2 a, int hi) { if (hi) _mm_storeh_pd(p, a); else _mm_store_sd(p, a); }
+static inline double v2_lo(v2 a) { return _mm_cvtsd_f64(a); }
+static inline double v2_hi(v2 a) { return _mm_cvtsd_f64(_mm_unpackhi_pd(a, a)); }
+static inline v2 v2_lows(v2 a, v2 b) { return _mm_unpacklo_pd(a, b); }   /* (a.lo, b.lo) */
+static inline v2 v2_highs(v2 a, v2 b) { return _mm_unpackhi_pd(a, b); }  /* (a.hi, b.hi) */
+static inline v2 v2_add(v2 a, v2 b) { return _mm_add_pd(a, b); }
+static inline v2 v2_sub(v2 a, v2 b) { return _mm_sub_pd(a, b); }
+static inline v2 v2_mul(v2 a, v2 b) { return _mm_mul_pd(a, b); }
+static inline v2 v2_div(v2 a, v2 b) { return _mm_div_pd(a, b); }
+static inline v2 v2_sqrt(v2 a) { return _mm_sqrt_pd(a); }
+static inline v2 v2_lo_hi(v2 a, v2 b) { return _mm_move_sd(b, a); }         /* (a.lo, b.hi) */
+static inline int v2_positive3(v2 a, v2 b, v2 c) { /* every lane of a, b, c > 0 */
+  const v2 zero = _mm_setzero_pd();
+  return _mm_movemask_pd(_mm_and_pd(_mm_and_pd(_mm_cmpgt_pd(a, zero), _mm_cmpgt_pd(b, zero)), _mm_cmpgt_pd(c, zero))) == 3;
+}
+#else
+typedef struct { double lo, hi; } v2;
+static inline v2 v2_set(double lo, double hi) { v2 r; r.lo = lo; r.hi = hi; return r; }
+static inline v2 v2_dup(double x) { return v2_set(x, x); }
+static inline v2 v2_load(const double* p) { return v2_set(p[0], p[1]); }
+static inline void v2_store(double* p, v2 a) { p[0] = a.lo; p[1] = a.hi; }
+static inline void v2_store_lo(double* p, v2 a) { *p = a.lo; }
+static inline void v2_store_hi(double* p, v2 a) { *p = a.hi; }
+static inline void v2_store_lane(double* p, v2 a, int hi) { *p = hi ? a.hi : a.lo; }
+static inline double v2_lo(v2 a) { return a.lo; }
+static inline double v2_hi(v2 a) { return a.hi; }
+static inline v2 v2_lows(v2 a, v2 b) { return v2_set(a.lo, b.lo); }
+static inline v2 v2_highs(v2 a, v2 b) { return v2_set(a.hi, b.hi); }
+static inline v2 v2_add(v2 a, v2 b) { return v2_set(a.lo + b.lo, a.hi + b.hi); }
+static inline v2 v2_sub(v2 a, v2 b) { return v2_set(a.lo - b.lo, a.hi - b.hi); }
+static inline v2 v2_mul(v2 a, v2 b) { return v2_set(a.lo * b.lo, a.hi * b.hi); }
+static inline v2 v2_div(v2 a, v2 b) { return v2_set(a.lo / b.lo, a.hi / b.hi); }
+static inline v2 v2_sqrt(v2 a) { return v2_set(sqrt(a.lo), sqrt(a.hi)); }
+static inline v2 v2_lo_hi(v2 a, v2 b) { return v2_set(a.lo, b.hi); }
+static inline int v2_positive3(v2 a, v2 b, v2 c) {
+  return isgreater(a.lo, 0.0) & isgreater(a.hi, 0.0) & isgreater(b.lo, 0.0) & isgreater(b.hi, 0.0)
+         & isgreater(c.lo, 0.0) & isgreater(c.hi, 0.0);
+}
+#endif
 
 #define WINDOW_SIZE (13 + 7 * TVDCM_N_STEPS)
 #define N_ROWS 12 /* rows of a segment column */
@@ -157,19 +210,18 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
 
 #define CALL(f) do { if (f(pl->arg, pl->res, pl->iw, pl->w, 0)) return TVDCM_ERR_KERNEL; } while (0)
 
-/* Samples per block: the passes over a block (references, then the reverse recursion over them;
- * the forward recursion, then the outputs and the checks) find its arrays in L1. */
+/* Samples per block: the references of a block are computed when the reverse recursion reaches
+ * it, so that the recursion finds them in L1. */
 #define BLOCK 64
 
 /* The segments' constants and sample ranges (eqs. 13, 14, Sec. IV-A).
  *
- * Sample k belongs to the last segment starting at or before t_k (CasADi's low, numpy's
+ * Sample k belongs to the last segment starting at or before t_k = k dt (CasADi's low, numpy's
  * searchsorted right - 1; a zero-length segment gets no sample): segment j holds the samples
  * first[j] .. first[j + 1] - 1. There t_k >= t0 = breaks[j], so the local time s = (t_k - t0) / T
  * is >= 0; s >= 1 only at the segment's end (s grows with k): from sample full[j] on s = 1, before
- * it no clamp is needed. Per segment 1 / T and the ZMP and height steps (scaled by 1 / T, 1 / T^2)
- * are computed once, so a sample costs multiplications only, besides one division and a sqrt. */
-static void segments(tvdcm_planner* pl, tvdcm_plan_result* plan) {
+ * it no clamp is needed. Per segment the ZMP and height steps are computed once. */
+static void segments(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
   const double dt = pl->params[0];
   int j, k, hi = 0;
   for (k = 0; k < N; ++k) plan->t[k] = (double)k * dt;
@@ -184,8 +236,13 @@ static void segments(tvdcm_planner* pl, tvdcm_plan_result* plan) {
     c->dp[0] = col[5] - col[2]; c->dp[1] = col[6] - col[3]; c->dp[2] = col[7] - col[4];
     c->z0 = col[8]; c->dz = col[9] - col[8]; c->dz1 = c->dz * inv;
     c->kind = col[10]; c->step = col[11];
-    if (j == TVDCM_N_SEGMENTS - 1) hi = N;
-    else while (hi < N && plan->t[hi] < pl->breaks[j + 1]) ++hi;
+    if (j == TVDCM_N_SEGMENTS - 1) {
+      hi = N;
+    } else { /* the first sample at or after the next break; samples below next_break / dt - 1 come before it */
+      const double skip = pl->breaks[j + 1] / dt - 1.0;
+      if (skip > (double)hi) hi = skip < (double)N ? (int)skip : N;
+      while (hi < N && plan->t[hi] < pl->breaks[j + 1]) ++hi;
+    }
     pl->first[j + 1] = hi;
     for (k = hi; k > lo && (plan->t[k - 1] - t0) / dur >= 1.0; --k) {}
     pl->full[j] = k;
@@ -197,7 +254,7 @@ static void segments(tvdcm_planner* pl, tvdcm_plan_result* plan) {
  * ~1e-11), except zd, an output only, scaled by 1 / T instead of divided by T. `height` is a literal
  * at the call sites (a loop per case): without a height change (double support) z = z0 and
  * zd = zdd = 0, as reference_sample gives them. */
-static inline void reference_at(tvdcm_planner* pl, tvdcm_plan_result* plan, const struct segment_constants* c,
+static inline void reference_at(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, const struct segment_constants* c,
                                 int k, double s, const int height) {
   const double h = s * s * (3.0 - 2.0 * s);  /* zero-velocity Hermite cubic */
   const double zx = c->p0[0] + c->dp[0] * h, zy = c->p0[1] + c->dp[1] * h, zz = c->p0[2] + c->dp[2] * h;
@@ -220,7 +277,7 @@ static inline void reference_at(tvdcm_planner* pl, tvdcm_plan_result* plan, cons
   plan->phase[k] = c->kind; plan->step_index[k] = c->step;
 }
 
-static inline void segment_range(tvdcm_planner* pl, tvdcm_plan_result* plan, const struct segment_constants* c,
+static inline void segment_range(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, const struct segment_constants* c,
                                  int lo, int full, int hi) {
   int k;
   if (c->dz != 0.0) {
@@ -232,7 +289,7 @@ static inline void segment_range(tvdcm_planner* pl, tvdcm_plan_result* plan, con
 }
 
 /* The references of samples lo .. hi - 1, segment by segment. */
-static void references(tvdcm_planner* pl, tvdcm_plan_result* plan, int lo, int hi) {
+static void references(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, int lo, int hi) {
   int j;
   for (j = 0; j < TVDCM_N_SEGMENTS; ++j) {
     const int a = pl->first[j] > lo ? pl->first[j] : lo, b = pl->first[j + 1] < hi ? pl->first[j + 1] : hi;
@@ -242,37 +299,45 @@ static void references(tvdcm_planner* pl, tvdcm_plan_result* plan, int lo, int h
 }
 
 /* The reverse-time omega/DCM recursion from t_f down to t_0 (eqs. 10, 11, 16, 17), the operations
- * of plan_function's reverse step in its order (the same bits, see reference_at).
+ * of plan_function's reverse step in its order (the same bits, see reference_values).
  *
  * The omega step (heun_omega_reverse) is the latency-bound chain; from omega_k follow
- * omega_dot = omega^2 - alpha^2, b = omega - omega_dot / omega (eq. 10) and the VRP's z (eq. 11).
- * The DCM step (heun_affine) trails it by LAG samples, so its divisions are long done when it
- * needs them and the two chains overlap. The references of a block are computed (vectorised)
- * when the omega step reaches it. `constant` is a literal at both call sites (a loop per mode). */
-static inline void dcm_step(tvdcm_planner* pl, tvdcm_plan_result* plan, int k, double h, double dt, double hdt,
-                            double* x1, double* y1, double* z1) {
-  const double b0 = pl->rate[k], b1 = pl->rate[k + 1];
-  const double vx0 = plan->vrp_rk2[k][0], vy0 = plan->vrp_rk2[k][1], vz0 = plan->vrp_rk2[k][2];
-  const double* v1 = plan->vrp_rk2[k + 1];
+ * omega_dot = omega^2 - alpha^2, b = omega - omega_dot / omega (eq. 10) and the VRP's z (eq. 11),
+ * the two divisions as the two lanes of one. The DCM step (heun_affine, x and y as the two lanes)
+ * trails it by LAG samples, so its inputs are long done when it needs them and the two chains
+ * overlap. The references of a block are computed when the omega step reaches it. */
+struct dcm_state {
+  v2 xy, vrp_xy;        /* DCM and VRP x, y at sample k + 1 */
+  double z, vrp_z, b;   /* their z, and b at k + 1 */
+};
+
+static inline void dcm_step(const double* restrict rate, tvdcm_plan_result* restrict plan, int k, double h,
+                            double dt, double hdt, struct dcm_state* st) {
+  const double b0 = rate[k], b1 = st->b;
   const double A = ((1.0 - h * b1) - h * b0) + hdt * (b0 * b1), c1 = b1 * (1.0 - dt * b0);
-  const double x0 = A * *x1 + h * (c1 * v1[0] + b0 * vx0);
-  const double y0 = A * *y1 + h * (c1 * v1[1] + b0 * vy0);
-  const double z0 = A * *z1 + h * (c1 * v1[2] + b0 * vz0);
-  const double xd = b0 * (x0 - vx0), yd = b0 * (y0 - vy0), zd = b0 * (z0 - vz0);
+  const v2 b0v = v2_dup(b0), vxy0 = v2_load(plan->vrp_rk2[k]);
+  const double vz0 = plan->vrp_rk2[k][2];
+  const v2 xy0 = v2_add(v2_mul(v2_dup(A), st->xy),
+                        v2_mul(v2_dup(h), v2_add(v2_mul(v2_dup(c1), st->vrp_xy), v2_mul(b0v, vxy0))));
+  const double z0 = A * st->z + h * (c1 * st->vrp_z + b0 * vz0);
+  const v2 dxy = v2_mul(b0v, v2_sub(xy0, vxy0));
+  const double dz = b0 * (z0 - vz0);
   /* the plan equals the reverse-time plan outside the MPC window (which overwrites 0..N) */
-  plan->dcm_rk2[k][0] = plan->dcm[k][0] = x0; plan->dcm_rk2[k][1] = plan->dcm[k][1] = y0;
-  plan->dcm_rk2[k][2] = plan->dcm[k][2] = z0;
-  plan->dcm_dot_rk2[k][0] = plan->dcm_dot[k][0] = xd; plan->dcm_dot_rk2[k][1] = plan->dcm_dot[k][1] = yd;
-  plan->dcm_dot_rk2[k][2] = plan->dcm_dot[k][2] = zd;
-  *x1 = x0; *y1 = y0; *z1 = z0;
+  v2_store(plan->dcm_rk2[k], xy0); plan->dcm_rk2[k][2] = z0;
+  v2_store(plan->dcm[k], xy0); plan->dcm[k][2] = z0;
+  v2_store(plan->dcm_dot_rk2[k], dxy); plan->dcm_dot_rk2[k][2] = dz;
+  v2_store(plan->dcm_dot[k], dxy); plan->dcm_dot[k][2] = dz;
+  st->xy = xy0; st->z = z0; st->vrp_xy = vxy0; st->vrp_z = vz0; st->b = b0;
 }
 
 #define LAG 4
 
-static inline int reverse_loop(tvdcm_planner* pl, tvdcm_plan_result* plan, const int constant) {
+/* `constant` is a literal at both call sites (a loop per mode). */
+static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, const int constant) {
   const double dt = pl->params[0], h = 0.5 * dt, hdt = h * dt, g = TVDCM_GRAVITY;
   const double* s = pl->state;
-  double w1, a1, x1, y1, z1, g_constant = 0.0;
+  struct dcm_state st;
+  double w1, a1, g_constant = 0.0;
   int k, lo = N > BLOCK ? N - BLOCK : 0;
   references(pl, plan, lo, N);
   pl->arg[0] = pl->window; pl->arg[1] = pl->params; pl->arg[2] = pl->constant_omega;
@@ -284,40 +349,43 @@ static inline int reverse_loop(tvdcm_planner* pl, tvdcm_plan_result* plan, const
   memcpy(plan->dcm[N - 1], plan->dcm_rk2[N - 1], sizeof(plan->dcm[0]));
   memcpy(plan->dcm_dot[N - 1], plan->dcm_dot_rk2[N - 1], sizeof(plan->dcm_dot[0]));
   memcpy(plan->vrp[N - 1], plan->vrp_rk2[N - 1], sizeof(plan->vrp[0]));
-  w1 = s[0]; a1 = s[1]; x1 = s[2]; y1 = s[3]; z1 = s[4];
+  w1 = s[0]; a1 = s[1];
+  st.xy = v2_set(s[2], s[3]); st.z = s[4]; st.b = s[8];
+  st.vrp_xy = v2_load(plan->vrp_rk2[N - 1]); st.vrp_z = plan->vrp_rk2[N - 1][2];
   pl->rate[N - 1] = s[8];
   pl->g_lambda[N - 1] = g / (plan->omega[N - 1] * plan->omega[N - 1] - plan->omega_dot[N - 1]);
   if (constant) g_constant = g / (w1 * w1);
   for (k = N - 2; k >= 0; --k) {
-    double a0, w0, od, b0, gl;
+    double w0, od, b0, gl;
     if (k < lo) {
       const int hi = lo;
       lo = hi > BLOCK ? hi - BLOCK : 0;
       references(pl, plan, lo, hi);
     }
-    a0 = pl->alpha2[k];
     if (constant) {
       w0 = w1; od = 0.0; b0 = w1; gl = g_constant;
     } else {
-      const double wp = w1 * (1.0 - dt * w1) + dt * a1;
+      const double a0 = pl->alpha2[k], wp = w1 * (1.0 - dt * w1) + dt * a1;
       double u0;
+      v2 q;
       w0 = ((w1 - h * (w1 * w1)) + h * (a1 + a0)) - h * (wp * wp);
       u0 = w0 * w0;
       od = u0 - a0;
-      b0 = w0 - od / w0;
-      gl = g / (u0 - od);
+      q = v2_div(v2_set(od, g), v2_set(w0, u0 - od)); /* omega_dot / omega, g / lambda */
+      b0 = w0 - v2_lo(q);
+      gl = v2_hi(q);
       w1 = w0; a1 = a0;
     }
     plan->omega[k] = w0; plan->omega_dot[k] = od; pl->rate[k] = b0; pl->g_lambda[k] = gl;
     plan->vrp_rk2[k][2] = plan->vrp[k][2] = plan->zmp[k][2] + gl;
-    if (k + LAG <= N - 2) dcm_step(pl, plan, k + LAG, h, dt, hdt, &x1, &y1, &z1);
+    if (k + LAG <= N - 2) dcm_step(pl->rate, plan, k + LAG, h, dt, hdt, &st);
   }
-  for (k = (LAG <= N - 2 ? LAG : N - 1) - 1; k >= 0; --k) dcm_step(pl, plan, k, h, dt, hdt, &x1, &y1, &z1);
+  for (k = (LAG <= N - 2 ? LAG : N - 1) - 1; k >= 0; --k) dcm_step(pl->rate, plan, k, h, dt, hdt, &st);
   return TVDCM_OK;
 }
 
 /* The segments, then block by block from t_f: the references and the reverse recursion. */
-static int references_and_reverse(tvdcm_planner* pl, tvdcm_plan_result* plan) {
+static int references_and_reverse(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
   segments(pl, plan);
   return pl->constant_omega[0] > 0.5 ? reverse_loop(pl, plan, 1) : reverse_loop(pl, plan, 0);
 }
@@ -361,56 +429,90 @@ static int blend(tvdcm_planner* pl, tvdcm_plan_result* plan) {
   return TVDCM_OK;
 }
 
-/* 1 if alpha^2 <= 0, zdd <= -g or omega <= 0 at a sample of lo .. hi - 1, or a DCM, CoM or force
- * there is not finite (x - x is 0 for a finite x only). */
-static int inadmissible(const tvdcm_plan_result* plan, int lo, int hi) {
-  int k, bad = 0;
-  for (k = lo; k < hi; ++k) {
-    const double f = plan->dcm[k][0] + plan->dcm[k][1] + plan->dcm[k][2] + plan->com[k][0] + plan->com[k][1]
-                     + plan->com[k][2] + plan->force[k][2];
-    bad |= !isgreater(plan->alpha[k], 0.0) | !isgreater(plan->omega[k], 0.0)
-           | !isgreater(plan->com_height_ref[k][2] + TVDCM_GRAVITY, 0.0) | !(f - f == 0.0);
+
+/* The outputs at samples k, k + 1 from their CoM (already computed), DCM and omega: the CoM rates,
+ * the force (eqs. 7, 9) and, with the MPC, the eCMP (eq. 11) of the blended plan (g / lambda from
+ * the references). The two samples' x, y, z are three pairs of doubles (x0 y0, z0 x1, y1 z1), each
+ * lane doing one coordinate's operations: the z of the force adds g (the other lanes add -0.0 and the
+ * eCMP's subtract 0.0, both exact). DCM + CoM + force of both samples join `finite` as s - s (0 for a
+ * finite s only). */
+static inline v2 outputs_pair(tvdcm_plan_result* restrict plan, const double* restrict g_lambda, int k,
+                              v2 mass, v2 finite, int* bad) {
+  const v2 w = v2_load(plan->omega + k), lam = v2_sub(v2_mul(w, w), v2_load(plan->omega_dot + k));
+  const v2 wl[3] = {v2_lows(w, w), w, v2_highs(w, w)}, ll[3] = {v2_lows(lam, lam), lam, v2_highs(lam, lam)};
+  const v2 zero = v2_dup(0.0), gl = v2_load(g_lambda + k);
+  const v2 lift[3] = {v2_dup(-0.0), v2_set(TVDCM_GRAVITY, -0.0), v2_set(-0.0, TVDCM_GRAVITY)};
+  const v2 drop[3] = {zero, v2_lows(gl, zero), v2_highs(zero, gl)};
+  v2 sum = zero;
+  int i;
+  /* alpha > 0, omega > 0 and zdd + g > 0 (the zdd of k and k + 1 from the pairs zdd0 z1 and zd1 zdd1) */
+  *bad |= !v2_positive3(v2_load(plan->alpha + k), w, v2_add(v2_lo_hi(v2_load(plan->com_height_ref[k] + 2),
+                        v2_load(plan->com_height_ref[k] + 4)), v2_dup(TVDCM_GRAVITY)));
+  for (i = 0; i < 3; ++i) {
+    const v2 d = v2_load(plan->dcm[k] + 2 * i), c = v2_load(plan->com[k] + 2 * i), v = v2_load(plan->vrp[k] + 2 * i);
+    const v2 acc = v2_mul(ll[i], v2_sub(c, v)), force = v2_mul(mass, v2_add(acc, lift[i]));
+    v2_store(plan->com_dot[k] + 2 * i, v2_mul(wl[i], v2_sub(d, c)));
+    v2_store(plan->com_ddot[k] + 2 * i, acc);
+    v2_store(plan->force[k] + 2 * i, force);
+#if TVDCM_MPC_HORIZON > 0
+    v2_store(plan->ecmp[k] + 2 * i, v2_sub(v, drop[i]));
+    v2_store(plan->zmp[k] + 2 * i, v2_sub(v, drop[i]));
+#else
+    (void)drop;
+#endif
+    sum = v2_add(sum, v2_add(v2_add(d, c), force));
   }
-  return bad;
+  return v2_add(finite, v2_sub(sum, sum));
+}
+
+/* The same for sample k alone (x, y as the lanes, z apart). */
+static inline v2 outputs_one(tvdcm_plan_result* restrict plan, const double* restrict g_lambda, int k,
+                             double mass, v2 finite, int* bad) {
+  const double w = plan->omega[k], lam = w * w - plan->omega_dot[k], vz = plan->vrp[k][2];
+  const double cz = plan->com[k][2], dz = plan->dcm[k][2];
+  const v2 cxy = v2_load(plan->com[k]), dxy = v2_load(plan->dcm[k]), vxy = v2_load(plan->vrp[k]);
+  const v2 axy = v2_mul(v2_dup(lam), v2_sub(cxy, vxy)), fxy = v2_mul(v2_dup(mass), axy);
+  const double az = lam * (cz - vz), fz = mass * (az + TVDCM_GRAVITY);
+  const v2 sum = v2_add(v2_add(v2_add(dxy, cxy), fxy), v2_set((dz + cz) + fz, 0.0));
+  *bad |= !(isgreater(plan->alpha[k], 0.0) & isgreater(w, 0.0) & isgreater(plan->com_height_ref[k][2] + TVDCM_GRAVITY, 0.0));
+  v2_store(plan->com_dot[k], v2_mul(v2_dup(w), v2_sub(dxy, cxy))); plan->com_dot[k][2] = w * (dz - cz);
+  v2_store(plan->com_ddot[k], axy); plan->com_ddot[k][2] = az;
+  v2_store(plan->force[k], fxy); plan->force[k][2] = fz;
+#if TVDCM_MPC_HORIZON > 0
+  v2_store(plan->ecmp[k], vxy); plan->ecmp[k][2] = vz - g_lambda[k];
+  v2_store(plan->zmp[k], vxy); plan->zmp[k][2] = vz - g_lambda[k];
+#else
+  (void)g_lambda;
+#endif
+  return v2_add(finite, v2_sub(sum, sum));
 }
 
 /* CoM by forward RK2 (eq. 7) from com0: x1 = a x0 + beta xi0 + gamma xi1 (heun_affine with
- * b = omega, r = xi: gamma = h omega1, beta = h omega0 (1 - dt omega1), a = (1 - gamma) - beta),
- * then per sample the CoM rates, force (eqs. 7, 9) and, with the MPC, the eCMP (eq. 11) of the
- * blended plan (g / lambda from the references), and the admissibility checks, block by block. */
-static int forward(tvdcm_planner* pl, tvdcm_plan_result* plan) {
-  const double dt = pl->params[0], h = 0.5 * dt, mass = pl->params[2], g = TVDCM_GRAVITY;
-  double x = pl->com0[0], y = pl->com0[1], z = pl->com0[2];
+ * b = omega, r = xi: gamma = h omega1, beta = h omega0 (1 - dt omega1), a = (1 - gamma) - beta;
+ * x and y as the two lanes), block by block, then the block's outputs two samples at a time.
+ * Inadmissible if a DCM, CoM or force is not finite. */
+static int forward(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
+  const double dt = pl->params[0], h = 0.5 * dt, mass = pl->params[2];
+  v2 cxy = v2_load(pl->com0), dxy = v2_load(plan->dcm[0]), finite = v2_dup(0.0);
+  double cz = pl->com0[2], dz = plan->dcm[0][2], g0 = h * plan->omega[0];
   int k, lo, hi, bad = 0;
   memcpy(plan->com[0], pl->com0, sizeof(pl->com0));
   for (lo = 0; lo < N; lo = hi) {
     hi = N - lo > BLOCK ? lo + BLOCK : N;
     for (k = lo; k < hi && k < N - 1; ++k) {
-      const double w1 = plan->omega[k + 1], g0 = h * plan->omega[k], g1 = h * w1;
+      const double w1 = plan->omega[k + 1], g1 = h * w1;
       const double beta = g0 * (1.0 - dt * w1), a = (1.0 - g1) - beta;
-      x = a * x + (beta * plan->dcm[k][0] + g1 * plan->dcm[k + 1][0]);
-      y = a * y + (beta * plan->dcm[k][1] + g1 * plan->dcm[k + 1][1]);
-      z = a * z + (beta * plan->dcm[k][2] + g1 * plan->dcm[k + 1][2]);
-      plan->com[k + 1][0] = x; plan->com[k + 1][1] = y; plan->com[k + 1][2] = z;
+      const v2 dxy1 = v2_load(plan->dcm[k + 1]);
+      const double dz1 = plan->dcm[k + 1][2];
+      cxy = v2_add(v2_mul(v2_dup(a), cxy), v2_add(v2_mul(v2_dup(beta), dxy), v2_mul(v2_dup(g1), dxy1)));
+      cz = a * cz + (beta * dz + g1 * dz1);
+      v2_store(plan->com[k + 1], cxy); plan->com[k + 1][2] = cz;
+      dxy = dxy1; dz = dz1; g0 = g1;
     }
-    for (k = lo; k < hi; ++k) {
-      const double w = plan->omega[k], lam = w * w - plan->omega_dot[k];
-      const double xdd = lam * (plan->com[k][0] - plan->vrp[k][0]), ydd = lam * (plan->com[k][1] - plan->vrp[k][1]);
-      const double zdd = lam * (plan->com[k][2] - plan->vrp[k][2]);
-      plan->com_dot[k][0] = w * (plan->dcm[k][0] - plan->com[k][0]);
-      plan->com_dot[k][1] = w * (plan->dcm[k][1] - plan->com[k][1]);
-      plan->com_dot[k][2] = w * (plan->dcm[k][2] - plan->com[k][2]);
-      plan->com_ddot[k][0] = xdd; plan->com_ddot[k][1] = ydd; plan->com_ddot[k][2] = zdd;
-      plan->force[k][0] = mass * xdd; plan->force[k][1] = mass * ydd; plan->force[k][2] = mass * (zdd + g);
-#if TVDCM_MPC_HORIZON > 0
-      plan->ecmp[k][0] = plan->zmp[k][0] = plan->vrp[k][0];
-      plan->ecmp[k][1] = plan->zmp[k][1] = plan->vrp[k][1];
-      plan->ecmp[k][2] = plan->zmp[k][2] = plan->vrp[k][2] - pl->g_lambda[k];
-#endif
-    }
-    bad |= inadmissible(plan, lo, hi);
+    for (k = lo; k + 1 < hi; k += 2) finite = outputs_pair(plan, pl->g_lambda, k, v2_dup(mass), finite, &bad);
+    if (k < hi) finite = outputs_one(plan, pl->g_lambda, k, mass, finite, &bad);
   }
-  return bad ? TVDCM_ERR_INADMISSIBLE : TVDCM_OK;
+  return bad || !(v2_lo(finite) == 0.0 && v2_hi(finite) == 0.0) ? TVDCM_ERR_INADMISSIBLE : TVDCM_OK;
 }
 
 /* Every stage on the packed inputs already in pl, then the admissibility check. */
