@@ -153,8 +153,18 @@ def test_the_precomputed_rate_integral_gives_the_same_transition():
     assert rate.transition(1.0, 1.0) == 1.0
 
 
-def test_the_batched_capture_offsets_equal_the_one_at_a_time_ones():
-    """Every candidate touch-down of an adjusting tick at once: the same Phi and offsets (1e-15 relative)."""
+def _offset_by_matrices(error, phi, cop):
+    """e(T) = Phi e - (Phi - 1) R clip(R^T e Phi / (Phi - 1), low, high): the definition, with matrices."""
+    if cop is None or phi <= 1.0:
+        return phi * error
+    c, s = math.cos(cop.yaw), math.sin(cop.yaw)
+    rot = np.array([[c, -s], [s, c]])
+    return phi * error - (phi - 1.0) * rot @ np.clip(rot.T @ error * (phi / (phi - 1.0)), cop.low, cop.high)
+
+
+def test_the_capture_offsets_of_every_candidate_equal_the_matrix_form():
+    """Every candidate touch-down of an adjusting tick at once, in float arithmetic: the same Phi
+    as one at a time, and the offsets of the matrix form (1e-15 relative: the rotation's rounding)."""
     plan = plan_walk(stepping_down(), PARAMS)
     rate = RateIntegral(plan.t, plan.omega, plan.omega_dot)
     rng = np.random.default_rng(11)
@@ -164,8 +174,7 @@ def test_the_batched_capture_offsets_equal_the_one_at_a_time_ones():
     for yaw in (0.0, 0.7, -2.5):
         cop = CopAuthority.on_sole(np.array([0.01, -0.02]), np.zeros(2), yaw, heel=0.1, toe=0.12, width=0.12, share=0.5)
         for error in (np.array([0.05, -0.01]), np.array([-0.2, 0.3]), np.zeros(2)):
-            batch = capture_offsets(error, phis, cop)
-            one = np.array([capture_offset(error, phi, cop) for phi in phis])
-            np.testing.assert_allclose(batch, one, rtol=1e-15, atol=1e-15)  # the rotation's rounding
-            np.testing.assert_allclose(capture_offsets(error, phis), np.array([capture_offset(error, f) for f in phis]),
-                                       rtol=1e-15, atol=1e-15)
+            for authority in (cop, None):
+                ref = np.array([_offset_by_matrices(error, phi, authority) for phi in phis])
+                np.testing.assert_allclose(capture_offsets(error, phis, authority), ref, rtol=1e-15, atol=1e-15)
+                np.testing.assert_allclose(capture_offset(error, phis[3], authority), ref[3], rtol=1e-15, atol=1e-15)

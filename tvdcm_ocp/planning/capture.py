@@ -20,12 +20,13 @@ current step cannot absorb (:func:`capture_offset`).
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from tvdcm_ocp.references.footsteps import FootstepPlan, PhaseKind, Side
+from tvdcm_ocp.references.footsteps import FootstepPlan, Side
 from tvdcm_ocp.references.zmp import ZmpParams
 
 
@@ -162,10 +163,11 @@ class RateIntegral:
         self.s = dcm_rate_coefficient(omega, omega_dot)
         self.slope = np.diff(self.s) / np.diff(self.t)
         self.cumulative = np.concatenate(([0.0], np.cumsum(0.5 * (self.s[1:] + self.s[:-1]) * np.diff(self.t))))
+        self._t = self.t.tolist()  # bisect on floats: a scalar lookup per call, no numpy dispatch
 
     def __call__(self, time_: float) -> float:
-        t = self.t
-        k = min(max(int(np.searchsorted(t, time_, side="right")) - 1, 0), t.size - 2)
+        t = self._t
+        k = min(max(bisect.bisect_right(t, time_) - 1, 0), len(t) - 2)
         h = min(max(time_, t[0]), t[-1]) - t[k]
         return float(self.cumulative[k] + self.s[k] * h + 0.5 * self.slope[k] * h * h)
 
@@ -173,13 +175,11 @@ class RateIntegral:
         """Phi = exp(int_tau^end s dt) [-]."""
         return math.exp(self(end) - self(tau))
 
-    def transitions(self, tau: float, ends: np.ndarray) -> np.ndarray:
-        """Phi (k,) from tau to each of ``ends`` (k,) [s]: :meth:`transition` for every candidate
-        touch-down time at once."""
-        t, ends = self.t, np.asarray(ends, dtype=float)
-        k = np.clip(np.searchsorted(t, ends, side="right") - 1, 0, t.size - 2)
-        h = np.clip(ends, t[0], t[-1]) - t[k]
-        return np.exp(self.cumulative[k] + self.s[k] * h + 0.5 * self.slope[k] * h * h - self(tau))
+    def transitions(self, tau: float, ends) -> list[float]:
+        """Phi from tau to each of ``ends`` [s]: :meth:`transition` for every candidate touch-down
+        time (a handful: float arithmetic beats numpy's per-call overhead)."""
+        start = self(tau)
+        return [math.exp(self(float(end)) - start) for end in ends]
 
 
 def constant_omega_transition(omega: float, tau: float, end: float) -> float:
@@ -203,9 +203,9 @@ class CopAuthority:
         c, s = math.cos(yaw), math.sin(yaw)
         dx, dy = zmp[0] - ankle[0], zmp[1] - ankle[1]
         u, v = c * dx + s * dy, -s * dx + c * dy
-        low = share * np.array([-heel - u, -0.5 * width - v])
-        high = share * np.array([toe - u, 0.5 * width - v])
-        return cls(yaw, np.minimum(low, 0.0), np.maximum(high, 0.0))
+        low = (min(share * (-heel - u), 0.0), min(share * (-0.5 * width - v), 0.0))
+        high = (max(share * (toe - u), 0.0), max(share * (0.5 * width - v), 0.0))
+        return cls(yaw, np.array(low), np.array(high))
 
 
 def capture_offset(error: np.ndarray, phi: float, cop: CopAuthority | None = None) -> np.ndarray:
@@ -213,27 +213,20 @@ def capture_offset(error: np.ndarray, phi: float, cop: CopAuthority | None = Non
     constant CoP offset dr inside ``cop`` that brings e(T) closest to 0 (None: dr = 0).
 
     error: measured minus planned DCM now (2,) [m]; phi: :func:`transition` to touch-down."""
-    error = np.asarray(error, dtype=float)[:2]
+    return np.array(_offset_xy(float(error[0]), float(error[1]), float(phi), cop))
+
+
+def _offset_xy(ex: float, ey: float, phi: float, cop: CopAuthority | None) -> tuple[float, float]:
     if cop is None or phi <= 1.0:
-        return phi * error
+        return phi * ex, phi * ey
     c, s = math.cos(cop.yaw), math.sin(cop.yaw)
-    rot = np.array([[c, -s], [s, c]])
-    wanted = rot.T @ error * (phi / (phi - 1.0))  # the offset that would cancel e(T), foot frame
-    dr = rot @ np.clip(wanted, cop.low, cop.high)
-    return phi * error - (phi - 1.0) * dr
+    gain = phi / (phi - 1.0)  # the offset that would cancel e(T), in the foot frame (R^T e gain), clipped
+    u = min(max((c * ex + s * ey) * gain, float(cop.low[0])), float(cop.high[0]))
+    v = min(max((-s * ex + c * ey) * gain, float(cop.low[1])), float(cop.high[1]))
+    return phi * ex - (phi - 1.0) * (c * u - s * v), phi * ey - (phi - 1.0) * (s * u + c * v)
 
 
-def capture_offsets(error: np.ndarray, phi: np.ndarray, cop: CopAuthority | None = None) -> np.ndarray:
-    """:func:`capture_offset` (k, 2) [m] for k transitions ``phi`` (k,) at once (one per candidate
-    touch-down time)."""
-    e = np.asarray(error, dtype=float)[:2]
-    phi = np.asarray(phi, dtype=float)[:, None]
-    if cop is None:
-        return phi * e
-    c, s = math.cos(cop.yaw), math.sin(cop.yaw)
-    local = np.array([c * e[0] + s * e[1], -s * e[0] + c * e[1]])  # R^T e: the foot frame
-    grows = phi > 1.0
-    gain = np.divide(phi, phi - 1.0, out=np.zeros_like(phi), where=grows)
-    d = np.clip(local * gain, cop.low, cop.high)
-    dr = np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]], axis=1)
-    return np.where(grows, phi * e - (phi - 1.0) * dr, phi * e)
+def capture_offsets(error: np.ndarray, phi, cop: CopAuthority | None = None) -> np.ndarray:
+    """:func:`capture_offset` (k, 2) [m] for k transitions ``phi`` (one per candidate touch-down)."""
+    ex, ey = float(error[0]), float(error[1])
+    return np.array([_offset_xy(ex, ey, float(f), cop) for f in phi]).reshape(-1, 2)

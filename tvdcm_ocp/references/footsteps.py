@@ -97,9 +97,10 @@ class FootPose:
     def sole_xy(self, sole: SoleGeometry) -> tuple[tuple[float, float], ...]:
         """The corners of :meth:`sole_corners` in the ground plane, as floats (4 × (x, y)) [m]: the
         per-tick checks (footstep validation, step adjustment) stay clear of small-array overheads."""
-        c, s, w = math.cos(self.yaw), math.sin(self.yaw), 0.5 * sole.width
-        return tuple((self.x + c * f - s * lat, self.y + s * f + c * lat)
-                     for f, lat in ((-sole.heel, -w), (sole.toe, -w), (sole.toe, w), (-sole.heel, w)))
+        c, s, w, x, y = math.cos(self.yaw), math.sin(self.yaw), 0.5 * sole.width, self.x, self.y
+        back, front = -sole.heel, sole.toe
+        return ((x + c * back - s * -w, y + s * back + c * -w), (x + c * front - s * -w, y + s * front + c * -w),
+                (x + c * front - s * w, y + s * front + c * w), (x + c * back - s * w, y + s * back + c * w))
 
     def sole_center(self, sole: SoleGeometry) -> np.ndarray:
         return self.point(sole.center_offset)
@@ -145,13 +146,13 @@ def mean_yaw(a: float, b: float) -> float:
 
 
 def _overlap(a, b) -> bool:
-    """Separating-axis test for two convex polygons given as corner sequences ((x, y, ...), ...)."""
+    """Separating-axis test for two parallelograms (sole rectangles) given as corner sequences
+    ((x, y, ...), ...) in order: the normals of their first two edges are every axis to try."""
     for poly in (a, b):
-        k = len(poly)
-        for i in range(k):
-            ex, ey = poly[(i + 1) % k][0] - poly[i][0], poly[(i + 1) % k][1] - poly[i][1]
-            pa = [ey * -p[0] + ex * p[1] for p in a]  # projections on the edge's normal (-ey, ex)
-            pb = [ey * -p[0] + ex * p[1] for p in b]
+        for i in (0, 1):
+            ex, ey = poly[i + 1][0] - poly[i][0], poly[i + 1][1] - poly[i][1]
+            pa = [ex * p[1] - ey * p[0] for p in a]  # projections on the edge's normal (-ey, ex)
+            pb = [ex * p[1] - ey * p[0] for p in b]
             if max(pa) < min(pb) or max(pb) < min(pa):
                 return False
     return True
@@ -181,8 +182,8 @@ class FootstepPlan:
         hold = _check_finite("footsteps.final_hold", self.final_hold)
         if hold < 0:
             raise ConfigError("footsteps.final_hold", f"must be non-negative, got {hold:g}")
-        feet = {Side.LEFT: self.initial_left, Side.RIGHT: self.initial_right}
-        if _overlap(self.initial_left.sole_xy(self.sole), self.initial_right.sole_xy(self.sole)):
+        corners = {Side.LEFT: self.initial_left.sole_xy(self.sole), Side.RIGHT: self.initial_right.sole_xy(self.sole)}
+        if _overlap(corners[Side.LEFT], corners[Side.RIGHT]):
             raise ConfigError("footsteps.initial", "left and right soles overlap")
         for i, step in enumerate(self.steps):
             field = f"footsteps.steps[{i}]"
@@ -191,10 +192,10 @@ class FootstepPlan:
             step.pose.validated(field)
             _check_positive(f"{field}.ds_duration", step.ds_duration)
             _check_positive(f"{field}.ss_duration", step.ss_duration)
-            stance = feet[step.side.other]
-            if _overlap(step.pose.sole_xy(self.sole), stance.sole_xy(self.sole)):
+            landing = step.pose.sole_xy(self.sole)
+            if _overlap(landing, corners[step.side.other]):
                 raise ConfigError(field, f"{step.side.value} sole overlaps the {step.side.other.value} (stance) sole")
-            feet[step.side] = step.pose
+            corners[step.side] = landing
 
     @property
     def duration(self) -> float:

@@ -404,23 +404,19 @@ class WalkingController:
         ds = self._preview.steps[0].ds_duration
         touchdown = ds + ss_now  # plan time
         xi, _ = self.measured_dcm(m, tau)
-        rk2, dt, n = plan.extra["dcm_rk2"], plan.dt, plan.n
+        rk2, vrp, dt, n = plan.extra["dcm_rk2"], plan.extra["vrp_rk2"], plan.dt, plan.n
 
-        def planned(times: np.ndarray) -> np.ndarray:  # (k, 2): the plan's DCM, linear on its uniform grid
-            u = np.asarray(times, dtype=float) / dt
-            i = np.clip(u.astype(int), 0, n - 2)
-            w = np.clip(u - i, 0.0, 1.0)[:, None]
-            return (1.0 - w) * rk2[i, :2] + w * rk2[i + 1, :2]
+        def at(a: np.ndarray, time_: float) -> tuple[float, float]:  # (x, y), linear on the plan's uniform grid
+            i = min(max(int(time_ / dt), 0), n - 2)
+            w = min(max(time_ / dt - i, 0.0), 1.0)
+            return (1.0 - w) * a[i, 0] + w * a[i + 1, 0], (1.0 - w) * a[i, 1] + w * a[i + 1, 1]
 
-        here, nominal_dcm = planned((tau, touchdown))
-        error = xi[:2] - here
+        here, nominal_dcm = at(rk2, tau), np.array(at(rk2, touchdown))
+        error = np.array([xi[0] - here[0], xi[1] - here[1]])
         side = gait.swing_side
         stance = gait.landed[1 if side is Side.LEFT else 0]
-        vrp = plan.extra["vrp_rk2"]  # the reference ZMP (no moments): the blend's moves off the foot
-        i = min(max(int(tau / dt), 0), n - 2)
-        w = min(max(tau / dt - i, 0.0), 1.0)
-        zmp = (1.0 - w) * vrp[i, :2] + w * vrp[i + 1, :2]
-        cop = CopAuthority.on_sole(zmp, np.array([stance.x, stance.y]), stance.yaw, sole.heel, sole.toe, sole.width,
+        zmp = at(vrp, tau)  # the reference ZMP (no moments): the blend's moves off the foot
+        cop = CopAuthority.on_sole(zmp, (stance.x, stance.y), stance.yaw, sole.heel, sole.toe, sole.width,
                                    p.cop_share)
 
         if self._rate is None or self._rate[0] is not plan:
@@ -429,9 +425,8 @@ class WalkingController:
         now = capture_offset(error, rate.transition(tau, touchdown), cop)  # the DCM offset at the nominal touch-down
         omega_now = float(np.interp(tau, plan.t, plan.omega))
         const = capture_offset(error, constant_omega_transition(omega_now, tau, touchdown), cop)
-        self.capture_log.append((t, float(np.linalg.norm(error)), float(np.linalg.norm(now)),
-                                 float(np.linalg.norm(const))))
-        if self._adjusting != j and np.linalg.norm(now) <= p.trigger:
+        self.capture_log.append((t, math.hypot(*error), math.hypot(*now), math.hypot(*const)))
+        if self._adjusting != j and math.hypot(*now) <= p.trigger:
             return
         if points_across(now, stance, side, p.across):
             self._record_adjustment(t, j, now, (), ss_now, math.nan, "", 0, start,
@@ -439,8 +434,9 @@ class WalkingController:
             return
         self._adjusting = j
         nominal_ss = self.nominal.steps[j].ss_duration
-        durations = time_budget(p, elapsed, ss_now, nominal_ss)  # every candidate touch-down at once:
-        dcms = planned(ds + durations) + capture_offsets(error, rate.transitions(tau, ds + durations), cop)
+        durations = time_budget(p, elapsed, ss_now, nominal_ss)  # every candidate touch-down:
+        dcms = (np.array([at(rk2, ds + d) for d in durations])
+                + capture_offsets(error, rate.transitions(tau, ds + durations), cop))
         candidates = list(zip(durations, dcms - nominal_dcm, p.time_weight * (nominal_ss - durations) ** 2, dcms))
         k = min(int(round(touchdown / plan.dt)), plan.n - 1)
         b = self._touchdown_sensitivity(k)
