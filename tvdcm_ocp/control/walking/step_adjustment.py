@@ -285,6 +285,15 @@ class StepAdjuster:
         self._reach = np.array([p.max_forward, p.max_backward, p.min_width, p.max_width])
         self._weights = np.array([p.dcm_weight, p.step_weight, p.next_step_weight])
         self._sole = np.array([sole.heel, sole.toe, sole.width])
+        self._rows_on = {}  # (ground, foot 2 moves, foot 2 on the ground) -> rows that apply (N_ROWS,)
+        for ground in (False, True):
+            for second in (False, True):
+                for ground2 in (False, True):
+                    on = np.ones(N_ROWS)
+                    on[4:12] = 0.0 if ground else 1.0
+                    on[2:4] = 1.0 if second else 0.0
+                    on[12:] = 0.0 if ground2 else 1.0
+                    self._rows_on[(ground, second, ground2)] = on
 
     def solve(self, stance: FootPose, side: Side, feet: tuple[FootPose, FootPose | None], prior: np.ndarray,
               b: tuple[float, float], candidates: list[tuple[float, np.ndarray, float, np.ndarray]],
@@ -305,66 +314,63 @@ class StepAdjuster:
         second = feet[1] is not None and p.steps == 2
         f2 = feet[1] if second else feet[0]
         surface2 = surface_of(terrain, f2, self.sole) if second else None
-        lbx, ubx = np.full(4, -np.inf), np.full(4, np.inf)
-        if not second:
-            lbx[2:] = ubx[2:] = 0.0
-        free = np.ones(4, dtype=bool) if second else np.array([True, True, False, False])
-        E = np.array([c[1] for c in candidates])  # (k, 2) offsets, one per step time
-        fixed = p.dcm_weight * np.einsum("ij,ij->i", E, E) + np.array([c[2] for c in candidates])  # (k,)
-        n_qps, reason = 0, "no candidate surface within reach"
-        ranked = []  # (cost, surface, candidate index, x)
         k = len(candidates)
+        E = np.array([c[1] for c in candidates])  # (k, 2) offsets, one per step time
+        time_cost = [float(c[2]) for c in candidates]
+        n_qps, reason = 0, "no candidate surface within reach"
+        ranked = []  # (cost, surface, candidate index, x (4,))
         for surface in surfaces_near(terrain, stance.x, stance.y, p.reach):
-            rows_on = np.ones(N_ROWS)
-            if surface.box is None:
-                rows_on[4:12] = 0.0
-            if not second:
-                rows_on[2:4] = 0.0
-            if surface2 is None or surface2.box is None:
-                rows_on[12:] = 0.0
-            data = (np.array(b), self._weights, prior, _xyyaw(stance), _xyyaw(feet[0]), _xyyaw(f2),
+            rows_on = self._rows_on[(surface.box is None, second, surface2 is None or surface2.box is None)]
+            data = (b, self._weights, prior, _xyyaw(stance), _xyyaw(feet[0]), _xyyaw(f2),
                     1.0 if side is Side.LEFT else -1.0, self._reach, surface.rows(p.surface_margin),
                     (surface2 or surface).rows(p.surface_margin), self._sole)
             if self.search is not None:  # every candidate in one compiled call (DAQP inside)
-                pad = [min(i, k - 1) for i in range(self.params.timings)]  # fewer candidates: the last repeated
-                X, costs, violation = self.search(*data, E[pad].T, np.array([c[2] for c in candidates])[pad][None, :],
-                                                  rows_on, 1.0 if second else 0.0)
-                X, costs, violation = X.T[:k].copy(), costs.ravel()[:k].copy(), violation.ravel()[:k].copy()
+                pad = [min(i, k - 1) for i in range(p.timings)]  # fewer candidates: the last one repeated
+                X, costs, violation = self.search(*data, E[pad].T, [time_cost[i] for i in pad], rows_on,
+                                                  1.0 if second else 0.0)
+                X, costs, violation = X.T.tolist(), costs.ravel().tolist(), violation.ravel().tolist()
                 n_qps += k
-                ok = np.isfinite(costs) & np.isfinite(X).all(axis=1) & (violation <= self.qp.feasibility_tol)
-                if not ok.all():
-                    reason = f"{surface.name}: QP without a feasible foothold (row violation {np.nanmax(violation):.2e} m)"
+                for i in range(k):  # a failed solve shows as rows it breaks, or non-finite numbers
+                    if violation[i] <= self.qp.feasibility_tol and math.isfinite(costs[i]) and all(
+                            math.isfinite(v) for v in X[i]):
+                        ranked.append((costs[i], surface, i, X[i]))
+                    else:
+                        reason = f"{surface.name}: QP without a feasible foothold (row violation {violation[i]:.2e} m)"
             else:  # a QP per candidate whose unconstrained optimum breaks a row
-                X, costs, solved = self._solve_each(data, E, fixed, rows_on, free, lbx, ubx, surface.name)
+                X, costs, solved = self._solve_each(data, E, np.array(time_cost), rows_on, second, surface.name)
                 n_qps += solved[0]
                 reason = solved[1] or reason
-                ok = np.isfinite(costs)
-            ranked += [(float(costs[i]), surface, i, X[i]) for i in range(k) if ok[i]]
-        best = None
-        for cost, surface, i, x in sorted(ranked, key=lambda item: item[0]):  # the cheapest admissible one
+                ranked += [(float(costs[i]), surface, i, X[i].tolist()) for i in range(k) if np.isfinite(costs[i])]
+        ranked.sort(key=lambda item: item[0])  # the cheapest admissible one; ties: the first surface, step time
+        stance_corners = stance.sole_xy(self.sole)
+        for cost, surface, i, x in ranked:
             duration, e, _, dcm = candidates[i]
             pose = FootPose(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw)
             if not flat_on(terrain, pose, self.sole, surface.height, 0.5 * p.surface_margin):
                 reason = f"{surface.name}: the foothold would straddle an edge"
                 continue
-            outside = distance_outside_hull(dcm, stance.sole_xy(self.sole) + pose.sole_xy(self.sole))
+            outside = distance_outside_hull(dcm, stance_corners + pose.sole_xy(self.sole))
             if outside > p.capture_margin:
                 reason = (f"the DCM at touch-down would be {outside:.3f} m outside the next support polygon "
                           f"(beyond the stance foot: no crossing)")
                 continue
-            residual = float(math.hypot(*(b[0] * x[:2] + b[1] * x[2:] - e)))
-            best = (cost, x.copy(), residual, duration, surface)
-            break
-        return best, n_qps, reason
+            residual = math.hypot(b[0] * x[0] + b[1] * x[2] - e[0], b[0] * x[1] + b[1] * x[3] - e[1])
+            return (cost, np.array(x), residual, duration, surface), n_qps, reason
+        return None, n_qps, reason
 
-
-    def _solve_each(self, data, E, fixed, rows_on, free, lbx, ubx, name):
+    def _solve_each(self, data, E, time_cost, rows_on, second, name):
         """(X (k, 4), costs (k,) (nan where the QP failed), (QPs solved, last failure or "")) on the
         Python path: the unconstrained optimum where it keeps every row, else a QP of the backend."""
         p = self.params
-        H, g0, A, lba, uba, c0 = (np.array(v) for v in self.kernel(data[0], np.zeros(2), *data[1:]))
+        lbx, ubx = np.full(4, -np.inf), np.full(4, np.inf)
+        if not second:
+            lbx[2:] = ubx[2:] = 0.0
+        free = np.ones(4, dtype=bool) if second else np.array([True, True, False, False])
+        fixed = p.dcm_weight * np.einsum("ij,ij->i", E, E) + time_cost  # (k,)
+        H, g0, A, lba, uba, c0 = (np.array(v) for v in self.kernel(np.asarray(data[0], dtype=float), np.zeros(2),
+                                                                       *data[1:]))
         lba, uba = np.where(rows_on > 0, lba.ravel(), -np.inf), np.where(rows_on > 0, uba.ravel(), np.inf)
-        b = data[0]
+        b = np.asarray(data[0], dtype=float)
         G = g0.ravel() - 2.0 * p.dcm_weight * np.hstack([b[0] * E, b[1] * E])  # (k, 4) gradients
         X = np.zeros_like(G)
         X[:, free] = -G[:, free] @ np.linalg.inv(H[np.ix_(free, free)])  # unconstrained optima (H symmetric)
@@ -397,19 +403,21 @@ def adjusted_plan(footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...
     for i, pose in enumerate(poses):
         s = steps[step + i]
         steps[step + i] = Footstep(s.side, pose, s.ds_duration, ss_duration if i == 0 else s.ss_duration)
-    lateral = np.mean([d for d in shift.values()], axis=0) if shift else np.zeros(2)
-    for j in range(step + len(poses), len(steps)):
-        s = steps[j]
-        d = shift.get(s.side, np.zeros(2))
-        if not shift:
-            continue
-        c, sn = math.cos(s.pose.yaw), math.sin(s.pose.yaw)
-        along = c * d[0] + sn * d[1]
-        side = -sn * lateral[0] + c * lateral[1]  # the same sideways shift for both feet: nominal width
-        moved = replace(s.pose, x=s.pose.x + along * c - side * sn, y=s.pose.y + along * sn + side * c)
-        if flat_on(terrain, moved, footsteps.sole, s.pose.z, 0.0):
-            steps[j] = Footstep(s.side, moved, s.ds_duration, s.ss_duration)
-    return replace(footsteps, steps=tuple(steps))
+    if shift:
+        lateral = (sum(float(d[0]) for d in shift.values()) / len(shift),
+                   sum(float(d[1]) for d in shift.values()) / len(shift))
+        for j in range(step + len(poses), len(steps)):
+            s = steps[j]
+            d = shift.get(s.side, (0.0, 0.0))
+            pose = s.pose
+            c, sn = math.cos(pose.yaw), math.sin(pose.yaw)
+            along = c * d[0] + sn * d[1]
+            side = -sn * lateral[0] + c * lateral[1]  # the same sideways shift for both feet: nominal width
+            moved = FootPose(pose.x + along * c - side * sn, pose.y + along * sn + side * c, pose.z, pose.yaw)
+            if flat_on(terrain, moved, footsteps.sole, pose.z, 0.0):
+                steps[j] = Footstep(s.side, moved, s.ds_duration, s.ss_duration)
+    return FootstepPlan(footsteps.initial_left, footsteps.initial_right, tuple(steps), footsteps.sole,
+                        footsteps.final_ds_duration, footsteps.final_hold)
 
 
 def distance_outside_hull(point, corners) -> float:

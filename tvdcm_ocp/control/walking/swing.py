@@ -162,30 +162,43 @@ def late_descent(tau: float, z_target: float, p: SwingParams) -> tuple[float, fl
 
 class _Quintic:
     """The quintic from (p, v, a) at t0 to (p1, v1, a1) at t1 in each of ``dim`` coordinates, held
-    at its ends outside [t0, t1]."""
+    at its ends outside [t0, t1]. In float arithmetic: a few coordinates, built on the tick that
+    retargets a swing and evaluated on every tick after it."""
 
-    def __init__(self, t0: float, t1: float, start: np.ndarray, end: np.ndarray):
+    def __init__(self, t0: float, t1: float, start, end):
         self.t0, self.t1 = t0, t1
-        (p0, v0, a0), (p1, v1, a1) = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
         T = t1 - t0  # the closed form of hermite_coefficients(T, start, end), without a linear solve
-        d = p1 - p0
-        self.c = np.array([p0, v0, 0.5 * a0,
-                           (20 * d - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T**2) / (2 * T**3),
-                           (-30 * d + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T**2) / (2 * T**4),
-                           (12 * d - 6 * (v1 + v0) * T - (a0 - a1) * T**2) / (2 * T**5)])  # (6, dim)
-        self._end = np.asarray(end, dtype=float)
+        T2, T3, T4, T5 = T * T, T ** 3, T ** 4, T ** 5
+        self._coefficients = []  # per coordinate (c0 .. c5)
+        for p0, v0, a0, p1, v1, a1 in zip(*start, *end):
+            d = p1 - p0
+            self._coefficients.append((
+                p0, v0, 0.5 * a0,
+                (20 * d - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T2) / (2 * T3),
+                (-30 * d + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T2) / (2 * T4),
+                (12 * d - 6 * (v1 + v0) * T - (a0 - a1) * T2) / (2 * T5)))
+        self._end = tuple(tuple(float(v) for v in row) for row in end)
+
+    @property
+    def c(self) -> np.ndarray:
+        """Coefficients (6, dim), lowest power first."""
+        return np.array(self._coefficients).T
+
+    def values(self, t: float) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """(positions, velocities, accelerations) at t [s], one float per coordinate."""
+        if t >= self.t1:
+            return self._end
+        h = max(t - self.t0, 0.0)
+        p, v, a = [], [], []
+        for c0, c1, c2, c3, c4, c5 in self._coefficients:  # Horner
+            p.append(c0 + h * (c1 + h * (c2 + h * (c3 + h * (c4 + h * c5)))))
+            v.append(c1 + h * (2 * c2 + h * (3 * c3 + h * (4 * c4 + h * 5 * c5))))
+            a.append(2 * c2 + h * (6 * c3 + h * (12 * c4 + h * 20 * c5)))
+        return tuple(p), tuple(v), tuple(a)
 
     def __call__(self, t: float) -> np.ndarray:
         """(3, dim): position, velocity, acceleration at t [s]."""
-        if t >= self.t1:
-            return self._end.copy()
-        tau = max(t - self.t0, 0.0)
-        powers = tau ** np.arange(6)
-        c = self.c
-        p = powers @ c
-        v = np.arange(1, 6) * powers[:5] @ c[1:]
-        a = np.arange(2, 6) * np.arange(1, 5) * powers[:4] @ c[2:]
-        return np.vstack([p, v, a])
+        return np.array(self.values(t))
 
 
 @dataclass(frozen=True)
@@ -216,19 +229,17 @@ class RetargetedSwing:
         now, target = self.now, self.target
         t_h = T - min(p.transfer_delay * T, 0.25 * rest)
         yaw1 = now.yaw + math.remainder(target.yaw - now.yaw, 2 * math.pi)
-        start = np.array([[now.position[0], now.position[1], now.yaw],
-                          [now.velocity[0], now.velocity[1], now.velocity[5]],
-                          [now.acceleration[0], now.acceleration[1], now.acceleration[5]]])
-        end = np.array([[target.x, target.y, yaw1], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+        pos, vel, acc = now.position.tolist(), now.velocity.tolist(), now.acceleration.tolist()
+        start = ((pos[0], pos[1], now.yaw), (vel[0], vel[1], vel[5]), (acc[0], acc[1], acc[5]))
+        end = ((target.x, target.y, yaw1), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
         object.__setattr__(self, "_horizontal", _Quintic(t0, t_h, start, end))
         top = max(target.z, self.floor) + p.clearance
         t_d = T - min(p.descent_fraction * T, 0.6 * rest)
-        z_now = np.array([[now.position[2]], [now.velocity[2]], [now.acceleration[2]]])
+        z_now, rest_at = ((pos[2],), (vel[2],), (acc[2],)), lambda z: ((z,), (0.0,), (0.0,))  # noqa: E731
         if t_d - t0 >= 0.04:  # time to reach the apex, then come down as a nominal swing does
-            pieces = (_Quintic(t0, t_d, z_now, np.array([[top], [0.0], [0.0]])),
-                      _Quintic(t_d, T, np.array([[top], [0.0], [0.0]]), np.array([[target.z], [0.0], [0.0]])))
+            pieces = (_Quintic(t0, t_d, z_now, rest_at(top)), _Quintic(t_d, T, rest_at(top), rest_at(target.z)))
         else:
-            pieces = (_Quintic(t0, T, z_now, np.array([[target.z], [0.0], [0.0]])),)
+            pieces = (_Quintic(t0, T, z_now, rest_at(target.z)),)
         object.__setattr__(self, "_vertical", pieces)
 
     @property
@@ -237,15 +248,14 @@ class RetargetedSwing:
 
     def __call__(self, t: float) -> SwingSample:
         """The swing at time t [s] since lift-off (t >= t0); beyond the duration, the late descent."""
-        h = self._horizontal(t)
+        (x, y, yaw), (vx, vy, wz), (ax, ay, az_yaw) = self._horizontal.values(t)
         if t > self.duration:
             z, vz, az = late_descent(t - self.duration, self.target.z, self.params)
         else:
             first = self._vertical[0]
-            z, vz, az = (first if t < first.t1 else self._vertical[-1])(t)[:, 0]
-        velocity = np.array([h[1, 0], h[1, 1], vz, 0.0, 0.0, h[1, 2]])
-        acceleration = np.array([h[2, 0], h[2, 1], az, 0.0, 0.0, h[2, 2]])
-        return SwingSample(np.array([h[0, 0], h[0, 1], z]), float(h[0, 2]), velocity, acceleration)
+            (z,), (vz,), (az,) = (first if t < first.t1 else self._vertical[-1]).values(t)
+        return SwingSample(np.array([x, y, z]), yaw, np.array([vx, vy, vz, 0.0, 0.0, wz]),
+                           np.array([ax, ay, az, 0.0, 0.0, az_yaw]))
 
 
 def swept_height(terrain: Terrain, start: FootPose, target: FootPose, sole: SoleGeometry, margin: float = 0.02,
