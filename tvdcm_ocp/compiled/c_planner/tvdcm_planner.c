@@ -270,8 +270,7 @@ static inline void reference_at(tvdcm_planner* restrict pl, tvdcm_plan_result* r
 #endif
   plan->com_height_ref[k][0] = z; plan->com_height_ref[k][1] = zd; plan->com_height_ref[k][2] = zdd;
   a2 = (zdd + TVDCM_GRAVITY) / (z - zz);  /* eq. 13 with the eCMP = ZMP */
-  pl->alpha2[k] = a2;
-  plan->alpha[k] = sqrt(a2);
+  pl->alpha2[k] = a2;  /* alpha = sqrt(alpha^2) follows in the forward pass */
   /* the VRP's x, y (eq. 11) of the reverse-time plan and of the plan (the MPC overwrites 0..N) */
   plan->vrp_rk2[k][0] = plan->vrp[k][0] = zx; plan->vrp_rk2[k][1] = plan->vrp[k][1] = zy;
   plan->phase[k] = c->kind; plan->step_index[k] = c->step;
@@ -299,46 +298,69 @@ static void references(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict p
 }
 
 /* The reverse-time omega/DCM recursion from t_f down to t_0 (eqs. 10, 11, 16, 17), the operations
- * of plan_function's reverse step in its order (the same bits, see reference_values).
+ * of plan_function's reverse step in its order (the same bits, see reference_at), two samples per
+ * step.
  *
  * The omega step (heun_omega_reverse) is the latency-bound chain; from omega_k follow
  * omega_dot = omega^2 - alpha^2, b = omega - omega_dot / omega (eq. 10) and the VRP's z (eq. 11),
- * the two divisions as the two lanes of one. The DCM step (heun_affine, x and y as the two lanes)
- * trails it by LAG samples, so its inputs are long done when it needs them and the two chains
- * overlap. The references of a block are computed when the omega step reaches it. */
+ * for two samples as the two lanes. The DCM step (heun_affine; x and y as the two lanes, its
+ * coefficients for two samples as the lanes) trails it by LAG samples, so its inputs are long done
+ * when it needs them and the two chains overlap. The references of a block are computed when the
+ * omega step reaches it. */
 struct dcm_state {
-  v2 xy, vrp_xy;        /* DCM and VRP x, y at sample k + 1 */
-  double z, vrp_z, b;   /* their z, and b at k + 1 */
+  v2 xy, vrp_xy;        /* DCM and VRP x, y at the sample after the next one computed */
+  double z, vrp_z;      /* their z */
 };
 
-static inline void dcm_step(const double* restrict rate, tvdcm_plan_result* restrict plan, int k, double h,
-                            double dt, double hdt, struct dcm_state* st) {
-  const double b0 = rate[k], b1 = st->b;
-  const double A = ((1.0 - h * b1) - h * b0) + hdt * (b0 * b1), c1 = b1 * (1.0 - dt * b0);
-  const v2 b0v = v2_dup(b0), vxy0 = v2_load(plan->vrp_rk2[k]);
+/* DCM and its velocity at sample k from the DCM and VRP at k + 1 (in st): A, c1, b0 (both lanes the
+ * same number) as in heun_affine. */
+static inline void dcm_sample(tvdcm_plan_result* restrict plan, int k, v2 A, v2 c1, v2 b0, v2 h, struct dcm_state* st) {
+  const v2 vxy0 = v2_load(plan->vrp_rk2[k]);
   const double vz0 = plan->vrp_rk2[k][2];
-  const v2 xy0 = v2_add(v2_mul(v2_dup(A), st->xy),
-                        v2_mul(v2_dup(h), v2_add(v2_mul(v2_dup(c1), st->vrp_xy), v2_mul(b0v, vxy0))));
-  const double z0 = A * st->z + h * (c1 * st->vrp_z + b0 * vz0);
-  const v2 dxy = v2_mul(b0v, v2_sub(xy0, vxy0));
-  const double dz = b0 * (z0 - vz0);
+  const v2 xy0 = v2_add(v2_mul(A, st->xy), v2_mul(h, v2_add(v2_mul(c1, st->vrp_xy), v2_mul(b0, vxy0))));
+  const double z0 = v2_lo(A) * st->z + v2_lo(h) * (v2_lo(c1) * st->vrp_z + v2_lo(b0) * vz0);
+  const v2 dxy = v2_mul(b0, v2_sub(xy0, vxy0));
+  const double dz = v2_lo(b0) * (z0 - vz0);
   /* the plan equals the reverse-time plan outside the MPC window (which overwrites 0..N) */
   v2_store(plan->dcm_rk2[k], xy0); plan->dcm_rk2[k][2] = z0;
   v2_store(plan->dcm[k], xy0); plan->dcm[k][2] = z0;
   v2_store(plan->dcm_dot_rk2[k], dxy); plan->dcm_dot_rk2[k][2] = dz;
   v2_store(plan->dcm_dot[k], dxy); plan->dcm_dot[k][2] = dz;
-  st->xy = xy0; st->z = z0; st->vrp_xy = vxy0; st->vrp_z = vz0; st->b = b0;
+  st->xy = xy0; st->z = z0; st->vrp_xy = vxy0; st->vrp_z = vz0;
 }
 
-#define LAG 4
+/* The DCM at samples k and k - 1 (k - 1 alone if `one`): A = ((1 - h b1) - h b0) + h dt b0 b1 and
+ * c1 = b1 (1 - dt b0) of both samples as the lanes, b0 = b_{k-1}, b_k and b1 = b_k, b_{k+1}. */
+static inline void dcm_pair(const double* restrict rate, tvdcm_plan_result* restrict plan, int k, v2 h, v2 dt,
+                            v2 hdt, struct dcm_state* st, const int one) {
+  const v2 b0 = v2_load(rate + k - 1), b1 = v2_load(rate + k), unit = v2_dup(1.0);
+  const v2 A = v2_add(v2_sub(v2_sub(unit, v2_mul(h, b1)), v2_mul(h, b0)), v2_mul(hdt, v2_mul(b0, b1)));
+  const v2 c1 = v2_mul(b1, v2_sub(unit, v2_mul(dt, b0)));
+  if (!one) dcm_sample(plan, k, v2_highs(A, A), v2_highs(c1, c1), v2_highs(b0, b0), h, st);
+  dcm_sample(plan, k - 1, v2_lows(A, A), v2_lows(c1, c1), v2_lows(b0, b0), h, st);
+}
+
+/* omega_dot, b, g / lambda and the VRP's z at samples k - 1, k (the lanes) from omega there. */
+static inline void omega_rates(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, int k, v2 w) {
+  const v2 u = v2_mul(w, w), od = v2_sub(u, v2_load(pl->alpha2 + k - 1));
+  const v2 gl = v2_div(v2_dup(TVDCM_GRAVITY), v2_sub(u, od));
+  const v2 vz = v2_add(v2_set(plan->zmp[k - 1][2], plan->zmp[k][2]), gl);
+  v2_store(plan->omega + k - 1, w); v2_store(plan->omega_dot + k - 1, od);
+  v2_store(pl->rate + k - 1, v2_sub(w, v2_div(od, w))); v2_store(pl->g_lambda + k - 1, gl);
+  v2_store_lo(&plan->vrp_rk2[k - 1][2], vz); v2_store_lo(&plan->vrp[k - 1][2], vz);
+  v2_store_hi(&plan->vrp_rk2[k][2], vz); v2_store_hi(&plan->vrp[k][2], vz);
+}
+
+#define LAG 4   /* even */
 
 /* `constant` is a literal at both call sites (a loop per mode). */
 static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, const int constant) {
-  const double dt = pl->params[0], h = 0.5 * dt, hdt = h * dt, g = TVDCM_GRAVITY;
+  const double dt = pl->params[0], h = 0.5 * dt, g = TVDCM_GRAVITY;
+  const v2 h2 = v2_dup(h), dt2 = v2_dup(dt), hdt2 = v2_dup(h * dt);
   const double* s = pl->state;
   struct dcm_state st;
   double w1, a1, g_constant = 0.0;
-  int k, lo = N > BLOCK ? N - BLOCK : 0;
+  int k, j, lo = N > BLOCK ? N - BLOCK : 0;
   references(pl, plan, lo, N);
   pl->arg[0] = pl->window; pl->arg[1] = pl->params; pl->arg[2] = pl->constant_omega;
   pl->arg[3] = pl->alpha2 + N - 1; pl->arg[4] = plan->zmp[N - 1];
@@ -350,37 +372,51 @@ static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* re
   memcpy(plan->dcm_dot[N - 1], plan->dcm_dot_rk2[N - 1], sizeof(plan->dcm_dot[0]));
   memcpy(plan->vrp[N - 1], plan->vrp_rk2[N - 1], sizeof(plan->vrp[0]));
   w1 = s[0]; a1 = s[1];
-  st.xy = v2_set(s[2], s[3]); st.z = s[4]; st.b = s[8];
+  st.xy = v2_set(s[2], s[3]); st.z = s[4];
   st.vrp_xy = v2_load(plan->vrp_rk2[N - 1]); st.vrp_z = plan->vrp_rk2[N - 1][2];
   pl->rate[N - 1] = s[8];
   pl->g_lambda[N - 1] = g / (plan->omega[N - 1] * plan->omega[N - 1] - plan->omega_dot[N - 1]);
   if (constant) g_constant = g / (w1 * w1);
-  for (k = N - 2; k >= 0; --k) {
-    double w0, od, b0, gl;
-    if (k < lo) {
+  /* samples k, k - 1 per step (sample 0 alone if N - 1 is odd); the DCM at j, j - 1 */
+  for (k = N - 2, j = N - 2; k >= 0; k -= 2) {
+    if (k - 1 < lo) {
       const int hi = lo;
       lo = hi > BLOCK ? hi - BLOCK : 0;
       references(pl, plan, lo, hi);
     }
     if (constant) {
-      w0 = w1; od = 0.0; b0 = w1; gl = g_constant;
+      int i;
+      for (i = k; i >= k - 1 && i >= 0; --i) {
+        plan->omega[i] = w1; plan->omega_dot[i] = 0.0; pl->rate[i] = w1; pl->g_lambda[i] = g_constant;
+        plan->vrp_rk2[i][2] = plan->vrp[i][2] = plan->zmp[i][2] + g_constant;
+      }
     } else {
-      const double a0 = pl->alpha2[k], wp = w1 * (1.0 - dt * w1) + dt * a1;
-      double u0;
-      v2 q;
+      double w0, wp;
+      const double a0 = pl->alpha2[k];
+      wp = w1 * (1.0 - dt * w1) + dt * a1;
       w0 = ((w1 - h * (w1 * w1)) + h * (a1 + a0)) - h * (wp * wp);
-      u0 = w0 * w0;
-      od = u0 - a0;
-      q = v2_div(v2_set(od, g), v2_set(w0, u0 - od)); /* omega_dot / omega, g / lambda */
-      b0 = w0 - v2_lo(q);
-      gl = v2_hi(q);
       w1 = w0; a1 = a0;
+      if (k > 0) {
+        const double a00 = pl->alpha2[k - 1];
+        wp = w1 * (1.0 - dt * w1) + dt * a1;
+        w0 = ((w1 - h * (w1 * w1)) + h * (a1 + a00)) - h * (wp * wp);
+        omega_rates(pl, plan, k, v2_set(w0, w1));
+        w1 = w0; a1 = a00;
+      } else { /* sample 0 alone (both lanes) */
+        const v2 w = v2_dup(w0), u = v2_mul(w, w), od = v2_sub(u, v2_dup(a0));
+        const v2 gl = v2_div(v2_dup(g), v2_sub(u, od));
+        plan->omega[0] = w0; v2_store_lo(plan->omega_dot, od); v2_store_lo(pl->rate, v2_sub(w, v2_div(od, w)));
+        v2_store_lo(pl->g_lambda, gl);
+        plan->vrp_rk2[0][2] = plan->vrp[0][2] = plan->zmp[0][2] + v2_lo(gl);
+      }
     }
-    plan->omega[k] = w0; plan->omega_dot[k] = od; pl->rate[k] = b0; pl->g_lambda[k] = gl;
-    plan->vrp_rk2[k][2] = plan->vrp[k][2] = plan->zmp[k][2] + gl;
-    if (k + LAG <= N - 2) dcm_step(pl->rate, plan, k + LAG, h, dt, hdt, &st);
+    if (j - 1 >= k - 1 + LAG) {
+      dcm_pair(pl->rate, plan, j, h2, dt2, hdt2, &st, 0);
+      j -= 2;
+    }
   }
-  for (k = (LAG <= N - 2 ? LAG : N - 1) - 1; k >= 0; --k) dcm_step(pl->rate, plan, k, h, dt, hdt, &st);
+  for (; j >= 1; j -= 2) dcm_pair(pl->rate, plan, j, h2, dt2, hdt2, &st, 0);
+  if (j == 0) dcm_pair(pl->rate, plan, 1, h2, dt2, hdt2, &st, 1);
   return TVDCM_OK;
 }
 
@@ -436,8 +472,8 @@ static int blend(tvdcm_planner* pl, tvdcm_plan_result* plan) {
  * lane doing one coordinate's operations: the z of the force adds g (the other lanes add -0.0 and the
  * eCMP's subtract 0.0, both exact). DCM + CoM + force of both samples join `finite` as s - s (0 for a
  * finite s only). */
-static inline v2 outputs_pair(tvdcm_plan_result* restrict plan, const double* restrict g_lambda, int k,
-                              v2 mass, v2 finite, int* bad) {
+static inline v2 outputs_pair(tvdcm_plan_result* restrict plan, const double* restrict g_lambda,
+                              const double* restrict alpha2, int k, v2 mass, v2 finite, int* bad) {
   const v2 w = v2_load(plan->omega + k), lam = v2_sub(v2_mul(w, w), v2_load(plan->omega_dot + k));
   const v2 wl[3] = {v2_lows(w, w), w, v2_highs(w, w)}, ll[3] = {v2_lows(lam, lam), lam, v2_highs(lam, lam)};
   const v2 zero = v2_dup(0.0), gl = v2_load(g_lambda + k);
@@ -446,7 +482,9 @@ static inline v2 outputs_pair(tvdcm_plan_result* restrict plan, const double* re
   v2 sum = zero;
   int i;
   /* alpha > 0, omega > 0 and zdd + g > 0 (the zdd of k and k + 1 from the pairs zdd0 z1 and zd1 zdd1) */
-  *bad |= !v2_positive3(v2_load(plan->alpha + k), w, v2_add(v2_lo_hi(v2_load(plan->com_height_ref[k] + 2),
+  const v2 a2 = v2_load(alpha2 + k);
+  v2_store(plan->alpha + k, v2_sqrt(a2));
+  *bad |= !v2_positive3(a2, w, v2_add(v2_lo_hi(v2_load(plan->com_height_ref[k] + 2),
                         v2_load(plan->com_height_ref[k] + 4)), v2_dup(TVDCM_GRAVITY)));
   for (i = 0; i < 3; ++i) {
     const v2 d = v2_load(plan->dcm[k] + 2 * i), c = v2_load(plan->com[k] + 2 * i), v = v2_load(plan->vrp[k] + 2 * i);
@@ -466,15 +504,16 @@ static inline v2 outputs_pair(tvdcm_plan_result* restrict plan, const double* re
 }
 
 /* The same for sample k alone (x, y as the lanes, z apart). */
-static inline v2 outputs_one(tvdcm_plan_result* restrict plan, const double* restrict g_lambda, int k,
-                             double mass, v2 finite, int* bad) {
+static inline v2 outputs_one(tvdcm_plan_result* restrict plan, const double* restrict g_lambda,
+                             const double* restrict alpha2, int k, double mass, v2 finite, int* bad) {
   const double w = plan->omega[k], lam = w * w - plan->omega_dot[k], vz = plan->vrp[k][2];
   const double cz = plan->com[k][2], dz = plan->dcm[k][2];
   const v2 cxy = v2_load(plan->com[k]), dxy = v2_load(plan->dcm[k]), vxy = v2_load(plan->vrp[k]);
   const v2 axy = v2_mul(v2_dup(lam), v2_sub(cxy, vxy)), fxy = v2_mul(v2_dup(mass), axy);
   const double az = lam * (cz - vz), fz = mass * (az + TVDCM_GRAVITY);
   const v2 sum = v2_add(v2_add(v2_add(dxy, cxy), fxy), v2_set((dz + cz) + fz, 0.0));
-  *bad |= !(isgreater(plan->alpha[k], 0.0) & isgreater(w, 0.0) & isgreater(plan->com_height_ref[k][2] + TVDCM_GRAVITY, 0.0));
+  plan->alpha[k] = sqrt(alpha2[k]);
+  *bad |= !(isgreater(alpha2[k], 0.0) & isgreater(w, 0.0) & isgreater(plan->com_height_ref[k][2] + TVDCM_GRAVITY, 0.0));
   v2_store(plan->com_dot[k], v2_mul(v2_dup(w), v2_sub(dxy, cxy))); plan->com_dot[k][2] = w * (dz - cz);
   v2_store(plan->com_ddot[k], axy); plan->com_ddot[k][2] = az;
   v2_store(plan->force[k], fxy); plan->force[k][2] = fz;
@@ -509,8 +548,8 @@ static int forward(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan)
       v2_store(plan->com[k + 1], cxy); plan->com[k + 1][2] = cz;
       dxy = dxy1; dz = dz1; g0 = g1;
     }
-    for (k = lo; k + 1 < hi; k += 2) finite = outputs_pair(plan, pl->g_lambda, k, v2_dup(mass), finite, &bad);
-    if (k < hi) finite = outputs_one(plan, pl->g_lambda, k, mass, finite, &bad);
+    for (k = lo; k + 1 < hi; k += 2) finite = outputs_pair(plan, pl->g_lambda, pl->alpha2, k, v2_dup(mass), finite, &bad);
+    if (k < hi) finite = outputs_one(plan, pl->g_lambda, pl->alpha2, k, mass, finite, &bad);
   }
   return bad || !(v2_lo(finite) == 0.0 && v2_hi(finite) == 0.0) ? TVDCM_ERR_INADMISSIBLE : TVDCM_OK;
 }
