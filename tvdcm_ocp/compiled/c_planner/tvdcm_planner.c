@@ -93,8 +93,6 @@ struct tvdcm_planner {
   double params[5];
   double com0[3], constant_omega[1], dcm0[3], dcm_dot0[3], from_plan[1], weights[4];
   double table[N_ROWS * TVDCM_N_SEGMENTS], breaks[TVDCM_N_SEGMENTS + 1];
-  double alpha2[N];                   /* alpha^2 of the references [1/s^2] */
-  double g_lambda[N];                 /* g / lambda, lambda = omega^2 - omega_dot (eq. 11) [m] */
   double rate[N];                     /* b = omega - omega_dot / omega (eq. 10) [1/s] */
   double state[9], omega0[1], vrp_f[3]; /* reverse-recursion state at t_f */
   struct segment_constants seg[TVDCM_N_SEGMENTS];
@@ -254,8 +252,8 @@ static void segments(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict pla
  * ~1e-11), except zd, an output only, scaled by 1 / T instead of divided by T. `height` is a literal
  * at the call sites (a loop per case): without a height change (double support) z = z0 and
  * zd = zdd = 0, as reference_sample gives them. */
-static inline void reference_at(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, const struct segment_constants* c,
-                                int k, double s, const int height) {
+static inline void reference_at(tvdcm_plan_result* restrict plan, const struct segment_constants* c, int k, double s,
+                                const int height) {
   const double h = s * s * (3.0 - 2.0 * s);  /* zero-velocity Hermite cubic */
   const double zx = c->p0[0] + c->dp[0] * h, zy = c->p0[1] + c->dp[1] * h, zz = c->p0[2] + c->dp[2] * h;
   double z = c->z0, zd = 0.0, zdd = 0.0, a2;
@@ -270,21 +268,21 @@ static inline void reference_at(tvdcm_planner* restrict pl, tvdcm_plan_result* r
 #endif
   plan->com_height_ref[k][0] = z; plan->com_height_ref[k][1] = zd; plan->com_height_ref[k][2] = zdd;
   a2 = (zdd + TVDCM_GRAVITY) / (z - zz);  /* eq. 13 with the eCMP = ZMP */
-  pl->alpha2[k] = a2;  /* alpha = sqrt(alpha^2) follows in the forward pass */
+  plan->alpha[k] = a2;  /* alpha^2 until the forward pass takes its square root */
   /* the VRP's x, y (eq. 11) of the reverse-time plan and of the plan (the MPC overwrites 0..N) */
   plan->vrp_rk2[k][0] = plan->vrp[k][0] = zx; plan->vrp_rk2[k][1] = plan->vrp[k][1] = zy;
   plan->phase[k] = c->kind; plan->step_index[k] = c->step;
 }
 
-static inline void segment_range(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, const struct segment_constants* c,
-                                 int lo, int full, int hi) {
+static inline void segment_range(tvdcm_plan_result* restrict plan, const struct segment_constants* c, int lo, int full,
+                                 int hi) {
   int k;
   if (c->dz != 0.0) {
-    for (k = lo; k < full; ++k) reference_at(pl, plan, c, k, (plan->t[k] - c->t0) / c->dur, 1);
+    for (k = lo; k < full; ++k) reference_at(plan, c, k, (plan->t[k] - c->t0) / c->dur, 1);
   } else {
-    for (k = lo; k < full; ++k) reference_at(pl, plan, c, k, (plan->t[k] - c->t0) / c->dur, 0);
+    for (k = lo; k < full; ++k) reference_at(plan, c, k, (plan->t[k] - c->t0) / c->dur, 0);
   }
-  for (k = full; k < hi; ++k) reference_at(pl, plan, c, k, 1.0, 1);
+  for (k = full; k < hi; ++k) reference_at(plan, c, k, 1.0, 1);
 }
 
 /* The references of samples lo .. hi - 1, segment by segment. */
@@ -293,7 +291,7 @@ static void references(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict p
   for (j = 0; j < TVDCM_N_SEGMENTS; ++j) {
     const int a = pl->first[j] > lo ? pl->first[j] : lo, b = pl->first[j + 1] < hi ? pl->first[j + 1] : hi;
     const int full = pl->full[j] < a ? a : pl->full[j] > b ? b : pl->full[j];
-    if (a < b) segment_range(pl, plan, &pl->seg[j], a, full, b);
+    if (a < b) segment_range(plan, &pl->seg[j], a, full, b);
   }
 }
 
@@ -342,11 +340,11 @@ static inline void dcm_pair(const double* restrict rate, tvdcm_plan_result* rest
 
 /* omega_dot, b, g / lambda and the VRP's z at samples k - 1, k (the lanes) from omega there. */
 static inline void omega_rates(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, int k, v2 w) {
-  const v2 u = v2_mul(w, w), od = v2_sub(u, v2_load(pl->alpha2 + k - 1));
+  const v2 u = v2_mul(w, w), od = v2_sub(u, v2_load(plan->alpha + k - 1));
   const v2 gl = v2_div(v2_dup(TVDCM_GRAVITY), v2_sub(u, od));
   const v2 vz = v2_add(v2_set(plan->zmp[k - 1][2], plan->zmp[k][2]), gl);
   v2_store(plan->omega + k - 1, w); v2_store(plan->omega_dot + k - 1, od);
-  v2_store(pl->rate + k - 1, v2_sub(w, v2_div(od, w))); v2_store(pl->g_lambda + k - 1, gl);
+  v2_store(pl->rate + k - 1, v2_sub(w, v2_div(od, w)));
   v2_store_lo(&plan->vrp_rk2[k - 1][2], vz); v2_store_lo(&plan->vrp[k - 1][2], vz);
   v2_store_hi(&plan->vrp_rk2[k][2], vz); v2_store_hi(&plan->vrp[k][2], vz);
 }
@@ -363,7 +361,7 @@ static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* re
   int k, j, lo = N > BLOCK ? N - BLOCK : 0;
   references(pl, plan, lo, N);
   pl->arg[0] = pl->window; pl->arg[1] = pl->params; pl->arg[2] = pl->constant_omega;
-  pl->arg[3] = pl->alpha2 + N - 1; pl->arg[4] = plan->zmp[N - 1];
+  pl->arg[3] = plan->alpha + N - 1; pl->arg[4] = plan->zmp[N - 1];
   pl->res[0] = pl->state; pl->res[1] = pl->omega0; pl->res[2] = plan->omega + N - 1;
   pl->res[3] = plan->omega_dot + N - 1; pl->res[4] = plan->dcm_rk2[N - 1]; pl->res[5] = plan->vrp_rk2[N - 1];
   pl->res[6] = plan->dcm_dot_rk2[N - 1];
@@ -375,7 +373,6 @@ static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* re
   st.xy = v2_set(s[2], s[3]); st.z = s[4];
   st.vrp_xy = v2_load(plan->vrp_rk2[N - 1]); st.vrp_z = plan->vrp_rk2[N - 1][2];
   pl->rate[N - 1] = s[8];
-  pl->g_lambda[N - 1] = g / (plan->omega[N - 1] * plan->omega[N - 1] - plan->omega_dot[N - 1]);
   if (constant) g_constant = g / (w1 * w1);
   /* samples k, k - 1 per step (sample 0 alone if N - 1 is odd); the DCM at j, j - 1 */
   for (k = N - 2, j = N - 2; k >= 0; k -= 2) {
@@ -387,17 +384,17 @@ static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* re
     if (constant) {
       int i;
       for (i = k; i >= k - 1 && i >= 0; --i) {
-        plan->omega[i] = w1; plan->omega_dot[i] = 0.0; pl->rate[i] = w1; pl->g_lambda[i] = g_constant;
+        plan->omega[i] = w1; plan->omega_dot[i] = 0.0; pl->rate[i] = w1;
         plan->vrp_rk2[i][2] = plan->vrp[i][2] = plan->zmp[i][2] + g_constant;
       }
     } else {
       double w0, wp;
-      const double a0 = pl->alpha2[k];
+      const double a0 = plan->alpha[k];
       wp = w1 * (1.0 - dt * w1) + dt * a1;
       w0 = ((w1 - h * (w1 * w1)) + h * (a1 + a0)) - h * (wp * wp);
       w1 = w0; a1 = a0;
       if (k > 0) {
-        const double a00 = pl->alpha2[k - 1];
+        const double a00 = plan->alpha[k - 1];
         wp = w1 * (1.0 - dt * w1) + dt * a1;
         w0 = ((w1 - h * (w1 * w1)) + h * (a1 + a00)) - h * (wp * wp);
         omega_rates(pl, plan, k, v2_set(w0, w1));
@@ -406,7 +403,6 @@ static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* re
         const v2 w = v2_dup(w0), u = v2_mul(w, w), od = v2_sub(u, v2_dup(a0));
         const v2 gl = v2_div(v2_dup(g), v2_sub(u, od));
         plan->omega[0] = w0; v2_store_lo(plan->omega_dot, od); v2_store_lo(pl->rate, v2_sub(w, v2_div(od, w)));
-        v2_store_lo(pl->g_lambda, gl);
         plan->vrp_rk2[0][2] = plan->vrp[0][2] = plan->zmp[0][2] + v2_lo(gl);
       }
     }
@@ -467,22 +463,21 @@ static int blend(tvdcm_planner* pl, tvdcm_plan_result* plan) {
 
 
 /* The outputs at samples k, k + 1 from their CoM (already computed), DCM and omega: the CoM rates,
- * the force (eqs. 7, 9) and, with the MPC, the eCMP (eq. 11) of the blended plan (g / lambda from
- * the references). The two samples' x, y, z are three pairs of doubles (x0 y0, z0 x1, y1 z1), each
+ * the force (eqs. 7, 9) and, with the MPC, the eCMP (eq. 11) of the blended plan (g / lambda by the
+ * reverse recursion's operations); alpha = sqrt(alpha^2) in place. The two samples' x, y, z are three pairs of doubles (x0 y0, z0 x1, y1 z1), each
  * lane doing one coordinate's operations: the z of the force adds g (the other lanes add -0.0 and the
  * eCMP's subtract 0.0, both exact). DCM + CoM + force of both samples join `finite` as s - s (0 for a
  * finite s only). */
-static inline v2 outputs_pair(tvdcm_plan_result* restrict plan, const double* restrict g_lambda,
-                              const double* restrict alpha2, int k, v2 mass, v2 finite, int* bad) {
+static inline v2 outputs_pair(tvdcm_plan_result* restrict plan, int k, v2 mass, v2 finite, int* bad) {
   const v2 w = v2_load(plan->omega + k), lam = v2_sub(v2_mul(w, w), v2_load(plan->omega_dot + k));
   const v2 wl[3] = {v2_lows(w, w), w, v2_highs(w, w)}, ll[3] = {v2_lows(lam, lam), lam, v2_highs(lam, lam)};
-  const v2 zero = v2_dup(0.0), gl = v2_load(g_lambda + k);
+  const v2 zero = v2_dup(0.0), gl = v2_div(v2_dup(TVDCM_GRAVITY), lam);
   const v2 lift[3] = {v2_dup(-0.0), v2_set(TVDCM_GRAVITY, -0.0), v2_set(-0.0, TVDCM_GRAVITY)};
   const v2 drop[3] = {zero, v2_lows(gl, zero), v2_highs(zero, gl)};
   v2 sum = zero;
   int i;
   /* alpha > 0, omega > 0 and zdd + g > 0 (the zdd of k and k + 1 from the pairs zdd0 z1 and zd1 zdd1) */
-  const v2 a2 = v2_load(alpha2 + k);
+  const v2 a2 = v2_load(plan->alpha + k);
   v2_store(plan->alpha + k, v2_sqrt(a2));
   *bad |= !v2_positive3(a2, w, v2_add(v2_lo_hi(v2_load(plan->com_height_ref[k] + 2),
                         v2_load(plan->com_height_ref[k] + 4)), v2_dup(TVDCM_GRAVITY)));
@@ -504,24 +499,22 @@ static inline v2 outputs_pair(tvdcm_plan_result* restrict plan, const double* re
 }
 
 /* The same for sample k alone (x, y as the lanes, z apart). */
-static inline v2 outputs_one(tvdcm_plan_result* restrict plan, const double* restrict g_lambda,
-                             const double* restrict alpha2, int k, double mass, v2 finite, int* bad) {
+static inline v2 outputs_one(tvdcm_plan_result* restrict plan, int k, double mass, v2 finite, int* bad) {
   const double w = plan->omega[k], lam = w * w - plan->omega_dot[k], vz = plan->vrp[k][2];
   const double cz = plan->com[k][2], dz = plan->dcm[k][2];
   const v2 cxy = v2_load(plan->com[k]), dxy = v2_load(plan->dcm[k]), vxy = v2_load(plan->vrp[k]);
   const v2 axy = v2_mul(v2_dup(lam), v2_sub(cxy, vxy)), fxy = v2_mul(v2_dup(mass), axy);
   const double az = lam * (cz - vz), fz = mass * (az + TVDCM_GRAVITY);
   const v2 sum = v2_add(v2_add(v2_add(dxy, cxy), fxy), v2_set((dz + cz) + fz, 0.0));
-  plan->alpha[k] = sqrt(alpha2[k]);
-  *bad |= !(isgreater(alpha2[k], 0.0) & isgreater(w, 0.0) & isgreater(plan->com_height_ref[k][2] + TVDCM_GRAVITY, 0.0));
+  const double a2 = plan->alpha[k];
+  plan->alpha[k] = sqrt(a2);
+  *bad |= !(isgreater(a2, 0.0) & isgreater(w, 0.0) & isgreater(plan->com_height_ref[k][2] + TVDCM_GRAVITY, 0.0));
   v2_store(plan->com_dot[k], v2_mul(v2_dup(w), v2_sub(dxy, cxy))); plan->com_dot[k][2] = w * (dz - cz);
   v2_store(plan->com_ddot[k], axy); plan->com_ddot[k][2] = az;
   v2_store(plan->force[k], fxy); plan->force[k][2] = fz;
 #if TVDCM_MPC_HORIZON > 0
-  v2_store(plan->ecmp[k], vxy); plan->ecmp[k][2] = vz - g_lambda[k];
-  v2_store(plan->zmp[k], vxy); plan->zmp[k][2] = vz - g_lambda[k];
-#else
-  (void)g_lambda;
+  v2_store(plan->ecmp[k], vxy); plan->ecmp[k][2] = vz - TVDCM_GRAVITY / lam;
+  v2_store(plan->zmp[k], vxy); plan->zmp[k][2] = plan->ecmp[k][2];
 #endif
   return v2_add(finite, v2_sub(sum, sum));
 }
@@ -548,8 +541,8 @@ static int forward(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan)
       v2_store(plan->com[k + 1], cxy); plan->com[k + 1][2] = cz;
       dxy = dxy1; dz = dz1; g0 = g1;
     }
-    for (k = lo; k + 1 < hi; k += 2) finite = outputs_pair(plan, pl->g_lambda, pl->alpha2, k, v2_dup(mass), finite, &bad);
-    if (k < hi) finite = outputs_one(plan, pl->g_lambda, pl->alpha2, k, mass, finite, &bad);
+    for (k = lo; k + 1 < hi; k += 2) finite = outputs_pair(plan, k, v2_dup(mass), finite, &bad);
+    if (k < hi) finite = outputs_one(plan, k, mass, finite, &bad);
   }
   return bad || !(v2_lo(finite) == 0.0 && v2_hi(finite) == 0.0) ? TVDCM_ERR_INADMISSIBLE : TVDCM_OK;
 }
