@@ -374,8 +374,15 @@ C_RUNS = 3  # harness runs per C measurement
 INSTRUCTIONS_BEFORE = {"plan": 671363, "stages": {"tvdcm_reverse_b8": 324300, "tvdcm_forward_b8": 160800,
                                                   "tvdcm_mpc": 101384}}
 # callgrind on commit 70fb3d0's export (the generated reverse/forward blocks, before the driver's own passes)
-INSTRUCTIONS_PREVIOUS = {"commit": "70fb3d0", "plan": 496267, "stages": {"tvdcm_reverse_b8": 265662,
-                                                                        "tvdcm_forward_b8": 140550}}
+INSTRUCTIONS_70FB3D0 = {"commit": "70fb3d0", "plan": 496267, "stages": {"tvdcm_reverse_b8": 265662,
+                                                                       "tvdcm_forward_b8": 140550}}
+# callgrind on commit 3bbff15's export (the driver's passes block by block, one sample per step),
+# its passes counted apart as c_instructions does (inclusive: segments within references_and_reverse,
+# the MPC stages within blend)
+INSTRUCTIONS_PREVIOUS = {"commit": "3bbff15", "plan": 360810,
+                         "passes": {"segments": 10818, "references_and_reverse": 183768, "blend": 26423,
+                                    "forward": 148366}}
+PASSES = ("segments", "references_and_reverse", "blend", "forward")  # the driver's, tvdcm_planner.c
 C_CFLAGS = "-O3 -fno-math-errno"  # the exported Makefile's default
 
 
@@ -408,18 +415,12 @@ def c_bench(footsteps, params, horizon: int, reps: int, workdir: Path, dcm0, cfl
     return result
 
 
-def c_instructions(out: Path) -> dict | None:
-    """Instructions per C plan by callgrind (load-independent), in all and per generated stage.
-
-    ``tvdcm_plan request.txt --bench 11`` plans 12 times; only plans call the planner and the
-    stages, so their inclusive counts / 12 are per plan.
-    """
+def _callgrind(out: Path, name: str) -> dict | None:
+    """Inclusive instructions per plan by function: ``tvdcm_plan request.txt --bench 11`` plans 12
+    times; only plans call the planner, its passes and the stages, so their counts / 12 are per plan."""
     import re
-    import shutil
 
-    if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
-        return None
-    profile = out / "callgrind.out"
+    profile = out / f"{name}.callgrind"
     run = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={profile}", "./tvdcm_plan",
                           "request.txt", "--bench", "11"], cwd=out, capture_output=True, text=True)
     if run.returncode != 0:
@@ -428,13 +429,35 @@ def c_instructions(out: Path) -> dict | None:
                           capture_output=True, text=True).stdout
     counts: dict = {}
     for line in text.splitlines():
-        m = re.match(r"\s*([\d,]+) .*?:(tvdcm_\w+) \[", line)  # "file.c:function [binary]"
-        once = ("tvdcm_planner_create", "tvdcm_planner_init", "tvdcm_planner_destroy", "tvdcm_request_defaults")
-        if m and not m.group(2).startswith("tvdcm_kernel_") and m.group(2) not in once:
+        m = re.match(r"\s*([\d,]+) .*?:(\w+?)(?:\.\w+)* \[", line)  # "file.c:function[.clone] [binary]"
+        if m:
             counts.setdefault(m.group(2), int(m.group(1).replace(",", "")) // 12)
-    if "tvdcm_planner_plan" not in counts:
+    return counts
+
+
+def c_instructions(out: Path) -> dict | None:
+    """Instructions per C plan by callgrind (load-independent): in all and per generated stage on
+    the default build, and per pass of the driver on a build with its passes out of line
+    (``-DTVDCM_PASSES_APART``, the same numbers; inclusive counts, see INSTRUCTIONS_PREVIOUS)."""
+    import shutil
+
+    if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
         return None
-    return {"plan": counts.pop("tvdcm_planner_plan"), "stages": counts}
+    counts = _callgrind(out, "default")
+    if not counts or "tvdcm_planner_plan" not in counts:
+        return None
+    once = ("tvdcm_planner_create", "tvdcm_planner_init", "tvdcm_planner_destroy", "tvdcm_request_defaults")
+    result = {"plan": counts["tvdcm_planner_plan"],
+              "stages": {k: v for k, v in counts.items() if k.startswith("tvdcm_") and k != "tvdcm_planner_plan"
+                         and not k.startswith("tvdcm_kernel_") and k not in once}}
+    apart = out.parent / (out.name + "_passes")
+    shutil.rmtree(apart, ignore_errors=True)
+    shutil.copytree(out, apart)
+    subprocess.run(["make", "clean"], cwd=apart, check=True, capture_output=True)
+    subprocess.run(["make", f"CFLAGS={C_CFLAGS} -DTVDCM_PASSES_APART"], cwd=apart, check=True, capture_output=True)
+    passes = _callgrind(apart, "passes") or {}
+    result["passes"] = {k: passes[k] for k in PASSES if k in passes}
+    return result
 
 
 def doubling_ratios(xs, times) -> list[float]:
@@ -521,8 +544,10 @@ def paper_case_bench(reps: int, workdir: Path) -> dict:
     timing["exported_c"] = merge_c_runs(c_runs)
     out["timing"] = timing
     out["exported_c_instructions_per_plan"] = c_instructions(c_dir)
-    # the same callgrind count on the export of commit ddd414e (before issue 11's changes)
+    # the same callgrind count on the exports of commits ddd414e (before issue 11's changes), 70fb3d0
+    # (generated blocks) and 3bbff15 (the driver's passes, one sample per step)
     out["exported_c_instructions_per_plan_before"] = INSTRUCTIONS_BEFORE
+    out["exported_c_instructions_per_plan_70fb3d0"] = INSTRUCTIONS_70FB3D0
     out["exported_c_instructions_per_plan_previous"] = INSTRUCTIONS_PREVIOUS
     out["exported_c_cflags"] = C_CFLAGS
     out["ratios"] = ratios(timing, ["compiled_planner_plan", "exported_c"],

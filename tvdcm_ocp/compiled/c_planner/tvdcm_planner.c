@@ -208,6 +208,14 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
 
 #define CALL(f) do { if (f(pl->arg, pl->res, pl->iw, pl->w, 0)) return TVDCM_ERR_KERNEL; } while (0)
 
+/* The driver's passes. -DTVDCM_PASSES_APART keeps them out of line (GCC, Clang), for a profile per
+ * pass (scripts/bench_planner.py counts instructions with callgrind); the numbers are the same. */
+#if defined(TVDCM_PASSES_APART) && defined(__GNUC__)
+#define PASS __attribute__((noinline)) static
+#else
+#define PASS static
+#endif
+
 /* Samples per block: the references of a block are computed when the reverse recursion reaches
  * it, so that the recursion finds them in L1. */
 #define BLOCK 64
@@ -219,7 +227,7 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
  * first[j] .. first[j + 1] - 1. There t_k >= t0 = breaks[j], so the local time s = (t_k - t0) / T
  * is >= 0; s >= 1 only at the segment's end (s grows with k): from sample full[j] on s = 1, before
  * it no clamp is needed. Per segment the ZMP and height steps are computed once. */
-static void segments(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
+PASS void segments(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
   const double dt = pl->params[0];
   int j, k, hi = 0;
   for (k = 0; k < N; ++k) plan->t[k] = (double)k * dt;
@@ -417,7 +425,7 @@ static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* re
 }
 
 /* The segments, then block by block from t_f: the references and the reverse recursion. */
-static int references_and_reverse(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
+PASS int references_and_reverse(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
   segments(pl, plan);
   return pl->constant_omega[0] > 0.5 ? reverse_loop(pl, plan, 1) : reverse_loop(pl, plan, 0);
 }
@@ -425,7 +433,7 @@ static int references_and_reverse(tvdcm_planner* restrict pl, tvdcm_plan_result*
 /* The MPC window on samples 0..N (eq. 19) overwrites the plan there: the window's ends, the
  * backward Riccati sweep block by block from N down to 0 (gains into pl->gains), the rollout
  * from the measured state block by block writing DCM, velocity and VRP at 1..N. */
-static int blend(tvdcm_planner* pl, tvdcm_plan_result* plan) {
+PASS int blend(tvdcm_planner* pl, tvdcm_plan_result* plan) {
 #if TVDCM_MPC_HORIZON > 0
   int k, k0, hi, lo, len, cur = 0;
   const int m = TVDCM_MPC_HORIZON;
@@ -523,7 +531,7 @@ static inline v2 outputs_one(tvdcm_plan_result* restrict plan, int k, double mas
  * b = omega, r = xi: gamma = h omega1, beta = h omega0 (1 - dt omega1), a = (1 - gamma) - beta;
  * x and y as the two lanes), block by block, then the block's outputs two samples at a time.
  * Inadmissible if a DCM, CoM or force is not finite. */
-static int forward(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
+PASS int forward(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
   const double dt = pl->params[0], h = 0.5 * dt, mass = pl->params[2];
   v2 cxy = v2_load(pl->com0), dxy = v2_load(plan->dcm[0]), finite = v2_dup(0.0);
   double cz = pl->com0[2], dz = plan->dcm[0][2], g0 = h * plan->omega[0];
