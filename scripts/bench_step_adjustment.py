@@ -1,12 +1,22 @@
 """What step adjustment costs in the control tick, measured in closed loop: writes
 results/bench/step_adjustment.json.
 
-The walk of configs/walk_push_recovery.yaml (a 0.6 m/s forward push mid-swing, flat ground) runs
-with step adjustment, then the same walk without it. Per control tick: the walking controller's
-share (the adjuster's prediction on every single-support tick; on the ticks where footholds
-change, the QP search and the re-plan through the compiled planner) and the whole tick (state
-read, Pinocchio terms, reference, DCM law, QP, torques), medians and 90th percentiles. The
-baseline is the same tick of the walk without adjustment, in the same run.
+The walk of configs/walk_push_recovery.yaml (flat ground, the unconstrained MPC re-solved every
+tick) with four pushes in single support, one walk each: 0.6 m/s forward at 50 % (the recovery
+of the video) and 25 %, backward and inward at 50 %; then the same walks without adjustment, in
+the same run. Every single-support tick of the walking controller's adjustment step is one of:
+
+* prediction only: the touch-down DCM offset predicted, below the trigger;
+* search: the step QP solved for every candidate step time, the footholds left as they are
+  (the change is below ``min_change``; on the first such tick of a new plan the foot
+  sensitivity of that plan is computed too);
+* adjusted: the search, then the footholds and swing time changed, the preview re-planned by
+  the compiled planner and installed, the swing retargeted.
+
+Reported: the adjustment step's wall time per tick class (median, p90, max), the split of an
+adjusting tick (QP search; re-plan), and the whole control tick (state read to torques) on those
+ticks against the median tick of the walks without adjustment. "Extra" is what the adjustment
+step itself takes on its tick.
 
     OPENBLAS_NUM_THREADS=1 python scripts/bench_step_adjustment.py
 """
@@ -14,7 +24,9 @@ baseline is the same tick of the walk without adjustment, in the same run.
 from __future__ import annotations
 
 import argparse
+import copy
 import json
+import os
 import platform
 import time
 from pathlib import Path
@@ -23,38 +35,57 @@ import numpy as np
 
 from tvdcm_ocp._atomic import atomic_write
 from tvdcm_ocp.control.walking import controller as walking_controller
+from tvdcm_ocp.control.walking import step_adjustment
 from tvdcm_ocp.experiments.config_file import load_yaml
+from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.experiments.walk import parse
 from tvdcm_ocp.sim.walk_metrics import walk_metrics
 from tvdcm_ocp.sim.walking import simulate_walk
 
 ROOT = Path(__file__).resolve().parents[1]
+PUSHES = (("forward", 0.6, 0.5), ("forward", 0.6, 0.25), ("backward", 0.6, 0.5), ("inward", 0.6, 0.5))
 
 
 def stats(values_ms) -> dict:
     v = np.asarray(values_ms, dtype=float)
     if not v.size:
         return {"n": 0}
-    return {"n": int(v.size), "median_ms": float(np.median(v)), "p90_ms": float(np.percentile(v, 90)),
-            "max_ms": float(v.max())}
+    return {"n": int(v.size), "median_ms": round(float(np.median(v)), 4),
+            "p90_ms": round(float(np.percentile(v, 90)), 4), "max_ms": round(float(v.max()), 4)}
 
 
 def timed_walk(setup):
-    """The walk, with the wall time of every call of the controller's adjustment step [s]."""
-    calls = []
-    original = walking_controller.WalkingController._adjust
+    """The walk, with (walk time, wall time [s], searched) of every call of the controller's
+    adjustment step; searched: the step QP ran in it."""
+    calls, searches = [], [0]
+    adjust, solve = walking_controller.WalkingController._adjust, step_adjustment.StepAdjuster.solve
 
-    def wrapped(self, t, m, tau):
+    def wrapped_adjust(self, t, m, tau):
+        before = searches[0]
         start = time.perf_counter()
-        original(self, t, m, tau)
-        calls.append((t, time.perf_counter() - start))
+        adjust(self, t, m, tau)
+        calls.append((t, time.perf_counter() - start, searches[0] > before))
 
-    walking_controller.WalkingController._adjust = wrapped
+    def wrapped_solve(self, *args):
+        searches[0] += 1
+        return solve(self, *args)
+
+    walking_controller.WalkingController._adjust = wrapped_adjust
+    step_adjustment.StepAdjuster.solve = wrapped_solve
     try:
         result = simulate_walk(setup)
     finally:
-        walking_controller.WalkingController._adjust = original
+        walking_controller.WalkingController._adjust = adjust
+        step_adjustment.StepAdjuster.solve = solve
     return result, calls
+
+
+def pushed(raw: Section, direction: str, speed: float, fraction: float) -> Section:
+    data = copy.deepcopy(raw.data)
+    data["pushes"] = [{"at": {"step": 1, "phase": "single", "fraction": fraction}, "direction": direction,
+                       "speed": speed}]
+    data.setdefault("video", {})["enabled"] = False
+    return Section(data, "")
 
 
 def main() -> None:
@@ -62,37 +93,50 @@ def main() -> None:
     ap.add_argument("--config", default=str(ROOT / "configs/walk_push_recovery.yaml"))
     ap.add_argument("--out", default=str(ROOT / "results/bench/step_adjustment.json"))
     args = ap.parse_args()
-    setup, variants, _ = parse(load_yaml(Path(args.config)))
-    plain = dict(variants)["no_adjustment"]
-    result, calls = timed_walk(setup)
-    baseline, _ = timed_walk(plain)
-    ctrl = result.controller
-    adjusted = [a for a in ctrl.adjustments if a.status == "adjusted"]
-    adjusted_times = {a.time for a in adjusted}
-    log, base_log = result.loop.log, baseline.loop.log
-    tick = log["time_tick"] * 1e3
-    ticks_at = {round(t, 9): i for i, t in enumerate(log["t"])}
-    adjusted_ticks = [tick[ticks_at[round(t, 9)]] for t in adjusted_times if round(t, 9) in ticks_at]
-    metrics = walk_metrics(setup, result)
+    raw = load_yaml(Path(args.config))
+    load_before = os.getloadavg()
+    classes = {"prediction_only": [], "search": [], "adjusted": []}
+    split = {"qp_search": [], "replan": []}
+    whole = {"adjusted": [], "search": [], "without_adjustment": []}
+    walks = []
+    for direction, speed, fraction in PUSHES:
+        setup, variants, _ = parse(pushed(raw, direction, speed, fraction))
+        plain = dict(variants)["no_adjustment"]
+        result, calls = timed_walk(setup)
+        baseline, _ = timed_walk(plain)
+        ctrl = result.controller
+        adjusted = [a for a in ctrl.adjustments if a.status == "adjusted"]
+        adjusted_at = {round(a.time, 9) for a in adjusted}
+        tick = dict(zip((round(t, 9) for t in result.loop.log["t"]), result.loop.log["time_tick"] * 1e3))
+        for t, wall, searched in calls:
+            kind = "adjusted" if round(t, 9) in adjusted_at else "search" if searched else "prediction_only"
+            classes[kind].append(wall * 1e3)
+            if kind != "prediction_only" and round(t, 9) in tick:
+                whole[kind].append(tick[round(t, 9)])
+        split["qp_search"] += [a.qp_time * 1e3 for a in adjusted]
+        split["replan"] += [a.replan_time * 1e3 for a in adjusted]
+        whole["without_adjustment"] += list(baseline.loop.log["time_tick"] * 1e3)
+        walks.append({"push": {"direction": direction, "speed_m_s": speed, "single_support_fraction": fraction},
+                      "completed": {"with_adjustment": walk_metrics(setup, result)["completed"],
+                                    "without_adjustment": walk_metrics(plain, baseline)["completed"]},
+                      "adjustments": len(adjusted)})
+        print(walks[-1], flush=True)
     out = {
-        "machine": {"platform": platform.platform(), "python": platform.python_version()},
-        "scenario": "configs/walk_push_recovery.yaml: 0.6 m/s forward push mid-swing, flat ground, MPC every tick",
-        "completed": {"with_adjustment": metrics["completed"],
-                      "without_adjustment": walk_metrics(plain, baseline)["completed"]},
-        "adjustments": len(adjusted), "qps_solved": int(sum(a.candidates for a in adjusted)),
+        "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                    "load_average_before": [round(v, 2) for v in load_before]},
+        "scenario": f"{Path(args.config).name} with the pushes below: flat ground, unconstrained MPC every tick",
+        "walks": walks,
         "target_extra_ms": 0.5,
-        "prediction_only_ms": stats([dt * 1e3 for t, dt in calls if t not in adjusted_times]),
-        "adjusted_tick_extra_ms": stats([a.solve_time * 1e3 for a in adjusted]),
-        "adjusted_tick_split_ms": {"qp_search": stats([a.qp_time * 1e3 for a in adjusted]),
-                                   "replan": stats([a.replan_time * 1e3 for a in adjusted])},
-        "whole_tick_ms": {"with_adjustment": stats(tick), "on_adjusted_ticks": stats(adjusted_ticks),
-                          "without_adjustment": stats(base_log["time_tick"] * 1e3)},
-        "note": "tick = the loop's controller time per control tick (state read to torques); "
-                "the machine has 2 cores shared with other jobs",
+        "adjustment_step_ms": {k: stats(v) for k, v in classes.items()},
+        "adjusted_tick_split_ms": {k: stats(v) for k, v in split.items()},
+        "whole_tick_ms": {"on_adjusted_ticks": stats(whole["adjusted"]), "on_search_ticks": stats(whole["search"]),
+                          "without_adjustment": stats(whole["without_adjustment"])},
+        "note": "extra = the adjustment step's own wall time on its tick; tick = the loop's controller time per "
+                "control tick (state read to torques); 2 cores shared with other jobs: medians move by up to ~1.6x "
+                "between runs",
     }
     atomic_write(Path(args.out), lambda p: p.write_text(json.dumps(out, indent=2) + "\n"), ".json")
-    print(json.dumps({k: out[k] for k in ("completed", "adjustments", "prediction_only_ms", "adjusted_tick_extra_ms",
-                                          "adjusted_tick_split_ms")}, indent=1))
+    print(json.dumps({k: out[k] for k in ("adjustment_step_ms", "adjusted_tick_split_ms", "whole_tick_ms")}, indent=1))
 
 
 if __name__ == "__main__":

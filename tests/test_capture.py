@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tvdcm_ocp.planning import PlannerParams, plan_walk
-from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset, capture_offsets,
+from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset, capture_offset_xy,
                                         constant_omega_transition,
                                         dcm_rate_coefficient, dcm_weights, foot_sensitivity, transition,
                                         zmp_foot_weights)
@@ -175,6 +175,7 @@ def test_the_capture_offsets_of_every_candidate_equal_the_matrix_form():
         cop = CopAuthority.on_sole(np.array([0.01, -0.02]), np.zeros(2), yaw, heel=0.1, toe=0.12, width=0.12, share=0.5)
         for error in (np.array([0.05, -0.01]), np.array([-0.2, 0.3]), np.zeros(2)):
             for authority in (cop, None):
-                ref = np.array([_offset_by_matrices(error, phi, authority) for phi in phis])
-                np.testing.assert_allclose(capture_offsets(error, phis, authority), ref, rtol=1e-15, atol=1e-15)
-                np.testing.assert_allclose(capture_offset(error, phis[3], authority), ref[3], rtol=1e-15, atol=1e-15)
+                for phi in phis:
+                    ref = _offset_by_matrices(error, phi, authority)
+                    np.testing.assert_allclose(capture_offset_xy(*error, phi, authority), ref, rtol=1e-15, atol=1e-15)
+                    np.testing.assert_allclose(capture_offset(error, phi, authority), ref, rtol=1e-15, atol=1e-15)

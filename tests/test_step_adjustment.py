@@ -237,3 +237,26 @@ def test_the_compiled_search_finds_every_step_times_qp_optimum(steps):
                 assert a[0] == pytest.approx(b[0], rel=1e-9, abs=1e-12) and a[3] == b[3] and a[4].name == b[4].name
                 compared += 1
     assert compared >= 12
+
+
+def test_replacing_the_rest_of_a_walk_validates_it_as_the_constructor_does():
+    from dataclasses import replace as dc_replace
+
+    from tvdcm_ocp.references.footsteps import Footstep, FootstepPlan
+
+    plan = walk_footsteps(6, 0.25)
+    steps = list(plan.steps)
+    steps[3] = Footstep(steps[3].side, FootPose(steps[3].pose.x + 0.05, steps[3].pose.y - 0.02, 0.0, 0.1), 0.3, 0.9)
+    fast = plan.replaced_from(2, steps[2:])
+    assert fast == FootstepPlan(plan.initial_left, plan.initial_right, tuple(steps), plan.sole,
+                                plan.final_ds_duration, plan.final_hold)
+    assert plan.replaced_from(0, plan.steps) == plan and plan.replaced_from(6, ()) == plan
+    stance = steps[2].pose  # footstep 3's stance: footstep 2 lands there
+    steps[3] = dc_replace(steps[3], pose=FootPose(stance.x + 0.02, stance.y, 0.0, 0.0))
+    for build in (lambda: plan.replaced_from(3, steps[3:]),
+                  lambda: FootstepPlan(plan.initial_left, plan.initial_right, tuple(steps), plan.sole)):
+        with pytest.raises(ConfigError, match=r"^footsteps\.steps\[3\]: .* sole overlaps"):
+            build()
+    steps[3] = dc_replace(steps[3], ss_duration=float("nan"))
+    with pytest.raises(ConfigError, match=r"^footsteps\.steps\[3\]\.ss_duration"):
+        plan.replaced_from(3, steps[3:])

@@ -76,24 +76,28 @@ def _knot_owners(footsteps: FootstepPlan, params: ZmpParams) -> tuple[np.ndarray
     knot's share of every foot (M + 1, F): a point on one foot, or the middle of two."""
     params.check_within(footsteps)
     feet = {Side.LEFT: 0, Side.RIGHT: 1}
-    n_feet = 2 + len(footsteps.steps)
-    times, owners, t = [0.0], [_mid(feet, n_feet)], 0.0
+    times, owned, t = [0.0], [(0, 1)], 0.0  # owned: the foot (or the two feet) each knot lies on
     for j, step in enumerate(footsteps.steps):
-        stance = _one(feet[step.side.other], n_feet)  # the double support moves the ZMP to it, the single stays
+        stance = (feet[step.side.other],)  # the double support moves the ZMP to it, the single stays
         t += step.ds_duration
         times.append(t)
-        owners.append(stance)
+        owned.append(stance)
         t += step.ss_duration
         times.append(t)
-        owners.append(stance)
+        owned.append(stance)
         feet[step.side] = 2 + j  # lands at the end of the single support
     t += footsteps.final_ds_duration
+    last = (feet[Side.LEFT], feet[Side.RIGHT])
     times.append(t)
-    owners.append(_mid(feet, n_feet))
+    owned.append(last)
     if footsteps.final_hold > 0:
         times.append(t + footsteps.final_hold)
-        owners.append(_mid(feet, n_feet))
-    return np.array(times), np.array(owners)
+        owned.append(last)
+    owners = np.zeros((len(times), 2 + len(footsteps.steps)))
+    for row, on in enumerate(owned):
+        for foot in on:
+            owners[row, foot] += 1.0 / len(on)
+    return np.array(times), owners
 
 
 def _blend(times: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -101,12 +105,6 @@ def _blend(times: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2)
     u = np.clip((t - times[i]) / (times[i + 1] - times[i]), 0.0, 1.0)
     return i, u * u * (3.0 - 2.0 * u)
-
-
-def _one(foot: int, n: int) -> np.ndarray:
-    out = np.zeros(n)
-    out[foot] = 1.0
-    return out
 
 
 def _mid(feet: dict, n: int) -> np.ndarray:
@@ -132,14 +130,18 @@ def foot_sensitivity(footsteps: FootstepPlan, t: np.ndarray, omega: np.ndarray, 
     t, omega, omega_dot: the plan's grid (N,) [s, 1/s, 1/s^2] (the foot's height, which shapes
     omega, is held). Feet numbered as in :func:`zmp_foot_weights`.
     """
-    w, w_f = dcm_weights(omega, omega_dot, dt, k)
+    s = dcm_rate_coefficient(omega[k:], omega_dot[k:])  # the weights of dcm_weights from sample k on
+    s0, s1 = s[:-1], s[1:]
+    p = np.cumprod(np.concatenate(([1.0], 1.0 - 0.5 * dt * (s1 + s0 * (1.0 - dt * s1)))))  # (N - k,)
+    wk = np.zeros(s.size)
+    wk[:-1] += p[:-1] * (0.5 * dt * s0)
+    wk[1:] += p[:-1] * (0.5 * dt * s1 * (1.0 - dt * s0))
     times, owners = _knot_owners(footsteps, zmp)
     i, h = _blend(times, np.asarray(t, dtype=float)[k:])
-    wk = w[k:]
     # sum_m w_m share_m = sum over knots of the weight each one gets through the blends next to it
     per_knot = (np.bincount(i, wk * (1.0 - h), minlength=times.size)
                 + np.bincount(i + 1, wk * h, minlength=times.size))
-    return per_knot @ owners + w_f * terminal_foot_weights(footsteps)
+    return per_knot @ owners + float(p[-1]) * terminal_foot_weights(footsteps)
 
 
 def transition(t: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, tau: float, end: float) -> float:
@@ -213,10 +215,11 @@ def capture_offset(error: np.ndarray, phi: float, cop: CopAuthority | None = Non
     constant CoP offset dr inside ``cop`` that brings e(T) closest to 0 (None: dr = 0).
 
     error: measured minus planned DCM now (2,) [m]; phi: :func:`transition` to touch-down."""
-    return np.array(_offset_xy(float(error[0]), float(error[1]), float(phi), cop))
+    return np.array(capture_offset_xy(float(error[0]), float(error[1]), float(phi), cop))
 
 
-def _offset_xy(ex: float, ey: float, phi: float, cop: CopAuthority | None) -> tuple[float, float]:
+def capture_offset_xy(ex: float, ey: float, phi: float, cop: CopAuthority | None = None) -> tuple[float, float]:
+    """:func:`capture_offset` of the error (ex, ey) [m] as two floats (the per-tick path)."""
     if cop is None or phi <= 1.0:
         return phi * ex, phi * ey
     c, s = math.cos(cop.yaw), math.sin(cop.yaw)
@@ -224,9 +227,3 @@ def _offset_xy(ex: float, ey: float, phi: float, cop: CopAuthority | None) -> tu
     u = min(max((c * ex + s * ey) * gain, float(cop.low[0])), float(cop.high[0]))
     v = min(max((-s * ex + c * ey) * gain, float(cop.low[1])), float(cop.high[1]))
     return phi * ex - (phi - 1.0) * (c * u - s * v), phi * ey - (phi - 1.0) * (s * u + c * v)
-
-
-def capture_offsets(error: np.ndarray, phi, cop: CopAuthority | None = None) -> np.ndarray:
-    """:func:`capture_offset` (k, 2) [m] for k transitions ``phi`` (one per candidate touch-down)."""
-    ex, ey = float(error[0]), float(error[1])
-    return np.array([_offset_xy(ex, ey, float(f), cop) for f in phi]).reshape(-1, 2)

@@ -185,8 +185,12 @@ class FootstepPlan:
         corners = {Side.LEFT: self.initial_left.sole_xy(self.sole), Side.RIGHT: self.initial_right.sole_xy(self.sole)}
         if _overlap(corners[Side.LEFT], corners[Side.RIGHT]):
             raise ConfigError("footsteps.initial", "left and right soles overlap")
-        for i, step in enumerate(self.steps):
-            field = f"footsteps.steps[{i}]"
+        self._check_steps(0, corners)
+
+    def _check_steps(self, first: int, corners: dict) -> None:
+        """Validate the footsteps from ``first`` on; ``corners``: both soles' corners before it."""
+        for i in range(first, len(self.steps)):
+            step, field = self.steps[i], f"footsteps.steps[{i}]"
             if not isinstance(step.side, Side):
                 raise ConfigError(f"{field}.side", f"must be 'left' or 'right', got {step.side!r}")
             step.pose.validated(field)
@@ -196,6 +200,23 @@ class FootstepPlan:
             if _overlap(landing, corners[step.side.other]):
                 raise ConfigError(field, f"{step.side.value} sole overlaps the {step.side.other.value} (stance) sole")
             corners[step.side] = landing
+
+    def replaced_from(self, first: int, steps) -> "FootstepPlan":
+        """This plan with its footsteps from index ``first`` on replaced by ``steps``, validated as the
+        constructor validates, for those footsteps only: the ones before are this plan's, checked when
+        it was built (a step adjustment changes the rest of a walk on a control tick)."""
+        if not 0 <= first <= len(self.steps):
+            raise ValueError(f"first footstep {first} outside 0 .. {len(self.steps)}")
+        feet = {Side.LEFT: self.initial_left, Side.RIGHT: self.initial_right}
+        for step in self.steps[:first]:
+            feet[step.side] = step.pose
+        plan = object.__new__(FootstepPlan)
+        for name, value in (("initial_left", self.initial_left), ("initial_right", self.initial_right),
+                            ("steps", self.steps[:first] + tuple(steps)), ("sole", self.sole),
+                            ("final_ds_duration", self.final_ds_duration), ("final_hold", self.final_hold)):
+            object.__setattr__(plan, name, value)
+        plan._check_steps(first, {side: pose.sole_xy(self.sole) for side, pose in feet.items()})
+        return plan
 
     @property
     def duration(self) -> float:

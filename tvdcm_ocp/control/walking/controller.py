@@ -36,7 +36,7 @@ from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, plan_with_mpc, unb
 from tvdcm_ocp.compiled.omega_nlp import solve_omega_nlp  # IPOPT or the compiled solver, by nlp.solver
 from tvdcm_ocp.planning.omega_nlp import (OmegaBounds, OmegaNlpParams, height_reference, plan_with_height,
                                           reverse_time_omega)
-from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset, capture_offsets,
+from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset, capture_offset_xy,
                                         constant_omega_transition, foot_sensitivity)
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow
 from tvdcm_ocp.planning.plan import Plan
@@ -189,6 +189,19 @@ def preview(footsteps: FootstepPlan, step: int, feet: tuple[FootPose, FootPose],
     return FootstepPlan(feet[0], feet[1], steps, footsteps.sole, footsteps.final_ds_duration, hold)
 
 
+def _timing(footsteps: FootstepPlan) -> tuple[float, ...]:
+    """The phase durations of a footstep plan [s]: with omega, all the foot sensitivity depends on."""
+    return tuple(d for s in footsteps.steps for d in (s.ds_duration, s.ss_duration)) + (
+        footsteps.final_ds_duration, footsteps.final_hold)
+
+
+def _same_omega(a: Plan, b: Plan) -> bool:
+    """True when two plans have the same omega(t) to the bit (a step adjustment that moves footholds
+    but keeps the timing and heights keeps it: what is computed from omega alone carries over)."""
+    return a is b or (a.n == b.n and a.dt == b.dt and np.array_equal(a.omega, b.omega)
+                      and np.array_equal(a.omega_dot, b.omega_dot))
+
+
 class WalkingController:
     """``controller(t, measurement) -> ControlTarget`` for a walk over ``footsteps``.
 
@@ -231,8 +244,8 @@ class WalkingController:
                          if params.step_adjustment.enabled else None)
         self._preview: FootstepPlan | None = None  # the footsteps of the current plan
         self._start_state = None  # (com, xi, xi_dot) the current plan started from
-        self._sensitivity = None  # (plan, touch-down sample, b) for the step adjustment
-        self._rate = None  # (plan, RateIntegral of eq. 10's rate)
+        self._sensitivity = None  # (plan, touch-down sample, preview timing, b) for the step adjustment
+        self._rate = None  # (plan, samples, RateIntegral of eq. 10's rate over them)
         self._adjusting = -1  # the footstep whose adjustment has started
         self.refused_ticks = 0  # ticks on which the adjustment found no admissible candidate
         self._refused_steps: set[int] = set()
@@ -384,12 +397,12 @@ class WalkingController:
     # -- step adjustment ---------------------------------------------------------------------
     def _touchdown_sensitivity(self, k: int) -> np.ndarray:
         """b (F,) of the current plan's DCM at sample k to each foot of its preview (cached)."""
-        cached = self._sensitivity
-        if cached is None or cached[0] is not self.plan or cached[1] != k:
-            p = self.plan
+        p, cached = self.plan, self._sensitivity
+        timing = _timing(self._preview)
+        if cached is None or cached[1] != k or cached[2] != timing or not _same_omega(cached[0], p):
             b = foot_sensitivity(self._preview, p.t, p.omega, p.omega_dot, p.dt, k, self.params.planner.zmp)
-            self._sensitivity = cached = (self.plan, k, b)
-        return cached[2]
+            self._sensitivity = cached = (p, k, timing, b)
+        return cached[3]
 
     def _adjust(self, t: float, m: Measurement, tau: float) -> None:
         """Predict the DCM offset at touch-down; past the trigger, move the next footholds and
@@ -411,17 +424,18 @@ class WalkingController:
             w = min(max(time_ / dt - i, 0.0), 1.0)
             return (1.0 - w) * a[i, 0] + w * a[i + 1, 0], (1.0 - w) * a[i, 1] + w * a[i + 1, 1]
 
-        here, nominal_dcm = at(rk2, tau), np.array(at(rk2, touchdown))
-        error = np.array([xi[0] - here[0], xi[1] - here[1]])
+        here, nominal_dcm = at(rk2, tau), at(rk2, touchdown)
+        error = (float(xi[0] - here[0]), float(xi[1] - here[1]))
         side = gait.swing_side
         stance = gait.landed[1 if side is Side.LEFT else 0]
         zmp = at(vrp, tau)  # the reference ZMP (no moments): the blend's moves off the foot
         cop = CopAuthority.on_sole(zmp, (stance.x, stance.y), stance.yaw, sole.heel, sole.toe, sole.width,
                                    p.cop_share)
 
-        if self._rate is None or self._rate[0] is not plan:
-            self._rate = (plan, RateIntegral(plan.t, plan.omega, plan.omega_dot))
-        rate = self._rate[1]
+        m = min(int((ds + max(ss_now, self.nominal.steps[j].ss_duration)) / dt) + 3, n)  # the latest touch-down
+        if self._rate is None or self._rate[1] != m or not _same_omega(self._rate[0], plan):
+            self._rate = (plan, m, RateIntegral(plan.t[:m], plan.omega[:m], plan.omega_dot[:m]))
+        rate = self._rate[2]
         now = capture_offset(error, rate.transition(tau, touchdown), cop)  # the DCM offset at the nominal touch-down
         omega_now = float(np.interp(tau, plan.t, plan.omega))
         const = capture_offset(error, constant_omega_transition(omega_now, tau, touchdown), cop)
@@ -434,10 +448,13 @@ class WalkingController:
             return
         self._adjusting = j
         nominal_ss = self.nominal.steps[j].ss_duration
-        durations = time_budget(p, elapsed, ss_now, nominal_ss)  # every candidate touch-down:
-        dcms = (np.array([at(rk2, ds + d) for d in durations])
-                + capture_offsets(error, rate.transitions(tau, ds + durations), cop))
-        candidates = list(zip(durations, dcms - nominal_dcm, p.time_weight * (nominal_ss - durations) ** 2, dcms))
+        candidates = []  # (duration, offset to absorb, time cost, predicted DCM) per candidate touch-down
+        durations = time_budget(p, elapsed, ss_now, nominal_ss)
+        for d, phi in zip(durations, rate.transitions(tau, [ds + d for d in durations])):
+            (px, py), (ox, oy) = at(rk2, ds + d), capture_offset_xy(error[0], error[1], phi, cop)
+            dcm = (px + ox, py + oy)
+            candidates.append((d, (dcm[0] - nominal_dcm[0], dcm[1] - nominal_dcm[1]),
+                               p.time_weight * (nominal_ss - d) ** 2, dcm))
         k = min(int(round(touchdown / plan.dt)), plan.n - 1)
         b = self._touchdown_sensitivity(k)
         n_next = len(self._preview.steps)

@@ -416,8 +416,7 @@ def adjusted_plan(footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...
             moved = FootPose(pose.x + along * c - side * sn, pose.y + along * sn + side * c, pose.z, pose.yaw)
             if flat_on(terrain, moved, footsteps.sole, pose.z, 0.0):
                 steps[j] = Footstep(s.side, moved, s.ds_duration, s.ss_duration)
-    return FootstepPlan(footsteps.initial_left, footsteps.initial_right, tuple(steps), footsteps.sole,
-                        footsteps.final_ds_duration, footsteps.final_hold)
+    return footsteps.replaced_from(step, steps[step:])
 
 
 def distance_outside_hull(point, corners) -> float:
@@ -465,12 +464,13 @@ def points_across(offset: np.ndarray, stance: FootPose, swing: Side, share: floa
     return outer * lateral > share * norm
 
 
-def time_budget(params: StepAdjustmentParams, elapsed: float, current: float, nominal: float) -> np.ndarray:
+def time_budget(params: StepAdjustmentParams, elapsed: float, current: float, nominal: float) -> list[float]:
     """Candidate single-support durations [s], ``elapsed`` [s] into the swing: from the shortest
     admissible (min_swing, and min_remaining from now, or the ``current`` duration if that is
     sooner: a touch-down time once chosen stays available) to the ``nominal`` one."""
     shortest = max(params.min_swing, min(current, elapsed + params.min_remaining))
     if shortest >= nominal or params.timings == 1:
-        return np.array([nominal])
-    return np.linspace(shortest, nominal, params.timings)
+        return [nominal]
+    k = params.timings - 1
+    return [shortest + (nominal - shortest) * i / k for i in range(k)] + [nominal]
 
