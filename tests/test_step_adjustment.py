@@ -260,3 +260,15 @@ def test_replacing_the_rest_of_a_walk_validates_it_as_the_constructor_does():
     steps[3] = dc_replace(steps[3], ss_duration=float("nan"))
     with pytest.raises(ConfigError, match=r"^footsteps\.steps\[3\]\.ss_duration"):
         plan.replaced_from(3, steps[3:])
+
+
+def test_a_surface_without_a_feasible_foothold_is_refused_by_the_compiled_search_too():
+    """A QP without a solution fails the compiled call as a whole: the search then solves that
+    surface's candidates one at a time and refuses with the same reason as the Python path."""
+    terrain = Terrain((Box((0.35, -0.085), (0.12, 2.0), 0.1, name="beam"),), 1.0)
+    for options in (CodegenOptions(), VM):
+        adj = StepAdjuster(StepAdjustmentParams(enabled=True, surface_margin=0.02, timings=3), SOLE, options)
+        candidates = [(0.8 + 0.1 * i, np.array([0.06, 0.0]), 0.0, np.array([STANCE.x, STANCE.y])) for i in range(3)]
+        best, n_qps, reason = adj.solve(STANCE, Side.RIGHT, (FOOT1, FOOT2), np.zeros(4), B, candidates, terrain)
+        assert best is None and n_qps >= 3
+        assert "straddle" in reason or "QP" in reason

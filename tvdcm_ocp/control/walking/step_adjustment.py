@@ -36,7 +36,7 @@ import numpy as np
 
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
-from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.errors import CodegenError, ConfigError
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
 from tvdcm_ocp.references.generators import sole_heights
 from tvdcm_ocp.references.terrain import Box, Terrain
@@ -324,11 +324,17 @@ class StepAdjuster:
             data = (b, self._weights, prior, _xyyaw(stance), _xyyaw(feet[0]), _xyyaw(f2),
                     1.0 if side is Side.LEFT else -1.0, self._reach, surface.rows(p.surface_margin),
                     (surface2 or surface).rows(p.surface_margin), self._sole)
+            searched = None
             if self.search is not None:  # every candidate in one compiled call (DAQP inside)
                 pad = [min(i, k - 1) for i in range(p.timings)]  # fewer candidates: the last one repeated
-                X, costs, violation = self.search(*data, E[pad].T, [time_cost[i] for i in pad], rows_on,
-                                                  1.0 if second else 0.0)
-                X, costs, violation = X.T.tolist(), costs.ravel().tolist(), violation.ravel().tolist()
+                try:
+                    searched = self.search(*data, E[pad].T, [time_cost[i] for i in pad], rows_on,
+                                           1.0 if second else 0.0)
+                except CodegenError:  # a QP without a solution fails the whole call: then one at a time
+                    searched = None
+            if searched is not None:
+                X, costs, violation = (searched[0].T.tolist(), searched[1].ravel().tolist(),
+                                       searched[2].ravel().tolist())
                 n_qps += k
                 for i in range(k):  # a failed solve shows as rows it breaks, or non-finite numbers
                     if violation[i] <= self.qp.feasibility_tol and math.isfinite(costs[i]) and all(
