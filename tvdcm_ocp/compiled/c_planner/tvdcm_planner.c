@@ -5,16 +5,17 @@
  * per-sample work itself, writing every number once where the caller reads it:
  *   1. segment table of the footstep window (stage), each segment's constants and sample range;
  *   2. from t_f down to 0, block by block: the references of the block (vectorised), then the
- *      reverse-time omega recursion over it with the DCM recursion LAG samples behind (the
- *      terminal conditions at t_f from a stage). The operations are plan_function's in its order:
- *      the reverse-time plan is the Python planner's to the bit (the MPC window amplifies a
- *      last-bit change of it to ~1e-11 relative);
+ *      reverse-time omega recursion over it, two samples per step, with the DCM recursion LAG
+ *      samples behind (the terminal conditions at t_f from a stage). The operations are
+ *      plan_function's in its order: the reverse-time plan is the Python planner's to the bit
+ *      (the MPC window amplifies a last-bit change of it to ~1e-11 relative);
  *   3. the MPC window (if TVDCM_MPC_HORIZON > 0) overwrites samples 0..N of DCM, velocity, VRP;
- *   4. block by block from 0: the forward CoM recursion, then two samples at a time the CoM rates,
- *      force (and eCMP with the MPC) and the admissibility checks, with constants hoisted out of the
- *      samples (within ~1e-15 relative of plan_function).
- * x and y (or two samples' coordinates) go through SSE2's packed doubles where the operations match
- * lane by lane: each lane does the scalar code's IEEE operations, so the numbers are the same. */
+ *   4. block by block from 0: the forward CoM recursion, then two samples at a time alpha, the CoM
+ *      rates, force (and eCMP with the MPC) and the admissibility checks, with constants hoisted out
+ *      of the samples (within ~1e-15 relative of plan_function).
+ * x and y, or two samples, go through SSE2's packed doubles where the operations match lane by lane:
+ * each lane does the scalar code's IEEE operations, so the numbers are the same (-DTVDCM_NO_SSE2: a
+ * pair of doubles instead, the same numbers again). */
 #include "tvdcm_planner.h"
 
 #include <math.h>
