@@ -67,18 +67,19 @@ class PlanSampler:
         self.omega = np.asarray(omega, dtype=float)
         self.omega_dot = np.asarray(omega_dot, dtype=float)
         n = self.t.shape[0]
-        if self.t.ndim != 1 or n < 2 or np.any(np.diff(self.t) <= 0):
+        if self.t.ndim != 1 or n < 2 or (self.t[1:] <= self.t[:-1]).any():
             raise ConfigError("plan.t", "must be a strictly increasing array of at least 2 times")
         named = (("dcm", self.dcm, (n, 3)), ("dcm_dot", self.dcm_dot, (n, 3)), ("omega", self.omega, (n,)),
                  ("omega_dot", self.omega_dot, (n,)))
         for name, arr, shape in named:
             if arr.shape != shape:
                 raise ConfigError(f"plan.{name}", f"must have shape {shape}, got {arr.shape}")
-        self._rows = np.hstack([self.dcm, self.dcm_dot, self.omega[:, None], self.omega_dot[:, None]])  # (N, 8)
-        if not np.isfinite(self._rows).all():  # one pass; a re-plan mid-step installs a new sampler on its tick
+        rows = self._rows = np.empty((n, 8))  # (N, 8): one interpolation per reference
+        rows[:, 0:3], rows[:, 3:6], rows[:, 6], rows[:, 7] = self.dcm, self.dcm_dot, self.omega, self.omega_dot
+        if not np.isfinite(rows).all():  # one pass; a re-plan mid-step installs a new sampler on its tick
             name = next(name for name, arr, _ in named if not np.all(np.isfinite(arr)))
             raise ConfigError(f"plan.{name}", "must be finite")
-        if (self.omega.min() <= 0) or ((self.omega - self.omega_dot / self.omega).min() <= 0):
+        if self.omega.min() <= 0 or (self.omega * self.omega - self.omega_dot).min() <= 0:  # omega^2 - omega_dot = alpha^2
             bad = np.flatnonzero((self.omega <= 0) | (self.omega - self.omega_dot / np.where(self.omega > 0, self.omega, 1) <= 0))
             raise ConfigError("plan.omega", f"uncontrollable DCM (omega <= 0 or omega - omega_dot/omega <= 0) "
                                             f"at t = {self.t[bad[0]]:.3f} s")
