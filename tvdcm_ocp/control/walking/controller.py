@@ -432,9 +432,9 @@ class WalkingController:
         cop = CopAuthority.on_sole(zmp, (stance.x, stance.y), stance.yaw, sole.heel, sole.toe, sole.width,
                                    p.cop_share)
 
-        m = min(int((ds + max(ss_now, self.nominal.steps[j].ss_duration)) / dt) + 3, n)  # the latest touch-down
-        if self._rate is None or self._rate[1] != m or not _same_omega(self._rate[0], plan):
-            self._rate = (plan, m, RateIntegral(plan.t[:m], plan.omega[:m], plan.omega_dot[:m]))
+        upto = min(int((ds + max(ss_now, self.nominal.steps[j].ss_duration)) / dt) + 3, n)  # latest touch-down
+        if self._rate is None or self._rate[1] != upto or not _same_omega(self._rate[0], plan):
+            self._rate = (plan, upto, RateIntegral(plan.t[:upto], plan.omega[:upto], plan.omega_dot[:upto]))
         rate = self._rate[2]
         now = capture_offset(error, rate.transition(tau, touchdown), cop)  # the DCM offset at the nominal touch-down
         omega_now = float(np.interp(tau, plan.t, plan.omega))

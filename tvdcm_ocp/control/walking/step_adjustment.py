@@ -16,11 +16,13 @@ after) so that the planned DCM at touch-down moves by the same offset, b_1 d_1 +
 
 with o the offsets already applied (the cost is measured from the original footholds). It is
 posed once as a CasADi Function (Hessian, gradient and constraint rows by automatic
-differentiation), compiled through :mod:`tvdcm_ocp.codegen`, and solved with the package's dense
-QP backends. A step time is chosen among ``timings`` candidates between the shortest admissible
-swing and the nominal one (each changes e, not the QP's matrices), with cost w_time dT^2; each
-candidate surface (the ground, and every block within reach) is one more QP; where the
-unconstrained optimum keeps every row it is taken without a QP. A foothold that does not land flat
+differentiation), compiled through :mod:`tvdcm_ocp.codegen`. A step time is chosen among
+``timings`` candidates between the shortest admissible swing and the nominal one (each changes e,
+not the QP's matrices), with cost w_time dT^2; each candidate surface (the ground, and every block
+within reach) is one more set of QPs. With DAQP (the default) every candidate of a surface is
+solved in one compiled call, the solver mapped over them inside the Function
+(:func:`step_search_function`); the other dense QP backends solve a QP per candidate whose
+unconstrained optimum breaks a row, from Python. A foothold that does not land flat
 on its surface, or whose predicted DCM lies outside the next double-support polygon, is discarded;
 no admissible candidate is a refusal, recorded. An offset heading beyond the stance foot
 (:func:`points_across`) is not stepped for at all: without crossing, balance alone must take it.
