@@ -52,7 +52,13 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     pts = sorted(set(map(tuple, np.round(np.asarray(points, dtype=float), 12))))
     if len(pts) < 3:
         return np.asarray(pts, dtype=float)
+    return np.asarray(hull_of_sorted(pts), dtype=float)
 
+
+def hull_of_sorted(pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Andrew's monotone chain over at least 3 points sorted by (x, y): the hull's vertices,
+    counter-clockwise, collinear (and repeated) points dropped. Float arithmetic, no numpy: the
+    step adjustment calls it on every candidate of a control tick."""
     def cross(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
@@ -65,7 +71,7 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
         while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-15:
             upper.pop()
         upper.append(p)
-    return np.asarray(lower[:-1] + upper[:-1], dtype=float)
+    return lower[:-1] + upper[:-1]
 
 
 @dataclass(frozen=True)

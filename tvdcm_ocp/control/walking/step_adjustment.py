@@ -39,6 +39,7 @@ import numpy as np
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
 from tvdcm_ocp.errors import CodegenError, ConfigError
+from tvdcm_ocp.planning.support_polygon import hull_of_sorted
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
 from tvdcm_ocp.references.generators import sole_heights
 from tvdcm_ocp.references.terrain import Box, Terrain
@@ -432,7 +433,7 @@ def distance_outside_hull(point, corners) -> float:
     In float arithmetic: it runs on every candidate of an adjusting tick (the support polygon's own
     constructor also checks its inradius by an LP, 5 ms)."""
     px, py = float(point[0]), float(point[1])
-    hull = _hull_xy(sorted((float(c[0]), float(c[1])) for c in corners))  # counter-clockwise
+    hull = hull_of_sorted(sorted((float(c[0]), float(c[1])) for c in corners))  # counter-clockwise
     best, inside = math.inf, True
     for i, (ax, ay) in enumerate(hull):
         bx, by = hull[(i + 1) % len(hull)]
@@ -442,23 +443,6 @@ def distance_outside_hull(point, corners) -> float:
         u = min(max((rx * ex + ry * ey) / (ex * ex + ey * ey), 0.0), 1.0)
         best = min(best, math.hypot(ax + u * ex - px, ay + u * ey - py))
     return 0.0 if inside else best
-
-
-def _hull_xy(pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """Monotone chain over sorted points: the hull's vertices, counter-clockwise, collinear dropped."""
-    def turn(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower, upper = [], []
-    for p in pts:
-        while len(lower) >= 2 and turn(lower[-2], lower[-1], p) <= 1e-15:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and turn(upper[-2], upper[-1], p) <= 1e-15:
-            upper.pop()
-        upper.append(p)
-    return lower[:-1] + upper[:-1]
 
 
 def points_across(offset: np.ndarray, stance: FootPose, swing: Side, share: float) -> bool:
