@@ -45,16 +45,23 @@ def dcm_weights(omega: np.ndarray, omega_dot: np.ndarray, dt: float, k: int) -> 
     n = np.size(omega)
     if not 0 <= k < n:
         raise ValueError(f"sample {k} outside the plan's 0 .. {n - 1}")
-    s = dcm_rate_coefficient(omega[k:], omega_dot[k:])  # samples before k carry no weight
+    w = np.zeros(n)
+    w[k:], w_f = _weights_from(omega, omega_dot, dt, k)
+    return w, w_f
+
+
+def _weights_from(omega: np.ndarray, omega_dot: np.ndarray, dt: float, k: int) -> tuple[np.ndarray, float]:
+    """(W_m for m >= k (N - k,), W_f) of :func:`dcm_weights`: the samples before k carry none."""
+    s = dcm_rate_coefficient(omega[k:], omega_dot[k:])
     s0, s1 = s[:-1], s[1:]
     a = 1.0 - 0.5 * dt * (s1 + s0 * (1.0 - dt * s1))
     c = 0.5 * dt * s1 * (1.0 - dt * s0)
     d = 0.5 * dt * s0
-    p = np.ones(n - k)  # p[i] = prod_{k <= j < k + i} a_j
+    p = np.ones(s.size)  # p[i] = prod_{k <= j < k + i} a_j
     p[1:] = np.cumprod(a)
-    w = np.zeros(n)
-    w[k:n - 1] += p[:-1] * d
-    w[k + 1:] += p[:-1] * c
+    w = np.zeros(s.size)
+    w[:-1] += p[:-1] * d
+    w[1:] += p[:-1] * c
     return w, float(p[-1])
 
 
@@ -130,18 +137,13 @@ def foot_sensitivity(footsteps: FootstepPlan, t: np.ndarray, omega: np.ndarray, 
     t, omega, omega_dot: the plan's grid (N,) [s, 1/s, 1/s^2] (the foot's height, which shapes
     omega, is held). Feet numbered as in :func:`zmp_foot_weights`.
     """
-    s = dcm_rate_coefficient(omega[k:], omega_dot[k:])  # the weights of dcm_weights from sample k on
-    s0, s1 = s[:-1], s[1:]
-    p = np.cumprod(np.concatenate(([1.0], 1.0 - 0.5 * dt * (s1 + s0 * (1.0 - dt * s1)))))  # (N - k,)
-    wk = np.zeros(s.size)
-    wk[:-1] += p[:-1] * (0.5 * dt * s0)
-    wk[1:] += p[:-1] * (0.5 * dt * s1 * (1.0 - dt * s0))
+    wk, w_f = _weights_from(omega, omega_dot, dt, k)
     times, owners = _knot_owners(footsteps, zmp)
     i, h = _blend(times, np.asarray(t, dtype=float)[k:])
     # sum_m w_m share_m = sum over knots of the weight each one gets through the blends next to it
     per_knot = (np.bincount(i, wk * (1.0 - h), minlength=times.size)
                 + np.bincount(i + 1, wk * h, minlength=times.size))
-    return per_knot @ owners + float(p[-1]) * terminal_foot_weights(footsteps)
+    return per_knot @ owners + w_f * terminal_foot_weights(footsteps)
 
 
 def transition(t: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, tau: float, end: float) -> float:
