@@ -8,8 +8,8 @@ the same run. Every single-support tick of the walking controller's adjustment s
 
 * prediction only: the touch-down DCM offset predicted, below the trigger;
 * search: the step QP solved for every candidate step time, the footholds left as they are
-  (the change is below ``min_change``; on the first such tick of a new plan the foot
-  sensitivity of that plan is computed too);
+  (the change is below ``min_change``, or no candidate is admissible); the foot sensitivity is
+  computed again only where a re-plan changed omega(t);
 * adjusted: the search, then the footholds and swing time changed, the preview re-planned by
   the compiled planner and installed, the swing retargeted.
 
