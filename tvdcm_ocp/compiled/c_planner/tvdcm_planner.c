@@ -4,9 +4,9 @@
  * segment table, the terminal conditions and the MPC's Riccati sweeps; this driver computes the
  * per-sample work itself, writing every number once where the caller reads it:
  *   1. segment table of the footstep window (stage), each segment's constants and sample range;
- *   2. from t_f down to 0, block by block: the references of the block (vectorised), then the
- *      reverse-time omega recursion over it, two samples per step, with the DCM recursion LAG
- *      samples behind (the terminal conditions at t_f from a stage). The operations are
+ *   2. from t_f down to 0, two samples per step: the reverse-time omega recursion, the DCM
+ *      recursion LAG samples behind and the references of two samples LEAD samples ahead (the
+ *      terminal conditions at t_f from a stage). The operations are
  *      plan_function's in its order: the reverse-time plan is the Python planner's to the bit
  *      (the MPC window amplifies a last-bit change of it to ~1e-11 relative);
  *   3. the MPC window (if TVDCM_MPC_HORIZON > 0) overwrites samples 0..N of DCM, velocity, VRP;
@@ -81,9 +81,11 @@ static inline int v2_positive3(v2 a, v2 b, v2 c) {
 #define N TVDCM_N_SAMPLES
 
 /* A segment of the references: local time s = (t - t0) / dur; ZMP p0 + dp h(s); height z0 + dz q(s),
- * dz1 = dz / dur; dur2 = dur^2; phase kind, step index. */
+ * dz1 = dz / dur; dur2 = dur^2; phase kind, step index. Each number is there twice, as a pair of
+ * doubles for the two samples of references_pair; p0, dp as x y z x y z: two samples' rows as three
+ * pairs (x0 y0, z0 x1, y1 z1) load from p0, p0 + 2, p0 + 4. */
 struct segment_constants {
-  double t0, dur, dur2, p0[3], dp[3], z0, dz, dz1, kind, step;
+  double t0[2], dur[2], dur2[2], p0[6], dp[6], z0[2], dz[2], dz1[2], kind[2], step[2];
 };
 
 struct tvdcm_planner {
@@ -217,8 +219,7 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
 #define PASS static
 #endif
 
-/* Samples per block: the references of a block are computed when the reverse recursion reaches
- * it, so that the recursion finds them in L1. */
+/* Samples per block of the forward pass (the CoM recursion, then the block's outputs). */
 #define BLOCK 64
 
 /* The segments' constants and sample ranges (eqs. 13, 14, Sec. IV-A).
@@ -238,11 +239,12 @@ PASS void segments(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan)
     const double t0 = col[0], dur = col[1] > 1e-9 ? col[1] : 1e-9, inv = 1.0 / dur;
     struct segment_constants* c = &pl->seg[j];
     int lo = hi;
-    c->t0 = t0; c->dur = dur; c->dur2 = dur * dur;
-    c->p0[0] = col[2]; c->p0[1] = col[3]; c->p0[2] = col[4];
-    c->dp[0] = col[5] - col[2]; c->dp[1] = col[6] - col[3]; c->dp[2] = col[7] - col[4];
-    c->z0 = col[8]; c->dz = col[9] - col[8]; c->dz1 = c->dz * inv;
-    c->kind = col[10]; c->step = col[11];
+    c->t0[0] = c->t0[1] = t0; c->dur[0] = c->dur[1] = dur; c->dur2[0] = c->dur2[1] = dur * dur;
+    c->p0[0] = c->p0[3] = col[2]; c->p0[1] = c->p0[4] = col[3]; c->p0[2] = c->p0[5] = col[4];
+    c->dp[0] = c->dp[3] = col[5] - col[2]; c->dp[1] = c->dp[4] = col[6] - col[3];
+    c->dp[2] = c->dp[5] = col[7] - col[4];
+    c->z0[0] = c->z0[1] = col[8]; c->dz[0] = c->dz[1] = col[9] - col[8]; c->dz1[0] = c->dz1[1] = c->dz[0] * inv;
+    c->kind[0] = c->kind[1] = col[10]; c->step[0] = c->step[1] = col[11];
     if (j == TVDCM_N_SEGMENTS - 1) {
       hi = N;
     } else { /* the first sample at or after the next break; samples below next_break / dt - 1 come before it */
@@ -259,17 +261,19 @@ PASS void segments(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan)
 /* One sample at the segment's local time s in [0, 1]: the operations of reference_sample in its
  * order (the same bits: the MPC window amplifies a last-bit change of the reverse-time plan to
  * ~1e-11), except zd, an output only, scaled by 1 / T instead of divided by T. `height` is a literal
- * at the call sites (a loop per case): without a height change (double support) z = z0 and
- * zd = zdd = 0, as reference_sample gives them. */
+ * at the call sites: without a height change (double support) z = z0 and zd = zdd = 0, as
+ * reference_sample gives them. The ZMP's z also goes to vrp_rk2[k][2], where the reverse recursion
+ * reads it and adds g / lambda (with the MPC the forward pass overwrites the ZMP: the pair version
+ * below does not write it). */
 static inline void reference_at(tvdcm_plan_result* restrict plan, const struct segment_constants* c, int k, double s,
                                 const int height) {
   const double h = s * s * (3.0 - 2.0 * s);  /* zero-velocity Hermite cubic */
   const double zx = c->p0[0] + c->dp[0] * h, zy = c->p0[1] + c->dp[1] * h, zz = c->p0[2] + c->dp[2] * h;
-  double z = c->z0, zd = 0.0, zdd = 0.0, a2;
+  double z = c->z0[0], zd = 0.0, zdd = 0.0, a2;
   if (height) {  /* zero-velocity, zero-acceleration Hermite quintic */
-    z = c->z0 + c->dz * (s * (s * s) * (10.0 + s * (-15.0 + 6.0 * s)));
-    zd = c->dz1 * (s * s * (30.0 + s * (-60.0 + 30.0 * s)));
-    zdd = c->dz * (s * (60.0 + s * (-180.0 + 120.0 * s))) / c->dur2;
+    z = c->z0[0] + c->dz[0] * (s * (s * s) * (10.0 + s * (-15.0 + 6.0 * s)));
+    zd = c->dz1[0] * (s * s * (30.0 + s * (-60.0 + 30.0 * s)));
+    zdd = c->dz[0] * (s * (60.0 + s * (-180.0 + 120.0 * s))) / c->dur2[0];
   }
   plan->zmp[k][0] = zx; plan->zmp[k][1] = zy; plan->zmp[k][2] = zz;
 #if TVDCM_MPC_HORIZON == 0
@@ -280,27 +284,85 @@ static inline void reference_at(tvdcm_plan_result* restrict plan, const struct s
   plan->alpha[k] = a2;  /* alpha^2 until the forward pass takes its square root */
   /* the VRP's x, y (eq. 11) of the reverse-time plan and of the plan (the MPC overwrites 0..N) */
   plan->vrp_rk2[k][0] = plan->vrp[k][0] = zx; plan->vrp_rk2[k][1] = plan->vrp[k][1] = zy;
-  plan->phase[k] = c->kind; plan->step_index[k] = c->step;
+  plan->vrp_rk2[k][2] = zz;
+  plan->phase[k] = c->kind[0]; plan->step_index[k] = c->step[0];
 }
 
-static inline void segment_range(tvdcm_plan_result* restrict plan, const struct segment_constants* c, int lo, int full,
-                                 int hi) {
-  int k;
-  if (c->dz != 0.0) {
-    for (k = lo; k < full; ++k) reference_at(plan, c, k, (plan->t[k] - c->t0) / c->dur, 1);
-  } else {
-    for (k = lo; k < full; ++k) reference_at(plan, c, k, (plan->t[k] - c->t0) / c->dur, 0);
+/* Samples k, k + 1 of segment c at local times s (the lanes), both before the segment's end
+ * (`height` as in reference_at) or both at it (s = 1, height): reference_at's operations lane by lane
+ * (the same bits), two samples' rows of 3 as three pairs of doubles (x0 y0, z0 x1, y1 z1), so that a
+ * row pair is three stores. The VRP's rows get the ZMP's z in their z (reference_at's carrier; the
+ * reverse recursion overwrites it). */
+static inline void references_pair(tvdcm_plan_result* restrict plan, const struct segment_constants* c, int k, v2 s,
+                                   const int height) {
+  const v2 h = v2_mul(v2_mul(s, s), v2_sub(v2_dup(3.0), v2_mul(v2_dup(2.0), s)));
+  const v2 r0 = v2_add(v2_load(c->p0), v2_mul(v2_load(c->dp), v2_lows(h, h)));
+  const v2 r1 = v2_add(v2_load(c->p0 + 2), v2_mul(v2_load(c->dp + 2), h));
+  const v2 r2 = v2_add(v2_load(c->p0 + 4), v2_mul(v2_load(c->dp + 4), v2_highs(h, h)));
+  const v2 zz = v2_lo_hi(r1, r2);  /* the ZMP's z of both samples */
+  v2 z = v2_load(c->z0), zd = v2_dup(0.0), zdd = v2_dup(0.0), a2;
+  if (height) {
+    const v2 s2 = v2_mul(s, s), dz = v2_load(c->dz);
+    z = v2_add(z, v2_mul(dz, v2_mul(v2_mul(s, s2),
+                                    v2_add(v2_dup(10.0), v2_mul(s, v2_add(v2_dup(-15.0), v2_mul(v2_dup(6.0), s)))))));
+    zd = v2_mul(v2_load(c->dz1),
+                v2_mul(s2, v2_add(v2_dup(30.0), v2_mul(s, v2_add(v2_dup(-60.0), v2_mul(v2_dup(30.0), s))))));
+    zdd = v2_div(v2_mul(dz, v2_mul(s, v2_add(v2_dup(60.0), v2_mul(s, v2_add(v2_dup(-180.0), v2_mul(v2_dup(120.0), s)))))),
+                 v2_load(c->dur2));
   }
-  for (k = full; k < hi; ++k) reference_at(plan, c, k, 1.0, 1);
+#if TVDCM_MPC_HORIZON == 0
+  v2_store(plan->zmp[k], r0); v2_store(plan->zmp[k] + 2, r1); v2_store(plan->zmp[k] + 4, r2);
+  v2_store(plan->ecmp[k], r0); v2_store(plan->ecmp[k] + 2, r1); v2_store(plan->ecmp[k] + 4, r2);
+#endif
+  v2_store(plan->com_height_ref[k], v2_lows(z, zd));
+  v2_store(plan->com_height_ref[k] + 2, v2_lo_hi(zdd, z));
+  v2_store(plan->com_height_ref[k] + 4, v2_highs(zd, zdd));
+  a2 = v2_div(v2_add(zdd, v2_dup(TVDCM_GRAVITY)), v2_sub(z, zz));
+  v2_store(plan->alpha + k, a2);
+  v2_store(plan->vrp_rk2[k], r0); v2_store(plan->vrp_rk2[k] + 2, r1); v2_store(plan->vrp_rk2[k] + 4, r2);
+  v2_store(plan->vrp[k], r0); v2_store(plan->vrp[k] + 2, r1); v2_store(plan->vrp[k] + 4, r2);
+  v2_store(plan->phase + k, v2_load(c->kind)); v2_store(plan->step_index + k, v2_load(c->step));
 }
 
-/* The references of samples lo .. hi - 1, segment by segment. */
-static void references(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, int lo, int hi) {
-  int j;
-  for (j = 0; j < TVDCM_N_SEGMENTS; ++j) {
-    const int a = pl->first[j] > lo ? pl->first[j] : lo, b = pl->first[j + 1] < hi ? pl->first[j + 1] : hi;
-    const int full = pl->full[j] < a ? a : pl->full[j] > b ? b : pl->full[j];
-    if (a < b) segment_range(plan, &pl->seg[j], a, full, b);
+/* Sample k alone, in segment j. */
+static inline void reference_one(const tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, int k, int j) {
+  const struct segment_constants* c = &pl->seg[j];
+  if (k >= pl->full[j]) reference_at(plan, c, k, 1.0, 1);
+  else if (c->dz[0] != 0.0) reference_at(plan, c, k, (plan->t[k] - c->t0[0]) / c->dur[0], 1);
+  else reference_at(plan, c, k, (plan->t[k] - c->t0[0]) / c->dur[0], 0);
+}
+
+/* How references_two computes a pair: references_pair at the segment's end, before it with or
+ * without a height change, or each sample by reference_one. */
+enum { AT_END, HEIGHT, FLAT, APART };
+
+/* The way of samples r - 2, r - 1 and the run of pairs that go the same way, from sample *lo up;
+ * *j walks the segments down from the last (segment j holds samples first[j] .. first[j + 1] - 1,
+ * see segments()), c is the one of sample r - 1. A pair across a segment or clamp boundary (once or
+ * twice per segment) goes apart, a run of one pair. */
+static int references_run(const tvdcm_planner* restrict pl, int r, int* j, const struct segment_constants** c,
+                          int* lo) {
+  int how;
+  while (r - 1 < pl->first[*j]) --*j;
+  *c = &pl->seg[*j];
+  if (r - 1 >= pl->full[*j]) { how = AT_END; *lo = pl->full[*j]; }
+  else { how = (*c)->dz[0] != 0.0 ? HEIGHT : FLAT; *lo = pl->first[*j]; }
+  if (r - 2 < *lo) { how = APART; *lo = r - 2; }
+  return how;
+}
+
+/* The references of samples k, k + 1, the way `how` (of references_run) in segment c (j). */
+static inline void references_two(const tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, int k, int how,
+                                  const struct segment_constants* c, int j) {
+  if (how == AT_END) {
+    references_pair(plan, c, k, v2_dup(1.0), 1);
+  } else if (how != APART) {
+    const v2 s = v2_div(v2_sub(v2_load(plan->t + k), v2_load(c->t0)), v2_load(c->dur));
+    if (how == HEIGHT) references_pair(plan, c, k, s, 1); else references_pair(plan, c, k, s, 0);
+  } else {
+    reference_one(pl, plan, k + 1, j);
+    while (k < pl->first[j]) --j;
+    reference_one(pl, plan, k, j);
   }
 }
 
@@ -312,8 +374,10 @@ static void references(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict p
  * omega_dot = omega^2 - alpha^2, b = omega - omega_dot / omega (eq. 10) and the VRP's z (eq. 11),
  * for two samples as the two lanes. The DCM step (heun_affine; x and y as the two lanes, its
  * coefficients for two samples as the lanes) trails it by LAG samples, so its inputs are long done
- * when it needs them and the two chains overlap. The references of a block are computed when the
- * omega step reaches it. */
+ * when it needs them and the two chains overlap. The references of two samples LEAD samples ahead
+ * (further down) join each step: independent of the chains, they fill the time the latency-bound
+ * omega chain leaves (computed a block at a time they would stall it, beyond the out-of-order
+ * window). */
 struct dcm_state {
   v2 xy, vrp_xy;        /* DCM and VRP x, y at the sample after the next one computed */
   double z, vrp_z;      /* their z */
@@ -347,11 +411,12 @@ static inline void dcm_pair(const double* restrict rate, tvdcm_plan_result* rest
   dcm_sample(plan, k - 1, v2_lows(A, A), v2_lows(c1, c1), v2_lows(b0, b0), h, st);
 }
 
-/* omega_dot, b, g / lambda and the VRP's z at samples k - 1, k (the lanes) from omega there. */
+/* omega_dot, b, g / lambda and the VRP's z (the ZMP's z, which the references left there, + g / lambda)
+ * at samples k - 1, k (the lanes) from omega there. */
 static inline void omega_rates(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, int k, v2 w) {
   const v2 u = v2_mul(w, w), od = v2_sub(u, v2_load(plan->alpha + k - 1));
   const v2 gl = v2_div(v2_dup(TVDCM_GRAVITY), v2_sub(u, od));
-  const v2 vz = v2_add(v2_set(plan->zmp[k - 1][2], plan->zmp[k][2]), gl);
+  const v2 vz = v2_add(v2_set(plan->vrp_rk2[k - 1][2], plan->vrp_rk2[k][2]), gl);
   v2_store(plan->omega + k - 1, w); v2_store(plan->omega_dot + k - 1, od);
   v2_store(pl->rate + k - 1, v2_sub(w, v2_div(od, w)));
   v2_store_lo(&plan->vrp_rk2[k - 1][2], vz); v2_store_lo(&plan->vrp[k - 1][2], vz);
@@ -359,6 +424,7 @@ static inline void omega_rates(tvdcm_planner* restrict pl, tvdcm_plan_result* re
 }
 
 #define LAG 4   /* even */
+#define LEAD 10 /* even */
 
 /* `constant` is a literal at both call sites (a loop per mode). */
 static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, const int constant) {
@@ -367,8 +433,15 @@ static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* re
   const double* s = pl->state;
   struct dcm_state st;
   double w1, a1, g_constant = 0.0;
-  int k, j, lo = N > BLOCK ? N - BLOCK : 0;
-  references(pl, plan, lo, N);
+  const struct segment_constants* c = pl->seg;
+  int k, j, r, seg = TVDCM_N_SEGMENTS - 1, run = N, how = APART;
+  /* the references of N - 1 (with the ZMP, for the terminal conditions), then of the LEAD + 2
+   * samples below it; r: the lowest sample with references, run: that of the current run */
+  reference_one(pl, plan, N - 1, seg);
+  for (r = N - 1; r >= 2 && r > N - 3 - LEAD; r -= 2) {
+    if (r - 2 < run) how = references_run(pl, r, &seg, &c, &run);
+    references_two(pl, plan, r - 2, how, c, seg);
+  }
   pl->arg[0] = pl->window; pl->arg[1] = pl->params; pl->arg[2] = pl->constant_omega;
   pl->arg[3] = plan->alpha + N - 1; pl->arg[4] = plan->zmp[N - 1];
   pl->res[0] = pl->state; pl->res[1] = pl->omega0; pl->res[2] = plan->omega + N - 1;
@@ -385,16 +458,20 @@ static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* re
   if (constant) g_constant = g / (w1 * w1);
   /* samples k, k - 1 per step (sample 0 alone if N - 1 is odd); the DCM at j, j - 1 */
   for (k = N - 2, j = N - 2; k >= 0; k -= 2) {
-    if (k - 1 < lo) {
-      const int hi = lo;
-      lo = hi > BLOCK ? hi - BLOCK : 0;
-      references(pl, plan, lo, hi);
+    if (r >= 2) {
+      if (r - 2 < run) how = references_run(pl, r, &seg, &c, &run);
+      references_two(pl, plan, r - 2, how, c, seg);
+      r -= 2;
+    } else if (r == 1) {
+      while (0 < pl->first[seg]) --seg;
+      reference_one(pl, plan, 0, seg);
+      r = 0;
     }
     if (constant) {
       int i;
       for (i = k; i >= k - 1 && i >= 0; --i) {
         plan->omega[i] = w1; plan->omega_dot[i] = 0.0; pl->rate[i] = w1;
-        plan->vrp_rk2[i][2] = plan->vrp[i][2] = plan->zmp[i][2] + g_constant;
+        plan->vrp_rk2[i][2] = plan->vrp[i][2] = plan->vrp_rk2[i][2] + g_constant;
       }
     } else {
       double w0, wp;
@@ -412,7 +489,7 @@ static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* re
         const v2 w = v2_dup(w0), u = v2_mul(w, w), od = v2_sub(u, v2_dup(a0));
         const v2 gl = v2_div(v2_dup(g), v2_sub(u, od));
         plan->omega[0] = w0; v2_store_lo(plan->omega_dot, od); v2_store_lo(pl->rate, v2_sub(w, v2_div(od, w)));
-        plan->vrp_rk2[0][2] = plan->vrp[0][2] = plan->zmp[0][2] + v2_lo(gl);
+        plan->vrp_rk2[0][2] = plan->vrp[0][2] = plan->vrp_rk2[0][2] + v2_lo(gl);
       }
     }
     if (j - 1 >= k - 1 + LAG) {
