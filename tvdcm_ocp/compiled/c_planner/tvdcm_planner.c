@@ -15,7 +15,8 @@
  *      of the samples (within ~1e-15 relative of plan_function).
  * x and y, or two samples, go through SSE2's packed doubles where the operations match lane by lane:
  * each lane does the scalar code's IEEE operations, so the numbers are the same (-DTVDCM_NO_SSE2: a
- * pair of doubles instead, the same numbers again). */
+ * pair of doubles instead, the same numbers again). With GCC on x86-64 glibc the per-sample passes
+ * are also compiled for AVX2, picked at load by the CPU (see CLONED), the same numbers once more. */
 #include "tvdcm_planner.h"
 
 #include <math.h>
@@ -217,6 +218,25 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
 #define PASS __attribute__((noinline)) static
 #else
 #define PASS static
+#endif
+
+/* The per-sample passes also as AVX2 clones, the one for the CPU picked once at load (GCC's
+ * target_clones, an ifunc: x86-64 glibc). VEX's three-operand instructions need no register copies
+ * (about a fifth fewer instructions) and the vectoriser's loops get four lanes. AVX2 without FMA
+ * (a separate ISA extension, not enabled here) cannot contract a multiply-add, and each lane does the
+ * same IEEE operations: the same numbers. -DTVDCM_NO_AVX2: the SSE2 code alone. */
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 6 && defined(__x86_64__) && defined(__linux__) \
+    && defined(__GLIBC__) && defined(__SSE2__) && !defined(TVDCM_NO_SSE2) && !defined(TVDCM_NO_AVX2) \
+    && !defined(__AVX2__)
+#define CLONED __attribute__((target_clones("avx2", "default")))
+#else
+#define CLONED
+#endif
+/* (a function a clone calls is compiled for the clone's target only where it is inlined) */
+#if defined(__GNUC__)
+#define INLINED __attribute__((always_inline))
+#else
+#define INLINED
 #endif
 
 /* Samples per block of the forward pass (the CoM recursion, then the block's outputs). */
@@ -427,7 +447,8 @@ static inline void omega_rates(tvdcm_planner* restrict pl, tvdcm_plan_result* re
 #define LEAD 10 /* even */
 
 /* `constant` is a literal at both call sites (a loop per mode). */
-static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, const int constant) {
+INLINED static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan,
+                                      const int constant) {
   const double dt = pl->params[0], h = 0.5 * dt, g = TVDCM_GRAVITY;
   const v2 h2 = v2_dup(h), dt2 = v2_dup(dt), hdt2 = v2_dup(h * dt);
   const double* s = pl->state;
@@ -502,8 +523,8 @@ static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* re
   return TVDCM_OK;
 }
 
-/* The segments, then block by block from t_f: the references and the reverse recursion. */
-PASS int references_and_reverse(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
+/* The segments, then from t_f down: the references and the reverse recursion. */
+CLONED PASS int references_and_reverse(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
   segments(pl, plan);
   return pl->constant_omega[0] > 0.5 ? reverse_loop(pl, plan, 1) : reverse_loop(pl, plan, 0);
 }
@@ -609,7 +630,7 @@ static inline v2 outputs_one(tvdcm_plan_result* restrict plan, int k, double mas
  * b = omega, r = xi: gamma = h omega1, beta = h omega0 (1 - dt omega1), a = (1 - gamma) - beta;
  * x and y as the two lanes), block by block, then the block's outputs two samples at a time.
  * Inadmissible if a DCM, CoM or force is not finite. */
-PASS int forward(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
+CLONED PASS int forward(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
   const double dt = pl->params[0], h = 0.5 * dt, mass = pl->params[2];
   v2 cxy = v2_load(pl->com0), dxy = v2_load(plan->dcm[0]), finite = v2_dup(0.0);
   double cz = pl->com0[2], dz = plan->dcm[0][2], g0 = h * plan->omega[0];
