@@ -160,11 +160,19 @@ class _Slot:
         del b
         self._refs = self._counts()  # the counts with nobody but this slot holding the buffer
 
+    def _count(self, i: int) -> int:
+        """Reference count of view i (-1: the buffer), the same expression at recording and checking."""
+        return sys.getrefcount(self.buf if i < 0 else self.views[i])
+
     def _counts(self) -> list[int]:
-        return [sys.getrefcount(self.buf), *(sys.getrefcount(v) for v in self.views)]
+        return [self._count(i) for i in range(-1, len(self.views))]
 
     def free(self) -> bool:
-        return self._counts() == self._refs
+        refs = self._refs
+        for i in range(-1, len(self.views)):  # a held slot usually fails on its buffer, the first check
+            if self._count(i) != refs[i + 1]:
+                return False
+        return True
 
 
 class CompiledPlanner:

@@ -57,29 +57,31 @@ class PlanSampler:
 
     t: (N,) strictly increasing [s]; dcm, dcm_dot: (N, 3) [m], [m/s]; omega, omega_dot: (N,)
     [1/s], [1/s^2]; stance: optional (N, 2) booleans (sampled, not interpolated: the value of the
-    last sample at or before t). The plan is validated once: omega > 0 and omega - omega_dot/omega > 0.
+    last sample at or before t). The plan is validated once: omega > 0 and omega - omega_dot/omega > 0,
+    every number finite; ``checked``: its planner has already refused any plan that is not (the
+    compiled planner does), so only the shapes are checked (a re-plan mid-step installs a sampler on
+    a control tick).
     """
 
-    def __init__(self, t, dcm, dcm_dot, omega, omega_dot, stance=None):
+    def __init__(self, t, dcm, dcm_dot, omega, omega_dot, stance=None, checked: bool = False):
         self.t = np.asarray(t, dtype=float)
         self.dcm = np.asarray(dcm, dtype=float)
         self.dcm_dot = np.asarray(dcm_dot, dtype=float)
         self.omega = np.asarray(omega, dtype=float)
         self.omega_dot = np.asarray(omega_dot, dtype=float)
         n = self.t.shape[0]
-        if self.t.ndim != 1 or n < 2 or (self.t[1:] <= self.t[:-1]).any():
+        if self.t.ndim != 1 or n < 2 or (not checked and (self.t[1:] <= self.t[:-1]).any()):
             raise ConfigError("plan.t", "must be a strictly increasing array of at least 2 times")
         named = (("dcm", self.dcm, (n, 3)), ("dcm_dot", self.dcm_dot, (n, 3)), ("omega", self.omega, (n,)),
                  ("omega_dot", self.omega_dot, (n,)))
         for name, arr, shape in named:
             if arr.shape != shape:
                 raise ConfigError(f"plan.{name}", f"must have shape {shape}, got {arr.shape}")
-        rows = self._rows = np.empty((n, 8))  # (N, 8): one interpolation per reference
-        rows[:, 0:3], rows[:, 3:6], rows[:, 6], rows[:, 7] = self.dcm, self.dcm_dot, self.omega, self.omega_dot
-        if not np.isfinite(rows).all():  # one pass; a re-plan mid-step installs a new sampler on its tick
-            name = next(name for name, arr, _ in named if not np.all(np.isfinite(arr)))
-            raise ConfigError(f"plan.{name}", "must be finite")
-        if self.omega.min() <= 0 or (self.omega * self.omega - self.omega_dot).min() <= 0:  # omega^2 - omega_dot = alpha^2
+        for name, arr, _ in () if checked else named:
+            if not np.isfinite(arr).all():
+                raise ConfigError(f"plan.{name}", "must be finite")
+        self._rows = None  # (N, 8) packed on the first reference(): a controller that only asks omega_at never needs them
+        if not checked and (self.omega.min() <= 0 or (self.omega * self.omega - self.omega_dot).min() <= 0):  # omega^2 - omega_dot = alpha^2
             bad = np.flatnonzero((self.omega <= 0) | (self.omega - self.omega_dot / np.where(self.omega > 0, self.omega, 1) <= 0))
             raise ConfigError("plan.omega", f"uncontrollable DCM (omega <= 0 or omega - omega_dot/omega <= 0) "
                                             f"at t = {self.t[bad[0]]:.3f} s")
@@ -98,9 +100,18 @@ class PlanSampler:
 
     def reference(self, t: float) -> DcmReference:
         """The DCM sample at t [s] (one interpolation of the packed rows)."""
+        if self._rows is None:
+            rows = self._rows = np.empty((self.t.shape[0], 8))  # one interpolation per reference
+            rows[:, 0:3], rows[:, 3:6], rows[:, 6], rows[:, 7] = self.dcm, self.dcm_dot, self.omega, self.omega_dot
         i, s = self._segment(t)
         row = (1 - s) * self._rows[i] + s * self._rows[i + 1]
         return DcmReference(row[0:3], row[3:6], float(row[6]), float(row[7]))
+
+    def omega_at(self, t: float) -> tuple[float, float]:
+        """(omega [1/s], omega_dot [1/s^2]) at t [s], interpolated as :meth:`reference` does."""
+        i, s = self._segment(t)
+        w, wd = self.omega, self.omega_dot
+        return float((1 - s) * w[i] + s * w[i + 1]), float((1 - s) * wd[i] + s * wd[i + 1])
 
     def __call__(self, t: float, measurement: Measurement | None = None) -> ControlTarget:
         ref = self.reference(t)

@@ -167,13 +167,15 @@ class RateIntegral:
         self.s = dcm_rate_coefficient(omega, omega_dot)
         self.slope = np.diff(self.s) / np.diff(self.t)
         self.cumulative = np.concatenate(([0.0], np.cumsum(0.5 * (self.s[1:] + self.s[:-1]) * np.diff(self.t))))
-        self._t = self.t.tolist()  # bisect on floats: a scalar lookup per call, no numpy dispatch
+        # floats: a bisect and a few float operations per call, no numpy scalars (the same numbers)
+        self._t, self._s, self._slope = self.t.tolist(), self.s.tolist(), self.slope.tolist()
+        self._cumulative = self.cumulative.tolist()
 
     def __call__(self, time_: float) -> float:
         t = self._t
         k = min(max(bisect.bisect_right(t, time_) - 1, 0), len(t) - 2)
         h = min(max(time_, t[0]), t[-1]) - t[k]
-        return float(self.cumulative[k] + self.s[k] * h + 0.5 * self.slope[k] * h * h)
+        return self._cumulative[k] + self._s[k] * h + 0.5 * self._slope[k] * h * h
 
     def transition(self, tau: float, end: float) -> float:
         """Phi = exp(int_tau^end s dt) [-]."""
@@ -194,11 +196,11 @@ def constant_omega_transition(omega: float, tau: float, end: float) -> float:
 @dataclass(frozen=True)
 class CopAuthority:
     """The CoP offset the DCM feedback may add to the plan, as a box in the stance foot's frame:
-    heading ``yaw`` [rad], ``low``/``high`` (2,) [m] along (forward, left)."""
+    heading ``yaw`` [rad], ``low``/``high`` (2 floats) [m] along (forward, left)."""
 
     yaw: float
-    low: np.ndarray
-    high: np.ndarray
+    low: tuple[float, float]
+    high: tuple[float, float]
 
     @classmethod
     def on_sole(cls, zmp: np.ndarray, ankle: np.ndarray, yaw: float, heel: float, toe: float, width: float,
@@ -209,7 +211,7 @@ class CopAuthority:
         u, v = c * dx + s * dy, -s * dx + c * dy
         low = (min(share * (-heel - u), 0.0), min(share * (-0.5 * width - v), 0.0))
         high = (max(share * (toe - u), 0.0), max(share * (0.5 * width - v), 0.0))
-        return cls(yaw, np.array(low), np.array(high))
+        return cls(yaw, low, high)  # floats: built on every single-support tick
 
 
 def capture_offset(error: np.ndarray, phi: float, cop: CopAuthority | None = None) -> np.ndarray:
@@ -226,6 +228,7 @@ def capture_offset_xy(ex: float, ey: float, phi: float, cop: CopAuthority | None
         return phi * ex, phi * ey
     c, s = math.cos(cop.yaw), math.sin(cop.yaw)
     gain = phi / (phi - 1.0)  # the offset that would cancel e(T), in the foot frame (R^T e gain), clipped
-    u = min(max((c * ex + s * ey) * gain, float(cop.low[0])), float(cop.high[0]))
-    v = min(max((-s * ex + c * ey) * gain, float(cop.low[1])), float(cop.high[1]))
+    (low_u, low_v), (high_u, high_v) = cop.low, cop.high
+    u = min(max((c * ex + s * ey) * gain, float(low_u)), float(high_u))
+    v = min(max((-s * ex + c * ey) * gain, float(low_v)), float(high_v))
     return phi * ex - (phi - 1.0) * (c * u - s * v), phi * ey - (phi - 1.0) * (s * u + c * v)

@@ -59,19 +59,19 @@ def hull_of_sorted(pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
     """Andrew's monotone chain over at least 3 points sorted by (x, y): the hull's vertices,
     counter-clockwise, collinear (and repeated) points dropped. Float arithmetic, no numpy: the
     step adjustment calls it on every candidate of a control tick."""
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    def chain(points):  # the cross product inline: no call per point
+        out = []
+        for p in points:
+            px, py = p
+            while len(out) >= 2:
+                (ox, oy), (ax, ay) = out[-2], out[-1]
+                if (ax - ox) * (py - oy) - (ay - oy) * (px - ox) > 1e-15:
+                    break
+                out.pop()
+            out.append(p)
+        return out
 
-    lower, upper = [], []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-15:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-15:
-            upper.pop()
-        upper.append(p)
-    return lower[:-1] + upper[:-1]
+    return chain(pts)[:-1] + chain(reversed(pts))[:-1]
 
 
 @dataclass(frozen=True)

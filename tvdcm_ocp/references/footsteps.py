@@ -38,6 +38,14 @@ def _check_finite(field: str, value: float) -> float:
     return value
 
 
+def _is_positive(value) -> bool:
+    """True for a finite number > 0 (the check of _check_positive, without its message)."""
+    try:
+        return 0.0 < value < math.inf
+    except TypeError:
+        return False
+
+
 def _check_positive(field: str, value: float) -> float:
     value = _check_finite(field, value)
     if value <= 0:
@@ -77,9 +85,20 @@ class FootPose:
     yaw: float = 0.0
 
     def validated(self, field: str) -> "FootPose":
+        if self.is_finite():
+            return self
         for name in ("x", "y", "z", "yaw"):
             _check_finite(f"{field}.{name}", getattr(self, name))
         return self
+
+    def is_finite(self) -> bool:
+        """True when x, y, z and yaw are finite numbers (the check of :meth:`validated`, without
+        building its error message: it runs on every footstep an adjustment tick re-validates)."""
+        try:
+            return (math.isfinite(self.x) and math.isfinite(self.y) and math.isfinite(self.z)
+                    and math.isfinite(self.yaw))
+        except TypeError:  # not a number: validated() names the field
+            return False
 
     @property
     def position(self) -> np.ndarray:  # (3,)
@@ -190,16 +209,54 @@ class FootstepPlan:
     def _check_steps(self, first: int, corners: dict) -> None:
         """Validate the footsteps from ``first`` on; ``corners``: both soles' corners before it."""
         for i in range(first, len(self.steps)):
-            step, field = self.steps[i], f"footsteps.steps[{i}]"
+            step = self.steps[i]
             if not isinstance(step.side, Side):
-                raise ConfigError(f"{field}.side", f"must be 'left' or 'right', got {step.side!r}")
-            step.pose.validated(field)
-            _check_positive(f"{field}.ds_duration", step.ds_duration)
-            _check_positive(f"{field}.ss_duration", step.ss_duration)
+                raise ConfigError(f"footsteps.steps[{i}].side", f"must be 'left' or 'right', got {step.side!r}")
+            if not (step.pose.is_finite() and _is_positive(step.ds_duration) and _is_positive(step.ss_duration)):
+                field = f"footsteps.steps[{i}]"  # the message only on failure: this runs on adjustment ticks
+                step.pose.validated(field)
+                _check_positive(f"{field}.ds_duration", step.ds_duration)
+                _check_positive(f"{field}.ss_duration", step.ss_duration)
             landing = step.pose.sole_xy(self.sole)
-            if _overlap(landing, corners[step.side.other]):
-                raise ConfigError(field, f"{step.side.value} sole overlaps the {step.side.other.value} (stance) sole")
+            other = step.side.other
+            if _overlap(landing, corners[other]):
+                raise ConfigError(f"footsteps.steps[{i}]", f"{step.side.value} sole overlaps the {other.value} (stance) sole")
             corners[step.side] = landing
+
+    def ahead(self, first: int, left: FootPose, right: FootPose, count: int, final_hold: float) -> "FootstepPlan":
+        """The plan seen from footstep ``first`` with the feet at ``left``, ``right``: footsteps
+        ``first`` .. ``first + count - 1``, this plan's final double support, then ``final_hold``
+        [s]. Equal to the constructor's plan of the same fields and validated as it validates,
+        where it can differ from this plan: the two feet, the hold, and each footstep placed while
+        the other foot is still where it starts (the other footsteps this plan checked against the
+        same soles when it was built)."""
+        if not 0 <= first <= len(self.steps):
+            raise ValueError(f"first footstep {first} outside 0 .. {len(self.steps)}")
+        steps = self.steps[first:first + count]
+        plan = object.__new__(FootstepPlan)
+        for name, value in (("initial_left", left), ("initial_right", right), ("steps", steps), ("sole", self.sole),
+                            ("final_ds_duration", self.final_ds_duration), ("final_hold", final_hold)):
+            object.__setattr__(plan, name, value)
+        left.validated("footsteps.initial.left")
+        right.validated("footsteps.initial.right")
+        hold = _check_finite("footsteps.final_hold", final_hold)
+        if hold < 0:
+            raise ConfigError("footsteps.final_hold", f"must be non-negative, got {hold:g}")
+        corners = {Side.LEFT: left.sole_xy(self.sole), Side.RIGHT: right.sole_xy(self.sole)}
+        if _overlap(corners[Side.LEFT], corners[Side.RIGHT]):
+            raise ConfigError("footsteps.initial", "left and right soles overlap")
+        stepped = set()  # sides that have stepped: from then on the other side's checks are this plan's
+        for i, step in enumerate(steps):
+            if step.side.other not in stepped:
+                landing = step.pose.sole_xy(self.sole)
+                if _overlap(landing, corners[step.side.other]):
+                    raise ConfigError(f"footsteps.steps[{i}]", f"{step.side.value} sole overlaps the "
+                                                               f"{step.side.other.value} (stance) sole")
+                corners[step.side] = landing
+            stepped.add(step.side)
+            if len(stepped) == 2:
+                break
+        return plan
 
     def replaced_from(self, first: int, steps) -> "FootstepPlan":
         """This plan with its footsteps from index ``first`` on replaced by ``steps``, validated as the

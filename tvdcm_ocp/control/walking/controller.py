@@ -36,7 +36,7 @@ from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, plan_with_mpc, unb
 from tvdcm_ocp.compiled.omega_nlp import solve_omega_nlp  # IPOPT or the compiled solver, by nlp.solver
 from tvdcm_ocp.planning.omega_nlp import (OmegaBounds, OmegaNlpParams, height_reference, plan_with_height,
                                           reverse_time_omega)
-from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset, capture_offset_xy,
+from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset_xy,
                                         constant_omega_transition, foot_sensitivity)
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow
 from tvdcm_ocp.planning.plan import Plan
@@ -186,7 +186,7 @@ def preview(footsteps: FootstepPlan, step: int, feet: tuple[FootPose, FootPose],
     hold = footsteps.final_hold
     if duration is not None:
         hold += duration - (sum(s.ds_duration + s.ss_duration for s in steps) + footsteps.final_ds_duration + hold)
-    return FootstepPlan(feet[0], feet[1], steps, footsteps.sole, footsteps.final_ds_duration, hold)
+    return footsteps.ahead(step, feet[0], feet[1], n_steps, hold)
 
 
 def _timing(footsteps: FootstepPlan) -> tuple[float, ...]:
@@ -269,8 +269,7 @@ class WalkingController:
         """(omega, omega_dot) of the current plan at plan time tau, nominal before the first plan."""
         if self._sampler is None:
             return math.sqrt(GRAVITY / self.params.planner.com_height), 0.0
-        ref = self._sampler.reference(tau)
-        return ref.omega, ref.omega_rate
+        return self._sampler.omega_at(tau)
 
     def measured_dcm(self, m: Measurement, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """(xi, xi_dot) (3,) from the measured CoM (eq. 6) and the last commanded VRP (eq. 10)."""
@@ -285,24 +284,29 @@ class WalkingController:
         feet = tuple(self.gait.landed)
         steps = preview(self.footsteps, self.gait.step, feet, self.params.preview_steps)
         start = time.perf_counter()
-        plan = self._plan_preview(t, steps, m.com, xi, xi_dot)
+        plan, checked = self._plan_preview(t, steps, m.com, xi, xi_dot)
         wall = time.perf_counter() - start
-        self.replans.append(Replan(t, self.gait.step, len(steps.steps), wall, xi, plan.extra["dcm_rk2"][0]))
+        # a copy: a view would keep the plan's result buffer from the planner's reuse for the whole walk
+        self.replans.append(Replan(t, self.gait.step, len(steps.steps), wall, xi, plan.extra["dcm_rk2"][0].copy()))
         self._start_state = (m.com, xi, xi_dot)
-        self._install(plan, steps, t)
+        self._install(plan, steps, t, checked=checked)
 
-    def _plan_preview(self, t: float, steps: FootstepPlan, com0, xi, xi_dot) -> Plan:
-        """The preview's plan by the variant, its MPC window starting from (xi, xi_dot)."""
+    def _plan_preview(self, t: float, steps: FootstepPlan, com0, xi, xi_dot) -> tuple[Plan, bool]:
+        """(plan, checked): the preview's plan by the variant, its MPC window starting from (xi,
+        xi_dot); checked when it is the compiled planner's, which refuses a non-finite plan or one
+        with omega <= 0 or alpha^2 <= 0 itself."""
         plan = self._height_plan(t, steps, com0, xi, xi_dot) if self.params.variant == "omega_bounds" else None
+        checked = plan is None
         if plan is None:
             plan = self._planner_for(steps).plan(steps, self.params.planner, com0=com0, dcm0=xi, dcm_dot0=xi_dot)
         if self.params.variant == "zmp_polygon":
-            plan = self._constrained_plan(t, plan, steps, xi, xi_dot)
-        return plan
+            plan, checked = self._constrained_plan(t, plan, steps, xi, xi_dot), False
+        return plan, checked
 
-    def _install(self, plan: Plan, steps: FootstepPlan, start: float, diagnostics: bool = True) -> None:
+    def _install(self, plan: Plan, steps: FootstepPlan, start: float, diagnostics: bool = True,
+                 checked: bool = False) -> None:
         self.plan, self.plan_start, self._preview = plan, start, steps
-        self._sampler = PlanSampler(plan.t, plan.dcm, plan.dcm_dot, plan.omega, plan.omega_dot)
+        self._sampler = PlanSampler(plan.t, plan.dcm, plan.dcm_dot, plan.omega, plan.omega_dot, checked=checked)
         if diagnostics and self.params.replan == "every_tick" and self.params.variant == "unconstrained":
             self._polygon_rows(plan, steps)  # for the diagnostics of the MPC's ZMP (12 ms)
 
@@ -398,10 +402,14 @@ class WalkingController:
     def _touchdown_sensitivity(self, k: int) -> np.ndarray:
         """b (F,) of the current plan's DCM at sample k to each foot of its preview (cached)."""
         p, cached = self.plan, self._sensitivity
+        if cached is not None and cached[0] is p and cached[1] == k:  # the same plan: its preview too
+            return cached[3]
         timing = _timing(self._preview)
         if cached is None or cached[1] != k or cached[2] != timing or not _same_omega(cached[0], p):
             b = foot_sensitivity(self._preview, p.t, p.omega, p.omega_dot, p.dt, k, self.params.planner.zmp)
             self._sensitivity = cached = (p, k, timing, b)
+        elif cached[0] is not p:  # the same omega and timing: later ticks find this plan by identity
+            self._sensitivity = cached = (p, k, timing, cached[3])
         return cached[3]
 
     def _adjust(self, t: float, m: Measurement, tau: float) -> None:
@@ -416,16 +424,19 @@ class WalkingController:
             return
         ds = self._preview.steps[0].ds_duration
         touchdown = ds + ss_now  # plan time
-        xi, _ = self.measured_dcm(m, tau)
+        omega_now, _ = self._omega_now(tau)
+        (cx, cy, _), (vx, vy, _) = m.com.tolist(), m.com_velocity.tolist()
+        xi = (cx + vx / omega_now, cy + vy / omega_now)  # measured_dcm's x, y (eq. 6) in floats
         rk2, vrp, dt, n = plan.extra["dcm_rk2"], plan.extra["vrp_rk2"], plan.dt, plan.n
 
         def at(a: np.ndarray, time_: float) -> tuple[float, float]:  # (x, y), linear on the plan's uniform grid
             i = min(max(int(time_ / dt), 0), n - 2)
             w = min(max(time_ / dt - i, 0.0), 1.0)
-            return (1.0 - w) * a[i, 0] + w * a[i + 1, 0], (1.0 - w) * a[i, 1] + w * a[i + 1, 1]
+            x0, y0, _, x1, y1, _ = a[i:i + 2].ravel().tolist()
+            return (1.0 - w) * x0 + w * x1, (1.0 - w) * y0 + w * y1
 
         here, nominal_dcm = at(rk2, tau), at(rk2, touchdown)
-        error = (float(xi[0] - here[0]), float(xi[1] - here[1]))
+        error = (xi[0] - here[0], xi[1] - here[1])
         side = gait.swing_side
         stance = gait.landed[1 if side is Side.LEFT else 0]
         zmp = at(vrp, tau)  # the reference ZMP (no moments): the blend's moves off the foot
@@ -435,10 +446,11 @@ class WalkingController:
         upto = min(int((ds + max(ss_now, self.nominal.steps[j].ss_duration)) / dt) + 3, n)  # latest touch-down
         if self._rate is None or self._rate[1] != upto or not _same_omega(self._rate[0], plan):
             self._rate = (plan, upto, RateIntegral(plan.t[:upto], plan.omega[:upto], plan.omega_dot[:upto]))
+        elif self._rate[0] is not plan:  # the same omega: later ticks find this plan by identity
+            self._rate = (plan, upto, self._rate[2])
         rate = self._rate[2]
-        now = capture_offset(error, rate.transition(tau, touchdown), cop)  # the DCM offset at the nominal touch-down
-        omega_now = float(np.interp(tau, plan.t, plan.omega))
-        const = capture_offset(error, constant_omega_transition(omega_now, tau, touchdown), cop)
+        now = capture_offset_xy(*error, rate.transition(tau, touchdown), cop)  # the DCM offset at the nominal touch-down
+        const = capture_offset_xy(*error, constant_omega_transition(omega_now, tau, touchdown), cop)
         self.capture_log.append((t, math.hypot(*error), math.hypot(*now), math.hypot(*const)))
         if self._adjusting != j and math.hypot(*now) <= p.trigger:
             return
@@ -474,7 +486,7 @@ class WalkingController:
                                     qp_time)
             return
         _, x, residual, duration, surface = best
-        if max(abs(x).max(), abs(duration - ss_now) * 10.0) < p.min_change:
+        if max(abs(float(v)) for v in (*x, (duration - ss_now) * 10.0)) < p.min_change:
             return
         poses = (FootPose(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw),)
         shift = {side: x[:2]}
@@ -496,8 +508,8 @@ class WalkingController:
                                      max(floor, self.swing.floor))
         # the polygon diagnostics keep the touch-down's rows: the stance sole, which is what they measure, stays
         replan_start = time.perf_counter()
-        self._install(self._plan_preview(self.plan_start, steps, *self._start_state), steps, self.plan_start,
-                      diagnostics=False)
+        plan, checked = self._plan_preview(self.plan_start, steps, *self._start_state)
+        self._install(plan, steps, self.plan_start, diagnostics=False, checked=checked)
         self._record_adjustment(t, j, now, poses, duration, residual, surface.name, n_qps, start, "adjusted",
                                 qp_time, time.perf_counter() - replan_start)
 

@@ -396,8 +396,8 @@ class StepAdjuster:
         return X, costs, (n, failure)
 
 
-def _xyyaw(pose: FootPose) -> np.ndarray:
-    return np.array([pose.x, pose.y, pose.yaw])
+def _xyyaw(pose: FootPose) -> tuple[float, float, float]:
+    return pose.x, pose.y, pose.yaw
 
 
 def adjusted_plan(footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...], ss_duration: float,
@@ -434,21 +434,20 @@ def distance_outside_hull(point, corners) -> float:
     constructor also checks its inradius by an LP, 5 ms)."""
     px, py = float(point[0]), float(point[1])
     hull = hull_of_sorted(sorted((float(c[0]), float(c[1])) for c in corners))  # counter-clockwise
-    best, inside = math.inf, True
-    for i, (ax, ay) in enumerate(hull):
-        bx, by = hull[(i + 1) % len(hull)]
-        ex, ey, rx, ry = bx - ax, by - ay, px - ax, py - ay
-        if ex * ry - ey * rx < 0.0:
-            inside = False
-        u = min(max((rx * ex + ry * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+    edges = [(ax, ay, bx - ax, by - ay) for (ax, ay), (bx, by) in zip(hull, hull[1:] + hull[:1])]
+    if all(ex * (py - ay) - ey * (px - ax) >= 0.0 for ax, ay, ex, ey in edges):
+        return 0.0  # inside (the usual case for a candidate): no distances needed
+    best = math.inf
+    for ax, ay, ex, ey in edges:
+        u = min(max(((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
         best = min(best, math.hypot(ax + u * ex - px, ay + u * ey - py))
-    return 0.0 if inside else best
+    return best
 
 
 def points_across(offset: np.ndarray, stance: FootPose, swing: Side, share: float) -> bool:
     """True when ``offset`` (2,) [m] points toward the stance foot's outer side with a lateral share
     (of its length) beyond ``share``."""
-    norm = float(np.hypot(offset[0], offset[1]))
+    norm = math.hypot(offset[0], offset[1])
     if norm == 0.0:
         return False
     outer = 1.0 if swing is Side.RIGHT else -1.0  # the stance foot's outer side, in its frame (+y: left)
