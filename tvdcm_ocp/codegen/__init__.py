@@ -5,6 +5,7 @@ This layer knows nothing of walking: it takes Functions and returns Functions.
 - :class:`CodegenOptions`: compiled or VM, compiler, flags, cache directory.
 - :func:`compile_function`: Function -> (``casadi.external`` Function, :class:`BuildInfo`).
 - :class:`CompiledKernel`: preallocated-buffer call path on numpy arrays.
+- :func:`packed_inputs`: a Function's inputs as one vector (one copy per call, not one per input).
 - :func:`generate_c`: the C source of a Function.
 - :func:`build_library`: C sources -> cached shared library, keyed by what they are made from
   (no source generated on a hit).
@@ -14,6 +15,7 @@ from tvdcm_ocp.codegen.build import BuildInfo, CodegenFallbackWarning, build_lib
 from tvdcm_ocp.codegen.cache import default_cache_dir, sources_digest
 from tvdcm_ocp.codegen.kernel import CompiledKernel
 from tvdcm_ocp.codegen.options import DEFAULT_FLAGS, NATIVE_FLAGS, CodegenOptions, bundled_solver_flags
+from tvdcm_ocp.codegen.packing import packed_inputs
 
 __all__ = [
     "BuildInfo",
@@ -27,5 +29,6 @@ __all__ = [
     "compile_function",
     "default_cache_dir",
     "generate_c",
+    "packed_inputs",
     "sources_digest",
 ]

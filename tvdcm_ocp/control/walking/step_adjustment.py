@@ -36,7 +36,7 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
-from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags
+from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags, packed_inputs
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
 from tvdcm_ocp.errors import CodegenError, ConfigError
 from tvdcm_ocp.planning.support_polygon import hull_of_sorted
@@ -281,7 +281,8 @@ class StepAdjuster:
         self.kernel = CompiledKernel.build(step_qp_function(), options)
         self.search = None  # DAQP: the whole search compiled, the solver linked in (other backends: Python)
         if params.backend == "daqp":
-            self.search = CompiledKernel.build(step_search_function(params.timings), replace(
+            # its inputs packed into one vector: one copy per call instead of fifteen
+            self.search = CompiledKernel.build(packed_inputs(step_search_function(params.timings)), replace(
                 options, link_flags=options.link_flags + bundled_solver_flags("daqp")))
         self.qp = DenseQp(4, N_ROWS, params.backend)
         p = params
@@ -296,7 +297,7 @@ class StepAdjuster:
                     on[4:12] = 0.0 if ground else 1.0
                     on[2:4] = 1.0 if second else 0.0
                     on[12:] = 0.0 if ground2 else 1.0
-                    self._rows_on[(ground, second, ground2)] = on
+                    self._rows_on[(ground, second, ground2)] = on.tolist()
 
     def solve(self, stance: FootPose, side: Side, feet: tuple[FootPose, FootPose | None], prior: np.ndarray,
               b: tuple[float, float], candidates: list[tuple[float, np.ndarray, float, np.ndarray]],
@@ -330,9 +331,13 @@ class StepAdjuster:
             searched = None
             if self.search is not None:  # every candidate in one compiled call (DAQP inside)
                 pad = [min(i, k - 1) for i in range(p.timings)]  # fewer candidates: the last one repeated
+                packed = [v for x in data for v in (x if isinstance(x, (tuple, list, np.ndarray)) else (x,))]
+                packed += [v for i in pad for v in candidates[i][1]]  # E (2, k) column-major
+                packed += [time_cost[i] for i in pad]
+                packed += rows_on
+                packed.append(1.0 if second else 0.0)
                 try:
-                    searched = self.search(*data, E[pad].T, [time_cost[i] for i in pad], rows_on,
-                                           1.0 if second else 0.0)
+                    searched = self.search(packed)
                 except CodegenError:  # a QP without a solution fails the whole call: then one at a time
                     searched = None
             if searched is not None:
@@ -378,7 +383,8 @@ class StepAdjuster:
         fixed = p.dcm_weight * np.einsum("ij,ij->i", E, E) + time_cost  # (k,)
         H, g0, A, lba, uba, c0 = (np.array(v) for v in self.kernel(np.asarray(data[0], dtype=float), np.zeros(2),
                                                                        *data[1:]))
-        lba, uba = np.where(rows_on > 0, lba.ravel(), -np.inf), np.where(rows_on > 0, uba.ravel(), np.inf)
+        on = np.asarray(rows_on) > 0
+        lba, uba = np.where(on, lba.ravel(), -np.inf), np.where(on, uba.ravel(), np.inf)
         b = np.asarray(data[0], dtype=float)
         G = g0.ravel() - 2.0 * p.dcm_weight * np.hstack([b[0] * E, b[1] * E])  # (k, 4) gradients
         X = np.zeros_like(G)
