@@ -80,6 +80,26 @@ def timed_walk(setup):
     return result, calls
 
 
+NEIGHBOURS = 10
+
+
+def neighbour_extra(times, ticks_ms, kinds: dict) -> dict[str, list[float]]:
+    """Per search or adjusted tick, its whole tick [ms] minus the median of the prediction-only ticks
+    within NEIGHBOURS ticks of it: what the adjustment adds to the tick, against ticks of the same
+    walk in the same pushed state (not a quiet walk's)."""
+    keys = [round(float(t), 9) for t in times]
+    out = {"adjusted": [], "search": []}
+    for i, key in enumerate(keys):
+        kind = kinds.get(key)
+        if kind not in out:
+            continue
+        around = [ticks_ms[j] for j in range(max(i - NEIGHBOURS, 0), min(i + NEIGHBOURS + 1, len(keys)))
+                  if kinds.get(keys[j]) == "prediction_only"]
+        if around:
+            out[kind].append(float(ticks_ms[i] - np.median(around)))
+    return out
+
+
 def pushed(raw: Section, direction: str, speed: float, fraction: float) -> Section:
     data = copy.deepcopy(raw.data)
     data["pushes"] = [{"at": {"step": 1, "phase": "single", "fraction": fraction}, "direction": direction,
@@ -98,6 +118,7 @@ def main() -> None:
     classes = {"prediction_only": [], "search": [], "adjusted": []}
     split = {"qp_search": [], "replan": []}
     whole = {"adjusted": [], "search": [], "without_adjustment": []}
+    extra = {"adjusted": [], "search": []}  # whole tick minus the median of its prediction-only neighbours
     walks = []
     for direction, speed, fraction in PUSHES:
         setup, variants, _ = parse(pushed(raw, direction, speed, fraction))
@@ -108,11 +129,15 @@ def main() -> None:
         adjusted = [a for a in ctrl.adjustments if a.status == "adjusted"]
         adjusted_at = {round(a.time, 9) for a in adjusted}
         tick = dict(zip((round(t, 9) for t in result.loop.log["t"]), result.loop.log["time_tick"] * 1e3))
+        kinds = {}
         for t, wall, searched in calls:
             kind = "adjusted" if round(t, 9) in adjusted_at else "search" if searched else "prediction_only"
             classes[kind].append(wall * 1e3)
+            kinds[round(t, 9)] = kind
             if kind != "prediction_only" and round(t, 9) in tick:
                 whole[kind].append(tick[round(t, 9)])
+        for kind, values in neighbour_extra(result.loop.log["t"], result.loop.log["time_tick"] * 1e3, kinds).items():
+            extra[kind] += values
         split["qp_search"] += [a.qp_time * 1e3 for a in adjusted]
         split["replan"] += [a.replan_time * 1e3 for a in adjusted]
         whole["without_adjustment"] += list(baseline.loop.log["time_tick"] * 1e3)
@@ -131,12 +156,17 @@ def main() -> None:
         "adjusted_tick_split_ms": {k: stats(v) for k, v in split.items()},
         "whole_tick_ms": {"on_adjusted_ticks": stats(whole["adjusted"]), "on_search_ticks": stats(whole["search"]),
                           "without_adjustment": stats(whole["without_adjustment"])},
+        "whole_tick_extra_over_neighbours_ms": {"on_adjusted_ticks": stats(extra["adjusted"]),
+                                                "on_search_ticks": stats(extra["search"]),
+                                                "neighbours": f"the prediction-only ticks within {NEIGHBOURS} ticks"},
         "note": "extra = the adjustment step's own wall time on its tick; tick = the loop's controller time per "
-                "control tick (state read to torques); 2 cores shared with other jobs: medians move by up to ~1.6x "
-                "between runs",
+                "control tick (state read to torques); the whole tick's extra = that tick minus the median tick of "
+                "the prediction-only ticks around it (the same walk, the same pushed state); 2 cores shared with "
+                "other jobs: medians move by up to ~1.6x between runs",
     }
     atomic_write(Path(args.out), lambda p: p.write_text(json.dumps(out, indent=2) + "\n"), ".json")
-    print(json.dumps({k: out[k] for k in ("adjustment_step_ms", "adjusted_tick_split_ms", "whole_tick_ms")}, indent=1))
+    print(json.dumps({k: out[k] for k in ("adjustment_step_ms", "adjusted_tick_split_ms", "whole_tick_ms",
+                                          "whole_tick_extra_over_neighbours_ms")}, indent=1))
 
 
 if __name__ == "__main__":

@@ -202,6 +202,9 @@ class CopAuthority:
     low: tuple[float, float]
     high: tuple[float, float]
 
+    def __post_init__(self):
+        object.__setattr__(self, "_rotation", (math.cos(self.yaw), math.sin(self.yaw)))  # used per candidate
+
     @classmethod
     def on_sole(cls, zmp: np.ndarray, ankle: np.ndarray, yaw: float, heel: float, toe: float, width: float,
                 share: float) -> "CopAuthority":
@@ -226,9 +229,9 @@ def capture_offset_xy(ex: float, ey: float, phi: float, cop: CopAuthority | None
     """:func:`capture_offset` of the error (ex, ey) [m] as two floats (the per-tick path)."""
     if cop is None or phi <= 1.0:
         return phi * ex, phi * ey
-    c, s = math.cos(cop.yaw), math.sin(cop.yaw)
+    c, s = cop._rotation
     gain = phi / (phi - 1.0)  # the offset that would cancel e(T), in the foot frame (R^T e gain), clipped
     (low_u, low_v), (high_u, high_v) = cop.low, cop.high
-    u = min(max((c * ex + s * ey) * gain, float(low_u)), float(high_u))
-    v = min(max((-s * ex + c * ey) * gain, float(low_v)), float(high_v))
+    u = min(max((c * ex + s * ey) * gain, low_u), high_u)
+    v = min(max((-s * ex + c * ey) * gain, low_v), high_v)
     return phi * ex - (phi - 1.0) * (c * u - s * v), phi * ey - (phi - 1.0) * (s * u + c * v)

@@ -502,8 +502,9 @@ class WalkingController:
             return
         self.footsteps = gait.footsteps = footsteps
         now_swing = self.swing(elapsed)
-        here = FootPose(*now_swing.position, now_swing.yaw)  # the swing foot clears what lies ahead of it
-        floor = -math.inf if self.terrain is None else swept_height(self.terrain, here, poses[0], sole)
+        floor = -math.inf
+        if self.terrain is not None:  # the swing foot clears what lies ahead of it
+            floor = swept_height(self.terrain, FootPose(*now_swing.position, now_swing.yaw), poses[0], sole)
         self.swing = RetargetedSwing(now_swing, elapsed, poses[0], duration, self.params.swing,
                                      max(floor, self.swing.floor))
         # the polygon diagnostics keep the touch-down's rows: the stance sole, which is what they measure, stays
