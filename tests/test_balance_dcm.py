@@ -136,6 +136,23 @@ def test_plan_sampler_interpolates_linearly_and_holds_outside():
     np.testing.assert_allclose(plan(5.0).dcm.dcm, dcm[-1])
 
 
+def test_plan_sampler_omega_at_is_the_references_omega_to_the_bit_and_checked_plans_sample_the_same():
+    from tvdcm_ocp.control.reference import PlanSampler
+
+    rng = np.random.default_rng(5)
+    t = np.arange(50) * 0.01
+    args = (t, rng.normal(size=(50, 3)), rng.normal(size=(50, 3)), 3.0 + rng.random(50), rng.normal(size=50))
+    plain, checked = PlanSampler(*args), PlanSampler(*args, checked=True)
+    for time_ in (-0.1, 0.0, 0.123, 0.2567, 0.49, 0.7):
+        ref = plain.reference(time_)
+        assert plain.omega_at(time_) == (ref.omega, ref.omega_rate)
+        other = checked.reference(time_)
+        np.testing.assert_array_equal(other.dcm, ref.dcm)
+        np.testing.assert_array_equal(other.dcm_rate, ref.dcm_rate)
+    with pytest.raises(ConfigError, match=r"plan.dcm"):  # a shape is still checked
+        PlanSampler(t, np.zeros((49, 3)), np.zeros((50, 3)), np.full(50, 3.0), np.zeros(50), checked=True)
+
+
 def test_plan_sampler_rejects_uncontrollable_plans_naming_the_time():
     from tvdcm_ocp.control.reference import PlanSampler
 
@@ -143,6 +160,8 @@ def test_plan_sampler_rejects_uncontrollable_plans_naming_the_time():
         PlanSampler([0.0, 0.5], np.zeros((2, 3)), np.zeros((2, 3)), [3.0, 1.0], [0.0, 2.0])
     with pytest.raises(ConfigError, match="plan.t"):
         PlanSampler([0.0, 0.0], np.zeros((2, 3)), np.zeros((2, 3)), [3.0, 3.0], [0.0, 0.0])
+    with pytest.raises(ConfigError, match="plan.dcm_dot.*finite"):
+        PlanSampler([0.0, 0.5], np.zeros((2, 3)), np.full((2, 3), np.nan), [3.0, 3.0], [0.0, 0.0])
 
 
 def test_a_non_finite_measurement_does_not_poison_the_integral():

@@ -262,6 +262,36 @@ def test_replacing_the_rest_of_a_walk_validates_it_as_the_constructor_does():
         plan.replaced_from(3, steps[3:])
 
 
+def test_the_plan_ahead_equals_the_constructors_and_refuses_what_it_refuses():
+    """FootstepPlan.ahead (the controller's preview on every re-plan) checks only what can differ
+    from its plan: the feet where they landed, the hold, the steps taken from them."""
+    from tvdcm_ocp.references.footsteps import FootstepPlan
+
+    plan = walk_footsteps(6, 0.25)
+    feet = {"left": plan.initial_left, "right": plan.initial_right}
+    for first in range(len(plan.steps) + 1):
+        left, right = (FootPose(p.x + 0.01, p.y - 0.005, p.z, p.yaw + 0.02) for p in feet.values())  # slipped
+        for count, hold in ((3, 0.4), (1, 0.0), (10, 1.2)):
+            expected = FootstepPlan(left, right, plan.steps[first:first + count], plan.sole, plan.final_ds_duration, hold)
+            assert plan.ahead(first, left, right, count, hold) == expected
+        if first < len(plan.steps):
+            step = plan.steps[first]
+            feet[step.side.value] = step.pose
+    left, right = plan.initial_left, plan.initial_right
+    landed = FootPose(left.x, left.y - 0.1, left.z, left.yaw)  # the left foot slid onto the right one
+    step = plan.steps[0]
+    under = FootPose(step.pose.x + 0.03, step.pose.y, step.pose.z, step.pose.yaw)  # the other foot under footstep 0
+    feet = (under, right) if step.side.value == "right" else (left, under)
+    for pair, match in (((landed, right), r"^footsteps\.initial: left and right soles overlap"),
+                        (feet, r"^footsteps\.steps\[0\]: .* sole overlaps")):
+        for build in (lambda: plan.ahead(0, *pair, 3, 0.0),
+                      lambda: FootstepPlan(*pair, plan.steps[:3], plan.sole, plan.final_ds_duration, 0.0)):
+            with pytest.raises(ConfigError, match=match):
+                build()
+    with pytest.raises(ConfigError, match=r"^footsteps\.final_hold"):
+        plan.ahead(0, left, right, 3, -0.1)
+
+
 def test_a_surface_without_a_feasible_foothold_is_refused_by_the_compiled_search_too():
     """A QP without a solution fails the compiled call as a whole: the search then solves that
     surface's candidates one at a time and refuses with the same reason as the Python path."""

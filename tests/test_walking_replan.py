@@ -59,6 +59,9 @@ def test_replanning_from_a_perturbed_dcm_starts_there_and_keeps_the_commanded_vr
     assert np.all(steps <= 1.05 * np.maximum(speed[:-1], speed[1:]) * new.dt + 1e-6)
     # the window ends on the reverse-time plan of the new preview
     assert np.linalg.norm(new.dcm[n] - new.extra["dcm_rk2"][n]) < 1e-4
+    # the log keeps copies: a view would hold the plan's result buffer, which the planner reuses
+    assert not any(np.shares_memory(r.dcm_planned, new.extra["dcm_rk2"]) for r in walker.replans)
+    np.testing.assert_array_equal(walker.replans[-1].dcm_planned, new.extra["dcm_rk2"][0])
 
 
 def test_every_tick_mpc_is_the_riccati_solve_of_the_planner_window():
