@@ -35,6 +35,7 @@ import json
 import math
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -382,6 +383,12 @@ INSTRUCTIONS_70FB3D0 = {"commit": "70fb3d0", "plan": 496267, "stages": {"tvdcm_r
 INSTRUCTIONS_PREVIOUS = {"commit": "3bbff15", "plan": 360810,
                          "passes": {"segments": 10818, "references_and_reverse": 183768, "blend": 26423,
                                     "forward": 148366}}
+# the same on commit cd198dd's export (block-by-block references, SSE2 only), the driver this one
+# is timed against in the same run (reference_driver_comparison)
+INSTRUCTIONS_CD198DD = {"commit": "cd198dd", "plan": 305725,
+                        "passes": {"segments": 4599, "references_and_reverse": 159662, "blend": 26423,
+                                   "forward": 118603}}
+REFERENCE_DRIVER = "cd198dd"  # the driver the exported C is timed against, alternating, in the same run
 PASSES = ("segments", "references_and_reverse", "blend", "forward")  # the driver's, tvdcm_planner.c
 C_CFLAGS = "-O3 -fno-math-errno"  # the exported Makefile's default
 
@@ -415,6 +422,32 @@ def c_bench(footsteps, params, horizon: int, reps: int, workdir: Path, dcm0, cfl
     return result
 
 
+def reference_driver_comparison(c_dir: Path, rounds: int, plans: int) -> dict | None:
+    """The exported C against the same export built with REFERENCE_DRIVER's tvdcm_planner.c (from
+    git), their harnesses alternating round by round, the order swapped every round: a ratio that
+    holds while this machine's speed drifts (up to ~1.8x between minutes). None outside a git
+    checkout holding that commit."""
+    driver = "tvdcm_ocp/compiled/c_planner/tvdcm_planner.c"
+    old = subprocess.run(["git", "show", f"{REFERENCE_DRIVER}:{driver}"], cwd=ROOT, capture_output=True, text=True)
+    if old.returncode != 0:
+        return None
+    ref_dir = c_dir.parent / f"{c_dir.name}_{REFERENCE_DRIVER}"
+    if ref_dir.exists():
+        shutil.rmtree(ref_dir)
+    shutil.copytree(c_dir, ref_dir, ignore=shutil.ignore_patterns("*.o", "*.a", "tvdcm_plan", "*.callgrind"))
+    (ref_dir / "tvdcm_planner.c").write_text(old.stdout)
+    subprocess.run(["make", f"CFLAGS={C_CFLAGS}"], cwd=ref_dir, check=True, capture_output=True)
+    new, ref = [], []
+    for r in range(rounds):
+        for which in ((c_dir, new), (ref_dir, ref))[:: 1 if r % 2 == 0 else -1]:
+            which[1].append(c_harness(which[0], plans)["median_us"])
+    ratio = [a / b for a, b in zip(new, ref)]
+    return {"commit": REFERENCE_DRIVER, "rounds": rounds, "plans_per_round": plans,
+            "median_us": float(np.median(new)), "reference_median_us": float(np.median(ref)),
+            "ratio_per_round": {"median": float(np.median(ratio)), "min": float(min(ratio)), "max": float(max(ratio))},
+            "rounds_us": new, "reference_rounds_us": ref}
+
+
 def _callgrind(out: Path, name: str) -> dict | None:
     """Inclusive instructions per plan by function: ``tvdcm_plan request.txt --bench 11`` plans 12
     times; only plans call the planner, its passes and the stages, so their counts / 12 are per plan."""
@@ -439,8 +472,6 @@ def c_instructions(out: Path) -> dict | None:
     """Instructions per C plan by callgrind (load-independent): in all and per generated stage on
     the default build, and per pass of the driver on a build with its passes out of line
     (``-DTVDCM_PASSES_APART``, the same numbers; inclusive counts, see INSTRUCTIONS_PREVIOUS)."""
-    import shutil
-
     if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
         return None
     counts = _callgrind(out, "default")
@@ -549,6 +580,8 @@ def paper_case_bench(reps: int, workdir: Path) -> dict:
     out["exported_c_instructions_per_plan_before"] = INSTRUCTIONS_BEFORE
     out["exported_c_instructions_per_plan_70fb3d0"] = INSTRUCTIONS_70FB3D0
     out["exported_c_instructions_per_plan_previous"] = INSTRUCTIONS_PREVIOUS
+    out["exported_c_instructions_per_plan_cd198dd"] = INSTRUCTIONS_CD198DD
+    out["exported_c_vs_reference_driver"] = reference_driver_comparison(c_dir, 10, 5 * reps)
     out["exported_c_cflags"] = C_CFLAGS
     out["ratios"] = ratios(timing, ["compiled_planner_plan", "exported_c"],
                            ["numpy_per_sample_loops", "python_floats", "numba", "project_numpy_backend",
