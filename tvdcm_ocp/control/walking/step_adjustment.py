@@ -319,7 +319,6 @@ class StepAdjuster:
         f2 = feet[1] if second else feet[0]
         surface2 = surface_of(terrain, f2, self.sole) if second else None
         k = len(candidates)
-        E = np.array([c[1] for c in candidates])  # (k, 2) offsets, one per step time
         time_cost = [float(c[2]) for c in candidates]
         n_qps, reason = 0, "no candidate surface within reach"
         ranked = []  # (cost, surface, candidate index, x (4,))
@@ -351,6 +350,7 @@ class StepAdjuster:
                     else:
                         reason = f"{surface.name}: QP without a feasible foothold (row violation {violation[i]:.2e} m)"
             else:  # a QP per candidate whose unconstrained optimum breaks a row
+                E = np.array([c[1] for c in candidates])  # (k, 2) offsets, one per step time
                 X, costs, solved = self._solve_each(data, E, np.array(time_cost), rows_on, second, surface.name)
                 n_qps += solved[0]
                 reason = solved[1] or reason
