@@ -177,6 +177,15 @@ def _overlap(a, b) -> bool:
     return True
 
 
+def _landing(i: int, step: Footstep, sole: SoleGeometry, corners: dict):
+    """Footstep i's sole corners, refused where they overlap the other foot's (``corners`` by side)."""
+    landing = step.pose.sole_xy(sole)
+    other = step.side.other
+    if _overlap(landing, corners[other]):
+        raise ConfigError(f"footsteps.steps[{i}]", f"{step.side.value} sole overlaps the {other.value} (stance) sole")
+    return landing
+
+
 @dataclass(frozen=True)
 class FootstepPlan:
     """The footstep plan the planner turns into references.
@@ -217,11 +226,7 @@ class FootstepPlan:
                 step.pose.validated(field)
                 _check_positive(f"{field}.ds_duration", step.ds_duration)
                 _check_positive(f"{field}.ss_duration", step.ss_duration)
-            landing = step.pose.sole_xy(self.sole)
-            other = step.side.other
-            if _overlap(landing, corners[other]):
-                raise ConfigError(f"footsteps.steps[{i}]", f"{step.side.value} sole overlaps the {other.value} (stance) sole")
-            corners[step.side] = landing
+            corners[step.side] = _landing(i, step, self.sole, corners)
 
     def ahead(self, first: int, left: FootPose, right: FootPose, count: int, final_hold: float) -> "FootstepPlan":
         """The plan seen from footstep ``first`` with the feet at ``left``, ``right``: footsteps
@@ -233,10 +238,7 @@ class FootstepPlan:
         if not 0 <= first <= len(self.steps):
             raise ValueError(f"first footstep {first} outside 0 .. {len(self.steps)}")
         steps = self.steps[first:first + count]
-        plan = object.__new__(FootstepPlan)
-        for name, value in (("initial_left", left), ("initial_right", right), ("steps", steps), ("sole", self.sole),
-                            ("final_ds_duration", self.final_ds_duration), ("final_hold", final_hold)):
-            object.__setattr__(plan, name, value)
+        plan = FootstepPlan._unchecked(left, right, steps, self.sole, self.final_ds_duration, final_hold)
         left.validated("footsteps.initial.left")
         right.validated("footsteps.initial.right")
         hold = _check_finite("footsteps.final_hold", final_hold)
@@ -248,14 +250,19 @@ class FootstepPlan:
         stepped = set()  # sides that have stepped: from then on the other side's checks are this plan's
         for i, step in enumerate(steps):
             if step.side.other not in stepped:
-                landing = step.pose.sole_xy(self.sole)
-                if _overlap(landing, corners[step.side.other]):
-                    raise ConfigError(f"footsteps.steps[{i}]", f"{step.side.value} sole overlaps the "
-                                                               f"{step.side.other.value} (stance) sole")
-                corners[step.side] = landing
+                corners[step.side] = _landing(i, step, self.sole, corners)
             stepped.add(step.side)
             if len(stepped) == 2:
                 break
+        return plan
+
+    @staticmethod
+    def _unchecked(left, right, steps: tuple, sole, final_ds_duration, final_hold) -> "FootstepPlan":
+        """The plan of these fields without the constructor's checks: the caller checks what is new."""
+        plan = object.__new__(FootstepPlan)
+        for name, value in (("initial_left", left), ("initial_right", right), ("steps", steps), ("sole", sole),
+                            ("final_ds_duration", final_ds_duration), ("final_hold", final_hold)):
+            object.__setattr__(plan, name, value)
         return plan
 
     def replaced_from(self, first: int, steps) -> "FootstepPlan":
@@ -267,11 +274,8 @@ class FootstepPlan:
         feet = {Side.LEFT: self.initial_left, Side.RIGHT: self.initial_right}
         for step in self.steps[:first]:
             feet[step.side] = step.pose
-        plan = object.__new__(FootstepPlan)
-        for name, value in (("initial_left", self.initial_left), ("initial_right", self.initial_right),
-                            ("steps", self.steps[:first] + tuple(steps)), ("sole", self.sole),
-                            ("final_ds_duration", self.final_ds_duration), ("final_hold", self.final_hold)):
-            object.__setattr__(plan, name, value)
+        plan = FootstepPlan._unchecked(self.initial_left, self.initial_right, self.steps[:first] + tuple(steps),
+                                       self.sole, self.final_ds_duration, self.final_hold)
         plan._check_steps(first, {side: pose.sole_xy(self.sole) for side, pose in feet.items()})
         return plan
 
