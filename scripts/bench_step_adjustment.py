@@ -15,8 +15,9 @@ the same run. Every single-support tick of the walking controller's adjustment s
 
 Reported: the adjustment step's wall time per tick class (median, p90, max), the split of an
 adjusting tick (QP search; re-plan), and the whole control tick (state read to torques) on those
-ticks against the median tick of the walks without adjustment. "Extra" is what the adjustment
-step itself takes on its tick.
+ticks against the median tick of the walks without adjustment, and against the prediction-only
+ticks around each of them in the same walk. "Extra" is what the adjustment step itself takes on
+its tick.
 
     OPENBLAS_NUM_THREADS=1 python scripts/bench_step_adjustment.py
 """
