@@ -491,6 +491,26 @@ def c_instructions(out: Path) -> dict | None:
     return result
 
 
+def cli_bench(workdir: Path, runs: int) -> dict:
+    """Wall time [s] of ``tvdcm plan`` on the Fig. 4 config with the compiled backend, its library
+    cached (one warm-up run first): the whole process, interpreter start-up and imports included."""
+    import yaml
+
+    config = yaml.safe_load((ROOT / "configs" / "fig4_stairs_turn.yaml").read_text())
+    config.setdefault("planner", {})["backend"] = "compiled"
+    path = workdir / "fig4_compiled.yaml"
+    path.write_text(yaml.safe_dump(config))
+    command = [sys.executable, "-m", "tvdcm_ocp.experiments.cli", "plan", str(path), "--out", str(workdir / "p.npz")]
+    subprocess.run(command, check=True, capture_output=True)  # builds or finds the cached library
+    walls = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        subprocess.run(command, check=True, capture_output=True)
+        walls.append(time.perf_counter() - start)
+    return {"config": "configs/fig4_stairs_turn.yaml with planner.backend: compiled", "runs": runs,
+            "median_s": float(np.median(walls)), "min_s": float(min(walls)), "max_s": float(max(walls))}
+
+
 def doubling_ratios(xs, times) -> list[float]:
     return [times[i + 1] / times[i] for i in range(len(xs) - 1)]
 
@@ -944,6 +964,8 @@ def main() -> int:
         results["call_overhead"] = overhead_bench(reps)
         print("scaling", flush=True)
         results["scaling"] = scaling_bench(reps, workdir, args.quick)
+        print("command line", flush=True)
+        results["cli_plan"] = cli_bench(workdir, 3 if args.quick else 7)
     previous = args.out / "planner.json"
     if args.keep_qp and previous.is_file() and "zmp_qp" in json.loads(previous.read_text()):
         results["zmp_qp"] = json.loads(previous.read_text())["zmp_qp"]
@@ -967,6 +989,8 @@ def main() -> int:
         "exported_c_le_25us": {"median_us": tm["exported_c"]["median_us"],
                                "instructions_per_plan": (pc.get("exported_c_instructions_per_plan") or {}).get("plan"),
                                "met": tm["exported_c"]["median_us"] <= 25},
+        "cli_plan_fig4_le_0_4s": {"median_s": results["cli_plan"]["median_s"],
+                                  "met": results["cli_plan"]["median_s"] <= 0.4},
         "zmp_qp_default_backend_le_1ms": {
             "backend": results["zmp_qp"]["default_backend"],
             "median_us": results["zmp_qp"]["backends"][results["zmp_qp"]["default_backend"]]["end_to_end"].get("median_us"),
