@@ -493,7 +493,12 @@ def c_instructions(out: Path) -> dict | None:
 
 def cli_bench(workdir: Path, runs: int) -> dict:
     """Wall time [s] of ``tvdcm plan`` on the Fig. 4 config with the compiled backend, its library
-    cached (one warm-up run first): the whole process, interpreter start-up and imports included."""
+    cached (one warm-up run first): the whole process, interpreter start-up and imports included.
+
+    Timed twice, alternating: as Python runs by default, its bytecode cached after the first import
+    (``PYTHONPYCACHEPREFIX`` in ``workdir``, so the tree stays clean); and with
+    ``PYTHONDONTWRITEBYTECODE=1``, where every run compiles every imported module from source
+    again (some sandboxes set it). The target is read on the first: what a pip-installed user runs."""
     import yaml
 
     config = yaml.safe_load((ROOT / "configs" / "fig4_stairs_turn.yaml").read_text())
@@ -501,14 +506,22 @@ def cli_bench(workdir: Path, runs: int) -> dict:
     path = workdir / "fig4_compiled.yaml"
     path.write_text(yaml.safe_dump(config))
     command = [sys.executable, "-m", "tvdcm_ocp.experiments.cli", "plan", str(path), "--out", str(workdir / "p.npz")]
-    subprocess.run(command, check=True, capture_output=True)  # builds or finds the cached library
-    walls = []
+    cached = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    cached["PYTHONPYCACHEPREFIX"] = str(workdir / "pycache")
+    envs = {"bytecode_cached": cached, "no_bytecode_cache": dict(os.environ, PYTHONDONTWRITEBYTECODE="1")}
+    for env in envs.values():  # builds or finds the cached library; writes the bytecode
+        subprocess.run(command, check=True, capture_output=True, env=env)
+    walls: dict[str, list[float]] = {name: [] for name in envs}
     for _ in range(runs):
-        start = time.perf_counter()
-        subprocess.run(command, check=True, capture_output=True)
-        walls.append(time.perf_counter() - start)
-    return {"config": "configs/fig4_stairs_turn.yaml with planner.backend: compiled", "runs": runs,
-            "median_s": float(np.median(walls)), "min_s": float(min(walls)), "max_s": float(max(walls))}
+        for name, env in envs.items():
+            start = time.perf_counter()
+            subprocess.run(command, check=True, capture_output=True, env=env)
+            walls[name].append(time.perf_counter() - start)
+    out = {"config": "configs/fig4_stairs_turn.yaml with planner.backend: compiled", "runs": runs}
+    for name, w in walls.items():
+        out[name] = {"median_s": float(np.median(w)), "min_s": float(min(w)), "max_s": float(max(w))}
+    out["median_s"] = out["bytecode_cached"]["median_s"]
+    return out
 
 
 def doubling_ratios(xs, times) -> list[float]:
