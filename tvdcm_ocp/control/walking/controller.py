@@ -473,10 +473,11 @@ class WalkingController:
         foot2 = self.footsteps.steps[j + 1].pose if n_next > 1 and p.steps == 2 else None
         b2 = float(b[3]) if foot2 is not None else 0.0
         feet = (self.footsteps.steps[j].pose, foot2)
-        prior = np.zeros(4)
-        prior[:2] = [feet[0].x - self.nominal.steps[j].pose.x, feet[0].y - self.nominal.steps[j].pose.y]
+        nominal1 = self.nominal.steps[j].pose
+        prior = [feet[0].x - nominal1.x, feet[0].y - nominal1.y, 0.0, 0.0]  # offsets already applied [m]
         if foot2 is not None:
-            prior[2:] = [foot2.x - self.nominal.steps[j + 1].pose.x, foot2.y - self.nominal.steps[j + 1].pose.y]
+            nominal2 = self.nominal.steps[j + 1].pose
+            prior[2:] = [foot2.x - nominal2.x, foot2.y - nominal2.y]
         qp_start = time.perf_counter()
         best, n_qps, reason = self.adjuster.solve(stance, side, feet, prior, (float(b[2]), b2), candidates,
                                                   self.terrain)

@@ -212,17 +212,21 @@ class Surface:
     height: float
     box: Box | None = None
 
-    def rows(self, margin: float) -> np.ndarray:
+    def rows(self, margin: float) -> tuple[float, float, float, float, float]:
         """(cx, cy, yaw, half_length, half_width) shrunk by ``margin`` [m]; unbounded for the ground."""
         if self.box is None:
-            return np.array([0.0, 0.0, 0.0, 1e6, 1e6])
+            return _GROUND_ROWS
         b = self.box
-        return np.array([b.center[0], b.center[1], b.yaw, b.size[0] / 2 - margin, b.size[1] / 2 - margin])
+        return (float(b.center[0]), float(b.center[1]), float(b.yaw), b.size[0] / 2 - margin, b.size[1] / 2 - margin)
+
+
+_GROUND_ROWS = (0.0, 0.0, 0.0, 1e6, 1e6)
+GROUND = Surface("ground", 0.0)
 
 
 def surfaces_near(terrain: Terrain | None, x: float, y: float, reach: float) -> list[Surface]:
     """The ground and every block whose centre lies within ``reach`` [m] of (x, y)."""
-    out = [Surface("ground", 0.0)]
+    out = [GROUND]
     if terrain is None:
         return out
     for i, b in enumerate(terrain.boxes):
@@ -234,9 +238,9 @@ def surfaces_near(terrain: Terrain | None, x: float, y: float, reach: float) -> 
 def surface_of(terrain: Terrain | None, pose: FootPose, sole: SoleGeometry) -> Surface:
     """The surface a foothold stands on: the highest block containing its sole centre, or the ground."""
     if terrain is None:
-        return Surface("ground", 0.0)
+        return GROUND
     c = pose.sole_center(sole)
-    best = Surface("ground", 0.0)
+    best = GROUND
     for i, b in enumerate(terrain.boxes):
         if b.contains(c[0], c[1]) and b.height > best.height:
             best = Surface(f"{b.name}[{i}]", b.height, b)
@@ -289,6 +293,8 @@ class StepAdjuster:
         self._reach = np.array([p.max_forward, p.max_backward, p.min_width, p.max_width])
         self._weights = np.array([p.dcm_weight, p.step_weight, p.next_step_weight])
         self._sole = np.array([sole.heel, sole.toe, sole.width])
+        self._reach_list, self._weights_list, self._sole_list = self._reach.tolist(), self._weights.tolist(), \
+            self._sole.tolist()
         self._rows_on = {}  # (ground, foot 2 moves, foot 2 on the ground) -> rows that apply (N_ROWS,)
         for ground in (False, True):
             for second in (False, True):
@@ -330,10 +336,12 @@ class StepAdjuster:
             searched = None
             if self.search is not None:  # every candidate in one compiled call (DAQP inside)
                 pad = [min(i, k - 1) for i in range(p.timings)]  # fewer candidates: the last one repeated
-                packed = [v for x in data for v in (x if isinstance(x, (tuple, list, np.ndarray)) else (x,))]
-                packed += [v for i in pad for v in candidates[i][1]]  # E (2, k) column-major
-                packed += [time_cost[i] for i in pad]
-                packed += rows_on
+                packed = [*b, *self._weights_list, *prior, *data[3], *data[4], *data[5], data[6], *self._reach_list,
+                          *data[8], *data[9], *self._sole_list]  # the inputs in order, flat
+                for i in pad:
+                    packed.extend(candidates[i][1])  # E (2, k) column-major
+                packed.extend([time_cost[i] for i in pad])
+                packed.extend(rows_on)
                 packed.append(1.0 if second else 0.0)
                 try:
                     searched = self.search(packed)
@@ -344,8 +352,8 @@ class StepAdjuster:
                                        searched[2].ravel().tolist())
                 n_qps += k
                 for i in range(k):  # a failed solve shows as rows it breaks, or non-finite numbers
-                    if violation[i] <= self.qp.feasibility_tol and math.isfinite(costs[i]) and all(
-                            math.isfinite(v) for v in X[i]):
+                    x = X[i]  # a NaN or an infinity anywhere makes the sum non-finite
+                    if violation[i] <= self.qp.feasibility_tol and math.isfinite(costs[i] + x[0] + x[1] + x[2] + x[3]):
                         ranked.append((costs[i], surface, i, X[i]))
                     else:
                         reason = f"{surface.name}: QP without a feasible foothold (row violation {violation[i]:.2e} m)"
@@ -363,7 +371,8 @@ class StepAdjuster:
             if not flat_on(terrain, pose, self.sole, surface.height, 0.5 * p.surface_margin):
                 reason = f"{surface.name}: the foothold would straddle an edge"
                 continue
-            outside = distance_outside_hull(dcm, stance_corners + pose.sole_xy(self.sole))
+            outside = 0.0 if _on_sole(dcm, stance, self.sole) or _on_sole(dcm, pose, self.sole) else \
+                distance_outside_hull(dcm, stance_corners + pose.sole_xy(self.sole))  # on a sole: in the hull
             if outside > p.capture_margin:
                 reason = (f"the DCM at touch-down would be {outside:.3f} m outside the next support polygon "
                           f"(beyond the stance foot: no crossing)")
@@ -400,6 +409,14 @@ class StepAdjuster:
                 failure = f"{name}: QP {sol.status}"
         costs = 0.5 * np.einsum("ij,jk,ik->i", X, H, X) + np.einsum("ij,ij->i", G, X) + c0.flat[0] + fixed
         return X, costs, (n, failure)
+
+
+def _on_sole(point, pose: FootPose, sole: SoleGeometry) -> bool:
+    """True when ``point`` (x, y) [m] lies on the sole rectangle at ``pose``."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    dx, dy = point[0] - pose.x, point[1] - pose.y
+    u, v = c * dx + s * dy, -s * dx + c * dy
+    return -sole.heel <= u <= sole.toe and abs(v) <= 0.5 * sole.width
 
 
 def _xyyaw(pose: FootPose) -> tuple[float, float, float]:
