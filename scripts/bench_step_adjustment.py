@@ -17,7 +17,9 @@ Reported: the adjustment step's wall time per tick class (median, p90, max), the
 adjusting tick (QP search; re-plan), and the whole control tick (state read to torques) on those
 ticks against the median tick of the walks without adjustment, and against the prediction-only
 ticks around each of them in the same walk. "Extra" is what the adjustment step itself takes on
-its tick.
+its tick. Apart, from a walk of its own: each adjusting tick's step replayed from its state with
+the caches warm (``adjusted_hot_replay_ms``), what the step costs when the simulator's physics does
+not run between two ticks.
 
     OPENBLAS_NUM_THREADS=1 python scripts/bench_step_adjustment.py
 """
@@ -81,6 +83,50 @@ def timed_walk(setup):
     return result, calls
 
 
+REPLAYS = 20  # hot replays of each adjusting tick
+
+
+def hot_replays(setup) -> list[float]:
+    """The walk again, each adjusting tick's adjustment step replayed REPLAYS times from the state
+    it started in (the controller's attributes, adjustment and capture logs, the gait's footsteps
+    restored; then the state the first call left): the median wall time [ms] per adjusting tick
+    with the caches warm. In the walk, the simulator's physics runs on the same core between two
+    ticks and evicts them; a robot's control thread shares its core with no physics (but does with
+    the whole-body QP, which these replays leave out), so the truth for a robot lies in between."""
+    adjust = walking_controller.WalkingController._adjust
+    hot: list[float] = []
+
+    def snapshot(ctrl):
+        state = dict(ctrl.__dict__)
+        return state, list(ctrl.adjustments), list(ctrl.capture_log), ctrl.gait.footsteps
+
+    def restore(ctrl, saved):
+        state, adjustments, capture_log, footsteps = saved
+        ctrl.__dict__.clear()
+        ctrl.__dict__.update(state)
+        ctrl.adjustments, ctrl.capture_log, ctrl.gait.footsteps = list(adjustments), list(capture_log), footsteps
+
+    def replayed(self, t, m, tau):
+        before, n = snapshot(self), len(self.adjustments)
+        adjust(self, t, m, tau)
+        if len(self.adjustments) > n and self.adjustments[-1].status == "adjusted":
+            after, walls = snapshot(self), []
+            for _ in range(REPLAYS):
+                restore(self, before)
+                start = time.perf_counter()
+                adjust(self, t, m, tau)
+                walls.append(time.perf_counter() - start)
+            restore(self, after)
+            hot.append(float(np.median(walls)) * 1e3)
+
+    walking_controller.WalkingController._adjust = replayed
+    try:
+        simulate_walk(setup)
+    finally:
+        walking_controller.WalkingController._adjust = adjust
+    return hot
+
+
 NEIGHBOURS = 10
 
 
@@ -120,6 +166,7 @@ def main() -> None:
     split = {"qp_search": [], "replan": []}
     whole = {"adjusted": [], "search": [], "without_adjustment": []}
     extra = {"adjusted": [], "search": []}  # whole tick minus the median of its prediction-only neighbours
+    hot = []  # per adjusting tick: the median of its hot replays [ms]
     walks = []
     for direction, speed, fraction in PUSHES:
         setup, variants, _ = parse(pushed(raw, direction, speed, fraction))
@@ -139,6 +186,7 @@ def main() -> None:
                 whole[kind].append(tick[round(t, 9)])
         for kind, values in neighbour_extra(result.loop.log["t"], result.loop.log["time_tick"] * 1e3, kinds).items():
             extra[kind] += values
+        hot += hot_replays(setup)  # a walk of its own: the replays would add to the timed walk's ticks
         split["qp_search"] += [a.qp_time * 1e3 for a in adjusted]
         split["replan"] += [a.replan_time * 1e3 for a in adjusted]
         whole["without_adjustment"] += list(baseline.loop.log["time_tick"] * 1e3)
@@ -155,6 +203,9 @@ def main() -> None:
         "target_extra_ms": 0.5,
         "adjustment_step_ms": {k: stats(v) for k, v in classes.items()},
         "adjusted_tick_split_ms": {k: stats(v) for k, v in split.items()},
+        "adjusted_hot_replay_ms": dict(stats(hot), replays_per_tick=REPLAYS,
+                                       note="the adjustment step of each adjusting tick replayed from its state, "
+                                            "caches warm (no physics between): not the target's measure"),
         "whole_tick_ms": {"on_adjusted_ticks": stats(whole["adjusted"]), "on_search_ticks": stats(whole["search"]),
                           "without_adjustment": stats(whole["without_adjustment"])},
         "whole_tick_extra_over_neighbours_ms": {"on_adjusted_ticks": stats(extra["adjusted"]),
@@ -166,7 +217,8 @@ def main() -> None:
                 "other jobs: medians move by up to ~1.6x between runs",
     }
     atomic_write(Path(args.out), lambda p: p.write_text(json.dumps(out, indent=2) + "\n"), ".json")
-    print(json.dumps({k: out[k] for k in ("adjustment_step_ms", "adjusted_tick_split_ms", "whole_tick_ms",
+    print(json.dumps({k: out[k] for k in ("adjustment_step_ms", "adjusted_tick_split_ms", "adjusted_hot_replay_ms",
+                                          "whole_tick_ms",
                                           "whole_tick_extra_over_neighbours_ms")}, indent=1))
 
 
