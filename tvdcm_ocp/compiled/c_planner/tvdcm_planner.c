@@ -10,13 +10,16 @@
  *      plan_function's in its order: the reverse-time plan is the Python planner's to the bit
  *      (the MPC window amplifies a last-bit change of it to ~1e-11 relative);
  *   3. the MPC window (if TVDCM_MPC_HORIZON > 0) overwrites samples 0..N of DCM, velocity, VRP;
- *   4. block by block from 0: the forward CoM recursion, then two samples at a time alpha, the CoM
+ *   4. from 0 up: the forward CoM recursion and, AHEAD samples behind it (so that the latency-bound
+ *      recursion and the throughput-bound outputs overlap), four samples at a time alpha, the CoM
  *      rates, force (and eCMP with the MPC) and the admissibility checks, with constants hoisted out
  *      of the samples (within ~1e-15 relative of plan_function).
  * x and y, or two samples, go through SSE2's packed doubles where the operations match lane by lane:
  * each lane does the scalar code's IEEE operations, so the numbers are the same (-DTVDCM_NO_SSE2: a
- * pair of doubles instead, the same numbers again). With GCC on x86-64 glibc the per-sample passes
- * are also compiled for AVX2, picked at load by the CPU (see CLONED), the same numbers once more. */
+ * pair of doubles instead, the same numbers again). With GCC or Clang (TVDCM_V4) a sample's x, y, z
+ * (the DCM step) and four samples' rows (the forward outputs) go through quads of doubles the same
+ * way. With GCC on x86-64 glibc the per-sample passes are also compiled for AVX2, picked at load by
+ * the CPU (see CLONED), a quad one register: the same numbers once more. */
 #include "tvdcm_planner.h"
 
 #include <math.h>
@@ -75,6 +78,23 @@ static inline int v2_positive3(v2 a, v2 b, v2 c) {
   return isgreater(a.lo, 0.0) & isgreater(a.hi, 0.0) & isgreater(b.lo, 0.0) & isgreater(b.hi, 0.0)
          & isgreater(c.lo, 0.0) & isgreater(c.hi, 0.0);
 }
+#endif
+
+/* Four doubles where GCC's or Clang's vector extension can lay them over SSE2 (TVDCM_V4): one AVX
+ * register in the AVX2 clones (see CLONED), two SSE2 registers in the others; each lane again does
+ * the scalar code's IEEE operations. v4_shuffle picks lanes: 0-3 of a, 4-7 of b. */
+#if defined(__SSE2__) && !defined(TVDCM_NO_SSE2) && defined(__GNUC__) && defined(__has_builtin)
+#if __has_builtin(__builtin_shufflevector)
+#define TVDCM_V4
+typedef double v4 __attribute__((vector_size(32)));
+typedef long long v4i __attribute__((vector_size(32))); /* a comparison's lanes: -1 true, 0 false */
+typedef double v4u __attribute__((vector_size(32), aligned(8), may_alias)); /* in memory, unaligned */
+/* macros, not functions: a function passing a v4 by value warns outside the AVX clones (-Wpsabi) */
+#define v4_shuffle __builtin_shufflevector
+#define v4_dup(x) ((v4){(x), (x), (x), (x)})
+#define v4_load(p) ((v4)*(const v4u*)(p))
+#define v4_store(p, a) (*(v4u*)(p) = (a))
+#endif
 #endif
 
 #define WINDOW_SIZE (13 + 7 * TVDCM_N_STEPS)
@@ -239,9 +259,6 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
 #define INLINED
 #endif
 
-/* Samples per block of the forward pass (the CoM recursion, then the block's outputs). */
-#define BLOCK 64
-
 /* The segments' constants and sample ranges (eqs. 13, 14, Sec. IV-A).
  *
  * Sample k belongs to the last segment starting at or before t_k = k dt (CasADi's low, numpy's
@@ -392,12 +409,41 @@ static inline void references_two(const tvdcm_planner* restrict pl, tvdcm_plan_r
  *
  * The omega step (heun_omega_reverse) is the latency-bound chain; from omega_k follow
  * omega_dot = omega^2 - alpha^2, b = omega - omega_dot / omega (eq. 10) and the VRP's z (eq. 11),
- * for two samples as the two lanes. The DCM step (heun_affine; x and y as the two lanes, its
- * coefficients for two samples as the lanes) trails it by LAG samples, so its inputs are long done
+ * for two samples as the two lanes. The DCM step (heun_affine; x, y, z as lanes of a quad, or x and y
+ * as the two lanes and z apart without TVDCM_V4; its coefficients for two samples as the lanes of a
+ * pair) trails it by LAG samples, so its inputs are long done
  * when it needs them and the two chains overlap. The references of two samples LEAD samples ahead
  * (further down) join each step: independent of the chains, they fill the time the latency-bound
  * omega chain leaves (computed a block at a time they would stall it, beyond the out-of-order
  * window). */
+#ifdef TVDCM_V4
+/* The DCM and VRP at the sample after the next one computed, (-, x, y, z): a row's x, y, z are lanes 1-3
+ * of the quad that starts one double before it. Lane 0 is the z of the row below: in the VRP a number
+ * (that row's references are done), in the DCM rows, written from the last down, a store that the
+ * row's own overwrites. */
+struct dcm_state {
+  v4 xyz, vrp;
+};
+
+/* DCM and its velocity at sample k from the DCM and VRP at k + 1 (in st): A, c1, b0, h (every lane the
+ * same number) as in heun_affine, lane by lane. Sample 0's rows start the arrays: it goes lane by lane. */
+INLINED static inline void dcm_sample(tvdcm_plan_result* restrict plan, int k, const v4* restrict coef, struct dcm_state* st) {
+  const v4 v0 = k ? v4_load(plan->vrp_rk2[k] - 1) : (v4){0.0, plan->vrp_rk2[0][0], plan->vrp_rk2[0][1], plan->vrp_rk2[0][2]};
+  const v4 x0 = coef[0] * st->xyz + coef[3] * (coef[1] * st->vrp + coef[2] * v0), dx = coef[2] * (x0 - v0);
+  /* the plan equals the reverse-time plan outside the MPC window (which overwrites 0..N) */
+  if (k) {
+    v4_store(plan->dcm_rk2[k] - 1, x0); v4_store(plan->dcm[k] - 1, x0);
+    v4_store(plan->dcm_dot_rk2[k] - 1, dx); v4_store(plan->dcm_dot[k] - 1, dx);
+  } else {
+    int i;
+    for (i = 0; i < 3; ++i) {
+      plan->dcm_rk2[0][i] = plan->dcm[0][i] = x0[i + 1];
+      plan->dcm_dot_rk2[0][i] = plan->dcm_dot[0][i] = dx[i + 1];
+    }
+  }
+  st->xyz = x0; st->vrp = v0;
+}
+#else
 struct dcm_state {
   v2 xy, vrp_xy;        /* DCM and VRP x, y at the sample after the next one computed */
   double z, vrp_z;      /* their z */
@@ -419,6 +465,7 @@ static inline void dcm_sample(tvdcm_plan_result* restrict plan, int k, v2 A, v2 
   v2_store(plan->dcm_dot[k], dxy); plan->dcm_dot[k][2] = dz;
   st->xy = xy0; st->z = z0; st->vrp_xy = vxy0; st->vrp_z = vz0;
 }
+#endif
 
 /* The DCM at samples k and k - 1 (k - 1 alone if `one`): A = ((1 - h b1) - h b0) + h dt b0 b1 and
  * c1 = b1 (1 - dt b0) of both samples as the lanes, b0 = b_{k-1}, b_k and b1 = b_k, b_{k+1}. */
@@ -427,8 +474,17 @@ static inline void dcm_pair(const double* restrict rate, tvdcm_plan_result* rest
   const v2 b0 = v2_load(rate + k - 1), b1 = v2_load(rate + k), unit = v2_dup(1.0);
   const v2 A = v2_add(v2_sub(v2_sub(unit, v2_mul(h, b1)), v2_mul(h, b0)), v2_mul(hdt, v2_mul(b0, b1)));
   const v2 c1 = v2_mul(b1, v2_sub(unit, v2_mul(dt, b0)));
+#ifdef TVDCM_V4
+  const v4 hi[4] = {v4_shuffle(A, A, 1, 1, 1, 1), v4_shuffle(c1, c1, 1, 1, 1, 1), v4_shuffle(b0, b0, 1, 1, 1, 1),
+                    v4_shuffle(h, h, 0, 0, 0, 0)};
+  const v4 lo[4] = {v4_shuffle(A, A, 0, 0, 0, 0), v4_shuffle(c1, c1, 0, 0, 0, 0), v4_shuffle(b0, b0, 0, 0, 0, 0),
+                    hi[3]};
+  if (!one) dcm_sample(plan, k, hi, st);
+  dcm_sample(plan, k - 1, lo, st);
+#else
   if (!one) dcm_sample(plan, k, v2_highs(A, A), v2_highs(c1, c1), v2_highs(b0, b0), h, st);
   dcm_sample(plan, k - 1, v2_lows(A, A), v2_lows(c1, c1), v2_lows(b0, b0), h, st);
+#endif
 }
 
 /* omega_dot, b, g / lambda and the VRP's z (the ZMP's z, which the references left there, + g / lambda)
@@ -473,8 +529,13 @@ INLINED static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_re
   memcpy(plan->dcm_dot[N - 1], plan->dcm_dot_rk2[N - 1], sizeof(plan->dcm_dot[0]));
   memcpy(plan->vrp[N - 1], plan->vrp_rk2[N - 1], sizeof(plan->vrp[0]));
   w1 = s[0]; a1 = s[1];
+#ifdef TVDCM_V4
+  st.xyz = (v4){0.0, s[2], s[3], s[4]};
+  st.vrp = (v4){0.0, plan->vrp_rk2[N - 1][0], plan->vrp_rk2[N - 1][1], plan->vrp_rk2[N - 1][2]};
+#else
   st.xy = v2_set(s[2], s[3]); st.z = s[4];
   st.vrp_xy = v2_load(plan->vrp_rk2[N - 1]); st.vrp_z = plan->vrp_rk2[N - 1][2];
+#endif
   pl->rate[N - 1] = s[8];
   if (constant) g_constant = g / (w1 * w1);
   /* samples k, k - 1 per step (sample 0 alone if N - 1 is odd); the DCM at j, j - 1 */
@@ -626,31 +687,95 @@ static inline v2 outputs_one(tvdcm_plan_result* restrict plan, int k, double mas
   return v2_add(finite, v2_sub(sum, sum));
 }
 
+#ifdef TVDCM_V4
+/* outputs_pair for samples k .. k + 3: their x, y, z as three quads (x0 y0 z0 x1, y1 z1 x2 y2,
+ * z2 x3 y3 z3), lane by lane the same operations. The sums that join `finite` are outputs_pair's, pair
+ * by pair of samples in its grouping (regrouped from the quads' lanes), so an overflow in one is caught
+ * the same way. `good` keeps the lanes of alpha^2 > 0, omega > 0 and zdd + g > 0 (the zdd lanes of the
+ * three height rows, in any order). */
+INLINED static inline void outputs_quad(tvdcm_plan_result* restrict plan, int k, double m, v4* finite, v4i* good) {
+  const double g = TVDCM_GRAVITY;
+  const v4 mass = v4_dup(m);
+  const v4 w = v4_load(plan->omega + k), lam = w * w - v4_load(plan->omega_dot + k);
+  const v4 zero = v4_dup(0.0), gl = v4_dup(g) / lam;
+  const v4 wl[3] = {v4_shuffle(w, w, 0, 0, 0, 1), v4_shuffle(w, w, 1, 1, 2, 2), v4_shuffle(w, w, 2, 3, 3, 3)};
+  const v4 ll[3] = {v4_shuffle(lam, lam, 0, 0, 0, 1), v4_shuffle(lam, lam, 1, 1, 2, 2),
+                    v4_shuffle(lam, lam, 2, 3, 3, 3)};
+  const v4 lift[3] = {{-0.0, -0.0, g, -0.0}, {-0.0, g, -0.0, -0.0}, {g, -0.0, -0.0, g}};
+  const v4 drop[3] = {v4_shuffle(gl, zero, 4, 4, 0, 4), v4_shuffle(gl, zero, 4, 1, 4, 4),
+                      v4_shuffle(gl, zero, 2, 4, 4, 3)};
+  const v4 a2 = v4_load(plan->alpha + k), h0 = v4_load(plan->com_height_ref[k]);
+  const v4 h1 = v4_load(plan->com_height_ref[k] + 4), h2 = v4_load(plan->com_height_ref[k] + 8);
+  const v4 zdd = v4_shuffle(v4_shuffle(h0, h1, 0, 5, 2, 3), h2, 4, 1, 2, 7);
+  v4 t[3], sum;
+  int i;
+  v2_store(plan->alpha + k, v2_sqrt(v2_load(plan->alpha + k)));
+  v2_store(plan->alpha + k + 2, v2_sqrt(v2_load(plan->alpha + k + 2)));
+  *good &= (a2 > zero) & (w > zero) & (zdd + v4_dup(g) > zero);
+  for (i = 0; i < 3; ++i) {
+    const v4 d = v4_load(plan->dcm[k] + 4 * i), c = v4_load(plan->com[k] + 4 * i), v = v4_load(plan->vrp[k] + 4 * i);
+    const v4 acc = ll[i] * (c - v), force = mass * (acc + lift[i]);
+    v4_store(plan->com_dot[k] + 4 * i, wl[i] * (d - c));
+    v4_store(plan->com_ddot[k] + 4 * i, acc);
+    v4_store(plan->force[k] + 4 * i, force);
+#if TVDCM_MPC_HORIZON > 0
+    v4_store(plan->ecmp[k] + 4 * i, v - drop[i]);
+    v4_store(plan->zmp[k] + 4 * i, v - drop[i]);
+#endif
+    t[i] = (d + c) + force;
+  }
+#if TVDCM_MPC_HORIZON == 0
+  (void)drop;
+#endif
+  /* the pairs (x0 y0, x2 y2), (z0 x1, z2 x3), (y1 z1, y3 z3) */
+  sum = (v4_shuffle(t[0], t[1], 0, 1, 6, 7) + v4_shuffle(t[0], t[2], 2, 3, 4, 5)) + v4_shuffle(t[1], t[2], 0, 1, 6, 7);
+  *finite += sum - sum;
+}
+#endif
+
 /* CoM by forward RK2 (eq. 7) from com0: x1 = a x0 + beta xi0 + gamma xi1 (heun_affine with
  * b = omega, r = xi: gamma = h omega1, beta = h omega0 (1 - dt omega1), a = (1 - gamma) - beta;
- * x and y as the two lanes), block by block, then the block's outputs two samples at a time.
- * Inadmissible if a DCM, CoM or force is not finite. */
+ * x and y as the two lanes), AHEAD samples ahead of the outputs, four samples at a time (two, one at
+ * the end; pairs without TVDCM_V4): the latency-bound recursion and the throughput-bound outputs
+ * overlap. Inadmissible if a DCM, CoM or force is not finite. */
+#define AHEAD 8
 CLONED PASS int forward(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
   const double dt = pl->params[0], h = 0.5 * dt, mass = pl->params[2];
   v2 cxy = v2_load(pl->com0), dxy = v2_load(plan->dcm[0]), finite = v2_dup(0.0);
   double cz = pl->com0[2], dz = plan->dcm[0][2], g0 = h * plan->omega[0];
-  int k, lo, hi, bad = 0;
+  int k = 0, c, bad = 0;
+#ifdef TVDCM_V4
+  v4 finite4 = v4_dup(0.0);
+  v4i good = ~(v4i){0, 0, 0, 0};
+#endif
   memcpy(plan->com[0], pl->com0, sizeof(pl->com0));
-  for (lo = 0; lo < N; lo = hi) {
-    hi = N - lo > BLOCK ? lo + BLOCK : N;
-    for (k = lo; k < hi && k < N - 1; ++k) {
-      const double w1 = plan->omega[k + 1], g1 = h * w1;
-      const double beta = g0 * (1.0 - dt * w1), a = (1.0 - g1) - beta;
-      const v2 dxy1 = v2_load(plan->dcm[k + 1]);
-      const double dz1 = plan->dcm[k + 1][2];
-      cxy = v2_add(v2_mul(v2_dup(a), cxy), v2_add(v2_mul(v2_dup(beta), dxy), v2_mul(v2_dup(g1), dxy1)));
-      cz = a * cz + (beta * dz + g1 * dz1);
-      v2_store(plan->com[k + 1], cxy); plan->com[k + 1][2] = cz;
-      dxy = dxy1; dz = dz1; g0 = g1;
+  for (c = 0; c < N - 1; ++c) { /* the CoM at c + 1 */
+    const double w1 = plan->omega[c + 1], g1 = h * w1;
+    const double beta = g0 * (1.0 - dt * w1), a = (1.0 - g1) - beta;
+    const v2 dxy1 = v2_load(plan->dcm[c + 1]);
+    const double dz1 = plan->dcm[c + 1][2];
+    cxy = v2_add(v2_mul(v2_dup(a), cxy), v2_add(v2_mul(v2_dup(beta), dxy), v2_mul(v2_dup(g1), dxy1)));
+    cz = a * cz + (beta * dz + g1 * dz1);
+    v2_store(plan->com[c + 1], cxy); plan->com[c + 1][2] = cz;
+    dxy = dxy1; dz = dz1; g0 = g1;
+    if (c + 1 == k + AHEAD + 3) { /* the outputs of k .. k + 3 */
+#ifdef TVDCM_V4
+      outputs_quad(plan, k, mass, &finite4, &good);
+#else
+      finite = outputs_pair(plan, k, v2_dup(mass), finite, &bad);
+      finite = outputs_pair(plan, k + 2, v2_dup(mass), finite, &bad);
+#endif
+      k += 4;
     }
-    for (k = lo; k + 1 < hi; k += 2) finite = outputs_pair(plan, k, v2_dup(mass), finite, &bad);
-    if (k < hi) finite = outputs_one(plan, k, mass, finite, &bad);
   }
+  for (; k + 1 < N; k += 2) finite = outputs_pair(plan, k, v2_dup(mass), finite, &bad);
+  if (k < N) finite = outputs_one(plan, k, mass, finite, &bad);
+#ifdef TVDCM_V4
+  {
+    int i;
+    for (i = 0; i < 4; ++i) bad |= !good[i] || finite4[i] != 0.0;
+  }
+#endif
   return bad || !(v2_lo(finite) == 0.0 && v2_hi(finite) == 0.0) ? TVDCM_ERR_INADMISSIBLE : TVDCM_OK;
 }
 
