@@ -5,8 +5,8 @@
  * per-sample work itself, writing every number once where the caller reads it:
  *   1. segment table of the footstep window (stage), each segment's constants and sample range;
  *   2. from t_f down to 0, two samples per step: the reverse-time omega recursion, the DCM
- *      recursion LAG samples behind and the references of two samples LEAD samples ahead (the
- *      terminal conditions at t_f from a stage). The operations are
+ *      recursion LAG samples behind (copying the VRP rows, complete there, into the plan's) and the
+ *      references of two samples LEAD samples ahead (the terminal conditions at t_f from a stage). The operations are
  *      plan_function's in its order: the reverse-time plan is the Python planner's to the bit
  *      (the MPC window amplifies a last-bit change of it to ~1e-11 relative);
  *   3. the MPC window (if TVDCM_MPC_HORIZON > 0) overwrites samples 0..N of DCM, velocity, VRP;
@@ -319,17 +319,16 @@ static inline void reference_at(tvdcm_plan_result* restrict plan, const struct s
   plan->com_height_ref[k][0] = z; plan->com_height_ref[k][1] = zd; plan->com_height_ref[k][2] = zdd;
   a2 = (zdd + TVDCM_GRAVITY) / (z - zz);  /* eq. 13 with the eCMP = ZMP */
   plan->alpha[k] = a2;  /* alpha^2 until the forward pass takes its square root */
-  /* the VRP's x, y (eq. 11) of the reverse-time plan and of the plan (the MPC overwrites 0..N) */
-  plan->vrp_rk2[k][0] = plan->vrp[k][0] = zx; plan->vrp_rk2[k][1] = plan->vrp[k][1] = zy;
-  plan->vrp_rk2[k][2] = zz;
+  /* the VRP's x, y (eq. 11) of the reverse-time plan (the DCM step copies its rows into the plan's) */
+  plan->vrp_rk2[k][0] = zx; plan->vrp_rk2[k][1] = zy; plan->vrp_rk2[k][2] = zz;
   plan->phase[k] = c->kind[0]; plan->step_index[k] = c->step[0];
 }
 
 /* Samples k, k + 1 of segment c at local times s (the lanes), both before the segment's end
  * (`height` as in reference_at) or both at it (s = 1, height): reference_at's operations lane by lane
  * (the same bits), two samples' rows of 3 as three pairs of doubles (x0 y0, z0 x1, y1 z1), so that a
- * row pair is three stores. The VRP's rows get the ZMP's z in their z (reference_at's carrier; the
- * reverse recursion overwrites it). */
+ * row pair is three stores. The reverse-time plan's VRP rows get the ZMP's z in their z (reference_at's
+ * carrier; the reverse recursion overwrites it). */
 static inline void references_pair(tvdcm_plan_result* restrict plan, const struct segment_constants* c, int k, v2 s,
                                    const int height) {
   const v2 h = v2_mul(v2_mul(s, s), v2_sub(v2_dup(3.0), v2_mul(v2_dup(2.0), s)));
@@ -357,7 +356,6 @@ static inline void references_pair(tvdcm_plan_result* restrict plan, const struc
   a2 = v2_div(v2_add(zdd, v2_dup(TVDCM_GRAVITY)), v2_sub(z, zz));
   v2_store(plan->alpha + k, a2);
   v2_store(plan->vrp_rk2[k], r0); v2_store(plan->vrp_rk2[k] + 2, r1); v2_store(plan->vrp_rk2[k] + 4, r2);
-  v2_store(plan->vrp[k], r0); v2_store(plan->vrp[k] + 2, r1); v2_store(plan->vrp[k] + 4, r2);
   v2_store(plan->phase + k, v2_load(c->kind)); v2_store(plan->step_index + k, v2_load(c->step));
 }
 
@@ -430,15 +428,17 @@ struct dcm_state {
 INLINED static inline void dcm_sample(tvdcm_plan_result* restrict plan, int k, const v4* restrict coef, struct dcm_state* st) {
   const v4 v0 = k ? v4_load(plan->vrp_rk2[k] - 1) : (v4){0.0, plan->vrp_rk2[0][0], plan->vrp_rk2[0][1], plan->vrp_rk2[0][2]};
   const v4 x0 = coef[0] * st->xyz + coef[3] * (coef[1] * st->vrp + coef[2] * v0), dx = coef[2] * (x0 - v0);
-  /* the plan equals the reverse-time plan outside the MPC window (which overwrites 0..N) */
+  /* the plan equals the reverse-time plan outside the MPC window (which overwrites 0..N): the DCM, its
+   * velocity and the VRP (complete here: the references' x, y, z and the omega step's g / lambda) */
   if (k) {
     v4_store(plan->dcm_rk2[k] - 1, x0); v4_store(plan->dcm[k] - 1, x0);
-    v4_store(plan->dcm_dot_rk2[k] - 1, dx); v4_store(plan->dcm_dot[k] - 1, dx);
+    v4_store(plan->dcm_dot_rk2[k] - 1, dx); v4_store(plan->dcm_dot[k] - 1, dx); v4_store(plan->vrp[k] - 1, v0);
   } else {
     int i;
     for (i = 0; i < 3; ++i) {
       plan->dcm_rk2[0][i] = plan->dcm[0][i] = x0[i + 1];
       plan->dcm_dot_rk2[0][i] = plan->dcm_dot[0][i] = dx[i + 1];
+      plan->vrp[0][i] = v0[i + 1];
     }
   }
   st->xyz = x0; st->vrp = v0;
@@ -458,11 +458,13 @@ static inline void dcm_sample(tvdcm_plan_result* restrict plan, int k, v2 A, v2 
   const double z0 = v2_lo(A) * st->z + v2_lo(h) * (v2_lo(c1) * st->vrp_z + v2_lo(b0) * vz0);
   const v2 dxy = v2_mul(b0, v2_sub(xy0, vxy0));
   const double dz = v2_lo(b0) * (z0 - vz0);
-  /* the plan equals the reverse-time plan outside the MPC window (which overwrites 0..N) */
+  /* the plan equals the reverse-time plan outside the MPC window (which overwrites 0..N): the DCM, its
+   * velocity and the VRP (complete here: the references' x, y, z and the omega step's g / lambda) */
   v2_store(plan->dcm_rk2[k], xy0); plan->dcm_rk2[k][2] = z0;
   v2_store(plan->dcm[k], xy0); plan->dcm[k][2] = z0;
   v2_store(plan->dcm_dot_rk2[k], dxy); plan->dcm_dot_rk2[k][2] = dz;
   v2_store(plan->dcm_dot[k], dxy); plan->dcm_dot[k][2] = dz;
+  v2_store(plan->vrp[k], vxy0); plan->vrp[k][2] = vz0;
   st->xy = xy0; st->z = z0; st->vrp_xy = vxy0; st->vrp_z = vz0;
 }
 #endif
@@ -487,16 +489,15 @@ static inline void dcm_pair(const double* restrict rate, tvdcm_plan_result* rest
 #endif
 }
 
-/* omega_dot, b, g / lambda and the VRP's z (the ZMP's z, which the references left there, + g / lambda)
- * at samples k - 1, k (the lanes) from omega there. */
+/* omega_dot, b, g / lambda and the reverse-time plan's VRP z (the ZMP's z, which the references left
+ * there, + g / lambda) at samples k - 1, k (the lanes) from omega there. */
 static inline void omega_rates(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan, int k, v2 w) {
   const v2 u = v2_mul(w, w), od = v2_sub(u, v2_load(plan->alpha + k - 1));
   const v2 gl = v2_div(v2_dup(TVDCM_GRAVITY), v2_sub(u, od));
   const v2 vz = v2_add(v2_set(plan->vrp_rk2[k - 1][2], plan->vrp_rk2[k][2]), gl);
   v2_store(plan->omega + k - 1, w); v2_store(plan->omega_dot + k - 1, od);
   v2_store(pl->rate + k - 1, v2_sub(w, v2_div(od, w)));
-  v2_store_lo(&plan->vrp_rk2[k - 1][2], vz); v2_store_lo(&plan->vrp[k - 1][2], vz);
-  v2_store_hi(&plan->vrp_rk2[k][2], vz); v2_store_hi(&plan->vrp[k][2], vz);
+  v2_store_lo(&plan->vrp_rk2[k - 1][2], vz); v2_store_hi(&plan->vrp_rk2[k][2], vz);
 }
 
 #define LAG 4   /* even */
@@ -553,7 +554,7 @@ INLINED static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_re
       int i;
       for (i = k; i >= k - 1 && i >= 0; --i) {
         plan->omega[i] = w1; plan->omega_dot[i] = 0.0; pl->rate[i] = w1;
-        plan->vrp_rk2[i][2] = plan->vrp[i][2] = plan->vrp_rk2[i][2] + g_constant;
+        plan->vrp_rk2[i][2] += g_constant;
       }
     } else {
       double w0, wp;
@@ -571,7 +572,7 @@ INLINED static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_re
         const v2 w = v2_dup(w0), u = v2_mul(w, w), od = v2_sub(u, v2_dup(a0));
         const v2 gl = v2_div(v2_dup(g), v2_sub(u, od));
         plan->omega[0] = w0; v2_store_lo(plan->omega_dot, od); v2_store_lo(pl->rate, v2_sub(w, v2_div(od, w)));
-        plan->vrp_rk2[0][2] = plan->vrp[0][2] = plan->vrp_rk2[0][2] + v2_lo(gl);
+        plan->vrp_rk2[0][2] += v2_lo(gl);
       }
     }
     if (j - 1 >= k - 1 + LAG) {
