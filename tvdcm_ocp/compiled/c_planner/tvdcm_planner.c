@@ -6,20 +6,21 @@
  *   1. segment table of the footstep window (stage), each segment's constants and sample range;
  *   2. from t_f down to 0, two samples per step: the reverse-time omega recursion, the DCM
  *      recursion LAG samples behind (copying the VRP rows, complete there, into the plan's) and the
- *      references of two samples LEAD samples ahead (the terminal conditions at t_f from a stage). The operations are
- *      plan_function's in its order: the reverse-time plan is the Python planner's to the bit
- *      (the MPC window amplifies a last-bit change of it to ~1e-11 relative);
+ *      references of two samples LEAD samples ahead (the terminal conditions at t_f from a stage).
+ *      The operations are plan_function's in its order: the reverse-time plan is the Python
+ *      planner's to the bit (the MPC window amplifies a last-bit change of it to ~1e-11 relative);
  *   3. the MPC window (if TVDCM_MPC_HORIZON > 0) overwrites samples 0..N of DCM, velocity, VRP;
- *   4. from 0 up: the forward CoM recursion and, AHEAD samples behind it (so that the latency-bound
- *      recursion and the throughput-bound outputs overlap), four samples at a time alpha, the CoM
- *      rates, force (and eCMP with the MPC) and the admissibility checks, with constants hoisted out
- *      of the samples (within ~1e-15 relative of plan_function).
+ *   4. from 0 up: the forward CoM recursion and alpha, the CoM rates, force (and eCMP with the MPC)
+ *      and the admissibility checks, with constants hoisted out of the samples (within ~1e-15
+ *      relative of plan_function): with quads (below) the outputs four samples at a time AHEAD
+ *      samples behind the recursion, so that the latency-bound recursion and the throughput-bound
+ *      outputs overlap; else block by block, the recursion, then two samples at a time the outputs.
  * x and y, or two samples, go through SSE2's packed doubles where the operations match lane by lane:
  * each lane does the scalar code's IEEE operations, so the numbers are the same (-DTVDCM_NO_SSE2: a
- * pair of doubles instead, the same numbers again). With GCC or Clang (TVDCM_V4) a sample's x, y, z
- * (the DCM step) and four samples' rows (the forward outputs) go through quads of doubles the same
- * way. With GCC on x86-64 glibc the per-sample passes are also compiled for AVX2, picked at load by
- * the CPU (see CLONED), a quad one register: the same numbers once more. */
+ * pair of doubles instead, the same numbers again). With GCC on x86-64 glibc the per-sample passes
+ * are also compiled for AVX2, picked at load by the CPU (see CLONED), the same numbers once more;
+ * there (or compiled for AVX) a sample's x, y, z (the DCM and CoM steps) and four samples' rows (the
+ * forward outputs) go through quads of doubles, one AVX register, the same way (TVDCM_V4). */
 #include "tvdcm_planner.h"
 
 #include <math.h>
@@ -78,23 +79,6 @@ static inline int v2_positive3(v2 a, v2 b, v2 c) {
   return isgreater(a.lo, 0.0) & isgreater(a.hi, 0.0) & isgreater(b.lo, 0.0) & isgreater(b.hi, 0.0)
          & isgreater(c.lo, 0.0) & isgreater(c.hi, 0.0);
 }
-#endif
-
-/* Four doubles where GCC's or Clang's vector extension can lay them over SSE2 (TVDCM_V4): one AVX
- * register in the AVX2 clones (see CLONED), two SSE2 registers in the others; each lane again does
- * the scalar code's IEEE operations. v4_shuffle picks lanes: 0-3 of a, 4-7 of b. */
-#if defined(__SSE2__) && !defined(TVDCM_NO_SSE2) && defined(__GNUC__) && defined(__has_builtin)
-#if __has_builtin(__builtin_shufflevector)
-#define TVDCM_V4
-typedef double v4 __attribute__((vector_size(32)));
-typedef long long v4i __attribute__((vector_size(32))); /* a comparison's lanes: -1 true, 0 false */
-typedef double v4u __attribute__((vector_size(32), aligned(8), may_alias)); /* in memory, unaligned */
-/* macros, not functions: a function passing a v4 by value warns outside the AVX clones (-Wpsabi) */
-#define v4_shuffle __builtin_shufflevector
-#define v4_dup(x) ((v4){(x), (x), (x), (x)})
-#define v4_load(p) ((v4)*(const v4u*)(p))
-#define v4_store(p, a) (*(v4u*)(p) = (a))
-#endif
 #endif
 
 #define WINDOW_SIZE (13 + 7 * TVDCM_N_STEPS)
@@ -242,12 +226,14 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
 
 /* The per-sample passes also as AVX2 clones, the one for the CPU picked once at load (GCC's
  * target_clones, an ifunc: x86-64 glibc). VEX's three-operand instructions need no register copies
- * (about a fifth fewer instructions) and the vectoriser's loops get four lanes. AVX2 without FMA
- * (a separate ISA extension, not enabled here) cannot contract a multiply-add, and each lane does the
- * same IEEE operations: the same numbers. -DTVDCM_NO_AVX2: the SSE2 code alone. */
+ * (about a fifth fewer instructions), the vectoriser's loops get four lanes and the AVX2 clone runs
+ * the quads (TVDCM_V4). AVX2 without FMA (a separate ISA extension, not enabled here) cannot contract
+ * a multiply-add, and each lane does the same IEEE operations: the same numbers. -DTVDCM_NO_AVX2: the
+ * SSE2 code alone. */
 #if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 6 && defined(__x86_64__) && defined(__linux__) \
     && defined(__GLIBC__) && defined(__SSE2__) && !defined(TVDCM_NO_SSE2) && !defined(TVDCM_NO_AVX2) \
     && !defined(__AVX2__)
+#define TVDCM_CLONES
 #define CLONED __attribute__((target_clones("avx2", "default")))
 #else
 #define CLONED
@@ -257,6 +243,31 @@ static int pack(tvdcm_planner* pl, const tvdcm_request* r) {
 #define INLINED __attribute__((always_inline))
 #else
 #define INLINED
+#endif
+
+/* Four doubles (GCC's vector extension, also Clang's), each lane doing the scalar code's IEEE
+ * operations again, where they are one AVX register: compiled for AVX, or in the AVX2 clones (see
+ * CLONED). quads() says whether this code runs them: in the clones whether the CPU has AVX2, i.e. the
+ * AVX2 clone runs (the other one, on other CPUs, would split each quad into SSE2 pairs through memory,
+ * about twice as slow: it runs the pairs). v4_shuffle picks lanes: 0-3 of a, 4-7 of b. */
+#if defined(__SSE2__) && !defined(TVDCM_NO_SSE2) && !defined(TVDCM_NO_AVX2) && defined(__GNUC__) \
+    && defined(__has_builtin) && (defined(__AVX__) || defined(TVDCM_CLONES))
+#if __has_builtin(__builtin_shufflevector)
+#define TVDCM_V4
+typedef double v4 __attribute__((vector_size(32)));
+typedef long long v4i __attribute__((vector_size(32))); /* a comparison's lanes: -1 true, 0 false */
+typedef double v4u __attribute__((vector_size(32), aligned(8), may_alias)); /* in memory, unaligned */
+/* macros, not functions: a function passing a v4 by value warns outside the AVX clones (-Wpsabi) */
+#define v4_shuffle __builtin_shufflevector
+#define v4_dup(x) ((v4){(x), (x), (x), (x)})
+#define v4_load(p) ((v4)*(const v4u*)(p))
+#define v4_store(p, a) (*(v4u*)(p) = (a))
+#ifdef __AVX__
+#define quads() 1
+#else
+#define quads() __builtin_cpu_supports("avx2")
+#endif
+#endif
 #endif
 
 /* The segments' constants and sample ranges (eqs. 13, 14, Sec. IV-A).
@@ -408,45 +419,22 @@ static inline void references_two(const tvdcm_planner* restrict pl, tvdcm_plan_r
  * The omega step (heun_omega_reverse) is the latency-bound chain; from omega_k follow
  * omega_dot = omega^2 - alpha^2, b = omega - omega_dot / omega (eq. 10) and the VRP's z (eq. 11),
  * for two samples as the two lanes. The DCM step (heun_affine; x, y, z as lanes of a quad, or x and y
- * as the two lanes and z apart without TVDCM_V4; its coefficients for two samples as the lanes of a
+ * as the two lanes and z apart without the quads; its coefficients for two samples as the lanes of a
  * pair) trails it by LAG samples, so its inputs are long done
  * when it needs them and the two chains overlap. The references of two samples LEAD samples ahead
  * (further down) join each step: independent of the chains, they fill the time the latency-bound
  * omega chain leaves (computed a block at a time they would stall it, beyond the out-of-order
  * window). */
+/* The DCM and VRP at the sample after the next one computed: x, y and z apart for the pairs; for the
+ * quads (-, x, y, z), a row's x, y, z lanes 1-3 of the quad that starts one double before it. Lane 0
+ * is the z of the row below: in the VRP a number (that row's references are done), in the DCM rows,
+ * written from the last down, a store that the row's own overwrites. */
+struct dcm_state {
+  v2 xy, vrp_xy;
+  double z, vrp_z;
 #ifdef TVDCM_V4
-/* The DCM and VRP at the sample after the next one computed, (-, x, y, z): a row's x, y, z are lanes 1-3
- * of the quad that starts one double before it. Lane 0 is the z of the row below: in the VRP a number
- * (that row's references are done), in the DCM rows, written from the last down, a store that the
- * row's own overwrites. */
-struct dcm_state {
   v4 xyz, vrp;
-};
-
-/* DCM and its velocity at sample k from the DCM and VRP at k + 1 (in st): A, c1, b0, h (every lane the
- * same number) as in heun_affine, lane by lane. Sample 0's rows start the arrays: it goes lane by lane. */
-INLINED static inline void dcm_sample(tvdcm_plan_result* restrict plan, int k, const v4* restrict coef, struct dcm_state* st) {
-  const v4 v0 = k ? v4_load(plan->vrp_rk2[k] - 1) : (v4){0.0, plan->vrp_rk2[0][0], plan->vrp_rk2[0][1], plan->vrp_rk2[0][2]};
-  const v4 x0 = coef[0] * st->xyz + coef[3] * (coef[1] * st->vrp + coef[2] * v0), dx = coef[2] * (x0 - v0);
-  /* the plan equals the reverse-time plan outside the MPC window (which overwrites 0..N): the DCM, its
-   * velocity and the VRP (complete here: the references' x, y, z and the omega step's g / lambda) */
-  if (k) {
-    v4_store(plan->dcm_rk2[k] - 1, x0); v4_store(plan->dcm[k] - 1, x0);
-    v4_store(plan->dcm_dot_rk2[k] - 1, dx); v4_store(plan->dcm_dot[k] - 1, dx); v4_store(plan->vrp[k] - 1, v0);
-  } else {
-    int i;
-    for (i = 0; i < 3; ++i) {
-      plan->dcm_rk2[0][i] = plan->dcm[0][i] = x0[i + 1];
-      plan->dcm_dot_rk2[0][i] = plan->dcm_dot[0][i] = dx[i + 1];
-      plan->vrp[0][i] = v0[i + 1];
-    }
-  }
-  st->xyz = x0; st->vrp = v0;
-}
-#else
-struct dcm_state {
-  v2 xy, vrp_xy;        /* DCM and VRP x, y at the sample after the next one computed */
-  double z, vrp_z;      /* their z */
+#endif
 };
 
 /* DCM and its velocity at sample k from the DCM and VRP at k + 1 (in st): A, c1, b0 (both lanes the
@@ -467,26 +455,50 @@ static inline void dcm_sample(tvdcm_plan_result* restrict plan, int k, v2 A, v2 
   v2_store(plan->vrp[k], vxy0); plan->vrp[k][2] = vz0;
   st->xy = xy0; st->z = z0; st->vrp_xy = vxy0; st->vrp_z = vz0;
 }
+
+#ifdef TVDCM_V4
+/* The same with x, y, z as one quad: A, c1, b0, h in coef (every lane the same number). Sample 0's rows
+ * start the arrays: it goes lane by lane. */
+INLINED static inline void dcm_sample4(tvdcm_plan_result* restrict plan, int k, const v4* restrict coef,
+                                       struct dcm_state* st) {
+  const v4 v0 = k ? v4_load(plan->vrp_rk2[k] - 1) : (v4){plan->vrp_rk2[0][0], plan->vrp_rk2[0][0], plan->vrp_rk2[0][1], plan->vrp_rk2[0][2]};
+  const v4 x0 = coef[0] * st->xyz + coef[3] * (coef[1] * st->vrp + coef[2] * v0), dx = coef[2] * (x0 - v0);
+  if (k) {
+    v4_store(plan->dcm_rk2[k] - 1, x0); v4_store(plan->dcm[k] - 1, x0);
+    v4_store(plan->dcm_dot_rk2[k] - 1, dx); v4_store(plan->dcm_dot[k] - 1, dx); v4_store(plan->vrp[k] - 1, v0);
+  } else {
+    int i;
+    for (i = 0; i < 3; ++i) {
+      plan->dcm_rk2[0][i] = plan->dcm[0][i] = x0[i + 1];
+      plan->dcm_dot_rk2[0][i] = plan->dcm_dot[0][i] = dx[i + 1];
+      plan->vrp[0][i] = v0[i + 1];
+    }
+  }
+  st->xyz = x0; st->vrp = v0;
+}
 #endif
 
 /* The DCM at samples k and k - 1 (k - 1 alone if `one`): A = ((1 - h b1) - h b0) + h dt b0 b1 and
  * c1 = b1 (1 - dt b0) of both samples as the lanes, b0 = b_{k-1}, b_k and b1 = b_k, b_{k+1}. */
-static inline void dcm_pair(const double* restrict rate, tvdcm_plan_result* restrict plan, int k, v2 h, v2 dt,
-                            v2 hdt, struct dcm_state* st, const int one) {
+INLINED static inline void dcm_pair(const double* restrict rate, tvdcm_plan_result* restrict plan, int k, v2 h,
+                                    v2 dt, v2 hdt, struct dcm_state* st, const int one, const int quad) {
   const v2 b0 = v2_load(rate + k - 1), b1 = v2_load(rate + k), unit = v2_dup(1.0);
   const v2 A = v2_add(v2_sub(v2_sub(unit, v2_mul(h, b1)), v2_mul(h, b0)), v2_mul(hdt, v2_mul(b0, b1)));
   const v2 c1 = v2_mul(b1, v2_sub(unit, v2_mul(dt, b0)));
 #ifdef TVDCM_V4
-  const v4 hi[4] = {v4_shuffle(A, A, 1, 1, 1, 1), v4_shuffle(c1, c1, 1, 1, 1, 1), v4_shuffle(b0, b0, 1, 1, 1, 1),
-                    v4_shuffle(h, h, 0, 0, 0, 0)};
-  const v4 lo[4] = {v4_shuffle(A, A, 0, 0, 0, 0), v4_shuffle(c1, c1, 0, 0, 0, 0), v4_shuffle(b0, b0, 0, 0, 0, 0),
-                    hi[3]};
-  if (!one) dcm_sample(plan, k, hi, st);
-  dcm_sample(plan, k - 1, lo, st);
-#else
+  if (quad) {
+    const v4 hi[4] = {v4_shuffle(A, A, 1, 1, 1, 1), v4_shuffle(c1, c1, 1, 1, 1, 1), v4_shuffle(b0, b0, 1, 1, 1, 1),
+                      v4_shuffle(h, h, 0, 0, 0, 0)};
+    const v4 lo[4] = {v4_shuffle(A, A, 0, 0, 0, 0), v4_shuffle(c1, c1, 0, 0, 0, 0), v4_shuffle(b0, b0, 0, 0, 0, 0),
+                      hi[3]};
+    if (!one) dcm_sample4(plan, k, hi, st);
+    dcm_sample4(plan, k - 1, lo, st);
+    return;
+  }
+#endif
+  (void)quad;
   if (!one) dcm_sample(plan, k, v2_highs(A, A), v2_highs(c1, c1), v2_highs(b0, b0), h, st);
   dcm_sample(plan, k - 1, v2_lows(A, A), v2_lows(c1, c1), v2_lows(b0, b0), h, st);
-#endif
 }
 
 /* omega_dot, b, g / lambda and the reverse-time plan's VRP z (the ZMP's z, which the references left
@@ -503,9 +515,9 @@ static inline void omega_rates(tvdcm_planner* restrict pl, tvdcm_plan_result* re
 #define LAG 4   /* even */
 #define LEAD 10 /* even */
 
-/* `constant` is a literal at both call sites (a loop per mode). */
+/* `constant` and `quad` (the DCM step by dcm_sample4) are literals at the call sites (a loop per mode). */
 INLINED static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan,
-                                      const int constant) {
+                                      const int constant, const int quad) {
   const double dt = pl->params[0], h = 0.5 * dt, g = TVDCM_GRAVITY;
   const v2 h2 = v2_dup(h), dt2 = v2_dup(dt), hdt2 = v2_dup(h * dt);
   const double* s = pl->state;
@@ -530,12 +542,11 @@ INLINED static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_re
   memcpy(plan->dcm_dot[N - 1], plan->dcm_dot_rk2[N - 1], sizeof(plan->dcm_dot[0]));
   memcpy(plan->vrp[N - 1], plan->vrp_rk2[N - 1], sizeof(plan->vrp[0]));
   w1 = s[0]; a1 = s[1];
-#ifdef TVDCM_V4
-  st.xyz = (v4){0.0, s[2], s[3], s[4]};
-  st.vrp = (v4){0.0, plan->vrp_rk2[N - 1][0], plan->vrp_rk2[N - 1][1], plan->vrp_rk2[N - 1][2]};
-#else
   st.xy = v2_set(s[2], s[3]); st.z = s[4];
   st.vrp_xy = v2_load(plan->vrp_rk2[N - 1]); st.vrp_z = plan->vrp_rk2[N - 1][2];
+#ifdef TVDCM_V4
+  st.xyz = (v4){s[2], s[2], s[3], s[4]};
+  st.vrp = (v4){plan->vrp_rk2[N - 1][0], plan->vrp_rk2[N - 1][0], plan->vrp_rk2[N - 1][1], plan->vrp_rk2[N - 1][2]};
 #endif
   pl->rate[N - 1] = s[8];
   if (constant) g_constant = g / (w1 * w1);
@@ -576,19 +587,22 @@ INLINED static inline int reverse_loop(tvdcm_planner* restrict pl, tvdcm_plan_re
       }
     }
     if (j - 1 >= k - 1 + LAG) {
-      dcm_pair(pl->rate, plan, j, h2, dt2, hdt2, &st, 0);
+      dcm_pair(pl->rate, plan, j, h2, dt2, hdt2, &st, 0, quad);
       j -= 2;
     }
   }
-  for (; j >= 1; j -= 2) dcm_pair(pl->rate, plan, j, h2, dt2, hdt2, &st, 0);
-  if (j == 0) dcm_pair(pl->rate, plan, 1, h2, dt2, hdt2, &st, 1);
+  for (; j >= 1; j -= 2) dcm_pair(pl->rate, plan, j, h2, dt2, hdt2, &st, 0, quad);
+  if (j == 0) dcm_pair(pl->rate, plan, 1, h2, dt2, hdt2, &st, 1, quad);
   return TVDCM_OK;
 }
 
 /* The segments, then from t_f down: the references and the reverse recursion. */
 CLONED PASS int references_and_reverse(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
   segments(pl, plan);
-  return pl->constant_omega[0] > 0.5 ? reverse_loop(pl, plan, 1) : reverse_loop(pl, plan, 0);
+#ifdef TVDCM_V4
+  if (quads()) return pl->constant_omega[0] > 0.5 ? reverse_loop(pl, plan, 1, 1) : reverse_loop(pl, plan, 0, 1);
+#endif
+  return pl->constant_omega[0] > 0.5 ? reverse_loop(pl, plan, 1, 0) : reverse_loop(pl, plan, 0, 0);
 }
 
 /* The MPC window on samples 0..N (eq. 19) overwrites the plan there: the window's ends, the
@@ -735,49 +749,75 @@ INLINED static inline void outputs_quad(tvdcm_plan_result* restrict plan, int k,
 #endif
 
 /* CoM by forward RK2 (eq. 7) from com0: x1 = a x0 + beta xi0 + gamma xi1 (heun_affine with
- * b = omega, r = xi: gamma = h omega1, beta = h omega0 (1 - dt omega1), a = (1 - gamma) - beta;
- * x and y as the two lanes), AHEAD samples ahead of the outputs, four samples at a time (two, one at
- * the end; pairs without TVDCM_V4): the latency-bound recursion and the throughput-bound outputs
- * overlap. Inadmissible if a DCM, CoM or force is not finite. */
-#define AHEAD 8
-CLONED PASS int forward(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
+ * b = omega, r = xi: gamma = h omega1, beta = h omega0 (1 - dt omega1), a = (1 - gamma) - beta; x and
+ * y as the two lanes and z apart), and the outputs, block by block: the recursion, then the block's
+ * outputs two samples at a time. Inadmissible if a DCM, CoM or force is not finite. */
+#define BLOCK 64
+INLINED static inline int forward_pairs(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
   const double dt = pl->params[0], h = 0.5 * dt, mass = pl->params[2];
   v2 cxy = v2_load(pl->com0), dxy = v2_load(plan->dcm[0]), finite = v2_dup(0.0);
   double cz = pl->com0[2], dz = plan->dcm[0][2], g0 = h * plan->omega[0];
-  int k = 0, c, bad = 0;
+  int k, lo, hi, bad = 0;
+  memcpy(plan->com[0], pl->com0, sizeof(pl->com0));
+  for (lo = 0; lo < N; lo = hi) {
+    hi = N - lo > BLOCK ? lo + BLOCK : N;
+    for (k = lo; k < hi && k < N - 1; ++k) {
+      const double w1 = plan->omega[k + 1], g1 = h * w1;
+      const double beta = g0 * (1.0 - dt * w1), a = (1.0 - g1) - beta;
+      const v2 dxy1 = v2_load(plan->dcm[k + 1]);
+      const double dz1 = plan->dcm[k + 1][2];
+      cxy = v2_add(v2_mul(v2_dup(a), cxy), v2_add(v2_mul(v2_dup(beta), dxy), v2_mul(v2_dup(g1), dxy1)));
+      cz = a * cz + (beta * dz + g1 * dz1);
+      v2_store(plan->com[k + 1], cxy); plan->com[k + 1][2] = cz;
+      dxy = dxy1; dz = dz1; g0 = g1;
+    }
+    for (k = lo; k + 1 < hi; k += 2) finite = outputs_pair(plan, k, v2_dup(mass), finite, &bad);
+    if (k < hi) finite = outputs_one(plan, k, mass, finite, &bad);
+  }
+  return bad || !(v2_lo(finite) == 0.0 && v2_hi(finite) == 0.0) ? TVDCM_ERR_INADMISSIBLE : TVDCM_OK;
+}
+
 #ifdef TVDCM_V4
-  v4 finite4 = v4_dup(0.0);
+/* The same with x, y, z as lanes 0-2 of the quad that starts at the row (lane 3, the next row's x,
+ * goes along, a number, and its store is overwritten by the next row's, but for the last row's), and
+ * AHEAD samples behind the recursion the outputs four samples at a time (two, one at the end), so that
+ * the latency-bound recursion and the throughput-bound outputs overlap (the SSE2 pairs run slower so:
+ * the block loop above keeps them). */
+#define AHEAD 8
+INLINED static inline int forward_quads(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
+  const double dt = pl->params[0], h = 0.5 * dt, mass = pl->params[2];
+  v4 cq = {pl->com0[0], pl->com0[1], pl->com0[2], pl->com0[2]}, dq = v4_load(plan->dcm[0]), finite4 = v4_dup(0.0);
   v4i good = ~(v4i){0, 0, 0, 0};
-#endif
+  v2 finite = v2_dup(0.0);
+  double g0 = h * plan->omega[0];
+  int k = 0, c, i, bad = 0;
   memcpy(plan->com[0], pl->com0, sizeof(pl->com0));
   for (c = 0; c < N - 1; ++c) { /* the CoM at c + 1 */
     const double w1 = plan->omega[c + 1], g1 = h * w1;
     const double beta = g0 * (1.0 - dt * w1), a = (1.0 - g1) - beta;
-    const v2 dxy1 = v2_load(plan->dcm[c + 1]);
-    const double dz1 = plan->dcm[c + 1][2];
-    cxy = v2_add(v2_mul(v2_dup(a), cxy), v2_add(v2_mul(v2_dup(beta), dxy), v2_mul(v2_dup(g1), dxy1)));
-    cz = a * cz + (beta * dz + g1 * dz1);
-    v2_store(plan->com[c + 1], cxy); plan->com[c + 1][2] = cz;
-    dxy = dxy1; dz = dz1; g0 = g1;
+    const v4 d1 = c + 2 < N ? v4_load(plan->dcm[c + 1])
+                            : (v4){plan->dcm[c + 1][0], plan->dcm[c + 1][1], plan->dcm[c + 1][2], plan->dcm[c + 1][2]};
+    cq = v4_dup(a) * cq + (v4_dup(beta) * dq + v4_dup(g1) * d1);
+    if (c + 2 < N) v4_store(plan->com[c + 1], cq);
+    else { plan->com[c + 1][0] = cq[0]; plan->com[c + 1][1] = cq[1]; plan->com[c + 1][2] = cq[2]; }
+    dq = d1; g0 = g1;
     if (c + 1 == k + AHEAD + 3) { /* the outputs of k .. k + 3 */
-#ifdef TVDCM_V4
       outputs_quad(plan, k, mass, &finite4, &good);
-#else
-      finite = outputs_pair(plan, k, v2_dup(mass), finite, &bad);
-      finite = outputs_pair(plan, k + 2, v2_dup(mass), finite, &bad);
-#endif
       k += 4;
     }
   }
   for (; k + 1 < N; k += 2) finite = outputs_pair(plan, k, v2_dup(mass), finite, &bad);
   if (k < N) finite = outputs_one(plan, k, mass, finite, &bad);
-#ifdef TVDCM_V4
-  {
-    int i;
-    for (i = 0; i < 4; ++i) bad |= !good[i] || finite4[i] != 0.0;
-  }
-#endif
+  for (i = 0; i < 4; ++i) bad |= !good[i] || finite4[i] != 0.0;
   return bad || !(v2_lo(finite) == 0.0 && v2_hi(finite) == 0.0) ? TVDCM_ERR_INADMISSIBLE : TVDCM_OK;
+}
+#endif
+
+CLONED PASS int forward(tvdcm_planner* restrict pl, tvdcm_plan_result* restrict plan) {
+#ifdef TVDCM_V4
+  if (quads()) return forward_quads(pl, plan);
+#endif
+  return forward_pairs(pl, plan);
 }
 
 /* Every stage on the packed inputs already in pl, then the admissibility check. */
