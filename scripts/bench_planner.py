@@ -700,7 +700,9 @@ def overhead_bench(reps: int) -> dict:
 
 def scaling_bench(reps: int, workdir: Path, quick: bool) -> dict:
     """CompiledPlanner.plan -> Plan, the exported C and the floats baseline per horizon (N = 100)
-    and per MPC window (6 s); the Python implementations interleaved at each point."""
+    and per MPC window (6 s). Every point of a sweep runs in the same rounds (the Python ones
+    interleaved, each point's C harness once between two rounds): the doubling ratios compare
+    points timed side by side, not minutes apart while this machine's speed drifts."""
     horizons = [1.5, 3.0, 6.0, 12.0, 24.0]
     windows = [50, 100, 200, 400, 800]
     keys = ("compiled_planner_plan_us", "compiled_planner_plan_p90_us", "exported_c_us", "exported_c_p90_us",
@@ -708,42 +710,50 @@ def scaling_bench(reps: int, workdir: Path, quick: bool) -> dict:
     out = {"horizon": {"seconds": horizons, "samples": [], **{k: [] for k in keys}},
            "mpc_window": {"N": windows, **{k: [] for k in keys}}}
     params = PlannerParams(dt=0.005)
-    for horizon in horizons:
-        footsteps = walk_of_duration(horizon)
-        n = n_samples(footsteps.duration, params.dt)
-        out["horizon"]["samples"].append(n)
-        _scaling_point(out["horizon"], footsteps, params, 100, reps, workdir, quick)
-        h = out["horizon"]
-        print(f"  horizon {horizon:5.1f} s ({n} samples): plan {h['compiled_planner_plan_us'][-1]:8.1f} us, "
-              f"C {h['exported_c_us'][-1]:8.1f} us, floats {h['python_floats_us'][-1]:9.0f} us", flush=True)
-    footsteps = walk_of_duration(6.0)
-    for horizon in windows:
-        _scaling_point(out["mpc_window"], footsteps, params, horizon, reps, workdir, quick)
-        w = out["mpc_window"]
-        print(f"  MPC window N = {horizon:4d}: plan {w['compiled_planner_plan_us'][-1]:8.1f} us, "
-              f"C {w['exported_c_us'][-1]:8.1f} us, floats {w['python_floats_us'][-1]:9.0f} us", flush=True)
-    for key in ("horizon", "mpc_window"):
+    walks = [walk_of_duration(h) for h in horizons]
+    out["horizon"]["samples"] = [n_samples(f.duration, params.dt) for f in walks]
+    _scaling_series(out["horizon"], [(f, params, 100) for f in walks], reps, workdir, quick)
+    six = walk_of_duration(6.0)
+    _scaling_series(out["mpc_window"], [(six, params, n) for n in windows], reps, workdir, quick)
+    for key, label, points in (("horizon", "horizon {:5.1f} s", horizons), ("mpc_window", "MPC window N = {:4d}", windows)):
+        s = out[key]
+        for i, point in enumerate(points):
+            print(f"  {label.format(point)}: plan {s['compiled_planner_plan_us'][i]:8.1f} us, "
+                  f"C {s['exported_c_us'][i]:8.1f} us, floats {s['python_floats_us'][i]:9.0f} us", flush=True)
         for impl in ("compiled_planner_plan_us", "exported_c_us", "exported_c_min_us", "python_floats_us"):
-            out[key][impl.replace("_us", "_doubling_ratio")] = doubling_ratios(out[key].get("N", horizons),
-                                                                               out[key][impl])
+            s[impl.replace("_us", "_doubling_ratio")] = doubling_ratios(points, s[impl])
     return out
 
 
-def _scaling_point(store, footsteps, params, horizon, reps, workdir, quick):
-    weights = MpcParams(horizon=horizon)
-    rk2 = CompiledPlanner.for_footsteps(footsteps, params, None, OPTIONS).plan(footsteps, params)
-    dcm0, dcm_dot0 = rk2.dcm[0] + PUSH, np.zeros(3)
-    planner = CompiledPlanner.for_footsteps(footsteps, params, weights, OPTIONS)
-    fns = {"plan": lambda: planner.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0),
-           "floats": lambda: float_planner(footsteps, params, horizon, dcm0, dcm_dot0)}
-    timing = interleaved(fns, {"plan": 40, "floats": 1}, 4 if quick else 10)
-    store["compiled_planner_plan_us"].append(timing["plan"]["median_us"])
-    store["compiled_planner_plan_p90_us"].append(timing["plan"]["p90_us"])
-    store["python_floats_us"].append(timing["floats"]["median_us"])
-    c = c_bench(footsteps, params, horizon, 2 * reps, workdir, dcm0)
-    store["exported_c_us"].append(c["median_us"])
-    store["exported_c_p90_us"].append(c["p90_us"])
-    store["exported_c_min_us"].append(c["min_us"])
+def _scaling_series(store, cases, reps, workdir, quick):
+    """The points ``cases`` ((footsteps, params, MPC window), ...) timed in the same rounds."""
+    fns, per_round, c_dirs = {}, {}, []
+    for i, (footsteps, params, horizon) in enumerate(cases):
+        rk2 = CompiledPlanner.for_footsteps(footsteps, params, None, OPTIONS).plan(footsteps, params)
+        dcm0, dcm_dot0 = rk2.dcm[0] + PUSH, np.zeros(3)
+        planner = CompiledPlanner.for_footsteps(footsteps, params, MpcParams(horizon=horizon), OPTIONS)
+        fns[f"plan{i}"] = (lambda planner=planner, f=footsteps, p=params, d=dcm0, v=dcm_dot0:
+                           planner.plan(f, p, dcm0=d, dcm_dot0=v))
+        fns[f"floats{i}"] = (lambda f=footsteps, p=params, h=horizon, d=dcm0, v=dcm_dot0: float_planner(f, p, h, d, v))
+        per_round[f"plan{i}"], per_round[f"floats{i}"] = 40, 1
+        c_dirs.append(export_c_dir(footsteps, params, horizon, workdir, dcm0))
+    rounds = 4 if quick else 10
+    c_runs = [[] for _ in cases]
+    plans = max(2 * reps * C_RUNS // rounds, 200)  # as many C plans per point as C_RUNS runs of 2 reps
+
+    def c_round(r):
+        for i in (range(len(cases)) if r % 2 == 0 else reversed(range(len(cases)))):
+            c_runs[i].append(c_harness(c_dirs[i], plans))
+
+    timing = interleaved(fns, per_round, rounds, between=c_round)
+    for i in range(len(cases)):
+        store["compiled_planner_plan_us"].append(timing[f"plan{i}"]["median_us"])
+        store["compiled_planner_plan_p90_us"].append(timing[f"plan{i}"]["p90_us"])
+        store["python_floats_us"].append(timing[f"floats{i}"]["median_us"])
+        c = merge_c_runs(c_runs[i])
+        store["exported_c_us"].append(c["median_us"])
+        store["exported_c_p90_us"].append(c["p90_us"])
+        store["exported_c_min_us"].append(c["min_us"])
 
 
 def qp_bench(reps: int) -> dict:
