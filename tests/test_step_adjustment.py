@@ -213,6 +213,21 @@ def test_the_hull_distance_of_the_capture_check_equals_the_support_polygons():
     assert (ours == 0).sum() > 20 and (ours > 0).sum() > 20  # both sides sampled
 
 
+def test_a_point_on_either_sole_is_on_it_and_inside_the_hull_the_capture_check_skips():
+    from tvdcm_ocp.control.walking.step_adjustment import _on_sole, distance_outside_hull
+    from tvdcm_ocp.planning.support_polygon import sole_rectangle, support_polygon
+
+    rng = np.random.default_rng(12)
+    a, b = FootPose(0.0, 0.085, 0.0, 0.1), FootPose(0.3, -0.1, 0.0, -0.2)
+    corners = np.vstack([a.sole_corners(SOLE)[:, :2], b.sole_corners(SOLE)[:, :2]])
+    points = rng.uniform([-0.3, -0.3], [0.5, 0.3], size=(2000, 2))
+    for pose in (a, b):
+        on = np.array([_on_sole(p, pose, SOLE) for p in points])
+        inside = support_polygon([sole_rectangle(pose, SOLE)]).distance_outside(points) == 0.0
+        assert (on == inside).all() and on.sum() > 50  # the rectangle test is the sole's polygon's
+        assert all(distance_outside_hull(p, corners) == 0.0 for p in points[on])
+
+
 @pytest.mark.parametrize("steps", [1, 2])
 def test_the_compiled_search_finds_every_step_times_qp_optimum(steps):
     """DAQP mapped over the step times inside one compiled Function (the adjusting tick's path)

@@ -293,8 +293,9 @@ class StepAdjuster:
         self._reach = np.array([p.max_forward, p.max_backward, p.min_width, p.max_width])
         self._weights = np.array([p.dcm_weight, p.step_weight, p.next_step_weight])
         self._sole = np.array([sole.heel, sole.toe, sole.width])
-        self._reach_list, self._weights_list, self._sole_list = self._reach.tolist(), self._weights.tolist(), \
-            self._sole.tolist()
+        self._reach_list = self._reach.tolist()  # floats for the packed search input
+        self._weights_list = self._weights.tolist()
+        self._sole_list = self._sole.tolist()
         self._rows_on = {}  # (ground, foot 2 moves, foot 2 on the ground) -> rows that apply (N_ROWS,)
         for ground in (False, True):
             for second in (False, True):
@@ -352,7 +353,7 @@ class StepAdjuster:
                                        searched[2].ravel().tolist())
                 n_qps += k
                 for i in range(k):  # a failed solve shows as rows it breaks, or non-finite numbers
-                    x = X[i]  # a NaN or an infinity anywhere makes the sum non-finite
+                    x = X[i]  # a NaN or an infinity anywhere makes the sum non-finite (so would |x| ~ 1e308)
                     if violation[i] <= self.qp.feasibility_tol and math.isfinite(costs[i] + x[0] + x[1] + x[2] + x[3]):
                         ranked.append((costs[i], surface, i, X[i]))
                     else:
