@@ -218,12 +218,13 @@ def test_a_point_on_either_sole_is_on_it_and_inside_the_hull_the_capture_check_s
     from tvdcm_ocp.planning.support_polygon import sole_rectangle, support_polygon
 
     rng = np.random.default_rng(12)
+    sole = SoleGeometry(0.07, 0.14, 0.12)  # heel and toe apart: a swap of them would show
     a, b = FootPose(0.0, 0.085, 0.0, 0.1), FootPose(0.3, -0.1, 0.0, -0.2)
-    corners = np.vstack([a.sole_corners(SOLE)[:, :2], b.sole_corners(SOLE)[:, :2]])
+    corners = np.vstack([a.sole_corners(sole)[:, :2], b.sole_corners(sole)[:, :2]])
     points = rng.uniform([-0.3, -0.3], [0.5, 0.3], size=(2000, 2))
     for pose in (a, b):
-        on = np.array([_on_sole(p, pose, SOLE) for p in points])
-        inside = support_polygon([sole_rectangle(pose, SOLE)]).distance_outside(points) == 0.0
+        on = np.array([_on_sole(p, pose, sole) for p in points])
+        inside = support_polygon([sole_rectangle(pose, sole)]).distance_outside(points) == 0.0
         assert (on == inside).all() and on.sum() > 50  # the rectangle test is the sole's polygon's
         assert all(distance_outside_hull(p, corners) == 0.0 for p in points[on])
 
