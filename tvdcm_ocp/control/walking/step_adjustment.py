@@ -290,12 +290,10 @@ class StepAdjuster:
                 options, link_flags=options.link_flags + bundled_solver_flags("daqp")))
         self.qp = DenseQp(4, N_ROWS, params.backend)
         p = params
-        self._reach = np.array([p.max_forward, p.max_backward, p.min_width, p.max_width])
-        self._weights = np.array([p.dcm_weight, p.step_weight, p.next_step_weight])
-        self._sole = np.array([sole.heel, sole.toe, sole.width])
-        self._reach_list = self._reach.tolist()  # floats for the packed search input
-        self._weights_list = self._weights.tolist()
-        self._sole_list = self._sole.tolist()
+        # floats: they go into the packed search input on every adjusting tick
+        self._reach = tuple(map(float, (p.max_forward, p.max_backward, p.min_width, p.max_width)))
+        self._weights = tuple(map(float, (p.dcm_weight, p.step_weight, p.next_step_weight)))
+        self._sole = tuple(map(float, (sole.heel, sole.toe, sole.width)))
         self._rows_on = {}  # (ground, foot 2 moves, foot 2 on the ground) -> rows that apply (N_ROWS,)
         for ground in (False, True):
             for second in (False, True):
@@ -331,14 +329,15 @@ class StepAdjuster:
         ranked = []  # (cost, surface, candidate index, x (4,))
         for surface in surfaces_near(terrain, stance.x, stance.y, p.reach):
             rows_on = self._rows_on[(surface.box is None, second, surface2 is None or surface2.box is None)]
-            data = (b, self._weights, prior, _xyyaw(stance), _xyyaw(feet[0]), _xyyaw(f2),
-                    1.0 if side is Side.LEFT else -1.0, self._reach, surface.rows(p.surface_margin),
-                    (surface2 or surface).rows(p.surface_margin), self._sole)
+            poses = (_xyyaw(stance), _xyyaw(feet[0]), _xyyaw(f2))
+            sign = 1.0 if side is Side.LEFT else -1.0
+            boxes = (surface.rows(p.surface_margin), (surface2 or surface).rows(p.surface_margin))
+            data = (b, self._weights, prior, *poses, sign, self._reach, *boxes, self._sole)
             searched = None
             if self.search is not None:  # every candidate in one compiled call (DAQP inside)
                 pad = [min(i, k - 1) for i in range(p.timings)]  # fewer candidates: the last one repeated
-                packed = [*b, *self._weights_list, *prior, *data[3], *data[4], *data[5], data[6], *self._reach_list,
-                          *data[8], *data[9], *self._sole_list]  # the inputs in order, flat
+                packed = [*b, *self._weights, *prior, *poses[0], *poses[1], *poses[2], sign, *self._reach,
+                          *boxes[0], *boxes[1], *self._sole]  # data, flat, in order
                 for i in pad:
                     packed.extend(candidates[i][1])  # E (2, k) column-major
                 packed.extend([time_cost[i] for i in pad])
