@@ -28,7 +28,7 @@ from tvdcm_ocp.control.dcm_controller import DcmReference
 from tvdcm_ocp.control.reference import ControlTarget, Measurement, PlanSampler
 from tvdcm_ocp.control.walking.gait import ContactParams, GaitPhase, GaitStateMachine, Transition
 from tvdcm_ocp.control.walking.step_adjustment import (StepAdjuster, StepAdjustment, StepAdjustmentParams,
-                                                       adjusted_plan, points_across, time_budget)
+                                                       adjusted_plan, points_across, predict_touchdown)
 from tvdcm_ocp.control.walking.swing import RetargetedSwing, SwingParams, SwingTrajectory, swept_height
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, SolverError
@@ -36,8 +36,7 @@ from tvdcm_ocp.planning.mpc import plan_with_constrained_mpc, plan_with_mpc, unb
 from tvdcm_ocp.compiled.omega_nlp import solve_omega_nlp  # IPOPT or the compiled solver, by nlp.solver
 from tvdcm_ocp.planning.omega_nlp import (OmegaBounds, OmegaNlpParams, height_reference, plan_with_height,
                                           reverse_time_omega)
-from tvdcm_ocp.planning.capture import (CopAuthority, RateIntegral, capture_offset_xy,
-                                        constant_omega_transition, foot_sensitivity)
+from tvdcm_ocp.planning.capture import RateIntegral, foot_sensitivity
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams
@@ -425,32 +424,26 @@ class WalkingController:
         ds = self._preview.steps[0].ds_duration
         touchdown = ds + ss_now  # plan time
         omega_now, _ = self._omega_now(tau)
-        (cx, cy, _), (vx, vy, _) = m.com.tolist(), m.com_velocity.tolist()
-        xi = (cx + vx / omega_now, cy + vy / omega_now)  # measured_dcm's x, y (eq. 6) in floats
-        rk2, vrp, dt, n = plan.extra["dcm_rk2"], plan.extra["vrp_rk2"], plan.dt, plan.n
-
-        def at(a: np.ndarray, time_: float) -> tuple[float, float]:  # (x, y), linear on the plan's uniform grid
-            i = min(max(int(time_ / dt), 0), n - 2)
-            w = min(max(time_ / dt - i, 0.0), 1.0)
-            x0, y0, _, x1, y1, _ = a[i:i + 2].ravel().tolist()
-            return (1.0 - w) * x0 + w * x1, (1.0 - w) * y0 + w * y1
-
-        here, nominal_dcm = at(rk2, tau), at(rk2, touchdown)
-        error = (xi[0] - here[0], xi[1] - here[1])
         side = gait.swing_side
         stance = gait.landed[1 if side is Side.LEFT else 0]
-        zmp = at(vrp, tau)  # the reference ZMP (no moments): the blend's moves off the foot
-        cop = CopAuthority.on_sole(zmp, (stance.x, stance.y), stance.yaw, sole.heel, sole.toe, sole.width,
-                                   p.cop_share)
-
-        upto = min(int((ds + max(ss_now, self.nominal.steps[j].ss_duration)) / dt) + 3, n)  # latest touch-down
+        nominal_ss = self.nominal.steps[j].ss_duration
+        upto = min(int((ds + max(ss_now, nominal_ss)) / plan.dt) + 3, plan.n)  # latest touch-down
         if self._rate is None or self._rate[1] != upto or not _same_omega(self._rate[0], plan):
             self._rate = (plan, upto, RateIntegral(plan.t[:upto], plan.omega[:upto], plan.omega_dot[:upto]))
         elif self._rate[0] is not plan:  # the same omega: later ticks find this plan by identity
             self._rate = (plan, upto, self._rate[2])
         rate = self._rate[2]
-        now = capture_offset_xy(*error, rate.transition(tau, touchdown), cop)  # the DCM offset at the nominal touch-down
-        const = capture_offset_xy(*error, constant_omega_transition(omega_now, tau, touchdown), cop)
+        (cx, cy, _), (vx, vy, _) = m.com.tolist(), m.com_velocity.tolist()
+        values = (tau, ds, ss_now, elapsed, nominal_ss, omega_now, cx, cy, vx, vy, stance.x, stance.y, stance.yaw,
+                  sole.heel, sole.toe, sole.width, p.cop_share, p.min_swing, p.min_remaining, p.timings,
+                  p.time_weight, plan.dt)
+        compiled = self.adjuster.compiled
+        if compiled is not None:  # the same numbers as predict_touchdown
+            head, candidates = compiled.predict(plan, rate, values)
+            error, now, const = head[0:2], head[2:4], head[4:6]
+        else:
+            (error, now, const), candidates = predict_touchdown(plan.extra["dcm_rk2"], plan.extra["vrp_rk2"], rate,
+                                                                values)
         self.capture_log.append((t, math.hypot(*error), math.hypot(*now), math.hypot(*const)))
         if self._adjusting != j and math.hypot(*now) <= p.trigger:
             return
@@ -459,14 +452,6 @@ class WalkingController:
                                     "refused: the DCM heads beyond the stance foot (no crossing): balance only")
             return
         self._adjusting = j
-        nominal_ss = self.nominal.steps[j].ss_duration
-        candidates = []  # (duration, offset to absorb, time cost, predicted DCM) per candidate touch-down
-        durations = time_budget(p, elapsed, ss_now, nominal_ss)
-        for d, phi in zip(durations, rate.transitions(tau, [ds + d for d in durations])):
-            (px, py), (ox, oy) = at(rk2, ds + d), capture_offset_xy(error[0], error[1], phi, cop)
-            dcm = (px + ox, py + oy)
-            candidates.append((d, (dcm[0] - nominal_dcm[0], dcm[1] - nominal_dcm[1]),
-                               p.time_weight * (nominal_ss - d) ** 2, dcm))
         k = min(int(round(touchdown / plan.dt)), plan.n - 1)
         b = self._touchdown_sensitivity(k)
         n_next = len(self._preview.steps)
@@ -479,8 +464,8 @@ class WalkingController:
             nominal2 = self.nominal.steps[j + 1].pose
             prior[2:] = [foot2.x - nominal2.x, foot2.y - nominal2.y]
         qp_start = time.perf_counter()
-        best, n_qps, reason = self.adjuster.solve(stance, side, feet, prior, (float(b[2]), b2), candidates,
-                                                  self.terrain)
+        solve = self.adjuster.solve if compiled is None else self.adjuster.solve_compiled
+        best, n_qps, reason = solve(stance, side, feet, prior, (float(b[2]), b2), candidates, self.terrain)
         qp_time = time.perf_counter() - qp_start
         if best is None:
             self._record_adjustment(t, j, now, (), ss_now, math.nan, "", n_qps, start, f"refused: {reason}",

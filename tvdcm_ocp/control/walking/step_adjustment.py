@@ -38,7 +38,9 @@ import numpy as np
 
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags, packed_inputs
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
+from tvdcm_ocp.control.walking.step_decision import CAND, CompiledStepDecision, candidate_tuples, residual
 from tvdcm_ocp.errors import CodegenError, ConfigError
+from tvdcm_ocp.planning.capture import CopAuthority, RateIntegral, capture_offset_xy, constant_omega_transition
 from tvdcm_ocp.planning.support_polygon import hull_of_sorted
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
 from tvdcm_ocp.references.generators import sole_heights
@@ -224,15 +226,19 @@ _GROUND_ROWS = (0.0, 0.0, 0.0, 1e6, 1e6)
 GROUND = Surface("ground", 0.0)
 
 
-def surfaces_near(terrain: Terrain | None, x: float, y: float, reach: float) -> list[Surface]:
-    """The ground and every block whose centre lies within ``reach`` [m] of (x, y)."""
-    out = [GROUND]
+def near_boxes(terrain: Terrain | None, x: float, y: float, reach: float) -> list[int]:
+    """Indices of the blocks whose centre lies within ``reach`` [m] of (x, y), plus their half
+    diagonal."""
     if terrain is None:
-        return out
-    for i, b in enumerate(terrain.boxes):
-        if math.hypot(b.center[0] - x, b.center[1] - y) <= reach + 0.5 * math.hypot(*b.size):
-            out.append(Surface(f"{b.name}[{i}]", b.height, b))
-    return out
+        return []
+    return [i for i, b in enumerate(terrain.boxes)
+            if math.hypot(b.center[0] - x, b.center[1] - y) <= reach + 0.5 * math.hypot(*b.size)]
+
+
+def surfaces_near(terrain: Terrain | None, x: float, y: float, reach: float) -> list[Surface]:
+    """The ground and every block of :func:`near_boxes`."""
+    return [GROUND] + [Surface(f"{terrain.boxes[i].name}[{i}]", terrain.boxes[i].height, terrain.boxes[i])
+                       for i in near_boxes(terrain, x, y, reach)]
 
 
 def surface_of(terrain: Terrain | None, pose: FootPose, sole: SoleGeometry) -> Surface:
@@ -289,6 +295,9 @@ class StepAdjuster:
             self.search = CompiledKernel.build(packed_inputs(step_search_function(params.timings)), replace(
                 options, link_flags=options.link_flags + bundled_solver_flags("daqp")))
         self.qp = DenseQp(4, N_ROWS, params.backend)
+        # DAQP compiled: the prediction and the whole decision in C (None: the Python path)
+        self.compiled = CompiledStepDecision.build(params.timings, options) if self.search is not None else None
+        self._near = None  # (terrain, stance x, y, surfaces, their box indices (int64, -1 the ground))
         p = params
         # floats: they go into the packed search input on every adjusting tick
         self._reach = tuple(map(float, (p.max_forward, p.max_backward, p.min_width, p.max_width)))
@@ -380,6 +389,43 @@ class StepAdjuster:
             residual = math.hypot(b[0] * x[0] + b[1] * x[2] - e[0], b[0] * x[1] + b[1] * x[3] - e[1])
             return (cost, np.array(x), residual, duration, surface), n_qps, reason
         return None, n_qps, reason
+
+    def solve_compiled(self, stance: FootPose, side: Side, feet: tuple[FootPose, FootPose | None], prior,
+                       b: tuple[float, float], candidates: tuple[float, ...], terrain: Terrain | None):
+        """:meth:`solve` in C (:mod:`.step_decision`) on ``candidates``, the flat candidates of the
+        compiled prediction just made (CAND floats each): the same (best, n_qps, reason)."""
+        p = self.params
+        second = feet[1] is not None and p.steps == 2
+        f2 = feet[1] if second else feet[0]
+        near = self._near
+        if near is None or near[0] is not terrain or near[1] != stance.x or near[2] != stance.y:
+            boxes = near_boxes(terrain, stance.x, stance.y, p.reach)  # the stance foot stays for a swing
+            surfaces = [GROUND] + [Surface(f"{terrain.boxes[i].name}[{i}]", terrain.boxes[i].height,
+                                           terrain.boxes[i]) for i in boxes]
+            self._near = near = (terrain, stance.x, stance.y, surfaces, np.array([-1] + boxes, dtype=np.int64))
+        surfaces = near[3]
+        out = self.compiled.search(
+            (*b, *self._weights, *prior, stance.x, stance.y, stance.yaw, feet[0].x, feet[0].y, feet[0].yaw,
+             f2.x, f2.y, f2.yaw, 1.0 if side is Side.LEFT else -1.0, *self._reach, *self._sole,
+             1.0 if second else 0.0, p.surface_margin, p.capture_margin, self.qp.feasibility_tol, p.timings),
+            terrain, near[4])
+        status, n_qps, cost, x0, x1, x2, x3, i, surface, code, reason_surface, value = out
+        if status < 0:  # a QP without a solution failed the compiled call: the Python path, one at a time
+            return self.solve(stance, side, feet, prior, b, candidate_tuples(candidates), terrain)
+        if code == 1:
+            reason = "no candidate surface within reach"
+        elif code == 2:
+            reason = f"{surfaces[int(reason_surface)].name}: QP without a feasible foothold (row violation {value:.2e} m)"
+        elif code == 3:
+            reason = f"{surfaces[int(reason_surface)].name}: the foothold would straddle an edge"
+        else:
+            reason = (f"the DCM at touch-down would be {value:.3f} m outside the next support polygon "
+                      f"(beyond the stance foot: no crossing)")
+        if status == 0:
+            return None, int(n_qps), reason
+        x, c = (x0, x1, x2, x3), CAND * int(i)
+        best = (cost, np.array(x), residual(b, x, candidates[c + 1:c + 3]), candidates[c], surfaces[int(surface)])
+        return best, int(n_qps), reason
 
     def _solve_each(self, data, E, time_cost, rows_on, second, name):
         """(X (k, 4), costs (k,) (nan where the QP failed), (QPs solved, last failure or "")) on the
@@ -478,13 +524,60 @@ def points_across(offset: np.ndarray, stance: FootPose, swing: Side, share: floa
     return outer * lateral > share * norm
 
 
+def predict_touchdown(rk2: np.ndarray, vrp: np.ndarray, rate: RateIntegral, values: tuple):
+    """((error (2), offset now (2), constant-omega offset (2)), candidates): the prediction of a
+    single-support tick in Python, the reference of the compiled one (``tvdcm_step_predict`` of
+    step_decision.c, the same inputs and numbers).
+
+    rk2, vrp (n, 3): the plan's reverse-time DCM and VRP [m] on its uniform grid; rate: its
+    :class:`RateIntegral`; values: (plan time tau [s], double support ds [s], current and elapsed
+    single support [s], nominal single support [s], omega now [1/s], CoM x, y [m], CoM velocity x,
+    y [m/s], stance x, y [m], yaw [rad], sole heel, toe, width [m], cop_share, min_swing [s],
+    min_remaining [s], timings, time_weight [1/s^2], dt [s]). The error is the measured DCM (eq. 6)
+    minus the plan's now; the offsets are at the nominal touch-down with the time-varying DCM
+    (eq. 10's transition) and with the constant-omega capture point. Candidates: (single-support
+    duration [s], offset to absorb (2,) [m], time cost, predicted DCM (2,) [m]) per step time.
+    """
+    (tau, ds, ss_now, elapsed, nominal_ss, omega, cx, cy, vx, vy, sx, sy, syaw, heel, toe, width, share,
+     min_swing, min_remaining, timings, time_weight, dt) = values
+    n = len(rk2)
+
+    def at(a: np.ndarray, time_: float) -> tuple[float, float]:  # (x, y), linear on the plan's uniform grid
+        i = min(max(int(time_ / dt), 0), n - 2)
+        w = min(max(time_ / dt - i, 0.0), 1.0)
+        x0, y0, _, x1, y1, _ = a[i:i + 2].ravel().tolist()
+        return (1.0 - w) * x0 + w * x1, (1.0 - w) * y0 + w * y1
+
+    touchdown = ds + ss_now
+    xi = (cx + vx / omega, cy + vy / omega)  # eq. 6 in floats
+    here, nominal_dcm = at(rk2, tau), at(rk2, touchdown)
+    error = (xi[0] - here[0], xi[1] - here[1])
+    zmp = at(vrp, tau)  # the reference ZMP (no moments): the blend's moves off the foot
+    cop = CopAuthority.on_sole(zmp, (sx, sy), syaw, heel, toe, width, share)
+    now = capture_offset_xy(*error, rate.transition(tau, touchdown), cop)
+    const = capture_offset_xy(*error, constant_omega_transition(omega, tau, touchdown), cop)
+    candidates = []
+    durations = _durations(min_swing, min_remaining, timings, elapsed, ss_now, nominal_ss)
+    for d, phi in zip(durations, rate.transitions(tau, [ds + d for d in durations])):
+        (px, py), (ox, oy) = at(rk2, ds + d), capture_offset_xy(error[0], error[1], phi, cop)
+        dcm = (px + ox, py + oy)
+        candidates.append((d, (dcm[0] - nominal_dcm[0], dcm[1] - nominal_dcm[1]), time_weight * (nominal_ss - d) ** 2,
+                           dcm))
+    return (error, now, const), candidates
+
+
+def _durations(min_swing: float, min_remaining: float, timings: int, elapsed: float, current: float,
+               nominal: float) -> list[float]:
+    shortest = max(min_swing, min(current, elapsed + min_remaining))
+    if shortest >= nominal or timings == 1:
+        return [nominal]
+    k = timings - 1
+    return [shortest + (nominal - shortest) * i / k for i in range(k)] + [nominal]
+
+
 def time_budget(params: StepAdjustmentParams, elapsed: float, current: float, nominal: float) -> list[float]:
     """Candidate single-support durations [s], ``elapsed`` [s] into the swing: from the shortest
     admissible (min_swing, and min_remaining from now, or the ``current`` duration if that is
     sooner: a touch-down time once chosen stays available) to the ``nominal`` one."""
-    shortest = max(params.min_swing, min(current, elapsed + params.min_remaining))
-    if shortest >= nominal or params.timings == 1:
-        return [nominal]
-    k = params.timings - 1
-    return [shortest + (nominal - shortest) * i / k for i in range(k)] + [nominal]
+    return _durations(params.min_swing, params.min_remaining, params.timings, elapsed, current, nominal)
 

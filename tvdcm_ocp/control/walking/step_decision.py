@@ -1,0 +1,154 @@
+"""The step adjustment's decision path as compiled C: the touch-down prediction of every
+single-support tick, and past the trigger the search over surfaces and step times, the ranking and
+each candidate's checks, in one library with the search's generated code (DAQP linked in).
+
+It computes what the Python path computes (:meth:`StepAdjuster.solve` and the prediction of
+:meth:`WalkingController._adjust`), operation for operation in doubles, so both choose the same
+footholds to the bit (``step_decision.c``; tested against the Python path). It exists for the
+time: an adjusting tick in Python makes some 800 interpreter calls, here two.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import struct
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from tvdcm_ocp.codegen import CodegenOptions, build_library, bundled_solver_flags, generate_c, packed_inputs
+from tvdcm_ocp.codegen import sources_digest
+from tvdcm_ocp.references.footsteps import FootPose, SoleGeometry
+from tvdcm_ocp.references.terrain import Terrain
+
+HERE = Path(__file__).resolve().parent
+SOURCE = HERE / "step_decision.c"
+P_SIZE, S_SIZE, F_SIZE = 22, 31, 12  # step_decision.c's layouts: prediction in, search in, search out
+O_CAND, CAND = 7, 6  # prediction out: error, now, constant-omega offset, k, then (d, e, cost, dcm) each
+REASONS = {1: "no candidate surface within reach", 2: "QP without a feasible foothold", 3: "straddle", 4: "outside"}
+
+
+def _write_sources(timings: int, folder: Path) -> list[Path]:
+    from tvdcm_ocp.control.walking.step_adjustment import step_search_function  # CasADi: only on a miss
+
+    search = folder / "step_adjustment_search.c"
+    search.write_text(generate_c(packed_inputs(step_search_function(timings))))
+    decision = folder / "step_decision.c"
+    decision.write_bytes(SOURCE.read_bytes())
+    return [decision, search]
+
+
+class CompiledStepDecision:
+    """The C decision path of one walk's step adjustment (``timings`` step-time candidates).
+
+    Build with :meth:`build` (None where there is no C compiler: the caller keeps the Python path).
+    """
+
+    def __init__(self, library: Path, timings: int):
+        lib = ctypes.CDLL(str(library))
+        vp, lg = ctypes.c_void_p, ctypes.c_long
+        lib.tvdcm_step_predict.restype = ctypes.c_int
+        lib.tvdcm_step_predict.argtypes = [vp, vp, vp, lg, vp, vp, vp, vp, lg, vp]
+        lib.tvdcm_step_search.restype = ctypes.c_int
+        lib.tvdcm_step_search.argtypes = [vp, vp, vp, lg, vp, lg, vp, vp, ctypes.c_int, vp]
+        lib.tvdcm_step_search_work.argtypes = [ctypes.POINTER(lg), ctypes.POINTER(lg)]
+        lib.tvdcm_step_search_checkout.restype = ctypes.c_int
+        lib.tvdcm_step_search_release.argtypes = [ctypes.c_int]
+        n_iw, n_w = lg(), lg()
+        lib.tvdcm_step_search_work(ctypes.byref(n_iw), ctypes.byref(n_w))
+        if n_iw.value < 0:
+            raise RuntimeError(f"{library}: the search takes more arguments than step_decision.c passes")
+        self._iw = np.zeros(max(n_iw.value, 1), dtype=np.int64)
+        self._w = np.zeros(max(n_w.value, 1))
+        self._mem = lib.tvdcm_step_search_checkout()
+        if self._mem < 0:
+            raise MemoryError("step adjustment search: checkout")
+        self.lib, self.timings = lib, timings
+        self._predict, self._search = lib.tvdcm_step_predict, lib.tvdcm_step_search
+        self._pin = (ctypes.c_double * P_SIZE)()
+        self._sin = (ctypes.c_double * S_SIZE)()
+        self._pout = (ctypes.c_double * (O_CAND + CAND * timings))()
+        self._sout = (ctypes.c_double * F_SIZE)()
+        self._ptrs = tuple(ctypes.addressof(b) for b in (self._pin, self._sin, self._pout, self._sout))
+        self._iw_ptr, self._w_ptr = self._iw.ctypes.data, self._w.ctypes.data
+        self._pack_p, self._pack_s = struct.Struct(f"{P_SIZE}d").pack_into, struct.Struct(f"{S_SIZE}d").pack_into
+        self._head = struct.Struct(f"{O_CAND}d").unpack_from
+        self._result = struct.Struct(f"{F_SIZE}d").unpack_from
+        self._candidates = [struct.Struct(f"{CAND * k}d").unpack_from for k in range(timings + 1)]
+        self._plan = None  # (plan, rk2, vrp (n, 3) C-contiguous, pointers)
+        self._terrain = None  # (terrain, boxes (B, 6), pointer)
+
+    @classmethod
+    def build(cls, timings: int, options: CodegenOptions = CodegenOptions()) -> "CompiledStepDecision | None":
+        """The library for ``timings`` candidates (cached like every kernel), None in VM mode or
+        without a C compiler. CodegenError when the compiler fails."""
+        parts = {"kind": "tvdcm_step_decision", "timings": int(timings),
+                 "generator": sources_digest([SOURCE, HERE / "step_adjustment.py", Path(__file__)])}
+        flags = tuple(f for f in options.flags if f != "-ffast-math") + ("-ffp-contract=off",)
+        opts = replace(options, flags=flags, link_flags=options.link_flags + bundled_solver_flags("daqp"))
+        info = build_library("tvdcm_step_decision", parts, lambda folder: _write_sources(timings, folder), opts)
+        return cls(info.library, timings) if info.mode == "compiled" else None
+
+    def _plan_arrays(self, plan) -> tuple[int, int, int]:
+        cached = self._plan
+        if cached is None or cached[0] is not plan:
+            rk2 = np.ascontiguousarray(plan.extra["dcm_rk2"], dtype=float)
+            vrp = np.ascontiguousarray(plan.extra["vrp_rk2"], dtype=float)
+            self._plan = cached = (plan, rk2, vrp, (rk2.ctypes.data, vrp.ctypes.data, int(rk2.shape[0])))
+        return cached[3]
+
+    def predict(self, plan, rate, values: tuple) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """((error x, y, offset now x, y, constant-omega offset x, y, k), candidates flat) with
+        ``values`` the prediction's P_SIZE inputs in step_decision.c's order and ``rate`` the
+        :class:`~tvdcm_ocp.planning.capture.RateIntegral` of the plan."""
+        rk2, vrp, n = self._plan_arrays(plan)
+        pin, _, pout, _ = self._ptrs
+        self._pack_p(self._pin, 0, *values)
+        if self._predict(pin, rk2, vrp, n, rate.t.ctypes.data, rate.s.ctypes.data, rate.slope.ctypes.data,
+                         rate.cumulative.ctypes.data, rate.t.size, pout):
+            raise ValueError(f"step adjustment: timings {values[19]} outside 1 .. 20")
+        head = self._head(self._pout)
+        return head, self._candidates[int(head[6])](self._pout, 8 * O_CAND)
+
+    def _boxes(self, terrain: Terrain | None) -> tuple[int, int]:
+        cached = self._terrain
+        if cached is None or cached[0] is not terrain:
+            rows = [(float(b.center[0]), float(b.center[1]), float(b.yaw), float(b.size[0]), float(b.size[1]),
+                     float(b.height)) for b in (terrain.boxes if terrain is not None else ())]
+            boxes = np.array(rows, dtype=float).reshape(-1, 6)
+            self._terrain = cached = (terrain, boxes, boxes.ctypes.data if boxes.size else 0, len(rows))
+        return cached[2], cached[3]
+
+    def search(self, values: tuple, terrain: Terrain | None, near: np.ndarray) -> tuple[float, ...]:
+        """step_decision.c's search out (status, QPs, cost, x (4), candidate, surface, reason, its
+        surface, its value) for the S_SIZE inputs ``values`` and the candidates of the last
+        :meth:`predict`; ``near``: the candidate surfaces' box indices (int64, -1 the ground)."""
+        boxes, n_boxes = self._boxes(terrain)
+        pin, sin, pout, sout = self._ptrs
+        self._pack_s(self._sin, 0, *values)
+        status = self._search(sin, pout, boxes, n_boxes, near.ctypes.data, near.size, self._iw_ptr, self._w_ptr,
+                              self._mem, sout)
+        if status < -1:
+            raise ValueError("step adjustment search: candidates or surfaces out of range")
+        return (float(status),) + self._result(self._sout)[1:] if status < 0 else self._result(self._sout)
+
+
+def candidate_tuples(flat: tuple[float, ...]) -> list[tuple[float, tuple[float, float], float, tuple[float, float]]]:
+    """The prediction's candidates as the Python path's (duration, e, time cost, predicted DCM)."""
+    return [(flat[i], (flat[i + 1], flat[i + 2]), flat[i + 3], (flat[i + 4], flat[i + 5]))
+            for i in range(0, len(flat), CAND)]
+
+
+def pose_values(pose: FootPose) -> tuple[float, float, float]:
+    return pose.x, pose.y, pose.yaw
+
+
+def sole_values(sole: SoleGeometry) -> tuple[float, float, float]:
+    return float(sole.heel), float(sole.toe), float(sole.width)
+
+
+def residual(b: tuple[float, float], x, e) -> float:
+    """|b_1 d_1 + b_2 d_2 - e| [m], as StepAdjuster.solve reports it."""
+    return math.hypot(b[0] * x[0] + b[1] * x[2] - e[0], b[0] * x[1] + b[1] * x[3] - e[1])
