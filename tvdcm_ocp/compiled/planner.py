@@ -125,7 +125,9 @@ class _CLibrary:
         self.packed_ptr = self.packed.ctypes.data
         self.pack = struct.Struct(f"{self.window + 16}d").pack_into  # all but the weights, set once
         self.mpc_samples = None  # np.int64(N + 1), set by the planner
-        self._slots: list[_Slot] = []
+        # every buffer allocated (and its pages faulted in) here, not on the control tick that first
+        # needs it: a fresh 45 N-double buffer costs the C call some 100 page faults (0.2-0.3 ms)
+        self._slots: list[_Slot] = [_Slot(self.result_doubles, n) for _ in range(RING)]
         self._next = 0
 
     def slot(self) -> "_Slot":
@@ -133,12 +135,9 @@ class _CLibrary:
         for slot in self._slots:
             if slot.free():
                 return slot
-        slot = _Slot(self.result_doubles, self.n)
-        if len(self._slots) < RING:
-            self._slots.append(slot)
-        else:  # every cached buffer is held: forget one (its Plans keep their arrays)
-            self._slots[self._next] = slot
-            self._next = (self._next + 1) % RING
+        slot = _Slot(self.result_doubles, self.n)  # every cached buffer is held: forget one (its Plans keep theirs)
+        self._slots[self._next] = slot
+        self._next = (self._next + 1) % RING
         return slot
 
 
@@ -153,6 +152,7 @@ class _Slot:
 
     def __init__(self, doubles: int, n: int):
         self.buf = np.empty(doubles)
+        self.buf.fill(0.0)  # the pages faulted in now
         self.ptr = self.buf.ctypes.data
         b = self.buf
         self.views = (*b[:4 * n].reshape(4, n), *b[4 * n:34 * n].reshape(10, n, 3), *b[34 * n:36 * n].reshape(2, n),
