@@ -115,11 +115,18 @@ class FootPose:
 
     def sole_xy(self, sole: SoleGeometry) -> tuple[tuple[float, float], ...]:
         """The corners of :meth:`sole_corners` in the ground plane, as floats (4 × (x, y)) [m]: the
-        per-tick checks (footstep validation, step adjustment) stay clear of small-array overheads."""
+        per-tick checks (footstep validation, step adjustment) stay clear of small-array overheads.
+        Kept for the last sole asked (a pose is immutable): a step adjustment validates the same
+        footholds in the walk's plan and again in its preview."""
+        cached = self.__dict__.get("_sole_xy")
+        if cached is not None and cached[0] is sole:
+            return cached[1]
         c, s, w, x, y = math.cos(self.yaw), math.sin(self.yaw), 0.5 * sole.width, self.x, self.y
         back, front = -sole.heel, sole.toe
-        return ((x + c * back - s * -w, y + s * back + c * -w), (x + c * front - s * -w, y + s * front + c * -w),
-                (x + c * front - s * w, y + s * front + c * w), (x + c * back - s * w, y + s * back + c * w))
+        corners = ((x + c * back - s * -w, y + s * back + c * -w), (x + c * front - s * -w, y + s * front + c * -w),
+                   (x + c * front - s * w, y + s * front + c * w), (x + c * back - s * w, y + s * back + c * w))
+        object.__setattr__(self, "_sole_xy", (sole, corners))
+        return corners
 
     def sole_center(self, sole: SoleGeometry) -> np.ndarray:
         return self.point(sole.center_offset)
@@ -167,13 +174,14 @@ def mean_yaw(a: float, b: float) -> float:
 def _overlap(a, b) -> bool:
     """Separating-axis test for two parallelograms (sole rectangles) given as corner sequences
     ((x, y, ...), ...) in order: the normals of their first two edges are every axis to try."""
-    for poly in (a, b):
-        for i in (0, 1):
-            ex, ey = poly[i + 1][0] - poly[i][0], poly[i + 1][1] - poly[i][1]
-            pa = [ex * p[1] - ey * p[0] for p in a]  # projections on the edge's normal (-ey, ex)
-            pb = [ex * p[1] - ey * p[0] for p in b]
-            if max(pa) < min(pb) or max(pb) < min(pa):
-                return False
+    (a0x, a0y, *_), (a1x, a1y, *_), (a2x, a2y, *_), (a3x, a3y, *_) = a
+    (b0x, b0y, *_), (b1x, b1y, *_), (b2x, b2y, *_), (b3x, b3y, *_) = b
+    for ex, ey in ((a1x - a0x, a1y - a0y), (a2x - a1x, a2y - a1y), (b1x - b0x, b1y - b0y), (b2x - b1x, b2y - b1y)):
+        # projections on the edge's normal (-ey, ex), unrolled: this runs per footstep on adjusting ticks
+        pa0, pa1, pa2, pa3 = ex * a0y - ey * a0x, ex * a1y - ey * a1x, ex * a2y - ey * a2x, ex * a3y - ey * a3x
+        pb0, pb1, pb2, pb3 = ex * b0y - ey * b0x, ex * b1y - ey * b1x, ex * b2y - ey * b2x, ex * b3y - ey * b3x
+        if max(pa0, pa1, pa2, pa3) < min(pb0, pb1, pb2, pb3) or max(pb0, pb1, pb2, pb3) < min(pa0, pa1, pa2, pa3):
+            return False
     return True
 
 

@@ -78,6 +78,7 @@ class CompiledStepDecision:
         self._result = struct.Struct(f"{F_SIZE}d").unpack_from
         self._candidates = [struct.Struct(f"{CAND * k}d").unpack_from for k in range(timings + 1)]
         self._plan = None  # (plan, rk2, vrp (n, 3) C-contiguous, pointers)
+        self._rate = None  # (RateIntegral, pointers to its t, s, slope, cumulative, their size, those arrays)
         self._terrain = None  # (terrain, boxes (B, 6), pointer)
 
     @classmethod
@@ -104,10 +105,13 @@ class CompiledStepDecision:
         ``values`` the prediction's P_SIZE inputs in step_decision.c's order and ``rate`` the
         :class:`~tvdcm_ocp.planning.capture.RateIntegral` of the plan."""
         rk2, vrp, n = self._plan_arrays(plan)
+        if self._rate is None or self._rate[0] is not rate:
+            arrays = tuple(np.ascontiguousarray(a, dtype=float) for a in (rate.t, rate.s, rate.slope, rate.cumulative))
+            self._rate = (rate, tuple(a.ctypes.data for a in arrays), int(rate.t.size), arrays)
+        (t, s, slope, cumulative), nr = self._rate[1], self._rate[2]
         pin, _, pout, _ = self._ptrs
         self._pack_p(self._pin, 0, *values)
-        if self._predict(pin, rk2, vrp, n, rate.t.ctypes.data, rate.s.ctypes.data, rate.slope.ctypes.data,
-                         rate.cumulative.ctypes.data, rate.t.size, pout):
+        if self._predict(pin, rk2, vrp, n, t, s, slope, cumulative, nr, pout):
             raise ValueError(f"step adjustment: timings {values[19]} outside 1 .. 20")
         head = self._head(self._pout)
         return head, self._candidates[int(head[6])](self._pout, 8 * O_CAND)
