@@ -158,21 +158,16 @@ class _Slot:
         self.views = (*b[:4 * n].reshape(4, n), *b[4 * n:34 * n].reshape(10, n, 3), *b[34 * n:36 * n].reshape(2, n),
                       *b[36 * n + 1:].reshape(3, n, 3))
         del b
+        self._objects = (self.buf, *self.views)
         self._refs = self._counts()  # the counts with nobody but this slot holding the buffer
 
-    def _count(self, i: int) -> int:
-        """Reference count of view i (-1: the buffer), the same expression at recording and checking."""
-        return sys.getrefcount(self.buf if i < 0 else self.views[i])
-
     def _counts(self) -> list[int]:
-        return [self._count(i) for i in range(-1, len(self.views))]
+        """Reference counts of the buffer and each view, the same expression at recording and checking
+        (one map in C: the check runs on every plan)."""
+        return list(map(sys.getrefcount, self._objects))
 
     def free(self) -> bool:
-        refs = self._refs
-        for i in range(-1, len(self.views)):  # a held slot usually fails on its buffer, the first check
-            if self._count(i) != refs[i + 1]:
-                return False
-        return True
+        return self._counts() == self._refs
 
 
 class CompiledPlanner:
