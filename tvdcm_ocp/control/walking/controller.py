@@ -480,8 +480,13 @@ class WalkingController:
             poses += (FootPose(foot2.x + x[2], foot2.y + x[3], foot2.z, foot2.yaw),)
             shift[side.other] = x[2:]
         try:
-            footsteps = adjusted_plan(self.footsteps, j, poses, duration, shift, self.terrain)
-            steps = preview(footsteps, j, tuple(gait.landed), self.params.preview_steps, self._preview.duration)
+            if compiled is not None:  # the same plans, their numbers and checks in C
+                footsteps, steps = compiled.adjusted(self.footsteps, j, poses, duration, shift, self.terrain,
+                                                     tuple(gait.landed), self.params.preview_steps,
+                                                     self._preview.duration)
+            else:
+                footsteps = adjusted_plan(self.footsteps, j, poses, duration, shift, self.terrain)
+                steps = preview(footsteps, j, tuple(gait.landed), self.params.preview_steps, self._preview.duration)
         except ConfigError as exc:  # soles that would overlap, a hold that would go negative
             self._record_adjustment(t, j, now, poses, duration, residual, surface.name, n_qps, start,
                                     f"refused: {exc.reason}", qp_time)

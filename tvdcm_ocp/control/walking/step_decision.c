@@ -394,3 +394,117 @@ int tvdcm_step_search(const double *in, const double *cand, const double *boxes,
     out[F_STATUS] = 0.0;
     return 0;
 }
+
+/* ---- the adjusted footsteps ----------------------------------------------------------------- */
+static double max4(double a, double b, double c, double d) { return pmax(pmax(pmax(a, b), c), d); }
+static double min4(double a, double b, double c, double d) { return pmin(pmin(pmin(a, b), c), d); }
+
+/* footsteps._overlap: separating axes of two sole rectangles given as 4 corners (x, y) each */
+static int overlap(const double *a, const double *b) {
+    const double e[8] = {a[2] - a[0], a[3] - a[1], a[4] - a[2], a[5] - a[3],
+                         b[2] - b[0], b[3] - b[1], b[4] - b[2], b[5] - b[3]};
+    for (int k = 0; k < 4; k++) {
+        double ex = e[2 * k], ey = e[2 * k + 1], pa[4], pb[4];
+        for (int i = 0; i < 4; i++) {
+            pa[i] = ex * a[2 * i + 1] - ey * a[2 * i];
+            pb[i] = ex * b[2 * i + 1] - ey * b[2 * i];
+        }
+        if (max4(pa[0], pa[1], pa[2], pa[3]) < min4(pb[0], pb[1], pb[2], pb[3])
+            || max4(pb[0], pb[1], pb[2], pb[3]) < min4(pa[0], pa[1], pa[2], pa[3]))
+            return 0;
+    }
+    return 1;
+}
+
+enum { A_SOLE = 0, A_LEFT = 3, A_RIGHT = 6, A_LANDED_LEFT = 9, A_LANDED_RIGHT = 12, A_N_POSES = 15, A_POSES = 16,
+       A_SHIFT = 24, A_SS = 30, A_PREVIEW = 31, A_FINAL_DS, A_FINAL_HOLD, A_DURATION, A_SIZE };
+enum { Q_HOLD = 0, Q_STEPS = 1 };
+enum { E_OK = 0, E_STEP = 1, E_LANDED = 2, E_PREVIEW_STEP = 3, E_HOLD = 4, E_NOT_FINITE = 5 };
+
+/* step_adjustment.adjusted_plan and controller.preview on numbers: steps (m x 7: side 0 left / 1
+ * right, x, y, z, yaw, ds, ss) of the walk from the adjusted footstep on; in (A_SIZE): sole, both
+ * feet before it and the landed ones (x, y, yaw), the adjusted poses (1 or 2, x, y, z, yaw), the
+ * shift of each side (has, x, y), the adjusted single support [s], the preview's footsteps and
+ * final double support, its hold and duration [s]. out: the preview's hold, then m x 5 (x, y, z,
+ * yaw, changed). Returns E_OK or the failing check, with its step in *where. */
+int tvdcm_step_footsteps(const double *in, const double *steps, long m, const double *boxes, long nboxes,
+                         double *out, long *where) {
+    double heel = in[A_SOLE], toe = in[A_SOLE + 1], width = in[A_SOLE + 2];
+    long n_poses = (long)in[A_N_POSES];
+    const double *shift_left = in + A_SHIFT, *shift_right = in + A_SHIFT + 3;
+    double *q = out + Q_STEPS;
+    *where = -1;
+    for (long i = 0; i < m; i++) {
+        const double *s = steps + 7 * i;
+        q[5 * i] = s[1]; q[5 * i + 1] = s[2]; q[5 * i + 2] = s[3]; q[5 * i + 3] = s[4]; q[5 * i + 4] = 0.0;
+    }
+    for (long i = 0; i < n_poses && i < m; i++) {
+        for (int k = 0; k < 4; k++) q[5 * i + k] = in[A_POSES + 4 * i + k];
+        q[5 * i + 4] = 1.0;
+    }
+    long n_shift = (long)(shift_left[0] != 0.0) + (long)(shift_right[0] != 0.0);
+    if (n_shift) {
+        /* the mean of the shifts in the order they were given (the swinging side first): a sum of
+         * one or two terms, which either order gives to the bit */
+        double lx = 0.0, ly = 0.0;
+        if (shift_left[0] != 0.0) { lx = lx + shift_left[1]; ly = ly + shift_left[2]; }
+        if (shift_right[0] != 0.0) { lx = lx + shift_right[1]; ly = ly + shift_right[2]; }
+        lx = lx / (double)n_shift;
+        ly = ly / (double)n_shift;
+        for (long i = n_poses; i < m; i++) {
+            const double *s = steps + 7 * i, *d = s[0] == 0.0 ? shift_left : shift_right;
+            double dx = d[0] != 0.0 ? d[1] : 0.0, dy = d[0] != 0.0 ? d[2] : 0.0;
+            double c = cos(s[4]), sn = sin(s[4]);
+            double along = c * dx + sn * dy, side = -sn * lx + c * ly;
+            double x = s[1] + along * c - side * sn, y = s[2] + along * sn + side * c;
+            if (flat_on(boxes, nboxes, x, y, s[4], heel, toe, width, s[3], 0.0)) {
+                q[5 * i] = x;
+                q[5 * i + 1] = y;
+                q[5 * i + 4] = 1.0;
+            }
+        }
+    }
+    for (long i = 0; i < m; i++)
+        for (int k = 0; k < 4; k++)
+            if (!isfinite(q[5 * i + k])) { *where = i; return E_NOT_FINITE; }
+    for (int k = A_LANDED_LEFT; k < A_N_POSES; k++)
+        if (!isfinite(in[k])) return E_NOT_FINITE;
+    /* FootstepPlan._check_steps from the adjusted footstep: each landing against the other foot */
+    double corners[2][8];
+    sole_xy(in[A_LEFT], in[A_LEFT + 1], in[A_LEFT + 2], heel, toe, width, corners[0]);
+    sole_xy(in[A_RIGHT], in[A_RIGHT + 1], in[A_RIGHT + 2], heel, toe, width, corners[1]);
+    for (long i = 0; i < m; i++) {
+        int side = steps[7 * i] != 0.0;
+        double landing[8];
+        sole_xy(q[5 * i], q[5 * i + 1], q[5 * i + 3], heel, toe, width, landing);
+        if (overlap(landing, corners[!side])) { *where = i; return E_STEP; }
+        for (int k = 0; k < 8; k++) corners[side][k] = landing[k];
+    }
+    /* FootstepPlan.ahead: the hold, the landed feet, the first footstep against the stance foot */
+    long preview = (long)in[A_PREVIEW];
+    preview = preview < m ? preview : m;
+    double hold = in[A_FINAL_HOLD], total = 0.0;
+    for (long i = 0; i < preview; i++) {
+        double ss = i == 0 ? in[A_SS] : steps[7 * i + 6];
+        total = total + (steps[7 * i + 5] + ss);
+    }
+    hold += in[A_DURATION] - (total + in[A_FINAL_DS] + hold);
+    out[Q_HOLD] = hold;
+    if (!isfinite(hold)) return E_NOT_FINITE;
+    if (hold < 0) return E_HOLD;
+    double landed[2][8];
+    sole_xy(in[A_LANDED_LEFT], in[A_LANDED_LEFT + 1], in[A_LANDED_LEFT + 2], heel, toe, width, landed[0]);
+    sole_xy(in[A_LANDED_RIGHT], in[A_LANDED_RIGHT + 1], in[A_LANDED_RIGHT + 2], heel, toe, width, landed[1]);
+    if (overlap(landed[0], landed[1])) return E_LANDED;
+    int stepped = 0; /* sides that have stepped (bit 0 left, 1 right): from then on the plan's checks stand */
+    for (long i = 0; i < preview && stepped != 3; i++) {
+        int side = steps[7 * i] != 0.0;
+        if (!(stepped & (1 << !side))) {
+            double *landing = landed[side];
+            sole_xy(q[5 * i], q[5 * i + 1], q[5 * i + 3], heel, toe, width, landing);
+            if (overlap(landing, landed[!side])) { *where = i; return E_PREVIEW_STEP; }
+        }
+        stepped |= 1 << side;
+    }
+    return E_OK;
+}

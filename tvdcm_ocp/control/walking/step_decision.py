@@ -20,14 +20,16 @@ import numpy as np
 
 from tvdcm_ocp.codegen import CodegenOptions, build_library, bundled_solver_flags, generate_c, packed_inputs
 from tvdcm_ocp.codegen import sources_digest
-from tvdcm_ocp.references.footsteps import FootPose, SoleGeometry
+from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.references.footsteps import Footstep, FootPose, FootstepPlan, Side, SoleGeometry
 from tvdcm_ocp.references.terrain import Terrain
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "step_decision.c"
-P_SIZE, S_SIZE, F_SIZE = 22, 31, 12  # step_decision.c's layouts: prediction in, search in, search out
+P_SIZE, S_SIZE, F_SIZE, A_SIZE = 22, 31, 12, 35  # step_decision.c's layouts: prediction in, search in and out,
+# adjusted footsteps in
 O_CAND, CAND = 7, 6  # prediction out: error, now, constant-omega offset, k, then (d, e, cost, dcm) each
-REASONS = {1: "no candidate surface within reach", 2: "QP without a feasible foothold", 3: "straddle", 4: "outside"}
+E_OK, E_STEP, E_LANDED, E_PREVIEW_STEP, E_HOLD, E_NOT_FINITE = range(6)  # tvdcm_step_footsteps
 
 
 def _write_sources(timings: int, folder: Path) -> list[Path]:
@@ -53,6 +55,8 @@ class CompiledStepDecision:
         lib.tvdcm_step_predict.argtypes = [vp, vp, vp, lg, vp, vp, vp, vp, lg, vp]
         lib.tvdcm_step_search.restype = ctypes.c_int
         lib.tvdcm_step_search.argtypes = [vp, vp, vp, lg, vp, lg, vp, vp, ctypes.c_int, vp]
+        lib.tvdcm_step_footsteps.restype = ctypes.c_int
+        lib.tvdcm_step_footsteps.argtypes = [vp, vp, lg, vp, lg, vp, vp]
         lib.tvdcm_step_search_work.argtypes = [ctypes.POINTER(lg), ctypes.POINTER(lg)]
         lib.tvdcm_step_search_checkout.restype = ctypes.c_int
         lib.tvdcm_step_search_release.argtypes = [ctypes.c_int]
@@ -80,6 +84,12 @@ class CompiledStepDecision:
         self._plan = None  # (plan, rk2, vrp (n, 3) C-contiguous, pointers)
         self._rate = None  # (RateIntegral, pointers to its t, s, slope, cumulative, their size, those arrays)
         self._terrain = None  # (terrain, boxes (B, 6), pointer)
+        self._footsteps = lib.tvdcm_step_footsteps
+        self._ain = (ctypes.c_double * A_SIZE)()
+        self._pack_a = struct.Struct(f"{A_SIZE}d").pack_into
+        self._where = ctypes.c_long()
+        self._where_ptr = ctypes.addressof(self._where)
+        self._steps_buffers = {}  # m -> (steps in (m, 7), out (1 + 5 m), pack, unpack, pointers)
 
     @classmethod
     def build(cls, timings: int, options: CodegenOptions = CodegenOptions()) -> "CompiledStepDecision | None":
@@ -137,6 +147,73 @@ class CompiledStepDecision:
         if status < -1:
             raise ValueError("step adjustment search: candidates or surfaces out of range")
         return (float(status),) + self._result(self._sout)[1:] if status < 0 else self._result(self._sout)
+
+
+    def adjusted(self, footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...], ss_duration: float,
+                 shift: dict, terrain: Terrain | None, landed: tuple[FootPose, FootPose], n_preview: int,
+                 duration: float) -> tuple[FootstepPlan, FootstepPlan]:
+        """(walk, preview): :func:`~.step_adjustment.adjusted_plan` of these arguments and the
+        controller's ``preview(walk, step, landed, n_preview, duration)``, the same plans, with
+        their numbers and checks in C (the same ConfigError where one fails)."""
+        walk_steps = footsteps.steps
+        m = len(walk_steps) - step
+        buffers = self._steps_buffers.get(m)
+        if buffers is None:
+            steps_in, out = (ctypes.c_double * (7 * m))(), (ctypes.c_double * (1 + 5 * m))()
+            buffers = (steps_in, out, struct.Struct(f"{7 * m}d").pack_into, struct.Struct(f"{1 + 5 * m}d").unpack_from,
+                       ctypes.addressof(steps_in), ctypes.addressof(out))
+            self._steps_buffers[m] = buffers
+        steps_in, out, pack, unpack, steps_ptr, out_ptr = buffers
+        flat, left = [], Side.LEFT
+        for s in walk_steps[step:]:
+            p = s.pose
+            flat += (0.0 if s.side is left else 1.0, p.x, p.y, p.z, p.yaw, s.ds_duration, s.ss_duration)
+        pack(steps_in, 0, *flat)
+        feet = {Side.LEFT: footsteps.initial_left, Side.RIGHT: footsteps.initial_right}
+        for s in walk_steps[:step]:
+            feet[s.side] = s.pose
+        (a, b) = feet[Side.LEFT], feet[Side.RIGHT]
+        sole = footsteps.sole
+        first = poses[0]
+        second = poses[1] if len(poses) > 1 else first
+        sl, sr = shift.get(Side.LEFT), shift.get(Side.RIGHT)
+        self._pack_a(self._ain, 0, sole.heel, sole.toe, sole.width, a.x, a.y, a.yaw, b.x, b.y, b.yaw,
+                     landed[0].x, landed[0].y, landed[0].yaw, landed[1].x, landed[1].y, landed[1].yaw, len(poses),
+                     first.x, first.y, first.z, first.yaw, second.x, second.y, second.z, second.yaw,
+                     0.0 if sl is None else 1.0, *((0.0, 0.0) if sl is None else (float(sl[0]), float(sl[1]))),
+                     0.0 if sr is None else 1.0, *((0.0, 0.0) if sr is None else (float(sr[0]), float(sr[1]))),
+                     ss_duration, n_preview, footsteps.final_ds_duration, footsteps.final_hold, duration)
+        boxes, n_boxes = self._boxes(terrain)
+        code = self._footsteps(ctypes.addressof(self._ain), steps_ptr, m, boxes, n_boxes, out_ptr, self._where_ptr)
+        where = self._where.value
+        if code == E_NOT_FINITE:  # the Python path names the field
+            from tvdcm_ocp.control.walking.controller import preview
+            from tvdcm_ocp.control.walking.step_adjustment import adjusted_plan
+
+            walk = adjusted_plan(footsteps, step, poses, ss_duration, shift, terrain)
+            return walk, preview(walk, step, landed, n_preview, duration)
+        values = unpack(out)
+        new = list(walk_steps[step:])
+        for i in range(m):
+            x, y, z, yaw, changed = values[1 + 5 * i:6 + 5 * i]
+            if changed:
+                s = new[i]
+                pose = poses[i] if i < len(poses) else FootPose(x, y, z, yaw)
+                new[i] = Footstep(s.side, pose, s.ds_duration, ss_duration if i == 0 else s.ss_duration)
+        if code == E_STEP or code == E_PREVIEW_STEP:
+            s = new[where]
+            index = step + where if code == E_STEP else where
+            raise ConfigError(f"footsteps.steps[{index}]",
+                              f"{s.side.value} sole overlaps the {s.side.other.value} (stance) sole")
+        if code == E_HOLD:
+            raise ConfigError("footsteps.final_hold", f"must be non-negative, got {values[0]:g}")
+        if code == E_LANDED:
+            raise ConfigError("footsteps.initial", "left and right soles overlap")
+        walk = FootstepPlan._unchecked(footsteps.initial_left, footsteps.initial_right,
+                                       walk_steps[:step] + tuple(new), sole, footsteps.final_ds_duration,
+                                       footsteps.final_hold)
+        return walk, FootstepPlan._unchecked(landed[0], landed[1], tuple(new[:n_preview]), sole,
+                                             footsteps.final_ds_duration, values[0])
 
 
 def candidate_tuples(flat: tuple[float, ...]) -> list[tuple[float, tuple[float, float], float, tuple[float, float]]]:
