@@ -297,7 +297,8 @@ class StepAdjuster:
         self.qp = DenseQp(4, N_ROWS, params.backend)
         # DAQP compiled: the prediction and the whole decision in C (None: the Python path)
         self.compiled = CompiledStepDecision.build(params.timings, options) if self.search is not None else None
-        self._near = None  # (terrain, stance x, y, surfaces, their box indices (int64, -1 the ground))
+        # (terrain, stance x, y, surfaces, (address, size) of their box indices, those (int64, -1 the ground))
+        self._near = None
         p = params
         # floats: they go into the packed search input on every adjusting tick
         self._reach = tuple(map(float, (p.max_forward, p.max_backward, p.min_width, p.max_width)))
@@ -402,7 +403,8 @@ class StepAdjuster:
             boxes = near_boxes(terrain, stance.x, stance.y, p.reach)  # the stance foot stays for a swing
             surfaces = [GROUND] + [Surface(f"{terrain.boxes[i].name}[{i}]", terrain.boxes[i].height,
                                            terrain.boxes[i]) for i in boxes]
-            self._near = near = (terrain, stance.x, stance.y, surfaces, np.array([-1] + boxes, dtype=np.int64))
+            indices = np.array([-1] + boxes, dtype=np.int64)
+            self._near = near = (terrain, stance.x, stance.y, surfaces, (indices.ctypes.data, indices.size), indices)
         surfaces = near[3]
         out = self.compiled.search(
             (*b, *self._weights, *prior, stance.x, stance.y, stance.yaw, feet[0].x, feet[0].y, feet[0].yaw,
@@ -424,7 +426,7 @@ class StepAdjuster:
         if status == 0:
             return None, int(n_qps), reason
         x, c = (x0, x1, x2, x3), CAND * int(i)
-        best = (cost, np.array(x), residual(b, x, candidates[c + 1:c + 3]), candidates[c], surfaces[int(surface)])
+        best = (cost, x, residual(b, x, candidates[c + 1:c + 3]), candidates[c], surfaces[int(surface)])
         return best, int(n_qps), reason
 
     def _solve_each(self, data, E, time_cost, rows_on, second, name):

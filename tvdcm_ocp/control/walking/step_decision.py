@@ -135,15 +135,15 @@ class CompiledStepDecision:
             self._terrain = cached = (terrain, boxes, boxes.ctypes.data if boxes.size else 0, len(rows))
         return cached[2], cached[3]
 
-    def search(self, values: tuple, terrain: Terrain | None, near: np.ndarray) -> tuple[float, ...]:
+    def search(self, values: tuple, terrain: Terrain | None, near: tuple[int, int]) -> tuple[float, ...]:
         """step_decision.c's search out (status, QPs, cost, x (4), candidate, surface, reason, its
         surface, its value) for the S_SIZE inputs ``values`` and the candidates of the last
-        :meth:`predict`; ``near``: the candidate surfaces' box indices (int64, -1 the ground)."""
+        :meth:`predict`; ``near``: (address, size) of the candidate surfaces' box indices (int64, -1
+        the ground), kept alive by the caller."""
         boxes, n_boxes = self._boxes(terrain)
         pin, sin, pout, sout = self._ptrs
         self._pack_s(self._sin, 0, *values)
-        status = self._search(sin, pout, boxes, n_boxes, near.ctypes.data, near.size, self._iw_ptr, self._w_ptr,
-                              self._mem, sout)
+        status = self._search(sin, pout, boxes, n_boxes, near[0], near[1], self._iw_ptr, self._w_ptr, self._mem, sout)
         if status < -1:
             raise ValueError("step adjustment search: candidates or surfaces out of range")
         return (float(status),) + self._result(self._sout)[1:] if status < 0 else self._result(self._sout)
