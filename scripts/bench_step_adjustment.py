@@ -59,27 +59,21 @@ def stats(values_ms) -> dict:
 
 def timed_walk(setup):
     """The walk, with (walk time, wall time [s], searched) of every call of the controller's
-    adjustment step; searched: the step QP ran in it."""
-    calls, searches = [], [0]
-    adjust, solve = walking_controller.WalkingController._adjust, step_adjustment.StepAdjuster.solve
+    adjustment step; searched: the step QP ran in it (the adjuster's search count moved)."""
+    calls = []
+    adjust = walking_controller.WalkingController._adjust
 
     def wrapped_adjust(self, t, m, tau):
-        before = searches[0]
+        before = self.adjuster.searches
         start = time.perf_counter()
         adjust(self, t, m, tau)
-        calls.append((t, time.perf_counter() - start, searches[0] > before))
-
-    def wrapped_solve(self, *args):
-        searches[0] += 1
-        return solve(self, *args)
+        calls.append((t, time.perf_counter() - start, self.adjuster.searches > before))
 
     walking_controller.WalkingController._adjust = wrapped_adjust
-    step_adjustment.StepAdjuster.solve = wrapped_solve
     try:
         result = simulate_walk(setup)
     finally:
         walking_controller.WalkingController._adjust = adjust
-        step_adjustment.StepAdjuster.solve = solve
     return result, calls
 
 

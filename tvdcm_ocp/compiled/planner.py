@@ -224,7 +224,7 @@ class CompiledPlanner:
                               f"this compiled planner takes {self.n_steps} steps, got {len(footsteps.steps)}")
         if params.moments is not None:
             raise ConfigError("planner.moments", "desired moments are not supported by the compiled planner")
-        if params.com_height_descent != self.descent:
+        if params.com_height_descent is not self.descent and params.com_height_descent != self.descent:
             raise ConfigError("planner.com_height_descent",
                               f"this compiled planner was built for {self.descent}, got {params.com_height_descent}")
         if self._c is None:  # the C library checks the sample count itself (TVDCM_ERR_SAMPLES)

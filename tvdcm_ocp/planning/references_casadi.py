@@ -31,6 +31,8 @@ Parameter layout (:func:`pack_params`): ``[dt, com_height, mass, zmp_ds_end, zmp
 
 from __future__ import annotations
 
+import math
+
 from functools import lru_cache
 
 import casadi as ca
@@ -80,7 +82,7 @@ def pack_params(dt: float, com_height: float, mass: float, zmp_ds_end: float, zm
 
 def n_samples(duration: float, dt: float) -> int:
     """Grid size of :func:`tvdcm_ocp.references.sampled.time_grid` for a plan of ``duration``."""
-    return int(np.floor(duration / dt + 1e-9)) + 1
+    return math.floor(duration / dt + 1e-9) + 1  # math, not numpy: the controller asks on every re-plan
 
 
 def _point(pose, forward):

@@ -299,6 +299,7 @@ class StepAdjuster:
         self.compiled = CompiledStepDecision.build(params.timings, options) if self.search is not None else None
         # (terrain, stance x, y, surfaces, (address, size) of their box indices, those (int64, -1 the ground))
         self._near = None
+        self.searches = 0  # searches run (solve or solve_compiled calls): per-tick statistics
         p = params
         # floats: they go into the packed search input on every adjusting tick
         self._reach = tuple(map(float, (p.max_forward, p.max_backward, p.min_width, p.max_width)))
@@ -330,6 +331,7 @@ class StepAdjuster:
         polygon of the stance and the adjusted sole does not capture it: the swing foot cannot
         reach it (no crossing), so landing there (or sooner) would not help; it is discarded."""
         p = self.params
+        self.searches += 1
         second = feet[1] is not None and p.steps == 2
         f2 = feet[1] if second else feet[0]
         surface2 = surface_of(terrain, f2, self.sole) if second else None
@@ -414,6 +416,7 @@ class StepAdjuster:
         status, n_qps, cost, x0, x1, x2, x3, i, surface, code, reason_surface, value = out
         if status < 0:  # a QP without a solution failed the compiled call: the Python path, one at a time
             return self.solve(stance, side, feet, prior, b, candidate_tuples(candidates), terrain)
+        self.searches += 1
         if code == 1:
             reason = "no candidate surface within reach"
         elif code == 2:

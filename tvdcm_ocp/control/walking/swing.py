@@ -177,7 +177,7 @@ class _Quintic:
                 (20 * d - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T2) / (2 * T3),
                 (-30 * d + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T2) / (2 * T4),
                 (12 * d - 6 * (v1 + v0) * T - (a0 - a1) * T2) / (2 * T5)))
-        self._end = tuple(tuple(map(float, row)) for row in end)
+        self._end = tuple([tuple([float(v) for v in row]) for row in end])
 
     @property
     def c(self) -> np.ndarray:
