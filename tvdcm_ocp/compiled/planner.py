@@ -158,6 +158,11 @@ class _Slot:
         self.views = (*b[:4 * n].reshape(4, n), *b[4 * n:34 * n].reshape(10, n, 3), *b[34 * n:36 * n].reshape(2, n),
                       *b[36 * n + 1:].reshape(3, n, 3))
         del b
+        names = ("t", "omega", "omega_dot", "alpha", "zmp", "ecmp", "vrp", "dcm", "dcm_dot", "com", "com_dot",
+                 "com_ddot", "force", "com_height_ref")
+        self.fields = dict(zip(names, self.views))  # a Plan's array fields that are views as they stand
+        self.phase, self.step_index = self.views[14], self.views[15]
+        self.rk2 = self.views[16:]  # dcm_rk2, dcm_dot_rk2, vrp_rk2
         self._objects = (self.buf, *self.views)
         self._refs = self._counts()  # the counts with nobody but this slot holding the buffer
 
@@ -291,16 +296,12 @@ class CompiledPlanner:
         status = c.call(c.handle, c.packed_ptr, slot.ptr)
         if status != 0:
             self._raise_c_status(status, footsteps, params, slot.buf.copy())
-        (t, omega, omega_dot, alpha, zmp, ecmp, vrp, dcm, dcm_dot, com, com_dot, com_ddot, force, height, phase,
-         step_index, dcm_rk2, dcm_dot_rk2, vrp_rk2) = slot.views
-        extra = {}
-        if self.horizon:
-            extra = {"dcm_rk2": dcm_rk2, "dcm_dot_rk2": dcm_dot_rk2, "vrp_rk2": vrp_rk2, "mpc_samples": c.mpc_samples}
-        return Plan.from_checked_arrays({
-            "t": t, "omega": omega, "omega_dot": omega_dot, "alpha": alpha, "zmp": zmp, "ecmp": ecmp, "vrp": vrp,
-            "dcm": dcm, "dcm_dot": dcm_dot, "com": com, "com_dot": com_dot, "com_ddot": com_ddot, "force": force,
-            "com_height_ref": height, "phase": phase.astype(np.int8), "step_index": step_index.astype(np.int32),
-            "dt": params.dt, "mass": params.mass, "omega_mode": params.omega_mode, "extra": extra})
+        fields = dict(slot.fields)  # the views by field name, then what differs per plan
+        fields["phase"], fields["step_index"] = slot.phase.astype(np.int8), slot.step_index.astype(np.int32)
+        fields["dt"], fields["mass"], fields["omega_mode"] = params.dt, params.mass, params.omega_mode
+        fields["extra"] = ({"dcm_rk2": slot.rk2[0], "dcm_dot_rk2": slot.rk2[1], "vrp_rk2": slot.rk2[2],
+                            "mpc_samples": c.mpc_samples} if self.horizon else {})
+        return Plan.from_checked_arrays(fields)
 
     def _raise_c_status(self, status: int, footsteps, params, buf: np.ndarray) -> None:
         """A C status other than TVDCM_OK as the numpy planner's error (or the request's fault)."""
