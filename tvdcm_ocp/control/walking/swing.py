@@ -127,10 +127,11 @@ class SwingTrajectory:
         ta = p.transfer_delay * T
         tt = T - 2 * ta
         u, du, ddu = min_jerk((t - ta) / tt)
-        dx = np.array([s1.x - s0.x, s1.y - s0.y])
+        dx, dy = s1.x - s0.x, s1.y - s0.y  # floats, not 2-vectors: this runs on every tick of a swing
         dyaw = math.remainder(s1.yaw - s0.yaw, 2 * math.pi)
-        xy = np.array([s0.x, s0.y]) + u * dx
-        vxy, axy = du / tt * dx, ddu / tt**2 * dx
+        xy = (s0.x + u * dx, s0.y + u * dy)
+        rate, curvature = du / tt, ddu / tt**2
+        vxy, axy = (rate * dx, rate * dy), (curvature * dx, curvature * dy)
         yaw = s0.yaw + u * dyaw
         wz, az = du / tt * dyaw, ddu / tt**2 * dyaw
         # vertical
