@@ -187,3 +187,22 @@ def test_a_pushed_walk_recovers_the_same_way_on_the_compiled_and_the_python_deci
         assert np.array_equal(compiled.loop.log[key], python.loop.log[key]), key
     assert compiled.controller.capture_log == python.controller.capture_log
     assert compiled.controller.footsteps == python.controller.footsteps
+
+
+def test_the_compiled_foot_sensitivity_is_the_python_one_to_the_bit(adjusters):
+    """b of planning.capture.foot_sensitivity (itself checked against finite differences of the
+    planner in test_capture) at every kind of sample: early, in a swing, in the hold, the last."""
+    compiled = adjusters[2].compiled
+    params = PlannerParams(dt=0.005, com_height=0.81)
+    from tvdcm_ocp.planning.capture import foot_sensitivity
+
+    compared = 0
+    for n_steps, hold in ((3, 0.5), (2, 0.0), (5, 0.2)):
+        footsteps = dataclasses.replace(walk_footsteps(n_steps, 0.25, ds_duration=0.3, ss_duration=0.8,
+                                                       final_hold=hold), sole=SOLE)
+        plan = CompiledPlanner.for_footsteps(footsteps, params, MpcParams(horizon=40)).plan(footsteps, params)
+        for k in (0, 1, 37, plan.n // 2, plan.n - 2, plan.n - 1):
+            expected = foot_sensitivity(footsteps, plan.t, plan.omega, plan.omega_dot, plan.dt, k, params.zmp)
+            assert compiled.sensitivity(footsteps, plan, k, params.zmp) == tuple(expected.tolist())
+            compared += 1
+    assert compared == 18

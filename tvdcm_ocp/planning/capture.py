@@ -81,6 +81,16 @@ def zmp_foot_weights(footsteps: FootstepPlan, t: np.ndarray, params: ZmpParams =
 def _knot_owners(footsteps: FootstepPlan, params: ZmpParams) -> tuple[np.ndarray, np.ndarray]:
     """The ZMP knots' times (M + 1,) [s] (the phase boundaries of ``footsteps.phases()``) and each
     knot's share of every foot (M + 1, F): a point on one foot, or the middle of two."""
+    times, owned = _knots(footsteps, params)
+    owners = np.zeros((len(times), 2 + len(footsteps.steps)))
+    for row, on in enumerate(owned):
+        for foot in on:
+            owners[row, foot] += 1.0 / len(on)
+    return np.array(times), owners
+
+
+def _knots(footsteps: FootstepPlan, params: ZmpParams) -> tuple[list[float], list[tuple[int, ...]]]:
+    """The knots' times [s] and the foot (or the two feet) each knot lies on."""
     params.check_within(footsteps)
     feet = {Side.LEFT: 0, Side.RIGHT: 1}
     times, owned, t = [0.0], [(0, 1)], 0.0  # owned: the foot (or the two feet) each knot lies on
@@ -100,11 +110,7 @@ def _knot_owners(footsteps: FootstepPlan, params: ZmpParams) -> tuple[np.ndarray
     if footsteps.final_hold > 0:
         times.append(t + footsteps.final_hold)
         owned.append(last)
-    owners = np.zeros((len(times), 2 + len(footsteps.steps)))
-    for row, on in enumerate(owned):
-        for foot in on:
-            owners[row, foot] += 1.0 / len(on)
-    return np.array(times), owners
+    return times, owned
 
 
 def _blend(times: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -138,12 +144,17 @@ def foot_sensitivity(footsteps: FootstepPlan, t: np.ndarray, omega: np.ndarray, 
     omega, is held). Feet numbered as in :func:`zmp_foot_weights`.
     """
     wk, w_f = _weights_from(omega, omega_dot, dt, k)
-    times, owners = _knot_owners(footsteps, zmp)
-    i, h = _blend(times, np.asarray(t, dtype=float)[k:])
+    times, owned = _knots(footsteps, zmp)
+    i, h = _blend(np.array(times), np.asarray(t, dtype=float)[k:])
     # sum_m w_m share_m = sum over knots of the weight each one gets through the blends next to it
-    per_knot = (np.bincount(i, wk * (1.0 - h), minlength=times.size)
-                + np.bincount(i + 1, wk * h, minlength=times.size))
-    return per_knot @ owners + w_f * terminal_foot_weights(footsteps)
+    per_knot = (np.bincount(i, wk * (1.0 - h), minlength=len(times))
+                + np.bincount(i + 1, wk * h, minlength=len(times))).tolist()
+    b = [0.0] * (2 + len(footsteps.steps))
+    for weight, on in zip(per_knot, owned):  # knot by knot, in time order: the C kernel's sum to the bit
+        share = weight * (1.0 / len(on))
+        for foot in on:
+            b[foot] += share
+    return np.array(b) + w_f * terminal_foot_weights(footsteps)
 
 
 def transition(t: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, tau: float, end: float) -> float:

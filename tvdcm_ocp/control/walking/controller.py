@@ -405,7 +405,11 @@ class WalkingController:
             return cached[3]
         timing = _timing(self._preview)
         if cached is None or cached[1] != k or cached[2] != timing or not _same_omega(cached[0], p):
-            b = foot_sensitivity(self._preview, p.t, p.omega, p.omega_dot, p.dt, k, self.params.planner.zmp)
+            compiled = self.adjuster.compiled
+            if compiled is not None:  # the same numbers in C
+                b = compiled.sensitivity(self._preview, p, k, self.params.planner.zmp)
+            else:
+                b = foot_sensitivity(self._preview, p.t, p.omega, p.omega_dot, p.dt, k, self.params.planner.zmp)
             self._sensitivity = cached = (p, k, timing, b)
         elif cached[0] is not p:  # the same omega and timing: later ticks find this plan by identity
             self._sensitivity = cached = (p, k, timing, cached[3])

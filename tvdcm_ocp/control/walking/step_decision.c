@@ -508,3 +508,80 @@ int tvdcm_step_footsteps(const double *in, const double *steps, long m, const do
     }
     return E_OK;
 }
+
+/* ---- the touch-down DCM's sensitivity to the footholds ---------------------------------------- */
+#define MAX_KNOTS 256
+
+/* planning.capture.foot_sensitivity: b (2 + S) of the plan's DCM at sample k to each foot (the
+ * initial left, right, then footstep j's as 2 + j), for steps (S x 3: side 0 left / 1 right, ds,
+ * ss [s]) and the final double support and hold [s]; t, omega, omega_dot: the plan's grid (n). */
+int tvdcm_foot_sensitivity(const double *t, const double *omega, const double *omega_dot, long n, double dt, long k,
+                           const double *steps, long n_steps, double final_ds, double final_hold, double *b) {
+    double times[MAX_KNOTS], pk1[MAX_KNOTS], pk2[MAX_KNOTS];
+    int owner[MAX_KNOTS][2], count[MAX_KNOTS];
+    long K = 0, feet[2] = {0, 1};
+    if (k < 0 || k >= n || 2 * n_steps + 3 > MAX_KNOTS) return -1;
+    double now = 0.0;
+    times[K] = 0.0; owner[K][0] = 0; owner[K][1] = 1; count[K++] = 2;
+    for (long j = 0; j < n_steps; j++) {
+        int side = steps[3 * j] != 0.0;
+        long stance = feet[!side];
+        now += steps[3 * j + 1];
+        times[K] = now; owner[K][0] = (int)stance; count[K++] = 1;
+        now += steps[3 * j + 2];
+        times[K] = now; owner[K][0] = (int)stance; count[K++] = 1;
+        feet[side] = 2 + j;
+    }
+    now += final_ds;
+    times[K] = now; owner[K][0] = (int)feet[0]; owner[K][1] = (int)feet[1]; count[K++] = 2;
+    if (final_hold > 0) {
+        times[K] = now + final_hold; owner[K][0] = (int)feet[0]; owner[K][1] = (int)feet[1]; count[K++] = 2;
+    }
+    for (long m = 0; m < K; m++) pk1[m] = pk2[m] = 0.0;
+    /* _weights_from: W_j = p_j d_j + p_{j-1} c_{j-1}, p the running product of a, blended onto the knots */
+    double half = 0.5 * dt, p = 1.0, p_prev = 0.0, c_prev = 0.0;
+    long m = n - k;
+    for (long j = 0; j < m; j++) {
+        double s0 = omega[k + j] - omega_dot[k + j] / omega[k + j];
+        double w = 0.0;
+        if (j < m - 1) {
+            double s1 = omega[k + j + 1] - omega_dot[k + j + 1] / omega[k + j + 1];
+            w = 0.0 + p * (half * s0);
+            if (j > 0) w = w + p_prev * c_prev;
+            double a = 1.0 - half * (s1 + s0 * (1.0 - dt * s1));
+            c_prev = half * s1 * (1.0 - dt * s0);
+            p_prev = p;
+            p = j == 0 ? a : p * a;
+        } else {
+            w = 0.0 + p_prev * c_prev;
+            if (m == 1) w = 0.0;
+        }
+        /* _blend: the knot segment of t_j and its Hermite blend */
+        double tj = t[k + j];
+        long lo = 0, hi = K;
+        while (lo < hi) {
+            long mid = (lo + hi) / 2;
+            if (tj < times[mid]) hi = mid; else lo = mid + 1;
+        }
+        long i = lo - 1;
+        i = i < 0 ? 0 : i;
+        i = i > K - 2 ? K - 2 : i;
+        double u = (tj - times[i]) / (times[i + 1] - times[i]);
+        u = u < 0.0 ? 0.0 : (u > 1.0 ? 1.0 : u);
+        double h = u * u * (3.0 - 2.0 * u);
+        pk1[i] += w * (1.0 - h);
+        pk2[i + 1] += w * h;
+    }
+    double w_f = p;
+    long F = 2 + n_steps;
+    for (long f = 0; f < F; f++) b[f] = 0.0;
+    for (long q = 0; q < K; q++) {
+        double share = (pk1[q] + pk2[q]) * (1.0 / (double)count[q]);
+        for (int r = 0; r < count[q]; r++) b[owner[q][r]] += share;
+    }
+    for (long f = 0; f < F; f++) {
+        double terminal = (f == feet[0] ? 0.5 : 0.0) + (f == feet[1] ? 0.5 : 0.0);
+        b[f] = b[f] + w_f * terminal;
+    }
+    return 0;
+}

@@ -57,6 +57,9 @@ class CompiledStepDecision:
         lib.tvdcm_step_search.argtypes = [vp, vp, vp, lg, vp, lg, vp, vp, ctypes.c_int, vp]
         lib.tvdcm_step_footsteps.restype = ctypes.c_int
         lib.tvdcm_step_footsteps.argtypes = [vp, vp, lg, vp, lg, vp, vp]
+        lib.tvdcm_foot_sensitivity.restype = ctypes.c_int
+        lib.tvdcm_foot_sensitivity.argtypes = [vp, vp, vp, lg, ctypes.c_double, lg, vp, lg, ctypes.c_double,
+                                               ctypes.c_double, vp]
         lib.tvdcm_step_search_work.argtypes = [ctypes.POINTER(lg), ctypes.POINTER(lg)]
         lib.tvdcm_step_search_checkout.restype = ctypes.c_int
         lib.tvdcm_step_search_release.argtypes = [ctypes.c_int]
@@ -90,6 +93,9 @@ class CompiledStepDecision:
         self._where = ctypes.c_long()
         self._where_ptr = ctypes.addressof(self._where)
         self._steps_buffers = {}  # m -> (steps in (m, 7), out (1 + 5 m), pack, unpack, pointers)
+        self._sensitivity_buffers = {}  # S -> (steps (S, 3), b (2 + S), pack, unpack, pointers)
+        self._sensitivity = lib.tvdcm_foot_sensitivity
+        self._grid = None  # (plan, pointers to its t, omega, omega_dot and their size, those arrays)
 
     @classmethod
     def build(cls, timings: int, options: CodegenOptions = CodegenOptions()) -> "CompiledStepDecision | None":
@@ -125,6 +131,35 @@ class CompiledStepDecision:
             raise ValueError(f"step adjustment: timings {values[19]} outside 1 .. 20")
         head = self._head(self._pout)
         return head, self._candidates[int(head[6])](self._pout, 8 * O_CAND)
+
+    def sensitivity(self, footsteps: FootstepPlan, plan, k: int, zmp) -> tuple[float, ...]:
+        """b (2 + S,) of :func:`~tvdcm_ocp.planning.capture.foot_sensitivity` for ``plan``'s DCM at
+        sample k and its footsteps, in C (the same numbers)."""
+        zmp.check_within(footsteps)
+        n_steps = len(footsteps.steps)
+        buffers = self._sensitivity_buffers.get(n_steps)
+        if buffers is None:
+            steps, b = (ctypes.c_double * max(3 * n_steps, 1))(), (ctypes.c_double * (2 + n_steps))()
+            buffers = (steps, b, struct.Struct(f"{3 * n_steps}d").pack_into, struct.Struct(f"{2 + n_steps}d").unpack_from,
+                       ctypes.addressof(steps), ctypes.addressof(b))
+            self._sensitivity_buffers[n_steps] = buffers
+        steps, b, pack, unpack, steps_ptr, b_ptr = buffers
+        left, flat = Side.LEFT, []
+        for s in footsteps.steps:
+            flat += (0.0 if s.side is left else 1.0, s.ds_duration, s.ss_duration)
+        pack(steps, 0, *flat)
+        arrays = self._grid_arrays(plan)
+        if self._sensitivity(*arrays, plan.dt, k, steps_ptr, n_steps, footsteps.final_ds_duration,
+                             footsteps.final_hold, b_ptr):
+            raise ValueError(f"sample {k} outside the plan's 0 .. {plan.n - 1}, or more than 126 footsteps")
+        return unpack(b)
+
+    def _grid_arrays(self, plan) -> tuple[int, int, int, int]:
+        cached = self._grid
+        if cached is None or cached[0] is not plan:
+            arrays = tuple(np.ascontiguousarray(a, dtype=float) for a in (plan.t, plan.omega, plan.omega_dot))
+            self._grid = cached = (plan, (*(a.ctypes.data for a in arrays), int(arrays[0].size)), arrays)
+        return cached[1]
 
     def _boxes(self, terrain: Terrain | None) -> tuple[int, int]:
         cached = self._terrain
