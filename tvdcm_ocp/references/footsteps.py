@@ -268,9 +268,8 @@ class FootstepPlan:
     def _unchecked(left, right, steps: tuple, sole, final_ds_duration, final_hold) -> "FootstepPlan":
         """The plan of these fields without the constructor's checks: the caller checks what is new."""
         plan = object.__new__(FootstepPlan)
-        for name, value in (("initial_left", left), ("initial_right", right), ("steps", steps), ("sole", sole),
-                            ("final_ds_duration", final_ds_duration), ("final_hold", final_hold)):
-            object.__setattr__(plan, name, value)
+        plan.__dict__.update(initial_left=left, initial_right=right, steps=steps, sole=sole,
+                             final_ds_duration=final_ds_duration, final_hold=final_hold)  # frozen: not via setattr
         return plan
 
     def replaced_from(self, first: int, steps) -> "FootstepPlan":

@@ -170,14 +170,13 @@ class _Quintic:
         self.t0, self.t1 = t0, t1
         T = t1 - t0  # the closed form of hermite_coefficients(T, start, end), without a linear solve
         T2, T3, T4, T5 = T * T, T ** 3, T ** 4, T ** 5
-        self._coefficients = []  # per coordinate (c0 .. c5)
-        for p0, v0, a0, p1, v1, a1 in zip(*start, *end):
-            d = p1 - p0
-            self._coefficients.append((
-                p0, v0, 0.5 * a0,
-                (20 * d - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T2) / (2 * T3),
-                (-30 * d + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T2) / (2 * T4),
-                (12 * d - 6 * (v1 + v0) * T - (a0 - a1) * T2) / (2 * T5)))
+        D3, D4, D5 = 2 * T3, 2 * T4, 2 * T5
+        self._coefficients = [(  # per coordinate (c0 .. c5)
+            p0, v0, 0.5 * a0,
+            (20 * (p1 - p0) - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T2) / D3,
+            (-30 * (p1 - p0) + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T2) / D4,
+            (12 * (p1 - p0) - 6 * (v1 + v0) * T - (a0 - a1) * T2) / D5)
+            for p0, v0, a0, p1, v1, a1 in zip(*start, *end)]
         self._end = tuple([tuple([float(v) for v in row]) for row in end])
 
     @property
