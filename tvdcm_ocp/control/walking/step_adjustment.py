@@ -26,6 +26,11 @@ unconstrained optimum breaks a row, from Python. A foothold that does not land f
 on its surface, or whose predicted DCM lies outside the next double-support polygon, is discarded;
 no admissible candidate is a refusal, recorded. An offset heading beyond the stance foot
 (:func:`points_across`) is not stepped for at all: without crossing, balance alone must take it.
+
+With DAQP and a C compiler the whole decision runs in C (:mod:`.step_decision`): the prediction
+of every single-support tick (:func:`predict_touchdown`), the search with its ranking and checks
+(:meth:`StepAdjuster.solve_compiled`), the foot sensitivity b, and the adjusted footsteps with their
+preview (:func:`adjusted_plan`); the Python functions here are its reference, the same doubles.
 """
 
 from __future__ import annotations
@@ -38,7 +43,8 @@ import numpy as np
 
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags, packed_inputs
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
-from tvdcm_ocp.control.walking.step_decision import CAND, CompiledStepDecision, candidate_tuples, residual
+from tvdcm_ocp.control.walking.step_decision import (CAND, R_EDGE, R_INFEASIBLE, R_NO_SURFACE, CompiledStepDecision,
+                                                     candidate_tuples, residual)
 from tvdcm_ocp.errors import CodegenError, ConfigError
 from tvdcm_ocp.planning.capture import CopAuthority, RateIntegral, capture_offset_xy, constant_omega_transition
 from tvdcm_ocp.planning.support_polygon import hull_of_sorted
@@ -237,8 +243,12 @@ def near_boxes(terrain: Terrain | None, x: float, y: float, reach: float) -> lis
 
 def surfaces_near(terrain: Terrain | None, x: float, y: float, reach: float) -> list[Surface]:
     """The ground and every block of :func:`near_boxes`."""
-    return [GROUND] + [Surface(f"{terrain.boxes[i].name}[{i}]", terrain.boxes[i].height, terrain.boxes[i])
-                       for i in near_boxes(terrain, x, y, reach)]
+    return [GROUND] + [_block(terrain, i) for i in near_boxes(terrain, x, y, reach)]
+
+
+def _block(terrain: Terrain, i: int) -> Surface:
+    b = terrain.boxes[i]
+    return Surface(f"{b.name}[{i}]", b.height, b)
 
 
 def surface_of(terrain: Terrain | None, pose: FootPose, sole: SoleGeometry) -> Surface:
@@ -403,8 +413,7 @@ class StepAdjuster:
         near = self._near
         if near is None or near[0] is not terrain or near[1] != stance.x or near[2] != stance.y:
             boxes = near_boxes(terrain, stance.x, stance.y, p.reach)  # the stance foot stays for a swing
-            surfaces = [GROUND] + [Surface(f"{terrain.boxes[i].name}[{i}]", terrain.boxes[i].height,
-                                           terrain.boxes[i]) for i in boxes]
+            surfaces = [GROUND] + [_block(terrain, i) for i in boxes]
             indices = np.array([-1] + boxes, dtype=np.int64)
             self._near = near = (terrain, stance.x, stance.y, surfaces, (indices.ctypes.data, indices.size), indices)
         surfaces = near[3]
@@ -417,11 +426,11 @@ class StepAdjuster:
         if status < 0:  # a QP without a solution failed the compiled call: the Python path, one at a time
             return self.solve(stance, side, feet, prior, b, candidate_tuples(candidates), terrain)
         self.searches += 1
-        if code == 1:
+        if code == R_NO_SURFACE:
             reason = "no candidate surface within reach"
-        elif code == 2:
+        elif code == R_INFEASIBLE:
             reason = f"{surfaces[int(reason_surface)].name}: QP without a feasible foothold (row violation {value:.2e} m)"
-        elif code == 3:
+        elif code == R_EDGE:
             reason = f"{surfaces[int(reason_surface)].name}: the foothold would straddle an edge"
         else:
             reason = (f"the DCM at touch-down would be {value:.3f} m outside the next support polygon "

@@ -1,11 +1,18 @@
-"""The step adjustment's decision path as compiled C: the touch-down prediction of every
-single-support tick, and past the trigger the search over surfaces and step times, the ranking and
-each candidate's checks, in one library with the search's generated code (DAQP linked in).
+"""The step adjustment's decision path as compiled C (``step_decision.c``), in one library with the
+search's generated code (DAQP linked in):
 
-It computes what the Python path computes (:meth:`StepAdjuster.solve` and the prediction of
-:meth:`WalkingController._adjust`), operation for operation in doubles, so both choose the same
-footholds to the bit (``step_decision.c``; tested against the Python path). It exists for the
-time: an adjusting tick in Python makes some 800 interpreter calls, here two.
+* the touch-down prediction of every single-support tick (the Python reference:
+  :func:`~.step_adjustment.predict_touchdown`);
+* past the trigger, the search over surfaces and step times with its ranking and each candidate's
+  checks (:meth:`~.step_adjustment.StepAdjuster.solve`);
+* the touch-down DCM's sensitivity b to the footholds (:func:`~tvdcm_ocp.planning.capture.foot_sensitivity`);
+* the adjusted footsteps and their preview, validated (:func:`~.step_adjustment.adjusted_plan` and
+  the controller's ``preview``).
+
+Each computes what its Python reference computes, operation for operation in doubles (built with
+``-ffp-contract=off``), so both paths choose the same footholds to the bit (tested). It exists for
+the control tick's time: an adjusting tick made some 740 Python calls with the decision in Python,
+about 215 with it here (cProfile over the recovery walks' adjusting ticks).
 """
 
 from __future__ import annotations
@@ -13,6 +20,7 @@ from __future__ import annotations
 import ctypes
 import math
 import struct
+import weakref
 from dataclasses import replace
 from pathlib import Path
 
@@ -20,7 +28,7 @@ import numpy as np
 
 from tvdcm_ocp.codegen import CodegenOptions, build_library, bundled_solver_flags, generate_c, packed_inputs
 from tvdcm_ocp.codegen import sources_digest
-from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.errors import CodegenError, ConfigError
 from tvdcm_ocp.references.footsteps import Footstep, FootPose, FootstepPlan, Side, SoleGeometry
 from tvdcm_ocp.references.terrain import Terrain
 
@@ -30,6 +38,7 @@ P_SIZE, S_SIZE, F_SIZE, A_SIZE = 22, 31, 12, 35  # step_decision.c's layouts: pr
 # adjusted footsteps in
 O_CAND, CAND = 7, 6  # prediction out: error, now, constant-omega offset, k, then (d, e, cost, dcm) each
 E_OK, E_STEP, E_LANDED, E_PREVIEW_STEP, E_HOLD, E_NOT_FINITE = range(6)  # tvdcm_step_footsteps
+R_NO_SURFACE, R_INFEASIBLE, R_EDGE, R_OUTSIDE = 1, 2, 3, 4  # tvdcm_step_search's last reason to refuse
 
 
 def _write_sources(timings: int, folder: Path) -> list[Path]:
@@ -66,12 +75,13 @@ class CompiledStepDecision:
         n_iw, n_w = lg(), lg()
         lib.tvdcm_step_search_work(ctypes.byref(n_iw), ctypes.byref(n_w))
         if n_iw.value < 0:
-            raise RuntimeError(f"{library}: the search takes more arguments than step_decision.c passes")
+            raise CodegenError(f"{library}: the search takes more arguments than step_decision.c passes")
         self._iw = np.zeros(max(n_iw.value, 1), dtype=np.int64)
         self._w = np.zeros(max(n_w.value, 1))
         self._mem = lib.tvdcm_step_search_checkout()
         if self._mem < 0:
-            raise MemoryError("step adjustment search: checkout")
+            raise CodegenError(f"{library}: no memory for the step adjustment search (checkout)")
+        self._finalizer = weakref.finalize(self, lib.tvdcm_step_search_release, self._mem)
         self.lib, self.timings = lib, timings
         self._predict, self._search = lib.tvdcm_step_predict, lib.tvdcm_step_search
         self._pin = (ctypes.c_double * P_SIZE)()
@@ -128,7 +138,7 @@ class CompiledStepDecision:
         pin, _, pout, _ = self._ptrs
         self._pack_p(self._pin, 0, *values)
         if self._predict(pin, rk2, vrp, n, t, s, slope, cumulative, nr, pout):
-            raise ValueError(f"step adjustment: timings {values[19]} outside 1 .. 20")
+            raise CodegenError(f"tvdcm_step_predict: timings {values[19]} outside 1 .. 20")
         head = self._head(self._pout)
         return head, self._candidates[int(head[6])](self._pout, 8 * O_CAND)
 
@@ -180,7 +190,7 @@ class CompiledStepDecision:
         self._pack_s(self._sin, 0, *values)
         status = self._search(sin, pout, boxes, n_boxes, near[0], near[1], self._iw_ptr, self._w_ptr, self._mem, sout)
         if status < -1:
-            raise ValueError("step adjustment search: candidates or surfaces out of range")
+            raise CodegenError("tvdcm_step_search: candidates or surfaces out of range")
         return (float(status),) + self._result(self._sout)[1:] if status < 0 else self._result(self._sout)
 
 
