@@ -206,3 +206,13 @@ def test_the_compiled_foot_sensitivity_is_the_python_one_to_the_bit(adjusters):
             assert compiled.sensitivity(footsteps, plan, k, params.zmp) == tuple(expected.tolist())
             compared += 1
     assert compared == 18
+
+
+def test_footholds_built_without_the_constructor_equal_the_constructors():
+    from tvdcm_ocp.references.footsteps import Footstep, footstep_of, pose_of
+
+    pose, step = pose_of(0.3, -0.1, 0.05, 0.2), footstep_of(Side.LEFT, FootPose(0.0, 0.1, 0.0, 0.0), 0.3, 0.9)
+    assert pose == FootPose(0.3, -0.1, 0.05, 0.2) and hash(pose) == hash(FootPose(0.3, -0.1, 0.05, 0.2))
+    assert step == Footstep(Side.LEFT, FootPose(0.0, 0.1, 0.0, 0.0), 0.3, 0.9)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        pose.x = 1.0

@@ -142,6 +142,26 @@ class Footstep:
     ss_duration: float
 
 
+def pose_of(x: float, y: float, z: float, yaw: float) -> FootPose:
+    """``FootPose(x, y, z, yaw)`` at a third of the frozen constructor's cost (which checks nothing
+    either): footholds are rebuilt on the control tick of a step adjustment."""
+    pose = _NEW(FootPose)
+    fields = pose.__dict__
+    fields["x"], fields["y"], fields["z"], fields["yaw"] = x, y, z, yaw
+    return pose
+
+
+def footstep_of(side: Side, pose: FootPose, ds_duration: float, ss_duration: float) -> Footstep:
+    """``Footstep(side, pose, ds_duration, ss_duration)``, as :func:`pose_of`."""
+    step = _NEW(Footstep)
+    fields = step.__dict__
+    fields["side"], fields["pose"], fields["ds_duration"], fields["ss_duration"] = side, pose, ds_duration, ss_duration
+    return step
+
+
+_NEW = object.__new__
+
+
 @dataclass(frozen=True)
 class Phase:
     """One contact phase. ``left``/``right`` are the foot poses at the start of the phase; in single

@@ -44,7 +44,7 @@ from tvdcm_ocp.planning.references_casadi import n_samples
 from tvdcm_ocp.planning.riccati import riccati_function
 from tvdcm_ocp.planning.support_polygon import phase_rows
 from tvdcm_ocp.planning.zmp_qp import ZmpConstraints, ZmpQpParams, ZmpQpResult, solve_zmp_qp
-from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side, mean_yaw, yaw_matrix
+from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side, mean_yaw, pose_of, yaw_matrix
 from tvdcm_ocp.references.polynomials import min_jerk
 from tvdcm_ocp.references.terrain import Terrain
 
@@ -476,12 +476,12 @@ class WalkingController:
                                     qp_time)
             return
         _, x, residual, duration, surface = best
-        if max(abs(float(v)) for v in (*x, (duration - ss_now) * 10.0)) < p.min_change:
+        if max(abs(x[0]), abs(x[1]), abs(x[2]), abs(x[3]), abs((duration - ss_now) * 10.0)) < p.min_change:
             return
-        poses = (FootPose(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw),)
+        poses = (pose_of(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw),)
         shift = {side: x[:2]}
         if foot2 is not None:
-            poses += (FootPose(foot2.x + x[2], foot2.y + x[3], foot2.z, foot2.yaw),)
+            poses += (pose_of(foot2.x + x[2], foot2.y + x[3], foot2.z, foot2.yaw),)
             shift[side.other] = x[2:]
         try:
             if compiled is not None:  # the same plans, their numbers and checks in C

@@ -29,7 +29,7 @@ import numpy as np
 from tvdcm_ocp.codegen import CodegenOptions, build_library, bundled_solver_flags, generate_c, packed_inputs
 from tvdcm_ocp.codegen import sources_digest
 from tvdcm_ocp.errors import CodegenError, ConfigError
-from tvdcm_ocp.references.footsteps import Footstep, FootPose, FootstepPlan, Side, SoleGeometry
+from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side, SoleGeometry, footstep_of, pose_of
 from tvdcm_ocp.references.terrain import Terrain
 
 HERE = Path(__file__).resolve().parent
@@ -243,8 +243,8 @@ class CompiledStepDecision:
             x, y, z, yaw, changed = values[1 + 5 * i:6 + 5 * i]
             if changed:
                 s = new[i]
-                pose = poses[i] if i < len(poses) else FootPose(x, y, z, yaw)
-                new[i] = Footstep(s.side, pose, s.ds_duration, ss_duration if i == 0 else s.ss_duration)
+                pose = poses[i] if i < len(poses) else pose_of(x, y, z, yaw)
+                new[i] = footstep_of(s.side, pose, s.ds_duration, ss_duration if i == 0 else s.ss_duration)
         if code == E_STEP or code == E_PREVIEW_STEP:
             s = new[where]
             index = step + where if code == E_STEP else where
