@@ -45,16 +45,22 @@ static void at(const double *a, long n, double dt, double t, double *x, double *
     *y = (1.0 - w) * r[1] + w * r[4];
 }
 
-/* int_0^t s dt of RateIntegral.__call__ */
-static double rate_at(const double *t, const double *s, const double *slope, const double *cum, long nr, double x) {
-    long lo = 0, hi = nr; /* bisect_right: the first index with t[i] > x */
+/* The interval of a sorted grid (n >= 2) that holds x, clamped to 0 .. n - 2: bisect_right's (and
+ * numpy's searchsorted(side="right")) index minus one. */
+static long interval(const double *t, long n, double x) {
+    long lo = 0, hi = n; /* the first index with t[i] > x */
     while (lo < hi) {
         long mid = (lo + hi) / 2;
         if (x < t[mid]) hi = mid; else lo = mid + 1;
     }
     long k = lo - 1;
     k = k < 0 ? 0 : k;
-    k = k > nr - 2 ? nr - 2 : k;
+    return k > n - 2 ? n - 2 : k;
+}
+
+/* int_0^t s dt of RateIntegral.__call__ */
+static double rate_at(const double *t, const double *s, const double *slope, const double *cum, long nr, double x) {
+    long k = interval(t, nr, x);
     double h = pmin(pmax(x, t[0]), t[nr - 1]) - t[k];
     return cum[k] + s[k] * h + 0.5 * slope[k] * h * h;
 }
@@ -558,14 +564,7 @@ int tvdcm_foot_sensitivity(const double *t, const double *omega, const double *o
         }
         /* _blend: the knot segment of t_j and its Hermite blend */
         double tj = t[k + j];
-        long lo = 0, hi = K;
-        while (lo < hi) {
-            long mid = (lo + hi) / 2;
-            if (tj < times[mid]) hi = mid; else lo = mid + 1;
-        }
-        long i = lo - 1;
-        i = i < 0 ? 0 : i;
-        i = i > K - 2 ? K - 2 : i;
+        long i = interval(times, K, tj);
         double u = (tj - times[i]) / (times[i + 1] - times[i]);
         u = u < 0.0 ? 0.0 : (u > 1.0 ? 1.0 : u);
         double h = u * u * (3.0 - 2.0 * u);
