@@ -216,3 +216,17 @@ def test_footholds_built_without_the_constructor_equal_the_constructors():
     assert step == Footstep(Side.LEFT, FootPose(0.0, 0.1, 0.0, 0.0), 0.3, 0.9)
     with pytest.raises(dataclasses.FrozenInstanceError):
         pose.x = 1.0
+
+
+def test_a_terrain_crowded_with_blocks_in_reach_is_searched_on_the_python_path_with_the_same_choice(
+        adjusters, plan_and_rate):
+    from tvdcm_ocp.control.walking.step_decision import MAX_SURFACES
+
+    crowd = Terrain(tuple(Box((0.1 * (i % 10) - 0.3, 0.1 * (i // 10) - 0.4), (0.06, 0.06), 0.02, name="stud")
+                          for i in range(MAX_SURFACES + 6)), 1.0)
+    adj, rng = adjusters[2], np.random.default_rng(11)
+    for _ in range(3):
+        (a, n_a, why_a), (b, n_b, why_b) = _solve_both(adj, rng, crowd, plan_and_rate)
+        assert len(adj._near[3]) > MAX_SURFACES and n_a == n_b and why_a == why_b and (a is None) == (b is None)
+        if a is not None:
+            assert a[0] == b[0] and np.array_equal(a[1], b[1]) and a[4].name == b[4].name

@@ -142,6 +142,9 @@ class Footstep:
     ss_duration: float
 
 
+_NEW = object.__new__
+
+
 def pose_of(x: float, y: float, z: float, yaw: float) -> FootPose:
     """``FootPose(x, y, z, yaw)`` at a third of the frozen constructor's cost (which checks nothing
     either): footholds are rebuilt on the control tick of a step adjustment."""
@@ -157,9 +160,6 @@ def footstep_of(side: Side, pose: FootPose, ds_duration: float, ss_duration: flo
     fields = step.__dict__
     fields["side"], fields["pose"], fields["ds_duration"], fields["ss_duration"] = side, pose, ds_duration, ss_duration
     return step
-
-
-_NEW = object.__new__
 
 
 @dataclass(frozen=True)

@@ -398,8 +398,9 @@ class WalkingController:
         return result.solution.u[0], result.solution.vrp.T
 
     # -- step adjustment ---------------------------------------------------------------------
-    def _touchdown_sensitivity(self, k: int) -> np.ndarray:
-        """b (F,) of the current plan's DCM at sample k to each foot of its preview (cached)."""
+    def _touchdown_sensitivity(self, k: int):
+        """b (F,) of the current plan's DCM at sample k to each foot of its preview (cached): a tuple
+        of floats from the compiled path, an array from the Python one."""
         p, cached = self.plan, self._sensitivity
         if cached is not None and cached[0] is p and cached[1] == k:  # the same plan: its preview too
             return cached[3]

@@ -43,8 +43,8 @@ import numpy as np
 
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags, packed_inputs
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
-from tvdcm_ocp.control.walking.step_decision import (CAND, R_EDGE, R_INFEASIBLE, R_NO_SURFACE, CompiledStepDecision,
-                                                     candidate_tuples, residual)
+from tvdcm_ocp.control.walking.step_decision import (CAND, MAX_SURFACES, R_EDGE, R_INFEASIBLE, R_NO_SURFACE,
+                                                     CompiledStepDecision, candidate_tuples, residual)
 from tvdcm_ocp.errors import CodegenError, ConfigError
 from tvdcm_ocp.planning.capture import CopAuthority, RateIntegral, capture_offset_xy, constant_omega_transition
 from tvdcm_ocp.planning.support_polygon import hull_of_sorted
@@ -417,6 +417,8 @@ class StepAdjuster:
             indices = np.array([-1] + boxes, dtype=np.int64)
             self._near = near = (terrain, stance.x, stance.y, surfaces, (indices.ctypes.data, indices.size), indices)
         surfaces = near[3]
+        if len(surfaces) > MAX_SURFACES:  # a terrain crowded with blocks within reach
+            return self.solve(stance, side, feet, prior, b, candidate_tuples(candidates), terrain)
         out = self.compiled.search(
             (*b, *self._weights, *prior, stance.x, stance.y, stance.yaw, feet[0].x, feet[0].y, feet[0].yaw,
              f2.x, f2.y, f2.yaw, 1.0 if side is Side.LEFT else -1.0, *self._reach, *self._sole,

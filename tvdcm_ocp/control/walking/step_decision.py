@@ -29,7 +29,7 @@ import numpy as np
 from tvdcm_ocp.codegen import CodegenOptions, build_library, bundled_solver_flags, generate_c, packed_inputs
 from tvdcm_ocp.codegen import sources_digest
 from tvdcm_ocp.errors import CodegenError, ConfigError
-from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side, SoleGeometry, footstep_of, pose_of
+from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side, footstep_of, pose_of
 from tvdcm_ocp.references.terrain import Terrain
 
 HERE = Path(__file__).resolve().parent
@@ -39,6 +39,7 @@ P_SIZE, S_SIZE, F_SIZE, A_SIZE = 22, 31, 12, 35  # step_decision.c's layouts: pr
 O_CAND, CAND = 7, 6  # prediction out: error, now, constant-omega offset, k, then (d, e, cost, dcm) each
 E_OK, E_STEP, E_LANDED, E_PREVIEW_STEP, E_HOLD, E_NOT_FINITE = range(6)  # tvdcm_step_footsteps
 R_NO_SURFACE, R_INFEASIBLE, R_EDGE, R_OUTSIDE = 1, 2, 3, 4  # tvdcm_step_search's last reason to refuse
+MAX_SURFACES = 64  # candidate surfaces tvdcm_step_search takes (more: the Python path)
 
 
 def _write_sources(timings: int, folder: Path) -> list[Path]:
@@ -265,14 +266,6 @@ def candidate_tuples(flat: tuple[float, ...]) -> list[tuple[float, tuple[float, 
     """The prediction's candidates as the Python path's (duration, e, time cost, predicted DCM)."""
     return [(flat[i], (flat[i + 1], flat[i + 2]), flat[i + 3], (flat[i + 4], flat[i + 5]))
             for i in range(0, len(flat), CAND)]
-
-
-def pose_values(pose: FootPose) -> tuple[float, float, float]:
-    return pose.x, pose.y, pose.yaw
-
-
-def sole_values(sole: SoleGeometry) -> tuple[float, float, float]:
-    return float(sole.heel), float(sole.toe), float(sole.width)
 
 
 def residual(b: tuple[float, float], x, e) -> float:
