@@ -13,7 +13,7 @@ from tvdcm_ocp.experiments.balance import parse
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.references.terrain import Box, Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
-from tvdcm_ocp.robot.talos import RobotConfig, load_talos
+from tvdcm_ocp.robot.talos import TALOS, load_talos
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -27,7 +27,10 @@ def _parse(**over):
 @pytest.mark.parametrize("over, field", [
     ({"robot": {"armature": {"leg": -0.1}}}, "robot.armature.leg"),
     ({"robot": {"damping": {"tail": 1.0}}}, "robot.damping.tail"),
-    ({"robot": {"sole_length": 2.0}}, "robot.sole_length"),
+    ({"robot": {"feet": {"toe": 2.0}}}, "robot.feet.toe"),
+    ({"robot": "asimo"}, "robot"),
+    ({"robot": {"name": "g1", "armature": {"leg": 0.1}}}, "robot.armature.leg"),
+    ({"robot": {"posture": {"knee": 0.3}}}, "robot.posture"),
     ({"robot": {"mass": 90}}, "robot.mass"),
     ({"terrain": {"friction": 0.0}}, "terrain.friction"),
     ({"terrain": {"boxes": [{"center": [1.0, 0.0], "size": [0.4, 0.4], "height": -0.1}]}}, "terrain.boxes[0].height"),
@@ -56,9 +59,9 @@ def test_bad_config_raises_config_error_naming_the_field(over, field):
     assert "\n" not in str(info.value)
 
 
-def test_robot_config_rejects_unknown_groups_directly():
+def test_robot_description_rejects_unknown_groups_directly():
     with pytest.raises(ConfigError, match="robot.armature.wing"):
-        RobotConfig(armature={"leg": 0.1, "torso": 0.1, "arm": 0.1, "gripper": 0.1, "head": 0.1, "wing": 1.0})
+        TALOS.with_groups({"leg": 0.1, "wing": 1.0}, {})
 
 
 def test_cli_exits_with_status_2_and_one_line_for_a_bad_config(tmp_path):

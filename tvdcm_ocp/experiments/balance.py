@@ -1,4 +1,4 @@
-"""Runner ``kind: balance``: Talos standing, shifting its weight, or being pushed, in MuJoCo.
+"""Runner ``kind: balance``: the robot standing, shifting its weight, or being pushed, in MuJoCo.
 
 Config keys (all strict): duration, scenario (stand | weight_shift), weight_shift, pushes, robot,
 terrain, sim, wbc, dcm, fall, frames. Many runs (a push map) are a sweep over this config:
@@ -27,7 +27,8 @@ from tvdcm_ocp.experiments.report import split_timings, write_report
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
-from tvdcm_ocp.robot.talos import RobotConfig, Talos, load_talos
+from tvdcm_ocp.robot.description import RobotDescription
+from tvdcm_ocp.robot.model import Robot, load_robot
 from tvdcm_ocp.sim.fall import FallDetector
 from tvdcm_ocp.sim.loop import LoopResult, Push, run_closed_loop
 from tvdcm_ocp.sim.mujoco_sim import Simulator
@@ -60,7 +61,7 @@ class BalanceSpec:
     scenario: str
     weight_shift: WeightShift
     pushes: tuple[Push, ...]
-    robot: RobotConfig
+    robot: RobotDescription
     terrain: Terrain
     sim: SimConfig
     control_decimation: int
@@ -96,22 +97,24 @@ def parse(config: Section) -> BalanceSpec:
     sim, decimation = rc.sim_config(config.section("sim"))
     duration = config.number("duration", 10.0, positive=True, maximum=600.0)
     rc.check_ticks(duration, sim, decimation)  # at least one control tick, at most MAX_TICKS
+    description = rc.robot_description(config)
+    defaults = rc.robot_defaults(load_robot(description))  # also checks the description against its URDF
     base = BalanceSpec(
         duration=duration,
         scenario=config.string("scenario", "stand", choices=SCENARIOS),
         weight_shift=_weight_shift(config.section("weight_shift")),
         pushes=rc.pushes(config.sections("pushes", []), duration),
-        robot=rc.robot_config(config.section("robot")),
+        robot=description,
         terrain=terrain, sim=sim, control_decimation=decimation,
-        wbc=rc.wbc_config(config.section("wbc"), terrain.friction),
-        dcm=rc.dcm_gains(config.section("dcm")),
-        fall=rc.fall_detector(config.section("fall")),
+        wbc=rc.wbc_config(config.section("wbc"), terrain.friction, defaults.wbc),
+        dcm=rc.dcm_gains(config.section("dcm"), defaults.dcm),
+        fall=rc.fall_detector(config.section("fall"), defaults.fall),
         frames=config.boolean("frames", True))
     config.done()
     return base
 
 
-def _standing_state(robot: Talos, terrain: Terrain) -> np.ndarray:
+def _standing_state(robot: Robot, terrain: Terrain) -> np.ndarray:
     q = robot.q_standing.copy()
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
@@ -127,7 +130,7 @@ def _standing_state(robot: Talos, terrain: Terrain) -> np.ndarray:
     return q
 
 
-def reference_for(spec: BalanceSpec, robot: Talos, q0: np.ndarray):
+def reference_for(spec: BalanceSpec, robot: Robot, q0: np.ndarray):
     """The DCM reference of the scenario (constant omega = sqrt(g / dz))."""
     model, data = robot.model, robot.model.createData()
     com0 = pin.centerOfMass(model, data, q0).copy()
@@ -153,7 +156,7 @@ def reference_for(spec: BalanceSpec, robot: Talos, q0: np.ndarray):
     return FootLiftReference(com_ref, tuple(over), poses, w.lift_height, full_load=0.25 * robot.mass * GRAVITY)
 
 
-def _settle(sim: Simulator, wbc: WholeBodyController, dcm: DcmController, spec: BalanceSpec, robot: Talos,
+def _settle(sim: Simulator, wbc: WholeBodyController, dcm: DcmController, spec: BalanceSpec, robot: Robot,
             q0: np.ndarray) -> dict:
     """Stand in closed loop for SETTLE_TIME [s] before t = 0 and return that start-up transient.
 
@@ -189,7 +192,7 @@ def simulate(spec: BalanceSpec, progress=None, frame_times=(), view: bool = Fals
     ``recorder(t, data)`` (a :class:`~tvdcm_ocp.experiments.video.VideoRecorder`) and
     ``on_time(t)`` (a progress bar) are called every control tick. Returns the loop result and extras: frames [(t, image)], notes [str], reference,
     robot, settle (the start-up transient)."""
-    robot = load_talos(spec.robot)
+    robot = load_robot(spec.robot)
     model = build_mujoco_model(robot, spec.terrain, spec.sim)
     sim = Simulator(robot, model)
     q0 = _standing_state(robot, spec.terrain)

@@ -1,4 +1,4 @@
-"""Runner ``kind: walk``: Talos walks a footstep plan over the terrain in MuJoCo, in closed loop.
+"""Runner ``kind: walk``: the robot walks a footstep plan over the terrain in MuJoCo, in closed loop.
 
 Writes to ``<out_dir>/``: ``metrics.json``, ``fig7_dcm_vrp.png`` (the paper's Fig. 7 traces),
 ``footholds.png`` (planned vs landed, top and side views with the blocks), ``walk.mp4`` (where MuJoCo
@@ -24,7 +24,7 @@ from tvdcm_ocp.experiments.robot_config import check_ticks
 from tvdcm_ocp.experiments.schema import Section, check_name
 from tvdcm_ocp.experiments.video import VideoConfig
 from tvdcm_ocp.experiments.walk_config import walk_setup
-from tvdcm_ocp.robot.talos import load_talos
+from tvdcm_ocp.robot.model import load_robot
 from tvdcm_ocp.sim.walking import WalkSetup
 
 _RESERVED = ("name", "kind", "description", "variants", "video")
@@ -135,7 +135,7 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
 
     from tqdm import tqdm
 
-    robot = load_talos(setup.robot)
+    robot = load_robot(setup.robot)
     recorder = VideoRecorder(out_dir / "walk.mp4", video) if video.enabled and options.video else None
     # a progress bar on a terminal; nothing (not even the loop's progress lines) in a log or a pipe
     bar = tqdm(total=setup.duration, desc=f"  [{label}]", unit="s", leave=False, file=sys.stderr,

@@ -1,7 +1,7 @@
 """YAML -> :class:`~tvdcm_ocp.sim.walking.WalkSetup` (the config edge of ``kind: walk``).
 
 Sections: footsteps (as for planning; the initial feet, step width and sole default to where and
-how Talos stands, generated footholds take their heights from the terrain), terrain, planner
+how the robot stands, generated footholds take their heights from the terrain), terrain, planner
 (dt, com_height, omega_mode, zmp, backend, codegen; the mass is the robot's), mpc (with
 variant: unconstrained | zmp_polygon (margin, backend, step_change_gap) | omega_bounds (bounds, nlp)), walking
 (replan, preview_steps, load_fraction, full_load, step_adjustment), swing, contact, dcm, wbc, sim, robot, fall,
@@ -41,22 +41,22 @@ from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, translated
 from tvdcm_ocp.robot.model_error import ModelError
 from tvdcm_ocp.sim.sensing import SensorNoise
-from tvdcm_ocp.robot.talos import Talos, load_talos
+from tvdcm_ocp.robot.model import Robot, load_robot
 from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
 
 
-def _dataclass_from(sec: Section, cls):
-    """Every float field of a frozen dataclass may be given; others keep their defaults."""
-    d = cls()
+def _dataclass_from(sec: Section, cls, d=None):
+    """Every float field of a frozen dataclass may be given; others keep their defaults (``d``'s, the robot's)."""
+    d = cls() if d is None else d
     kwargs = {f.name: sec.number(f.name, getattr(d, f.name)) for f in fields(cls)}
     sec.done()
     return build(sec, cls, **kwargs)
 
 
-def _step_adjustment(sec: Section) -> StepAdjustmentParams:
+def _step_adjustment(sec: Section, d: StepAdjustmentParams) -> StepAdjustmentParams:
     """``walking.step_adjustment``: enabled, steps, timings, backend, and every number of
-    :class:`~tvdcm_ocp.control.walking.step_adjustment.StepAdjustmentParams`."""
-    d = StepAdjustmentParams()
+    :class:`~tvdcm_ocp.control.walking.step_adjustment.StepAdjustmentParams` (default: ``d``, the robot's)."""
+
     kwargs = {"enabled": sec.boolean("enabled", d.enabled), "steps": sec.integer("steps", d.steps, minimum=1),
               "timings": sec.integer("timings", d.timings, minimum=1),
               "backend": sec.string("backend", d.backend, choices=DENSE_BACKENDS)}
@@ -66,14 +66,14 @@ def _step_adjustment(sec: Section) -> StepAdjustmentParams:
     return build(sec, StepAdjustmentParams, **kwargs)
 
 
-def _robot_defaults(data: dict, robot: Talos) -> dict:
+def _robot_defaults(data: dict, robot: Robot) -> dict:
     """Fill the footsteps section with the robot's stance: sole box, step width, initial feet."""
     data = copy.deepcopy(data)
     fs = data.setdefault("footsteps", {})
     if not isinstance(fs, dict):
         return data
-    half = robot.config.sole_length / 2
-    fs.setdefault("sole", {"heel": half, "toe": half, "width": robot.config.sole_width})
+    sole = robot.sole
+    fs.setdefault("sole", {"heel": sole.heel, "toe": sole.toe, "width": sole.width})
     gen = fs.get("generator")
     if isinstance(gen, dict):
         left, right = standing_feet(robot)
@@ -81,7 +81,7 @@ def _robot_defaults(data: dict, robot: Talos) -> dict:
     return data
 
 
-def _place(plan: FootstepPlan, robot: Talos, generated: bool) -> FootstepPlan:
+def _place(plan: FootstepPlan, robot: Robot, generated: bool) -> FootstepPlan:
     """A generated plan is moved so that its initial feet are the robot's (generators start at the origin)."""
     if not generated:
         return plan
@@ -91,12 +91,11 @@ def _place(plan: FootstepPlan, robot: Talos, generated: bool) -> FootstepPlan:
     return translated(plan, dx, dy)
 
 
-def _check_sole(plan: FootstepPlan, robot: Talos) -> None:
-    half, width = robot.config.sole_length / 2, robot.config.sole_width
-    s = plan.sole
-    if s.heel > half + 1e-9 or s.toe > half + 1e-9 or s.width > width + 1e-9:
+def _check_sole(plan: FootstepPlan, robot: Robot) -> None:
+    r, s = robot.sole, plan.sole
+    if s.heel > r.heel + 1e-9 or s.toe > r.toe + 1e-9 or s.width > r.width + 1e-9:
         raise ConfigError("footsteps.sole", f"heel {s.heel:g}, toe {s.toe:g}, width {s.width:g} m exceed the "
-                                            f"robot's sole ({half:g}, {half:g}, {width:g} m)")
+                                            f"robot's sole ({r.heel:g}, {r.toe:g}, {r.width:g} m)")
 
 
 _ZMP_KEYS = ("margin", "backend", "step_change_gap")
@@ -128,7 +127,7 @@ def _variant(sec: Section) -> tuple[str, ZmpLimit, OmegaLimit]:
     return variant, zmp, omega
 
 
-def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_height: float,
+def _check_legs(footsteps: FootstepPlan, robot: Robot, swing: SwingParams, com_height: float,
                 generated: bool, terrain: Terrain | None = None, descent: ComHeightDescent = NO_DESCENT) -> None:
     """The robot can stand at com_height on its initial feet (else planner.com_height is named), reach
     every foothold and swing in time; for a generated plan the generator's field is named."""
@@ -179,8 +178,9 @@ def _model_error(sec: Section) -> ModelError:
 def walk_setup(config: Section) -> WalkSetup:
     """Parse every walk section (the header is read by the caller); ConfigError names the field.
     The robot of the ``robot:`` section gives the stance, the sole and the leg geometry."""
-    robot_cfg = rc.robot_config(config.section("robot"))
-    robot = load_talos(robot_cfg)
+    description = rc.robot_description(config)
+    robot = load_robot(description)
+    defaults = rc.robot_defaults(robot)
     config.data = _robot_defaults(config.data, robot)
     terrain = rc.terrain_config(config.section("terrain"))
     fs_sec = config.section("footsteps", required=True)
@@ -196,6 +196,8 @@ def walk_setup(config: Section) -> WalkSetup:
     check_on_terrain(footsteps, terrain)
 
     planner = config.section("planner")
+    if not planner.has("com_height"):  # the posture's, not a number tuned on another robot
+        planner.data = {**planner.data, "com_height": defaults.com_height}
     if planner.has("mass"):
         raise ConfigError(f"{planner.path}.mass", f"is the robot's ({robot.mass:.2f} kg) in a walk; remove it")
     params = planner_params_from_config(planner)
@@ -210,15 +212,15 @@ def walk_setup(config: Section) -> WalkSetup:
 
     w = config.section("walking")
     d = WalkingParams(params)
-    swing = _dataclass_from(config.section("swing"), SwingParams)
-    contact = _dataclass_from(config.section("contact"), ContactParams)
+    swing = _dataclass_from(config.section("swing"), SwingParams, defaults.swing)
+    contact = _dataclass_from(config.section("contact"), ContactParams, defaults.contact)
     walking = WalkingParams(params, mpc, replan=w.string("replan", d.replan, choices=REPLAN_MODES),
                             variant=variant, zmp=zmp, omega=omega,
                             preview_steps=w.integer("preview_steps", d.preview_steps, minimum=1),
                             swing=swing, contact=contact,
                             load_fraction=w.number("load_fraction", d.load_fraction, positive=True),
                             full_load=w.number("full_load", d.full_load, positive=True), codegen=codegen,
-                            step_adjustment=_step_adjustment(w.section("step_adjustment")))
+                            step_adjustment=_step_adjustment(w.section("step_adjustment"), defaults.step_adjustment))
     w.done()
     _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain, params.com_height_descent)
     check_planning(footsteps, params, config)  # after the robot's own leg checks, which know its legs
@@ -228,9 +230,11 @@ def walk_setup(config: Section) -> WalkSetup:
     duration = footsteps.duration + settle
     if not math.isfinite(duration) or duration > 600.0:
         raise ConfigError("footsteps", f"the walk lasts {duration:.1f} s; at most 600 s are simulated")
-    setup = WalkSetup(footsteps=footsteps, terrain=terrain, walking=walking, robot=robot_cfg, sim=sim,
-                      control_decimation=decimation, wbc=rc.wbc_config(config.section("wbc"), terrain.friction),
-                      dcm=rc.dcm_gains(config.section("dcm")), fall=rc.fall_detector(config.section("fall")),
+    setup = WalkSetup(footsteps=footsteps, terrain=terrain, walking=walking, robot=description, sim=sim,
+                      control_decimation=decimation,
+                      wbc=rc.wbc_config(config.section("wbc"), terrain.friction, defaults.wbc),
+                      dcm=rc.dcm_gains(config.section("dcm"), defaults.dcm),
+                      fall=rc.fall_detector(config.section("fall"), defaults.fall),
                       pushes=walk_pushes(config.sections("pushes", []), footsteps, duration), settle=settle,
                       model_error=_model_error(config.section("model_error")),
                       sensing=_sensing(config.section("sensing")))

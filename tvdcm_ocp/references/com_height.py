@@ -3,8 +3,8 @@
 By default the CoM reaches ``height`` above the stance foot at the end of each single support, so
 on a step down it stays high until the touch-down and descends only in the next single support.
 :class:`ComHeightDescent` lets it take a fraction of the drop already during the swing onto the
-lower foothold: the touch-down then happens with the CoM lower (a 0.30 m drop is out of Talos' reach
-otherwise), the rest follows in the next single support.
+lower foothold: the touch-down then happens with the CoM lower (a drop of 0.4 leg lengths is out
+of a humanoid's reach otherwise), the rest follows in the next single support.
 """
 
 from __future__ import annotations

@@ -1,9 +1,11 @@
-"""The MuJoCo model of Talos, generated from the same Pinocchio model the controller uses.
+"""The MuJoCo model of a robot, generated from the same Pinocchio model the controller uses.
 
 Each Pinocchio joint becomes one MuJoCo body (fixed URDF links are already merged into their
 parent joint's inertia by Pinocchio), emitted in Pinocchio's depth-first order, so the dof order,
 masses, inertias and kinematics agree by construction.  The base is a free joint; nothing holds
-the robot up.  Only the two sole boxes collide (with the terrain); the URDF meshes are visual only.
+the robot up; every actuated joint has a torque motor limited to its effort.  Only the two sole
+boxes collide (with the terrain); the URDF meshes are visual only.  Whatever a URDF lacks that
+MuJoCo needs is made up in the robot's description (:mod:`tvdcm_ocp.robot.description`), not here.
 """
 
 from __future__ import annotations
@@ -18,10 +20,12 @@ import pinocchio as pin
 
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.terrain import Terrain
-from tvdcm_ocp.robot.talos import Talos, urdf_path
+from tvdcm_ocp.robot.files import description_file, package_share
+from tvdcm_ocp.robot.model import Robot
 
 SOLE_THICKNESS = 0.02  # [m] the box's bottom face is the sole frame's xy-plane
 _AXES = {"RX": "1 0 0", "RY": "0 1 0", "RZ": "0 0 1"}
+MESH_FORMATS = (".stl", ".obj", ".msh")  # the mesh files MuJoCo reads (.dae meshes are skipped)
 
 
 @dataclass(frozen=True)
@@ -63,7 +67,20 @@ class SimConfig:
 
 
 def body_name(model: pin.Model, joint_id: int) -> str:
-    return "base_link" if joint_id == 1 else model.names[joint_id].replace("_joint", "_link")
+    """The URDF link carried by joint ``joint_id`` (the first body frame on it)."""
+    for f in model.frames:
+        if f.parentJoint == joint_id and f.type == pin.FrameType.BODY:
+            return f.name
+    return model.names[joint_id]
+
+
+def _axis(jm) -> str:
+    axis = _AXES.get(jm.shortname()[-2:])
+    if axis is not None:
+        return axis
+    if jm.shortname() == "JointModelRevoluteUnaligned":
+        return _f(jm.extract().axis)
+    raise ConfigError("robot.urdf", f"joint type {jm.shortname()} is not supported")
 
 
 def _f(values) -> str:
@@ -75,13 +92,14 @@ def _quat_wxyz(rotation: np.ndarray) -> np.ndarray:
     return np.array([w, x, y, z])
 
 
-def _visual_meshes(robot: Talos) -> tuple[dict[str, tuple[str, str]], dict[int, list[tuple[str, pin.SE3]]]]:
+def _visual_meshes(robot: Robot) -> tuple[dict[str, tuple[str, str]], dict[int, list[tuple[str, pin.SE3]]]]:
     """URDF visual meshes as (asset -> (file, scale), joint id -> [(asset, placement in joint frame)])."""
     model = robot.model
-    share = urdf_path().parents[3]  # .../share/example-robot-data
+    urdf = description_file(robot.description.urdf, robot.description.package, "robot.urdf")
+    share = package_share(urdf)
     assets: dict[str, str] = {}
     per_joint: dict[int, list] = {}
-    for link in ET.parse(urdf_path()).getroot().iter("link"):
+    for link in ET.parse(urdf).getroot().iter("link"):
         name = link.get("name")
         if not model.existFrame(name):
             continue
@@ -90,10 +108,15 @@ def _visual_meshes(robot: Talos) -> tuple[dict[str, tuple[str, str]], dict[int, 
             mesh = visual.find("geometry/mesh")
             if mesh is None:
                 continue
-            rel = mesh.get("filename").replace("package://example-robot-data/", "")
-            path = share / rel
+            name = mesh.get("filename", "")
+            if name.startswith("package://"):
+                if share is None:
+                    continue
+                path = share / name.removeprefix("package://")
+            else:
+                path = urdf.parent / name.removeprefix("file://")
             scale = " ".join(mesh.get("scale", "1 1 1").split())
-            if not path.is_file():
+            if not path.is_file() or path.suffix.lower() not in MESH_FORMATS:
                 continue  # visual only: a missing mesh costs looks, not physics
             origin = visual.find("origin")
             xyz = np.array([float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()])
@@ -105,16 +128,17 @@ def _visual_meshes(robot: Talos) -> tuple[dict[str, tuple[str, str]], dict[int, 
     return assets, per_joint
 
 
-def build_mjcf(robot: Talos, terrain: Terrain, sim: SimConfig | None = None) -> str:
-    """MJCF text of Talos on ``terrain`` (ground plane z = 0 plus the terrain's boxes)."""
+def build_mjcf(robot: Robot, terrain: Terrain, sim: SimConfig | None = None) -> str:
+    """MJCF text of the robot on ``terrain`` (ground plane z = 0 plus the terrain's boxes)."""
     sim = sim or SimConfig()
     model = robot.model
     assets, meshes = _visual_meshes(robot) if sim.visual_meshes else ({}, {})
     children: dict[int, list[int]] = {}
     for j in range(2, model.njoints):
         children.setdefault(model.parents[j], []).append(j)
-    sole_parent = {model.frames[model.getFrameId(f)].parentJoint: model.frames[model.getFrameId(f)]
-                   for f in robot.foot_frames}
+    sole_parent = {model.frames[model.getFrameId(f)].parentJoint: (side, model.frames[model.getFrameId(f)])
+                   for side, f in zip(("left", "right"), robot.foot_frames)}
+    sole = robot.sole
     mu = terrain.friction
     lines: list[str] = []
 
@@ -131,9 +155,7 @@ def build_mjcf(robot: Talos, terrain: Terrain, sim: SimConfig | None = None) -> 
         else:
             k = j - 2
             jm = model.joints[j]
-            axis = _AXES.get(jm.shortname()[-2:])
-            if axis is None:
-                raise ConfigError("robot.urdf", f"joint {model.names[j]} has unsupported type {jm.shortname()}")
+            axis = _axis(jm)
             lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
             lines.append(f'{indent}  <joint name="{model.names[j]}" type="hinge" axis="{axis}" '
                          f'range="{lo:.17g} {hi:.17g}" limited="true" damping="{robot.damping[k]:.17g}" '
@@ -147,10 +169,10 @@ def build_mjcf(robot: Talos, terrain: Terrain, sim: SimConfig | None = None) -> 
                 if np.linalg.norm(tip) > 1e-3:
                     lines.append(f'{indent}  <geom type="capsule" fromto="0 0 0 {_f(tip)}" size="0.03" class="visual"/>')
         if j in sole_parent:
-            frame = sole_parent[j]
-            side = "left" if "left" in frame.name else "right"
-            centre = frame.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, SOLE_THICKNESS / 2]))
-            size = [robot.config.sole_length / 2, robot.config.sole_width / 2, SOLE_THICKNESS / 2]
+            side, frame = sole_parent[j]
+            centre = frame.placement * pin.SE3(np.eye(3), np.array([(sole.toe - sole.heel) / 2, 0.0,
+                                                                    SOLE_THICKNESS / 2]))
+            size = [(sole.toe + sole.heel) / 2, sole.width / 2, SOLE_THICKNESS / 2]
             lines.append(f'{indent}  <geom name="{side}_sole" type="box" size="{_f(size)}" '
                          f'pos="{_f(centre.translation)}" quat="{_f(_quat_wxyz(centre.rotation))}" class="sole"/>')
             lines.append(f'{indent}  <site name="{frame.name}" pos="{_f(frame.placement.translation)}" '
@@ -171,7 +193,7 @@ def build_mjcf(robot: Talos, terrain: Terrain, sim: SimConfig | None = None) -> 
     mesh_assets = [f'    <mesh name="{a}" file="{p}" scale="{s}"/>' for a, (p, s) in assets.items()]
     solref = f"{sim.contact_timeconst:.17g} {sim.contact_dampratio:.17g}"
     return "\n".join([
-        '<mujoco model="talos">',
+        f'<mujoco model="{robot.name}">',
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true" balanceinertia="false"/>',
         f'  <option timestep="{sim.timestep:.17g}" integrator="{sim.integrator}" cone="{sim.cone}" '
         f'impratio="{sim.impratio:.17g}"/>',
@@ -201,7 +223,7 @@ def build_mjcf(robot: Talos, terrain: Terrain, sim: SimConfig | None = None) -> 
     ])
 
 
-def build_mujoco_model(robot: Talos, terrain: Terrain, sim: SimConfig | None = None) -> mujoco.MjModel:
+def build_mujoco_model(robot: Robot, terrain: Terrain, sim: SimConfig | None = None) -> mujoco.MjModel:
     """Compile :func:`build_mjcf`; MuJoCo compile errors become :class:`ConfigError`."""
     xml = build_mjcf(robot, terrain, sim)
     try:

@@ -11,7 +11,7 @@ import numpy as np
 
 from tvdcm_ocp.errors import SimulationError, SimulationUnstable
 from tvdcm_ocp.robot.state_map import pinocchio_to_mujoco
-from tvdcm_ocp.robot.talos import Talos
+from tvdcm_ocp.robot.model import Robot
 
 # MuJoCo's own warning handler prints and appends to MUJOCO_LOG.TXT in the working directory; ours
 # keeps the last messages for the error that reports them (data.warning counts them per data).
@@ -32,7 +32,7 @@ def install_warning_handler() -> None:
 class Simulator:
     """Wraps (MjModel, MjData). Torques are applied through the motor actuators only."""
 
-    def __init__(self, robot: Talos, model: mujoco.MjModel):
+    def __init__(self, robot: Robot, model: mujoco.MjModel):
         install_warning_handler()
         self.robot = robot
         self.model = model

@@ -1,4 +1,4 @@
-"""A closed-loop walk in MuJoCo: Talos, the terrain, the walking controller, the DCM law and the QP.
+"""A closed-loop walk in MuJoCo: the robot, the terrain, the walking controller, the DCM law and the QP.
 
 :func:`simulate_walk` builds everything from a :class:`WalkSetup` and runs
 :func:`~tvdcm_ocp.sim.loop.run_closed_loop`; a fall is an outcome in the result, not an exception.
@@ -23,7 +23,9 @@ from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
 from tvdcm_ocp.robot.model_error import ModelError, apply_model_error
 from tvdcm_ocp.robot.state_map import pinocchio_to_mujoco
-from tvdcm_ocp.robot.talos import RobotConfig, Talos, load_talos
+from tvdcm_ocp.robot.description import RobotDescription
+from tvdcm_ocp.robot.model import Robot, load_robot
+from tvdcm_ocp.robot.named import DEFAULT_ROBOT
 from tvdcm_ocp.sim.fall import FallDetector
 from tvdcm_ocp.sim.loop import LoopResult, Push, run_closed_loop
 from tvdcm_ocp.sim.mujoco_sim import Simulator
@@ -37,7 +39,7 @@ class WalkSetup:
     footsteps: FootstepPlan
     terrain: Terrain
     walking: WalkingParams
-    robot: RobotConfig = RobotConfig()
+    robot: RobotDescription = DEFAULT_ROBOT
     sim: SimConfig = SimConfig()
     control_decimation: int = 2
     wbc: WbcConfig = WbcConfig()
@@ -57,11 +59,11 @@ class WalkSetup:
 class WalkResult:
     loop: LoopResult
     controller: WalkingController
-    robot: Talos
+    robot: Robot
     model: mujoco.MjModel
 
 
-def standing_feet(robot: Talos) -> tuple[FootPose, FootPose]:
+def standing_feet(robot: Robot) -> tuple[FootPose, FootPose]:
     """(left, right) sole poses of the robot's standing posture at the origin [m, rad]."""
     model, data = robot.model, robot.model.createData()
     pin.framesForwardKinematics(model, data, robot.q_standing)
@@ -73,7 +75,7 @@ def standing_feet(robot: Talos) -> tuple[FootPose, FootPose]:
     return feet[0], feet[1]
 
 
-def check_start(footsteps: FootstepPlan, robot: Talos, tolerance: float = 0.005, height: float = 0.0) -> None:
+def check_start(footsteps: FootstepPlan, robot: Robot, tolerance: float = 0.005, height: float = 0.0) -> None:
     """The footstep plan must start where the robot stands (within tolerance [m]), on a surface at
     ``height`` [m] (the ground, or a platform)."""
     for name, planned, actual in zip(("left", "right"), (footsteps.initial_left, footsteps.initial_right),
@@ -97,9 +99,10 @@ def start_height(footsteps: FootstepPlan, terrain: Terrain) -> float:
 
 def simulate_walk(setup: WalkSetup, progress: Callable[[str], None] | None = None,
                   frame_callback: Callable[[float, mujoco.MjData], None] | None = None,
-                  robot: Talos | None = None) -> WalkResult:
-    """Run the walk; ``frame_callback(t, data)`` is called after every control tick."""
-    robot = robot or load_talos(setup.robot)
+                  robot: Robot | None = None) -> WalkResult:
+    """Run the walk; ``frame_callback(t, data)`` is called after every control tick; ``robot``: the
+    model of ``setup.robot`` if the caller has built it already."""
+    robot = robot or load_robot(setup.robot)
     height = start_height(setup.footsteps, setup.terrain)
     check_start(setup.footsteps, robot, height=height)
     q0 = robot.q_standing.copy()

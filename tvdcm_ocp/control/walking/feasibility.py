@@ -5,7 +5,7 @@ middle of the two soles at the planned height (the nominal CoM height reference'
 ``com_height`` above the foot it stood on, less the early descent of
 :class:`~tvdcm_ocp.references.com_height.ComHeightDescent` onto a lower foothold). The hip
 joint sits at its standing offset from the CoM (rotated by the walking yaw); the distance from hip
-to ankle must not exceed the leg (thigh + shank, from the model's joint placements) times
+to ankle must not exceed the leg (thigh + shank, from the robot's standing geometry) times
 ``reach_margin``. The check is the straight-leg bound of that posture: a plan refused by it cannot
 be walked, one accepted may still be hard.
 """
@@ -16,16 +16,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from tvdcm_ocp.control.walking.swing import SwingParams, SwingTrajectory, swept_height
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.com_height import NO_DESCENT, ComHeightDescent, touchdown_com_heights
 from tvdcm_ocp.references.footsteps import FootstepPlan, Side, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.terrain import Terrain
-from tvdcm_ocp.robot.talos import Talos
-
-_HIP, _KNEE, _ANKLE = "leg_{}_1_joint", "leg_{}_4_joint", "leg_{}_5_joint"
+from tvdcm_ocp.robot.model import Robot
 
 
 @dataclass(frozen=True)
@@ -38,17 +35,9 @@ class LegGeometry:
     hip_from_com: np.ndarray
 
     @classmethod
-    def of(cls, robot: Talos) -> "LegGeometry":
-        model, data = robot.model, robot.model.createData()
-        q = robot.q_standing
-        pin.framesForwardKinematics(model, data, q)
-        com = pin.centerOfMass(model, data, q)
-        joint = lambda name: data.oMi[model.getJointId(name)].translation  # noqa: E731
-        hip = np.array([joint(_HIP.format(s)) for s in ("left", "right")])
-        length = (np.linalg.norm(joint(_KNEE.format("left")) - hip[0])
-                  + np.linalg.norm(joint(_ANKLE.format("left")) - joint(_KNEE.format("left"))))
-        sole = data.oMf[model.getFrameId(robot.foot_frames[0])].translation
-        return cls(float(length), float(joint(_ANKLE.format("left"))[2] - sole[2]), hip - com)
+    def of(cls, robot: Robot) -> "LegGeometry":
+        g = robot.geometry  # computed by the robot's model from its description
+        return cls(g.leg_length, g.ankle_height, g.hip_from_com.copy())
 
 
 def check_reach(footsteps: FootstepPlan, legs: LegGeometry, com_height: float, reach_margin: float = 1.0,

@@ -28,7 +28,7 @@ from tvdcm_ocp.control.wbc.tasks import (AngularMomentumTask, FrameTask, LinearM
                                          RegularizationTask)
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.robot.talos import Talos
+from tvdcm_ocp.robot.model import Robot
 
 ASSEMBLIES = ("compiled", "numpy")
 _KERNELS: dict = {}  # compiled assembly and product Functions, per robot structure and codegen options
@@ -114,7 +114,7 @@ class WbcOutput:
 
 
 class WholeBodyController:
-    """Momentum-based whole-body QP over x = [a (38); f (24)] for Talos.
+    """Momentum-based whole-body QP over x = [a (nv); f (24)] for the robot (24: 4 sole corners x 3 force components x 2 feet).
 
     assembly: ``"compiled"`` (default) or ``"numpy"`` (the reference path, see the module doc);
     codegen: how the compiled assembly is evaluated (:class:`~tvdcm_ocp.codegen.options.CodegenOptions`,
@@ -123,7 +123,7 @@ class WholeBodyController:
 
     LDP_BACKENDS = ("daqp",)  # backends given the least-distance form by the compiled assembly
 
-    def __init__(self, robot: Talos, config: WbcConfig | None = None, assembly: str = "compiled",
+    def __init__(self, robot: Robot, config: WbcConfig | None = None, assembly: str = "compiled",
                  codegen=None):
         self.robot = robot
         self.config = config = config or WbcConfig()
@@ -405,7 +405,7 @@ class WholeBodyController:
         return c.kp_posture * 20.0 * (self.posture.reference - q[7:]) - c.kd_posture * 5.0 * v[6:]
 
     def update(self, q: np.ndarray, v: np.ndarray) -> bool:
-        """Compute this tick's Pinocchio terms from the measured state (q (39,), v (38,), Pinocchio
+        """Compute this tick's Pinocchio terms from the measured state (q (nq,), v (nv,), Pinocchio
         convention); False (and nothing computed) if the state is not finite."""
         start = time.perf_counter()
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from tvdcm_ocp.robot.talos import PELVIS_FRAME, TORSO_FRAME, Talos
+from tvdcm_ocp.robot.model import Robot
 
 N_CORNERS = 4
 
@@ -55,7 +55,7 @@ class Constraint:
 class RobotTerms:
     """Pinocchio quantities of one tick, computed once and shared by all tasks and constraints.
 
-    After :meth:`update` (q: (39,), v: (38,)):
+    After :meth:`update` (q: (nq,), v: (nv,)):
     M (nv, nv) incl. armature, h (nv,) Coriolis + gravity, com (3,), hg (6,) centroidal momentum
     [linear; angular about the CoM], foot_pose[i] (SE3), foot_jacobian[i] (6, nv) and
     foot_drift[i] (6,) (classical acceleration at a = 0), LOCAL_WORLD_ALIGNED, i = 0 left, 1 right;
@@ -67,15 +67,15 @@ class RobotTerms:
     foot_jacobian, foot_drift and the Jacobians in ``frame`` are views of them. Copy what you keep.
     """
 
-    def __init__(self, robot: Talos):
+    def __init__(self, robot: Robot):
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
         self.nv = robot.model.nv
         self.nf = 2 * N_CORNERS * 3
         self.foot_ids = [self.model.getFrameId(f) for f in robot.foot_frames]
-        self.pelvis_id = self.model.getFrameId(PELVIS_FRAME)
-        self.torso_id = self.model.getFrameId(TORSO_FRAME)
+        self.pelvis_id = self.model.getFrameId(robot.pelvis_frame)
+        self.torso_id = self.model.getFrameId(robot.torso_frame)
         self.frame_ids = (*self.foot_ids, self.pelvis_id, self.torso_id)  # rows of J and drift
         self.corners_local = robot.foot_corners()
         self._force_sum = np.tile(np.eye(3), N_CORNERS)
