@@ -1,4 +1,5 @@
-"""Pinocchio and MuJoCo describe the same Talos: mass, CoM, M(q), bias forces, feet, state map."""
+"""Pinocchio and MuJoCo describe the same robot, for every named one: mass, CoM, M(q), bias forces,
+feet, state map, forward dynamics."""
 
 import mujoco
 import numpy as np
@@ -8,12 +9,15 @@ import pytest
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, body_name, build_mujoco_model
 from tvdcm_ocp.robot.state_map import mujoco_to_pinocchio, pinocchio_to_mujoco, velocity_map
-from tvdcm_ocp.robot.talos import load_talos
+from tvdcm_ocp.robot import load_robot, named_robot
+
+# the masses example-robot-data's documentation and the issue give (about), and the actuated joints
+EXPECTED = {"talos": (90.0, 32), "g1": (33.0, 29), "icub": (28.0, 29), "romeo": (40.0, 31)}
 
 
-@pytest.fixture(scope="module")
-def engines():
-    robot = load_talos()
+@pytest.fixture(scope="module", params=sorted(EXPECTED))
+def engines(request):
+    robot = load_robot(named_robot(request.param))
     mj = build_mujoco_model(robot, Terrain(), SimConfig(visual_meshes=False))
     return robot, mj
 
@@ -42,7 +46,9 @@ def test_joint_order_and_body_names_agree(engines):
     assert names == [model.names[j] for j in range(1, model.njoints)]
     assert [mj.jnt_dofadr[i] for i in range(1, mj.njnt)] == [model.joints[j].idx_v for j in range(2, model.njoints)]
     assert mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_BODY, 1) == body_name(model, 1)
-    assert mj.nu == 32 and np.allclose(mj.actuator_ctrlrange[:, 1], robot.effort_limit, rtol=0, atol=0)
+    assert mj.nu == robot.nu == EXPECTED[robot.name][1]
+    np.testing.assert_array_equal(mj.actuator_ctrlrange[:, 1], robot.effort_limit)
+    assert [mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(mj.nu)] == list(robot.joint_names)
 
 
 def test_nothing_holds_the_robot_up(engines):
@@ -55,7 +61,8 @@ def test_total_mass_and_com_agree_at_random_states(engines):
     robot, mj = engines
     model, data = robot.model, robot.model.createData()
     assert abs(robot.mass - mj.body_subtreemass[0]) <= 1e-9 * robot.mass
-    assert 85.0 < robot.mass < 95.0
+    assert abs(robot.mass - EXPECTED[robot.name][0]) < 0.1 * EXPECTED[robot.name][0]
+    np.testing.assert_allclose(mj.body_mass.sum(), robot.mass, rtol=1e-12)
     for q, v in _random_states(robot, 5):
         d = _mj_state(mj, q, v)
         com = pin.centerOfMass(model, data, q)

@@ -274,6 +274,11 @@ def load_robot(description: RobotDescription) -> Robot:
     urdf = description_file(description.urdf, description.package, "robot.urdf")
     srdf = None if description.srdf is None else description_file(description.srdf, description.package, "robot.srdf")
     model = _build(description, urdf)
+    for side, f in zip(("left", "right"), description.feet):  # the names users get wrong most, first
+        _frame_id(model, f.frame, f"robot.feet.{side}")
+    for key in ("pelvis", "torso"):
+        if getattr(description, key) is not None:
+            _frame_id(model, getattr(description, key), f"robot.{key}")
     names = tuple(model.names[j] for j in range(2, model.njoints))
     groups = _groups(description, names)
     by_name = {g.name: g for g in description.groups}
