@@ -15,10 +15,12 @@ from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.experiments.codegen_config import backend_from_config
 from tvdcm_ocp.experiments.io import save_figure
 from tvdcm_ocp.experiments.mpc_config import MpcConfig, mpc_from_config
-from tvdcm_ocp.experiments.planning_config import check_planning, footsteps_from_config, planner_params_from_config
+from tvdcm_ocp.experiments.planning_config import (check_planning, footsteps_from_config, planner_method_from_config,
+                                                   planner_params_from_config)
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.report import write_report
 from tvdcm_ocp.experiments.schema import Section, excerpt
+from tvdcm_ocp.planning.baselines import CART_TABLE_METHODS, PlannerMethod, make_planner
 from tvdcm_ocp.planning.mpc import plan_with_mpc
 from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.plan import Plan
@@ -104,7 +106,9 @@ class PlanningSetup:
 
     mpc: the MPC blending the start of the plan (Sec. IV-C), None for the reverse-time plan alone;
     initial: the DCM state the MPC starts from;
-    backend: "numpy" (plan_walk + Riccati MPC), "vm" or "compiled" (one CasADi kernel, same plan).
+    backend: "numpy" (plan_walk + Riccati MPC), "vm" or "compiled" (one CasADi kernel, same plan);
+    method: ``planner.method`` (tvdcm, constant_dcm: the paths above; preview, lmpc: the cart-table
+    planners of :mod:`tvdcm_ocp.planning.baselines`, numpy, no MPC blend).
     """
 
     footsteps: FootstepPlan
@@ -115,6 +119,7 @@ class PlanningSetup:
     codegen: CodegenOptions = CodegenOptions()
     checks: str = "refuse"  # a plan failing its own checks: "refuse" (exit 2) or "warn"
     changed: tuple[str, ...] = ()  # MPC and initial-state fields the config sets away from their defaults
+    method: PlannerMethod = PlannerMethod()
 
 
 def read_planning(config: Section) -> tuple[FootstepPlan, PlannerParams]:
@@ -174,21 +179,41 @@ def read_planning_setup(config: Section) -> PlanningSetup:
     footsteps = footsteps_from_config(config.section("footsteps", required=True))
     planner = config.section("planner")
     params = planner_params_from_config(planner)
+    method, params = planner_method_from_config(planner, params)
     backend, codegen = backend_from_config(planner)
     checks = planner.string("checks", "refuse", choices=CHECK_MODES)
     planner.done()
     check_planning(footsteps, params, config)
+    if method.name in CART_TABLE_METHODS:
+        if backend != "numpy":
+            raise ConfigError("planner.backend", f"planner.method {method.name} is planned in numpy; remove backend")
+        if isinstance(config.data.get("mpc"), dict):
+            raise ConfigError("mpc", f"blends a DCM plan (tvdcm, constant_dcm), not planner.method {method.name}; "
+                                     "set mpc: false or remove it")
+        config.raw("mpc", None)
+        if config.has("initial"):
+            raise ConfigError("initial", f"is the MPC's initial DCM state; planner.method {method.name} starts "
+                                         "at rest on the initial feet: remove it")
+        return PlanningSetup(footsteps, params, None, InitialState(), backend, codegen, checks, (), method)
     mpc = read_mpc(config)
     initial = read_initial_state(config.section("initial"))
     check_initial_state(initial, footsteps, params)
     changed = _changed(config)
     _check_window_fits(footsteps, params, mpc, changed, config)
-    return PlanningSetup(footsteps, params, mpc, initial, backend, codegen, checks, changed)
+    return PlanningSetup(footsteps, params, mpc, initial, backend, codegen, checks, changed, method)
 
 
 def plan_setup(setup: PlanningSetup, params: PlannerParams | None = None) -> Plan:
-    """The reverse-time plan, blended with the MPC from the initial state when it is on."""
+    """The plan of ``planner.method``: a cart-table planner's, or the reverse-time DCM plan blended
+    with the MPC from the initial state when it is on (:func:`dcm_plan`)."""
     params = params or setup.params
+    if setup.method.name in CART_TABLE_METHODS:
+        return make_planner(setup.method).plan(setup.footsteps, params)
+    return dcm_plan(setup, params)
+
+
+def dcm_plan(setup: PlanningSetup, params: PlannerParams) -> Plan:
+    """The reverse-time plan (omega by params.omega_mode), blended with the MPC when it is on."""
     state = setup.initial.resolve(setup.footsteps, params)
     xi0, xi_dot0 = (None, None) if state is None else state
     if setup.backend != "numpy":
@@ -343,13 +368,16 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     footsteps, params = setup.footsteps, setup.params
 
     plan = checked_plan(setup)
-    other_mode = "constant" if params.omega_mode == "time_varying" else "time_varying"
-    other = plan_setup(setup, PlannerParams(**{**params.__dict__, "omega_mode": other_mode}))
+    # beside the plan, the DCM plan of the other omega mode (the paper's Fig. 5; a cart-table
+    # method is compared with the time-varying DCM)
+    other_mode = "constant" if params.omega_mode == "time_varying" and setup.method.name not in CART_TABLE_METHODS \
+        else "time_varying"
+    other = dcm_plan(setup, PlannerParams(**{**params.__dict__, "omega_mode": other_mode}))
     plan.save(out_dir / "plan.npz")
-    metrics = {"plan": plan_metrics(plan), f"plan_{other_mode}": plan_metrics(other),
+    metrics = {"method": setup.method.name, "plan": plan_metrics(plan), f"plan_{other_mode}": plan_metrics(other),
                "dcm_difference_time_varying_vs_constant_max_m": float(np.abs(plan.dcm - other.dcm).max()),
                "force_difference_time_varying_vs_constant_max_N": float(np.abs(plan.force - other.force).max())}
-    tv, const = (plan, other) if params.omega_mode == "time_varying" else (other, plan)
+    tv, const = (other, plan) if other_mode == "time_varying" else (plan, other)
     if "fig2" in figures:
         save_figure(plan_plots.fig2_height_and_frequency(tv), out_dir / "fig2_height_frequency.png")
     if "fig4" in figures:

@@ -9,6 +9,7 @@ planner.dt                     1e-4 .. 0.05 s, and every double / single support
 planner.com_height             0.2 .. 2.0 m above the stance foot
 planner.com_height_descent     fraction 0 .. 1 of a step down taken in the swing onto it
 planner.mass                   1 .. 1000 kg
+planner.method                 tvdcm | constant_dcm | preview | lmpc (see below)
 phase durations                ds, ss, final_ds_duration at most 10 s; final_hold at most 600 s
 sole                           heel, toe, width at most 0.5 m; listed yaws at most 1000 rad
 steps                          at most MAX_STEPS = 500
@@ -18,6 +19,12 @@ foothold vs. stance foot       horizontally at most com_height (a leg's reach), 
                                crossed), yaw within 90 degrees
 generators                     stride >= 0, |turn_radius| >= step_width
 =============================  ==============================================================
+
+``planner.method`` chooses the planner (:mod:`tvdcm_ocp.planning.baselines`): ``tvdcm`` (default, the
+paper's), ``constant_dcm`` (Englsberger et al. 2015: planner.omega_mode constant), ``preview`` (Kajita
+et al. 2003; options in ``planner.preview``: preview_time, zmp_weight, jerk_weight, state_weight) or
+``lmpc`` (Wieber 2006; options in ``planner.lmpc``: horizon_time, period, zmp_weight, jerk_weight,
+margin, backend).
 
 Where the config was generated, a refusal names the generator's field (stride, step_width,
 turn_radius, heights), not the generated footstep; between two fields that only conflict
@@ -32,6 +39,9 @@ import numpy as np
 
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.schema import Section, build
+from tvdcm_ocp.planning.baselines import METHODS, LmpcParams, PlannerMethod, PreviewParams
+from tvdcm_ocp.planning.baselines.lmpc_planner import samples_per_period
+from tvdcm_ocp.planning.zmp_qp import ZmpQpParams
 from tvdcm_ocp.planning.planner import OMEGA_MODES, PlannerParams
 from tvdcm_ocp.references.com_height import ComHeightDescent
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
@@ -194,6 +204,36 @@ def planner_params_from_config(sec: Section) -> PlannerParams:
         zmp=zmp, moments=moments, com_height_descent=_descent(sec.section("com_height_descent")),
     )
     return params
+
+
+def planner_method_from_config(sec: Section, params: PlannerParams) -> tuple[PlannerMethod, PlannerParams]:
+    """``planner.method`` and its ``preview`` / ``lmpc`` options (read from the planner section, which
+    the caller closes). constant_dcm is omega_mode constant: the params come back with it set, and a
+    config asking for constant_dcm with omega_mode time_varying is refused."""
+    method = sec.string("method", "tvdcm", choices=METHODS)
+    if method == "constant_dcm":
+        if sec.data.get("omega_mode", "constant") != "constant":
+            raise ConfigError(f"{sec.path}.omega_mode", "is time_varying but planner.method is constant_dcm "
+                                                        "(omega = sqrt(g / com_height)); remove omega_mode")
+        params = PlannerParams(**{**params.__dict__, "omega_mode": "constant"})
+    for key in ("preview", "lmpc"):
+        if sec.has(key) and method != key:
+            raise ConfigError(f"{sec.path}.{key}", f"options of planner.method {key}, but the method is {method}; "
+                                                   "remove them or set the method")
+    p = PreviewParams()
+    pre = sec.section("preview")
+    preview = build(pre, PreviewParams, **{k: pre.number(k, getattr(p, k)) for k in
+                                          ("preview_time", "zmp_weight", "jerk_weight", "state_weight")})
+    pre.done()
+    q = LmpcParams()
+    lm = sec.section("lmpc")
+    values = {k: lm.number(k, getattr(q, k)) for k in ("horizon_time", "period", "zmp_weight", "jerk_weight", "margin")}
+    qp = build(lm, ZmpQpParams, backend=lm.string("backend", q.qp.backend))
+    lmpc = build(lm, LmpcParams, **values, qp=qp)
+    if method == "lmpc":
+        samples_per_period(lmpc, params.dt)
+    lm.done()
+    return PlannerMethod(method, preview, lmpc), params
 
 
 def _descent(sec: Section) -> ComHeightDescent:
