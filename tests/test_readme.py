@@ -28,16 +28,17 @@ def test_readme_is_short_and_tells_no_history():
     assert not re.search(r"\b(was|were|previous(ly)?|issue \d+|before:)\b", README, flags=re.I)
 
 
-def test_readme_python_example_plans(tmp_path):
+def test_readme_python_example_walks_and_prints_what_the_readme_says(capsys):
     (code,) = _blocks(README, "python")
     assert len([line for line in code.splitlines() if line.strip()]) <= 5
     cwd = os.getcwd()
-    os.chdir(tmp_path)  # the example writes plan.npz where it runs
+    os.chdir(ROOT)  # the example names configs/ as a user in a clone would
     try:
         exec(compile(code, "README.md", "exec"), {})
     finally:
         os.chdir(cwd)
-    assert (tmp_path / "plan.npz").is_file()
+    printed = capsys.readouterr().out.strip()
+    assert printed and f"It prints `{printed}`" in README
 
 
 def test_readme_test_command_is_the_one_ci_runs():

@@ -1,4 +1,4 @@
-"""The ``tvdcm`` command line: ``plan``, ``run`` and the subcommands other modules register.
+"""The ``tvdcm`` command line: ``plan``, ``run``, ``check`` and the subcommands other modules register.
 
 Exit status: 0 on success, 2 for a bad config or inadmissible input (nothing is
 written), 1 for a failure during the run (solver, simulation). Either error is one line on
@@ -82,6 +82,15 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_check(args) -> int:
+    from tvdcm_ocp.experiments.check import check_config
+
+    lines = check_config(load_yaml(args.config), args.config)
+    print("\n".join(lines))
+    print(f"ok: {args.config} passes every check that needs no simulation")
+    return 0
+
+
 def _cmd_export_c(args) -> int:
     from tvdcm_ocp.experiments.export_c import export_for, paper_case
     from tvdcm_ocp.experiments.mpc_config import MAX_HORIZON
@@ -124,6 +133,7 @@ DESCRIPTION = ("Humanoid walking on uneven terrain with the time-varying DCM:\n"
 EPILOG = """examples:
   tvdcm plan configs/fig4_stairs_turn.yaml --out plan.npz
   tvdcm run configs/fig4_stairs_turn.yaml
+  tvdcm check configs/fig6_cinder_blocks.yaml
   MUJOCO_GL=egl tvdcm run configs/fig6_cinder_blocks.yaml
   tvdcm run configs/push_map.yaml --workers 2
   tvdcm export-c --out build/planner --config configs/fig4_stairs_turn.yaml
@@ -169,6 +179,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--serial", action="store_true", help="sweeps: run every case in this process (debugging)")
     r.add_argument("--scheduler", help="sweeps: address of a running Dask scheduler, e.g. tcp://host:8786")
     r.set_defaults(func=_cmd_run)
+
+    c = sub.add_parser("check", help="validate a config without simulating and print its summary",
+                       description="Validate everything about a config that needs no simulation (every section,\n"
+                                   "the plan, reach and swing limits, the start pose against the robot's stance,\n"
+                                   "the terrain's MuJoCo model; every case of a sweep) and print a summary.",
+                       epilog="example:\n  tvdcm check configs/fig6_cinder_blocks.yaml\n\n"
+                              "exit status: 0 valid, 2 invalid (one line names the field).", formatter_class=raw)
+    c.add_argument("config", type=Path, help="YAML experiment config, e.g. configs/fig6_cinder_blocks.yaml")
+    c.set_defaults(func=_cmd_check)
 
     e = sub.add_parser("export-c", help="write the planner as a standalone C library (Makefile and CMake)",
                        description="Write the planner as a standalone C99 library sized for a footstep window,\n"

@@ -125,6 +125,7 @@ def _honest(metrics: dict, loop) -> dict:
 def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions,
             logs: dict | None = None) -> dict:
     from tvdcm_ocp.experiments import walk_plots
+    from tvdcm_ocp.experiments.progress import WalkProgress
     from tvdcm_ocp.experiments.video import VideoRecorder
     from tvdcm_ocp.sim.walk_metrics import walk_metrics
     from tvdcm_ocp.sim.walking import simulate_walk
@@ -133,23 +134,11 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
         if not options.quiet:
             print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
 
-    from tqdm import tqdm
-
     robot = load_talos(setup.robot)
     recorder = VideoRecorder(out_dir / "walk.mp4", video) if video.enabled and options.video else None
-    # a progress bar on a terminal; nothing (not even the loop's progress lines) in a log or a pipe
-    bar = tqdm(total=setup.duration, desc=f"  [{label}]", unit="s", leave=False, file=sys.stderr,
-               disable=options.quiet or not sys.stderr.isatty(),
-               bar_format="{desc} {bar} {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]")
-
-    def on_tick(t: float, data) -> None:
-        if recorder is not None:
-            recorder(t, data)
-        if not bar.disable and t - bar.n >= 0.05:
-            bar.update(t - bar.n)
-
+    bar = WalkProgress(label, setup.duration, len(setup.footsteps.steps), options.quiet)
     try:
-        result = simulate_walk(setup, None, on_tick if (recorder is not None or not bar.disable) else None, robot)
+        result = simulate_walk(setup, None, recorder, robot, bar if bar.shown else None)
     finally:
         bar.close()
         path = recorder.close() if recorder is not None else None

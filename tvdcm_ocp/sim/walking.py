@@ -97,8 +97,10 @@ def start_height(footsteps: FootstepPlan, terrain: Terrain) -> float:
 
 def simulate_walk(setup: WalkSetup, progress: Callable[[str], None] | None = None,
                   frame_callback: Callable[[float, mujoco.MjData], None] | None = None,
-                  robot: Talos | None = None) -> WalkResult:
-    """Run the walk; ``frame_callback(t, data)`` is called after every control tick."""
+                  robot: Talos | None = None,
+                  status_callback: Callable[[float, WalkingController], None] | None = None) -> WalkResult:
+    """Run the walk; ``frame_callback(t, data)`` and ``status_callback(t, walker)`` (progress displays:
+    the walker's landings so far) are called after every control tick."""
     robot = robot or load_talos(setup.robot)
     height = start_height(setup.footsteps, setup.terrain)
     check_start(setup.footsteps, robot, height=height)
@@ -113,7 +115,14 @@ def simulate_walk(setup: WalkSetup, progress: Callable[[str], None] | None = Non
     walker = WalkingController(setup.footsteps, setup.walking, control_period=period, terrain=setup.terrain)
     wbc = WholeBodyController(robot, setup.wbc)
     dcm = DcmController(robot.mass, setup.dcm)
-    callback = None if frame_callback is None else (lambda t: frame_callback(t, sim.data))
+
+    def each_tick(t: float) -> None:
+        if frame_callback is not None:
+            frame_callback(t, sim.data)
+        if status_callback is not None:
+            status_callback(t, walker)
+
+    callback = each_tick if frame_callback is not None or status_callback is not None else None
     sensing = None if setup.sensing.is_exact else JointSensing(setup.sensing, period, robot.model.nv - 6)
     loop = run_closed_loop(sim, wbc, dcm, walker, setup.duration, setup.control_decimation, setup.pushes,
                            setup.fall, progress, callback, sensing)
