@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from tvdcm_ocp.codegen import CodegenOptions
-from tvdcm_ocp.control.walking.step_adjustment import (StepAdjuster, StepAdjustmentParams, adjusted_plan, flat_on,
-                                                       time_budget)
+from tvdcm_ocp.control.walking.footstep_update import adjusted_plan
+from tvdcm_ocp.control.walking.step_adjustment import StepAdjuster, StepAdjustmentParams, time_budget
+from tvdcm_ocp.control.walking.surfaces import flat_on
 from tvdcm_ocp.control.walking.swing import RetargetedSwing, SwingTrajectory
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.footsteps import FootPose, Side, SoleGeometry

@@ -13,9 +13,8 @@ import pytest
 from tvdcm_ocp.codegen import CodegenOptions
 from tvdcm_ocp.compiled.planner import CompiledPlanner
 from tvdcm_ocp.control.walking import step_adjustment
-from tvdcm_ocp.control.walking.controller import preview
-from tvdcm_ocp.control.walking.step_adjustment import (StepAdjuster, StepAdjustmentParams, adjusted_plan,
-                                                       predict_touchdown)
+from tvdcm_ocp.control.walking.footstep_update import adjusted_plan, preview
+from tvdcm_ocp.control.walking.step_adjustment import StepAdjuster, StepAdjustmentParams, predict_touchdown
 from tvdcm_ocp.control.walking.step_decision import candidate_tuples
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.planning.capture import RateIntegral

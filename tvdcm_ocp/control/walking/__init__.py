@@ -1,6 +1,7 @@
 """Walking (layer 4): gait state machine, swing trajectories, replanning walking controller."""
 
-from tvdcm_ocp.control.walking.controller import REPLAN_MODES, Replan, WalkingController, WalkingParams, preview
+from tvdcm_ocp.control.walking.controller import REPLAN_MODES, Replan, WalkingController, WalkingParams
+from tvdcm_ocp.control.walking.footstep_update import preview
 from tvdcm_ocp.control.walking.gait import ContactParams, GaitPhase, GaitStateMachine, Transition
 from tvdcm_ocp.control.walking.swing import SwingParams, SwingSample, SwingTrajectory
 

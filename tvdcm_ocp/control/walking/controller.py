@@ -26,9 +26,11 @@ from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel
 from tvdcm_ocp.compiled.planner import CompiledPlanner
 from tvdcm_ocp.control.dcm_controller import DcmReference
 from tvdcm_ocp.control.reference import ControlTarget, Measurement, PlanSampler
+from tvdcm_ocp.control.walking.footstep_update import preview
 from tvdcm_ocp.control.walking.gait import ContactParams, GaitPhase, GaitStateMachine, Transition
+from tvdcm_ocp.control.walking.footstep_update import adjusted_plan
 from tvdcm_ocp.control.walking.step_adjustment import (StepAdjuster, StepAdjustment, StepAdjustmentParams,
-                                                       adjusted_plan, points_across, predict_touchdown)
+                                                       points_across, predict_touchdown)
 from tvdcm_ocp.control.walking.swing import RetargetedSwing, SwingParams, SwingTrajectory, swept_height
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, SolverError
@@ -174,18 +176,6 @@ class Landing:
     def error(self) -> float:
         """Horizontal landing error [m]."""
         return math.hypot(self.landed.x - self.target.x, self.landed.y - self.target.y)
-
-
-def preview(footsteps: FootstepPlan, step: int, feet: tuple[FootPose, FootPose], n_steps: int,
-            duration: float | None = None) -> FootstepPlan:
-    """The footstep plan seen from the start of step ``step``'s double support: the landed
-    ``feet`` (left, right) and the next ``n_steps`` footsteps, then the final double support and hold
-    (lengthened to make the preview last ``duration`` [s], if given: the same grid)."""
-    steps = footsteps.steps[step:step + n_steps]
-    hold = footsteps.final_hold
-    if duration is not None:
-        hold += duration - (sum(s.ds_duration + s.ss_duration for s in steps) + footsteps.final_ds_duration + hold)
-    return footsteps.ahead(step, feet[0], feet[1], n_steps, hold)
 
 
 def _timing(footsteps: FootstepPlan) -> tuple[float, ...]:

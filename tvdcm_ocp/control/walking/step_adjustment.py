@@ -38,21 +38,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-import casadi as ca
 import numpy as np
 
 from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags, packed_inputs
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp
+from tvdcm_ocp.control.walking.step_qp import N_ROWS, step_qp_function, step_search_function
+from tvdcm_ocp.control.walking.surfaces import (GROUND, Surface, _block, flat_on, near_boxes, surface_of,
+                                                surfaces_near)
 from tvdcm_ocp.control.walking.step_decision import (CAND, MAX_SURFACES, R_EDGE, R_INFEASIBLE, R_NO_SURFACE,
                                                      CompiledStepDecision, candidate_tuples, residual)
 from tvdcm_ocp.errors import CodegenError, ConfigError
 from tvdcm_ocp.planning.capture import CopAuthority, RateIntegral, capture_offset_xy, constant_omega_transition
 from tvdcm_ocp.planning.support_polygon import hull_of_sorted
-from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
-from tvdcm_ocp.references.generators import sole_heights
-from tvdcm_ocp.references.terrain import Box, Terrain
-
-N_ROWS = 20  # reach of foot 1 (2) and 2 (2), 4 sole corners x 2 axes on a surface, per foot (16)
+from tvdcm_ocp.references.footsteps import FootPose, Side, SoleGeometry
+from tvdcm_ocp.references.terrain import Terrain
 
 
 @dataclass(frozen=True)
@@ -122,153 +121,6 @@ class StepAdjustmentParams:
             raise ConfigError(f"{f}.min_width", f"must be below max_width ({self.max_width}), got {self.min_width}")
         if self.backend not in BACKENDS:
             raise ConfigError(f"{f}.backend", f"must be one of {', '.join(BACKENDS)}; got {self.backend!r}")
-
-
-def step_qp_function() -> ca.Function:
-    """The adjustment QP's data as a CasADi Function of the walk's numbers.
-
-    Inputs: b (2,) sensitivities of the touch-down DCM to feet 1 and 2 [-]; e (2,) offset to absorb
-    [m]; w (3,) = (dcm, step, next_step) weights; prior (4,) offsets already applied to feet 1, 2
-    [m]; stance, foot1, foot2 (3,) = (x, y, yaw) of the stance foot and the current footholds;
-    side: +1 when foot 1 is the left foot; reach (4,) = (max_forward, max_backward, min_width,
-    max_width); box1, box2 (5,) = (cx, cy, yaw, half_length, half_width) of each foothold's surface
-    (shrunk); sole (3,) = (heel, toe, width).
-    Outputs: H (4, 4), g (4,), A (N_ROWS, 4), lba, uba (N_ROWS,), c0 (1,) the cost's constant.
-    Rows: [reach 1 forward, outward], [reach 2 forward, outward], then 8 surface rows per foot.
-    """
-    x = ca.SX.sym("x", 4)
-    b, e, w, prior = ca.SX.sym("b", 2), ca.SX.sym("e", 2), ca.SX.sym("w", 3), ca.SX.sym("prior", 4)
-    stance, f1, f2 = ca.SX.sym("stance", 3), ca.SX.sym("foot1", 3), ca.SX.sym("foot2", 3)
-    side, reach = ca.SX.sym("side"), ca.SX.sym("reach", 4)
-    box1, box2, sole = ca.SX.sym("box1", 5), ca.SX.sym("box2", 5), ca.SX.sym("sole", 3)
-
-    def rot_t(yaw, v):  # R(yaw)^T v
-        return ca.vertcat(ca.cos(yaw) * v[0] + ca.sin(yaw) * v[1], -ca.sin(yaw) * v[0] + ca.cos(yaw) * v[1])
-
-    def rot(yaw, v):
-        return ca.vertcat(ca.cos(yaw) * v[0] - ca.sin(yaw) * v[1], ca.sin(yaw) * v[0] + ca.cos(yaw) * v[1])
-
-    p1, p2 = f1[:2] + x[:2], f2[:2] + x[2:]
-    capture = b[0] * x[:2] + b[1] * x[2:] - e
-    cost = (w[0] * ca.sumsqr(capture) + w[1] * ca.sumsqr(prior[:2] + x[:2])
-            + w[2] * ca.sumsqr(prior[2:] + x[2:]))
-    u1, u2 = rot_t(stance[2], p1 - stance[:2]), rot_t(f1[2], p2 - p1)
-    rows, low, high = [u1[0], side * u1[1], u2[0], -side * u2[1]], [], []
-    for _ in range(2):
-        low += [-reach[1], reach[2]]
-        high += [reach[0], reach[3]]
-    for p, yaw, box in ((p1, f1[2], box1), (p2, f2[2], box2)):
-        for fwd, lat in ((-sole[0], -sole[2] / 2), (sole[1], -sole[2] / 2), (sole[1], sole[2] / 2),
-                         (-sole[0], sole[2] / 2)):
-            q = rot_t(box[2], p + rot(yaw, ca.vertcat(fwd, lat)) - box[:2])
-            rows += [q[0], q[1]]
-            low += [-box[3], -box[4]]
-            high += [box[3], box[4]]
-    r = ca.vertcat(*rows)
-    zero = ca.DM.zeros(4)
-    r0 = ca.substitute(r, x, zero)
-    hess, grad = ca.hessian(cost, x)
-    return ca.Function(
-        "step_adjustment_qp", [b, e, w, prior, stance, f1, f2, side, reach, box1, box2, sole],
-        [hess, ca.substitute(grad, x, zero), ca.jacobian(r, x), ca.vertcat(*low) - r0, ca.vertcat(*high) - r0,
-         ca.substitute(cost, x, zero)],
-        ["b", "e", "w", "prior", "stance", "foot1", "foot2", "side", "reach", "box1", "box2", "sole"],
-        ["H", "g", "A", "lba", "uba", "c0"])
-
-
-def step_search_function(k: int) -> ca.Function:
-    """Every step-time candidate of one surface in one call: the QP of :func:`step_qp_function`
-    for k offsets E (2, k), each solved by DAQP (the conic mapped over the candidates), with its
-    cost and row violation, so that an adjusting tick pays one compiled call, not k solver calls.
-
-    Inputs: those of :func:`step_qp_function` without ``e``, then E (2, k) [m], time_cost (1, k),
-    rows_on (N_ROWS,) 1 where a row applies (else unbounded), second: 1 when foot 2 moves (else
-    fixed). Outputs: X (4, k) [m], cost (1, k) (the full objective, constants included) and
-    violation (1, k) = max(0, lba - A x, A x - uba) [m]: a solver failure shows there (or as a
-    non-finite X), which the caller checks.
-    """
-    qp = step_qp_function()
-    names = [n for n in qp.name_in() if n != "e"]
-    sym = {n: ca.MX.sym(n, qp.sparsity_in(n).shape) for n in names}
-    E, time_cost = ca.MX.sym("E", 2, k), ca.MX.sym("time_cost", 1, k)
-    rows_on, second = ca.MX.sym("rows_on", N_ROWS), ca.MX.sym("second")
-    out = qp(**sym, e=ca.DM.zeros(2))
-    H, g0, A, c0 = out["H"], out["g"], out["A"], out["c0"]
-    v, on = ca.SX.sym("v", N_ROWS), ca.SX.sym("on", N_ROWS)
-    unbounded = ca.Function("unbounded", [v, on], [ca.vertcat(*[ca.if_else(on[i], v[i], ca.inf) for i in range(N_ROWS)])])
-    lba, uba = -unbounded(-out["lba"], rows_on), unbounded(out["uba"], rows_on)
-    b, w = sym["b"], sym["w"]
-    G = ca.repmat(g0, 1, k) - 2.0 * w[0] * ca.vertcat(b[0] * E, b[1] * E)  # (4, k)
-    fixed2 = ca.if_else(second, -ca.inf, 0.0)
-    lbx = ca.vertcat(-ca.inf, -ca.inf, fixed2, fixed2)
-    solver = ca.conic("step_adjustment", "daqp", {"h": ca.Sparsity.dense(4, 4), "a": ca.Sparsity.dense(N_ROWS, 4)},
-                      {"error_on_fail": False})
-    X = solver.map(k)(h=ca.repmat(H, 1, k), g=G, a=ca.repmat(A, 1, k), lba=ca.repmat(lba, 1, k),
-                      uba=ca.repmat(uba, 1, k), lbx=ca.repmat(lbx, 1, k), ubx=ca.repmat(-lbx, 1, k))["x"]
-    R = A @ X
-    violation = ca.horzcat(*[ca.mmax(ca.vertcat(0.0, lba - R[:, j], R[:, j] - uba)) for j in range(k)])
-    cost = (0.5 * ca.sum1(X * (H @ X)) + ca.sum1(G * X) + c0 + w[0] * ca.sum1(E * E) + time_cost)
-    return ca.Function("step_adjustment_search", [*sym.values(), E, time_cost, rows_on, second], [X, cost, violation],
-                       [*names, "E", "time_cost", "rows_on", "second"], ["X", "cost", "violation"])
-
-
-@dataclass(frozen=True)
-class Surface:
-    """A candidate foothold surface: the ground (``box`` None) or a block's top."""
-
-    name: str
-    height: float
-    box: Box | None = None
-
-    def rows(self, margin: float) -> tuple[float, float, float, float, float]:
-        """(cx, cy, yaw, half_length, half_width) shrunk by ``margin`` [m]; unbounded for the ground."""
-        if self.box is None:
-            return _GROUND_ROWS
-        b = self.box
-        return (float(b.center[0]), float(b.center[1]), float(b.yaw), b.size[0] / 2 - margin, b.size[1] / 2 - margin)
-
-
-_GROUND_ROWS = (0.0, 0.0, 0.0, 1e6, 1e6)
-GROUND = Surface("ground", 0.0)
-
-
-def near_boxes(terrain: Terrain | None, x: float, y: float, reach: float) -> list[int]:
-    """Indices of the blocks whose centre lies within ``reach`` [m] of (x, y), plus their half
-    diagonal."""
-    if terrain is None:
-        return []
-    return [i for i, b in enumerate(terrain.boxes)
-            if math.hypot(b.center[0] - x, b.center[1] - y) <= reach + 0.5 * math.hypot(*b.size)]
-
-
-def surfaces_near(terrain: Terrain | None, x: float, y: float, reach: float) -> list[Surface]:
-    """The ground and every block of :func:`near_boxes`."""
-    return [GROUND] + [_block(terrain, i) for i in near_boxes(terrain, x, y, reach)]
-
-
-def _block(terrain: Terrain, i: int) -> Surface:
-    b = terrain.boxes[i]
-    return Surface(f"{b.name}[{i}]", b.height, b)
-
-
-def surface_of(terrain: Terrain | None, pose: FootPose, sole: SoleGeometry) -> Surface:
-    """The surface a foothold stands on: the highest block containing its sole centre, or the ground."""
-    if terrain is None:
-        return GROUND
-    c = pose.sole_center(sole)
-    best = GROUND
-    for i, b in enumerate(terrain.boxes):
-        if b.contains(c[0], c[1]) and b.height > best.height:
-            best = Surface(f"{b.name}[{i}]", b.height, b)
-    return best
-
-
-def flat_on(terrain: Terrain | None, pose: FootPose, sole: SoleGeometry, height: float, margin: float) -> bool:
-    """True when the sole, enlarged by ``margin`` [m], lies on one surface at ``height`` [m]."""
-    if terrain is None or not terrain.boxes:
-        return abs(height) < 1e-9
-    big = SoleGeometry(sole.heel + margin, sole.toe + margin, sole.width + 2 * margin)  # same centre
-    return bool(np.all(np.abs(sole_heights(pose, big, terrain) - height) < 1e-9))
 
 
 @dataclass(frozen=True)
@@ -483,34 +335,6 @@ def _on_sole(point, pose: FootPose, sole: SoleGeometry) -> bool:
 
 def _xyyaw(pose: FootPose) -> tuple[float, float, float]:
     return pose.x, pose.y, pose.yaw
-
-
-def adjusted_plan(footsteps: FootstepPlan, step: int, poses: tuple[FootPose, ...], ss_duration: float,
-                  shift: dict[Side, np.ndarray], terrain: Terrain | None) -> FootstepPlan:
-    """The walk's footsteps with footstep ``step`` (and ``step + 1``) at ``poses``, ``step``'s single
-    support lasting ``ss_duration`` [s], and every later footstep translated along its own heading by
-    that component of ``shift[side]`` (2,) [m], and sideways by the mean sideways shift of the
-    adjusted feet (the walk goes on from where the feet are, at the nominal step width), where it
-    then still stands flat on a surface at its height (else it stays). ConfigError when the soles
-    would overlap."""
-    steps = list(footsteps.steps)
-    for i, pose in enumerate(poses):
-        s = steps[step + i]
-        steps[step + i] = Footstep(s.side, pose, s.ds_duration, ss_duration if i == 0 else s.ss_duration)
-    if shift:
-        lateral = (sum(float(d[0]) for d in shift.values()) / len(shift),
-                   sum(float(d[1]) for d in shift.values()) / len(shift))
-        for j in range(step + len(poses), len(steps)):
-            s = steps[j]
-            d = shift.get(s.side, (0.0, 0.0))
-            pose = s.pose
-            c, sn = math.cos(pose.yaw), math.sin(pose.yaw)
-            along = c * d[0] + sn * d[1]
-            side = -sn * lateral[0] + c * lateral[1]  # the same sideways shift for both feet: nominal width
-            moved = FootPose(pose.x + along * c - side * sn, pose.y + along * sn + side * c, pose.z, pose.yaw)
-            if flat_on(terrain, moved, footsteps.sole, pose.z, 0.0):
-                steps[j] = Footstep(s.side, moved, s.ds_duration, s.ss_duration)
-    return footsteps.replaced_from(step, steps[step:])
 
 
 def distance_outside_hull(point, corners) -> float:

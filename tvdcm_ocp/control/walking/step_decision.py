@@ -28,6 +28,8 @@ import numpy as np
 
 from tvdcm_ocp.codegen import CodegenOptions, build_library, bundled_solver_flags, generate_c, packed_inputs
 from tvdcm_ocp.codegen import sources_digest
+from tvdcm_ocp.control.walking.footstep_update import adjusted_plan, preview
+from tvdcm_ocp.control.walking.step_qp import step_search_function
 from tvdcm_ocp.errors import CodegenError, ConfigError
 from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side, footstep_of, pose_of
 from tvdcm_ocp.references.terrain import Terrain
@@ -43,8 +45,6 @@ MAX_SURFACES = 64  # candidate surfaces tvdcm_step_search takes (more: the Pytho
 
 
 def _write_sources(timings: int, folder: Path) -> list[Path]:
-    from tvdcm_ocp.control.walking.step_adjustment import step_search_function  # CasADi: only on a miss
-
     search = folder / "step_adjustment_search.c"
     search.write_text(generate_c(packed_inputs(step_search_function(timings))))
     decision = folder / "step_decision.c"
@@ -113,7 +113,7 @@ class CompiledStepDecision:
         """The library for ``timings`` candidates (cached like every kernel), None in VM mode or
         without a C compiler. CodegenError when the compiler fails."""
         parts = {"kind": "tvdcm_step_decision", "timings": int(timings),
-                 "generator": sources_digest([SOURCE, HERE / "step_adjustment.py", Path(__file__)])}
+                 "generator": sources_digest([SOURCE, HERE / "step_qp.py", Path(__file__)])}
         flags = tuple(f for f in options.flags if f != "-ffast-math") + ("-ffp-contract=off",)
         opts = replace(options, flags=flags, link_flags=options.link_flags + bundled_solver_flags("daqp"))
         info = build_library("tvdcm_step_decision", parts, lambda folder: _write_sources(timings, folder), opts)
@@ -233,9 +233,6 @@ class CompiledStepDecision:
         code = self._footsteps(ctypes.addressof(self._ain), steps_ptr, m, boxes, n_boxes, out_ptr, self._where_ptr)
         where = self._where.value
         if code == E_NOT_FINITE:  # the Python path names the field
-            from tvdcm_ocp.control.walking.controller import preview
-            from tvdcm_ocp.control.walking.step_adjustment import adjusted_plan
-
             walk = adjusted_plan(footsteps, step, poses, ss_duration, shift, terrain)
             return walk, preview(walk, step, landed, n_preview, duration)
         values = unpack(out)
