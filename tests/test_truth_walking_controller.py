@@ -12,7 +12,8 @@ import pytest
 from tests.walking_fixtures import walk_setup
 from tvdcm_ocp.control.reference import Measurement
 from tvdcm_ocp.control.walking import WalkingController
-from tvdcm_ocp.control.walking.step_adjustment import StepAdjustmentParams, adjusted_plan
+from tvdcm_ocp.control.walking.footstep_update import adjusted_plan
+from tvdcm_ocp.control.walking.step_adjustment import StepAdjustmentParams
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
 
