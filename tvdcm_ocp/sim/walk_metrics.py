@@ -29,14 +29,14 @@ def measured_vrp(log: dict, mass: float) -> np.ndarray:
     return log["com"] - accel / lam[:, None]
 
 
-def cop_outside(log: dict, sole, weight: float, loaded: float = 0.02) -> np.ndarray:
+def cop_outside(log: dict, half_length: float, half_width: float, weight: float,
+                loaded: float = 0.02, ahead: float = 0.0) -> np.ndarray:
     """(K,) distance [m] of the measured CoP (MuJoCo contact forces) outside the support polygon of
-    the soles that carry at least ``loaded`` body weights, from the logged sole poses and the
-    robot's ``sole`` (heel, toe, width [m] about the sole frame); 0 inside, NaN for a tick without a
+    the soles that carry at least ``loaded`` body weights, from the logged sole poses; the sole's
+    centre lies ``ahead`` [m] of the sole frame along the foot; 0 inside, NaN for a tick without a
     loaded sole."""
     out = np.full(len(log["t"]), np.nan)
     fz, feet, yaws, cop = log["force_meas"][:, :, 2], log["foot_pos"], log["foot_yaw"], log["cop_meas"]
-    half_length, half_width, ahead = 0.5 * (sole.heel + sole.toe), 0.5 * sole.width, 0.5 * (sole.toe - sole.heel)
     for k in range(len(out)):
         soles = [SoleRectangle(feet[k, i, :2] + ahead * np.array([np.cos(yaws[k, i]), np.sin(yaws[k, i])]),
                                yaws[k, i], half_length, half_width)
@@ -155,7 +155,9 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
     end = L["foot_pos"][-1] if len(L["t"]) else np.full((2, 3), np.nan)
     final_err = [float(np.linalg.norm(end[i] - final[i].position)) for i in range(2)]
     completed = not loop.fell and len(reached) == n_steps
-    outside = cop_outside(L, result.robot.sole, weight)
+    sole = result.robot.sole
+    outside = cop_outside(L, 0.5 * (sole.heel + sole.toe), 0.5 * sole.width, weight,
+                          ahead=0.5 * (sole.toe - sole.heel))
     outside = outside[np.isfinite(outside)]
     return {
         "completed": completed,
