@@ -1,9 +1,11 @@
-"""Wall-clock medians for experiments and benchmark scripts (never used in tests)."""
+"""Wall-clock medians for benchmark scripts and the phase split of a run (``timing.json``); never
+asserted in tests."""
 
 from __future__ import annotations
 
 import time
-from typing import Callable
+from contextlib import contextmanager
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -19,3 +21,49 @@ def median_time(fn: Callable[[], object], repeats: int, warmup: int = 1) -> floa
         fn()
         times.append(time.perf_counter() - start)
     return float(np.median(times))
+
+
+class PhaseClock:
+    """Wall and CPU time [s] of the named phases of one run, in the order they first ran.
+
+    ``with clock.phase("metrics"): ...`` times a block (a phase entered twice adds up);
+    :meth:`add` records a phase measured elsewhere (the closed loop's own split). On a shared
+    machine wall minus CPU is the time spent waiting for a core: both are reported."""
+
+    def __init__(self):
+        self.wall: dict[str, float] = {}
+        self.cpu: dict[str, float] = {}
+        self._start, self._cpu_start = time.perf_counter(), time.process_time()
+
+    @contextmanager
+    def phase(self, name: str) -> Iterator[None]:
+        wall, cpu = time.perf_counter(), time.process_time()
+        try:
+            yield
+        finally:
+            self.add(name, time.perf_counter() - wall, time.process_time() - cpu)
+
+    def add(self, name: str, wall: float, cpu: float | None = None) -> None:
+        self.wall[name] = self.wall.get(name, 0.0) + float(wall)
+        if cpu is not None:
+            self.cpu[name] = self.cpu.get(name, 0.0) + float(cpu)
+
+    def split(self, name: str, parts: dict[str, float], rest: str) -> None:
+        """Replace the phase ``name`` by its ``parts`` (wall [s], measured inside it) and ``rest``,
+        what remains of it; the order of the phases is kept."""
+        whole = self.wall.pop(name)
+        self.cpu.pop(name, None)
+        self.wall[rest] = whole - sum(parts.values())
+        self.wall.update(parts)
+
+    def report(self, simulated: float | None = None) -> dict:
+        """{"wall_s": per phase, "cpu_s": per phase, "total_wall_s", "total_cpu_s", "unaccounted_s",
+        "share": per phase of the total wall time, and, given the simulated time [s], "real_time_factor"}."""
+        total, cpu = time.perf_counter() - self._start, time.process_time() - self._cpu_start
+        out = {"wall_s": dict(self.wall), "cpu_s": dict(self.cpu), "total_wall_s": total, "total_cpu_s": cpu,
+               "unaccounted_s": total - sum(self.wall.values()),
+               "share": {k: v / total for k, v in self.wall.items()} if total > 0 else {}}
+        if simulated is not None:
+            out["simulated_s"] = float(simulated)
+            out["real_time_factor"] = float(simulated) / total if total > 0 else float("nan")
+        return out

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.report import rounded, split_timings, write_report
 from tvdcm_ocp.experiments.robot_config import check_ticks
 from tvdcm_ocp.experiments.schema import Section, check_name
+from tvdcm_ocp.experiments.timing import PhaseClock
 from tvdcm_ocp.experiments.video import VideoConfig
 from tvdcm_ocp.experiments.walk_config import walk_setup
 from tvdcm_ocp.robot.talos import load_talos
@@ -122,12 +124,22 @@ def _honest(metrics: dict, loop) -> dict:
     return metrics
 
 
+def _phases(clock: PhaseClock, result) -> dict:
+    """The run's phase split, with what of the walking reference's time went to planning."""
+    out = clock.report(result.loop.sim_time)
+    out["within_control_reference_s"] = {"replans": float(sum(r.wall_time for r in result.controller.replans)),
+                                         "mpc_every_tick": float(sum(result.controller.mpc_wall_time))}
+    return out
+
+
 def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions,
             logs: dict | None = None) -> dict:
-    from tvdcm_ocp.experiments import walk_plots
-    from tvdcm_ocp.experiments.video import VideoRecorder
-    from tvdcm_ocp.sim.walk_metrics import walk_metrics
-    from tvdcm_ocp.sim.walking import simulate_walk
+    clock = PhaseClock()  # the run's phases into timing.json (wall and CPU)
+    with clock.phase("imports"):
+        from tvdcm_ocp.experiments import walk_plots
+        from tvdcm_ocp.experiments.video import VideoRecorder
+        from tvdcm_ocp.sim.walk_metrics import loop_time_split, walk_metrics
+        from tvdcm_ocp.sim.walking import simulate_walk
 
     def progress(msg: str) -> None:
         if not options.quiet:
@@ -135,31 +147,42 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
 
     from tqdm import tqdm
 
-    robot = load_talos(setup.robot)
+    with clock.phase("robot"):
+        robot = load_talos(setup.robot)
     recorder = VideoRecorder(out_dir / "walk.mp4", video) if video.enabled and options.video else None
     # a progress bar on a terminal; nothing (not even the loop's progress lines) in a log or a pipe
     bar = tqdm(total=setup.duration, desc=f"  [{label}]", unit="s", leave=False, file=sys.stderr,
                disable=options.quiet or not sys.stderr.isatty(),
                bar_format="{desc} {bar} {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]")
 
+    frames = [0.0]  # [s] in on_tick: video frames and the progress bar
+
     def on_tick(t: float, data) -> None:
+        start = time.perf_counter()
         if recorder is not None:
             recorder(t, data)
         if not bar.disable and t - bar.n >= 0.05:
             bar.update(t - bar.n)
+        frames[0] += time.perf_counter() - start
 
     try:
-        result = simulate_walk(setup, None, on_tick if (recorder is not None or not bar.disable) else None, robot)
+        with clock.phase("simulate"):
+            result = simulate_walk(setup, None, on_tick if (recorder is not None or not bar.disable) else None, robot)
     finally:
         bar.close()
-        path = recorder.close() if recorder is not None else None
+        with clock.phase("video_close"):
+            path = recorder.close() if recorder is not None else None
+    clock.split("simulate", loop_time_split(result.loop, frames[0]), rest="setup")  # setup: models, first plan
     if recorder is not None and path is None:
         progress(recorder.note)
-    metrics = _honest(walk_metrics(setup, result), result.loop)
+    with clock.phase("metrics"):
+        metrics = _honest(walk_metrics(setup, result), result.loop)
     metrics["video"] = str(path.name) if path else (recorder.note if recorder else "disabled")
     stable, timing = _split(metrics)
     log = result.loop.log
-    write_npz(out_dir / "log.npz", log)
+    with clock.phase("write_log"):
+        write_npz(out_dir / "log.npz", log)
+    figures_start, figures_cpu = time.perf_counter(), time.process_time()
     save_figure(walk_plots.fig7_dcm_vrp(log, f"{label}: DCM and VRP (Fig. 7)", result.loop.fall_time),
                 out_dir / "fig7_dcm_vrp.png", dpi=80)
     adjusted = result.controller.footsteps if result.controller.adjuster is not None else None
@@ -171,8 +194,10 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
                                               [a.time for a in ctrl.adjustments if a.status == "adjusted"],
                                               f"{label}: step adjustment, predicted DCM offset"),
                     out_dir / "capture.png", dpi=80)
+    clock.add("figures", time.perf_counter() - figures_start, time.process_time() - figures_cpu)
     if logs is not None:
         logs[label] = (log, result.loop.fall_time)
+    timing["phases"] = _phases(clock, result)
     write_report(out_dir, stable, timing)  # metrics.json rounded, wall times in timing.json (not committed)
     if not options.quiet:
         loop = result.loop

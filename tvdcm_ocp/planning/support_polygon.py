@@ -74,6 +74,31 @@ def hull_of_sorted(pts: list[tuple[float, float]]) -> list[tuple[float, float]]:
     return chain(pts)[:-1] + chain(reversed(pts))[:-1]
 
 
+def distance_outside_hulls(points: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Euclidean distance (K,) [m] from each point (K, 2) to the convex hull of its own corners
+    (K, V, 2), V >= 3 (repeated corners allowed); 0 inside and on the boundary. Closed form,
+    vectorised over K, no hull built and no LP solved.
+
+    Outside a convex hull the nearest point lies on an edge, every edge joins two corners and every
+    other segment between corners lies inside the hull: the distance is the least distance to the
+    V (V - 1) / 2 segments between corners. A point lies outside exactly when the directions from
+    it to the corners leave an angular gap wider than pi (a separating line through it).
+    """
+    p = np.asarray(points, dtype=float)
+    c = np.asarray(corners, dtype=float)
+    i, j = np.triu_indices(c.shape[1], k=1)
+    a, ab = c[:, i], c[:, j] - c[:, i]  # (K, S, 2) segments
+    ap = p[:, None, :] - a
+    length2 = np.einsum("ksi,ksi->ks", ab, ab)
+    u = np.clip(np.einsum("ksi,ksi->ks", ap, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    gap = ap - u[..., None] * ab
+    d = np.sqrt(np.min(np.einsum("ksi,ksi->ks", gap, gap), axis=1))
+    rel = c - p[:, None, :]
+    angle = np.sort(np.arctan2(rel[..., 1], rel[..., 0]), axis=1)  # (K, V) in [-pi, pi]
+    widest = np.maximum(np.max(np.diff(angle, axis=1), axis=1), angle[:, 0] + 2 * np.pi - angle[:, -1])
+    return np.where(widest > np.pi, d, 0.0)
+
+
 @dataclass(frozen=True)
 class Polygon:
     """Convex polygon {p : G p <= h}; G (M, 2) unit outward normals, h (M,) [m]; vertices (M, 2) CCW."""
@@ -94,12 +119,7 @@ class Polygon:
     def distance_outside(self, points: np.ndarray) -> np.ndarray:
         """Euclidean distance (K,) [m] from each point to the polygon; 0 inside."""
         p = np.atleast_2d(np.asarray(points, dtype=float))
-        a, b = self.vertices, np.roll(self.vertices, -1, axis=0)
-        ab = b - a
-        t = np.clip(np.einsum("kmi,mi->km", p[:, None, :] - a, ab) / np.sum(ab**2, axis=1), 0, 1)
-        closest = a + t[..., None] * ab
-        d = np.min(np.linalg.norm(p[:, None, :] - closest, axis=2), axis=1)
-        return np.where(self.signed_distance(p) <= 0, 0.0, d)
+        return distance_outside_hulls(p, np.broadcast_to(self.vertices, (len(p),) + self.vertices.shape))
 
     def padded(self, rows: int) -> tuple[np.ndarray, np.ndarray]:
         """(G, h) with ``rows`` rows: extra rows 0 p <= 1 are always satisfied (fixed QP sparsity)."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
-from tvdcm_ocp.planning.support_polygon import SoleRectangle, support_polygon
+from tvdcm_ocp.planning.support_polygon import distance_outside_hulls
 from tvdcm_ocp.sim.walking import WalkResult, WalkSetup
 
 
@@ -29,18 +29,30 @@ def measured_vrp(log: dict, mass: float) -> np.ndarray:
     return log["com"] - accel / lam[:, None]
 
 
+def sole_corners(centers: np.ndarray, yaws: np.ndarray, half_length: float, half_width: float) -> np.ndarray:
+    """Corners (..., 4, 2) [m] of rectangular soles centred at ``centers`` (..., 2) [m] with ``yaws`` (...) [rad]."""
+    c, s = np.cos(yaws)[..., None], np.sin(yaws)[..., None]
+    lx = np.array([1.0, 1.0, -1.0, -1.0]) * half_length
+    ly = np.array([-1.0, 1.0, 1.0, -1.0]) * half_width
+    return np.stack([centers[..., :1] + c * lx - s * ly, centers[..., 1:2] + s * lx + c * ly], axis=-1)
+
+
 def cop_outside(log: dict, half_length: float, half_width: float, weight: float,
                 loaded: float = 0.02) -> np.ndarray:
     """(K,) distance [m] of the measured CoP (MuJoCo contact forces) outside the support polygon of
     the soles that carry at least ``loaded`` body weights, from the logged sole poses; 0 inside,
-    NaN for a tick without a loaded sole."""
-    out = np.full(len(log["t"]), np.nan)
-    fz, feet, yaws, cop = log["force_meas"][:, :, 2], log["foot_pos"], log["foot_yaw"], log["cop_meas"]
-    for k in range(len(out)):
-        soles = [SoleRectangle(feet[k, i, :2], yaws[k, i], half_length, half_width)
-                 for i in range(2) if fz[k, i] >= loaded * weight]
-        if soles and np.isfinite(cop[k]).all():
-            out[k] = float(support_polygon(soles).distance_outside(cop[k][None, :])[0])
+    NaN for a tick without a loaded sole. Closed form over all ticks at once (the convex hull of the
+    loaded soles' corners, :func:`distance_outside_hulls`)."""
+    fz, cop = log["force_meas"][:, :, 2], log["cop_meas"]
+    corners = sole_corners(log["foot_pos"][:, :, :2], log["foot_yaw"], half_length, half_width)  # (K, 2, 4, 2)
+    on = fz >= loaded * weight
+    # a tick with one loaded sole: that sole's corners twice (the hull is the sole)
+    left = np.where(on[:, 0, None, None], corners[:, 0], corners[:, 1])
+    right = np.where(on[:, 1, None, None], corners[:, 1], corners[:, 0])
+    valid = on.any(axis=1) & np.isfinite(cop).all(axis=1) & np.isfinite(corners).all(axis=(1, 2, 3))
+    out = np.full(len(fz), np.nan)
+    hulls = np.concatenate([left, right], axis=1)[valid]  # (K', 8, 2)
+    out[valid] = distance_outside_hulls(cop[valid], hulls)
     return out
 
 
@@ -129,6 +141,25 @@ def stance_slip(log: dict, weight: float, settle: float = 0.05, loaded: float = 
             drift = np.linalg.norm(feet[keep, i, :2] - feet[keep[0], i, :2], axis=1)
             out.append({"foot": side, "t0": float(t[a]), "t1": float(t[b - 1]), "slip": float(drift.max())})
     return out
+
+
+# the control tick's parts as the loop logs them (sim/loop.py): state read and sensing, Pinocchio,
+# contacts + walking reference + DCM law, whole-body QP build and solve
+TICK_PARTS = (("state", "time_state"), ("pinocchio", "time_terms"), ("reference", "time_reference"),
+              ("qp_build", "time_build"), ("qp_solve", "time_qp"))
+
+
+def loop_time_split(loop, frames: float = 0.0) -> dict:
+    """Where the closed loop's wall time went [s]: the control ticks by part (``control_other``:
+    the rest of the tick, e.g. the torque map), MuJoCo's steps (``physics``), the per-tick frame
+    callback (``frames``: video frames, progress; measured by the caller) and the rest
+    (``loop_other``: logging, fall checks, pushes)."""
+    L = loop.log
+    tick = float(np.sum(L["time_tick"])) if len(L["t"]) else 0.0
+    parts = {f"control_{name}": float(np.sum(L[key])) if len(L["t"]) else 0.0 for name, key in TICK_PARTS}
+    parts["control_other"] = tick - sum(parts.values())
+    return {**parts, "physics": float(loop.physics_time), "frames": float(frames),
+            "loop_other": float(loop.wall_time) - tick - float(loop.physics_time) - float(frames)}
 
 
 def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
