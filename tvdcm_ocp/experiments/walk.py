@@ -137,6 +137,7 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
     clock = PhaseClock()  # the run's phases into timing.json (wall and CPU)
     with clock.phase("imports"):
         from tvdcm_ocp.experiments import walk_plots
+        from tvdcm_ocp.experiments.progress import WalkProgress
         from tvdcm_ocp.experiments.video import VideoRecorder
         from tvdcm_ocp.sim.walk_metrics import loop_time_split, walk_metrics
         from tvdcm_ocp.sim.walking import simulate_walk
@@ -145,29 +146,21 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
         if not options.quiet:
             print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
 
-    from tqdm import tqdm
-
     with clock.phase("robot"):
         robot = load_talos(setup.robot)
     recorder = VideoRecorder(out_dir / "walk.mp4", video) if video.enabled and options.video else None
-    # a progress bar on a terminal; nothing (not even the loop's progress lines) in a log or a pipe
-    bar = tqdm(total=setup.duration, desc=f"  [{label}]", unit="s", leave=False, file=sys.stderr,
-               disable=options.quiet or not sys.stderr.isatty(),
-               bar_format="{desc} {bar} {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]")
+    bar = WalkProgress(label, setup.duration, len(setup.footsteps.steps), options.quiet)
+    frames = [0.0]  # [s] in the recorder, per tick
 
-    frames = [0.0]  # [s] in on_tick: video frames and the progress bar
-
-    def on_tick(t: float, data) -> None:
+    def film(t: float, data) -> None:
         start = time.perf_counter()
-        if recorder is not None:
-            recorder(t, data)
-        if not bar.disable and t - bar.n >= 0.05:
-            bar.update(t - bar.n)
+        recorder(t, data)
         frames[0] += time.perf_counter() - start
 
     try:
         with clock.phase("simulate"):
-            result = simulate_walk(setup, None, on_tick if (recorder is not None or not bar.disable) else None, robot)
+            result = simulate_walk(setup, None, film if recorder is not None else None, robot,
+                                   bar if bar.shown else None)
     finally:
         bar.close()
         with clock.phase("video_close"):

@@ -151,9 +151,9 @@ TICK_PARTS = (("state", "time_state"), ("pinocchio", "time_terms"), ("reference"
 
 def loop_time_split(loop, frames: float = 0.0) -> dict:
     """Where the closed loop's wall time went [s]: the control ticks by part (``control_other``:
-    the rest of the tick, e.g. the torque map), MuJoCo's steps (``physics``), the per-tick frame
-    callback (``frames``: video frames, progress; measured by the caller) and the rest
-    (``loop_other``: logging, fall checks, pushes)."""
+    the rest of the tick, e.g. the torque map), MuJoCo's steps (``physics``), the video recorder's
+    per-tick frames (``frames``, measured by the caller) and the rest (``loop_other``: logging,
+    fall checks, pushes, the progress bar)."""
     L = loop.log
     tick = float(np.sum(L["time_tick"])) if len(L["t"]) else 0.0
     parts = {f"control_{name}": float(np.sum(L[key])) if len(L["t"]) else 0.0 for name, key in TICK_PARTS}
