@@ -228,6 +228,7 @@ def test_a_mujoco_warning_ends_the_step_with_its_name_and_time_and_writes_no_log
     assert list(tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT in the working directory
 
 
+@pytest.mark.slow
 def test_a_closed_loop_whose_qp_never_solves_stops_as_a_controller_failure():
     from tvdcm_ocp.control.balance_reference import CoMWaypointReference
     from tvdcm_ocp.control.dcm_controller import DcmController

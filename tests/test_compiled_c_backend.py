@@ -162,6 +162,7 @@ def _run(cache: Path, *flags: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_a_second_process_finds_the_cached_library_without_building_the_graph_and_a_changed_flag_misses(tmp_path):
     first = _run(tmp_path)
     assert first["built"] and first["calls"]["c_stages"] == 1 and first["calls"]["CodeGenerator"] == 1

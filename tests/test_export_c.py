@@ -67,7 +67,12 @@ def _compare(c_plan: dict, plan) -> float:
     return worst
 
 
-@pytest.mark.parametrize("config", CONFIGS, ids=lambda p: p.stem)
+# the fast tier builds two (flat; stairs with a turn: yaw != 0 and omega_dot != 0), CI all of them
+FAST_CONFIGS = ("walk_flat", "fig4_stairs_turn")
+
+
+@pytest.mark.parametrize("config", [c if c.stem in FAST_CONFIGS else pytest.param(c, marks=pytest.mark.slow)
+                                    for c in CONFIGS], ids=lambda p: p.stem)
 def test_exported_c_planner_builds_with_werror_and_matches_python_on_shipped_config(config, tmp_path):
     sec = load_yaml(config)
     footsteps = footsteps_from_config(sec.section("footsteps"))

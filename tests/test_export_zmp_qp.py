@@ -74,6 +74,7 @@ def test_exported_window_without_active_rows_is_the_unconstrained_mpc(exported):
     np.testing.assert_allclose(c["dcm_out"].T, riccati.dcm, rtol=0, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_cli_export_c_with_zmp_qp_builds_a_library_that_holds_the_window(tmp_path, capsys):
     from tvdcm_ocp.experiments.cli import main
 

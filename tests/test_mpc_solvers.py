@@ -29,7 +29,7 @@ def _least_squares_inputs(window, params):
     return np.linalg.lstsq(m, d, rcond=None)[0]
 
 
-@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("seed", [0, 1] + [pytest.param(s, marks=pytest.mark.slow) for s in range(2, 8)])
 def test_riccati_and_dense_cholesky_agree_on_random_admissible_windows(seed):
     rng = np.random.default_rng(seed)
     window = random_window(rng, int(rng.integers(2, 161)))

@@ -188,6 +188,7 @@ def test_a_pushed_walk_recovers_the_same_way_on_the_compiled_and_the_python_deci
     assert compiled.controller.footsteps == python.controller.footsteps
 
 
+@pytest.mark.slow
 def test_the_compiled_foot_sensitivity_is_the_python_one_to_the_bit(adjusters):
     """b of planning.capture.foot_sensitivity (itself checked against finite differences of the
     planner in test_capture) at every kind of sample: early, in a swing, in the hold, the last."""

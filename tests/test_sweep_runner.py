@@ -70,6 +70,7 @@ def test_a_rerun_skips_finished_cases_and_retries_failed_ones(tmp_path):
     assert timing["cases_skipped"] == 2 and timing["attempts"] == 1
 
 
+@pytest.mark.slow
 def test_serial_and_dask_runs_give_the_same_table(tmp_path):
     config = sweep_config([1, 150, 200, 250])
     run(Section(config, ""), tmp_path / "serial", RunOptions(serial=True, quiet=True))

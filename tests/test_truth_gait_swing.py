@@ -113,10 +113,11 @@ def test_only_the_swing_foots_force_and_position_decide_the_touchdown():
 
 
 def test_a_late_swing_is_forced_down_exactly_max_late_after_its_planned_end():
-    sm = _in_swing(ContactParams(max_late=0.25))  # swing 0.1 .. 1.1 s planned
-    assert _update(sm, 1.1 + 0.24, 0.0, TARGET.position) == []
-    td = _update(sm, 1.1 + 0.25, 0.0, TARGET.position)
-    assert td[0].timing == "forced" and td[0].offset == pytest.approx(-0.25, abs=1e-12)
+    sm = GaitStateMachine(_plan(0.25, 1.0), ContactParams(max_late=0.25))  # binary-exact times
+    _update(sm, 0.25, 0.0, RIGHT.position)  # lift-off: swing 0.25 .. 1.25 s planned
+    assert _update(sm, 1.25 + 0.24, 0.0, TARGET.position) == []
+    td = _update(sm, 1.5, 0.0, TARGET.position)  # 1.25 s into the swing, to the bit
+    assert td[0].timing == "forced" and td[0].offset == -0.25
 
 
 # -- swing shapes --------------------------------------------------------------------------------
@@ -224,3 +225,19 @@ def test_a_retarget_too_late_for_an_apex_goes_straight_down_to_the_target():
     zs = [swing(t).position[2] for t in np.linspace(0.97, 1.0, 31)]
     assert max(zs) == pytest.approx(0.04, abs=1e-12) and zs[-1] == pytest.approx(0.0, abs=1e-12)
     assert np.all(np.diff(zs) <= 1e-15)
+
+
+@pytest.mark.parametrize("yaw", [0.0, math.pi / 2, -2.4])
+def test_the_swept_sole_reaches_from_its_heel_to_its_toe_not_the_other_way(yaw):
+    """A sole 5 cm behind the ankle and 20 cm ahead of it (+2 cm margin) standing still: a block
+    18-30 cm ahead is under its toe, a block 8-30 cm behind it is not under its heel."""
+    sole = SoleGeometry(heel=0.05, toe=0.2, width=0.1)
+    c, s = math.cos(yaw), math.sin(yaw)
+    foot = FootPose(0.4, -0.3, 0.0, yaw)
+
+    def block_along(lo, hi):  # a block spanning [lo, hi] along the foot's heading, 0.3 m wide
+        mid = 0.5 * (lo + hi)
+        return Terrain((Box((foot.x + mid * c, foot.y + mid * s), (hi - lo, 0.3), 0.1, yaw=yaw),))
+
+    assert swept_height(block_along(0.18, 0.3), foot, foot, sole) == 0.1
+    assert swept_height(block_along(-0.3, -0.08), foot, foot, sole) == 0.0

@@ -15,6 +15,7 @@ from tvdcm_ocp.control.walking import WalkingController
 from tvdcm_ocp.control.walking.footstep_update import adjusted_plan
 from tvdcm_ocp.control.walking.step_adjustment import StepAdjustmentParams
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
+from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
 
 UP = walk_setup(n_steps=1, block_height=0.075)  # right foot onto the block, then the left beside it
@@ -181,3 +182,45 @@ def test_later_footsteps_follow_an_adjustment_along_and_across_their_own_heading
         expected = np.array([plan.steps[j].pose.x, plan.steps[j].pose.y]) + R @ [own, lateral]
         assert [out.steps[j].pose.x, out.steps[j].pose.y] == pytest.approx(expected.tolist(), abs=1e-15)
         assert out.steps[j].pose.yaw == yaw
+
+
+@pytest.fixture(scope="module")
+def compiled_update():
+    from tvdcm_ocp.codegen import CodegenOptions
+    from tvdcm_ocp.control.walking.step_adjustment import StepAdjuster
+
+    adjuster = StepAdjuster(StepAdjustmentParams(enabled=True, steps=2), SoleGeometry(0.1, 0.1, 0.12), CodegenOptions())
+    assert adjuster.compiled is not None, "no C compiler: the compiled decision path is not built"
+    return adjuster.compiled
+
+
+@pytest.mark.parametrize("yaw", [math.radians(30), -2.5])
+def test_the_compiled_footstep_update_moves_later_footsteps_along_and_across_their_heading(compiled_update, yaw):
+    plan = _turned_plan(yaw)
+    R = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    d_left, d_right = R @ [-0.02, 0.01], R @ [0.06, -0.03]
+    p1, p2 = plan.steps[1].pose, plan.steps[2].pose
+    poses = (FootPose(p1.x + d_left[0], p1.y + d_left[1], 0.0, yaw), FootPose(p2.x + d_right[0], p2.y + d_right[1], 0.0, yaw))
+    landed = (plan.initial_left, plan.steps[0].pose)
+    walk, preview = compiled_update.adjusted(plan, 1, poses, 0.8, {Side.LEFT: d_left, Side.RIGHT: d_right}, None,
+                                             landed, 3, 6.0)
+    assert walk.steps[1].pose.x == pytest.approx(poses[0].x, abs=1e-15) and walk.steps[1].ss_duration == 0.8
+    for j in (3, 4):
+        own = {Side.RIGHT: 0.06, Side.LEFT: -0.02}[plan.steps[j].side]
+        expected = np.array([plan.steps[j].pose.x, plan.steps[j].pose.y]) + R @ [own, 0.5 * (-0.03 + 0.01)]
+        assert [walk.steps[j].pose.x, walk.steps[j].pose.y] == pytest.approx(expected.tolist(), abs=1e-15)
+    # the preview: the landed feet, the next three footsteps, a hold that makes it last 6 s
+    assert len(preview.steps) == 3 and preview.initial_left == landed[0] and preview.initial_right == landed[1]
+    assert preview.duration == pytest.approx(6.0, abs=1e-12)
+
+
+def test_the_compiled_footstep_update_refuses_overlapping_soles_and_a_negative_hold(compiled_update):
+    plan = _turned_plan(0.7)
+    stance = plan.steps[0].pose  # the right foot stands here while the left swings
+    onto = (FootPose(stance.x, stance.y, 0.0, stance.yaw),)
+    landed = (plan.initial_left, stance)
+    with pytest.raises(ConfigError, match=r"footsteps\.steps"):
+        compiled_update.adjusted(plan, 1, onto, 0.8, {}, None, landed, 3, 6.0)
+    fine = (plan.steps[1].pose,)
+    with pytest.raises(ConfigError, match=r"footsteps\.final_hold"):  # three steps of 1.3 s cannot fit in 3 s
+        compiled_update.adjusted(plan, 1, fine, 1.0, {}, None, landed, 3, 3.0)

@@ -88,7 +88,6 @@ def test_the_cli_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys):
     assert not out.exists()
 
 
-@pytest.mark.slow
 def test_a_small_walk_writes_metrics_and_figures(tmp_path):
     cfg = tmp_path / "tiny.yaml"
     cfg.write_text(yaml.safe_dump(_with(variants=[{"name": "every_tick", "walking": {"replan": "every_tick"}}])))

@@ -26,6 +26,7 @@ def walk(adjust: bool, direction: str | None = None, speed: float = 0.0):
     return result, walk_metrics(setup, result)
 
 
+@pytest.mark.slow
 def test_without_a_push_step_adjustment_keeps_the_nominal_steps_and_the_walk_unchanged():
     plain, plain_m = walk(False)
     adjusted, adjusted_m = walk(True)

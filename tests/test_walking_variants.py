@@ -21,6 +21,7 @@ def walk(variant: str, pushes=(), n_steps=2):
     return result, walk_metrics(setup, result)
 
 
+@pytest.mark.slow
 def test_the_zmp_polygon_variant_walks_exactly_like_the_unconstrained_mpc_while_no_constraint_is_active():
     free, free_m = walk("unconstrained")
     con, con_m = walk("zmp_polygon")
