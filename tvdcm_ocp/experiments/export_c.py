@@ -92,9 +92,8 @@ class ExportInfo:
 
 def write_request(path: Path, footsteps: FootstepPlan, params: PlannerParams, mpc: MpcParams | None,
                   com0=None, dcm0=None, dcm_dot0=None) -> Path:
-    """The request text file main.c reads (keys documented in main.c)."""
-    if params.moments is not None:
-        raise ConfigError("planner.moments", "desired moments are not supported by the exported planner")
+    """The request text file main.c reads (keys documented in main.c); desired moments
+    (``params.moments``) as one ``moment`` line per sample."""
     window = pack_window(footsteps)
     com0 = initial_com(footsteps, params.com_height) if com0 is None else np.asarray(com0, dtype=float)
     f = lambda *v: " ".join(repr(float(x)) for x in v)  # noqa: E731  (repr: shortest exact digits)
@@ -111,6 +110,9 @@ def write_request(path: Path, footsteps: FootstepPlan, params: PlannerParams, mp
         p = s.pose
         side = "left" if s.side is Side.LEFT else "right"
         lines.append(f"step {side} {f(p.x, p.y, p.z, p.yaw, s.ds_duration, s.ss_duration)}")
+    if params.moments is not None:
+        t = params.dt * np.arange(n_samples(footsteps.duration, params.dt))
+        lines += [f"moment {f(*tau)}" for tau in params.moments(t)]
     path = Path(path)
     path.write_text("\n".join(lines) + "\n")
     return path

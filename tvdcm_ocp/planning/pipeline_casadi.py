@@ -24,9 +24,12 @@ from functools import lru_cache
 import casadi as ca
 
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
-from tvdcm_ocp.planning.references_casadi import PARAM_NAMES, reference_graph, window_size
+from tvdcm_ocp.planning import riccati
+from tvdcm_ocp.planning.references_casadi import (PARAM_NAMES, reference_graph, reference_sample, segment_table,
+                                                  window_size)
 
-PLAN_INPUTS = ("window", "params", "com0", "constant_omega", "dcm0", "dcm_dot0", "dcm0_from_plan", "mpc_weights")
+PLAN_INPUTS = ("window", "params", "com0", "constant_omega", "dcm0", "dcm_dot0", "dcm0_from_plan", "mpc_weights",
+               "moments")
 PLAN_OUTPUTS = ("t", "omega", "omega_dot", "alpha", "zmp", "ecmp", "vrp", "dcm", "dcm_dot", "com",
                 "com_dot", "com_ddot", "force", "com_height_ref", "phase", "step_index", "duration",
                 "dcm_rk2", "dcm_dot_rk2", "vrp_rk2")
@@ -129,20 +132,24 @@ def _forward_step() -> ca.Function:
 
 
 def _output_sample() -> ca.Function:
-    """Per sample, from the final VRP, DCM, CoM and omega: eCMP (eq. 11), CoM rates (eqs. 7, 9).
+    """Per sample, from the final VRP, DCM, CoM and omega: eCMP (eq. 11), the ZMP keeping the
+    references' moment offset (eq. 14: zmp = ecmp - (ecmp_ref - zmp_ref), as
+    :func:`tvdcm_ocp.planning.mpc.blend`), CoM rates (eqs. 7, 9).
 
     The force is returned per unit mass (xdd + g e_z) and scaled by the mass outside, so that
     the map reads no broadcast parameter.
     """
     vrp, xi, x = ca.SX.sym("vrp", 3), ca.SX.sym("dcm", 3), ca.SX.sym("com", 3)
     omega, omega_dot = ca.SX.sym("omega"), ca.SX.sym("omega_dot")
+    zmp_ref, ecmp_ref = ca.SX.sym("zmp_ref", 3), ca.SX.sym("ecmp_ref", 3)
     lam = omega**2 - omega_dot
     ecmp = ca.vertcat(vrp[0], vrp[1], vrp[2] - GRAVITY / lam)  # eq. 11 solved for the eCMP
     xdd = lam * (x - vrp)  # eq. 9 solved for the CoM acceleration
     return ca.Function(
-        "plan_output_sample", [vrp, xi, x, omega, omega_dot],
-        [ecmp, omega * (xi - x), xdd, ca.vertcat(xdd[0], xdd[1], xdd[2] + GRAVITY)],
-        ["vrp", "dcm", "com", "omega", "omega_dot"], ["ecmp", "com_dot", "com_ddot", "force_per_mass"],
+        "plan_output_sample", [vrp, xi, x, omega, omega_dot, zmp_ref, ecmp_ref],
+        [ecmp, ecmp - (ecmp_ref - zmp_ref), omega * (xi - x), xdd, ca.vertcat(xdd[0], xdd[1], xdd[2] + GRAVITY)],
+        ["vrp", "dcm", "com", "omega", "omega_dot", "zmp_ref", "ecmp_ref"],
+        ["ecmp", "zmp", "com_dot", "com_ddot", "force_per_mass"],
     )
 
 
@@ -203,8 +210,9 @@ def plan_function(n_steps: int, n: int, mpc_horizon: int = 0, descent: float = 0
              com0 (3,) initial CoM [m]; constant_omega (1,): 1 for omega = sqrt(g / com_height);
              dcm0, dcm_dot0 (3,) measured DCM [m] and DCM velocity [m/s] (MPC initial state);
              dcm0_from_plan (1,): 1 to start the MPC on the reverse-time plan's own sample 0
-             instead; mpc_weights (4,) q, r, f_pos, f_vel of eq. 19. The last four are unused
-             when ``mpc_horizon`` = 0. ``descent``: the CoM height's early descent onto lower
+             instead; mpc_weights (4,) q, r, f_pos, f_vel of eq. 19 (these four unused
+             when ``mpc_horizon`` = 0); moments (2, n): desired (tau_x, tau_y) about the CoM [N m]
+             per sample (eq. 14; default zero: eCMP = ZMP). ``descent``: the CoM height's early descent onto lower
              footholds, a build-time constant (:func:`~tvdcm_ocp.planning.references_casadi.segment_table`).
     Outputs: the keys of :data:`PLAN_OUTPUTS`: scalars per sample (1, n), 3D signals (3, n),
              ``com_height_ref`` (3, n) rows z, zd, zdd; ``duration`` (1, 1) of the window [s].
@@ -230,46 +238,51 @@ def plan_function(n_steps: int, n: int, mpc_horizon: int = 0, descent: float = 0
     dcm0, dcm_dot0 = ca.MX.sym("dcm0", 3), ca.MX.sym("dcm_dot0", 3)
     weights = ca.MX.sym("mpc_weights", 4)
     from_plan = ca.MX.sym("dcm0_from_plan")
+    moments = ca.MX.sym("moments", 2, n)
     dt, com_height, mass = params[0], params[1], params[2]
     omega0 = ca.sqrt(GRAVITY / com_height)
 
-    t, zmp, height, alpha2, phase, step_index, duration, stacked = reference_graph(n_steps, n, window, params, descent)
+    t, zmp, ecmp_ref, height, alpha2, alpha, phase, step_index, duration = reference_graph(
+        n_steps, n, window, params, descent, moments)
 
     rev = list(range(n - 2, -1, -1))
-    state_f, terminal = _terminal_conditions(window, n_steps, alpha2[0, n - 1], zmp[:, n - 1], constant, omega0)
-    samples_rev = stacked[:, rev]  # (4, n-1): eCMP (= ZMP, eq. 14) and alpha^2 of samples n-2 .. 0
+    state_f, terminal = _terminal_conditions(window, n_steps, alpha2[0, n - 1], ecmp_ref[:, n - 1], constant, omega0)
+    samples_rev = ca.vertcat(ecmp_ref, alpha2)[:, rev]  # (4, n-1): eCMP (eq. 14) and alpha^2 of samples n-2 .. 0
     outs_rev = blocked_recursion(_reverse_step(), state_f, [samples_rev], dt, constant, omega0)
     omega, omega_dot, dcm_rk2, vrp_rk2, dcm_dot_rk2 = (
         ca.horzcat(o[:, ::-1], last) for o, last in zip(outs_rev, terminal))  # time order
 
     if mpc_horizon:
-        from tvdcm_ocp.planning.riccati import riccati_function  # issue 3's O(N) solver
-
-        w = slice(0, mpc_horizon + 1)
-        use_plan = from_plan > 0.5  # start the window on the reverse-time plan's own sample 0
-        xi0 = ca.if_else(use_plan, dcm_rk2[:, 0], dcm0)
-        xi_dot0 = ca.if_else(use_plan, dcm_dot_rk2[:, 0], dcm_dot0)
-        _, dcm_w, dcm_dot_w, vrp_w = riccati_function(mpc_horizon)(
-            omega[:, w], omega_dot[:, w], dcm_rk2[:, w], dcm_dot_rk2[:, w], vrp_rk2[:, w], xi0, xi_dot0,
-            dt, weights[0], weights[1], weights[2], weights[3])
-        tail = slice(mpc_horizon + 1, n)
-        dcm = ca.horzcat(dcm_w, dcm_rk2[:, tail])
-        dcm_dot = ca.horzcat(dcm_dot_w, dcm_dot_rk2[:, tail])
-        vrp = ca.horzcat(vrp_w, vrp_rk2[:, tail])
+        dcm, dcm_dot, vrp = _mpc_blend(mpc_horizon, n, omega, omega_dot, dcm_rk2, dcm_dot_rk2, vrp_rk2,
+                                       ca.if_else(from_plan > 0.5, dcm_rk2[:, 0], dcm0),
+                                       ca.if_else(from_plan > 0.5, dcm_dot_rk2[:, 0], dcm_dot0), dt, weights)
     else:
         dcm, dcm_dot, vrp = dcm_rk2, dcm_dot_rk2, vrp_rk2
 
     (com_tail,) = blocked_recursion(_forward_step(), ca.vertcat(com0, dcm[:, 0], omega[0, 0]),
                                     [omega[:, 1:], dcm[:, 1:]], dt)
     com = ca.horzcat(com0, com_tail)
-    ecmp_blend, com_dot, com_ddot, force_per_mass = _output_sample().map(n)(vrp, dcm, com, omega, omega_dot)
-    ecmp = ecmp_blend if mpc_horizon else zmp  # without MPC the eCMP is the reference itself
-    zmp_out = ecmp  # eq. 14 without desired moments
-    outs = [t, omega, omega_dot, ca.sqrt(alpha2), zmp_out, ecmp, vrp, dcm, dcm_dot, com, com_dot, com_ddot,
+    ecmp_blend, zmp_blend, com_dot, com_ddot, force_per_mass = _output_sample().map(n)(
+        vrp, dcm, com, omega, omega_dot, zmp, ecmp_ref)
+    # without MPC the eCMP and ZMP are the references themselves
+    ecmp, zmp_out = (ecmp_blend, zmp_blend) if mpc_horizon else (ecmp_ref, zmp)
+    outs = [t, omega, omega_dot, alpha, zmp_out, ecmp, vrp, dcm, dcm_dot, com, com_dot, com_ddot,
             mass * force_per_mass, height, phase, step_index, duration, dcm_rk2, dcm_dot_rk2, vrp_rk2]
     return ca.Function(
-        "tvdcm_plan", [window, params, com0, constant, dcm0, dcm_dot0, from_plan, weights], outs,
-        list(PLAN_INPUTS), list(PLAN_OUTPUTS))
+        "tvdcm_plan", [window, params, com0, constant, dcm0, dcm_dot0, from_plan, weights, moments], outs,
+        list(PLAN_INPUTS), list(PLAN_OUTPUTS), {"default_in": [0.0] * len(PLAN_INPUTS)})
+
+
+def _mpc_blend(horizon: int, n: int, omega, omega_dot, dcm_rk2, dcm_dot_rk2, vrp_rk2, xi0, xi_dot0, dt, weights):
+    """Samples 0 .. N of the DCM, its velocity and the VRP from the MPC of eq. 19 (O(N) Riccati
+    solver, :func:`tvdcm_ocp.planning.riccati.riccati_function`), the reverse-time plan after."""
+    w = slice(0, horizon + 1)
+    _, dcm_w, dcm_dot_w, vrp_w = riccati.riccati_function(horizon)(
+        omega[:, w], omega_dot[:, w], dcm_rk2[:, w], dcm_dot_rk2[:, w], vrp_rk2[:, w], xi0, xi_dot0,
+        dt, weights[0], weights[1], weights[2], weights[3])
+    tail = slice(horizon + 1, n)
+    return (ca.horzcat(dcm_w, dcm_rk2[:, tail]), ca.horzcat(dcm_dot_w, dcm_dot_rk2[:, tail]),
+            ca.horzcat(vrp_w, vrp_rk2[:, tail]))
 
 
 # ---------------------------------------------------------------- the planner as C-callable stages
@@ -280,60 +293,109 @@ def _stacked(parts: list) -> ca.SX:
     return ca.vertcat(*parts)
 
 
+FINITE = 1.7976931348623157e308  # |x| <= the largest double: x is finite (false for NaN too)
+
+
 def _terminal_function(n_steps: int) -> ca.Function:
-    """Window, params, constant_omega, alpha^2 and ZMP at t_f -> reverse state (9), omega_0 and
+    """Window, params, constant_omega, alpha^2 and eCMP at t_f -> reverse state (9), omega_0 and
     the terminal samples omega, omega_dot, DCM, VRP, DCM velocity (as in :func:`plan_function`)."""
     window, params = ca.SX.sym("window", window_size(n_steps)), ca.SX.sym("params", len(PARAM_NAMES))
-    constant, a_f, e_f = ca.SX.sym("constant_omega"), ca.SX.sym("alpha2_f"), ca.SX.sym("zmp_f", 3)
+    constant, a_f, e_f = ca.SX.sym("constant_omega"), ca.SX.sym("alpha2_f"), ca.SX.sym("ecmp_f", 3)
     omega0 = ca.sqrt(GRAVITY / params[1])
     state_f, terminal = _terminal_conditions(window, n_steps, a_f, e_f, constant, omega0)
     return ca.Function("tvdcm_terminal", [window, params, constant, a_f, e_f], [state_f, omega0, *terminal],
-                       ["window", "params", "constant_omega", "alpha2_f", "zmp_f"],
+                       ["window", "params", "constant_omega", "alpha2_f", "ecmp_f"],
                        ["state", "omega0", "omega", "omega_dot", "dcm", "vrp", "dcm_dot"])
 
 
-def _forward_block(block: int, with_ecmp: bool) -> ca.Function:
+def _renamed(f: ca.Function, name: str) -> ca.Function:
+    """``f``'s expressions as a Function called ``name`` (its C symbol)."""
+    args = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    return ca.Function(name, args, f(*args), f.name_in(), f.name_out())
+
+
+def _reverse_block(block: int) -> ca.Function:
+    """``block`` reverse-time steps of :func:`_reverse_step` (omega, eq. 16, and the DCM, eq. 17).
+
+    Inputs: the state at k0 + block (9); eCMP (3 block) and alpha^2 (block) at k0 .. k0 + block - 1
+    in time order; dt, constant_omega, omega_0. Outputs in time order: the state at k0, omega,
+    omega_dot, DCM, VRP, DCM velocity (each twice: the plan's and the reverse-time plan's arrays)
+    and code (block): 0 where omega is positive and finite, 5 elsewhere (TVDCM_ERR_OMEGA).
+    """
+    step = _reverse_step()
+    state = ca.SX.sym("state_next", 9)
+    ecmp, alpha2, dt = ca.SX.sym("ecmp", 3 * block), ca.SX.sym("alpha2", block), ca.SX.sym("dt")
+    constant, omega0 = ca.SX.sym("constant_omega"), ca.SX.sym("omega0")
+    outs = [[None] * block for _ in range(5)]
+    s = state
+    for i in reversed(range(block)):
+        s, *o = step(s, ca.vertcat(ecmp[3 * i: 3 * i + 3], alpha2[i]), dt, constant, omega0)
+        for acc, v in zip(outs, o):
+            acc[i] = v
+    omega, omega_dot, dcm, vrp, dcm_dot = (_stacked(o) for o in outs)
+    code = _stacked([ca.if_else(ca.logic_and(w > 0, w <= FINITE), 0.0, 5.0) for w in outs[0]])
+    return ca.Function(f"tvdcm_reverse_b{block}", [state, ecmp, alpha2, dt, constant, omega0],
+                       [s, omega, omega_dot, dcm, vrp, dcm_dot, dcm, vrp, dcm_dot, code],
+                       ["state_next", "ecmp", "alpha2", "dt", "constant_omega", "omega0"],
+                       ["state", "omega", "omega_dot", "dcm", "vrp", "dcm_dot", "dcm_rk2", "vrp_rk2", "dcm_dot_rk2",
+                        "code"])
+
+
+def _forward_block(block: int, with_ecmp: bool, with_code: bool = False) -> ca.Function:
     """``block`` forward CoM steps (eq. 7) with the per-sample outputs of the samples they leave.
 
     State at k0 (CoM, DCM, omega) -> state at k0 + block and the CoM at k0 + 1 .. k0 + block,
     from omega and the DCM at k0 + 1 .. k0 + block; plus the outputs of :func:`_output_block` at
     k0 .. k0 + block - 1 (the CoM chain is latency-bound, the outputs throughput-bound: one loop
-    overlaps them). Inputs at k0 .. k0 + block - 1: vrp, dcm, omega, omega_dot; dt, mass.
+    overlaps them). Inputs at k0 .. k0 + block - 1: vrp, dcm, omega, omega_dot, [with_ecmp: the
+    references' zmp and ecmp]; dt, mass.
     """
     step = _forward_step()
-    out = _output_block(block, with_ecmp)
+    out = _output_block(block, with_ecmp, with_code)
     state = ca.SX.sym("state", 7)
     omega_next, dcm_next = ca.SX.sym("omega_next", block), ca.SX.sym("dcm_next", 3 * block)
-    vrp, dcm = ca.SX.sym("vrp", 3 * block), ca.SX.sym("dcm", 3 * block)
-    omega, omega_dot = ca.SX.sym("omega", block), ca.SX.sym("omega_dot", block)
+    sample_in = [ca.SX.sym(out.name_in(i), out.sparsity_in(i)) for i in range(out.n_in() - 1)]
     dt, mass = ca.SX.sym("dt"), ca.SX.sym("mass")
     s, com = state, [state[0:3]]
     for i in range(block):
         s, x = step(s, omega_next[i], dcm_next[3 * i: 3 * i + 3], dt)
         com.append(x)
-    outputs = out(vrp, dcm, _stacked(com[:block]), omega, omega_dot, mass)
-    return ca.Function(f"tvdcm_forward_b{block}", [state, omega_next, dcm_next, vrp, dcm, omega, omega_dot, dt, mass],
+    sample_in[2] = _stacked(com[:block])  # the CoM: computed here, not an input
+    outputs = out(*sample_in, mass)
+    inputs = [v for i, v in enumerate(sample_in) if i != 2]
+    names = [out.name_in(i) for i in range(out.n_in() - 1) if i != 2]
+    return ca.Function(f"tvdcm_forward_b{block}", [state, omega_next, dcm_next, *inputs, dt, mass],
                        [s, _stacked(com[1:]), *outputs],
-                       ["state", "omega_next", "dcm_next", "vrp", "dcm", "omega", "omega_dot", "dt", "mass"],
+                       ["state", "omega_next", "dcm_next", *names, "dt", "mass"],
                        ["state_next", "com_next", *out.name_out()])
 
 
-def _output_block(block: int, with_ecmp: bool) -> ca.Function:
-    """``block`` samples of ``_output_sample``: [eCMP and ZMP (= eCMP) with MPC], CoM velocity,
-    acceleration and the force mass * (xdd + g e_z) [N]."""
+def _output_block(block: int, with_ecmp: bool, with_code: bool = False) -> ca.Function:
+    """``block`` samples of ``_output_sample``: [with_ecmp: the eCMP and ZMP of the blended plan,
+    from the references' zmp and ecmp], CoM velocity, acceleration and the force
+    mass * (xdd + g e_z) [N]; [with_code: code (block), 0 where the DCM, CoM and force are finite,
+    2 elsewhere (TVDCM_ERR_INADMISSIBLE)]."""
     sample = _output_sample()
     vrp, xi, x = ca.SX.sym("vrp", 3 * block), ca.SX.sym("dcm", 3 * block), ca.SX.sym("com", 3 * block)
     omega, omega_dot, mass = ca.SX.sym("omega", block), ca.SX.sym("omega_dot", block), ca.SX.sym("mass")
-    outs = [[] for _ in range(4)]
+    zmp_ref, ecmp_ref = ca.SX.sym("zmp_ref", 3 * block), ca.SX.sym("ecmp_ref", 3 * block)
+    outs = [[] for _ in range(5)]
     for i in range(block):
         j = slice(3 * i, 3 * i + 3)
-        for acc, v in zip(outs, sample(vrp[j], xi[j], x[j], omega[i], omega_dot[i])):
+        refs = (zmp_ref[j], ecmp_ref[j]) if with_ecmp else (ca.SX.zeros(3), ca.SX.zeros(3))
+        for acc, v in zip(outs, sample(vrp[j], xi[j], x[j], omega[i], omega_dot[i], *refs)):
             acc.append(v)
-    ecmp, com_dot, com_ddot, force = (_stacked(o) for o in outs)
-    res = ([ecmp, ecmp] if with_ecmp else []) + [com_dot, com_ddot, mass * force]
+    ecmp, zmp, com_dot, com_ddot = (_stacked(o) for o in outs[:4])
+    force = [mass * f for f in outs[4]]
+    res = ([ecmp, zmp] if with_ecmp else []) + [com_dot, com_ddot, _stacked(force)]
     names = (["ecmp", "zmp"] if with_ecmp else []) + ["com_dot", "com_ddot", "force"]
-    return ca.Function(f"tvdcm_outputs_b{block}", [vrp, xi, x, omega, omega_dot, mass], res,
-                       ["vrp", "dcm", "com", "omega", "omega_dot", "mass"], names)
+    if with_code:
+        total = [ca.sum1(xi[3 * i: 3 * i + 3]) + ca.sum1(x[3 * i: 3 * i + 3]) + ca.sum1(force[i]) for i in range(block)]
+        res.append(_stacked([ca.if_else(ca.fabs(v) <= FINITE, 0.0, 2.0) for v in total]))
+        names.append("code")
+    ins = [vrp, xi, x, omega, omega_dot] + ([zmp_ref, ecmp_ref] if with_ecmp else [])
+    in_names = ["vrp", "dcm", "com", "omega", "omega_dot"] + (["zmp_ref", "ecmp_ref"] if with_ecmp else [])
+    return ca.Function(f"tvdcm_outputs_b{block}", [*ins, mass], res, [*in_names, "mass"], names)
 
 
 def _mpc_c1(omega, omega_dot):
@@ -378,9 +440,7 @@ def _mpc_backward_block(block: int) -> ca.Function:
     Inputs: s_{k0+block} (9); omega, omega_dot (block), the reverse-time VRP (3 block) and the
     stage flags (block: 1 for k >= 1, 0 for k = 0) at k0 ..; dt; q, r. Outputs: s_{k0} (9) and the
     gains K_k (2), k_k (3) of k0 .. in time order (5 block)."""
-    from tvdcm_ocp.planning.riccati import _backward_step
-
-    step = _backward_step()
+    step = riccati._backward_step()
     state = ca.SX.sym("s_next", 9)
     omega, omega_dot, vrp = ca.SX.sym("omega", block), ca.SX.sym("omega_dot", block), ca.SX.sym("vrp", 3 * block)
     stage, dt, q, r = ca.SX.sym("stage", block), ca.SX.sym("dt"), ca.SX.sym("q"), ca.SX.sym("r")
@@ -397,9 +457,7 @@ def _mpc_forward_block(block: int) -> ca.Function:
     """``block`` rollout steps (``riccati._forward_step``) k0 -> k0 + block: state x (6) at k0,
     gains (5 block) of k0 .., omega and omega_dot (block) at k0 + 1 ..; dt -> state at k0 + block,
     the DCM, its velocity and the VRP (3 block each) at k0 + 1 .. k0 + block."""
-    from tvdcm_ocp.planning.riccati import _forward_step
-
-    step = _forward_step()
+    step = riccati._forward_step()
     state = ca.SX.sym("x", 6)
     gains, omega, omega_dot = ca.SX.sym("gains", 5 * block), ca.SX.sym("omega_next", block), ca.SX.sym(
         "omega_dot_next", block)
@@ -417,27 +475,36 @@ def _mpc_forward_block(block: int) -> ca.Function:
 
 
 def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK, descent: float = 0.0) -> dict[str, ca.Function]:
-    """The generated stages of the exported C planner (the rest is its driver ``tvdcm_planner.c``).
+    """The generated stages of the exported C planner, whose driver ``tvdcm_planner.c`` is loops,
+    pointers and memory only: every number of the plan comes from one of these Functions, built
+    from the per-sample Functions :func:`plan_function` maps and iterates (the same expressions,
+    so the same floating-point operations: the C plan is the VM plan to the bit, but for the
+    compiler's freedom in the per-sample outputs).
 
-    The driver evaluates the references and the reverse-time omega/DCM recursion itself, with the
-    operations of :func:`plan_function` in the same order (the same bits: the MPC window
-    amplifies a last-bit change of the reverse-time plan to ~1e-11 relative), and the forward CoM
-    recursion and per-sample outputs with per-segment and per-sample constants hoisted (within
-    ~1e-15 relative). The stages here are the small or branchy parts: segments (the segment
-    table), terminal (the conditions at t_f), and with an MPC mpc_ends, mpc_backward_b{block},
-    _b1 and mpc_forward_b{block}, _b1 (the Riccati sweeps of
-    :func:`~tvdcm_ocp.planning.riccati.riccati_function` in blocks: the same steps). ``descent``
-    (a build-time constant of the segment table) as in :func:`plan_function`.
+    - segments: the segment table, breaks and sample count of the footstep window;
+    - reference: one sample of the references (ZMP, eCMP of eq. 14 with the desired moments, CoM
+      height, alpha^2 and alpha, phase, step; whether the sample lies past its segment; its code);
+    - terminal: the conditions at t_f;
+    - reverse_b{block}, _b1: the reverse-time omega/DCM recursion (eqs. 10, 11, 16, 17);
+    - with an MPC, mpc_ends, mpc_backward_b{block}, _b1, mpc_forward_b{block}, _b1: the Riccati
+      sweeps of :func:`~tvdcm_ocp.planning.riccati.riccati_function` in blocks (the same steps);
+    - forward_b{block}, _b1 and outputs_b1: the forward CoM recursion (eq. 7) and the outputs.
+
+    ``descent`` (a build-time constant of the segment table) as in :func:`plan_function`.
     """
-    from tvdcm_ocp.planning.references_casadi import segment_table
-
     if int(block) != block or block < 1:
         raise ValueError(f"block must be a positive integer, got {block}")
     window, params = ca.SX.sym("window", window_size(n_steps)), ca.SX.sym("params", len(PARAM_NAMES))
+    with_mpc = bool(mpc_horizon)
     stages = {"segments": ca.Function("tvdcm_segments", [window, params], segment_table(n_steps, descent)(window, params),
-                                      ["window", "params"], ["table", "breaks"]),
-              "terminal": _terminal_function(n_steps)}
-    if mpc_horizon:  # the O(N) Riccati solve of eq. 19 in blocks, the numbers of riccati_function
+                                      ["window", "params"], ["table", "breaks", "samples"]),
+              "reference": _renamed(reference_sample(), "tvdcm_reference"),
+              "terminal": _terminal_function(n_steps),
+              "outputs_b1": _output_block(1, with_mpc, with_code=True)}
+    for b in sorted({int(block), 1}):
+        stages[f"reverse_b{b}"] = _reverse_block(b)
+        stages[f"forward_b{b}"] = _forward_block(b, with_mpc, with_code=True)
+    if with_mpc:  # the O(N) Riccati solve of eq. 19 in blocks, the numbers of riccati_function
         stages["mpc_ends"] = _mpc_ends()
         for b in sorted({int(block), 1}):
             stages[f"mpc_backward_b{b}"] = _mpc_backward_block(b)

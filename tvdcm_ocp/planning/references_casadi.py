@@ -93,7 +93,8 @@ def _point(pose, forward):
 
 @lru_cache(maxsize=None)
 def segment_table(n_steps: int, descent: float = 0.0) -> ca.Function:
-    """Footstep window -> per-segment table (12, 2S + 2) and the breaks (1, 2S + 3) [s].
+    """Footstep window -> per-segment table (12, 2S + 2), the breaks (1, 2S + 3) [s] and the
+    sample count floor(duration / dt + 1e-9) + 1 (:func:`n_samples`, as a float).
 
     descent: the fraction of a step down the CoM descends in the single support swinging onto it
     (:func:`~tvdcm_ocp.references.com_height.single_support_end_height`); 0 gives the graph without it.
@@ -144,35 +145,54 @@ def segment_table(n_steps: int, descent: float = 0.0) -> ca.Function:
     segment(window[12], mid, z, 0.0, -1.0)  # the hold; zero length when final_hold = 0
     table = ca.horzcat(*cols)
     breaks = ca.horzcat(table[0, :], t)
-    return ca.Function("segment_table", [window, params], [table, breaks],
-                       ["window", "params"], ["table", "breaks"])
+    total = ca.SX(0.0)  # FootstepPlan.duration's sum, in its order
+    for i in range(n_steps):
+        total = total + (window[HEADER_SIZE + STEP_SIZE * i + 5] + window[HEADER_SIZE + STEP_SIZE * i + 6])
+    total = (total + window[11]) + window[12]
+    samples = ca.floor(total / params[0] + 1e-9) + 1  # n_samples: inf (refused) where dt underflows
+    return ca.Function("segment_table", [window, params], [table, breaks, samples],
+                       ["window", "params"], ["table", "breaks", "samples"])
 
 
 @lru_cache(maxsize=None)
 def _sample_function() -> ca.Function:
-    """One sample: segment column and time -> ZMP (3), CoM height z, zd, zdd (3), alpha^2, kind, step."""
-    col = ca.SX.sym("segment", N_ROWS)
-    t = ca.SX.sym("t")
+    """One sample: segment column, sample index k, params and desired moments -> the references.
+
+    t = k dt; the ZMP (C1 cubic), CoM height (C2 quintic), the eCMP of eq. 14, alpha^2 of eq. 13,
+    alpha, phase and step of the segment; ``next`` = 1 where t lies at or past the segment's end
+    (the sample belongs to a later segment: t0 + T is the next break, summed as the table sums it);
+    ``code`` = 0 where admissible, 3 where the CoM is not above the eCMP, 4 where it falls faster
+    than free fall (zdd + g <= 0), the C planner's status codes.
+    """
+    col, k = ca.SX.sym("segment", N_ROWS), ca.SX.sym("k")
+    params, tau = ca.SX.sym("params", len(PARAM_NAMES)), ca.SX.sym("moments", 2)
+    t = k * params[0]  # time_grid: dt * arange(n)
     t0, duration = col[0], col[1]
     p0, p1, z0, z1 = col[2:5], col[5:8], col[8], col[9]
-    tau = t - t0
+    tau_local = t - t0
     # A zero-length hold is only ever looked up at its start, where both ends coincide.
     dur = ca.fmax(duration, 1e-9)
-    s = ca.fmin(ca.fmax(tau / dur, 0.0), 1.0)
+    s = ca.fmin(ca.fmax(tau_local / dur, 0.0), 1.0)
     zmp = p0 + (p1 - p0) * (s * s * (3.0 - 2.0 * s))  # zero-velocity Hermite cubic
     dz = z1 - z0  # zero-velocity, zero-acceleration Hermite quintic
     z = z0 + dz * (s**3 * (10.0 + s * (-15.0 + 6.0 * s)))
     zd = dz * (s**2 * (30.0 + s * (-60.0 + 30.0 * s))) / dur
     zdd = dz * (s * (60.0 + s * (-180.0 + 120.0 * s))) / (dur * dur)
-    alpha2 = alpha_squared(z, zdd, zmp[2])  # eq. 13 with eCMP = ZMP
-    return ca.Function("reference_sample", [col, t],
-                       [zmp, ca.vertcat(z, zd, zdd), alpha2, col[10], col[11], ca.vertcat(zmp, alpha2)],
-                       ["segment", "t"], ["zmp", "com_height", "alpha2", "phase", "step_index", "zmp_alpha2"])
+    scale = 1.0 / (params[2] * (GRAVITY + zdd))  # eq. 14 (ecmp_from_zmp's operations)
+    ecmp = ca.vertcat(zmp[0] + tau[1] * scale, zmp[1] - tau[0] * scale, zmp[2])
+    alpha2 = alpha_squared(z, zdd, ecmp[2])  # eq. 13
+    code = ca.if_else(z - ecmp[2] > 0, ca.if_else(zdd + GRAVITY > 0, 0.0, 4.0), 3.0)
+    return ca.Function("reference_sample", [col, k, params, tau],
+                       [t, zmp, ecmp, ca.vertcat(z, zd, zdd), alpha2, ca.sqrt(alpha2), col[10], col[11],
+                        t >= t0 + duration, code],
+                       ["segment", "k", "params", "moments"],
+                       ["t", "zmp", "ecmp", "com_height", "alpha2", "alpha", "phase", "step_index", "next", "code"])
 
 
 def reference_sample() -> ca.Function:
-    """The per-sample SX Function: segment column (12,) of :func:`segment_table` and time t [s]
-    -> zmp (3), com_height (3) z, zd, zdd, alpha2, phase, step_index, zmp_alpha2 (4)."""
+    """The per-sample SX Function: segment column (12,) of :func:`segment_table`, sample index k,
+    params (5,) and desired moments (tau_x, tau_y) [N m] -> t [s], zmp (3), ecmp (3, eq. 14),
+    com_height (3) z, zd, zdd, alpha2 (eq. 13), alpha, phase, step_index, next, code."""
     return _sample_function()
 
 
@@ -194,39 +214,47 @@ def gather_segments(table: ca.MX, breaks: ca.MX, t: ca.MX) -> ca.MX:
     return ca.reshape(ca.vec(table)[ca.vec(index)], N_ROWS, n)
 
 
-def reference_graph(n_steps: int, n: int, window: ca.MX, params: ca.MX, descent: float = 0.0) -> tuple[ca.MX, ...]:
-    """The expressions of :func:`reference_samples` on symbolic ``window`` and ``params``.
+def reference_graph(n_steps: int, n: int, window: ca.MX, params: ca.MX, descent: float = 0.0,
+                    moments: ca.MX | None = None) -> tuple[ca.MX, ...]:
+    """The expressions of :func:`reference_samples` on symbolic ``window``, ``params`` and the
+    desired moments (2, n) [N m] (None: zero moments, eq. 14 gives eCMP = ZMP).
 
     For embedding in a larger Function without a call node (whose outputs would be copied).
+    Returns t, zmp, ecmp, com_height, alpha2, alpha, phase, step_index, duration.
     """
     if int(n) != n or n < 2:
         raise ValueError(f"n must be an integer >= 2, got {n}")
-    table, breaks = segment_table(n_steps, descent)(window, params)
-    t = ca.DM(np.arange(n)).T * params[0]
-    zmp, height, alpha2, phase, step, stacked = _sample_function().map(n)(gather_segments(table, breaks, t), t)
-    return t, zmp, height, alpha2, phase, step, breaks[-1], stacked
+    table, breaks, _ = segment_table(n_steps, descent)(window, params)
+    k = ca.DM(np.arange(n)).T
+    t = k * params[0]
+    tau = ca.MX.zeros(2, n) if moments is None else moments
+    out = _sample_function().map(n)(gather_segments(table, breaks, t), k, params, tau)
+    return (*out[:8], breaks[-1])
 
 
 @lru_cache(maxsize=None)
 def reference_samples(n_steps: int, n: int, descent: float = 0.0) -> ca.Function:
-    """Footstep window + params -> references on the grid t_k = k dt, k = 0..n-1.
+    """Footstep window + params (+ desired moments) -> references on the grid t_k = k dt, k = 0..n-1.
 
-    Inputs:  window (13 + 7 S,); params (5,) (see the module docstring).
+    Inputs:  window (13 + 7 S,); params (5,) (see the module docstring); moments (2, n) desired
+             (tau_x, tau_y) about the CoM [N m] (default zero).
     Outputs: t (1, n) [s]; zmp (3, n) [m]; com_height (3, n) nominal z, zd, zdd
              [m, m/s, m/s^2]; alpha2 (1, n) [1/s^2] (eq. 13); phase (1, n) 0 double / 1 single;
              step_index (1, n) (-1 in the final double support and hold); duration (1, 1) [s];
-             zmp_alpha2 (4, n): zmp and alpha2 stacked (what the reverse-time recursion reads).
+             ecmp (3, n) [m] (eq. 14).
     ``n`` must equal ``n_samples(duration, dt)`` for the numbers to be those of
     :func:`~tvdcm_ocp.references.sampled.sample_references` (checked by the callers);
     ``descent`` as in :func:`segment_table`.
     """
     window = ca.MX.sym("window", window_size(n_steps))
     params = ca.MX.sym("params", len(PARAM_NAMES))
-    return ca.Function(
-        "references", [window, params], list(reference_graph(n_steps, n, window, params, descent)),
-        ["window", "params"],
-        ["t", "zmp", "com_height", "alpha2", "phase", "step_index", "duration", "zmp_alpha2"],
-    )
+    moments = ca.MX.sym("moments", 2, n)
+    t, zmp, ecmp, height, alpha2, _, phase, step, duration = reference_graph(n_steps, n, window, params, descent,
+                                                                             moments)
+    return ca.Function("references", [window, params, moments], [t, zmp, height, alpha2, phase, step, duration, ecmp],
+                       ["window", "params", "moments"],
+                       ["t", "zmp", "com_height", "alpha2", "phase", "step_index", "duration", "ecmp"],
+                       {"default_in": [0.0, 0.0, 0.0]})
 
 
 __all__ = [

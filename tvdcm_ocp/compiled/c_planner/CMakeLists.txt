@@ -34,7 +34,7 @@ endif()
 
 include(GNUInstallDirs)
 
-add_library(tvdcm_planner STATIC tvdcm_kernel.c tvdcm_planner.c)
+add_library(tvdcm_planner STATIC tvdcm_planner.c)  # includes the generated tvdcm_stages.h
 add_library(tvdcm_planner::tvdcm_planner ALIAS tvdcm_planner)
 target_compile_options(tvdcm_planner PRIVATE $<$<C_COMPILER_ID:GNU,Clang,AppleClang>:-fno-math-errno>)
 target_include_directories(tvdcm_planner PUBLIC

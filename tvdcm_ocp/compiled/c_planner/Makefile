@@ -2,22 +2,22 @@
 #   make            -> libtvdcm_planner.a and the example tvdcm_plan
 #   make CFLAGS="-O3 -march=native"   faster, not portable to other CPUs
 #   ./tvdcm_plan request.txt plan.txt
-# -O3 (portable) vectorises the block stages' stores: same results as -O2 (no -ffast-math: it
-# reorders floating-point operations), about 15 % faster. -fno-math-errno: sqrt is one instruction
-# (no errno branch; IEEE sqrt is exact, so the same numbers).
+# The generated stages (tvdcm_stages.h) are static inline in tvdcm_planner.c's translation unit.
+# -O3 (portable): same results as -O2 (no -ffast-math: it reorders floating-point operations).
+# -fno-math-errno: sqrt is one instruction (no errno branch; IEEE sqrt is exact, so the same numbers).
 CC ?= cc
 CFLAGS ?= -O3 -fno-math-errno
 WARNINGS ?= -Wall -Wextra
 AR ?= ar
 
-OBJS = tvdcm_kernel.o tvdcm_planner.o
+OBJS = tvdcm_planner.o
 
 all: tvdcm_plan
 
 # written by `tvdcm export-c --zmp-qp daqp`: the ZMP-constrained MPC window and DAQP join the library
 -include tvdcm_zmp_qp.mk
 
-%.o: %.c tvdcm_planner.h tvdcm_config.h tvdcm_kernel.h
+%.o: %.c tvdcm_planner.h tvdcm_config.h tvdcm_stages.h
 	$(CC) $(CFLAGS) $(WARNINGS) -std=c99 -D_POSIX_C_SOURCE=199309L -c $< -o $@
 
 libtvdcm_planner.a: $(OBJS) $(ZMP_QP_OBJS)
