@@ -154,8 +154,8 @@ def test_planner_rejects_a_footstep_plan_of_another_size(options):
     planner = CompiledPlanner.for_footsteps(footsteps, params, None, CodegenOptions(mode="vm"))
     with pytest.raises(ConfigError, match="footsteps.steps"):
         planner.plan(_random_walk(rng, n_steps=4), params)
-    with pytest.raises(ConfigError, match="planner.dt"):
-        planner.plan(footsteps, PlannerParams(dt=0.02))
+    with pytest.raises(ConfigError, match="planner.dt"):  # more samples than the planner holds
+        planner.plan(footsteps, PlannerParams(dt=0.005))
 
 
 def test_inadmissible_footsteps_raise_the_numpy_planners_error(options):

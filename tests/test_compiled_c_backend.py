@@ -16,14 +16,13 @@ import pytest
 
 from tvdcm_ocp.codegen import CodegenOptions
 from tvdcm_ocp.compiled.horizon import OUTPUTS, CompiledHorizon
-from tvdcm_ocp.compiled.planner import CompiledPlanner, _initial_com_values
+from tvdcm_ocp.compiled import CompiledPlanner, PlanBuffers
 from tvdcm_ocp.dynamics.horizon import plan_horizon
-from tvdcm_ocp.errors import InadmissiblePlanError
+from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.planning import PlannerParams, plan_walk
 from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.planner import initial_com, terminal_dcm
-from tvdcm_ocp.references import FootPose, SoleGeometry, ZmpParams, sample_references, walk_footsteps
-from tvdcm_ocp.references.footsteps import FootstepPlan
+from tvdcm_ocp.references import SoleGeometry, ZmpParams, sample_references, walk_footsteps
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = ("t", "omega", "omega_dot", "alpha", "zmp", "ecmp", "vrp", "dcm", "dcm_dot", "com", "com_dot", "com_ddot",
@@ -47,13 +46,6 @@ def _walk(rng, n_steps=3):
 def _params(rng):
     return PlannerParams(dt=0.01, com_height=rng.uniform(0.75, 0.95), mass=rng.uniform(50, 100),
                          zmp=ZmpParams(rng.uniform(-0.03, 0.02), rng.uniform(0.0, 0.06)))
-
-
-# The exported C's contract with plan_function (issue 11): every signal within 1e-12 of it relative
-# to the signal's own largest magnitude (normwise; a signal that is zero throughout must be zero);
-# the reverse-time plan, which the MPC window amplifies ~1e5-fold (a last-bit change of the
-# terminal DCM velocity moves the window's DCM velocity by ~2e-11), to the bit.
-BIT_EXACT = ("t", "omega", "omega_dot", "alpha", "zmp", "vrp", "dcm", "dcm_dot", "phase", "step_index")
 
 
 def _per_signal(a, b) -> dict[str, float]:
@@ -89,7 +81,7 @@ def test_compiled_planner_is_the_c_library_and_plans_plan_functions_numbers_on_t
     mpc = MpcParams(horizon=horizon) if horizon else None
     compiled = CompiledPlanner.for_footsteps(footsteps, params, mpc, options)
     vm = CompiledPlanner.for_footsteps(footsteps, params, mpc, CodegenOptions(mode="vm"))
-    assert compiled.info.mode == "compiled" and compiled.info.library.suffix == ".so" and compiled.kernel is None
+    assert compiled.info.mode == "compiled" and compiled.info.library.suffix == ".so" and vm.info.mode == "vm"
     for trial in range(3):
         if trial:
             footsteps, params = _walk(rng), _params(rng)
@@ -97,34 +89,26 @@ def test_compiled_planner_is_the_c_library_and_plans_plan_functions_numbers_on_t
                                       "dcm_dot0": rng.uniform(-0.1, 0.1, 3), "com0": rng.uniform(-0.1, 0.1, 3)}
         a, b = compiled.plan(footsteps, params, **push), vm.plan(footsteps, params, **push)
         errors = _per_signal(a, b)
-        # the forward CoM recursion and the outputs hoist constants (measured <= 2e-14)
-        assert max(errors.values()) <= 1e-12, errors
-        assert all(errors[k] == 0.0 for k in BIT_EXACT + ("dcm_rk2", "dcm_dot_rk2", "vrp_rk2") if k in errors), errors
+        # the C stages are the VM's expressions: the same operations in the same order, the same bits
+        assert all(e == 0.0 for e in errors.values()), errors
         assert a.phase.dtype == b.phase.dtype and a.step_index.dtype == b.step_index.dtype
         assert all(getattr(a, k).shape == getattr(b, k).shape for k in KEYS) and set(a.extra) == set(b.extra)
     first = compiled.plan(footsteps, params)
     second = compiled.plan(footsteps, dataclasses.replace(params, com_height=params.com_height + 0.01))
+    assert all(np.array_equal(getattr(first, k), getattr(vm.plan(footsteps, params), k)) for k in KEYS)
     assert not np.shares_memory(first.dcm, second.dcm)  # every plan owns its arrays
     assert np.all(first.com[0] == initial_com(footsteps, params.com_height))
 
 
-def test_initial_com_on_floats_is_the_numpy_initial_com_to_the_bit():
-    rng = np.random.default_rng(4)
-    for _ in range(50):
-        left = FootPose(*rng.uniform(-2, 2, 3), yaw=rng.uniform(-3.2, 3.2))
-        right = FootPose(*rng.uniform(-2, 2, 3), yaw=rng.uniform(-3.2, 3.2))
-        plan = FootstepPlan(initial_left=left, initial_right=right, steps=(),
-                            sole=SoleGeometry(rng.uniform(0.05, 0.12), rng.uniform(0.08, 0.15), 0.12))
-        height = rng.uniform(0.6, 1.0)
-        assert _initial_com_values(plan, height) == tuple(initial_com(plan, height).tolist())
-
-
-def test_c_planner_refuses_a_non_finite_initial_com_as_inadmissible(options):
+def test_c_planner_refuses_a_non_finite_initial_com_naming_the_coordinate(options):
     rng = np.random.default_rng(8)
     footsteps, params = _walk(rng), _params(rng)
     planner = CompiledPlanner.for_footsteps(footsteps, params, None, options)
-    with pytest.raises(InadmissiblePlanError):
+    with pytest.raises(ConfigError, match=r"com0\[1\]: .*non-finite"):
         planner.plan(footsteps, params, com0=np.array([0.0, math.nan, 0.9]))
+    with pytest.raises(ConfigError, match=r"dcm_dot0\[2\]: .*non-finite"):
+        CompiledPlanner.for_footsteps(footsteps, params, MpcParams(horizon=10), options).plan(
+            footsteps, params, dcm0=np.zeros(3), dcm_dot0=[0.0, 0.0, math.inf])
 
 
 _SECOND_PROCESS = """
@@ -194,22 +178,96 @@ def test_compiled_horizon_computes_plan_horizons_numbers(options):
     assert not np.shares_memory(out["dcm"], again["dcm"]) and np.array_equal(out["dcm"], again["dcm"])
 
 
-def test_a_plan_keeps_its_numbers_while_it_or_any_view_of_it_lives_and_dropped_plans_lend_their_buffer(options):
+def test_plan_returns_plans_owning_their_memory_and_plan_into_writes_the_callers_buffers(options):
     rng = np.random.default_rng(13)
     footsteps, params = _walk(rng), _params(rng)
     planner = CompiledPlanner.for_footsteps(footsteps, params, MpcParams(horizon=20), options)
     push = lambda: {"dcm0": rng.uniform(-0.1, 0.1, 3), "dcm_dot0": rng.uniform(-0.1, 0.1, 3)}  # noqa: E731
-    held = planner.plan(footsteps, params, **push())
-    kept = {"plan": held, "slice": planner.plan(footsteps, params, **push()).dcm[5:9],
-            "extra": planner.plan(footsteps, params, **push()).extra["vrp_rk2"],
-            "replaced": planner.plan(footsteps, params, **push()).replace(mass=1.0).com,
-            "memoryview": memoryview(planner.plan(footsteps, params, **push()).force)}
-    snapshot = {k: np.array(v.dcm if k == "plan" else v) for k, v in kept.items()}
-    for _ in range(12):  # more plans than buffers kept for reuse
+    first, first_push = planner.plan(footsteps, params, **(a := push())), a
+    snapshot = first.dcm.copy()
+    for _ in range(3):
         planner.plan(footsteps, params, **push())
-    for key, value in kept.items():
-        np.testing.assert_array_equal(np.array(value.dcm if key == "plan" else value), snapshot[key], err_msg=key)
-    addresses = set()
-    for _ in range(5):
-        addresses.add(planner.plan(footsteps, params, **push()).dcm.__array_interface__["data"][0])
-    assert len(addresses) == 1  # each dropped plan's buffer serves the next
+    np.testing.assert_array_equal(first.dcm, snapshot)  # fresh memory per plan: nothing overwrites it
+    buffers = planner.buffers()
+    assert isinstance(buffers, PlanBuffers) and buffers.capacity == planner.capacity
+    into = planner.plan_into(buffers, footsteps, params, **first_push)
+    assert np.shares_memory(into.dcm, buffers.array) and np.array_equal(into.dcm, snapshot)
+    for key in KEYS:
+        np.testing.assert_array_equal(getattr(into, key), getattr(first, key), err_msg=key)
+    again = planner.plan_into(buffers, footsteps, params, **push())  # the same memory, the new plan
+    assert np.shares_memory(again.dcm, into.dcm) and not np.array_equal(into.dcm, snapshot)
+    with pytest.raises(ConfigError, match="buffers"):
+        planner.plan_into(PlanBuffers(planner.capacity + 1), footsteps, params)
+
+
+def _timed_walk(ss: float, n_steps=3):
+    return walk_footsteps(n_steps, stride=0.2, heights=[0.0, 0.05, 0.08][:n_steps], turn_radius=1.5, ds_duration=0.25,
+                          ss_duration=ss, final_ds_duration=0.3, final_hold=0.1)
+
+
+def test_one_planner_plans_any_sample_count_up_to_its_capacity_as_numpy_does(options):
+    params = PlannerParams(dt=0.01, com_height=0.82, mass=70.0)
+    longest = _timed_walk(0.8)
+    mpc = MpcParams(horizon=25)
+    planner = CompiledPlanner.for_footsteps(longest, params, mpc, options)
+    from tvdcm_ocp.planning.mpc import plan_with_mpc
+
+    for ss in (0.8, 0.73, 0.61, 0.5):  # other step timings: fewer samples, odd and even remainders
+        footsteps = _timed_walk(ss)
+        plan = planner.plan(footsteps, params)
+        truth, _ = plan_with_mpc(plan_walk(footsteps, params), mpc)
+        assert plan.n == truth.n < planner.capacity or ss == 0.8
+        assert _worst(plan, truth) <= 1e-10, ss
+        np.testing.assert_array_equal(plan.t, truth.t)
+    too_long = _timed_walk(0.9)
+    with pytest.raises(ConfigError, match=rf"planner.dt: .*sample count outside .* = \[26, {planner.capacity}\]"):
+        planner.plan(too_long, params)
+    with pytest.raises(ConfigError, match=r"planner.dt"):  # dt underflows: no representable sample count
+        planner.plan(longest, PlannerParams(dt=1e-320))
+
+
+def test_desired_moments_shift_the_ecmp_as_eq_14_and_the_plan_equals_numpys(options):
+    from tvdcm_ocp.planning.mpc import plan_with_mpc
+    from tvdcm_ocp.references.polynomials import PiecewisePolynomial
+
+    footsteps = _timed_walk(0.7)
+    moments = PiecewisePolynomial(np.array([0.0, 1.1, 2.5, 4.0]),
+                                  np.array([[[2.0, -3.0], [4.0, 1.0]], [[-1.0, 5.0], [0.5, -2.0]], [[3.0, 0.0], [0.0, 1.0]]]))
+    params = PlannerParams(dt=0.01, mass=75.0, moments=moments)
+    for mpc in (None, MpcParams(horizon=30)):
+        plan = CompiledPlanner.for_footsteps(footsteps, params, mpc, options).plan(footsteps, params)
+        truth = plan_walk(footsteps, params)
+        if mpc is not None:
+            truth, _ = plan_with_mpc(truth, mpc)
+        assert _worst(plan, truth) <= 1e-10
+        # eq. 14 in the test: the eCMP offset is (tau_y, -tau_x, 0) / (m (g + zdd)) of the references
+        tau = moments(plan.t)
+        scale = 1.0 / (params.mass * (9.81 + plan.com_height_ref[:, 2]))
+        offset = np.column_stack([tau[:, 1] * scale, -tau[:, 0] * scale, np.zeros(plan.n)])
+        np.testing.assert_allclose(plan.ecmp - plan.zmp, offset, rtol=0, atol=1e-12)
+        assert np.max(np.abs(offset)) > 1e-3  # the moments move it
+
+
+def _numpy_error(footsteps, params) -> InadmissiblePlanError:
+    with pytest.raises(InadmissiblePlanError) as err:
+        plan_walk(footsteps, params)
+    return err.value
+
+
+@pytest.mark.parametrize("case", ["free_fall", "below_ecmp"])
+def test_each_inadmissible_plan_reports_the_c_planners_own_status_at_the_numpy_planners_footstep_and_time(
+        options, case):
+    if case == "free_fall":  # a 0.6 m drop in a 0.2 s single support: zdd < -g
+        footsteps = walk_footsteps(2, stride=0.2, heights=[-0.6, -0.6], ds_duration=0.3, ss_duration=0.2,
+                                   final_ds_duration=0.3)
+        params, match = PlannerParams(dt=0.01), r"footsteps.steps\[1\].ss_duration: .*free fall"
+    else:  # a 0.3 m step up under a 5 cm CoM height: the ZMP rises above the CoM in double support
+        footsteps = walk_footsteps(2, stride=0.2, heights=[0.3, 0.3], ds_duration=0.3, ss_duration=0.9,
+                                   final_ds_duration=0.3)
+        params, match = PlannerParams(dt=0.01, com_height=0.05), r"footsteps.steps\[1\]: .*not above the eCMP"
+    truth = _numpy_error(footsteps, params)
+    for backend in (options, CodegenOptions(mode="vm")):
+        planner = CompiledPlanner.for_footsteps(footsteps, params, None, backend)
+        with pytest.raises(InadmissiblePlanError, match=match) as err:
+            planner.plan(footsteps, params)
+        assert (err.value.field, err.value.time) == (truth.field, truth.time)

@@ -101,8 +101,8 @@ def test_exported_sources_hold_no_mutable_static_state_and_allocate_only_at_crea
     footsteps, params = footsteps_from_config(load_yaml(CONFIGS[0]).section("footsteps")), \
         planner_params_from_config(load_yaml(CONFIGS[0]).section("planner"))
     export_for(tmp_path, footsteps, params)
-    allowed = re.compile(r"\s*static\s+(const\s|(int|void|casadi_real|casadi_int)\s+casadi_\w+\()")
-    for name in ("tvdcm_kernel.c", "tvdcm_planner.c"):
+    allowed = re.compile(r"\s*static\s+(const\s|inline\s|(int|void|casadi_real|casadi_int)\s+casadi_\w+\()")
+    for name in ("tvdcm_stages.h", "tvdcm_planner.c"):
         text = (tmp_path / name).read_text()
         statics = [ln for ln in text.splitlines() if re.match(r"\s*static\s", ln) and not allowed.match(ln)
                    and not re.match(r"\s*static\s+(inline\s+)?\w+\s+\w+\(", ln)]  # function definitions
@@ -110,32 +110,57 @@ def test_exported_sources_hold_no_mutable_static_state_and_allocate_only_at_crea
     planner_c = (tmp_path / "tvdcm_planner.c").read_text()
     assert planner_c.count("malloc(") == 1
     assert "tvdcm_planner* tvdcm_planner_create(void) {\n  void* memory = malloc(" in planner_c
-    assert "malloc" not in (tmp_path / "tvdcm_kernel.c").read_text()
+    assert "malloc" not in (tmp_path / "tvdcm_stages.h").read_text()
 
 
-def test_exported_planner_rejects_a_request_with_the_wrong_number_of_samples(tmp_path):
+def test_the_hand_written_driver_holds_no_arithmetic_of_the_method_and_no_simd(tmp_path):
+    """Every number of the plan comes from the generated stages: the driver calls no math function,
+    knows no physical constant or polynomial coefficient, multiplies, divides, adds or subtracts no
+    double (its + and - index arrays and count samples), and uses no vector intrinsics."""
+    driver = (ROOT / "tvdcm_ocp" / "compiled" / "c_planner" / "tvdcm_planner.c").read_text()
+    code = re.sub(r"/\*.*?\*/", "", driver, flags=re.S)
+    code = re.sub(r'"([^"\\]|\\.)*"', '""', code)
+    for word in ("sqrt", "GRAVITY", "fabs", "floor", "__m128", "__m256", "_mm_", "intrin.h", "vector_size",
+                 "__builtin_shufflevector", "target_clones"):
+        assert word not in code, word
+    defaults = re.search(r"void tvdcm_request_defaults\(tvdcm_request\* r\) \{.*?\n\}", code, flags=re.S)
+    code = code.replace(defaults.group(0), "")  # the request's documented defaults: data
+    literals = set(re.findall(r"(?<![\w.])\d+\.\d*(?:e[-+]?\d+)?", code))
+    assert literals <= {"0.0", "1.0"}, literals  # the request checks: > 0, 0 or 1
+    doubles = re.findall(r"\bdouble\s+(\w+)\s*=\s*([^;]+);", code)
+    assert all(re.fullmatch(r"\(double\)\w+", value.strip()) for _, value in doubles), doubles
+
+
+def test_exported_planner_plans_fewer_samples_and_refuses_more_than_its_capacity_with_its_code(tmp_path):
     sec = load_yaml(CONFIGS[0])
     footsteps = footsteps_from_config(sec.section("footsteps"))
     params = planner_params_from_config(sec.section("planner"))
     export_for(tmp_path, footsteps, params, None)
     _build(tmp_path)
     text = (tmp_path / "request.txt").read_text()
-    (tmp_path / "bad.txt").write_text(re.sub(r"^dt .*$", "dt 0.01", text, flags=re.M))
-    run = subprocess.run(["./tvdcm_plan", "bad.txt"], cwd=tmp_path, capture_output=True, text=True)
-    assert run.returncode == 2 and "TVDCM_N_SAMPLES" in run.stderr
+    coarse = dataclasses.replace(params, dt=2 * params.dt)  # half the samples: within the capacity
+    (tmp_path / "coarse.txt").write_text(re.sub(r"^dt .*$", f"dt {coarse.dt!r}", text, flags=re.M))
+    run = subprocess.run(["./tvdcm_plan", "coarse.txt", "coarse_plan.txt"], cwd=tmp_path, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    c_plan = read_plan_text(tmp_path / "coarse_plan.txt")
+    assert _compare(c_plan, plan_walk(footsteps, coarse)) <= 1e-10
+    for dt in ("0.5e-3", "1e-320"):  # more samples than the capacity; none representable
+        (tmp_path / "bad.txt").write_text(re.sub(r"^dt .*$", f"dt {dt}", text, flags=re.M))
+        run = subprocess.run(["./tvdcm_plan", "bad.txt"], cwd=tmp_path, capture_output=True, text=True)
+        assert run.returncode == 2 and "TVDCM_CAPACITY" in run.stderr and "status -5" in run.stderr, run.stderr
 
 
 def test_cli_export_c_writes_a_buildable_library(tmp_path, capsys):
     config = CONFIGS[0]
     assert main(["export-c", "--out", str(tmp_path / "lib"), "--config", str(config)]) == 0
     assert "wrote" in capsys.readouterr().out
-    for name in ("tvdcm_kernel.c", "tvdcm_kernel.h", "tvdcm_planner.h", "tvdcm_planner.c", "main.c", "Makefile",
+    for name in ("tvdcm_stages.h", "tvdcm_planner.h", "tvdcm_planner.c", "main.c", "Makefile",
                  "request.txt", "README.md", "tvdcm_config.h"):
         assert (tmp_path / "lib" / name).is_file()
 
 
 def test_exported_stages_compute_the_numbers_of_the_single_compiled_plan_function(tmp_path):
-    """The C driver over the block stages does the floating-point operations of ``plan_function``
+    """The C driver over the generated stages does the floating-point operations of ``plan_function``
     in the same order: MPC, a push and a sample count that leaves a remainder in both recursions."""
     from tvdcm_ocp.codegen import CodegenOptions
     from tvdcm_ocp.compiled.planner import CompiledPlanner
@@ -156,13 +181,7 @@ def test_exported_stages_compute_the_numbers_of_the_single_compiled_plan_functio
     c_plan = read_plan_text(tmp_path / "plan.txt")  # %.17g: the doubles exactly
     planner = CompiledPlanner.for_footsteps(footsteps, params, weights, CodegenOptions(mode="vm"))  # plan_function
     compiled = planner.plan(footsteps, params, dcm0=dcm0, dcm_dot0=dcm_dot0)
-    # issue 11's contract: every signal within 1e-12 of plan_function relative to its own largest
-    # magnitude (the forward CoM recursion and the outputs hoist constants: measured <= 2e-14); the
-    # reverse-time plan and the MPC window to the bit (the window amplifies a last-bit change ~1e5-fold)
+    # the stages are plan_function's per-sample expressions: the same operations, the same bits
     for key in KEYS + ("dcm_rk2", "dcm_dot_rk2", "vrp_rk2"):
         ref = np.asarray(compiled.arrays()[key] if key in KEYS else compiled.extra[key], dtype=float)
-        error = float(np.max(np.abs(c_plan[key] - ref)))
-        scale = float(np.max(np.abs(ref)))
-        assert error <= 1e-12 * scale if scale > 0 else error == 0.0, (key, error, scale)
-        if key not in ("com", "com_dot", "com_ddot", "force", "ecmp", "zmp", "com_height_ref"):
-            assert error == 0.0, (key, error)
+        np.testing.assert_array_equal(c_plan[key], ref, err_msg=key)

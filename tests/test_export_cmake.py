@@ -111,7 +111,7 @@ int main(void) {{
     return 1;
   }}
   printf("# t dcm_0 dcm_1 dcm_2\\n");
-  for (k = 0; k < TVDCM_N_SAMPLES; ++k)
+  for (k = 0; k < (int)plan.n_samples[0]; ++k)
     printf("%.17g %.17g %.17g %.17g\\n", plan.t[k], plan.dcm[k][0], plan.dcm[k][1], plan.dcm[k][2]);
   return 0;
 }}

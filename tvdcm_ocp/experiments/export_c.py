@@ -3,13 +3,16 @@
 Writes into DIR:
 
 ==========================  =================================================================
-tvdcm_kernel.c, .h          the CasADi-generated stages of the planner (segment table,
-                            terminal conditions, MPC Riccati blocks:
+tvdcm_stages.h              the planner's CasADi Functions generated to C, static inline for
+                            the driver's translation unit (segment table, per-sample references,
+                            terminal conditions, reverse-time omega/DCM blocks, MPC Riccati
+                            blocks, forward CoM blocks with the outputs:
                             :func:`tvdcm_ocp.planning.pipeline_casadi.c_stages`)
-tvdcm_config.h              sizes fixed at export: steps, samples, MPC window, work sizes
+tvdcm_config.h              sizes fixed at export: steps, capacity (the most samples of a plan),
+                            MPC window, work sizes
 tvdcm_planner.h, .c         the documented API: create/init, plan, destroy; input checks; the
-                            driver: references, reverse and forward recursions, outputs, and
-                            the calls of the stages, on the plan arrays
+                            driver: loops over the samples calling the stages with pointers
+                            into the plan arrays (no arithmetic of the method)
 main.c                      example: request text file -> plan text file; ``--bench REPS``
 Makefile                    ``make`` builds libtvdcm_planner.a and ./tvdcm_plan
 CMakeLists.txt              the same with CMake: static library target
@@ -30,23 +33,19 @@ function does not use get a ``(void)`` cast so that the library builds with
 ``-Wall -Wextra -Werror``. It holds no mutable static state: every work array lives in the
 planner struct the caller owns.
 
-Design: the generated stages (:func:`~tvdcm_ocp.planning.pipeline_casadi.c_stages`) are the
-segment table, the terminal conditions and the MPC's Riccati sweeps (blocks of ``TVDCM_BLOCK`` = 8
-samples); the per-sample work is in the driver ``tvdcm_planner.c``, written for the CPU: per
-segment its constants and sample range once; from t_f down, blocks of 64 samples whose references
-are computed (vectorised) just before the reverse-time omega recursion reaches them, the DCM
-recursion trailing it by 4 samples so that the two chains and the divisions overlap; from t_0 up,
-blocks whose forward CoM recursion is followed by their outputs and checks while they are in L1.
-The reverse-time plan (references, omega, the DCM, its velocity, the VRP) takes the floating-point
-operations of ``plan_function`` in its order, the same bits: the MPC window's weights (F = 1e6,
-R = 1e-4) amplify a last-bit change of the terminal DCM velocity to ~2e-11 relative in the window.
-The forward CoM recursion and the outputs (CoM rates, force, eCMP) hoist constants and reuse
-g / lambda from the reverse pass, within ~2e-14 relative (normwise per signal) of ``plan_function``.
-The build uses ``-O3 -fno-math-errno`` (portable, vectorised loops, sqrt one instruction);
-``-ffast-math`` is not used: it reorders operations and would move the reverse-time plan. The
-generated source is patched (:func:`tvdcm_ocp.compiled.c_sources.patch_generated`): fmax/fmin
-inline, no NULL tests, each store right after the value it writes and each load at its first use;
-its floating-point operations stay the same, bit for bit. The files themselves are written by
+Design: every number of the plan comes from a generated stage
+(:func:`~tvdcm_ocp.planning.pipeline_casadi.c_stages`), built from the per-sample Functions that
+``plan_function`` maps and iterates: the same expressions, so the C plan is the VM plan to the bit.
+The driver ``tvdcm_planner.c`` is loops, pointers and memory: per sample the references (the
+sample's segment found by walking the table), from t_f down blocks of ``TVDCM_BLOCK`` = 8 reverse
+steps, the MPC window's Riccati blocks, from t_0 up blocks of forward CoM steps with the outputs;
+each sample's status code from the stages (0: admissible) fails the plan at its first offending
+sample. A request gives its sample count at run time, up to the capacity fixed at export, and
+optionally the desired moments of eq. 14 per sample. The build uses ``-O3 -fno-math-errno``
+(sqrt one instruction); ``-ffast-math`` is not used: it reorders operations. The generated source
+is patched (:func:`tvdcm_ocp.compiled.c_sources.patch_generated`): fmax/fmin inline, no NULL
+tests, each store right after the value it writes and each load at its first use; its
+floating-point operations stay the same, bit for bit. The files themselves are written by
 :func:`tvdcm_ocp.compiled.c_sources.write_c_planner`, which the compiled Python backend
 (:class:`tvdcm_ocp.compiled.CompiledPlanner`) builds too.
 """

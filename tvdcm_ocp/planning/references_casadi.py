@@ -233,11 +233,11 @@ def reference_graph(n_steps: int, n: int, window: ca.MX, params: ca.MX, descent:
 
 
 @lru_cache(maxsize=None)
-def reference_samples(n_steps: int, n: int, descent: float = 0.0) -> ca.Function:
+def reference_samples(n_steps: int, n: int, descent: float = 0.0, with_moments: bool = False) -> ca.Function:
     """Footstep window + params (+ desired moments) -> references on the grid t_k = k dt, k = 0..n-1.
 
-    Inputs:  window (13 + 7 S,); params (5,) (see the module docstring); moments (2, n) desired
-             (tau_x, tau_y) about the CoM [N m] (default zero).
+    Inputs:  window (13 + 7 S,); params (5,) (see the module docstring); with ``with_moments``
+             moments (2, n) desired (tau_x, tau_y) about the CoM [N m] (else zero).
     Outputs: t (1, n) [s]; zmp (3, n) [m]; com_height (3, n) nominal z, zd, zdd
              [m, m/s, m/s^2]; alpha2 (1, n) [1/s^2] (eq. 13); phase (1, n) 0 double / 1 single;
              step_index (1, n) (-1 in the final double support and hold); duration (1, 1) [s];
@@ -248,13 +248,12 @@ def reference_samples(n_steps: int, n: int, descent: float = 0.0) -> ca.Function
     """
     window = ca.MX.sym("window", window_size(n_steps))
     params = ca.MX.sym("params", len(PARAM_NAMES))
-    moments = ca.MX.sym("moments", 2, n)
+    moments = [ca.MX.sym("moments", 2, n)] if with_moments else []
     t, zmp, ecmp, height, alpha2, _, phase, step, duration = reference_graph(n_steps, n, window, params, descent,
-                                                                             moments)
-    return ca.Function("references", [window, params, moments], [t, zmp, height, alpha2, phase, step, duration, ecmp],
-                       ["window", "params", "moments"],
-                       ["t", "zmp", "com_height", "alpha2", "phase", "step_index", "duration", "ecmp"],
-                       {"default_in": [0.0, 0.0, 0.0]})
+                                                                             *moments)
+    return ca.Function("references", [window, params, *moments], [t, zmp, height, alpha2, phase, step, duration, ecmp],
+                       ["window", "params", *(["moments"] if with_moments else [])],
+                       ["t", "zmp", "com_height", "alpha2", "phase", "step_index", "duration", "ecmp"])
 
 
 __all__ = [
