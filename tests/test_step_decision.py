@@ -13,9 +13,8 @@ import pytest
 from tvdcm_ocp.codegen import CodegenOptions
 from tvdcm_ocp.compiled.planner import CompiledPlanner
 from tvdcm_ocp.control.walking import step_adjustment
-from tvdcm_ocp.control.walking.controller import preview
-from tvdcm_ocp.control.walking.step_adjustment import (StepAdjuster, StepAdjustmentParams, adjusted_plan,
-                                                       predict_touchdown)
+from tvdcm_ocp.control.walking.footstep_update import adjusted_plan, preview
+from tvdcm_ocp.control.walking.step_adjustment import StepAdjuster, StepAdjustmentParams, predict_touchdown
 from tvdcm_ocp.control.walking.step_decision import candidate_tuples
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.planning.capture import RateIntegral
@@ -189,6 +188,7 @@ def test_a_pushed_walk_recovers_the_same_way_on_the_compiled_and_the_python_deci
     assert compiled.controller.footsteps == python.controller.footsteps
 
 
+@pytest.mark.slow
 def test_the_compiled_foot_sensitivity_is_the_python_one_to_the_bit(adjusters):
     """b of planning.capture.foot_sensitivity (itself checked against finite differences of the
     planner in test_capture) at every kind of sample: early, in a swing, in the hold, the last."""
