@@ -74,15 +74,6 @@ class Plan:
             if value.shape[0] != n:
                 raise ConfigError(f"plan.{name}", f"has {value.shape[0]} samples, expected {n}")
 
-    @classmethod
-    def from_checked_arrays(cls, fields: dict) -> "Plan":
-        """A Plan from arrays a compiled planner has already sized: every field of the dataclass
-        in ``fields``, the arrays as numpy arrays of N samples. Skips the per-field checks of
-        ``__init__`` (about 10 µs per plan), nothing else: the fields are the same."""
-        plan = object.__new__(cls)
-        plan.__dict__.update(fields)
-        return plan
-
     @property
     def n(self) -> int:
         return int(self.t.shape[0])
