@@ -200,3 +200,21 @@ def test_each_named_robot_stands_for_three_seconds(name):
     base = result.log["base_pos"][:, 2]  # the base holds its standing height within 2 % of the leg
     assert np.abs(base - base[0]).max() < 0.02 * extra["robot"].geometry.leg_length
     assert int(np.sum(result.log["qp_success"] == 0)) == 0
+@pytest.mark.slow
+def test_a_users_robot_described_in_yaml_walks_three_steps(tmp_path):
+    robot = _user_robot(tmp_path)
+    setup, result = _walk(_walk_config(robot))
+    assert setup.robot.name == "my_robot" and setup.robot.feet[0].frame == "LeftFootSole"
+    assert not result.loop.fell, result.loop.fall_reason
+    assert len(result.controller.landings) == len(setup.footsteps.steps)  # 3 steps and the closing one
+    assert max(d.error for d in result.controller.landings) < 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ROBOTS)
+def test_each_named_robot_walks_three_flat_steps(name):
+    setup, result = _walk(_walk_config(name))
+    assert not result.loop.fell, result.loop.fall_reason
+    assert len(result.controller.landings) == len(setup.footsteps.steps)  # 3 steps and the closing one
+    assert max(d.error for d in result.controller.landings) < 0.02
+    assert int(np.sum(result.loop.log["qp_success"] == 0)) == 0

@@ -1,5 +1,5 @@
 # g1 walks 12 steps on flat ground: configs/walk_flat.yaml (Talos) carried over by the leg-length ratio
-# (lambda = 0.942 of Talos's): stride 0.30 lambda, CoM height 0.924 of the standing one (Talos's 0.81 /
+# (lambda = 0.938 of Talos's): stride 0.30 lambda, CoM height 0.924 of the standing one (Talos's 0.81 /
 # 0.877); the paper's timing. Gains, swing clearance, touch-down force and step limits are the
 # robot's defaults (dynamic similarity from Talos's tuning, robot.scaling).
 name: g1_walk_flat

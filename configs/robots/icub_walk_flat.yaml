@@ -4,10 +4,10 @@
 # robot's defaults (dynamic similarity from Talos's tuning, robot.scaling).
 name: icub_walk_flat
 kind: walk
-description: icub, 12 steps of 0.18 m on flat ground, step 1.6 s, double support 0.32 s
+description: icub, 12 steps of 0.19 m on flat ground, step 1.6 s, double support 0.32 s
 robot: icub
 footsteps:
-  generator: {type: walk, n_steps: 12, stride: 0.18, ds_duration: 0.32, ss_duration: 1.28, close_feet: true}
+  generator: {type: walk, n_steps: 12, stride: 0.19, ds_duration: 0.32, ss_duration: 1.28, close_feet: true}
   final_ds_duration: 0.32
   final_hold: 1.0
 terrain: {friction: 0.8}

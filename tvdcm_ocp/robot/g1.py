@@ -20,7 +20,9 @@ G1 = RobotDescription(
             AddedFrame("right_sole", "right_ankle_roll_link", (0.0, 0.0, -0.035))),
     pelvis="pelvis", torso="torso_link",
     posture=tuple((f"{side}_{j}_joint", a) for side in ("left", "right") for j, a in _LEG.items())
-    + (("left_shoulder_roll_joint", 0.2), ("right_shoulder_roll_joint", -0.2),
+    + (("left_hip_roll_joint", -0.07), ("right_hip_roll_joint", 0.07),
+       ("left_ankle_roll_joint", 0.07), ("right_ankle_roll_joint", -0.07),
+       ("left_shoulder_roll_joint", 0.2), ("right_shoulder_roll_joint", -0.2),
        ("left_elbow_joint", 0.6), ("right_elbow_joint", 0.6)),
     groups=(JointGroup("knee", ("*_knee_joint",), armature=0.0251, damping=0.2),
             JointGroup("hip", ("*_hip_*",), armature=0.0102, damping=0.2),
@@ -30,5 +32,7 @@ G1 = RobotDescription(
             JointGroup("arm", ("*_shoulder_*", "*_elbow_*"), armature=0.0072, damping=0.05)),
     notes=("no sole frames in the URDF: left_sole / right_sole added 0.035 m under the ankle roll links "
            "(the plane of the feet's contact spheres); rectangle from the spheres' centres",
-           "no SRDF: posture from joint angles (knees bent 0.669 rad, as Unitree's stance)",
+           "no SRDF: posture from joint angles (knees bent 0.669 rad, as Unitree's stance; legs rolled "
+           "0.07 rad inwards: at zero roll the feet stand 0.237 m apart, and the ankle roll range, "
+           "+-0.26 rad, then stops the CoM short of a foot in double support)",
            "armature per motor type (Unitree's MuJoCo model); the URDF has none"))
