@@ -16,7 +16,8 @@ samples                        at most MAX_PLAN_SAMPLES = 200 000 (1000 s at dt 
 foothold vs. stance foot       horizontally at most com_height (a leg's reach), up or down at
                                most com_height / 2, on the swing foot's own side (legs not
                                crossed), yaw within 90 degrees
-generators                     stride >= 0, |turn_radius| >= step_width
+generators                     |turn_radius| >= step_width; a turn in place at most 45 degrees
+                               per pair of steps; a side step at most 0.5 m
 =============================  ==============================================================
 
 Where the config was generated, a refusal names the generator's field (stride, step_width,
@@ -35,11 +36,13 @@ from tvdcm_ocp.experiments.schema import Section, build
 from tvdcm_ocp.planning.planner import OMEGA_MODES, PlannerParams
 from tvdcm_ocp.references.com_height import ComHeightDescent
 from tvdcm_ocp.references.footsteps import FootPose, Footstep, FootstepPlan, Side, SoleGeometry
-from tvdcm_ocp.references.generators import walk_footsteps
+from tvdcm_ocp.references.generators import side_steps, stairs, turn_in_place, walk_footsteps
 from tvdcm_ocp.references.polynomials import piecewise_hermite
 from tvdcm_ocp.references.zmp import ZmpParams
 
-GENERATORS = ("walk", "flat", "stairs", "cinder_blocks", "turning")
+GENERATORS = ("walk", "flat", "stairs", "cinder_blocks", "turning", "side_steps", "turn_in_place")
+MAX_TURN_PER_PAIR = 45.0  # [deg] a turn in place, per pair of footsteps (hip yaw)
+MAX_SIDE_STEP = 0.5  # [m] one side step
 
 DT_RANGE = (1e-4, 0.05)  # [s]
 COM_HEIGHT_RANGE = (0.2, 2.0)  # [m] a humanoid's CoM above its stance foot
@@ -70,42 +73,72 @@ def _pose(sec: Section, key: str) -> FootPose:
     return FootPose(x, y, z, yaw)
 
 
+def _paired(kind: str, gen: Section, n: int, timing: dict) -> FootstepPlan:
+    """``side_steps`` (n_steps side steps of ``lateral`` m, > 0 left) and ``turn_in_place`` (``angle_deg``
+    in n_steps pairs, > 0 left): two footsteps per pair, the foot on the side of the motion first."""
+    if not 1 <= n <= MAX_STEPS // 2:
+        raise ConfigError(gen._field("n_steps"), f"must be in [1, {MAX_STEPS // 2}] pairs of steps for {kind}, got {n}")
+    if kind == "side_steps":
+        lateral = gen.number("lateral", minimum=-MAX_SIDE_STEP, maximum=MAX_SIDE_STEP)
+        gen.done()
+        return side_steps(n, lateral, **timing)
+    angle = gen.number("angle_deg", minimum=-360.0, maximum=360.0)
+    if abs(angle) > MAX_TURN_PER_PAIR * n:
+        raise ConfigError(gen._field("angle_deg"), f"{angle:g} degrees in {n} pairs of steps turns "
+                                                   f"{abs(angle) / n:.1f} degrees per pair; at most "
+                                                   f"{MAX_TURN_PER_PAIR:g} (raise n_steps to at least "
+                                                   f"{math.ceil(abs(angle) / MAX_TURN_PER_PAIR)})")
+    gen.done()
+    return turn_in_place(n, math.radians(angle), **timing)
+
+
 def _generated(gen: Section, sole: SoleGeometry, final_ds: float, final_hold: float) -> FootstepPlan:
+    """The ``footsteps.generator`` section (type: walk | flat | stairs | cinder_blocks | turning |
+    side_steps | turn_in_place) -> its plan, starting at the origin heading +x."""
     kind = gen.string("type", choices=GENERATORS)
     n = None if kind == "cinder_blocks" else gen.integer("n_steps", minimum=0)
     if n is not None and n > MAX_STEPS:
         raise ConfigError(gen._field("n_steps"), f"must be at most {MAX_STEPS}, got {n}")
-    common = dict(
+    timing = dict(
         step_width=gen.number("step_width", _DEFAULT_GEN["step_width"], positive=True),
         ds_duration=gen.number("ds_duration", _DEFAULT_GEN["ds_duration"], positive=True, maximum=MAX_PHASE_DURATION),
         ss_duration=gen.number("ss_duration", _DEFAULT_GEN["ss_duration"], positive=True, maximum=MAX_PHASE_DURATION),
-        first_side=_side(gen, "first_side", "right"),
-        close_feet=gen.boolean("close_feet", False),
         sole=sole, final_ds_duration=final_ds, final_hold=final_hold,
     )
-    stride = gen.number("stride", minimum=0.0)
+    if kind in ("side_steps", "turn_in_place"):
+        return _paired(kind, gen, n, timing)
+    common = dict(timing, first_side=_side(gen, "first_side", "right"), close_feet=gen.boolean("close_feet", False))
+    # a negative stride walks backwards; the reach check bounds its magnitude
+    stride = gen.number("stride", minimum=-REACH * COM_HEIGHT_RANGE[1], maximum=REACH * COM_HEIGHT_RANGE[1])
+    if kind in ("stairs", "cinder_blocks") and stride <= 0:
+        raise ConfigError(gen._field("stride"), f"must be positive for {kind} (the tread depth), got {stride:g}")
     heights = None
     radius = None
+    if kind == "stairs":
+        radius = gen.optional_number("turn_radius")
+        rise = gen.number("rise", minimum=-MAX_RISE * COM_HEIGHT_RANGE[1], maximum=MAX_RISE * COM_HEIGHT_RANGE[1])
+        down = gen.integer("down_steps", 0, minimum=0)
+        if n + down > MAX_STEPS:
+            raise ConfigError(gen._field("down_steps"), f"gives {n + down} steps, at most {MAX_STEPS}")
+        _check_radius(gen, radius, common["step_width"])
+        gen.done()
+        return stairs(n, rise, stride, down_steps=down, turn_radius=radius, **common)
     if kind in ("walk", "turning"):
         radius = gen.optional_number("turn_radius") if kind == "walk" else gen.number("turn_radius")
         if radius == 0:
             raise ConfigError(f"{gen.path}.turn_radius", "must be non-zero (omit it to walk straight)")
         if gen.has("heights"):
             heights = gen.vector("heights", n)
-    elif kind == "stairs":
-        rise = gen.number("rise")
-        radius = gen.optional_number("turn_radius")
-        heights = [(i + 1) * rise for i in range(n)]
     elif kind == "cinder_blocks":
         heights = list(gen.vector("heights"))
         n = len(heights)
         if n > MAX_STEPS:
             raise ConfigError(gen._field("heights"), f"gives {n} steps, at most {MAX_STEPS}")
         radius = gen.optional_number("turn_radius")
-    if radius is not None and abs(radius) < common["step_width"]:
-        raise ConfigError(gen._field("turn_radius"), f"|{radius:g}| m is tighter than the step width "
-                                                     f"({common['step_width']:g} m): the inner foot would walk "
-                                                     "backwards; at least the step width")
+    _check_radius(gen, radius, common["step_width"])
+    if radius is not None and stride == 0 and n:
+        raise ConfigError(gen._field("stride"), "0 with a turn_radius steps in place without turning; give a "
+                                                "stride, or use type: turn_in_place to turn on the spot")
     gen.done()
     try:
         return walk_footsteps(n, stride, heights=heights, turn_radius=radius, **common)
@@ -114,6 +147,13 @@ def _generated(gen: Section, sole: SoleGeometry, final_ds: float, final_hold: fl
             raise
         raise ConfigError(_width_field(gen.data, sole, radius), f"generated {exc.field}: {exc.reason} "
                           f"(step_width {common['step_width']:g} m, sole width {sole.width:g} m)") from None
+
+
+def _check_radius(gen: Section, radius: float | None, step_width: float) -> None:
+    if radius is not None and abs(radius) < step_width:
+        raise ConfigError(gen._field("turn_radius"), f"|{radius:g}| m is tighter than the step width "
+                                                     f"({step_width:g} m): the inner foot would walk "
+                                                     "backwards; at least the step width")
 
 
 def _width_field(gen: dict, sole: SoleGeometry, radius: float | None) -> str:

@@ -34,6 +34,12 @@ MAX_FPS = 240
 
 def _merge(base: dict, override: dict) -> dict:
     out = copy.deepcopy(base)
+    fs, base_fs = override.get("footsteps"), out.get("footsteps")
+    if isinstance(fs, dict) and isinstance(base_fs, dict):  # a variant may switch generator <-> listed steps
+        for given, replaced in (({"generator"}, ("steps", "initial")), ({"steps", "initial"}, ("generator",))):
+            if given & set(fs):
+                for k in replaced:
+                    base_fs.pop(k, None)
     for k, v in override.items():
         out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
     return out
@@ -71,7 +77,11 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
         if bad:
             raise ConfigError(v._field(bad[0]), "cannot be overridden in a variant")
         sec = Section(_merge(base_data, overrides), v.path)
-        variants.append((name, walk_setup(sec)))
+        try:
+            variants.append((name, walk_setup(sec)))
+        except ConfigError as exc:  # the field of the merged config, told as the variant's
+            field = exc.field if exc.field.startswith(v.path) else f"{v.path}.{exc.field}"
+            raise ConfigError(field, f"(variant {name!r}) {exc.reason}") from None
         check_ticks(variants[-1][1].duration, variants[-1][1].sim, variants[-1][1].control_decimation, "footsteps")
         sec.done()
     config.done()

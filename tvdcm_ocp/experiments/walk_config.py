@@ -38,7 +38,7 @@ from tvdcm_ocp.planning.zmp_qp import BACKENDS, ZmpQpParams
 from tvdcm_ocp.references.com_height import NO_DESCENT, ComHeightDescent
 from tvdcm_ocp.references.footsteps import FootstepPlan, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.terrain import Terrain
-from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, translated
+from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, stair_terrain, terrain_for, translated
 from tvdcm_ocp.robot.model_error import ModelError
 from tvdcm_ocp.sim.sensing import SensorNoise
 from tvdcm_ocp.robot.talos import Talos, load_talos
@@ -91,6 +91,27 @@ def _place(plan: FootstepPlan, robot: Talos, generated: bool) -> FootstepPlan:
     return translated(plan, dx, dy)
 
 
+def _check_step_width(gen: dict | None, robot: Talos) -> None:
+    """A generated walk starts from the robot's standing feet: its step_width is the robot's stance."""
+    if not isinstance(gen, dict) or not isinstance(gen.get("step_width"), (int, float)):
+        return
+    left, right = standing_feet(robot)
+    stance = left.y - right.y
+    if abs(gen["step_width"] - stance) > 0.005:
+        raise ConfigError("footsteps.generator.step_width", f"{gen['step_width']:g} m differs from the robot's "
+                                                            f"stance ({stance:.4f} m), where the walk starts: remove "
+                                                            f"it (the stance is the default) or set {stance:.4f}")
+
+
+def _generated_terrain(gen: dict, footsteps: FootstepPlan, friction: float) -> Terrain:
+    """The terrain of a generator that gives heights (stairs: treads; cinder_blocks: a block under
+    each raised foothold), used when the config lists no terrain boxes."""
+    if gen.get("type") == "stairs":
+        width = footsteps.initial_left.y - footsteps.initial_right.y
+        return stair_terrain(footsteps, abs(float(gen["stride"])), width, friction=friction)
+    return terrain_for(footsteps, friction=friction)
+
+
 def _check_sole(plan: FootstepPlan, robot: Talos) -> None:
     half, width = robot.config.sole_length / 2, robot.config.sole_width
     s = plan.sole
@@ -129,7 +150,8 @@ def _variant(sec: Section) -> tuple[str, ZmpLimit, OmegaLimit]:
 
 
 def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_height: float,
-                generated: bool, terrain: Terrain | None = None, descent: ComHeightDescent = NO_DESCENT) -> None:
+                generated: bool, terrain: Terrain | None = None, descent: ComHeightDescent = NO_DESCENT,
+                gen_data: dict | None = None) -> None:
     """The robot can stand at com_height on its initial feet (else planner.com_height is named), reach
     every foothold and swing in time; for a generated plan the generator's field is named."""
     legs = LegGeometry.of(robot)
@@ -150,10 +172,27 @@ def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_h
         check_swings(footsteps, swing, terrain)
         check_reach(footsteps, legs, com_height, descent=descent)
     except ConfigError as exc:
+        swing = exc.field.endswith("ss_duration")
+        hint = (" (or swing.rise_fraction / swing.descent_fraction nearer 0.5, or a lower swing.clearance)"
+                if swing else "")
         if not generated or not exc.field.startswith("footsteps.steps"):
-            raise
-        key = "ss_duration" if exc.field.endswith("ss_duration") else "stride"
-        raise ConfigError(f"footsteps.generator.{key}", f"generated {exc.field}: {exc.reason}") from None
+            raise ConfigError(exc.field, exc.reason + hint) from None
+        key = "ss_duration" if swing else _reach_field(footsteps, exc.field, gen_data)
+        raise ConfigError(f"footsteps.generator.{key}", f"generated {exc.field}: {exc.reason}{hint}") from None
+
+
+def _reach_field(footsteps: FootstepPlan, field: str, gen: dict) -> str:
+    """The generator key behind an out-of-reach foothold: the height change (rise, heights) on a
+    step down, where the drop stretches the stance leg, else the stride."""
+    i = int(field.split("[")[1].split("]")[0])
+    step = footsteps.steps[i]
+    stance = footsteps.initial_right if step.side.value == "left" else footsteps.initial_left
+    for s in footsteps.steps[:i]:
+        if s.side is not step.side:
+            stance = s.pose
+    if step.pose.z < stance.z - 0.02:
+        return "rise" if "rise" in gen else "heights" if "heights" in gen else "stride"
+    return "stride"
 
 
 def _sensing(sec: Section) -> SensorNoise:
@@ -189,9 +228,13 @@ def walk_setup(config: Section) -> WalkSetup:
     if is_random_course(fs_sec.data):  # the footsteps and the blocks come from one seeded draw
         footsteps, terrain = course_from_config(fs_sec, terrain, *standing_feet(robot))
     else:
+        _check_step_width(gen, robot)
         footsteps = _place(footsteps_from_config(fs_sec), robot, gen is not None)
         if gen is not None and not heights_given:
             footsteps = on_terrain(footsteps, terrain)
+        elif isinstance(gen, dict) and gen.get("type") in ("stairs", "cinder_blocks") and not terrain.boxes:
+            # the generator's own treads or blocks, where the robot stands
+            terrain = _generated_terrain(gen, footsteps, terrain.friction)
     _check_sole(footsteps, robot)
     check_on_terrain(footsteps, terrain)
 
@@ -220,7 +263,8 @@ def walk_setup(config: Section) -> WalkSetup:
                             full_load=w.number("full_load", d.full_load, positive=True), codegen=codegen,
                             step_adjustment=_step_adjustment(w.section("step_adjustment")))
     w.done()
-    _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain, params.com_height_descent)
+    _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain, params.com_height_descent,
+                gen if isinstance(gen, dict) else {})
     check_planning(footsteps, params, config)  # after the robot's own leg checks, which know its legs
 
     sim, decimation = rc.sim_config(config.section("sim"))
