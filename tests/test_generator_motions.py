@@ -123,8 +123,9 @@ def test_blocks_of_a_cinder_block_plan_hold_each_raised_sole_flat_at_its_height(
 
 # -- the YAML edge ------------------------------------------------------------------------------------
 
-def _walk(generator: str, extra: str = "", planner: str = "{backend: compiled, com_height: 0.81}"):
-    text = f"name: g\nkind: walk\nfootsteps:\n  generator: {generator}\nplanner: {planner}\n{extra}"
+def _walk(generator: str, extra: str = "", planner: str = "{backend: compiled, com_height: 0.81}", hold: float = 1.0):
+    text = (f"name: g\nkind: walk\nfootsteps:\n  generator: {generator}\n  final_ds_duration: 0.32\n"
+            f"  final_hold: {hold}\nplanner: {planner}\n{extra}")
     return parse(Section(yaml.safe_load(text), ""))
 
 
@@ -188,3 +189,48 @@ def test_a_variants_refusal_names_the_variant():
     err = _refusal("{type: walk, n_steps: 2, stride: 0.2}", extra="variants:\n  - {name: fast, walking: {replan: "
                                                                   "sometimes}}\n")
     assert err.field == "variants[0].walking.replan" and "variant 'fast'" in err.reason
+
+
+def test_a_turn_in_place_whose_opening_heel_lands_on_the_other_sole_names_n_steps():
+    err = _refusal("{type: turn_in_place, n_steps: 3, angle_deg: 90}")
+    assert err.field == "footsteps.generator.n_steps" and "30.0 degrees per pair" in err.reason
+
+
+# -- walked in MuJoCo --------------------------------------------------------------------------------
+
+_TIMING = "ds_duration: 0.32, ss_duration: 1.28"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("generator", [
+    f"{{type: walk, n_steps: 2, stride: -0.2, close_feet: true, {_TIMING}}}",
+    f"{{type: side_steps, n_steps: 1, lateral: -0.1, {_TIMING}}}",
+    f"{{type: turn_in_place, n_steps: 1, angle_deg: -15, {_TIMING}}}",
+    f"{{type: stairs, n_steps: 1, rise: 0.1, stride: 0.28, down_steps: 1, close_feet: true, {_TIMING}}}",
+], ids=["backward", "side_steps_right", "turn_in_place_right", "stairs_up_down"])
+def test_talos_walks_each_generator_motion_onto_its_planned_footholds(generator):
+    from tvdcm_ocp.sim.walk_metrics import walk_metrics
+    from tvdcm_ocp.sim.walking import simulate_walk
+
+    setup, _, _ = _walk(generator, extra="settle: 0.3\nsim: {cone: elliptic, impratio: 10.0}\n",
+                        planner="{backend: compiled, com_height: 0.81, zmp: {ds_end: 0.0, ss_end: 0.0}, "
+                                "com_height_descent: {fraction: 0.5}}")
+    result = simulate_walk(setup)
+    m = walk_metrics(setup, result)
+    assert not result.loop.fell, result.loop.fall_reason
+    assert m["steps_completed"] == len(setup.footsteps.steps)
+    assert m["landing_error_m"]["max"] < 0.01
+    assert m["qp_failures"] == 0
+    end = result.loop.log["foot_pos"][-1]  # both soles where the plan ends, at the plan's heights
+    planned = {s.side: s.pose for s in setup.footsteps.steps}
+    for k, side in enumerate((Side.LEFT, Side.RIGHT)):
+        pose = planned.get(side, setup.footsteps.initial_left if side is Side.LEFT else setup.footsteps.initial_right)
+        np.testing.assert_allclose(end[k], pose.position, atol=0.01)
+
+
+def test_a_final_hold_too_short_for_the_last_mpc_window_is_refused_before_the_walk():
+    # 0.32 s of final double support + 0.175 s of hold = 99 samples < the 101 of a 100-step window at 5 ms
+    gen = "{type: walk, n_steps: 2, stride: 0.2, close_feet: true}"
+    err = _refusal(gen, hold=0.175)
+    assert err.field == "footsteps.final_hold" and "(100 samples)" in err.reason and "at least 0.18 s" in err.reason
+    _walk(gen, hold=0.18)  # exactly the window's 101 samples: accepted

@@ -89,7 +89,14 @@ def _paired(kind: str, gen: Section, n: int, timing: dict) -> FootstepPlan:
                                                    f"{MAX_TURN_PER_PAIR:g} (raise n_steps to at least "
                                                    f"{math.ceil(abs(angle) / MAX_TURN_PER_PAIR)})")
     gen.done()
-    return turn_in_place(n, math.radians(angle), **timing)
+    try:
+        return turn_in_place(n, math.radians(angle), **timing)
+    except ConfigError as exc:  # the opening foot's heel swings into the other sole
+        if not exc.field.startswith("footsteps.steps"):
+            raise
+        raise ConfigError(gen._field("n_steps"), f"generated {exc.field}: {exc.reason} turning {abs(angle) / n:.1f} "
+                                                 f"degrees per pair of steps; more pairs (n_steps) turn less per "
+                                                 "pair") from None
 
 
 def _generated(gen: Section, sole: SoleGeometry, final_ds: float, final_hold: float) -> FootstepPlan:

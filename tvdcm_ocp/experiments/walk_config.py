@@ -195,6 +195,19 @@ def _reach_field(footsteps: FootstepPlan, field: str, gen: dict) -> str:
     return "stride"
 
 
+def _check_tail(footsteps: FootstepPlan, params: PlannerParams, horizon: int) -> None:
+    """The last replan, at the last touch-down, plans the final double support and the hold: that
+    plan must hold the MPC window (eqs. 18-19), else the walk would stop there, mid-run."""
+    tail = footsteps.final_ds_duration + footsteps.final_hold
+    samples = math.floor(tail / params.dt + 1e-9) + 1
+    if samples < horizon + 1:
+        need = horizon * params.dt - footsteps.final_ds_duration
+        raise ConfigError("footsteps.final_hold", f"{footsteps.final_hold:g} s: after the last touch-down the plan "
+                                                  f"lasts {tail:g} s ({samples} samples), shorter than the MPC window "
+                                                  f"(mpc.horizon {horizon} samples = {horizon * params.dt:g} s); at "
+                                                  f"least {need:.3g} s, or a shorter mpc.horizon")
+
+
 def _sensing(sec: Section) -> SensorNoise:
     """``sensing:`` q_std [rad], v_std [rad/s] joint encoder noise; accel_std [rad/s^2] the Kalman
     filter's process noise; filter (true: estimate, false: raw); seed."""
@@ -266,6 +279,7 @@ def walk_setup(config: Section) -> WalkSetup:
     _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain, params.com_height_descent,
                 gen if isinstance(gen, dict) else {})
     check_planning(footsteps, params, config)  # after the robot's own leg checks, which know its legs
+    _check_tail(footsteps, params, mpc.horizon)
 
     sim, decimation = rc.sim_config(config.section("sim"))
     settle = config.number("settle", 0.5, nonnegative=True, maximum=60.0)
