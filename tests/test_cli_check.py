@@ -69,7 +69,7 @@ def test_a_variant_that_moves_the_start_is_named_with_its_variant(tmp_path):
                         {"name": "wide", "footsteps": {"generator": {"step_width": 0.24}}}]
     out = _check(_write(tmp_path, "variant", data))
     assert out.returncode == 2
-    assert out.stderr.startswith("tvdcm: error: variants[wide].footsteps.generator.step_width: 0.24 m")
+    assert out.stderr.startswith("tvdcm: error: variants[1].footsteps.generator.step_width: (variant 'wide') 0.24 m")
 
 
 def test_every_case_of_a_sweep_is_checked_down_to_its_start_pose(tmp_path):

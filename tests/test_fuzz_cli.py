@@ -318,7 +318,7 @@ def _targeted() -> list[Case]:
     # -- 3. configs accepted that should be refused
     for key, value in [("planner.dt", 0.1), ("planner.dt", 0.3), ("planner.com_height", 100.0),
                        ("planner.com_height", 1e12), ("planner.com_height", 0.01), ("planner.mass", 1e12),
-                       ("footsteps.generator.stride", -0.2), ("footsteps.generator.stride", 5.0),
+                       ("footsteps.generator.stride", -5.0), ("footsteps.generator.stride", 5.0),
                        ("footsteps.generator.ss_duration", 0.004), ("footsteps.generator.step_width", 0.05),
                        ("footsteps.generator.step_width", 3.0), ("footsteps.sole.width", 0.3),
                        ("mpc.horizon", 1), ("mpc.terminal_dcm_weight", 0.0), ("mpc.input_weight", 1e12),

@@ -147,7 +147,7 @@ def test_a_stairs_walk_without_boxes_builds_its_treads_where_the_robot_stands():
 def test_a_step_width_other_than_the_robots_stance_is_refused_at_parse_time_naming_the_generator_field():
     err = _refusal("{type: walk, n_steps: 2, stride: 0.2, step_width: 0.25}")
     assert err.field == "footsteps.generator.step_width"
-    assert "stance" in err.reason and "0.25" in err.reason
+    assert "robot stands with its soles" in err.reason and err.reason.startswith("0.25 m")
 
 
 def test_a_turn_in_place_faster_than_45_degrees_a_pair_names_the_angle_and_the_steps_it_needs():

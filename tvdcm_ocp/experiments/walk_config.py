@@ -98,9 +98,10 @@ def _check_step_width(gen: dict | None, robot: Talos) -> None:
     left, right = standing_feet(robot)
     stance = left.y - right.y
     if abs(gen["step_width"] - stance) > 0.005:
-        raise ConfigError("footsteps.generator.step_width", f"{gen['step_width']:g} m differs from the robot's "
-                                                            f"stance ({stance:.4f} m), where the walk starts: remove "
-                                                            f"it (the stance is the default) or set {stance:.4f}")
+        raise ConfigError("footsteps.generator.step_width", f"{gen['step_width']:g} m, but the robot stands with "
+                                                            f"its soles {stance:.4f} m apart and a walk starts from "
+                                                            "that stance; leave step_width out (the robot's stance) "
+                                                            f"or set it to {stance:.4f}")
 
 
 def _generated_terrain(gen: dict, footsteps: FootstepPlan, friction: float) -> Terrain:
