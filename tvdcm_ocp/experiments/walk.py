@@ -127,6 +127,7 @@ def _honest(metrics: dict, loop) -> dict:
 def _phases(clock: PhaseClock, result) -> dict:
     """The run's phase split, with what of the walking reference's time went to planning."""
     out = clock.report(result.loop.sim_time)
+    out["loop_wall_s"], out["loop_cpu_s"] = result.loop.wall_time, result.loop.cpu_time  # CPU < wall: waiting
     out["within_control_reference_s"] = {"replans": float(sum(r.wall_time for r in result.controller.replans)),
                                          "mpc_every_tick": float(sum(result.controller.mpc_wall_time))}
     return out
