@@ -38,13 +38,16 @@ def sole_corners(centers: np.ndarray, yaws: np.ndarray, half_length: float, half
 
 
 def cop_outside(log: dict, half_length: float, half_width: float, weight: float,
-                loaded: float = 0.02) -> np.ndarray:
+                loaded: float = 0.02, ahead: float = 0.0) -> np.ndarray:
     """(K,) distance [m] of the measured CoP (MuJoCo contact forces) outside the support polygon of
-    the soles that carry at least ``loaded`` body weights, from the logged sole poses; 0 inside,
-    NaN for a tick without a loaded sole. Closed form over all ticks at once (the convex hull of the
+    the soles that carry at least ``loaded`` body weights, from the logged sole poses; the sole's
+    centre lies ``ahead`` [m] of the sole frame along the foot; 0 inside, NaN for a tick without a
+    loaded sole. Closed form over all ticks at once (the convex hull of the
     loaded soles' corners, :func:`distance_outside_hulls`)."""
     fz, cop = log["force_meas"][:, :, 2], log["cop_meas"]
-    corners = sole_corners(log["foot_pos"][:, :, :2], log["foot_yaw"], half_length, half_width)  # (K, 2, 4, 2)
+    yaw = log["foot_yaw"]
+    centers = log["foot_pos"][:, :, :2] + ahead * np.stack([np.cos(yaw), np.sin(yaw)], axis=-1)
+    corners = sole_corners(centers, yaw, half_length, half_width)  # (K, 2, 4, 2)
     on = fz >= loaded * weight
     # a tick with one loaded sole: that sole's corners twice (the hull is the sole)
     left = np.where(on[:, 0, None, None], corners[:, 0], corners[:, 1])
@@ -184,8 +187,9 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
     end = L["foot_pos"][-1] if len(L["t"]) else np.full((2, 3), np.nan)
     final_err = [float(np.linalg.norm(end[i] - final[i].position)) for i in range(2)]
     completed = not loop.fell and len(reached) == n_steps
-    cfg = result.robot.config
-    outside = cop_outside(L, cfg.sole_length / 2, cfg.sole_width / 2, weight)
+    sole = result.robot.sole
+    outside = cop_outside(L, 0.5 * (sole.heel + sole.toe), 0.5 * sole.width, weight,
+                          ahead=0.5 * (sole.toe - sole.heel))
     outside = outside[np.isfinite(outside)]
     return {
         "completed": completed,
