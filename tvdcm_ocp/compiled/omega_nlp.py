@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -80,24 +81,26 @@ class CompiledOmegaNlp:
               params: OmegaNlpParams = OmegaNlpParams()) -> OmegaNlpResult:
         """The NLP's optimum; raises SolverError (carrying ``ref``) when it is infeasible or the
         iteration does not converge within ``params.max_iter``."""
-        k, n = ref.z.size, ref.z.size - 1
+        k = ref.z.size
         if k != self.k:
             raise ValueError(f"this solver takes windows of {self.k} samples, got {k}")
         start = time.perf_counter()
         issues = _fixed_end_problems(ref, bounds)
         if issues:
             raise SolverError("compiled", "Infeasible_Problem_Detected: " + "; ".join(issues), ref)
-        dt, beta, rho = float(ref.dt), bounds.beta, bounds.rho
-        fw = np.arange(n, -1, -1)  # reverse stage j -> sample k = N - j
-        ze = ref.z_ecmp[fw]
-        ref_arr = np.zeros((4, k))
-        ref_arr[0], ref_arr[1], ref_arr[2] = ref.z[fw], ref.zdd[fw], ze
-        ref_arr[3, :n] = ref.z_ecmp[fw[1:]]
-        d = np.array([ref.z[0], ref.zd[0], ref.zdd[0]])
-        glob = np.array([dt, params.acceleration_weight, params.jerk_weight, beta, 0.0, 0.0, 0.0, 0.0,
-                         _ipopt.OBJECTIVE_SCALE])
+        window = _Window.of(ref, bounds)
+        s, u = self._start(ref, bounds, window)
+        s, status, it, cost = self._iterate(window, ref, params, s, u)
+        elapsed = time.perf_counter() - start
+        if status != "Solve_Succeeded":
+            raise SolverError("compiled", f"{status} after {it} iterations", ref)
+        z, zd, a, om = (s[i, window.fw] for i in range(4))
+        return nlp_result(ref, bounds, params, (z, zd, a, om), status, it, elapsed, cost / _ipopt.OBJECTIVE_SCALE)
 
-        # strictly interior start (the inequalities are linear: they stay satisfied exactly)
+    def _start(self, ref: HeightReference, bounds: OmegaBounds, window: "_Window") -> tuple[np.ndarray, np.ndarray]:
+        """A strictly interior start (the inequalities are linear: they stay satisfied exactly):
+        the state s (4, K) and input u (1, N) in reverse stage order."""
+        n, fw, dt, beta, rho = self.k - 1, window.fw, float(ref.dt), bounds.beta, bounds.rho
         margin = min(1e-3, 0.25 * (bounds.dz_max - bounds.dz_min))
         z0 = np.clip(ref.z, ref.z_ecmp + bounds.dz_min + margin, ref.z_ecmp + bounds.dz_max - margin)
         a0 = np.maximum(ref.zdd, beta * (z0 - ref.z_ecmp) - GRAVITY + 1e-2)
@@ -105,45 +108,26 @@ class CompiledOmegaNlp:
         om0 = np.maximum(self._omega(alpha2_0, math.sqrt(alpha2_0[-1]), dt)[0].ravel(), rho + 1e-2)
         s = np.vstack([z0, ref.zd, a0, om0])[:, fw].copy()
         s[:, 0] = [ref.z[-1], ref.zd[-1], ref.zdd[-1], math.sqrt(ref.alpha2[-1])]
-        s[:3, n] = d
-        u = a0[fw[1:]][None, :].copy()
-        mask = np.zeros((4, k))
-        mask[:, 1:n] = 1.0
-        mask[3, n] = 1.0
-        n_rows = float(mask.sum())
+        s[:3, n] = np.array([ref.z[0], ref.zd[0], ref.zdd[0]])
+        return s, a0[fw[1:]][None, :].copy()
+
+    def _iterate(self, window: "_Window", ref: HeightReference, params: OmegaNlpParams, s: np.ndarray,
+                 u: np.ndarray) -> tuple[np.ndarray, str, int, float]:
+        """Mehrotra's iteration from (s, u): the final state, status, iterations and scaled cost."""
+        n, mask, n_rows = self.k - 1, window.mask, window.n_rows
+        glob = window.globals(ref, params)
         lam, nu = np.zeros((4, n)), np.zeros(3)
-
-        def slacks(state):
-            dz = state[0] - ze
-            t = np.vstack([state[2] + GRAVITY - beta * dz, dz - bounds.dz_min, bounds.dz_max - dz, state[3] - rho])
-            return np.where(mask > 0, t, 1.0)
-
-        def slack_step(step):
-            return mask * np.vstack([step[2] - beta * step[0], step[0], -step[0], step[3]])
-
-        def max_step(v, dv, tau):
-            neg = dv < 0
-            return min(1.0, float(np.min(-tau * v[neg] / dv[neg]))) if neg.any() else 1.0
-
-        t = slacks(s)
+        t = window.slacks(s)
         if np.any(t[mask > 0] <= 0):
             raise SolverError("compiled", "Invalid_Starting_Point: no strictly interior start", ref)
         y = mask * 1.0 / t  # mu_0 = 1 on the scaled cost: fewest iterations on the hardest windows tried
         mu = float(np.sum(t * y)) / n_rows
-        kern, tol, reg = self.kernel, float(params.tolerance), 0.0
-        glob[6], glob[7] = n_rows, tol / 10  # IPOPT's mu_min is 1e-11 for its default tol 1e-8
+        kern, tol, reg, cost = self.kernel, float(params.tolerance), 0.0, None
         status, it = "Maximum_Iterations_Exceeded", 0
         for it in range(int(params.max_iter) + 1):
             glob[5] = mu
-            while True:
-                glob[4] = reg
-                ds, du, dy, lam_new, nu_new, r_min, gap, cres, dual, cost, _ = kern(
-                    s, u, lam, nu, t, y, mask, ref_arr, d, glob)
-                if float(r_min[0, 0]) > 0 and np.all(np.isfinite(ds)):
-                    break
-                reg = max(1e-9, 10 * reg)
-                if reg > _MAX_REG:
-                    raise SolverError("compiled", f"Regularization_Too_Large at iteration {it}", ref)
+            ds, du, dy, lam_new, nu_new, gap, cres, dual, cost, reg = self._newton(window, ref, glob, reg, it, s, u,
+                                                                                    lam, nu, t, y)
             primal = max(float(np.max(np.abs(gap))), float(np.max(np.abs(cres))))
             dual_inf = float(np.max(np.abs(dual)))
             if not (np.isfinite(primal) and np.isfinite(dual_inf)):
@@ -155,20 +139,79 @@ class CompiledOmegaNlp:
             if it == int(params.max_iter):
                 break
             tau = max(0.99, 1.0 - mu)
-            ap, ad = max_step(t, slack_step(ds), tau), max_step(y, dy, tau)
-            s = s + ap * ds
-            u = u + ap * du
+            ap, ad = _max_step(t, window.slack_step(ds), tau), _max_step(y, dy, tau)
+            s, u = s + ap * ds, u + ap * du
             lam = lam + ap * (lam_new - lam)
             nu = nu + ap * (nu_new.ravel() - nu)
             y = y + ad * dy
-            t = slacks(s)
+            t = window.slacks(s)
             mu = float(np.sum(mask * t * y)) / n_rows
             reg = reg / 10 if reg > 1e-9 else 0.0
-        elapsed = time.perf_counter() - start
-        if status != "Solve_Succeeded":
-            raise SolverError("compiled", f"{status} after {it} iterations", ref)
-        z, zd, a, om = (s[i, fw] for i in range(4))
-        return nlp_result(ref, bounds, params, (z, zd, a, om), status, it, elapsed, float(cost[0, 0]) / _ipopt.OBJECTIVE_SCALE)
+        return s, status, it, float(cost[0, 0])
+
+    def _newton(self, window: "_Window", ref: HeightReference, glob: np.ndarray, reg: float, it: int, *iterate):
+        """One kernel call (the Newton step), regularized 10x per retry while a Riccati pivot is
+        not positive; the step, residuals, cost and the regularization used."""
+        while True:
+            glob[4] = reg
+            ds, du, dy, lam_new, nu_new, r_min, gap, cres, dual, cost, _ = self.kernel(
+                *iterate, window.mask, window.ref_arr, window.d, glob)
+            if float(r_min[0, 0]) > 0 and np.all(np.isfinite(ds)):
+                return ds, du, dy, lam_new, nu_new, gap, cres, dual, cost, reg
+            reg = max(1e-9, 10 * reg)
+            if reg > _MAX_REG:
+                raise SolverError("compiled", f"Regularization_Too_Large at iteration {it}", ref)
+
+
+def _max_step(v: np.ndarray, dv: np.ndarray, tau: float) -> float:
+    """The fraction-to-the-boundary step: the largest in (0, 1] keeping v + a dv >= (1 - tau) v."""
+    neg = dv < 0
+    return min(1.0, float(np.min(-tau * v[neg] / dv[neg]))) if neg.any() else 1.0
+
+
+@dataclass(frozen=True)
+class _Window:
+    """One window's data in reverse stage order j (sample k = N - j): the eCMP heights ze, the
+    kernel's reference array and the initial height state d, which rows hold (mask) and the bounds."""
+
+    fw: np.ndarray
+    ze: np.ndarray
+    ref_arr: np.ndarray
+    d: np.ndarray
+    mask: np.ndarray
+    n_rows: float
+    bounds: OmegaBounds
+
+    @classmethod
+    def of(cls, ref: HeightReference, bounds: OmegaBounds) -> "_Window":
+        k = ref.z.size
+        n = k - 1
+        fw = np.arange(n, -1, -1)  # reverse stage j -> sample k = N - j
+        ref_arr = np.zeros((4, k))
+        ref_arr[0], ref_arr[1], ref_arr[2] = ref.z[fw], ref.zdd[fw], ref.z_ecmp[fw]
+        ref_arr[3, :n] = ref.z_ecmp[fw[1:]]
+        mask = np.zeros((4, k))
+        mask[:, 1:n] = 1.0
+        mask[3, n] = 1.0
+        return cls(fw, ref.z_ecmp[fw], ref_arr, np.array([ref.z[0], ref.zd[0], ref.zdd[0]]), mask,
+                   float(mask.sum()), bounds)
+
+    def globals(self, ref: HeightReference, params: OmegaNlpParams) -> np.ndarray:
+        """The kernel's scalars: dt, weights, beta, regularization, mu, rows, mu_min, cost scale."""
+        tol = float(params.tolerance)
+        # IPOPT's mu_min is 1e-11 for its default tol 1e-8
+        return np.array([float(ref.dt), params.acceleration_weight, params.jerk_weight, self.bounds.beta, 0.0, 0.0,
+                         self.n_rows, tol / 10, _ipopt.OBJECTIVE_SCALE])
+
+    def slacks(self, state: np.ndarray) -> np.ndarray:
+        """t = G s + h of the rows (1 where no row holds)."""
+        b = self.bounds
+        dz = state[0] - self.ze
+        t = np.vstack([state[2] + GRAVITY - b.beta * dz, dz - b.dz_min, b.dz_max - dz, state[3] - b.rho])
+        return np.where(self.mask > 0, t, 1.0)
+
+    def slack_step(self, step: np.ndarray) -> np.ndarray:
+        return self.mask * np.vstack([step[2] - self.bounds.beta * step[0], step[0], -step[0], step[3]])
 
 
 _SOLVERS: dict[tuple, CompiledOmegaNlp] = {}

@@ -127,8 +127,34 @@ def zmp_qp_function(n: int, m: int, backend: str = "daqp", name: str = NAME) -> 
     xi0, xid0 = sym("xi0", 3), sym("xi_dot0", 3)
     normals, offsets, moment = sym("normals", 2, n * m), sym("offsets", m, n), sym("moment_offset", 2, n + 1)
     dt, w = sym("dt"), sym("weights", N_WEIGHTS)
-    q, r, f, fd, w1, w2 = (w[i] for i in range(N_WEIGHTS))
+    p1, p2, phi, y0, hess, grad = _condensed(n, om, omd, dcm, dcm_dot, vrp, xi0, xid0, dt, w)
+    ell = _cholesky(hess, n)
+    white = _forward(ell, ca.horzcat(phi.T, grad))  # L^{-1} [Phi', g]
+    y_v = white[:, :n].T  # VRP per unit of v (N, N)
+    g_v = white[:, n:]  # (N, 3)
+    sel = ca.DM(ca.Sparsity.triplet(n * m, n, list(range(n * m)), [i // m for i in range(n * m)]), 1.0)  # row -> sample
+    x, status = _window_qp(n, m, y_v, g_v, y0, sel, normals, offsets, moment, w, backend, name)
+    v = ca.horzcat(x[:n], x[n:2 * n], -g_v[:, 2])  # z: the unconstrained optimum v = -L^{-1} g
+    u = _backward(ell, v).T  # (3, N)
+    k = np.arange(1, n + 1)
+    xi = ca.repmat(xi0, 1, n) + ca.mtimes(xid0, dt * ca.DM(k).T) + dt * dt * ca.mtimes(u, p2.T)
+    xid = ca.repmat(xid0, 1, n) + dt * ca.mtimes(u, p1.T)
+    dcm_out = ca.horzcat(xi0, xi)
+    dcm_dot_out = ca.horzcat(xid0, xid)
+    c_all = (-om / (om ** 2 - omd)).T  # (1, N+1)
+    vrp_out = dcm_out + ca.repmat(c_all, 3, 1) * dcm_dot_out
+    zmp = vrp_out[:2, :] - moment
+    gz = ca.sum1(normals * ca.mtimes(zmp[:, 1:], sel.T)).T - ca.vec(offsets)  # (N M,): G p - h per row
+    max_violation = ca.fmax(ca.mmax(gz), 0)
+    return ca.Function(name, [om, omd, dcm, dcm_dot, vrp, xi0, xid0, normals, offsets, moment, dt, w],
+                       [u[:, 0], u, dcm_out, dcm_dot_out, vrp_out, zmp, x[2 * n:], max_violation, status],
+                       list(INPUTS), list(OUTPUTS))
 
+
+def _condensed(n: int, om, omd, dcm, dcm_dot, vrp, xi0, xid0, dt, w):
+    """The condensed unconstrained window (eqs. 18-19): the input-to-state maps p1, p2, the VRP
+    per input Phi, the VRP at zero input y0, the Hessian and the gradient (3 axes)."""
+    q, r, f, fd = w[0], w[1], w[2], w[3]
     k = np.arange(1, n + 1)
     power = k[:, None] - 1 - np.arange(n)[None, :]  # power of A multiplying u_j in x_k (eq. 18)
     p2 = ca.sparsify(ca.DM(np.where(power >= 0, power + 0.5, 0.0)))  # xi_k per unit u_j, / dt^2
@@ -144,14 +170,14 @@ def zmp_qp_function(n: int, m: int, backend: str = "daqp", name: str = NAME) -> 
     err_xi = xi0 + n * dt * xid0 - dcm[:, n]  # (3,)
     err_xid = xid0 - dcm_dot[:, n]
     grad = q * ca.mtimes(phi.T, err_y.T) + f * ca.mtimes(a_last.T, err_xi.T) + fd * ca.mtimes(b_last.T, err_xid.T)
+    return p1, p2, phi, y0, hess, grad
 
-    ell = _cholesky(hess, n)
-    white = _forward(ell, ca.horzcat(phi.T, grad))  # L^{-1} [Phi', g]
-    y_v = white[:, :n].T  # VRP per unit of v (N, N)
-    g_v = white[:, n:]  # (N, 3)
 
+def _window_qp(n: int, m: int, y_v, g_v, y0, sel, normals, offsets, moment, w, backend: str, name: str):
+    """The polygon rows on the whitened inputs v, the hard QP, and the slacked QP only where the
+    hard optimum is not accepted. Returns x = (v_x, v_y, s) and status (0 hard, 1 slacked)."""
+    w1, w2 = w[4], w[5]
     rows = n * m
-    sel = ca.DM(ca.Sparsity.triplet(rows, n, list(range(rows)), [i // m for i in range(rows)]), 1.0)  # row -> sample
     y_rows = ca.mtimes(sel, y_v)  # (N M, N)
     gx, gy = normals[0, :].T, normals[1, :].T  # (N M,)
     a_qp = ca.horzcat(ca.repmat(gx, 1, n) * y_rows, ca.repmat(gy, 1, n) * y_rows, -sel)
@@ -185,23 +211,7 @@ def zmp_qp_function(n: int, m: int, backend: str = "daqp", name: str = NAME) -> 
     branch_hard = ca.Function(f"{name}_hard", [xs, gs, as_, rs, w2s], [ca.vertcat(xs, ca.DM.zeros(n))])
     switch = ca.Function.if_else(f"{name}_switch", branch_hard, branch_slacked)
     g_qp = ca.vertcat(g_v[:, 0], g_v[:, 1], w1 * ca.DM.ones(n))
-    x = switch(accept, x_hard, g_qp, a_qp, rhs, w2)
-    status = 1 - accept
-    v = ca.horzcat(x[:n], x[n:2 * n], -g_v[:, 2])  # z: the unconstrained optimum v = -L^{-1} g
-    u = _backward(ell, v).T  # (3, N)
-
-    xi = ca.repmat(xi0, 1, n) + ca.mtimes(xid0, dt * ca.DM(k).T) + dt * dt * ca.mtimes(u, p2.T)
-    xid = ca.repmat(xid0, 1, n) + dt * ca.mtimes(u, p1.T)
-    dcm_out = ca.horzcat(xi0, xi)
-    dcm_dot_out = ca.horzcat(xid0, xid)
-    c_all = (-om / (om ** 2 - omd)).T  # (1, N+1)
-    vrp_out = dcm_out + ca.repmat(c_all, 3, 1) * dcm_dot_out
-    zmp = vrp_out[:2, :] - moment
-    gz = ca.sum1(normals * ca.mtimes(zmp[:, 1:], sel.T)).T - ca.vec(offsets)  # (N M,): G p - h per row
-    max_violation = ca.fmax(ca.mmax(gz), 0)
-    return ca.Function(name, [om, omd, dcm, dcm_dot, vrp, xi0, xid0, normals, offsets, moment, dt, w],
-                       [u[:, 0], u, dcm_out, dcm_dot_out, vrp_out, zmp, x[2 * n:], max_violation, status],
-                       list(INPUTS), list(OUTPUTS))
+    return switch(accept, x_hard, g_qp, a_qp, rhs, w2), 1 - accept
 
 
 def daqp_files() -> tuple[Path, list[Path]]:
