@@ -565,6 +565,13 @@ def paper_case_bench(reps: int, workdir: Path) -> dict:
     while len(c_runs) < C_RUNS:
         c_runs.append(c_harness(c_dir, 5 * reps))
     timing["exported_c"] = merge_c_runs(c_runs)
+    # the same export built without inlining (-fno-inline): what the stages' sharing the driver's
+    # translation unit buys, runs alternating with the default build's
+    no_inline = export_c_dir(footsteps, params, horizon, workdir, dcm0, C_CFLAGS + " -fno-inline")
+    pairs = [(c_harness(c_dir, 5 * reps), c_harness(no_inline, 5 * reps)) for _ in range(C_RUNS)]
+    out["exported_c_inlining"] = {"inlined": merge_c_runs([a for a, _ in pairs]),
+                                  "not_inlined": merge_c_runs([b for _, b in pairs]),
+                                  "cflags_not_inlined": C_CFLAGS + " -fno-inline"}
     out["timing"] = timing
     out["exported_c_instructions_per_plan"] = c_instructions(c_dir)
     # the same callgrind count on the exports of commits ddd414e (before issue 11's changes), 70fb3d0

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -272,3 +273,23 @@ def test_each_inadmissible_plan_reports_the_c_planners_own_status_at_the_numpy_p
         with pytest.raises(InadmissiblePlanError, match=match) as err:
             planner.plan(footsteps, params)
         assert (err.value.field, err.value.time) == (truth.field, truth.time)
+
+
+def test_every_function_in_compiled_is_at_most_60_lines_and_every_class_at_most_200():
+    import ast
+
+    too_long = []
+    for path in sorted((ROOT / "tvdcm_ocp" / "compiled").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                limit = 200 if isinstance(node, ast.ClassDef) else 60
+                if node.end_lineno - node.lineno + 1 > limit:
+                    too_long.append(f"{path.name}:{node.name} ({node.end_lineno - node.lineno + 1} lines)")
+    assert too_long == []
+
+
+def test_the_compiled_planner_holds_no_refcount_tricks_identity_caches_or_skipped_constructors():
+    sources = {p.name: p.read_text() for p in (ROOT / "tvdcm_ocp" / "compiled").glob("*.py")}
+    for name, text in sources.items():
+        for pattern in (r"getrefcount", r"object\.__new__", r"\bid\(", r"WeakKeyDictionary", r"from_checked_arrays"):
+            assert not re.search(pattern, text), (name, pattern)

@@ -25,7 +25,7 @@ import casadi as ca
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import CodegenError, ConfigError
 from tvdcm_ocp.planning.pipeline_casadi import C_BLOCK, c_stages
-from tvdcm_ocp.planning.references_casadi import n_segments
+from tvdcm_ocp.planning.references_casadi import N_ROWS, n_segments
 
 TEMPLATES = ("tvdcm_planner.h", "tvdcm_planner.c", "main.c", "Makefile", "CMakeLists.txt", "README.md")
 VERSIONED = ("CMakeLists.txt",)  # @TVDCM_VERSION@: the package version of the exporting tvdcm_ocp
@@ -139,7 +139,8 @@ def _config_header(n_steps: int, capacity: int, mpc_horizon: int, size: dict) ->
         "#ifndef TVDCM_CONFIG_H", "#define TVDCM_CONFIG_H",
         f"#define TVDCM_N_STEPS {int(n_steps)}", f"#define TVDCM_CAPACITY {int(capacity)}",
         f"#define TVDCM_MPC_HORIZON {int(mpc_horizon)}", f"#define TVDCM_GRAVITY {GRAVITY!r}",
-        f"#define TVDCM_N_SEGMENTS {n_segments(int(n_steps))}", f"#define TVDCM_BLOCK {C_BLOCK}",
+        f"#define TVDCM_N_SEGMENTS {n_segments(int(n_steps))}", f"#define TVDCM_SEGMENT_ROWS {N_ROWS}",
+        f"#define TVDCM_BLOCK {C_BLOCK}",
         *(f"#define TVDCM_{stage.upper()}_BLOCK tvdcm_{stage}_b{C_BLOCK}" for stage in blocks),
         *(f"#define TVDCM_STAGES_{what.upper()} {value}" for what, value in size.items()),
         "#endif", ""])

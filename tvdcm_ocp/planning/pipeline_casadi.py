@@ -482,8 +482,9 @@ def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK, descent: 
     compiler's freedom in the per-sample outputs).
 
     - segments: the segment table, breaks and sample count of the footstep window;
-    - reference: one sample of the references (ZMP, eCMP of eq. 14 with the desired moments, CoM
-      height, alpha^2 and alpha, phase, step; whether the sample lies past its segment; its code);
+    - reference_moments: one sample of the references (ZMP, eCMP of eq. 14 with the desired
+      moments, CoM height, alpha^2 and alpha, phase, step; whether the sample lies past its
+      segment; its code); reference: the same without moments (eCMP = ZMP);
     - terminal: the conditions at t_f;
     - reverse_b{block}, _b1: the reverse-time omega/DCM recursion (eqs. 10, 11, 16, 17);
     - with an MPC, mpc_ends, mpc_backward_b{block}, _b1, mpc_forward_b{block}, _b1: the Riccati
@@ -498,7 +499,8 @@ def c_stages(n_steps: int, mpc_horizon: int = 0, block: int = C_BLOCK, descent: 
     with_mpc = bool(mpc_horizon)
     stages = {"segments": ca.Function("tvdcm_segments", [window, params], segment_table(n_steps, descent)(window, params),
                                       ["window", "params"], ["table", "breaks", "samples"]),
-              "reference": _renamed(reference_sample(), "tvdcm_reference"),
+              "reference": _renamed(reference_sample(with_moments=False), "tvdcm_reference"),
+              "reference_moments": _renamed(reference_sample(), "tvdcm_reference_moments"),
               "terminal": _terminal_function(n_steps),
               "outputs_b1": _output_block(1, with_mpc, with_code=True)}
     for b in sorted({int(block), 1}):

@@ -44,8 +44,10 @@ from tvdcm_ocp.references.footsteps import FootstepPlan, Side
 HEADER_SIZE = 13
 STEP_SIZE = 7
 PARAM_NAMES = ("dt", "com_height", "mass", "zmp_ds_end", "zmp_ss_end")
-# segment table rows: start time, duration, ZMP start/end, CoM height start/end, phase kind, step
-_ROWS = ("t0", "T", "p0x", "p0y", "p0z", "p1x", "p1y", "p1z", "z0", "z1", "kind", "step")
+# segment table rows: start time, end time (the next break), 1 / duration, ZMP start and change,
+# CoM height start and change, the change per duration and per duration^2, phase kind, step: the
+# per-segment constants of the per-sample polynomials, computed once per segment
+_ROWS = ("t0", "t1", "inv_T", "p0x", "p0y", "p0z", "dpx", "dpy", "dpz", "z0", "dz", "dz_T", "dz_T2", "kind", "step")
 N_ROWS = len(_ROWS)
 
 
@@ -93,15 +95,16 @@ def _point(pose, forward):
 
 @lru_cache(maxsize=None)
 def segment_table(n_steps: int, descent: float = 0.0) -> ca.Function:
-    """Footstep window -> per-segment table (12, 2S + 2), the breaks (1, 2S + 3) [s] and the
+    """Footstep window -> per-segment table (15, 2S + 2), the breaks (1, 2S + 3) [s] and the
     sample count floor(duration / dt + 1e-9) + 1 (:func:`n_samples`, as a float).
 
     descent: the fraction of a step down the CoM descends in the single support swinging onto it
     (:func:`~tvdcm_ocp.references.com_height.single_support_end_height`); 0 gives the graph without it.
 
-    Columns are segments in time order; rows: t0, T, ZMP start (3), ZMP end (3), CoM height start
-    and end [m], phase kind (0 double, 1 single), step index (-1 final). Breaks are the
-    cumulative phase times summed in the same order as ``FootstepPlan.phases``.
+    Columns are segments in time order; rows: t0, t1 (the next break) [s], 1 / T [1/s], ZMP start
+    (3) and change (3) [m], CoM height start and change [m], the change per T [m/s] and per T^2
+    [m/s^2], phase kind (0 double, 1 single), step index (-1 final). Breaks are the cumulative
+    phase times summed in the same order as ``FootstepPlan.phases``.
     """
     if int(n_steps) != n_steps or n_steps < 0:
         raise ValueError(f"n_steps must be a non-negative integer, got {n_steps}")
@@ -124,7 +127,10 @@ def segment_table(n_steps: int, descent: float = 0.0) -> ca.Function:
 
     def segment(duration, p_end, z_end, kind, step):
         nonlocal t, p, z
-        cols.append(ca.vertcat(t, duration, p, p_end, z, z_end, kind, step))
+        # a zero-length hold is only ever looked up at its start, where both ends coincide
+        inv = 1.0 / ca.fmax(duration, 1e-9)
+        dz = z_end - z
+        cols.append(ca.vertcat(t, t + duration, inv, p, p_end - p, z, dz, dz * inv, (dz * inv) * inv, kind, step))
         t = t + duration
         p, z = p_end, z_end
 
@@ -155,62 +161,63 @@ def segment_table(n_steps: int, descent: float = 0.0) -> ca.Function:
 
 
 @lru_cache(maxsize=None)
-def _sample_function() -> ca.Function:
+def _sample_function(with_moments: bool = True) -> ca.Function:
     """One sample: segment column, sample index k, params and desired moments -> the references.
 
     t = k dt; the ZMP (C1 cubic), CoM height (C2 quintic), the eCMP of eq. 14, alpha^2 of eq. 13,
     alpha, phase and step of the segment; ``next`` = 1 where t lies at or past the segment's end
-    (the sample belongs to a later segment: t0 + T is the next break, summed as the table sums it);
+    (the sample belongs to a later segment: t1 is the next break);
     ``code`` = 0 where admissible, 3 where the CoM is not above the eCMP, 4 where it falls faster
-    than free fall (zdd + g <= 0), the C planner's status codes.
+    than free fall (zdd + g <= 0), the C planner's status codes. Without ``with_moments`` the
+    moments input is unused and the eCMP is the ZMP: the numbers of zero moments (zmp + 0 scale
+    is zmp), without eq. 14's divisions.
     """
     col, k = ca.SX.sym("segment", N_ROWS), ca.SX.sym("k")
     params, tau = ca.SX.sym("params", len(PARAM_NAMES)), ca.SX.sym("moments", 2)
     t = k * params[0]  # time_grid: dt * arange(n)
-    t0, duration = col[0], col[1]
-    p0, p1, z0, z1 = col[2:5], col[5:8], col[8], col[9]
-    tau_local = t - t0
-    # A zero-length hold is only ever looked up at its start, where both ends coincide.
-    dur = ca.fmax(duration, 1e-9)
-    s = ca.fmin(ca.fmax(tau_local / dur, 0.0), 1.0)
-    zmp = p0 + (p1 - p0) * (s * s * (3.0 - 2.0 * s))  # zero-velocity Hermite cubic
-    dz = z1 - z0  # zero-velocity, zero-acceleration Hermite quintic
-    z = z0 + dz * (s**3 * (10.0 + s * (-15.0 + 6.0 * s)))
-    zd = dz * (s**2 * (30.0 + s * (-60.0 + 30.0 * s))) / dur
-    zdd = dz * (s * (60.0 + s * (-180.0 + 120.0 * s))) / (dur * dur)
-    scale = 1.0 / (params[2] * (GRAVITY + zdd))  # eq. 14 (ecmp_from_zmp's operations)
-    ecmp = ca.vertcat(zmp[0] + tau[1] * scale, zmp[1] - tau[0] * scale, zmp[2])
+    t0, t1, inv = col[0], col[1], col[2]
+    p0, dp, z0, dz, dz_t, dz_t2 = col[3:6], col[6:9], col[9], col[10], col[11], col[12]
+    s = ca.fmin(ca.fmax((t - t0) * inv, 0.0), 1.0)
+    zmp = p0 + dp * (s * s * (3.0 - 2.0 * s))  # zero-velocity Hermite cubic
+    z = z0 + dz * (s**3 * (10.0 + s * (-15.0 + 6.0 * s)))  # zero-velocity, zero-acceleration quintic
+    zd = dz_t * (s**2 * (30.0 + s * (-60.0 + 30.0 * s)))
+    zdd = dz_t2 * (s * (60.0 + s * (-180.0 + 120.0 * s)))
+    ecmp = zmp
+    if with_moments:
+        scale = 1.0 / (params[2] * (GRAVITY + zdd))  # eq. 14 (ecmp_from_zmp's operations)
+        ecmp = ca.vertcat(zmp[0] + tau[1] * scale, zmp[1] - tau[0] * scale, zmp[2])
     alpha2 = alpha_squared(z, zdd, ecmp[2])  # eq. 13
     code = ca.if_else(z - ecmp[2] > 0, ca.if_else(zdd + GRAVITY > 0, 0.0, 4.0), 3.0)
     return ca.Function("reference_sample", [col, k, params, tau],
-                       [t, zmp, ecmp, ca.vertcat(z, zd, zdd), alpha2, ca.sqrt(alpha2), col[10], col[11],
-                        t >= t0 + duration, code],
+                       [t, zmp, ecmp, ca.vertcat(z, zd, zdd), alpha2, ca.sqrt(alpha2), col[13], col[14],
+                        t >= t1, code],
                        ["segment", "k", "params", "moments"],
                        ["t", "zmp", "ecmp", "com_height", "alpha2", "alpha", "phase", "step_index", "next", "code"])
 
 
-def reference_sample() -> ca.Function:
-    """The per-sample SX Function: segment column (12,) of :func:`segment_table`, sample index k,
+def reference_sample(with_moments: bool = True) -> ca.Function:
+    """The per-sample SX Function: segment column (15,) of :func:`segment_table`, sample index k,
     params (5,) and desired moments (tau_x, tau_y) [N m] -> t [s], zmp (3), ecmp (3, eq. 14),
-    com_height (3) z, zd, zdd, alpha2 (eq. 13), alpha, phase, step_index, next, code."""
-    return _sample_function()
+    com_height (3) z, zd, zdd, alpha2 (eq. 13), alpha, phase, step_index, next, code.
+    ``with_moments`` False: the same for zero moments (the moments input unused)."""
+    return _sample_function(bool(with_moments))
 
 
 def _column_indices() -> ca.Function:
-    """Segment j -> flat indices 12 j + (0..11) of its column in the column-major table."""
+    """Segment j -> flat indices 15 j + (0..14) of its column in the column-major table."""
     j = ca.SX.sym("segment")
     return ca.Function("segment_column", [j], [N_ROWS * j + ca.DM(np.arange(N_ROWS))], ["segment"], ["index"])
 
 
 def gather_segments(table: ca.MX, breaks: ca.MX, t: ca.MX) -> ca.MX:
-    """Columns of ``table`` (12, M) selected per sample time ``t`` (1, n) -> (12, n).
+    """Columns of ``table`` (15, M) selected per sample time ``t`` (1, n) -> (15, n).
 
     The segment holding t is the last one starting at or before t, clamped to [0, M - 1]: the
     rule of ``numpy.searchsorted(breaks, t, side="right") - 1`` (ties go to the later segment).
     """
     n = t.shape[1]
     segment = ca.low(breaks.T, t, {"lookup_mode": "binary"})  # (1, n)
-    index = _column_indices().map(n)(segment)  # (12, n)
+    index = _column_indices().map(n)(segment)  # (15, n)
     return ca.reshape(ca.vec(table)[ca.vec(index)], N_ROWS, n)
 
 

@@ -5,8 +5,9 @@
  * Functions the Python planner maps and iterates), static inline in this translation unit so that
  * the compiler inlines them into these loops:
  *   1. tvdcm_segments: the segment table, breaks and the sample count n of the request;
- *   2. k = 0 .. n - 1: tvdcm_reference in the sample's segment (the first whose end lies after t_k:
- *      the stage says when t_k lies past its segment's end);
+ *   2. k = 0 .. n - 1: tvdcm_reference (tvdcm_reference_moments with desired moments) in the
+ *      sample's segment (the first whose end lies after t_k: the stage says when t_k lies past its
+ *      segment's end);
  *   3. tvdcm_terminal at t_f, then from t_f down, block by block, tvdcm_reverse_b*: omega and the
  *      DCM by reverse-time RK2 (eqs. 10, 11, 16, 17);
  *   4. with an MPC window (TVDCM_MPC_HORIZON > 0): its ends, the backward Riccati sweep and the
@@ -26,7 +27,7 @@
 
 #define WINDOW_SIZE (13 + 7 * TVDCM_N_STEPS)
 #define CAP TVDCM_CAPACITY
-#define N_ROWS 12 /* rows of a segment column */
+#define N_ROWS TVDCM_SEGMENT_ROWS /* rows of a segment column */
 #define MIN_SAMPLES (TVDCM_MPC_HORIZON + 1 > 3 ? TVDCM_MPC_HORIZON + 1 : 3)
 /* offsets into the packed request (see the header) */
 #define PARAMS WINDOW_SIZE
@@ -175,20 +176,28 @@ static int segments(tvdcm_planner* pl, tvdcm_plan_result* plan, int n_moments) {
 }
 
 /* The references of every sample, segment by segment: sample k's is the first segment (from the
- * previous sample's) that does not end at or before t_k (the last one takes the rest). */
+ * previous sample's) that does not end at or before t_k (the last one takes the rest). Without
+ * desired moments the stage without eq. 14's offset (its numbers for zero moments). */
+#define REFERENCES_LOOP(stage, MOMENTS)                                                                      \
+  for (k = 0; k < pl->n; ++k) {                                                                              \
+    const double index = (double)k;                                                                          \
+    for (;;) {                                                                                               \
+      ARGS(pl->table + N_ROWS * j, &index, pl->in + PARAMS, MOMENTS);                                        \
+      RESULTS(plan->t + k, REF_ZMP(k), REF_ECMP(k), plan->com_height_ref[k], pl->alpha2 + k, plan->alpha + k, \
+              plan->phase + k, plan->step_index + k, pl->next, pl->code + k);                                \
+      RUN(stage);                                                                                            \
+      if (pl->next[0] == 0.0 || j == TVDCM_N_SEGMENTS - 1) break;                                            \
+      ++j;                                                                                                   \
+    }                                                                                                        \
+  }
+
 static int references(tvdcm_planner* pl, tvdcm_plan_result* plan) {
   static const double no_moments[2] = {0.0, 0.0};
   int k, j = 0;
-  for (k = 0; k < pl->n; ++k) {
-    const double index = (double)k;
-    for (;;) {
-      ARGS(pl->table + N_ROWS * j, &index, pl->in + PARAMS, pl->moments ? pl->moments + 2 * k : no_moments);
-      RESULTS(plan->t + k, REF_ZMP(k), REF_ECMP(k), plan->com_height_ref[k], pl->alpha2 + k, plan->alpha + k,
-              plan->phase + k, plan->step_index + k, pl->next, pl->code + k);
-      RUN(tvdcm_reference);
-      if (pl->next[0] == 0.0 || j == TVDCM_N_SEGMENTS - 1) break;
-      ++j;
-    }
+  if (pl->moments) {
+    REFERENCES_LOOP(tvdcm_reference_moments, pl->moments + 2 * k)
+  } else {
+    REFERENCES_LOOP(tvdcm_reference, no_moments)
   }
   return first_code(pl);
 }
