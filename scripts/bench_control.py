@@ -35,7 +35,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 BASELINE = "ddd414e"  # the last commit before the compiled control tick
-TARGETS = {"full_tick_ms_median": 0.4, "real_time_factor": 3.0, "physics_hz": 1000.0, "control_hz": 500.0}
+TARGETS = {"full_tick_ms_median": 0.4, "real_time_factor": 3.0, "physics_hz": 1000.0, "control_hz": 500.0,
+           "walking_over_balance_tick": 1.2}
 STAGES = ("time_state", "time_terms", "time_reference", "time_build", "time_qp", "time_tick")
 STAGE_NAMES = {"time_state": "state_read", "time_terms": "pinocchio_terms",
                "time_reference": "contacts_reference_dcm", "time_build": "qp_assembly", "time_qp": "qp_solve",
@@ -50,6 +51,9 @@ VARIANTS = {
     "qpoases": {"backend": "qpoases", "blas": "1", "tree": None, "what": "this tree, qpOASES"},
     "proxqp": {"backend": "proxqp", "blas": "1", "tree": None, "what": "this tree, proxqp"},
     "osqp": {"backend": "osqp", "blas": "1", "tree": None, "what": "this tree, OSQP"},
+    "walking": {"backend": "daqp", "blas": "1", "tree": None, "scenario": "walk",
+                "what": "this tree walking: the Fig. 6 walk's every_tick variant (gait, preview re-plans, the MPC "
+                        "re-solved every tick, swing and contact schedule) over its first footsteps"},
 }
 BEHAVIOUR = ("survived", "com_drift_end_m", "com_max_excursion_m", "dcm_error_max_m", "dcm_error_rms_m",
              "force_tracking_rms_N", "qp_failures", "fallbacks")
@@ -104,6 +108,8 @@ def worker(args) -> None:
 
     balance.run_closed_loop = timed_loop
     mujoco_sim.Simulator.state = state
+    if args.scenario == "walk":
+        return walk_worker(args)
     spec = balance.parse(Section({"name": "bench", "kind": "balance", "duration": args.duration, "frames": False,
                                   "sim": {"visual_meshes": False}, "wbc": {"backend": args.backend},
                                   "pushes": [{"time": 1.0, "delta_velocity": [0.2, 0.0, 0.0]}]}, ""))
@@ -119,10 +125,41 @@ def worker(args) -> None:
     print("RESULT " + json.dumps(out))
 
 
+WALK_STEPS = 3  # footsteps of the walking variant's Fig. 6 walk (up the first block and onto the second)
+
+
+def walk_worker(args) -> None:
+    """The walking variant: configs/fig6_cinder_blocks.yaml's every_tick walk (the MPC re-solved
+    from the measured DCM on every tick) cut to WALK_STEPS footsteps, BLAS on 1 thread."""
+    import tvdcm_ocp
+    from tvdcm_ocp.experiments.config_file import load_yaml
+    from tvdcm_ocp.experiments.schema import Section
+    from tvdcm_ocp.experiments.walk import parse
+    from tvdcm_ocp.sim import loop
+    from tvdcm_ocp.sim.walking import simulate_walk
+
+    loop.BLAS_THREADS = 1
+    data = load_yaml(ROOT / "configs/fig6_cinder_blocks.yaml").data
+    data["footsteps"]["generator"]["n_steps"] = WALK_STEPS
+    data["video"] = {"enabled": False}
+    data["sim"]["visual_meshes"] = False
+    _, variants, _ = parse(Section(data, ""))
+    setup = dict(variants)["every_tick"]
+    result = simulate_walk(setup)  # the kernels are built before the loop starts: its times are the loop's
+    run = result.loop
+    log, steps = run.log, max(1, round(run.sim_time / setup.sim.timestep))
+    print("RESULT " + json.dumps({
+        "module": str(Path(tvdcm_ocp.__file__).parent), "stages": {k: log[k].tolist() for k in STAGES if k in log},
+        "sim_time": run.sim_time, "loop_wall_s": run.wall_time, "loop_cpu_s": run.cpu_time,
+        "physics_ms_per_step": run.physics_time / steps * 1e3, "blas_threads_in_loop": [],
+        "mpc_ms": float(np.median(result.controller.mpc_wall_time) * 1e3),
+        "behaviour": {"survived": run.survived, "outcome": run.outcome}}))
+
+
 def run_worker(name: str, duration: float, trees: dict) -> dict:
     v = VARIANTS[name]
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--backend", v["backend"], "--blas", v["blas"],
-           "--duration", str(duration)]
+           "--duration", str(duration), "--scenario", v.get("scenario", "balance")]
     if v["tree"]:
         cmd += ["--tree", trees[v["tree"]]]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
@@ -206,6 +243,8 @@ def summarize(name: str, runs: list[dict], duration: float) -> dict:
     out["blas_threads_in_loop"] = runs[0]["blas_threads_in_loop"]
     out["behaviour"] = runs[0]["behaviour"]
     out["behaviour_same_every_round"] = all(r["behaviour"] == runs[0]["behaviour"] for r in runs)
+    if "mpc_ms" in runs[0]:
+        out["mpc_ms"] = float(np.median([r["mpc_ms"] for r in runs]))
     return out
 
 
@@ -220,6 +259,7 @@ def main() -> int:
     ap.add_argument("--backend", default="daqp", help=argparse.SUPPRESS)
     ap.add_argument("--blas", default="1", help=argparse.SUPPRESS)
     ap.add_argument("--tree", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--scenario", default="balance", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         worker(args)
@@ -270,6 +310,15 @@ def main() -> int:
             "full_tick_ms_median": best["median_ms"]["full_tick"] <= TARGETS["full_tick_ms_median"],
             "real_time_factor": best["real_time_factor"]["median"] >= TARGETS["real_time_factor"],
             "real_time_factor_cpu": best["real_time_factor_cpu"]["median"] >= TARGETS["real_time_factor"]}
+        if "walking" in variants:
+            walk = variants["walking"]
+            ratio = walk["median_ms"]["full_tick"] / best["median_ms"]["full_tick"]
+            out["walking_over_balance_tick"] = {
+                "full_tick": ratio, "p90": walk["p90_ms"]["full_tick"] / best["p90_ms"]["full_tick"],
+                "by_stage": {k: walk["median_ms"][k] / best["median_ms"][k] for k in walk["median_ms"]
+                             if k in best["median_ms"] and best["median_ms"][k] > 0},
+                "every_tick_mpc_ms_median": walk.get("mpc_ms")}
+            out["meets_targets"]["walking_over_balance_tick"] = ratio <= TARGETS["walking_over_balance_tick"]
         if "baseline" in variants:
             base = variants["baseline"]
             out["full_tick_speedup_vs_baseline"] = base["median_ms"]["full_tick"] / best["median_ms"]["full_tick"]

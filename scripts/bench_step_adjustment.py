@@ -37,8 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from tvdcm_ocp._atomic import atomic_write
-from tvdcm_ocp.control.walking import controller as walking_controller
-from tvdcm_ocp.control.walking import step_adjustment
+from tvdcm_ocp.control.walking.adjusting import StepAdjusting
 from tvdcm_ocp.experiments.config_file import load_yaml
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.experiments.walk import parse
@@ -61,19 +60,20 @@ def timed_walk(setup):
     """The walk, with (walk time, wall time [s], searched) of every call of the controller's
     adjustment step; searched: the step QP ran in it (the adjuster's search count moved)."""
     calls = []
-    adjust = walking_controller.WalkingController._adjust
+    adjust = StepAdjusting.__call__
 
-    def wrapped_adjust(self, t, m, tau):
+    def wrapped_adjust(self, *args):
         before = self.adjuster.searches
         start = time.perf_counter()
-        adjust(self, t, m, tau)
-        calls.append((t, time.perf_counter() - start, self.adjuster.searches > before))
+        out = adjust(self, *args)
+        calls.append((args[0], time.perf_counter() - start, self.adjuster.searches > before))
+        return out
 
-    walking_controller.WalkingController._adjust = wrapped_adjust
+    StepAdjusting.__call__ = wrapped_adjust
     try:
         result = simulate_walk(setup)
     finally:
-        walking_controller.WalkingController._adjust = adjust
+        StepAdjusting.__call__ = adjust
     return result, calls
 
 
@@ -82,42 +82,47 @@ REPLAYS = 20  # hot replays of each adjusting tick
 
 def hot_replays(setup) -> list[float]:
     """The walk again, each adjusting tick's adjustment step replayed REPLAYS times from the state
-    it started in (the controller's attributes, adjustment and capture logs, the gait's footsteps
-    restored; then the state the first call left): the median wall time [ms] per adjusting tick
-    with the caches warm. In the walk, the simulator's physics runs on the same core between two
-    ticks and evicts them; a robot's control thread shares its core with no physics (but does with
-    the whole-body QP, which these replays leave out), so the truth for a robot lies in between."""
-    adjust = walking_controller.WalkingController._adjust
+    it started in (the step adjustment's, the re-planner's and the log's attributes restored, the
+    walk's footsteps and swing passed in again; then the state the first call left): the median wall
+    time [ms] per adjusting tick with the caches warm. In the walk, the simulator's physics runs on
+    the same core between two ticks and evicts them; a robot's control thread shares its core with
+    no physics (but does with the whole-body QP, which these replays leave out), so the truth for a
+    robot lies in between."""
+    adjust = StepAdjusting.__call__
     hot: list[float] = []
 
-    def snapshot(ctrl):
-        state = dict(ctrl.__dict__)
-        return state, list(ctrl.adjustments), list(ctrl.capture_log), ctrl.gait.footsteps
+    def snapshot(step):
+        log = step.log
+        return (dict(step.__dict__), dict(step.replanner.__dict__), dict(log.__dict__), list(log.adjustments),
+                list(log.capture_log), set(log.refused_steps))
 
-    def restore(ctrl, saved):
-        state, adjustments, capture_log, footsteps = saved
-        ctrl.__dict__.clear()
-        ctrl.__dict__.update(state)
-        ctrl.adjustments, ctrl.capture_log, ctrl.gait.footsteps = list(adjustments), list(capture_log), footsteps
+    def restore(step, saved):
+        own, replanner, log, adjustments, capture_log, refused = saved
+        step.__dict__.update(own)
+        step.replanner.__dict__.update(replanner)
+        step.log.__dict__.update(log)
+        step.log.adjustments, step.log.capture_log, step.log.refused_steps = (list(adjustments), list(capture_log),
+                                                                            set(refused))
 
-    def replayed(self, t, m, tau):
-        before, n = snapshot(self), len(self.adjustments)
-        adjust(self, t, m, tau)
-        if len(self.adjustments) > n and self.adjustments[-1].status == "adjusted":
+    def replayed(self, *args):
+        before, n = snapshot(self), len(self.log.adjustments)
+        out = adjust(self, *args)
+        if len(self.log.adjustments) > n and self.log.adjustments[-1].status == "adjusted":
             after, walls = snapshot(self), []
             for _ in range(REPLAYS):
                 restore(self, before)
                 start = time.perf_counter()
-                adjust(self, t, m, tau)
+                adjust(self, *args)
                 walls.append(time.perf_counter() - start)
             restore(self, after)
             hot.append(float(np.median(walls)) * 1e3)
+        return out
 
-    walking_controller.WalkingController._adjust = replayed
+    StepAdjusting.__call__ = replayed
     try:
         simulate_walk(setup)
     finally:
-        walking_controller.WalkingController._adjust = adjust
+        StepAdjusting.__call__ = adjust
     return hot
 
 

@@ -140,3 +140,20 @@ def test_the_cycle_check_resolves_relative_imports_and_submodules_named_in_from_
         == {"tvdcm_ocp.control.walking.gait", "tvdcm_ocp.control.reference"}
     assert _imported_modules("tvdcm_ocp.control.walking", "from .swing import SwingParams\n") \
         == {"tvdcm_ocp.control.walking.swing"}
+
+
+# known debt, named so that it shrinks and nothing joins it: the whole-body controller's class and the
+# QP assembly's CasADi graph (issue 25)
+SIZE_EXCEPTIONS = {("control/wbc/controller.py", "WholeBodyController"), ("control/wbc/assembly.py", "assembly_function")}
+
+
+def test_no_class_in_control_is_over_200_lines_nor_any_function_over_60():
+    too_long = []
+    for path in sorted((PACKAGE / "control").rglob("*.py")):
+        where = str(path.relative_to(PACKAGE))
+        for node in ast.walk(ast.parse(path.read_text())):
+            limit = 200 if isinstance(node, ast.ClassDef) else 60 if isinstance(
+                node, (ast.FunctionDef, ast.AsyncFunctionDef)) else None
+            if limit and node.end_lineno - node.lineno + 1 > limit and (where, node.name) not in SIZE_EXCEPTIONS:
+                too_long.append(f"{where}:{node.lineno} {node.name} ({node.end_lineno - node.lineno + 1} lines)")
+    assert too_long == []

@@ -10,7 +10,8 @@ import pytest
 
 from tvdcm_ocp.codegen import CodegenOptions
 from tvdcm_ocp.control.walking.footstep_update import adjusted_plan
-from tvdcm_ocp.control.walking.step_adjustment import StepAdjuster, StepAdjustmentParams, time_budget
+from tvdcm_ocp.control.walking.step_adjustment import StepAdjuster, StepAdjustmentParams
+from tvdcm_ocp.control.walking.touchdown import Candidate, time_budget
 from tvdcm_ocp.control.walking.surfaces import flat_on
 from tvdcm_ocp.control.walking.swing import RetargetedSwing, SwingTrajectory
 from tvdcm_ocp.errors import ConfigError
@@ -33,7 +34,7 @@ def adjuster(**kw) -> StepAdjuster:
 def solve(adj, e, terrain=None, feet=(FOOT1, FOOT2), prior=np.zeros(4), dcm=(STANCE.x, STANCE.y)):
     """The QP for one step time; the predicted DCM defaults to a point on the stance sole."""
     best, n, reason = adj.solve(STANCE, Side.RIGHT, feet, prior, B,
-                                [(1.0, np.asarray(e, float), 0.0, np.asarray(dcm, float))], terrain)
+                                [Candidate(1.0, tuple(map(float, e)), 0.0, tuple(map(float, dcm)))], terrain)
     return best, reason
 
 
@@ -245,7 +246,7 @@ def test_the_compiled_search_finds_every_step_times_qp_optimum(steps):
     for terrain in (None, Terrain((block,), 1.0)):
         for _ in range(8):
             E = rng.uniform(-0.3, 0.3, (5, 2))
-            candidates = [(0.6 + 0.1 * i, E[i], 0.01 * i, np.array([STANCE.x, STANCE.y])) for i in range(5)]
+            candidates = [Candidate(0.6 + 0.1 * i, tuple(E[i]), 0.01 * i, (STANCE.x, STANCE.y)) for i in range(5)]
             args = (STANCE, Side.RIGHT, (FOOT1, FOOT2), rng.uniform(-0.02, 0.02, 4), B, candidates, terrain)
             a, b = compiled.solve(*args)[0], python.solve(*args)[0]
             assert (a is None) == (b is None)
@@ -315,7 +316,7 @@ def test_a_surface_without_a_feasible_foothold_is_refused_by_the_compiled_search
     terrain = Terrain((Box((0.35, -0.085), (0.12, 2.0), 0.1, name="beam"),), 1.0)
     for options in (CodegenOptions(), VM):
         adj = StepAdjuster(StepAdjustmentParams(enabled=True, surface_margin=0.02, timings=3), SOLE, options)
-        candidates = [(0.8 + 0.1 * i, np.array([0.06, 0.0]), 0.0, np.array([STANCE.x, STANCE.y])) for i in range(3)]
+        candidates = [Candidate(0.8 + 0.1 * i, (0.06, 0.0), 0.0, (STANCE.x, STANCE.y)) for i in range(3)]
         best, n_qps, reason = adj.solve(STANCE, Side.RIGHT, (FOOT1, FOOT2), np.zeros(4), B, candidates, terrain)
         assert best is None and n_qps >= 3
         assert "straddle" in reason or "QP" in reason

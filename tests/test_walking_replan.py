@@ -31,14 +31,14 @@ def test_replanning_from_a_perturbed_dcm_starts_there_and_keeps_the_commanded_vr
     walker(DS + 0.01, _standing())  # lift-off
     t = DS + 0.9 * SS
     tau = walker.plan_time(t)
-    ref = walker._sampler.reference(tau)
+    ref = walker.replanner.sampler.reference(tau)
     # the robot is pushed: 3 cm ahead of the plan and moving 0.1 m/s faster sideways
     com = ref.dcm + np.array([0.03, 0.0, 0.0])
     com_vel = np.array([0.0, 0.1, 0.0])
     vrp_cmd = walker.plan.vrp[int(round(tau / walker.plan.dt))] + np.array([0.01, -0.005, 0.0])
     m = _measurement(com, com_vel, FS.steps[0].pose.position, 300.0, vrp_cmd)
     xi, xi_dot = walker.measured_dcm(m, tau)
-    omega, omega_dot = walker._omega_now(tau)
+    omega, omega_dot = walker.replanner.omega_now(tau)
     rate_old = omega - omega_dot / omega
     target = walker(t, m)  # touchdown -> replan
     assert len(walker.replans) == 2 and walker.plan_start == pytest.approx(t)

@@ -69,9 +69,14 @@ def test_omega_bounds_keep_the_nominal_plan_while_the_bounds_hold_and_enforce_th
     loose, steps = _step_down_controller(OmegaBounds(rho=2.5, beta=2.0))
     com0 = np.array([0.0, 0.0, 0.76])
     xi, xi_dot = com0 + np.array([0.01, 0.0, 0.0]), np.zeros(3)
-    assert loose._height_plan(0.0, steps, com0, xi, xi_dot) is None and loose.height_replans == []
+    variant, planner = loose.replanner.variant, loose.replanner.planner_for(steps)
+    nominal, checked = variant.plan(0.0, planner, steps, com0, xi, xi_dot)
+    assert checked and loose.height_replans == []  # the compiled planner's plan, untouched
+    expected = planner.plan(steps, loose.params.planner, com0=com0, dcm0=xi, dcm_dot0=xi_dot)
+    assert np.array_equal(nominal.dcm, expected.dcm) and np.array_equal(nominal.omega, expected.omega)
     tight, _ = _step_down_controller(OmegaBounds(rho=3.4, beta=11.5))
-    plan = tight._height_plan(0.0, steps, com0, xi, xi_dot)
+    plan, checked = tight.replanner.variant.plan(0.0, tight.replanner.planner_for(steps), steps, com0, xi, xi_dot)
+    assert not checked
     (replan,) = tight.height_replans
     assert replan.active["rho"] > 0 and replan.active["beta"] > 0
     lam = plan.omega**2 - plan.omega_dot  # the plan's omega is the NLP's (same RK2, same omega_f)

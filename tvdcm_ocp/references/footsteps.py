@@ -114,19 +114,13 @@ class FootPose:
         return np.array([(x, y, self.z) for x, y in self.sole_xy(sole)])
 
     def sole_xy(self, sole: SoleGeometry) -> tuple[tuple[float, float], ...]:
-        """The corners of :meth:`sole_corners` in the ground plane, as floats (4 × (x, y)) [m]: the
-        per-tick checks (footstep validation, step adjustment) stay clear of small-array overheads.
-        Kept for the last sole asked (a pose is immutable): a step adjustment validates the same
-        footholds in the walk's plan and again in its preview."""
-        cached = self.__dict__.get("_sole_xy")
-        if cached is not None and cached[0] is sole:
-            return cached[1]
-        c, s, w, x, y = math.cos(self.yaw), math.sin(self.yaw), 0.5 * sole.width, self.x, self.y
-        back, front = -sole.heel, sole.toe
-        corners = ((x + c * back - s * -w, y + s * back + c * -w), (x + c * front - s * -w, y + s * front + c * -w),
-                   (x + c * front - s * w, y + s * front + c * w), (x + c * back - s * w, y + s * back + c * w))
-        object.__setattr__(self, "_sole_xy", (sole, corners))
-        return corners
+        """The corners of :meth:`sole_corners` in the ground plane, counter-clockwise from the back
+        right, as floats (4 × (x, y)) [m]: footstep validation and the step adjustment's checks
+        run on control ticks, where small numpy arrays cost more than the arithmetic."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        w = 0.5 * sole.width
+        return tuple((self.x + c * f - s * lat, self.y + s * f + c * lat)
+                     for f, lat in ((-sole.heel, -w), (sole.toe, -w), (sole.toe, w), (-sole.heel, w)))
 
     def sole_center(self, sole: SoleGeometry) -> np.ndarray:
         return self.point(sole.center_offset)
@@ -140,26 +134,6 @@ class Footstep:
     pose: FootPose
     ds_duration: float
     ss_duration: float
-
-
-_NEW = object.__new__
-
-
-def pose_of(x: float, y: float, z: float, yaw: float) -> FootPose:
-    """``FootPose(x, y, z, yaw)`` at a third of the frozen constructor's cost (which checks nothing
-    either): footholds are rebuilt on the control tick of a step adjustment."""
-    pose = _NEW(FootPose)
-    fields = pose.__dict__
-    fields["x"], fields["y"], fields["z"], fields["yaw"] = x, y, z, yaw
-    return pose
-
-
-def footstep_of(side: Side, pose: FootPose, ds_duration: float, ss_duration: float) -> Footstep:
-    """``Footstep(side, pose, ds_duration, ss_duration)``, as :func:`pose_of`."""
-    step = _NEW(Footstep)
-    fields = step.__dict__
-    fields["side"], fields["pose"], fields["ds_duration"], fields["ss_duration"] = side, pose, ds_duration, ss_duration
-    return step
 
 
 @dataclass(frozen=True)
@@ -194,13 +168,11 @@ def mean_yaw(a: float, b: float) -> float:
 def _overlap(a, b) -> bool:
     """Separating-axis test for two parallelograms (sole rectangles) given as corner sequences
     ((x, y, ...), ...) in order: the normals of their first two edges are every axis to try."""
-    (a0x, a0y, *_), (a1x, a1y, *_), (a2x, a2y, *_), (a3x, a3y, *_) = a
-    (b0x, b0y, *_), (b1x, b1y, *_), (b2x, b2y, *_), (b3x, b3y, *_) = b
-    for ex, ey in ((a1x - a0x, a1y - a0y), (a2x - a1x, a2y - a1y), (b1x - b0x, b1y - b0y), (b2x - b1x, b2y - b1y)):
-        # projections on the edge's normal (-ey, ex), unrolled: this runs per footstep on adjusting ticks
-        pa0, pa1, pa2, pa3 = ex * a0y - ey * a0x, ex * a1y - ey * a1x, ex * a2y - ey * a2x, ex * a3y - ey * a3x
-        pb0, pb1, pb2, pb3 = ex * b0y - ey * b0x, ex * b1y - ey * b1x, ex * b2y - ey * b2x, ex * b3y - ey * b3x
-        if max(pa0, pa1, pa2, pa3) < min(pb0, pb1, pb2, pb3) or max(pb0, pb1, pb2, pb3) < min(pa0, pa1, pa2, pa3):
+    for p, q in ((a[0], a[1]), (a[1], a[2]), (b[0], b[1]), (b[1], b[2])):
+        ex, ey = q[0] - p[0], q[1] - p[1]  # an edge; its normal is (-ey, ex)
+        pa = [ex * c[1] - ey * c[0] for c in a]
+        pb = [ex * c[1] - ey * c[0] for c in b]
+        if max(pa) < min(pb) or max(pb) < min(pa):
             return False
     return True
 
@@ -241,16 +213,16 @@ class FootstepPlan:
         corners = {Side.LEFT: self.initial_left.sole_xy(self.sole), Side.RIGHT: self.initial_right.sole_xy(self.sole)}
         if _overlap(corners[Side.LEFT], corners[Side.RIGHT]):
             raise ConfigError("footsteps.initial", "left and right soles overlap")
-        self._check_steps(0, corners)
+        self._check_steps(corners)
 
-    def _check_steps(self, first: int, corners: dict) -> None:
-        """Validate the footsteps from ``first`` on; ``corners``: both soles' corners before it."""
-        for i in range(first, len(self.steps)):
+    def _check_steps(self, corners: dict) -> None:
+        """Validate the footsteps; ``corners``: both soles' corners at the start."""
+        for i in range(len(self.steps)):
             step = self.steps[i]
             if not isinstance(step.side, Side):
                 raise ConfigError(f"footsteps.steps[{i}].side", f"must be 'left' or 'right', got {step.side!r}")
             if not (step.pose.is_finite() and _is_positive(step.ds_duration) and _is_positive(step.ss_duration)):
-                field = f"footsteps.steps[{i}]"  # the message only on failure: this runs on adjustment ticks
+                field = f"footsteps.steps[{i}]"
                 step.pose.validated(field)
                 _check_positive(f"{field}.ds_duration", step.ds_duration)
                 _check_positive(f"{field}.ss_duration", step.ss_duration)
@@ -259,52 +231,19 @@ class FootstepPlan:
     def ahead(self, first: int, left: FootPose, right: FootPose, count: int, final_hold: float) -> "FootstepPlan":
         """The plan seen from footstep ``first`` with the feet at ``left``, ``right``: footsteps
         ``first`` .. ``first + count - 1``, this plan's final double support, then ``final_hold``
-        [s]. Equal to the constructor's plan of the same fields and validated as it validates,
-        where it can differ from this plan: the two feet, the hold, and each footstep placed while
-        the other foot is still where it starts (the other footsteps this plan checked against the
-        same soles when it was built)."""
+        [s] (validated by the constructor)."""
         if not 0 <= first <= len(self.steps):
             raise ValueError(f"first footstep {first} outside 0 .. {len(self.steps)}")
-        steps = self.steps[first:first + count]
-        plan = FootstepPlan._unchecked(left, right, steps, self.sole, self.final_ds_duration, final_hold)
-        left.validated("footsteps.initial.left")
-        right.validated("footsteps.initial.right")
-        hold = _check_finite("footsteps.final_hold", final_hold)
-        if hold < 0:
-            raise ConfigError("footsteps.final_hold", f"must be non-negative, got {hold:g}")
-        corners = {Side.LEFT: left.sole_xy(self.sole), Side.RIGHT: right.sole_xy(self.sole)}
-        if _overlap(corners[Side.LEFT], corners[Side.RIGHT]):
-            raise ConfigError("footsteps.initial", "left and right soles overlap")
-        stepped = set()  # sides that have stepped: from then on the other side's checks are this plan's
-        for i, step in enumerate(steps):
-            if step.side.other not in stepped:
-                corners[step.side] = _landing(i, step, self.sole, corners)
-            stepped.add(step.side)
-            if len(stepped) == 2:
-                break
-        return plan
-
-    @staticmethod
-    def _unchecked(left, right, steps: tuple, sole, final_ds_duration, final_hold) -> "FootstepPlan":
-        """The plan of these fields without the constructor's checks: the caller checks what is new."""
-        plan = object.__new__(FootstepPlan)
-        plan.__dict__.update(initial_left=left, initial_right=right, steps=steps, sole=sole,
-                             final_ds_duration=final_ds_duration, final_hold=final_hold)  # frozen: not via setattr
-        return plan
+        return FootstepPlan(left, right, self.steps[first:first + count], self.sole, self.final_ds_duration,
+                            final_hold)
 
     def replaced_from(self, first: int, steps) -> "FootstepPlan":
-        """This plan with its footsteps from index ``first`` on replaced by ``steps``, validated as the
-        constructor validates, for those footsteps only: the ones before are this plan's, checked when
-        it was built (a step adjustment changes the rest of a walk on a control tick)."""
+        """This plan with its footsteps from index ``first`` on replaced by ``steps`` (validated by
+        the constructor)."""
         if not 0 <= first <= len(self.steps):
             raise ValueError(f"first footstep {first} outside 0 .. {len(self.steps)}")
-        feet = {Side.LEFT: self.initial_left, Side.RIGHT: self.initial_right}
-        for step in self.steps[:first]:
-            feet[step.side] = step.pose
-        plan = FootstepPlan._unchecked(self.initial_left, self.initial_right, self.steps[:first] + tuple(steps),
-                                       self.sole, self.final_ds_duration, self.final_hold)
-        plan._check_steps(first, {side: pose.sole_xy(self.sole) for side, pose in feet.items()})
-        return plan
+        return FootstepPlan(self.initial_left, self.initial_right, self.steps[:first] + tuple(steps), self.sole,
+                            self.final_ds_duration, self.final_hold)
 
     @property
     def duration(self) -> float:
