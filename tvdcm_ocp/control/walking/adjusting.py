@@ -133,6 +133,7 @@ class StepAdjusting:
                          qp_time)
             return None
         _, x, residual, duration, surface = best
+        x = x.tolist()  # floats: the footholds are plain numbers
         if max(abs(x[0]), abs(x[1]), abs(x[2]), abs(x[3]), abs((duration - tick.ss_now) * 10.0)) < p.min_change:
             return None
         poses = (FootPose(feet[0].x + x[0], feet[0].y + x[1], surface.height, feet[0].yaw),)

@@ -46,29 +46,40 @@ class EveryTickMpc:
         self.horizon = params.mpc.horizon
         self.kernel = CompiledKernel.build(riccati_function(params.mpc.horizon), params.codegen)
         m = params.mpc
-        self.weights = np.array([m.vrp_weight, m.input_weight, m.terminal_dcm_weight, m.terminal_dcm_velocity_weight])
+        self.kernel(q=m.vrp_weight, r=m.input_weight, f_pos=m.terminal_dcm_weight, f_vel=m.terminal_dcm_velocity_weight,
+                    dt=params.planner.dt)  # the weights stay in the kernel's input buffers
         self.support: SupportRows | None = None  # the touch-down plan's polygons (12 ms to build)
         self.mpc_zmp_outside = math.nan
+        self._rows = None  # the plan's (omega, omega_dot, dcm_rk2, dcm_dot_rk2, vrp_rk2) per sample (n, 11)
+        self._version = -1  # the re-planner's plan they were packed from
 
     def installed(self, replanner: PreviewReplanner) -> None:
         if self.variant.support is None:
             self.support = SupportRows(replanner.plan, replanner.preview, 0.0)
 
+    def _window_rows(self, replanner: PreviewReplanner) -> np.ndarray:
+        """The current plan's samples as one (n, 11) array, repacked when the re-planner installs
+        another plan: a window is then two row gathers, not ten."""
+        if self._version != replanner.version:
+            p = replanner.plan
+            rows = np.empty((p.n, 11))
+            rows[:, 0], rows[:, 1] = p.omega, p.omega_dot
+            rows[:, 2:5], rows[:, 5:8], rows[:, 8:11] = p.extra["dcm_rk2"], p.extra["dcm_dot_rk2"], p.extra["vrp_rk2"]
+            self._rows, self._version = rows, replanner.version
+            self.kernel.inputs[self.kernel.names_in.index("dt")][...] = p.dt
+        return self._rows
+
     def reference(self, replanner: PreviewReplanner, tau: float, m: Measurement) -> DcmReference:
         start = time.perf_counter()
-        p, n = replanner.plan, self.horizon
+        p, n, rows = replanner.plan, self.horizon, self._window_rows(replanner)
         s = np.minimum(tau / p.dt + np.arange(n + 1), p.n - 1.0)
         i = np.minimum(s.astype(int), p.n - 2)
         w = (s - i)[:, None]
-
-        def window(a):
-            a = a if a.ndim == 2 else a[:, None]
-            return ((1 - w) * a[i] + w * a[i + 1]).T
-
-        omega, omega_dot = window(p.omega), window(p.omega_dot)
+        W = (1 - w) * rows[i] + w * rows[i + 1]  # (N+1, 11): linear between the plan's samples
+        omega, omega_dot = W[None, :, 0], W[None, :, 1]
+        rk2 = W[:, 2:5].T, W[:, 5:8].T, W[:, 8:11].T
         xi, xi_dot = replanner.measured_dcm(m, tau)
-        rk2 = window(p.extra["dcm_rk2"]), window(p.extra["dcm_dot_rk2"]), window(p.extra["vrp_rk2"])
-        u, _, _, vrp = self.kernel(omega, omega_dot, *rk2, xi, xi_dot, p.dt, *self.weights)
+        u, _, _, vrp = self.kernel(omega[0], omega_dot[0], *rk2, xi, xi_dot)
         u0, vrp = u[:, 0], np.asarray(vrp)
         constrained = self.variant.window_input(replanner.plan_start + tau, p, s, omega, omega_dot, rk2, xi, xi_dot,
                                                 vrp)
@@ -78,8 +89,7 @@ class EveryTickMpc:
         true = (self.variant.support or self.support).window(k)
         self.mpc_zmp_outside = float(true.violation(vrp[:2, :2].T - true.moment_offset)[0])
         h = self.control_period
-        ref = DcmReference(xi + xi_dot * h + 0.5 * u0 * h * h, xi_dot + u0 * h,
-                           float(omega[0, 0]), float(omega_dot[0, 0]))
+        ref = DcmReference(xi + xi_dot * h + 0.5 * u0 * h * h, xi_dot + u0 * h, float(W[0, 0]), float(W[0, 1]))
         self.log.mpc_wall_time.append(time.perf_counter() - start)  # window, measurement and solve
         return ref
 

@@ -40,6 +40,7 @@ class PreviewReplanner:
         self.sampler: PlanSampler | None = None
         self.plan_start = 0.0
         self.start_state = None  # (com, xi, xi_dot) the current plan started from
+        self.version = 0  # counts the plans installed: who keeps numbers of the plan compares it
         feet = [footsteps.initial_left, footsteps.initial_right]
         for i in range(len(footsteps.steps) + 1):  # build every kernel the walk needs before it starts
             self.planner_for(preview(footsteps, i, (feet[0], feet[1]), params.preview_steps))
@@ -90,4 +91,5 @@ class PreviewReplanner:
 
     def _install(self, plan: Plan, steps: FootstepPlan, start: float, checked: bool) -> None:
         self.plan, self.plan_start, self.preview = plan, start, steps
+        self.version += 1
         self.sampler = PlanSampler(plan.t, plan.dcm, plan.dcm_dot, plan.omega, plan.omega_dot, checked=checked)
