@@ -1,12 +1,12 @@
 """iCub (IIT; ``icub_reduced.urdf`` of example-robot-data): about 28 kg, 29 revolute joints (legs 2x6,
 torso 3, arms 2x7), torque limits from the URDF, posture ``half_sitting`` of ``icub.srdf``.
 
-The URDF's right-leg links have singular inertia tensors (a principal moment of 0): every principal
-moment is raised to 1e-4 kg m^2 (both engines see the repaired bodies). Its half_sitting has the
-soles pitched 0.063 rad when the root link is upright: the base is turned to level them; and its
-knees are bent 0.17 rad only, which leaves no reach for a step: the posture bends them 0.7 rad. Its root link has x pointing
-backwards and its chest y forward, so the pelvis and torso frames are those links turned to x
-forward, z up. The sole rectangle is the
+What the URDF lacks, made up here: its right-leg links have singular inertia tensors (a principal
+moment of 0), so every principal moment is raised to 1e-4 kg m^2 (both engines see the repaired
+bodies); its half_sitting has the soles pitched 0.063 rad when the root link is upright (the base
+is turned to level them) and bends the knees 0.17 rad only, which leaves no reach for a step (the
+posture bends them 0.7 rad); its root link has x pointing backwards and its chest y forward, so
+the pelvis and torso frames are those links turned to x forward, z up. The sole rectangle is the
 size of iCub's foot (the URDF's feet are meshes), the l_sole / r_sole origins 0.018 m behind the ankle.
 """
 

@@ -4,7 +4,8 @@
 
 The sole rectangle is the bounding box of the foot's collision mesh in the l_sole / r_sole frames
 (the URDF's feet are meshes). One link's inertia (RShoulderYawLink) violates the triangle
-inequality MuJoCo checks: the description floors the principal moments and repairs it. Armature and damping per joint group (the URDF has none).
+inequality MuJoCo checks: the description floors the principal moments and repairs it. Armature
+and damping per joint group (the URDF has none).
 """
 
 from __future__ import annotations
