@@ -118,6 +118,8 @@ def test_defaults_follow_the_robot_by_dynamic_similarity(name):
     assert d.contact.touchdown_force / (robot.mass * 9.81) == pytest.approx(60.0 / (talos.mass * 9.81), rel=1e-12)
     assert d.dcm.k_xi == pytest.approx(2.0 * rate, rel=1e-12)
     assert d.wbc.kp_swing_foot == pytest.approx(400.0 * rate**2, rel=1e-12)
+    # a force residual weighs as much against the acceleration tasks as for Talos: w m^2 is kept
+    assert d.wbc.w_linear_momentum * robot.mass**2 == pytest.approx(1.0 * talos.mass**2, rel=1e-12)
     assert d.fall.min_base_height < robot.geometry.base_height  # standing is not a fall
     if name == "talos":  # the reference robot gets its own tuning, bit for bit
         from tvdcm_ocp.control.walking.swing import SwingParams

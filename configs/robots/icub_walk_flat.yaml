@@ -11,7 +11,7 @@ footsteps:
   final_ds_duration: 0.32
   final_hold: 1.0
 terrain: {friction: 0.8}
-planner: {dt: 0.005, com_height: 0.44, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}, backend: compiled}
+planner: {dt: 0.005, com_height: 0.42, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}, backend: compiled}
 mpc: {horizon: 100, vrp_weight: 1.0, input_weight: 1.0e-4, terminal_dcm_weight: 1.0e+6}
 walking: {replan: double_support, preview_steps: 3}
 sim: {cone: elliptic, impratio: 10.0}

@@ -1,7 +1,8 @@
 # romeo over Talos's Fig. 6 cinder-block course (configs/fig6_cinder_blocks.yaml) scaled by the leg
 # length ratio lambda = 0.865: blocks 0.065 / 0.13 m high (0.075 / 0.15 lambda), stride 0.26 m (0.30 lambda),
-# block edges midway between footholds (the soles centred on the tops); CoM height 0.61 m (0.924 of
-# the standing one, as Talos's 0.81 of 0.877); the paper's timing; the robot's default gains.
+# block edges midway between footholds (the soles centred on the tops); CoM height 0.61 m (0.924 of the
+# standing one, as Talos's 0.81 of 0.877);
+# the paper's timing; the robot's default gains.
 name: romeo_blocks
 kind: walk
 description: romeo over 0.065 / 0.13 m cinder blocks (Fig. 6 course scaled by the leg), replanning at each double support

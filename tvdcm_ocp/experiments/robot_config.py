@@ -180,7 +180,8 @@ class RobotDefaults:
     on the reference robot) carried over by dynamic similarity (:mod:`tvdcm_ocp.robot.scaling`):
     com_height: the standing CoM height of the posture [m]; omega = sqrt(g / com_height) [1/s];
     swing clearance, step limits, touch-down distance and fall height scale with the leg; times with
-    1/omega; PD, DCM and contact gains with omega; force thresholds are fractions of m g."""
+    1/omega; PD, DCM and contact gains with omega; force thresholds are fractions of m g; the QP's
+    weights on force and moment residuals by 1 / m^2 (and 1 / L^2)."""
 
     similarity: Similarity
     com_height: float
@@ -214,7 +215,8 @@ def robot_defaults(robot: Robot) -> RobotDefaults:
     wbc = replace(w, **{k: s.stiffness(getattr(w, k)) for k in ("kp_swing_foot", "kp_orientation", "kp_posture")},
                   **{k: s.damping(getattr(w, k)) for k in ("kd_swing_foot", "kd_orientation", "kd_posture",
                                                            "k_angular_momentum", "contact_kd")},
-                  min_normal_force=s.force(w.min_normal_force))
+                  min_normal_force=s.force(w.min_normal_force), w_linear_momentum=s.force_weight(w.w_linear_momentum),
+                  w_force=s.force_weight(w.w_force), w_angular_momentum=s.moment_weight(w.w_angular_momentum))
     dcm = replace(d, k_xi=s.damping(d.k_xi), k_Xi=s.stiffness(d.k_Xi),
                   integral_limit=d.integral_limit * s.length / s.rate)
     z = robot.geometry.com_height

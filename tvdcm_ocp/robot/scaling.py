@@ -5,7 +5,9 @@ their legs, lambda = L / L_ref, and times by the ratio of their pendulum time co
 omega = sqrt(g / z) with z the standing CoM height (eq. 7 with omega constant): then speeds scale
 by lambda * omega_ref / omega, accelerations by lambda (omega / omega_ref)^2, stiffness gains
 [1/s^2] by (omega / omega_ref)^2, damping and DCM gains [1/s] by omega / omega_ref, and forces by
-the mass ratio mu = m / m_ref (a force threshold is a fraction of m g). For the reference robot
+the mass ratio mu = m / m_ref (a force threshold is a fraction of m g; a least-squares weight on
+a force residual by 1 / mu^2, so that the whole-body QP trades forces against accelerations as it
+does for the reference robot). For the reference robot
 itself every ratio is exactly 1, so its defaults are its own numbers, bit for bit.
 """
 
@@ -66,3 +68,12 @@ class Similarity:
     def force(self, value: float) -> float:
         """A force [N] (equivalently: the same fraction of m g)."""
         return value * self.mass
+
+    def force_weight(self, value: float) -> float:
+        """A least-squares weight on a force residual [1/N^2]: the cost keeps its share against the
+        acceleration tasks'."""
+        return value / self.mass**2
+
+    def moment_weight(self, value: float) -> float:
+        """A least-squares weight on a moment residual [1/(N m)^2]."""
+        return value / (self.mass * self.length) ** 2
