@@ -1,6 +1,6 @@
 # icub walks 12 steps on flat ground: configs/walk_flat.yaml (Talos) carried over by the leg-length ratio
-# (lambda = 0.619 of Talos's): stride 0.30 lambda, CoM height 0.924 of the standing one (Talos's 0.81 /
-# 0.877); the paper's timing. Gains, swing clearance, touch-down force and step limits are the
+# (lambda = 0.619 of Talos's): stride 0.30 lambda, CoM height 0.924 of the standing one (Talos's 0.81 of 0.877);
+# the paper's timing. Gains, swing clearance, touch-down force and step limits are the
 # robot's defaults (dynamic similarity from Talos's tuning, robot.scaling).
 name: icub_walk_flat
 kind: walk
@@ -11,7 +11,7 @@ footsteps:
   final_ds_duration: 0.32
   final_hold: 1.0
 terrain: {friction: 0.8}
-planner: {dt: 0.005, com_height: 0.42, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}, backend: compiled}
+planner: {dt: 0.005, com_height: 0.43, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}, backend: compiled}
 mpc: {horizon: 100, vrp_weight: 1.0, input_weight: 1.0e-4, terminal_dcm_weight: 1.0e+6}
 walking: {replan: double_support, preview_steps: 3}
 sim: {cone: elliptic, impratio: 10.0}

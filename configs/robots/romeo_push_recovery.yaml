@@ -13,7 +13,7 @@ footsteps:
   final_ds_duration: 0.32
   final_hold: 0.5
 terrain: {friction: 0.8}
-planner: {dt: 0.005, com_height: 0.61, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}}
+planner: {dt: 0.005, com_height: 0.66, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}}
 mpc: {horizon: 100}
 walking: {replan: every_tick, step_adjustment: {enabled: true}}
 sim: {cone: elliptic, impratio: 10.0}

@@ -1,0 +1,23 @@
+# g1 pushed forward at 0.58 m/s (Talos's 0.6 m/s of configs/walk_push_recovery.yaml times sqrt(lambda),
+# lambda = 0.938 the leg length ratio) in the middle of footstep 1's swing, stride 0.23 m (0.25 lambda);
+# step timing 1/omega-scaled (ds 0.28 s, ss 1.12 s: Talos's 0.32 / 1.28 s times omega_talos / omega, omega =
+# sqrt(g / z) of the standing CoM heights), so that the DCM diverges as much before the adjusted
+# touch-down as Talos's does; with step adjustment (the robot's default limits, scaled by its leg),
+# and the same push without it.
+name: g1_push_recovery
+kind: walk
+description: "g1: 0.58 m/s forward push mid-swing on flat ground, with step adjustment"
+robot: g1
+footsteps:
+  generator: {type: walk, n_steps: 4, stride: 0.23, ds_duration: 0.28, ss_duration: 1.12, close_feet: true}
+  final_ds_duration: 0.32
+  final_hold: 0.5
+terrain: {friction: 0.8}
+planner: {dt: 0.005, com_height: 0.62, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}}
+mpc: {horizon: 100}
+walking: {replan: every_tick, step_adjustment: {enabled: true}}
+sim: {cone: elliptic, impratio: 10.0}
+video: {fps: 30, width: 640, height: 480}
+pushes: [{at: {step: 1, phase: single, fraction: 0.5}, direction: forward, speed: 0.58}]
+variants:
+  - {name: no_adjustment, walking: {step_adjustment: {enabled: false}}}
