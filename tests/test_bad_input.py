@@ -113,6 +113,7 @@ def test_a_successful_run_replaces_the_previous_results_as_a_whole(tmp_path):
     old = tmp_path / "t"
     old.mkdir()
     (old / "from_an_older_run.png").write_text("stale")
+    (old / "config.yaml").write_text("name: t\n")  # an older run's results hold its config
     cfg = _write(tmp_path, PLAN % ("", ""))
     assert main(["run", str(cfg), "--results", str(tmp_path), "--quiet"]) == 0
     assert sorted(p.name for p in old.iterdir()) == ["config.yaml", "metrics.json", "plan.npz"]
@@ -179,7 +180,7 @@ def test_the_sample_count_is_bounded_before_anything_is_allocated(tmp_path):
 
 @pytest.mark.parametrize("mpc,field", [("{horizon: 5}", "mpc.horizon"), ("{terminal_dcm_weight: 0}",
                                                                        "mpc.terminal_dcm_weight"),
-                                       ("{vrp_weight: 1.0e+12}", "mpc.vrp_weight")])
+                                       ("{vrp_weight: 1.0e+9}", "mpc.vrp_weight")])
 def test_mpc_settings_that_break_the_join_to_the_plan_are_refused_naming_the_setting(tmp_path, mpc, field):
     with pytest.raises(InadmissiblePlanError, match=f"^{field}: "):
         _plan(tmp_path, "", f"mpc: {mpc}")

@@ -202,24 +202,22 @@ def test_generated_horizon_source_stays_a_loop_not_an_unrolled_expression():
     assert large < 5 * small, (small, large)
 
 
-def test_backend_config_selects_mode_and_compiler_and_rejects_bad_fields(tmp_path):
+def test_backend_config_selects_the_mode_only_and_refuses_a_compiler_flags_or_cache_folder():
     from tvdcm_ocp.errors import ConfigError
     from tvdcm_ocp.experiments.codegen_config import backend_from_config
     from tvdcm_ocp.experiments.schema import Section
 
-    backend, options = backend_from_config(Section(
-        {"backend": "compiled", "codegen": {"compiler": "gcc", "flags": ["-O1", "-fPIC", "-shared"],
-                                            "cache_dir": str(tmp_path)}}, "planner"))
-    assert backend == "compiled" and options == CodegenOptions("compiled", "gcc", ("-O1", "-fPIC", "-shared"), tmp_path)
+    backend, options = backend_from_config(Section({"backend": "compiled"}, "planner"))
+    assert backend == "compiled" and options == CodegenOptions("compiled")
     assert backend_from_config(Section({"backend": "vm"}, "planner"))[1].mode == "vm"
     with pytest.raises(ConfigError, match="planner.backend"):
         backend_from_config(Section({"backend": "jit"}, "planner"))
-    with pytest.raises(ConfigError, match="planner.codegen.flags"):
-        backend_from_config(Section({"backend": "compiled", "codegen": {"flags": "-O2"}}, "planner"))
+    for key, hint in (("compiler", "TVDCM_CC"), ("flags", "TVDCM_CC"), ("cache_dir", "--cache-dir")):
+        with pytest.raises(ConfigError, match=rf"^planner\.codegen\.{key}: .*{hint}") as raised:
+            backend_from_config(Section({"backend": "compiled", "codegen": {key: "/bin/sh"}}, "planner"))
+        assert "\n" not in str(raised.value)
     with pytest.raises(ConfigError, match="planner.codegen.optimise"):
         backend_from_config(Section({"backend": "compiled", "codegen": {"optimise": True}}, "planner"))
-    with pytest.raises(ConfigError, match="planner.codegen"):
-        backend_from_config(Section({"backend": "vm", "codegen": {"compiler": "gcc"}}, "planner"))
 
 
 def test_a_function_casadi_cannot_generate_raises_a_clear_codegen_error(tmp_path):

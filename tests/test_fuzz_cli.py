@@ -165,6 +165,7 @@ def _old_results(sandbox: Path, work: Path) -> None:
     old = work / "results" / "fz"
     old.mkdir(parents=True)
     (old / "old_result.txt").write_text("the previous run\n")
+    (old / "config.yaml").write_text("name: fz\n")  # a run's results hold its config
     (work / "results" / "other").mkdir()
     (work / "results" / "other" / "keep.txt").write_text("another experiment\n")
 
@@ -173,6 +174,17 @@ def _symlinked_results(sandbox: Path, work: Path) -> None:
     (sandbox / "outside").mkdir()
     (work / "results").mkdir()
     (work / "results" / "fz").symlink_to(sandbox / "outside")
+
+
+def _foreign_export_folder(sandbox: Path, work: Path) -> None:
+    (work / "cexport").mkdir()
+    (work / "cexport" / "Makefile").write_text("all:\n\techo someone else's\n")
+    (work / "cexport" / "main.c").write_text("int main(void) { return 0; }\n")
+
+
+def _foreign_results_folder(sandbox: Path, work: Path) -> None:
+    (work / "results" / "fz").mkdir(parents=True)
+    (work / "results" / "fz" / "thesis.tex").write_text("not a run's results\n")
 
 
 def _results_is_a_file(sandbox: Path, work: Path) -> None:
@@ -228,7 +240,7 @@ def _mujoco_outcome(work: Path) -> list[str]:
 
 def _old_results_kept(work: Path) -> list[str]:
     old = work / "results" / "fz"
-    if sorted(p.name for p in old.iterdir()) != ["old_result.txt"]:
+    if sorted(p.name for p in old.iterdir()) != ["config.yaml", "old_result.txt"]:
         return [f"previous results changed: {sorted(p.name for p in old.iterdir())}"]
     return []
 
@@ -258,6 +270,21 @@ def _targeted() -> list[Case]:
     add(Case("case-name", 1, _with(BALANCE, cases=[{"name": "../x", "pushes": []}]), field="cases"))
     add(Case("variant-name", 1, _with(WALK, variants=[{"name": "../../v"}]), field="variants[0].name"))
     add(Case("mujoco-log", 1, BALANCE, inject=_mujoco_blows_up, status=0))  # MUJOCO_LOG.TXT in the cwd
+    # a config never chooses what runs or where files go (the command would leave PWNED in the sandbox)
+    for key, value in [("compiler", "/bin/sh"), ("flags", ["-c", "touch PWNED; exec cc \"$@\"", "sh"]),
+                       ("flags", ["-wrapper", "/bin/sh,-c,touch PWNED"]), ("flags", ["-x", "c", "c.yaml", "-x", "none"]),
+                       ("flags", ["-Wl,-Map=@SANDBOX@/map.txt"]), ("cache_dir", "/"), ("cache_dir", "@SANDBOX@")]:
+        cfg = _with(PLAN, **{"planner.backend": "compiled", "planner.codegen": {key: value}})
+        add(Case(f"codegen-{key}-{str(value)[:20]}", 1, yaml.safe_dump(cfg), field=f"planner.codegen.{key}",
+                 argv=PLAN_CMD))
+    for i, where in enumerate(["/", "/usr", "/etc/tvdcm", "~"]):
+        add(Case(f"results-system-{i}", 1, PLAN, argv=("run", "{config}", "--results", os.path.expanduser(where),
+                                                      "--quiet"), field="--results"))
+        add(Case(f"export-system-{i}", 1, PLAN, argv=("export-c", "--out", os.path.expanduser(where)), field="--out"))
+    add(Case("plan-over-a-file", 1, PLAN, argv=("plan", "{config}", "--out", "c.yaml"), field="--out"))
+    add(Case("export-foreign-folder", 1, PLAN, argv=("export-c", "--config", "{config}", "--out", "cexport"),
+             setup=_foreign_export_folder, field="--out"))
+    add(Case("results-foreign-folder", 1, PLAN, setup=_foreign_results_folder, field="name"))
     # -- 2. tracebacks instead of one-line errors
     add(Case("out-dir", 2, PLAN, argv=("plan", "{config}", "--out", "."), field="--out"))
     add(Case("out-empty", 2, PLAN, argv=("plan", "{config}", "--out", ""), field="--out"))
@@ -309,6 +336,18 @@ def _targeted() -> list[Case]:
     add(Case("compiler-flag", 2, _with(PLAN, **{"planner.backend": "compiled",
                                                 "planner.codegen": {"flags": ["--bogus-flag"]}}),
              field="planner.codegen.flags", argv=PLAN_CMD))
+    add(Case("number-5000-digits", 2, "name: fz\nkind: plan\nfootsteps: {generator: {type: flat, n_steps: "
+             + "9" * 5000 + "}}\n", field="footsteps.generator.n_steps", argv=PLAN_CMD))
+    add(Case("workers-10000", 2, PLAN, argv=("run", "{config}", "--results", "results", "--quiet", "--workers",
+                                             "10000"), field="--workers"))
+    for i, address in enumerate(["nonsense", "unix:///x", "inproc://x", "\n", "tcp://127.0.0.1:0",
+                                 "tcp://127.0.0.1:70000", "tcp://bad host:8786", "tcp://[::1:8786"]):
+        add(Case(f"scheduler-{i}", 2, PLAN, argv=("run", "{config}", "--results", "results", "--quiet",
+                                                  "--scheduler", address), field="--scheduler"))
+    add(Case("export-zmp-no-window", 2, PLAN, argv=("export-c", "--config", "{config}", "--out", "cexport",
+                                                    "--zmp-qp", "daqp", "--mpc-horizon", "0"), field="--mpc-horizon"))
+    add(Case("export-zmp-huge-window", 2, PLAN, argv=("export-c", "--out", "cexport", "--zmp-qp", "daqp",
+                                                      "--mpc-horizon", "1000"), field="--mpc-horizon"))
     from tvdcm_ocp.experiments.registry import EXPERIMENTS
 
     if "sweep" in EXPERIMENTS:  # the sweep kind (lead) validates its own lists
@@ -343,8 +382,14 @@ def _targeted() -> list[Case]:
     add(Case("walk-com-height", 3, _with(WALK, **{"planner.com_height": 1.5}), field="planner.com_height"))
     add(Case("walk-stride", 3, _with(WALK, **{"footsteps.generator.stride": 1.5}), field="footsteps.generator.stride"))
     add(Case("push-huge", 3, _with(BALANCE, pushes=[{"time": 0.1, "delta_velocity": [1e12, 0, 0]}]),
-             field="pushes[0].delta_velocity"))
+             field="pushes[0].delta_velocity[0]"))
     add(Case("sim-timestep", 3, _with(BALANCE, **{"sim.timestep": 0.5}), field="sim.timestep"))
+    for key in ("dcm.k_xi", "dcm.k_Xi", "wbc.friction", "wbc.w_pelvis", "wbc.kp_posture"):
+        add(Case(f"float-1e308-{key}", 3, _with(BALANCE, **{key: 1e308}), field=key))
+    add(Case("float-1e308-terrain.friction", 3, _with(BALANCE, terrain={"friction": 1e308}), field="terrain.friction"))
+    for key in ("trigger", "dcm_weight"):
+        add(Case(f"float-1e308-{key}", 3, _with(WALK, walking={"step_adjustment": {"enabled": True, key: 1e308}}),
+                 field=f"walking.step_adjustment.{key}"))
     # -- 4. simulation outcomes that are not honest
     add(Case("no-tick", 4, _with(BALANCE, duration=1e-4, pushes=[]), field="duration"))
     # the QP fails from the first tick: a failure (exit 1) or a run that did not survive, never survival

@@ -3,7 +3,9 @@
 Nothing here knows what the Function computes. The cache key hashes the generated source, the
 compiler identity, the flags and the CasADi version, so editing a kernel or the flags builds a
 new library while an unchanged kernel reuses the one on disk. A library whose recorded SHA-256
-does not match (corrupted, truncated) or that is missing is rebuilt.
+does not match (corrupted, truncated) or that is missing is rebuilt. Libraries are written to and
+loaded from the program's own cache folder only, checked before each load
+(:mod:`tvdcm_ocp.codegen.trust`: this user's, private, no links).
 """
 
 from __future__ import annotations
@@ -20,8 +22,9 @@ from typing import Callable, Mapping, Sequence
 import casadi as ca
 
 from tvdcm_ocp.codegen.cache import cache_key, default_cache_dir, file_digest, inputs_key
-from tvdcm_ocp.codegen.compiler import compile_shared, compiler_identity, resolve_compiler
+from tvdcm_ocp.codegen.compiler import compile_shared, compiler_identity, compiler_name, resolve_compiler
 from tvdcm_ocp.codegen.options import CodegenOptions
+from tvdcm_ocp.codegen.trust import check_library, private_folder
 from tvdcm_ocp.errors import CodegenError
 
 CODEGEN_OPTIONS = {"with_header": False, "casadi_real": "double"}
@@ -69,6 +72,7 @@ def generate_c(function: ca.Function) -> str:
 def _load(name: str, library: Path, digest: str | None) -> ca.Function | None:
     if not library.is_file() or digest is None or file_digest(library) != digest:
         return None
+    check_library(library)
     try:
         return ca.external(name, str(library))
     except RuntimeError:
@@ -76,7 +80,7 @@ def _load(name: str, library: Path, digest: str | None) -> ca.Function | None:
 
 
 def _warn_no_compiler(options: CodegenOptions) -> None:
-    wanted = options.compiler or os.environ.get("CC") or "cc"
+    wanted = options.compiler or compiler_name()
     if wanted not in _WARNED:
         _WARNED.add(wanted)
         warnings.warn(
@@ -119,16 +123,15 @@ def build_library(name: str, parts: Mapping, write_sources: Callable[[Path], Seq
         _warn_no_compiler(options)
         return BuildInfo(name, "vm")
     key = inputs_key(parts, compiler_identity(compiler), options.flags + ("--link",) + options.link_flags)
-    root = options.cache_dir if options.cache_dir is not None else default_cache_dir()
-    folder = root / f"{name}-{key}"
+    folder = private_folder(options.cache_dir or default_cache_dir(), f"{name}-{key}")
     library, meta = folder / f"{name}.so", folder / "meta.json"
     digest = _recorded_digest(meta)
     if digest is not None and library.is_file() and file_digest(library) == digest:
         record = json.loads(meta.read_text())
-        return BuildInfo(name, "compiled", built=False, library=library, source=folder / record.get("source", ""),
+        return BuildInfo(name, "compiled", built=False, library=check_library(library),
+                         source=folder / record.get("source", ""),
                          source_bytes=int(record.get("source_bytes", 0)), key=key)
     try:
-        folder.mkdir(parents=True, exist_ok=True)
         sources = [Path(p) for p in write_sources(folder)]
     except OSError as exc:
         raise CodegenError(f"cannot write generated code under {folder}: {exc}") from None
@@ -143,7 +146,8 @@ def build_library(name: str, parts: Mapping, write_sources: Callable[[Path], Seq
     tmp_meta = meta.with_name(f".meta.{os.getpid()}.tmp")
     tmp_meta.write_text(json.dumps(record, indent=1))
     os.replace(tmp_meta, meta)
-    return BuildInfo(name, "compiled", built=True, library=library, source=sources[0], source_bytes=source_bytes,
+    return BuildInfo(name, "compiled", built=True, library=check_library(library), source=sources[0],
+                     source_bytes=source_bytes,
                      compile_seconds=seconds, key=key)
 
 
@@ -174,8 +178,7 @@ def compile_function(
         raise CodegenError(f"{name}: CasADi cannot generate C for {unsupported.group(1)} "
                            "(evaluate it with mode 'vm')")
     key = cache_key(source_text, compiler_identity(compiler), options.flags + ("--link",) + options.link_flags)
-    root = options.cache_dir if options.cache_dir is not None else default_cache_dir()
-    folder = root / f"{name}-{key}"
+    folder = private_folder(options.cache_dir or default_cache_dir(), f"{name}-{key}")
     source, library, meta = folder / f"{name}.c", folder / f"{name}.so", folder / "meta.json"
     digest = _recorded_digest(meta)
     loaded = _load(name, library, digest)
@@ -185,7 +188,6 @@ def compile_function(
         return loaded, BuildInfo(built=False, **info)
 
     try:
-        folder.mkdir(parents=True, exist_ok=True)
         tmp_src = source.with_name(f".{source.name}.{os.getpid()}.tmp")
         tmp_src.write_text(source_text)
         os.replace(tmp_src, source)

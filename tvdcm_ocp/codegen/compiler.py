@@ -1,4 +1,8 @@
-"""Locate the system C compiler and build shared libraries with it."""
+"""Locate the system C compiler and build shared libraries with it.
+
+The compiler comes from the environment (``$TVDCM_CC``, else ``$CC``, else ``cc`` on ``PATH``) or
+from the calling program, never from a config file: a config that chose it would choose what runs.
+"""
 
 from __future__ import annotations
 
@@ -15,13 +19,18 @@ from tvdcm_ocp.errors import CodegenError
 def resolve_compiler(compiler: str | None) -> str | None:
     """Absolute path of the compiler, or None if it does not exist.
 
-    ``None`` selects ``$CC``, else ``cc``.
+    ``None`` selects :func:`compiler_name`.
     """
-    name = compiler or os.environ.get("CC") or "cc"
+    name = compiler or compiler_name()
     if os.sep in name:
         path = Path(name).expanduser()
         return str(path.resolve()) if path.is_file() and os.access(path, os.X_OK) else None
     return shutil.which(name)
+
+
+def compiler_name() -> str:
+    """``$TVDCM_CC``, else ``$CC``, else ``cc``: the compiler when the program names none."""
+    return os.environ.get("TVDCM_CC") or os.environ.get("CC") or "cc"
 
 
 @lru_cache(maxsize=None)
@@ -54,4 +63,5 @@ def compile_shared(compiler: str, flags: tuple[str, ...], source: Path | Sequenc
         tmp.unlink(missing_ok=True)
         tail = "\n".join((out.stderr or out.stdout).strip().splitlines()[-15:])
         raise CodegenError(f"compiling {source.name} failed ({' '.join(cmd)}):\n{tail}")
+    os.chmod(tmp, 0o755)  # whatever the umask: a library the cache loads is writable by its owner only
     os.replace(tmp, target)

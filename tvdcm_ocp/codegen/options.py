@@ -14,16 +14,20 @@ NATIVE_FLAGS: tuple[str, ...] = ("-O3", "-march=native", "-fPIC", "-shared")
 
 @dataclass(frozen=True)
 class CodegenOptions:
-    """Backend selection for every kernel (YAML: ``planner.backend``).
+    """Backend selection for every kernel (YAML: ``planner.backend``, the mode only).
+
+    The compiler, its flags and the cache folder are the program's choice (the caller's code, the
+    environment, the command line), never a config file's: they decide what runs and what is loaded.
 
     Attributes:
         mode: ``"compiled"`` (generate C, compile, load with ``casadi.external``) or
             ``"vm"`` (CasADi's virtual machine, no compiler needed).
         compiler: C compiler executable (name on PATH or absolute path). ``None`` means
-            ``$CC`` if set, else ``cc``.
+            ``$TVDCM_CC``, else ``$CC``, else ``cc``.
         flags: compiler flags; must produce a shared library.
-        cache_dir: where compiled libraries live. ``None`` means ``$TVDCM_CACHE_DIR``,
-            else ``$XDG_CACHE_HOME/tvdcm_ocp``, else ``~/.cache/tvdcm_ocp``.
+        cache_dir: where compiled libraries live (created 0700, checked before every load:
+            :mod:`~tvdcm_ocp.codegen.trust`). ``None`` means ``$TVDCM_CACHE_DIR`` (the CLI's
+            ``--cache-dir``), else ``$XDG_CACHE_HOME/tvdcm_ocp``, else ``~/.cache/tvdcm_ocp``.
         link_flags: libraries after the source file, e.g. :func:`bundled_solver_flags`
             for Functions that call a QP solver CasADi ships (osqp, daqp).
     """

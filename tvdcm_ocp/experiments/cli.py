@@ -12,6 +12,7 @@ and resumes its own cases declares ``WRITES_IN_PLACE = True`` and writes into th
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import importlib
 import os
@@ -19,11 +20,13 @@ import sys
 from pathlib import Path
 
 from tvdcm_ocp._atomic import atomic_write
+from tvdcm_ocp.codegen.trust import UnsafeCacheError, check_cache_root
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError, TvdcmError
 from tvdcm_ocp.experiments.config_file import load_yaml, show_path
 from tvdcm_ocp.experiments.io import check_output_file, check_output_folder, staged_folder
 from tvdcm_ocp.experiments.registry import EXPERIMENTS, RunOptions, read_header, runner
 from tvdcm_ocp.experiments.schema import NAME_PATTERN, check_name, excerpt
+from tvdcm_ocp.experiments.sweep_engine import check_workers, parse_scheduler
 
 MAX_LINE = 400  # characters of the one error line
 
@@ -52,6 +55,9 @@ def _results_folder(root: Path, config, config_path: Path) -> tuple[Path, str, s
                                   "of a run stay inside the results root")
     if Path(os.path.realpath(final)).parent != Path(os.path.realpath(root)):
         raise ConfigError("name", f"{show_path(final)} resolves outside the results root")
+    if final.is_dir() and any(final.iterdir()) and not ((final / "config.yaml").is_file() or (final / "cases").is_dir()):
+        raise ConfigError("name", f"{show_path(final)} holds files that are not the results of a tvdcm run (no "
+                                  "config.yaml); a run replaces the folder: move it away or choose another name")
     return final, header.name, header.kind
 
 
@@ -65,6 +71,8 @@ def _cmd_run(args) -> int:
     config = load_yaml(args.config)
     final, name, kind = _results_folder(root, config, args.config)
     run = runner(kind)
+    parse_scheduler(args.scheduler, "--scheduler")
+    check_workers(args.workers, "--workers", args.scheduler)
     options = RunOptions(view=args.view, quiet=args.quiet, workers=args.workers, serial=args.serial,
                          scheduler=args.scheduler, video=not args.no_video, config_dir=Path(args.config).parent)
     if getattr(importlib.import_module(EXPERIMENTS[kind]), "WRITES_IN_PLACE", False):
@@ -83,12 +91,14 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_export_c(args) -> int:
-    from tvdcm_ocp.experiments.export_c import export_for, paper_case
+    from tvdcm_ocp.experiments.export_c import check_zmp_qp_window, export_for, paper_case
+    from tvdcm_ocp.experiments.export_folder import check_export_folder, staged_export
     from tvdcm_ocp.experiments.mpc_config import MAX_HORIZON
     from tvdcm_ocp.planning.mpc_problem import MpcParams
 
     mpc = MpcParams()
     out = check_output_folder(args.out, "--out")
+    check_export_folder(out)
     initial = None
     if args.config is not None:
         from tvdcm_ocp.experiments.planning import read_initial_state, read_mpc
@@ -110,7 +120,11 @@ def _cmd_export_c(args) -> int:
         base = mpc or MpcParams()
         mpc = dataclasses.replace(base, horizon=args.mpc_horizon) if args.mpc_horizon > 0 else None
     dcm0, dcm_dot0 = initial if initial is not None else (None, None)
-    info = export_for(out, footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0, zmp_qp=args.zmp_qp)
+    if args.zmp_qp is not None:
+        check_zmp_qp_window(footsteps, params, mpc)
+    with staged_export(out) as stage:
+        info = export_for(stage, footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0, zmp_qp=args.zmp_qp)
+    info = dataclasses.replace(info, out_dir=Path(args.out))
     if info.zmp_qp is not None:
         print(f"ZMP-constrained window: tvdcm_zmp_qp.c ({info.zmp_qp.backend}, N = {info.zmp_qp.n}, "
               f"M = {info.zmp_qp.m} rows per sample, {info.zmp_qp.source_bytes / 1e3:.0f} kB of C)")
@@ -145,6 +159,35 @@ EXPORT_EPILOG = """examples:
 """
 
 
+def _cache_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--cache-dir", help="folder of the compiled kernels (default: $TVDCM_CACHE_DIR, "
+                        "else ~/.cache/tvdcm_ocp; created 0700). The C compiler is $TVDCM_CC, else $CC, else cc")
+
+
+@contextlib.contextmanager
+def _cache_dir(path: str | None):
+    """``--cache-dir``, checked (this user's, writable by nobody else), as ``$TVDCM_CACHE_DIR`` for the
+    command (and the sweep workers it starts)."""
+    if path is None:
+        yield
+        return
+    if str(path) == "":
+        raise ConfigError("--cache-dir", "is empty; give a folder such as ~/.cache/tvdcm_ocp")
+    try:
+        folder = check_cache_root(path)
+    except UnsafeCacheError as exc:
+        raise ConfigError("--cache-dir", exc.reason) from None
+    saved = os.environ.get("TVDCM_CACHE_DIR")
+    os.environ["TVDCM_CACHE_DIR"] = str(folder)
+    try:
+        yield
+    finally:
+        if saved is None:
+            os.environ.pop("TVDCM_CACHE_DIR", None)
+        else:
+            os.environ["TVDCM_CACHE_DIR"] = saved
+
+
 def build_parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
     parser = argparse.ArgumentParser(prog="tvdcm", description=DESCRIPTION, epilog=EPILOG, formatter_class=raw)
@@ -154,27 +197,29 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Plan the DCM for a footstep config and write the plan file (.npz, SI units).",
                        epilog="example:\n  tvdcm plan configs/fig4_stairs_turn.yaml --out plan.npz", formatter_class=raw)
     p.add_argument("config", type=Path, help="YAML config with footsteps: (and planner:, mpc:, initial:)")
-    p.add_argument("--out", type=Path, required=True, help="plan file to write, e.g. plan.npz")
+    p.add_argument("--out", required=True, help="plan file to write, e.g. plan.npz")
+    _cache_option(p)
     p.set_defaults(func=_cmd_plan)
 
     r = sub.add_parser("run", help="run an experiment config into results/<name>/",
                        description="Run the experiment a config describes (its kind:) and write its metrics,\n"
                                    "figures and videos into RESULTS/<name>/.", epilog=RUN_EPILOG, formatter_class=raw)
     r.add_argument("config", type=Path, help="YAML experiment config, e.g. configs/fig4_stairs_turn.yaml")
-    r.add_argument("--results", type=Path, default=Path("results"), help="results root (default: results)")
+    r.add_argument("--results", default="results", help="results root (default: results)")
     r.add_argument("--view", action="store_true", help="open the MuJoCo viewer (needs a display)")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.add_argument("--no-video", action="store_true", help="simulations: write no mp4 video (faster)")
     r.add_argument("--workers", type=int, help="sweeps: Dask worker processes (default: one per core)")
     r.add_argument("--serial", action="store_true", help="sweeps: run every case in this process (debugging)")
     r.add_argument("--scheduler", help="sweeps: address of a running Dask scheduler, e.g. tcp://host:8786")
+    _cache_option(r)
     r.set_defaults(func=_cmd_run)
 
     e = sub.add_parser("export-c", help="write the planner as a standalone C library (Makefile and CMake)",
                        description="Write the planner as a standalone C99 library sized for a footstep window,\n"
                                    "with a Makefile, a CMakeLists.txt and an example request.",
                        epilog=EXPORT_EPILOG, formatter_class=raw)
-    e.add_argument("--out", type=Path, required=True, help="output directory")
+    e.add_argument("--out", required=True, help="output directory")
     e.add_argument("--config", type=Path, help="size the planner for this config's footsteps and write its initial "
                                                "state into request.txt (default: the paper's 6 s case)")
     e.add_argument("--mpc-horizon", type=int, help="MPC window N in samples, 0: none "
@@ -195,7 +240,8 @@ def _one_line(text: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        with _cache_dir(getattr(args, "cache_dir", None)):
+            return args.func(args)
     except (ConfigError, InadmissiblePlanError) as exc:
         print(_one_line(f"tvdcm: error: {exc}"), file=sys.stderr)
         return 2

@@ -9,7 +9,9 @@ checked, so that no file can make the parser recurse, allocate or guess:
 * no anchors or aliases: an alias bomb expands a few lines into gigabytes, and configs have no
   use for them (write the values out);
 * every key a plain string (``1:``, ``on:`` or ``null:`` are read by YAML as a number, a boolean
-  or None), and no key twice in a mapping (YAML would keep the last value silently).
+  or None), and no key twice in a mapping (YAML would keep the last value silently);
+* every number at most :data:`MAX_NUMBER_CHARS` characters (a 5000-digit integer is refused
+  with the field's name, before Python's integer conversion would raise).
 
 Numbers in exponent notation without a dot (``1e-3``) are read as floats, as YAML 1.2 does
 (PyYAML's YAML 1.1 rules would make them strings).
@@ -28,6 +30,8 @@ from tvdcm_ocp.experiments.schema import Section, excerpt
 MAX_BYTES = 1 << 20  # 1 MiB: the largest shipped config is 3 kB
 MAX_DEPTH = 50  # nesting levels of lists and mappings
 MAX_NODES = 100_000  # scalars, lists and mappings in one document
+MAX_NUMBER_CHARS = 40  # a double needs at most 24 (shortest repr); Python refuses ints of 4300 digits
+_NUMBER_TAGS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
 
 
 class _Loader(yaml.SafeLoader):
@@ -88,7 +92,11 @@ def _field(path: str, key: str) -> str:
 
 
 def _check_keys(node: yaml.Node, path: str) -> None:
-    """Every mapping key a string, none twice; recursion is bounded by MAX_DEPTH."""
+    """Every mapping key a string, none twice, every number at most MAX_NUMBER_CHARS long; recursion is
+    bounded by MAX_DEPTH."""
+    if isinstance(node, yaml.ScalarNode) and node.tag in _NUMBER_TAGS and len(node.value) > MAX_NUMBER_CHARS:
+        raise ConfigError(path or "<root>", f"{_line(node.start_mark)}: a number written with {len(node.value)} "
+                                            f"characters; numbers in a config have at most {MAX_NUMBER_CHARS}")
     if isinstance(node, yaml.SequenceNode):
         for i, item in enumerate(node.value):
             _check_keys(item, f"{path}[{i}]")

@@ -132,10 +132,49 @@ def read_plan_text(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
+# Peak memory of generating the --zmp-qp window (CasADi's unrolled Cholesky and substitutions), above
+# the process's own, measured with ru_maxrss (scripts-free: tests/test_export_limits.py re-measures
+# N = 100): N = 100: 22 MiB, 150: 52, 200: 103, 300: 277, 400: 598 (M = 4 rows); M = 8 at N = 100:
+# 29 MiB. Fitted by a N^2 + b N^3 [MiB] times sqrt(M / 4), with a 25 % margin; the bound keeps a
+# window generated within ZMP_QP_MEMORY_BYTES (N <= ~450 at M = 4, ~15 s to generate).
+_ZMP_QP_MIB = (1.41e-3, 5.8e-6)
+ZMP_QP_MEMORY_BYTES = 1 << 30
+
+
+def zmp_qp_memory_bytes(n: int, m: int) -> float:
+    """Estimated peak memory [bytes] of generating the ZMP-constrained window of N samples, M rows."""
+    a, b = _ZMP_QP_MIB
+    return 1.25 * (a * n ** 2 + b * n ** 3) * max(1.0, m / 4) ** 0.5 * (1 << 20)
+
+
+def _zmp_qp_size(footsteps: FootstepPlan, params: PlannerParams, mpc: MpcParams | None) -> tuple[int, int]:
+    from tvdcm_ocp.planning.support_polygon import phase_rows
+
+    n = n_samples(footsteps.duration, params.dt)
+    horizon = 0 if mpc is None else min(int(mpc.horizon), n - 1)
+    return horizon, phase_rows(footsteps, np.array([0.0]))[0].shape[1]
+
+
+def check_zmp_qp_window(footsteps: FootstepPlan, params: PlannerParams, mpc: MpcParams | None) -> None:
+    """Refuse, before anything is written, a ``--zmp-qp`` export without an MPC window or whose window
+    would not be generated within :data:`ZMP_QP_MEMORY_BYTES`. Raises ConfigError("--mpc-horizon")."""
+    n, m = _zmp_qp_size(footsteps, params, mpc)
+    if n < 1:
+        raise ConfigError("--mpc-horizon", "--zmp-qp needs an MPC window of at least 1 sample (the config's "
+                                           "mpc.horizon or --mpc-horizon); got none")
+    if zmp_qp_memory_bytes(n, m) > ZMP_QP_MEMORY_BYTES:
+        largest = max(k for k in range(1, n + 1) if zmp_qp_memory_bytes(k, m) <= ZMP_QP_MEMORY_BYTES)
+        raise ConfigError("--mpc-horizon", f"a --zmp-qp window of N = {n} samples ({m} rows each) needs about "
+                                           f"{zmp_qp_memory_bytes(n, m) / 2**30:.1f} GiB to generate, more than the "
+                                           f"{ZMP_QP_MEMORY_BYTES / 2**30:g} GiB allowed; give --mpc-horizon "
+                                           f"<= {largest}")
+
+
 def export_c(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100,
              request: tuple[FootstepPlan, PlannerParams] | None = None) -> ExportInfo:
     """Write the C planner for ``n_steps`` footsteps, ``n`` samples and an MPC window of
-    ``mpc_horizon`` samples into ``out_dir`` (created; existing files are replaced)."""
+    ``mpc_horizon`` samples into ``out_dir`` (created; existing files are replaced: ``tvdcm export-c``
+    writes through :func:`~tvdcm_ocp.experiments.export_folder.staged_export`, which checks the folder)."""
     source_bytes, files = write_c_planner(Path(out_dir), n_steps, n, mpc_horizon)
     if request is not None:
         footsteps, params = request
@@ -156,14 +195,14 @@ def export_for(out_dir: Path, footsteps: FootstepPlan, params: PlannerParams,
     ``dcm0`` (3,) [m] and ``dcm_dot0`` (3,) [m/s]: the DCM state the MPC window starts from, as
     ``tvdcm plan`` resolves the config's ``initial:`` section; None: the request has no dcm0 line
     and the C planner starts the window on the reverse-time plan's own first sample."""
+    if zmp_qp is not None:
+        check_zmp_qp_window(footsteps, params, mpc)
     n = n_samples(footsteps.duration, params.dt)
     if mpc is not None and mpc.horizon > n - 1:
         mpc = dataclasses.replace(mpc, horizon=n - 1)
     info = export_c(out_dir, len(footsteps.steps), n, 0 if mpc is None else mpc.horizon)
     write_request(Path(out_dir) / "request.txt", footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0)
     if zmp_qp is not None:
-        if mpc is None or mpc.horizon < 1:
-            raise ConfigError("--zmp-qp", "needs an MPC window (mpc.horizon >= 1)")
         info = add_zmp_qp(info, footsteps, zmp_qp)
     return info
 

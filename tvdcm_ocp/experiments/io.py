@@ -144,9 +144,32 @@ def _limits(path: Path) -> tuple[int, int]:
     return 255, 4096
 
 
+# never written into: the system's own trees, and these folders themselves (a run writes <folder>/<name>/)
+SYSTEM_TREES = ("/bin", "/boot", "/dev", "/etc", "/lib", "/lib32", "/lib64", "/libx32", "/proc", "/run", "/sbin",
+                "/sys", "/usr")
+SYSTEM_FOLDERS = ("/", "/home", "/media", "/mnt", "/opt", "/root", "/srv", "/var")
+
+
+def _refuse_system(absolute: Path, path: Path, option: str) -> None:
+    """ConfigError(option) for the filesystem root, a system folder or what lies in a system tree,
+    and the home folder itself."""
+    real = os.path.realpath(absolute)
+    home = os.path.realpath(os.path.expanduser("~"))
+    trees = {os.path.realpath(t) for t in SYSTEM_TREES} | set(SYSTEM_TREES)
+    inside = next((t for t in sorted(trees) if real == t or real.startswith(t + "/")), None)
+    if inside is not None:
+        raise ConfigError(option, f"{_show(path) or repr('')} lies in the system folder {inside}; give a folder of "
+                                  "your own, e.g. results")
+    if real in SYSTEM_FOLDERS or real == home:
+        what = "your home folder itself" if real == home else "a system folder"
+        raise ConfigError(option, f"{_show(path) or repr('')} is {what}; give a folder of your own inside it, "
+                                  "e.g. results")
+
+
 def _check_path(path: Path, option: str) -> Path:
-    """Name lengths, and a nearest existing ancestor that is a folder we may write in."""
+    """Name lengths, not a system folder, and a nearest existing ancestor that is a folder we may write in."""
     absolute = Path(os.path.abspath(path))
+    _refuse_system(absolute, path, option)
     name_max, path_max = _limits(absolute.parent)
     for part in absolute.parts:
         if len(os.fsencode(part)) > name_max:
@@ -167,6 +190,8 @@ def _check_path(path: Path, option: str) -> Path:
 def check_output_file(path: Path, option: str) -> Path:
     """The file a command writes (``--out``): a file name in a folder that exists or can be made.
     Returns it absolute; ConfigError(option) otherwise."""
+    if str(path) == "":
+        raise ConfigError(option, "is empty; give a file name such as plan.npz")
     path = Path(path)
     if str(path) in ("", ".") or path.name in ("", ".", ".."):
         raise ConfigError(option, f"{_show(path) or repr('')} is not a file name; give one such as plan.npz")
@@ -175,12 +200,29 @@ def check_output_file(path: Path, option: str) -> Path:
         raise ConfigError(option, f"{_show(path)} is a folder; give a file name such as plan.npz")
     if os.path.lexists(absolute) and not absolute.is_file():
         raise ConfigError(option, f"{_show(path)} exists and is not a regular file")
+    if absolute.is_file() and not is_plan_file(absolute):
+        raise ConfigError(option, f"{_show(path)} exists and is not a plan file tvdcm wrote; give a new file name "
+                                  "or move it away")
     return absolute
+
+
+def is_plan_file(path: Path) -> bool:
+    """A plan file (:meth:`~tvdcm_ocp.planning.plan.Plan.save`): an .npz archive holding its
+    ``format_version``. Reads the archive's index only."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return "format_version.npy" in archive.namelist()
+    except (OSError, zipfile.BadZipFile, ValueError):
+        return False
 
 
 def check_output_folder(path: Path, option: str) -> Path:
     """A folder a command writes into (``--results``, ``export-c --out``): one that exists or can be
     made. Returns it absolute; ConfigError(option) otherwise."""
+    if str(path) == "":
+        raise ConfigError(option, "is empty; give a folder such as results")
     path = Path(path)
     absolute = _check_path(path, option)
     if os.path.lexists(absolute) and not absolute.is_dir():

@@ -6,6 +6,7 @@ frozen dataclass handed to the inner layers.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from typing import Any
@@ -132,8 +133,33 @@ def build(sec: "Section", cls, **kwargs):
         raise ConfigError(f"{sec.path}.{exc.field.split('.')[-1]}", exc.reason) from None
 
 
+# Every number a config holds is a physical quantity in SI units (m, s, kg, N, rad) or a weight: none
+# of a humanoid's is beyond +-MAGNITUDE, so a larger one (1e308) is a typo or an attack, refused
+# before it can overflow into a log. Where the reading code states no range, the kinds of quantity
+# below have their own, matched on the field's last two path components (first match wins).
+MAGNITUDE = 1e9
+PHYSICAL_RANGES: tuple[tuple[str, float, float, str], ...] = (
+    (r"(.*\.)?friction", 0.01, 5.0, "a Coulomb friction coefficient"),
+    (r"(.*\.)?step_adjustment\.trigger", 0.0, 0.5, "a DCM error [m]"),
+    (r"(.*\.)?step_adjustment\.\w*weight", 0.0, 1e6, "a weight of the step adjustment QP"),
+    (r"(.*\.)?dcm\.k_(xi|Xi)", 0.0, 100.0, "a DCM feedback gain [1/s]"),
+    (r"(.*\.)?dcm\.integral_limit", 0.0, 1.0, "a DCM integral bound [m]"),
+    (r"(.*\.)?(k|kp|kd)_\w+", 0.0, 1e4, "a feedback gain"),
+    (r"(.*\.)?(\w*_weight|w_\w+)", 0.0, MAGNITUDE, "a weight"),
+)
+_RANGES = tuple((re.compile(p), lo, hi, what) for p, lo, hi, what in PHYSICAL_RANGES)
+
+
+@functools.lru_cache(maxsize=4096)  # fields repeat across the cases of a sweep
+def _physical_range(field: str) -> tuple[float, float, str] | None:
+    tail = ".".join(re.sub(r"\[\d+\]$", "", part) for part in field.split(".")[-2:])
+    return next(((lo, hi, what) for rx, lo, hi, what in _RANGES if rx.fullmatch(tail)), None)
+
+
 def check_number(value: Any, field: str, *, positive: bool = False, nonnegative: bool = False,
                  minimum: float | None = None, maximum: float | None = None) -> float:
+    """``value`` as a finite float within the bounds given, and, where the caller gives no bound, within
+    the physical range of its kind (:data:`PHYSICAL_RANGES`) and +-:data:`MAGNITUDE`."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(field, f"must be a number, got {_type_name(value)} {excerpt(value)}")
     try:
@@ -150,6 +176,14 @@ def check_number(value: Any, field: str, *, positive: bool = False, nonnegative:
         raise ConfigError(field, f"must be >= {minimum:g}, got {value:g}")
     if maximum is not None and value > maximum:
         raise ConfigError(field, f"must be <= {maximum:g}, got {value:g}")
+    kind = _physical_range(field)
+    if kind is not None and (maximum is None or minimum is None):
+        lo, hi, what = kind
+        if not (lo if minimum is None else -math.inf) <= value <= (hi if maximum is None else math.inf):
+            raise ConfigError(field, f"must be in [{lo:g}, {hi:g}] ({what}), got {value:g}")
+    if (maximum is None and value > MAGNITUDE) or (minimum is None and value < -MAGNITUDE):
+        raise ConfigError(field, f"must be within +-{MAGNITUDE:g} (SI units: no physical quantity of a config "
+                                 f"is larger), got {value:g}")
     return value
 
 

@@ -37,12 +37,14 @@ from tvdcm_ocp.errors import ConfigError, TvdcmError
 from tvdcm_ocp.experiments.registry import EXPERIMENTS, RunOptions, read_header
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.experiments.sweep_axes import Case, expand
-from tvdcm_ocp.experiments.sweep_engine import (CaseOutcome, CaseTask, EngineConfig, SweepRun, clean_staging,
-                                                run_dask, run_serial)
+from tvdcm_ocp.experiments.sweep_engine import (CaseOutcome, CaseTask, EngineConfig, SweepRun, check_workers,
+                                                clean_staging, parse_scheduler, run_dask, run_serial)
 from tvdcm_ocp.experiments.sweep_summary import PlotSpec, case_row, plot_specs, write_summary
 
 WRITES_IN_PLACE = True  # finished cases are kept and skipped on rerun: never stage the whole folder
 _HEADER = ("name", "kind", "description")
+MAX_RETRIES = 10
+VALIDATION_BAR = 200  # cases: a sweep this large shows the validation's progress (~0.5 ms a planning case)
 
 
 class SweepInterrupted(TvdcmError):
@@ -106,18 +108,17 @@ def parse(config: Section, options: RunOptions = RunOptions()) -> SweepSpec:
         raise ConfigError("base.kind", f"unknown experiment kind {kind!r}; known: {', '.join(sorted(EXPERIMENTS))}")
     sec = config.section("sweep", required=True)
     cases = expand(base, sec)
-    workers = sec.raw("workers", None)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ConfigError("sweep.workers", f"must be a positive integer, got {workers!r}")
     scheduler = sec.raw("scheduler", None)
-    if scheduler is not None and not isinstance(scheduler, str):
-        raise ConfigError("sweep.scheduler", "must be an address such as tcp://host:8786")
+    parse_scheduler(scheduler, "sweep.scheduler")
+    parse_scheduler(options.scheduler, "--scheduler")
+    scheduler = options.scheduler or scheduler
+    workers = check_workers(sec.raw("workers", None), "sweep.workers", scheduler)
     retries = sec.integer("retries", 1, minimum=0)
+    if retries > MAX_RETRIES:
+        raise ConfigError("sweep.retries", f"must be <= {MAX_RETRIES}, got {retries}")
     sec.done()
-    if options.workers is not None and options.workers < 1:
-        raise ConfigError("--workers", f"must be >= 1, got {options.workers}")
-    engine = EngineConfig(serial=options.serial, workers=options.workers or workers,
-                          scheduler=options.scheduler or scheduler, retries=retries)
+    workers = check_workers(options.workers, "--workers", scheduler) or workers
+    engine = EngineConfig(serial=options.serial, workers=workers, scheduler=scheduler, retries=retries)
     summary = config.section("summary")
     columns = summary.raw("columns", None)
     if columns is not None and (not isinstance(columns, list) or not all(isinstance(c, str) for c in columns)):
@@ -126,16 +127,18 @@ def parse(config: Section, options: RunOptions = RunOptions()) -> SweepSpec:
     plots = plot_specs(summary.sections("plots", []), axes)
     summary.done()
     config.done()
-    for case in cases:
-        _validate(kind, case)
+    with _progress(len(cases), options.quiet or len(cases) < VALIDATION_BAR, "validating") as bar:
+        for case in cases:
+            _validate(kind, case)
+            bar.update(1)
     return SweepSpec(kind, tuple(cases), engine, tuple(columns) if columns else None, tuple(plots))
 
 
-def _progress(total: int, quiet: bool):
+def _progress(total: int, quiet: bool, what: str | None = None):
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="case", disable=quiet or not sys.stderr.isatty(), file=sys.stderr,
-                dynamic_ncols=True, smoothing=0.1)
+    return tqdm(total=total, unit="case", desc=what, disable=quiet or not sys.stderr.isatty(), file=sys.stderr,
+                dynamic_ncols=True, smoothing=0.1, mininterval=0.5)
 
 
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
