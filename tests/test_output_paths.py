@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -106,13 +107,20 @@ def test_export_replaces_its_own_export_beside_the_build_but_not_an_edited_file(
     assert (out / "main.c").read_text().endswith("/* my change */\n")
 
 
-def test_a_failing_export_writes_nothing(tmp_path, capsys):
-    # desired moments are refused by the request writer, after the planner's sources are generated
-    config = {**PLAN, "planner": {"dt": 0.005, "moments": [{"t": 0.0, "tau": [0.0, 0.0]},
-                                                           {"t": 1.0, "tau": [1.0, 0.0]}]}}
-    status, err = _cli(tmp_path, capsys, "export-c", "--out", "a/b/planner", "--config", "c.yaml", config=config)
-    assert status == 2 and "moments" in err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.yaml"]  # not even the parent folders
+def test_an_export_interrupted_half_way_writes_nothing(tmp_path):
+    """Ctrl-C while the ZMP window is generated, after the planner's files are: no folder, no staging."""
+    out = tmp_path / "a" / "planner"
+    proc = subprocess.Popen([sys.executable, "-m", "tvdcm_ocp.experiments.cli", "export-c", "--out", str(out),
+                             "--zmp-qp", "daqp", "--mpc-horizon", "250"], cwd=ROOT, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob("a/.planner.export-*/tvdcm_planner.c")) and proc.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    assert proc.poll() is None, "the export ended before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    assert sorted(p.name for p in tmp_path.rglob("*")) == []  # not even the parent folder
 
 
 @pytest.mark.parametrize("horizon, said", [("0", "needs an MPC window"), ("1000", "GiB to generate")])
