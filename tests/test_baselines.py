@@ -78,23 +78,26 @@ def test_a_step_of_the_zmp_reference_is_anticipated_tracked_and_the_com_settles_
 
 
 def _zmp_map(dt, zc, n, x0):
-    """ZMP at samples 1..n as Z0 + M u (u: n jerks), by simulating the model in a loop (no matrices)."""
+    """ZMP at samples 1..n as Z0 + M u and the DCM at sample n as xi0 + m_xi u (u: n jerks), by
+    simulating the model in a loop (no prediction matrices)."""
+    omega = math.sqrt(G / zc)
+
     def simulate(x, u):
         out = []
         for uk in u:
             c, v, a = x
             x = (c + v * dt + a * dt**2 / 2 + uk * dt**3 / 6, v + a * dt + uk * dt**2 / 2, a + uk * dt)
             out.append(x[0] - zc / G * x[2])
-        return np.array(out)
+        return np.array(out + [x[0] + x[1] / omega])
 
-    z0 = simulate(tuple(x0), np.zeros(n))
+    free = simulate(tuple(x0), np.zeros(n))
     m = np.stack([simulate((0.0, 0.0, 0.0), np.eye(n)[j]) for j in range(n)], axis=1)
-    return z0, m
+    return free[:-1], m[:-1], free[-1], m[-1]
 
 
 def test_the_lmpc_optimum_is_that_of_the_dense_qp_written_here_certified_by_its_kkt_conditions():
-    dt, zc, n = 0.05, 0.9, 24
-    params = LmpcParams(horizon_time=n * dt, period=dt, zmp_weight=1.5, jerk_weight=2e-6)
+    dt, zc, n, f = 0.05, 0.9, 24, 70.0
+    params = LmpcParams(horizon_time=n * dt, period=dt, zmp_weight=1.5, jerk_weight=2e-6, terminal_dcm_weight=f)
     x0 = np.array([[0.01, 0.25, 0.4], [-0.02, -0.35, 0.0]])  # pushed: the box will bind
     zref = np.zeros((n, 2))
     zref[10:, 0] = 0.2
@@ -103,12 +106,13 @@ def test_the_lmpc_optimum_is_that_of_the_dense_qp_written_here_certified_by_its_
     normals = np.tile(np.array([[1.0, 0], [-1, 0], [0, 1], [0, -1]]), (n, 1, 1))
     offsets = np.tile(np.array([hi[0], -lo[0], hi[1], -lo[1]]), (n, 1))
     sol = LinearMpc(CartTable(dt, zc), params, 4).solve(x0, zref, normals, offsets)
-    # the QP by hand: u = (u_x, u_y), cost 1.5/2 |Z - Zref|^2 + 1e-6 |u|^2, box on Z
+    # the QP by hand: u = (u_x, u_y), cost 1.5/2 |Z - Zref|^2 + 1e-6 |u|^2 + 35 (xi_n - Zref_n)^2 per axis, box on Z
     blocks = [_zmp_map(dt, zc, n, x0[a]) for a in range(2)]
-    h = scipy.linalg.block_diag(*[1.5 * m.T @ m + 2e-6 * np.eye(n) for _, m in blocks])
-    g = np.concatenate([1.5 * m.T @ (z0 - zref[:, a]) for a, (z0, m) in enumerate(blocks)])
+    h = scipy.linalg.block_diag(*[1.5 * m.T @ m + 2e-6 * np.eye(n) + f * np.outer(mx, mx) for _, m, _, mx in blocks])
+    g = np.concatenate([1.5 * m.T @ (z0 - zref[:, a]) + f * mx * (x_free - zref[-1, a])
+                        for a, (z0, m, x_free, mx) in enumerate(blocks)])
     rows, rhs = [], []
-    for a, (z0, m) in enumerate(blocks):
+    for a, (z0, m, _, _) in enumerate(blocks):
         pad = [np.zeros_like(m)] * 2
         pad[a] = m
         rows += [np.hstack(pad), -np.hstack(pad)]
@@ -124,7 +128,7 @@ def test_the_lmpc_optimum_is_that_of_the_dense_qp_written_here_certified_by_its_
     solution = np.linalg.solve(kkt, np.concatenate([-g, b[active]]))
     u_eq, lam = solution[:2 * n], solution[2 * n:]
     assert lam.min() > -1e-9  # dual feasible: the equality-constrained optimum is the QP's optimum
-    zmp_hand = np.concatenate([z0 + m @ u_eq[a * n:(a + 1) * n] for a, (z0, m) in enumerate(blocks)])
+    zmp_hand = np.concatenate([z0 + m @ u_eq[a * n:(a + 1) * n] for a, (z0, m, _, _) in enumerate(blocks)])
     np.testing.assert_allclose(np.concatenate([sol.zmp[:, 0], sol.zmp[:, 1]]), zmp_hand, atol=1e-8)
     np.testing.assert_allclose(u, u_eq, atol=1e-8 * max(1.0, np.abs(u_eq).max()))
 
@@ -225,3 +229,14 @@ def test_an_lmpc_period_that_is_not_a_multiple_of_dt_is_refused_naming_the_field
     with pytest.raises(ConfigError) as err:
         PlannerMethod("zmp_preview")
     assert err.value.field == "planner.method" and "preview" in err.value.reason
+
+
+def test_a_diverging_cart_table_plan_is_refused_instead_of_returned():
+    from tvdcm_ocp.errors import InadmissiblePlanError
+
+    fs = walk_footsteps(2, 0.2, final_hold=0.5)
+    lmpc = LmpcParams(period=0.1, horizon_time=0.2, zmp_weight=1.0, jerk_weight=1e-9, terminal_dcm_weight=0.0,
+                      margin=0.0)  # a 0.2 s horizon that cannot see the divergent mode
+    with pytest.raises(InadmissiblePlanError) as err:
+        make_planner(PlannerMethod("lmpc", lmpc=lmpc)).plan(fs, PlannerParams())
+    assert err.value.field == "planner.method"

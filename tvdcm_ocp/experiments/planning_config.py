@@ -24,7 +24,7 @@ generators                     stride >= 0, |turn_radius| >= step_width
 paper's), ``constant_dcm`` (Englsberger et al. 2015: planner.omega_mode constant), ``preview`` (Kajita
 et al. 2003; options in ``planner.preview``: preview_time, zmp_weight, jerk_weight, state_weight) or
 ``lmpc`` (Wieber 2006; options in ``planner.lmpc``: horizon_time, period, zmp_weight, jerk_weight,
-margin, backend).
+terminal_dcm_weight, margin, backend).
 
 Where the config was generated, a refusal names the generator's field (stride, step_width,
 turn_radius, heights), not the generated footstep; between two fields that only conflict
@@ -206,6 +206,22 @@ def planner_params_from_config(sec: Section) -> PlannerParams:
     return params
 
 
+def preview_from_config(sec: Section) -> PreviewParams:
+    """Options of Kajita's preview control (the caller closes the section)."""
+    d = PreviewParams()
+    return build(sec, PreviewParams, **{k: sec.number(k, getattr(d, k)) for k in
+                                        ("preview_time", "zmp_weight", "jerk_weight", "state_weight")})
+
+
+def lmpc_from_config(sec: Section) -> LmpcParams:
+    """Options of Wieber's linear MPC, with the QP backend (the caller closes the section)."""
+    d = LmpcParams()
+    values = {k: sec.number(k, getattr(d, k)) for k in ("horizon_time", "period", "zmp_weight", "jerk_weight",
+                                                       "terminal_dcm_weight", "margin")}
+    qp = build(sec, ZmpQpParams, backend=sec.string("backend", d.qp.backend))
+    return build(sec, LmpcParams, **values, qp=qp)
+
+
 def planner_method_from_config(sec: Section, params: PlannerParams) -> tuple[PlannerMethod, PlannerParams]:
     """``planner.method`` and its ``preview`` / ``lmpc`` options (read from the planner section, which
     the caller closes). constant_dcm is omega_mode constant: the params come back with it set, and a
@@ -220,18 +236,11 @@ def planner_method_from_config(sec: Section, params: PlannerParams) -> tuple[Pla
         if sec.has(key) and method != key:
             raise ConfigError(f"{sec.path}.{key}", f"options of planner.method {key}, but the method is {method}; "
                                                    "remove them or set the method")
-    p = PreviewParams()
-    pre = sec.section("preview")
-    preview = build(pre, PreviewParams, **{k: pre.number(k, getattr(p, k)) for k in
-                                          ("preview_time", "zmp_weight", "jerk_weight", "state_weight")})
-    pre.done()
-    q = LmpcParams()
-    lm = sec.section("lmpc")
-    values = {k: lm.number(k, getattr(q, k)) for k in ("horizon_time", "period", "zmp_weight", "jerk_weight", "margin")}
-    qp = build(lm, ZmpQpParams, backend=lm.string("backend", q.qp.backend))
-    lmpc = build(lm, LmpcParams, **values, qp=qp)
+    pre, lm = sec.section("preview"), sec.section("lmpc")
+    preview, lmpc = preview_from_config(pre), lmpc_from_config(lm)
     if method == "lmpc":
         samples_per_period(lmpc, params.dt)
+    pre.done()
     lm.done()
     return PlannerMethod(method, preview, lmpc), params
 

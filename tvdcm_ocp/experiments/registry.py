@@ -23,6 +23,7 @@ EXPERIMENTS: dict[str, str] = {
     "mpc_omega_nlp": "tvdcm_ocp.experiments.mpc_omega_nlp",
     "walk": "tvdcm_ocp.experiments.walk",
     "sweep": "tvdcm_ocp.experiments.sweep",
+    "ccc": "tvdcm_ocp.experiments.ccc",
 }
 
 

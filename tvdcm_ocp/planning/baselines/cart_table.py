@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
-from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.planner import PlannerParams, plan_walk
 from tvdcm_ocp.references.footsteps import FootstepPlan
@@ -97,6 +97,16 @@ def plan_from_cart_table(base: Plan, com_xy: np.ndarray, method: str, extra: dic
     com_xy = np.asarray(com_xy, dtype=float)
     if com_xy.shape != (base.n, 2, 3):
         raise ConfigError("com_xy", f"must have shape ({base.n}, 2, 3), got {com_xy.shape}")
+    # a diverging planner is refused here, so a Plan is always finite and near its footholds (the walk
+    # relies on it): the CoM farther than z_c (a leg's length) from the box of the reference ZMP
+    reach = GRAVITY / float(base.omega[0]) ** 2
+    lo, hi = base.zmp[:, :2].min(axis=0) - reach, base.zmp[:, :2].max(axis=0) + reach
+    c = com_xy[:, :, 0]
+    bad = np.flatnonzero(~np.isfinite(com_xy).all(axis=(1, 2)) | (c < lo).any(axis=1) | (c > hi).any(axis=1))
+    if bad.size:
+        raise InadmissiblePlanError("planner.method", f"the {method} plan diverges: its CoM leaves the footholds by "
+                                                      f"more than the CoM height ({reach:.3g} m); change its weights "
+                                                      "or horizon", float(base.t[bad[0]]))
     omega = float(base.omega[0])
     com, com_dot, com_ddot = base.com.copy(), base.com_dot.copy(), base.com_ddot.copy()
     com[:, :2], com_dot[:, :2], com_ddot[:, :2] = com_xy[:, :, 0], com_xy[:, :, 1], com_xy[:, :, 2]
