@@ -1,4 +1,4 @@
-"""Runner ``kind: walk``: Talos walks a footstep plan over the terrain in MuJoCo, in closed loop.
+"""Runner ``kind: walk``: the robot walks a footstep plan over the terrain in MuJoCo, in closed loop.
 
 Writes to ``<out_dir>/``: ``metrics.json``, ``fig7_dcm_vrp.png`` (the paper's Fig. 7 traces),
 ``footholds.png`` (planned vs landed, top and side views with the blocks), ``walk.mp4`` (where MuJoCo
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -22,9 +23,10 @@ from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.report import rounded, split_timings, write_report
 from tvdcm_ocp.experiments.robot_config import check_ticks
 from tvdcm_ocp.experiments.schema import Section, check_name
+from tvdcm_ocp.experiments.timing import PhaseClock
 from tvdcm_ocp.experiments.video import VideoConfig
 from tvdcm_ocp.experiments.walk_config import walk_setup
-from tvdcm_ocp.robot.talos import load_talos
+from tvdcm_ocp.robot.model import load_robot
 from tvdcm_ocp.sim.walking import WalkSetup
 
 _RESERVED = ("name", "kind", "description", "variants", "video")
@@ -122,33 +124,59 @@ def _honest(metrics: dict, loop) -> dict:
     return metrics
 
 
+def _phases(clock: PhaseClock, result) -> dict:
+    """The run's phase split, with what of the walking reference's time went to planning."""
+    out = clock.report(result.loop.sim_time)
+    out["loop_wall_s"], out["loop_cpu_s"] = result.loop.wall_time, result.loop.cpu_time  # CPU < wall: waiting
+    out["within_control_reference_s"] = {"replans": float(sum(r.wall_time for r in result.controller.replans)),
+                                         "mpc_every_tick": float(sum(result.controller.mpc_wall_time))}
+    return out
+
+
 def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions,
             logs: dict | None = None) -> dict:
-    from tvdcm_ocp.experiments import walk_plots
-    from tvdcm_ocp.experiments.progress import WalkProgress
-    from tvdcm_ocp.experiments.video import VideoRecorder
-    from tvdcm_ocp.sim.walk_metrics import walk_metrics
-    from tvdcm_ocp.sim.walking import simulate_walk
+    clock = PhaseClock()  # the run's phases into timing.json (wall and CPU)
+    with clock.phase("imports"):
+        from tvdcm_ocp.experiments import walk_plots
+        from tvdcm_ocp.experiments.progress import WalkProgress
+        from tvdcm_ocp.experiments.video import VideoRecorder
+        from tvdcm_ocp.sim.walk_metrics import loop_time_split, walk_metrics
+        from tvdcm_ocp.sim.walking import simulate_walk
 
     def progress(msg: str) -> None:
         if not options.quiet:
             print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
 
-    robot = load_talos(setup.robot)
+    with clock.phase("robot"):
+        robot = load_robot(setup.robot)
     recorder = VideoRecorder(out_dir / "walk.mp4", video) if video.enabled and options.video else None
     bar = WalkProgress(label, setup.duration, len(setup.footsteps.steps), options.quiet)
+    frames = [0.0]  # [s] in the recorder, per tick
+
+    def film(t: float, data) -> None:
+        start = time.perf_counter()
+        recorder(t, data)
+        frames[0] += time.perf_counter() - start
+
     try:
-        result = simulate_walk(setup, None, recorder, robot, bar if bar.shown else None)
+        with clock.phase("simulate"):
+            result = simulate_walk(setup, None, film if recorder is not None else None, robot,
+                                   bar if bar.shown else None)
     finally:
         bar.close()
-        path = recorder.close() if recorder is not None else None
+        with clock.phase("video_close"):
+            path = recorder.close() if recorder is not None else None
+    clock.split("simulate", loop_time_split(result.loop, frames[0]), rest="setup")  # setup: models, first plan
     if recorder is not None and path is None:
         progress(recorder.note)
-    metrics = _honest(walk_metrics(setup, result), result.loop)
+    with clock.phase("metrics"):
+        metrics = _honest(walk_metrics(setup, result), result.loop)
     metrics["video"] = str(path.name) if path else (recorder.note if recorder else "disabled")
     stable, timing = _split(metrics)
     log = result.loop.log
-    write_npz(out_dir / "log.npz", log)
+    with clock.phase("write_log"):
+        write_npz(out_dir / "log.npz", log)
+    figures_start, figures_cpu = time.perf_counter(), time.process_time()
     save_figure(walk_plots.fig7_dcm_vrp(log, f"{label}: DCM and VRP (Fig. 7)", result.loop.fall_time),
                 out_dir / "fig7_dcm_vrp.png", dpi=80)
     adjusted = result.controller.footsteps if result.controller.adjuster is not None else None
@@ -160,8 +188,10 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
                                               [a.time for a in ctrl.adjustments if a.status == "adjusted"],
                                               f"{label}: step adjustment, predicted DCM offset"),
                     out_dir / "capture.png", dpi=80)
+    clock.add("figures", time.perf_counter() - figures_start, time.process_time() - figures_cpu)
     if logs is not None:
         logs[label] = (log, result.loop.fall_time)
+    timing["phases"] = _phases(clock, result)
     write_report(out_dir, stable, timing)  # metrics.json rounded, wall times in timing.json (not committed)
     if not options.quiet:
         loop = result.loop
