@@ -87,6 +87,15 @@ def test_the_same_config_reached_from_two_bases_is_the_same_case():
     assert a[1].case_id != b[0].case_id
 
 
+def test_an_axis_one_past_the_end_of_a_base_list_is_refused_and_the_last_entry_is_swept():
+    base = {"kind": "balance", "pushes": [{"time": 1.0, "delta_velocity": [0.0, 0.0, 0.0]}]}
+    with pytest.raises(ConfigError, match=r"pushes\[1\]: index out of range \(the base list has 1 entries\)") as exc:
+        expand(base, Section({"grid": {"pushes[1].time": [2.0]}}, "sweep"))
+    assert exc.value.field == "sweep.pushes[1].time"
+    (case,) = expand(base, Section({"grid": {"pushes[0].delta_velocity[2]": [0.3]}}, "sweep"))
+    assert case.config["pushes"] == [{"time": 1.0, "delta_velocity": [0.0, 0.0, 0.3]}]
+
+
 # -- the start pose ------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")

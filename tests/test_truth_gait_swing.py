@@ -241,3 +241,68 @@ def test_the_swept_sole_reaches_from_its_heel_to_its_toe_not_the_other_way(yaw):
 
     assert swept_height(block_along(0.18, 0.3), foot, foot, sole) == 0.1
     assert swept_height(block_along(-0.3, -0.08), foot, foot, sole) == 0.0
+
+
+def _hermite_quintic(T, p0, v0, a0, p1):
+    """Coefficients of the quintic from (p0, v0, a0) at 0 to (p1, 0, 0) at T, by a linear solve."""
+    rows = [[1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 2, 0, 0, 0],
+            [1, T, T**2, T**3, T**4, T**5], [0, 1, 2 * T, 3 * T**2, 4 * T**3, 5 * T**4],
+            [0, 0, 2, 6 * T, 12 * T**2, 20 * T**3]]
+    return np.linalg.solve(np.array(rows, float), [p0, v0, a0, p1, 0.0, 0.0])
+
+
+def test_a_retargeted_swing_moves_horizontally_by_the_hermite_quintic_that_ends_before_touchdown():
+    swing, now = _retarget(floor=0.2)
+    t0, t_h = 0.3, 1.0 - min(0.15 * 1.0, 0.25 * 0.7)  # ends 0.15 s before touch-down, not 0.175
+    cx = _hermite_quintic(t_h - t0, now.position[0], now.velocity[0], now.acceleration[0], 0.35)
+    cy = _hermite_quintic(t_h - t0, now.position[1], now.velocity[1], now.acceleration[1], -0.05)
+    cyaw = _hermite_quintic(t_h - t0, now.yaw, now.velocity[5], now.acceleration[5], 0.2)
+    for t in (0.4, 0.6, 0.8, 0.84):
+        h = t - t0
+        powers = h ** np.arange(6)
+        assert swing(t).position[0] == pytest.approx(cx @ powers, abs=1e-12)
+        assert swing(t).position[1] == pytest.approx(cy @ powers, abs=1e-12)
+        assert swing(t).yaw == pytest.approx(cyaw @ powers, abs=1e-12)
+    assert abs(swing(0.84).velocity[0]) > 1e-4  # still moving 10 ms before the transfer ends
+
+
+def test_the_horizontal_transfer_waits_its_share_of_a_long_swing_at_each_end():
+    p = SwingParams(transfer_delay=0.1)
+    T = 1.6  # waits 0.16 s, moves for 1.28 s
+    swing = SwingTrajectory(FootPose(0.0, 0.1, 0.0, 0.0), FootPose(0.4, 0.1, 0.0, 0.0), T, p)
+    for t in (0.0, 0.12, 0.16, 0.5, 0.8, 1.2, 1.44, 1.5, 1.6):
+        u, du, _ = _min_jerk((t - 0.16) / 1.28)
+        assert swing(t).position[0] == pytest.approx(0.4 * u, abs=1e-12)
+        assert swing(t).velocity[0] == pytest.approx(0.4 * du / 1.28, abs=1e-12)
+
+
+# -- parameter bounds, exactly at them and one float past ----------------------------------------
+
+def test_rise_and_descent_fractions_are_accepted_exactly_at_their_bounds_and_refused_just_past():
+    from tvdcm_ocp.errors import ConfigError
+
+    for name in ("rise_fraction", "descent_fraction"):
+        SwingParams(**{name: 0.05}, transfer_delay=0.0)
+        SwingParams(**{name: 0.5})
+        for bad in (np.nextafter(0.05, 0.0), np.nextafter(0.5, 1.0)):
+            with pytest.raises(ConfigError, match=f"swing.{name}"):
+                SwingParams(**{name: float(bad)}, transfer_delay=0.0)
+
+
+def test_the_transfer_delay_must_stay_below_the_shorter_vertical_fraction():
+    from tvdcm_ocp.errors import ConfigError
+
+    SwingParams(rise_fraction=0.3, descent_fraction=0.2, transfer_delay=float(np.nextafter(0.2, 0.0)))
+    SwingParams(transfer_delay=0.0)
+    with pytest.raises(ConfigError, match="swing.transfer_delay"):
+        SwingParams(rise_fraction=0.3, descent_fraction=0.2, transfer_delay=0.2)
+
+
+def test_the_early_fraction_is_open_at_both_ends():
+    from tvdcm_ocp.errors import ConfigError
+
+    ContactParams(early_fraction=1e-12)
+    ContactParams(early_fraction=float(np.nextafter(1.0, 0.0)))
+    for bad in (0.0, 1.0):
+        with pytest.raises(ConfigError, match="contact.early_fraction"):
+            ContactParams(early_fraction=bad)

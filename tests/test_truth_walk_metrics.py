@@ -168,7 +168,7 @@ def _result(setup, robot, fell, landed_offsets, timings=None):
            "ref_omega": np.full(k, 3.5), "ref_omega_dot": np.zeros(k), "force_meas": forces, "foot_pos": feet,
            "foot_yaw": np.zeros((k, 2)), "cop_meas": np.full((k, 2), np.nan), "ref_stance": np.ones((k, 2)),
            "qp_success": np.ones(k), "time_terms": np.zeros(k), "time_build": np.zeros(k), "time_qp": np.zeros(k),
-           "time_tick": np.zeros(k)}
+           "time_tick": np.zeros(k), "ref_mpc_zmp_outside": np.array([0.005, 0.006, np.nan, 0.0])}
     loop = LoopResult(log, fell, 2.0 if fell else None, "tilt" if fell else None, 1.0, 0.5, 0.008, 0)
     return WalkResult(loop, ctrl, robot, None)
 
@@ -206,3 +206,12 @@ def test_the_walks_dcm_error_is_the_plan_minus_the_measured_dcm_with_a_horizonta
     # both soles carry half the weight: 0.5 mg per foot, 1 mg in all
     assert m["peak_vertical_force_mg"]["per_foot"] == pytest.approx(0.5, rel=1e-12)
     assert m["peak_vertical_force_mg"]["total"] == pytest.approx(1.0, rel=1e-12)
+
+
+def test_the_mpc_zmp_outside_the_polygon_counts_ticks_strictly_over_5_mm_and_skips_unlogged_ones(walk):
+    setup, robot = walk
+    n = len(setup.footsteps.steps)
+    out = walk_metrics(setup, _result(setup, robot, False, [(0.0, 0.0)] * n))["mpc_zmp_outside_polygon_m"]
+    # logged ticks 5 mm, 6 mm, 0: one over 5 mm; p99 between the two largest, 0.98 of the way
+    assert out["ticks_over_5mm"] == 1 and out["max"] == 0.006
+    assert out["p99"] == pytest.approx(0.005 + 0.98 * 0.001, abs=1e-15)
