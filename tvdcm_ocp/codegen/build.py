@@ -85,7 +85,7 @@ def _warn_no_compiler(options: CodegenOptions) -> None:
         _WARNED.add(wanted)
         warnings.warn(
             f"tvdcm_ocp.codegen: C compiler {wanted!r} not found; running CasADi kernels on the "
-            "virtual machine (same results, slower). Install a C compiler or set "
+            "virtual machine (same results, slower). Install a C compiler, name it in TVDCM_CC, or set "
             "planner.backend: vm to silence this.",
             CodegenFallbackWarning, stacklevel=3,
         )

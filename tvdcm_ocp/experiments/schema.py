@@ -85,7 +85,10 @@ class Section:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(self._field(key), f"must be an integer, got {_type_name(value)} {excerpt(value)}")
         if minimum is not None and value < minimum:
-            raise ConfigError(self._field(key), f"must be >= {minimum}, got {value}")
+            raise ConfigError(self._field(key), f"must be >= {minimum}, got {excerpt(value)}")
+        if abs(value) > MAX_INTEGER:
+            raise ConfigError(self._field(key), f"must be at most 2^53 in size (no count or seed of a config is "
+                                                f"larger), got an integer of {value.bit_length()} bits")
         return value
 
     def boolean(self, key: str, default: Any = _REQUIRED) -> bool:
@@ -138,6 +141,7 @@ def build(sec: "Section", cls, **kwargs):
 # before it can overflow into a log. Where the reading code states no range, the kinds of quantity
 # below have their own, matched on the field's last two path components (first match wins).
 MAGNITUDE = 1e9
+MAX_INTEGER = 2 ** 53  # integers a double holds exactly
 PHYSICAL_RANGES: tuple[tuple[str, float, float, str], ...] = (
     (r"(.*\.)?friction", 0.01, 5.0, "a Coulomb friction coefficient"),
     (r"(.*\.)?step_adjustment\.trigger", 0.0, 0.5, "a DCM error [m]"),

@@ -40,11 +40,11 @@ from tvdcm_ocp.experiments.sweep_axes import Case, expand
 from tvdcm_ocp.experiments.sweep_engine import (CaseOutcome, CaseTask, EngineConfig, SweepRun, check_workers,
                                                 clean_staging, parse_scheduler, run_dask, run_serial)
 from tvdcm_ocp.experiments.sweep_summary import PlotSpec, case_row, plot_specs, write_summary
+from tvdcm_ocp.experiments.sweep_validation import validate_cases
 
 WRITES_IN_PLACE = True  # finished cases are kept and skipped on rerun: never stage the whole folder
 _HEADER = ("name", "kind", "description")
 MAX_RETRIES = 10
-VALIDATION_BAR = 200  # cases: a sweep this large shows the validation's progress (~0.5 ms a planning case)
 
 
 class SweepInterrupted(TvdcmError):
@@ -81,22 +81,6 @@ def _base_config(config: Section, options: RunOptions) -> dict:
         raise ConfigError("base", f"{exc}") from None
 
 
-def _validate(kind: str, case: Case) -> None:
-    import importlib
-
-    module = importlib.import_module(EXPERIMENTS[kind])
-    parse = getattr(module, "parse", None)
-    if parse is None:
-        return
-    try:
-        sec = Section(json.loads(json.dumps(case.config)), "")
-        read_header(sec)  # as the CLI does before a runner sees the config
-        parse(sec)
-    except ConfigError as exc:
-        axes = ", ".join(f"{p}={v!r}" for p, v in case.values)[:300]
-        raise ConfigError(f"case {case.index} ({axes}): {exc.field}", exc.reason) from None
-
-
 def parse(config: Section, options: RunOptions = RunOptions()) -> SweepSpec:
     """Read the sweep and expand and validate every case before anything runs. Raises ConfigError."""
     read_header(config, "sweep")
@@ -127,18 +111,15 @@ def parse(config: Section, options: RunOptions = RunOptions()) -> SweepSpec:
     plots = plot_specs(summary.sections("plots", []), axes)
     summary.done()
     config.done()
-    with _progress(len(cases), options.quiet or len(cases) < VALIDATION_BAR, "validating") as bar:
-        for case in cases:
-            _validate(kind, case)
-            bar.update(1)
+    validate_cases(kind, cases, options.quiet)
     return SweepSpec(kind, tuple(cases), engine, tuple(columns) if columns else None, tuple(plots))
 
 
-def _progress(total: int, quiet: bool, what: str | None = None):
+def _progress(total: int, quiet: bool):
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="case", desc=what, disable=quiet or not sys.stderr.isatty(), file=sys.stderr,
-                dynamic_ncols=True, smoothing=0.1, mininterval=0.5)
+    return tqdm(total=total, unit="case", disable=quiet or not sys.stderr.isatty(), file=sys.stderr,
+                dynamic_ncols=True, smoothing=0.1)
 
 
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
