@@ -271,12 +271,12 @@ def lmpc_from_config(sec: Section) -> LmpcParams:
 
 def planner_method_from_config(sec: Section, params: PlannerParams) -> tuple[PlannerMethod, PlannerParams]:
     """``planner.method`` and its ``preview`` / ``lmpc`` options (read from the planner section, which
-    the caller closes). constant_dcm is omega_mode constant: the params come back with it set, and a
-    config asking for constant_dcm with omega_mode time_varying is refused."""
+    the caller closes). Every method but tvdcm has a constant omega: the params come back with
+    omega_mode constant, and a config asking for such a method with omega_mode time_varying is refused."""
     method = sec.string("method", "tvdcm", choices=METHODS)
-    if method == "constant_dcm":
+    if method != "tvdcm":  # the classics all plan with omega = sqrt(g / com_height)
         if sec.data.get("omega_mode", "constant") != "constant":
-            raise ConfigError(f"{sec.path}.omega_mode", "is time_varying but planner.method is constant_dcm "
+            raise ConfigError(f"{sec.path}.omega_mode", f"is time_varying but planner.method is {method} "
                                                         "(omega = sqrt(g / com_height)); remove omega_mode")
         params = PlannerParams(**{**params.__dict__, "omega_mode": "constant"})
     for key in ("preview", "lmpc"):

@@ -30,7 +30,8 @@ from tvdcm_ocp.experiments.codegen_config import backend_from_config
 from tvdcm_ocp.experiments.course_config import course_from_config, is_random_course
 from tvdcm_ocp.experiments.mpc_config import mpc_from_config
 from tvdcm_ocp.experiments.mpc_omega_nlp import omega_bounds_from_config, omega_nlp_from_config
-from tvdcm_ocp.experiments.planning_config import check_planning, footsteps_from_config, planner_params_from_config
+from tvdcm_ocp.experiments.planning_config import (check_planning, footsteps_from_config, planner_method_from_config,
+                                                   planner_params_from_config)
 from tvdcm_ocp.experiments.schema import Section, build
 from tvdcm_ocp.experiments.walk_pushes import walk_pushes
 from tvdcm_ocp.planning.planner import PlannerParams
@@ -258,6 +259,7 @@ def walk_setup(config: Section) -> WalkSetup:
     if planner.has("mass"):
         raise ConfigError(f"{planner.path}.mass", f"is the robot's ({robot.mass:.2f} kg) in a walk; remove it")
     params = planner_params_from_config(planner)
+    method, params = planner_method_from_config(planner, params)
     params = PlannerParams(**{**params.__dict__, "mass": robot.mass})
     backend, codegen = backend_from_config(planner, default="compiled")
     if backend == "numpy":
@@ -277,7 +279,8 @@ def walk_setup(config: Section) -> WalkSetup:
                             swing=swing, contact=contact,
                             load_fraction=w.number("load_fraction", d.load_fraction, positive=True),
                             full_load=w.number("full_load", d.full_load, positive=True), codegen=codegen,
-                            step_adjustment=_step_adjustment(w.section("step_adjustment"), defaults.step_adjustment))
+                            step_adjustment=_step_adjustment(w.section("step_adjustment"), defaults.step_adjustment),
+                            method=method)
     w.done()
     _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain, params.com_height_descent,
                 gen if isinstance(gen, dict) else {})

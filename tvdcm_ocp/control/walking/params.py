@@ -10,6 +10,7 @@ from tvdcm_ocp.control.walking.gait import ContactParams
 from tvdcm_ocp.control.walking.swing import SwingParams
 from tvdcm_ocp.control.wbc.qp import BACKENDS
 from tvdcm_ocp.errors import ConfigError
+from tvdcm_ocp.planning.baselines import CART_TABLE_METHODS, PlannerMethod
 from tvdcm_ocp.planning.mpc_problem import MpcParams
 from tvdcm_ocp.planning.omega_nlp import OmegaBounds, OmegaNlpParams
 from tvdcm_ocp.planning.planner import PlannerParams
@@ -125,7 +126,9 @@ class WalkingParams:
     (omega > rho, omega^2 - omega_dot > beta, see :class:`OmegaLimit`); preview_steps: footsteps per plan;
     load_fraction: share of a double support over which the landed foot's normal-force bound ramps
     up [-]; full_load: that bound once loaded, in body weights [-]; step_adjustment: moving the next
-    footholds and shortening the swing after a push (see :mod:`.step_adjustment`)."""
+    footholds and shortening the swing after a push (see :mod:`.step_adjustment`); method: the
+    planner of every preview (``planner.method``: the compiled planner for tvdcm and constant_dcm, a
+    cart-table planner of :mod:`tvdcm_ocp.planning.baselines` for preview and lmpc)."""
 
     planner: PlannerParams
     mpc: MpcParams = MpcParams()
@@ -140,8 +143,12 @@ class WalkingParams:
     full_load: float = 1.5
     codegen: CodegenOptions = CodegenOptions()
     step_adjustment: StepAdjustmentParams = StepAdjustmentParams()
+    method: PlannerMethod = PlannerMethod()
 
     def __post_init__(self):
+        if self.method.name in CART_TABLE_METHODS and self.variant != "unconstrained":
+            raise ConfigError("mpc.variant", f"{self.variant} re-plans the DCM; planner.method {self.method.name} "
+                                             "plans the CoM itself: use the unconstrained variant")
         if self.replan not in REPLAN_MODES:
             raise ConfigError("walking.replan", f"must be one of {', '.join(REPLAN_MODES)}; got {self.replan!r}")
         if self.variant not in VARIANTS:

@@ -22,6 +22,7 @@ from tvdcm_ocp.control.walking.params import WalkingParams
 from tvdcm_ocp.control.walking.records import Replan, WalkLog
 from tvdcm_ocp.control.walking.variants import PreviewVariant
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
+from tvdcm_ocp.planning.baselines import CART_TABLE_METHODS, make_planner
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.references_casadi import n_samples
 from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side
@@ -35,6 +36,8 @@ class PreviewReplanner:
     def __init__(self, footsteps: FootstepPlan, params: WalkingParams, variant: PreviewVariant, log: WalkLog):
         self.params, self.variant, self.log = params, variant, log
         self.planners: dict[tuple[int, int], CompiledPlanner] = {}
+        # planner.method preview / lmpc: one cart-table planner for every preview (same plan() signature)
+        self.classic = make_planner(params.method) if params.method.name in CART_TABLE_METHODS else None
         self.plan: Plan | None = None
         self.preview: FootstepPlan | None = None
         self.sampler: PlanSampler | None = None
@@ -48,7 +51,9 @@ class PreviewReplanner:
                 feet[0 if footsteps.steps[i].side is Side.LEFT else 1] = footsteps.steps[i].pose
 
     def planner_for(self, steps: FootstepPlan) -> CompiledPlanner:
-        """The compiled planner for a preview of this many footsteps and samples."""
+        """The compiled planner for a preview of this many footsteps and samples (or the cart-table one)."""
+        if self.classic is not None:
+            return self.classic
         key = (len(steps.steps), n_samples(steps.duration, self.params.planner.dt))
         if key not in self.planners:
             self.planners[key] = CompiledPlanner(key[0], key[1], self.params.mpc, self.params.codegen,
