@@ -160,10 +160,13 @@ def test_a_side_step_of_zero_is_refused_naming_lateral():
     assert err.field == "footsteps.generator.lateral"
 
 
-def test_a_staircase_down_out_of_reach_blames_the_rise_not_the_stride():
-    err = _refusal("{type: stairs, n_steps: 6, rise: 0.17, stride: 0.28, down_steps: 6, close_feet: true, "
-                   "ds_duration: 0.32, ss_duration: 1.28}")
-    assert err.field == "footsteps.generator.rise" and "com_height_descent" in err.reason
+def test_a_staircase_down_out_of_reach_names_the_com_descent_then_the_rise_not_the_stride():
+    gen = "{type: stairs, n_steps: 6, rise: 0.17, stride: 0.28, down_steps: 6, close_feet: true, " \
+          "ds_duration: 0.32, ss_duration: 1.28}"
+    err = _refusal(gen)
+    assert err.field == "planner.com_height_descent" and "steps[6]" in err.reason  # the first step down
+    err = _refusal(gen, planner="{backend: compiled, com_height: 0.84, com_height_descent: {fraction: 0.5}}")
+    assert err.field == "footsteps.generator.rise"  # with the descent on, the drop itself is too large
 
 
 def test_a_swing_too_fast_for_its_rise_says_the_swing_fractions_fix_it():

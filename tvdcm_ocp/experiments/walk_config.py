@@ -177,13 +177,15 @@ def _check_legs(footsteps: FootstepPlan, robot: Robot, swing: SwingParams, com_h
                 if swing else "")
         if not generated or not exc.field.startswith("footsteps.steps"):
             raise ConfigError(exc.field, exc.reason + hint) from None
-        key = "ss_duration" if swing else _reach_field(footsteps, exc.field, gen_data)
-        raise ConfigError(f"footsteps.generator.{key}", f"generated {exc.field}: {exc.reason}{hint}") from None
+        field = "footsteps.generator.ss_duration" if swing else _reach_field(footsteps, exc.field, gen_data or {},
+                                                                               descent)
+        raise ConfigError(field, f"generated {exc.field}: {exc.reason}{hint}") from None
 
 
-def _reach_field(footsteps: FootstepPlan, field: str, gen: dict) -> str:
-    """The generator key behind an out-of-reach foothold: the height change (rise, heights) on a
-    step down, where the drop stretches the stance leg, else the stride."""
+def _reach_field(footsteps: FootstepPlan, field: str, gen: dict, descent: ComHeightDescent) -> str:
+    """The field behind an out-of-reach foothold. On a step down the drop stretches the stance leg:
+    the CoM lowered in the swing (planner.com_height_descent) fixes it where it is off, else the
+    height change does (rise, heights, or the terrain's boxes); otherwise the stride."""
     i = int(field.split("[")[1].split("]")[0])
     step = footsteps.steps[i]
     stance = footsteps.initial_right if step.side.value == "left" else footsteps.initial_left
@@ -191,8 +193,10 @@ def _reach_field(footsteps: FootstepPlan, field: str, gen: dict) -> str:
         if s.side is not step.side:
             stance = s.pose
     if step.pose.z < stance.z - 0.02:
-        return "rise" if "rise" in gen else "heights" if "heights" in gen else "stride"
-    return "stride"
+        if descent.fraction == 0.0:
+            return "planner.com_height_descent"
+        return next((f"footsteps.generator.{k}" for k in ("rise", "heights") if k in gen), "terrain.boxes")
+    return "footsteps.generator.stride"
 
 
 def _check_tail(footsteps: FootstepPlan, params: PlannerParams, horizon: int) -> None:
