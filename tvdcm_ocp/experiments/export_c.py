@@ -172,11 +172,12 @@ def check_zmp_qp_window(footsteps: FootstepPlan, params: PlannerParams, mpc: Mpc
 
 
 def export_c(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100,
-             request: tuple[FootstepPlan, PlannerParams] | None = None) -> ExportInfo:
+             request: tuple[FootstepPlan, PlannerParams] | None = None, descent: float = 0.0) -> ExportInfo:
     """Write the C planner for ``n_steps`` footsteps, ``n`` samples and an MPC window of
     ``mpc_horizon`` samples into ``out_dir`` (created; existing files are replaced: ``tvdcm export-c``
-    writes through :func:`~tvdcm_ocp.experiments.export_folder.staged_export`, which checks the folder)."""
-    source_bytes, files = write_c_planner(Path(out_dir), n_steps, n, mpc_horizon)
+    writes through :func:`~tvdcm_ocp.experiments.export_folder.staged_export`, which checks the folder).
+    ``descent``: ``planner.com_height_descent.fraction``, built into the generated segment table."""
+    source_bytes, files = write_c_planner(Path(out_dir), n_steps, n, mpc_horizon, descent)
     if request is not None:
         footsteps, params = request
         write_request(Path(out_dir) / "request.txt", footsteps, params,
@@ -201,7 +202,9 @@ def export_for(out_dir: Path, footsteps: FootstepPlan, params: PlannerParams,
     n = n_samples(footsteps.duration, params.dt)
     if mpc is not None and mpc.horizon > n - 1:
         mpc = dataclasses.replace(mpc, horizon=n - 1)
-    info = export_c(out_dir, len(footsteps.steps), n, 0 if mpc is None else mpc.horizon)
+    # the CoM's early descent is compiled into the planner: an export without it plans another CoM height
+    info = export_c(out_dir, len(footsteps.steps), n, 0 if mpc is None else mpc.horizon,
+                    descent=params.com_height_descent.fraction)
     write_request(Path(out_dir) / "request.txt", footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0)
     if zmp_qp is not None:
         info = add_zmp_qp(info, footsteps, zmp_qp)
