@@ -159,3 +159,13 @@ def test_cop_outside_uses_only_the_loaded_soles_and_marks_unsupported_ticks():
     # left only: between lies 0.05 in front of the left sole's front edge x = 0.1
     expected = [0.0, 0.05, np.hypot(0.03, 0.04), np.nan, np.nan, 0.05, 0.02]
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-15)
+
+
+def test_a_sole_centred_ahead_of_its_frame_is_measured_from_its_centre():
+    weight, ahead, yaw = 1000.0, 0.02, np.pi / 2  # the sole frame at the ankle, the sole's centre 2 cm ahead
+    frame = (0.3, -0.1, yaw)
+    # along the foot (+y in the world): the toe edge at 0.02 + HL ahead of the frame, the heel at HL - 0.02 behind
+    log = _log([(500, 0, (0.3, -0.1 + ahead + HL + 0.03), frame, frame),
+                (500, 0, (0.3, -0.1 - (HL - ahead) - 0.01), frame, frame),
+                (500, 0, (0.3, -0.1 - (HL - ahead) + 0.001), frame, frame)])
+    np.testing.assert_allclose(cop_outside(log, HL, HW, weight, ahead=ahead), [0.03, 0.01, 0.0], rtol=0, atol=1e-15)
