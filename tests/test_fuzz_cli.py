@@ -354,6 +354,12 @@ def _targeted() -> list[Case]:
         sweep = {"name": "fz", "kind": "sweep", "base": {k: v for k, v in PLAN.items() if k != "name"},
                  "sweep": {"grid": {"planner.dt": []}}}
         add(Case("sweep-empty", 2, sweep, field="sweep.grid.planner.dt"))
+        # config texts reach the summary figures: drawn as written, never parsed as mathtext
+        texts = {**sweep, "description": "$\\frac{1$", "sweep": {"grid": {"footsteps.generator.stride": [0.1, 0.2]}},
+                 "summary": {"plots": [{"type": "line", "x": "footsteps.generator.stride", "y": ["cases"],
+                                        "title": "$\\undefinedmacro{x}$", "xlabel": "$^^$", "ylabel": "50$"}]}}
+        add(Case("sweep-mathtext", 2, texts, status=0, argv=("run", "{config}", "--results", "results", "--quiet",
+                                                               "--serial")))
     # -- 3. configs accepted that should be refused
     for key, value in [("planner.dt", 0.1), ("planner.dt", 0.3), ("planner.com_height", 100.0),
                        ("planner.com_height", 1e12), ("planner.com_height", 0.01), ("planner.mass", 1e12),

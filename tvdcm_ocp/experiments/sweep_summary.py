@@ -256,16 +256,28 @@ def figure(rows: list[dict], spec: PlotSpec, description: str):
 
 def write_summary(out_dir: Path, rows: list[dict], summary: dict, plots: tuple[PlotSpec, ...],
                   description: str) -> list[Path]:
-    from tvdcm_ocp.experiments.io import save_figure, write_json, write_text
+    from tvdcm_ocp.experiments.io import write_json, write_text
 
     paths = [write_text(Path(out_dir) / "table.csv", table_csv(rows)),
              write_json(Path(out_dir) / "table.json", rows),
              write_json(Path(out_dir) / "summary.json", summary)]
     if any(r["status"] == "done" for r in rows):
         for k, spec in enumerate(plots):
-            what = spec.get("value") or (spec.metrics[0] if spec.metrics else "plot")
-            name = f"{spec.type}_{what.replace('.', '_')}"
-            name = name if sum(p.type == spec.type and (p.get("value") or (p.metrics or ("plot",))[0]) == what
-                               for p in plots) == 1 else f"{name}_{k}"
-            paths.append(save_figure(figure(rows, spec, description), Path(out_dir) / f"{name}.png"))
+            paths.append(_plot(out_dir, rows, plots, k, spec, description))
     return paths
+
+
+def _plot(out_dir: Path, rows: list[dict], plots: tuple[PlotSpec, ...], k: int, spec: PlotSpec,
+          description: str) -> Path:
+    """One summary figure. Its texts come from the config (title, labels, description, axis values):
+    drawn as written, never parsed as matplotlib mathtext (``$\\frac{`` would raise at savefig)."""
+    import matplotlib
+
+    from tvdcm_ocp.experiments.io import save_figure
+
+    with matplotlib.rc_context({"text.parse_math": False}):
+        what = spec.get("value") or (spec.metrics[0] if spec.metrics else "plot")
+        name = f"{spec.type}_{what.replace('.', '_')}"
+        name = name if sum(p.type == spec.type and (p.get("value") or (p.metrics or ("plot",))[0]) == what
+                           for p in plots) == 1 else f"{name}_{k}"
+        return save_figure(figure(rows, spec, description), Path(out_dir) / f"{name}.png")
