@@ -154,3 +154,12 @@ def test_a_large_sweep_shows_the_progress_of_its_validation_on_a_terminal(tmp_pa
     text = output.decode(errors="replace")
     assert proc.returncode == 1 and "connection refused" in text
     assert "validating" in text and "400/400" in text
+
+
+def test_a_tls_scheduler_without_dasks_tls_settings_is_one_line_not_a_traceback(tmp_path, capsys):
+    quiet = _Listener(b"")
+    try:
+        status, err = _run(tmp_path, capsys, _sweep(), "--scheduler", f"tls://127.0.0.1:{quiet.port}")
+    finally:
+        quiet.close()
+    assert status == 1 and err.startswith("tvdcm: failed: scheduler tls://127.0.0.1:") and "could not connect" in err

@@ -320,6 +320,10 @@ def run_dask(tasks: list[CaseTask], run: SweepRun, config: EngineConfig) -> dict
             except (OSError, TimeoutError) as exc:
                 raise SchedulerUnreachable(config.scheduler, f"the Dask client could not connect within "
                                                              f"{2 * CONNECT_TIMEOUT_S:g} s: {exc}") from None
+            except (TypeError, ValueError) as exc:  # tls:// without Dask's TLS settings: no ssl_context
+                raise SchedulerUnreachable(config.scheduler, "the Dask client could not connect (tls:// needs Dask's "
+                                                             "TLS settings: distributed.comm.tls.ca-file, client.cert "
+                                                             f"and client.key): {exc}") from None
         else:
             workers = config.workers or os.cpu_count() or 1
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
