@@ -161,3 +161,16 @@ def test_validation_runs_no_compiler_at_all(tmp_path):
                           str(tmp_path / "p.npz")], capture_output=True, text=True, env=env, cwd=ROOT)
     assert out.returncode == 2 and "planner.dt" in out.stderr
     assert not log.exists() and not (tmp_path / "cache").exists()
+
+
+@pytest.mark.parametrize("where, said", [("/", "system folder"), ("/usr/lib/tvdcm", "system folder /usr"),
+                                         ("~", "home folder"), ("c.yaml", "is a file")])
+def test_cache_dir_option_refuses_the_root_system_folders_home_and_files(tmp_path, capsys, where, said):
+    status, err = _run(tmp_path, capsys, PLAN, "plan", "{config}", "--out", "plan.npz", "--cache-dir", where)
+    assert status == 2 and err.startswith("tvdcm: error: --cache-dir: ") and said in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.yaml"]
+
+
+def test_the_filesystem_root_is_never_a_cache_folder():
+    with pytest.raises(UnsafeCacheError, match="filesystem root"):
+        check_cache_root("/")

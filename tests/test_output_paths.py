@@ -160,3 +160,15 @@ def test_the_zmp_qp_memory_estimate_bounds_the_measured_growth_and_the_bound_adm
     assert 0 < grown <= zmp_qp_memory_bytes(n, m), (grown, zmp_qp_memory_bytes(n, m))
     assert zmp_qp_memory_bytes(n, m) <= 4 * grown  # an estimate, not a refusal of everything
     assert zmp_qp_memory_bytes(400, 6) <= ZMP_QP_MEMORY_BYTES < zmp_qp_memory_bytes(1000, 6)
+
+
+def test_a_forged_manifest_cannot_make_an_export_touch_files_outside_its_folder(tmp_path, capsys):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me\n")
+    assert _cli(tmp_path, capsys, "export-c", "--out", "planner", "--config", "c.yaml")[0] == 0
+    manifest = tmp_path / "planner" / MANIFEST
+    files = json.loads(manifest.read_text())["files"]
+    manifest.write_text(json.dumps({"files": {**files, "../victim.txt": "0" * 64}}))
+    status, err = _cli(tmp_path, capsys, "export-c", "--out", "planner", "--config", "c.yaml", "--mpc-horizon", "20")
+    assert status == 2 and "is not a manifest export-c wrote" in err
+    assert victim.read_text() == "keep me\n"

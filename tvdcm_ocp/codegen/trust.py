@@ -75,6 +75,8 @@ def check_cache_root(root: Path) -> Path:
         UnsafeCacheError: it, or a folder above it, could be written by someone else.
     """
     root = Path(os.path.abspath(Path(root).expanduser()))
+    if root == root.parent:
+        raise UnsafeCacheError(root, "it is the filesystem root")
     _check_ancestors(root)
     try:
         st = os.lstat(root)

@@ -183,6 +183,7 @@ def _cache_dir(path: str | None):
         return
     if str(path) == "":
         raise ConfigError("--cache-dir", "is empty; give a folder such as ~/.cache/tvdcm_ocp")
+    check_output_folder(os.path.expanduser(path), "--cache-dir")  # not /, a system folder, $HOME, a file
     try:
         folder = check_cache_root(path)
     except UnsafeCacheError as exc:

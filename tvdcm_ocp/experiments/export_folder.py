@@ -34,15 +34,24 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _manifest(folder: Path) -> dict[str, str]:
+def _inside(rel: str) -> bool:
+    """A plain relative path below the folder (the manifest is a file anyone could have edited)."""
+    parts = rel.split("/")
+    return bool(rel) and not rel.startswith("/") and all(p not in ("", ".", "..") for p in parts) and "\\" not in rel
+
+
+def _manifest(folder: Path, option: str) -> dict[str, str]:
     path = folder / MANIFEST
     if not path.is_file():
         return {}
     try:
         files = json.loads(path.read_text()).get("files", {})
     except (OSError, ValueError, AttributeError):
-        return {}
-    return {str(k): str(v) for k, v in files.items()} if isinstance(files, dict) else {}
+        files = None
+    if not isinstance(files, dict) or not all(isinstance(k, str) and _inside(k) for k in files):
+        raise ConfigError(option, f"{show_path(path)} is not a manifest export-c wrote (it lists paths outside the "
+                                  "folder or is not one); export into a new or empty folder")
+    return {k: str(v) for k, v in files.items()}
 
 
 def check_export_folder(out: Path, option: str = "--out") -> dict[str, str]:
@@ -56,9 +65,11 @@ def check_export_folder(out: Path, option: str = "--out") -> dict[str, str]:
     out = Path(out)
     if not out.is_dir():
         return {}
-    written = _manifest(out)
+    written = _manifest(out, option)
     ours = {rel.split("/")[0] for rel in written} | {MANIFEST}
     for entry in sorted(os.listdir(out)):
+        if entry in ours and (out / entry).is_symlink():
+            raise ConfigError(option, f"{show_path(out / entry)} is a symbolic link; export-c writes no links")
         if entry in ours or any(fnmatch.fnmatch(entry, p) for p in BUILD_PRODUCTS):
             continue
         raise ConfigError(option, f"{show_path(out)} holds {entry!r}, which export-c did not write; export into a new "
