@@ -884,8 +884,8 @@ def plot(results: dict, path: Path) -> None:
     ax.set_xticks(range(len(names)), [label for _, label, _ in names], fontsize=8)
     ax.errorbar(range(len(names)), med, yerr=[[0] * len(names), [q - m for q, m in zip(p90, med)]],
                 fmt="none", ecolor="k", capsize=3, label="bar: median; whisker: up to the 90th percentile")
-    for b, m in zip(bars, med):
-        ax.text(b.get_x() + b.get_width() / 2, m * 1.15, _duration(m), ha="center", fontsize=8)
+    for b, m, q in zip(bars, med, p90):  # the median's value above its whisker, clear of it
+        ax.text(b.get_x() + b.get_width() / 2, max(m, q) * 1.3, _duration(m), ha="center", va="bottom", fontsize=9)
     ax.axhline(80, color="C0", ls="--", lw=0.8, label="target, CompiledPlanner.plan: 80 µs")
     ax.axhline(25, color="C2", ls="--", lw=0.8, label="target, exported C: 25 µs")
     ax.set_yscale("log")

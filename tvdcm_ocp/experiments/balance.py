@@ -24,6 +24,7 @@ from tvdcm_ocp.experiments import robot_config as rc
 from tvdcm_ocp.experiments.io import drop_non_finite, save_figure, write_npz
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.report import split_timings, write_report
+from tvdcm_ocp.experiments.result_keys import MetricKeys
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
@@ -37,8 +38,14 @@ SCENARIOS = ("stand", "weight_shift")
 SETTLE_TIME = 0.5  # [s] standing in closed loop before t = 0 (the contacts take the weight in 50 ms)
 FRAME_SIZE = (640, 480)  # [px] of each frame in frames.png
 # from the front (the robot faces +x), fixed where the pelvis starts: the CoM shift and a lifted foot show
-BALANCE_VIEW = CameraView(distance=2.6, azimuth=180.0, elevation=-3.0, height=-0.3, follow=False)
+BALANCE_VIEW = CameraView(distance=2.6, azimuth=180.0, elevation=-3.0, height=-0.3, follow=False, ahead=0.0)
 TIMING_KEYS = ("tick_ms_median", "physics_ms_per_step", "real_time_factor")  # wall times: timing.json
+# the keys of every balance run's metrics.json (wall times taken out), see experiments/result_keys.py
+METRIC_KEYS = MetricKeys("kind: balance", always=(
+    "scenario", "pushes", "survived", "outcome", "fell", "fall_time", "fall_reason", "simulated_time",
+    "com_drift_end_m", "com_max_excursion_m", "dcm_error_max_m", "dcm_error_rms_m", "force_tracking_rms_N",
+    "qp_failures", "fallbacks", "fallback_statuses", "longest_fallback_ticks", "physics_hz", "control_hz",
+    "backend", "notes", "start_transient", "video"), sometimes=("outcome_reason", "outcome_time"))
 MAX_CYCLES = 1000  # weight-shift cycles (each adds four waypoints)
 
 
@@ -332,7 +339,7 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
     if extras["frames"]:
         save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=80)
     stable, timing = split_timings(metrics, TIMING_KEYS)
-    write_report(out_dir, stable, timing)  # wall times in timing.json (not committed), the rest rounded
+    write_report(out_dir, METRIC_KEYS.checked(stable), timing)  # wall times in timing.json (not committed), the rest rounded
     if not options.quiet:
         state = "survived" if metrics["survived"] else \
             f"{result.outcome.upper()} at {result.outcome_time:.2f} s ({result.outcome_reason})"

@@ -169,7 +169,14 @@ def _map(ax, rows: list[dict], spec: PlotSpec, facet_value=None) -> None:
                    vmax=1 if boolean else None)
     for (i, j), value in np.ndenumerate(grid):
         text = "–" if np.isnan(value) else ("✓" if boolean and value else "✗" if boolean else f"{value:.3g}")
-        ax.text(j, i, text, ha="center", va="center", fontsize=9)
+        ax.text(j, i, text, ha="center", va="center", fontsize=18 if boolean else 9,
+                color="white" if boolean else "black", fontweight="bold" if boolean else "normal")
+    if boolean:  # what the colours and marks mean, below the map
+        from matplotlib.patches import Patch
+
+        ax.legend(handles=[Patch(color=im.cmap(1.0), label=f"✓ {v}"), Patch(color=im.cmap(0.0), label=f"✗ not {v}"),
+                           Patch(color="white", ec="0.5", label="– no result")],
+                  loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=3, fontsize=9, frameon=False)
     long = len(xs) > 6 or max(len(str(v)) for v in xs) > 8
     ax.set_xticks(range(len(xs)), [str(s) for s in xs], rotation=40 if long else 0, ha="right" if long else "center")
     ax.set_yticks(range(len(ys)), [str(s) for s in ys])

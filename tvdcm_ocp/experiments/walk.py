@@ -11,6 +11,7 @@ runs the same walk again with sections overridden (e.g. ``walking: {replan: ever
 from __future__ import annotations
 
 import copy
+import os
 import sys
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.io import drop_non_finite, save_figure, write_json, write_npz
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.report import rounded, split_timings, write_report
+from tvdcm_ocp.experiments.result_keys import MetricKeys
 from tvdcm_ocp.experiments.robot_config import check_ticks
 from tvdcm_ocp.experiments.schema import Section, check_name
 from tvdcm_ocp.experiments.video import VideoConfig
@@ -83,6 +85,18 @@ TIMING_KEYS = ("planner_ms", "mpc_every_tick_ms", "tick_ms_median", "real_time_f
 NESTED_TIMING = (("constrained_mpc", "solve_ms"), ("omega_bounds", "nlp_ms"), ("step_adjustment", "tick_ms"))
 
 
+# the keys of every walk's metrics.json (wall times taken out): checked before writing, and against
+# the committed results by tests/test_results_keys.py
+METRIC_KEYS = MetricKeys("kind: walk", always=(
+    "completed", "steps_planned", "steps_completed", "footholds_reached", "fell", "fall_time", "fall_reason",
+    "simulated_time", "final_foot_error_m", "replan", "omega_mode", "variant", "sensing", "model_error",
+    "dcm_error_m", "dcm_error_vs_tracked_reference_m", "dcm_error_vs_reverse_time_plan_m", "vrp_command_error_m",
+    "vrp_measured_error_m", "landing_error_m", "landings", "touchdown_timing", "stance_slip_m",
+    "cop_outside_polygon_m", "mpc_zmp_outside_polygon_m", "constrained_mpc", "omega_bounds", "step_adjustment",
+    "peak_vertical_force_mg", "qp_failures", "fallbacks", "fallback_statuses", "replan_dcm_offset_m", "outcome",
+    "longest_fallback_ticks", "notes", "video"), sometimes=("outcome_reason", "outcome_time"))
+
+
 def _split(metrics: dict) -> tuple[dict, dict]:
     """(metrics that repeat from run to run, wall times)."""
     stable, timing = split_timings(metrics, TIMING_KEYS)
@@ -123,10 +137,13 @@ def _honest(metrics: dict, loop) -> dict:
 
 
 def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions,
-            logs: dict | None = None) -> dict:
+            logs: dict | None = None, film: dict | None = None) -> dict:
+    """One walk into out_dir. ``film``: where its video goes, {"path": mp4 or None (keep the states
+    for a video beside a later run), "beside": a Panel of an earlier run, "caption": its title,
+    "films": a dict receiving the recorder under ``label``}; None: out_dir/walk.mp4."""
     from tvdcm_ocp.experiments import walk_plots
     from tvdcm_ocp.experiments.progress import WalkProgress
-    from tvdcm_ocp.experiments.video import VideoRecorder
+    from tvdcm_ocp.experiments.video import PushMark, VideoRecorder
     from tvdcm_ocp.sim.walk_metrics import walk_metrics
     from tvdcm_ocp.sim.walking import simulate_walk
 
@@ -135,21 +152,29 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
             print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
 
     robot = load_talos(setup.robot)
-    recorder = VideoRecorder(out_dir / "walk.mp4", video) if video.enabled and options.video else None
+    film = {"path": out_dir / "walk.mp4", **(film or {})}
+    recorder = None
+    if video.enabled and options.video:
+        recorder = VideoRecorder(film["path"], video, pushes=tuple(PushMark(p.time, p.delta_velocity) for p in
+                                                                   setup.pushes),
+                                 beside=film.get("beside"), caption=film.get("caption", ""))
+        film.get("films", {})[label] = recorder
     bar = WalkProgress(label, setup.duration, len(setup.footsteps.steps), options.quiet)
     try:
         result = simulate_walk(setup, None, recorder, robot, bar if bar.shown else None)
     finally:
         bar.close()
         path = recorder.close() if recorder is not None else None
-    if recorder is not None and path is None:
+    if recorder is not None and path is None and film["path"] is not None:
         progress(recorder.note)
     metrics = _honest(walk_metrics(setup, result), result.loop)
-    metrics["video"] = str(path.name) if path else (recorder.note if recorder else "disabled")
+    metrics["video"] = (os.path.relpath(path, out_dir) if path else "disabled" if recorder is None else
+                        film.get("later", recorder.note))
     stable, timing = _split(metrics)
     log = result.loop.log
     write_npz(out_dir / "log.npz", log)
-    save_figure(walk_plots.fig7_dcm_vrp(log, f"{label}: DCM and VRP (Fig. 7)", result.loop.fall_time),
+    save_figure(walk_plots.fig7_dcm_vrp(log, f"{label}: DCM and VRP (Fig. 7)", result.loop.fall_time,
+                                        tuple(p.time for p in setup.pushes)),
                 out_dir / "fig7_dcm_vrp.png", dpi=80)
     adjusted = result.controller.footsteps if result.controller.adjuster is not None else None
     save_figure(walk_plots.footholds_figure(setup.footsteps, setup.terrain, metrics["landings"], log,
@@ -162,7 +187,7 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
                     out_dir / "capture.png", dpi=80)
     if logs is not None:
         logs[label] = (log, result.loop.fall_time)
-    write_report(out_dir, stable, timing)  # metrics.json rounded, wall times in timing.json (not committed)
+    write_report(out_dir, METRIC_KEYS.checked(stable), timing)  # metrics.json rounded, wall times in timing.json (not committed)
     if not options.quiet:
         loop = result.loop
         state = "completed" if metrics["completed"] else (
@@ -179,19 +204,31 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
 
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     from tvdcm_ocp.experiments import walk_plots
+    from tvdcm_ocp.experiments.video import Panel
 
     setup, variants, video = parse(config)
     out_dir = Path(out_dir)
     name = config.data.get("name", "walk")
     logs: dict = {}
-    main = run_one(setup, out_dir, name, video, options, logs)
+    # a push with variants and no video of each: one video of the base beside the first variant
+    side_by_side = bool(setup.pushes) and bool(variants) and not video.variants
+    films: dict = {}
+    first = {"path": None, "later": f"../walk.mp4 shows it beside {variants[0][0]}" if variants else "",
+             "films": films} if side_by_side else None
+    main = run_one(setup, out_dir, name, video, options, logs, first)
     rows = {"base": _summary(main)}
-    for vname, vsetup in variants:
-        film = video if video.variants else VideoConfig(enabled=False)
-        rows[vname] = _summary(run_one(vsetup, out_dir / vname, f"{name}/{vname}", film, options, logs))
+    for k, (vname, vsetup) in enumerate(variants):
+        label = f"{name}/{vname}"
+        film, where = (video if video.variants else VideoConfig(enabled=False)), None
+        if side_by_side and k == 0 and name in films and films[name].model is not None:
+            base = films[name]
+            film, where = video, {"path": out_dir / "walk.mp4", "caption": vname,
+                                  "beside": Panel(base.model, base.states, name)}
+        rows[vname] = _summary(run_one(vsetup, out_dir / vname, label, film, options, logs, where))
     if variants:
         write_json(out_dir / "comparison.json", rounded(rows))
-        save_figure(walk_plots.comparison_figure(rows), out_dir / "comparison.png", dpi=80)
+        save_figure(walk_plots.comparison_figure(rows, f"{name}: the walk and its variants", {"base": name}),
+                    out_dir / "comparison.png", dpi=80)
         if setup.pushes:  # the same push, each variant's response side by side
             labels = {name: "base", **{f"{name}/{v}": v for v, _ in variants}}
             save_figure(walk_plots.push_traces_figure({labels[k]: v[0] for k, v in logs.items()},

@@ -20,8 +20,9 @@ def _shade_double_support(ax, t: np.ndarray, phase: np.ndarray) -> None:
         ax.axvspan(t[a], t[min(b, len(t) - 1)], color="0.9", lw=0)
 
 
-def fig7_dcm_vrp(log: dict, title: str, fall_time: float | None = None):
-    """Estimated vs desired DCM and commanded vs planned VRP, x/y/z against time (double support shaded)."""
+def fig7_dcm_vrp(log: dict, title: str, fall_time: float | None = None, pushes: tuple[float, ...] = ()):
+    """Estimated vs desired DCM and commanded vs planned VRP, x/y/z against time (double support shaded,
+    pushes [s] as blue lines, a fall as a red one)."""
     t = log["t"]
     fig, ax = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
     for j, axis in enumerate("xyz"):
@@ -34,13 +35,19 @@ def fig7_dcm_vrp(log: dict, title: str, fall_time: float | None = None):
                    label=f"{lab} estimated" if col == 0 else f"{lab} commanded")
             if col == 0:
                 a.plot(t, log["ref_dcm_rk2"][:, j], "C1", lw=0.7, alpha=0.8, label="DCM reverse-time plan")
+            for k, p in enumerate(pushes):
+                a.axvline(p, color="C9", lw=1.5, label="push" if k == 0 else None)
             if fall_time is not None:
-                a.axvline(fall_time, color="r", lw=1)
+                a.axvline(fall_time, color="r", lw=1, label=f"fall ({fall_time:.2f} s)")
             a.set_ylabel(f"{lab} {axis} [m]")
             if j == 0:
                 a.legend(fontsize=7, loc="best")
+    if pushes:
+        for p in pushes:
+            ax[0, 0].annotate("push", (p, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -12),
+                              textcoords="offset points", color="C9", fontsize=9, fontweight="bold")
     for a in ax[2]:
-        a.set_xlabel("t [s]  (grey: double support)")
+        a.set_xlabel("t [s]  (grey: double support)" + (", blue: push" if pushes else ""))
     fig.suptitle(title)
     fig.tight_layout()
     return fig
@@ -55,27 +62,37 @@ def _draw_boxes_top(ax, terrain: Terrain) -> None:
                              ec="0.4", lw=0.8))
 
 
+def _label_step(ax, text: str, corners: np.ndarray, left: bool, color, offset: float = 0.008) -> None:
+    """The step's number beside its sole (above a left one, below a right one), clear of the + marks."""
+    x = float(corners[:, 0].mean())
+    y = float(corners[:, 1].max() + offset) if left else float(corners[:, 1].min() - offset)
+    ax.annotate(text, (x, y), fontsize=9, ha="center", va="bottom" if left else "top", color=color,
+                fontweight="bold")
+
+
 def footholds_figure(footsteps: FootstepPlan, terrain: Terrain, landings: list[dict], log: dict, title: str,
                      adjusted: FootstepPlan | None = None):
     """Top view (soles: planned outlines, landed centres; blocks) and side view (x-z: blocks, sole path;
-    the vertical axis is stretched 3x so that clearances are visible). ``adjusted``: the footsteps
+    drawn 3x taller than wide so that clearances are visible; the ticks are true heights). ``adjusted``: the footsteps
     as the step adjustment left them, drawn solid where they moved."""
-    fig, (top, side) = plt.subplots(2, 1, figsize=(11, 7.0), gridspec_kw={"height_ratios": [1.0, 0.8]})
+    fig, (top, side) = plt.subplots(2, 1, figsize=(11, 7.6), gridspec_kw={"height_ratios": [1.0, 0.8]})
     _draw_boxes_top(top, terrain)
     for i, st in enumerate(footsteps.steps):
         c = st.pose.sole_corners(footsteps.sole)[:, :2]
         top.add_patch(Polygon(c, closed=True, fill=False, ec="C0" if st.side.value == "left" else "C3", lw=1,
                               ls="--"))
-        top.annotate(str(i), st.pose.position[:2], fontsize=6, ha="center", va="center", color="0.3")
+        _label_step(top, str(i), c, st.side.value == "left", "0.25")
     moved = [] if adjusted is None else [(i, b) for i, (a, b) in enumerate(zip(footsteps.steps, adjusted.steps))
                                          if a.pose != b.pose]
     for n, (i, st) in enumerate(moved):
         c = st.pose.sole_corners(footsteps.sole)[:, :2]
         top.add_patch(Polygon(c, closed=True, fill=False, ec="C0" if st.side.value == "left" else "C3", lw=1.6,
                               label="adjusted soles (solid)" if n == 0 else None))
-        top.annotate(f"{i}'", st.pose.position[:2], fontsize=7, ha="center", va="center", color="k")
-    for p in (footsteps.initial_left, footsteps.initial_right):
-        top.add_patch(Polygon(p.sole_corners(footsteps.sole)[:, :2], closed=True, fill=False, ec="0.3", lw=1))
+        _label_step(top, f"{i}'", c, st.side.value == "left", "k", offset=0.035)
+    for k, p in enumerate((footsteps.initial_left, footsteps.initial_right)):
+        top.add_patch(Polygon(p.sole_corners(footsteps.sole)[:, :2], closed=True, fill=False, ec="0.3", lw=1,
+                              label="standing soles" if k == 0 else None))
+    top.plot([], [], "C0--", lw=1, label="planned soles (numbered)")
     if landings:
         landed = np.array([d["landed"] for d in landings])
         top.plot(landed[:, 0], landed[:, 1], "k+", ms=7, label="landed (measured)")
@@ -85,7 +102,8 @@ def footholds_figure(footsteps: FootstepPlan, terrain: Terrain, landings: list[d
     top.set_aspect("equal")
     top.set_xlabel("x [m]")
     top.set_ylabel("y [m]")
-    top.legend(fontsize=7, loc="upper left", ncol=4)
+    # below the axes: inside, it hides the standing soles at the start
+    top.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=6, frameon=False)
     top.set_title("planned soles (dashed; left blue, right red) and landed sole centres (+)")
     top.autoscale_view()
     for b in terrain.boxes:  # side view of axis-aligned extents
@@ -103,8 +121,9 @@ def footholds_figure(footsteps: FootstepPlan, terrain: Terrain, landings: list[d
         side.plot(planned[:, 0], planned[:, 2], "kv", ms=4, label="planned foothold")
     side.set_aspect(3.0)
     side.set_xlabel("x [m]")
-    side.set_ylabel("z [m] (scale x3)")
-    side.legend(fontsize=7, loc="upper right", ncol=2)
+    side.set_ylabel("z [m]")
+    side.set_title("side view (heights drawn 3x: the ticks are true heights)", fontsize=10)
+    side.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=5, frameon=False)
     side.autoscale_view()
     fig.suptitle(title)
     fig.tight_layout()
@@ -141,40 +160,56 @@ def push_traces_figure(logs: dict[str, dict], pushes: list[float], fall_times: d
 def capture_figure(capture_log: np.ndarray, trigger: float, adjusted: list[float], title: str):
     """The DCM offset predicted at touch-down on every single-support tick, by the time-varying DCM
     (the adjustment's) and by the constant-omega capture point, with the measured DCM error, the
-    trigger and the ticks where footholds changed. capture_log: (K, 4) [s, m, m, m]."""
-    fig, ax = plt.subplots(figsize=(10, 3.6))
+    trigger and the ticks where footholds changed. capture_log: (K, 4) [s, m, m, m]. The axis is
+    linear up to 1.3x the largest prediction (at least twice the trigger); values above it (the
+    DCM error in the tick of a push) are drawn as triangles on the top edge with their value."""
+    fig, ax = plt.subplots(figsize=(10, 4.0))
     t = capture_log[:, 0]
-    ax.plot(t, capture_log[:, 2] * 100, ".", ms=2, color="C0", label="offset at touch-down, time-varying DCM")
-    ax.plot(t, capture_log[:, 3] * 100, ".", ms=1.5, color="C1", alpha=0.7, label="same, constant-omega capture point")
-    ax.plot(t, capture_log[:, 1] * 100, ".", ms=1.5, color="0.5", label="DCM error now")
-    ax.axhline(trigger * 100, color="k", lw=0.8, ls="--", label="trigger")
+    cm = capture_log[:, 1:] * 100
+    top = max(2.0 * trigger * 100, 1.3 * float(np.nanmax(cm[:, 1:], initial=0.0)))
     for i, a in enumerate(adjusted):
-        ax.axvline(a, color="C3", lw=0.5, alpha=0.5, label="footholds changed" if i == 0 else None)
-    ax.set_yscale("symlog", linthresh=1.0)
-    ax.set_ylim(bottom=0.0, top=max(2.0 * trigger * 100, float(np.nanmax(capture_log[:, 1:])) * 100 * 1.5))
+        ax.axvline(a, color="C3", lw=0.8, alpha=0.35, zorder=1, label="footholds changed" if i == 0 else None)
+    ax.plot(t, np.minimum(cm[:, 0], top), ".", ms=3, color="0.7", zorder=2, label="DCM error now")
+    ax.plot(t, np.minimum(cm[:, 2], top), ".", ms=4, color="C1", zorder=3, label="predicted, constant-omega capture point")
+    ax.plot(t, np.minimum(cm[:, 1], top), ".", ms=4, color="C0", zorder=4,
+            label="predicted, time-varying DCM (the adjustment's)")
+    over = np.flatnonzero(np.nanmax(cm, axis=1) > top)
+    if over.size:
+        ax.plot(t[over], np.full(over.size, top), "^", ms=7, color="k", clip_on=False, zorder=5,
+                label=f"off the scale ({over.size} ticks)")
+        k = over[np.argmax(np.nanmax(cm[over], axis=1))]
+        ax.annotate(f"{np.nanmax(cm[k]):.0f} cm", (t[k], top), xytext=(6, -12), textcoords="offset points", fontsize=8)
+    ax.axhline(trigger * 100, color="k", lw=1.0, ls="--", label=f"trigger ({trigger * 100:g} cm)")
+    ax.set_ylim(0.0, top)
     ax.set_xlabel("t [s] (single support ticks)")
-    ax.set_ylabel("[cm]")
+    ax.set_ylabel("horizontal DCM offset\nat touch-down [cm]")
     ax.set_title(title)
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
     return fig
 
 
-def comparison_figure(rows: dict[str, dict]):
-    """Horizontal DCM error (RMS, max) and landing error per variant."""
-    names = list(rows)
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
-    x = np.arange(len(names))
-    rms = [rows[n]["dcm_error_m"].get("horizontal_rms", np.nan) * 100 for n in names]
-    mx = [rows[n]["dcm_error_m"].get("horizontal_max", np.nan) * 100 for n in names]
+def comparison_figure(rows: dict[str, dict], title: str = "", names: dict[str, str] | None = None):
+    """Horizontal DCM error (RMS, max) and landing error per variant; ``names``: the label of a row
+    (e.g. the config's name for the base walk)."""
+    keys = list(rows)
+    labels = [(names or {}).get(k, k) for k in keys]
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    x = np.arange(len(keys))
+    rms = [rows[n]["dcm_error_m"].get("horizontal_rms", np.nan) * 100 for n in keys]
+    mx = [rows[n]["dcm_error_m"].get("horizontal_max", np.nan) * 100 for n in keys]
     ax[0].bar(x - 0.2, rms, 0.4, label="RMS")
     ax[0].bar(x + 0.2, mx, 0.4, label="max")
     ax[0].set_ylabel("horizontal DCM error [cm]")
-    land = [rows[n]["landing_error_m"]["max"] * 1000 for n in names]
+    ax[0].set_title("DCM tracking", fontsize=10)
+    land = [rows[n].get("landing_error_m", {}).get("max", np.nan) * 1000 for n in keys]
     ax[1].bar(x, land, 0.5, color="C2")
     ax[1].set_ylabel("max landing error [mm]")
+    ax[1].set_title("landing", fontsize=10)
     for a in ax:
-        a.set_xticks(x, [n + ("" if rows[n]["completed"] else "\n(fell)") for n in names], fontsize=8)
+        a.set_xticks(x, [lab + ("" if rows[n]["completed"] else "\n(fell)") for n, lab in zip(keys, labels)], fontsize=8)
     ax[0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     return fig

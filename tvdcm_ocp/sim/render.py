@@ -19,13 +19,16 @@ class CameraView:
     """A free camera looking at the pelvis: distance [m], azimuth and elevation [deg] (MuJoCo's:
     azimuth 180 looks at the robot's front, which faces +x), ``height``: the point looked at, above
     (or, negative, below) the pelvis [m]; ``follow``: move with the pelvis (walking) or stay where the
-    pelvis was at the first frame (balancing: the robot's own motion shows against the floor)."""
+    pelvis was at the first frame (balancing: the robot's own motion shows against the floor);
+    ``ahead``: the point looked at lies this far [m] in front of the pelvis, along its heading, so that
+    the terrain the robot walks onto is in the frame (the robot stands left of the centre)."""
 
-    distance: float = 2.8
-    azimuth: float = 150.0
-    elevation: float = -10.0
-    height: float = -0.25
+    distance: float = 3.6
+    azimuth: float = 125.0
+    elevation: float = -20.0  # from above: little sky, the blocks' tops in view
+    height: float = -0.45
     follow: bool = True
+    ahead: float = 0.8
 
 
 class FrameGrabber:
@@ -44,15 +47,27 @@ class FrameGrabber:
         self.camera.elevation = view.elevation
         self._lookat = None
 
-    def grab(self, data: mujoco.MjData) -> np.ndarray:
-        """(height, width, 3) uint8 image."""
+    def grab(self, data: mujoco.MjData, arrows=()) -> np.ndarray:
+        """(height, width, 3) uint8 image; ``arrows``: (from, to) points [m] drawn as red arrows (pushes)."""
         if self._lookat is None or self.view.follow:
-            self._lookat = data.qpos[:3] + np.array([0.0, 0.0, self.view.height])
+            w, x, y, z = data.qpos[3:7]  # the base's quaternion: its heading is the yaw of its x axis
+            yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+            self._lookat = data.qpos[:3] + np.array([self.view.ahead * np.cos(yaw), self.view.ahead * np.sin(yaw),
+                                                     self.view.height])
         self.camera.lookat[:] = self._lookat
         self.renderer.update_scene(data, self.camera)
+        scene = self.renderer.scene
         if self.fast:
-            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+            scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+            scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        for start, end in arrows:
+            if scene.ngeom >= scene.maxgeom:
+                break
+            geom = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.zeros(9),
+                                np.array([1.0, 0.15, 0.1, 1.0], dtype=np.float32))
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_ARROW, 0.04, np.asarray(start, float), np.asarray(end, float))
+            scene.ngeom += 1
         return self.renderer.render().copy()
 
     def close(self) -> None:
