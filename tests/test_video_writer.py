@@ -6,15 +6,17 @@ the thread reaches the caller and leaves no file, and a recorder on a MuJoCo mod
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import threading
 import time
+from pathlib import Path
 
-import mujoco
 import numpy as np
 import pytest
 
 from tvdcm_ocp.errors import TvdcmError
-from tvdcm_ocp.experiments.video import FrameWriter, Panel, PushMark, VideoConfig, VideoRecorder
+from tvdcm_ocp.experiments.video import FrameWriter
 
 W, H = 160, 96
 
@@ -87,26 +89,44 @@ BOX = """<mujoco><worldbody><light pos="0 0 3"/><geom type="plane" size="5 5 0.1
 <body pos="0 0 0.9"><freejoint/><geom type="box" size="0.15 0.1 0.4" rgba=".9 .9 .9 1"/></body>
 </worldbody></mujoco>"""
 
+# Run in a child process: MuJoCo picks its OpenGL backend (MUJOCO_GL) once, when it first renders.
+FILM = """
+import sys, mujoco
+from pathlib import Path
+sys.path.insert(0, sys.argv[2])
+from test_video_writer import BOX
+from tvdcm_ocp.experiments.video import Panel, PushMark, VideoConfig, VideoRecorder
+model = mujoco.MjModel.from_xml_string(BOX)
+config = VideoConfig(fps=10, width=192, height=144)
+first = VideoRecorder(None, config)  # keeps the states only
+data = mujoco.MjData(model)
+for k in range(31):  # 3 s, one call per frame: the box slides 1 m along x
+    data.qpos[0] = k / 30
+    first(k * 0.1, data)
+assert len(first.states) == 31 and first.close() is None
+second = VideoRecorder(Path(sys.argv[1]), config, pushes=(PushMark(1.0, (0.0, 0.6, 0.0)),),
+                       beside=Panel(model, first.states, "first"), caption="second")
+for k in range(21):  # the second run stops at 2 s (a fall): the first one's last second follows
+    data.qpos[0] = 0.0
+    second(k * 0.1, data)
+print("written" if second.close() else "no video: " + second.note)
+"""
+
 
 def test_a_recorder_films_two_runs_side_by_side_with_the_push_marked(tmp_path):
-    if os.environ.get("MUJOCO_GL") not in ("egl", "osmesa"):
-        pytest.skip("MUJOCO_GL is not egl or osmesa: no offscreen frames (the CI script sets it)")
-    model = mujoco.MjModel.from_xml_string(BOX)
-    config = VideoConfig(fps=10, width=192, height=144)
-    first = VideoRecorder(None, config)  # keeps states only
-    data = mujoco.MjData(model)
-    for k in range(31):  # 3 s, one call per frame: the box slides 1 m along x
-        data.qpos[0] = k / 30
-        first(k * 0.1, data)
-    assert len(first.states) == 31 and first.close() is None
-    second = VideoRecorder(tmp_path / "pair.mp4", config, pushes=(PushMark(1.0, (0.0, 0.6, 0.0)),),
-                           beside=Panel(model, first.states, "first"), caption="second")
-    for k in range(21):  # the second run stops at 2 s (a fall): the first one's last second follows
-        data.qpos[0] = 0.0
-        second(k * 0.1, data)
-    path = second.close()
-    if path is None:
-        pytest.skip(f"MuJoCo cannot render here: {second.note}")
+    path = tmp_path / "pair.mp4"
+    notes = []
+    for backend in ("egl", "osmesa"):
+        env = {**os.environ, "MUJOCO_GL": backend, "PYOPENGL_PLATFORM": backend}
+        out = subprocess.run([sys.executable, "-c", FILM, str(path), str(Path(__file__).parent)], env=env,
+                             capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr
+        if out.stdout.strip() == "written":
+            break
+        notes.append(f"{backend}: {out.stdout.strip()}")
+    else:
+        pytest.skip("MuJoCo cannot render offscreen here (" + "; ".join(notes) + "); "
+                    "apt-get install libegl1 or libosmesa6")
     meta, frames = _read(path)
     assert meta["size"] == (2 * 192, 144) and len(frames) == 31
     red = [int(np.sum((f[..., 0] > 180) & (f[..., 1] < 110) & (f[..., 2] < 110))) for f in frames]

@@ -80,7 +80,8 @@ def execute_case(task: CaseTask) -> CaseOutcome:
             config = Section(task.config, "")
             read_header(config)  # as the CLI does before a runner sees the config
             with _output_to(Path(tmp) / "output.log"):
-                returned = runner(task.kind)(config, Path(tmp), RunOptions(quiet=True)) or {}
+                # a case keeps only case.json: no video or replay to make
+                returned = runner(task.kind)(config, Path(tmp), RunOptions(quiet=True, video=False)) or {}
         except Exception as exc:  # one case must never end the sweep
             return CaseOutcome(task.case_id, False, error=f"{type(exc).__name__}: {exc}"[:500],
                                detail=traceback.format_exc()[-4000:], retryable=not isinstance(exc, TvdcmError),

@@ -32,13 +32,15 @@ _DONE = object()
 
 @dataclass(frozen=True)
 class VideoConfig:
-    """enabled; fps [1/s]; width, height [px] (of each panel); variants: also film every variant."""
+    """enabled; fps [1/s]; width, height [px] (of each panel); variants: also film every variant;
+    replay: write each walk's interactive 3D replay (replay.html, experiments/replay.py; no OpenGL needed)."""
 
     enabled: bool = True
     fps: int = 20
     width: int = 512
     height: int = 384
     variants: bool = False
+    replay: bool = True
 
     def __post_init__(self):
         if not 1 <= self.fps <= 60:

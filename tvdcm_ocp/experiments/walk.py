@@ -53,7 +53,7 @@ def _video_config(sec: Section) -> VideoConfig:
     v = VideoConfig(enabled=sec.boolean("enabled", d.enabled), fps=_at_most(sec, "fps", d.fps, 1, MAX_FPS),
                     width=_at_most(sec, "width", d.width, 16, MAX_VIDEO_SIZE),
                     height=_at_most(sec, "height", d.height, 16, MAX_VIDEO_SIZE),
-                    variants=sec.boolean("variants", d.variants))
+                    variants=sec.boolean("variants", d.variants), replay=sec.boolean("replay", d.replay))
     sec.done()
     return v
 
@@ -154,22 +154,25 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
     robot = load_talos(setup.robot)
     film = {"path": out_dir / "walk.mp4", **(film or {})}
     recorder = None
+    replay = options.video and video.replay  # --no-video: neither (sweep cases run without either)
     if video.enabled and options.video:
         recorder = VideoRecorder(film["path"], video, pushes=tuple(PushMark(p.time, p.delta_velocity) for p in
                                                                    setup.pushes),
-                                 beside=film.get("beside"), caption=film.get("caption", ""))
+                                 beside=film.get("beside"), caption=film.get("caption", ""), keep=replay)
         film.get("films", {})[label] = recorder
+    elif replay:  # the states alone, for the replay
+        recorder = VideoRecorder(None, video, keep=True)
     bar = WalkProgress(label, setup.duration, len(setup.footsteps.steps), options.quiet)
     try:
         result = simulate_walk(setup, None, recorder, robot, bar if bar.shown else None)
     finally:
         bar.close()
         path = recorder.close() if recorder is not None else None
-    if recorder is not None and path is None and film["path"] is not None:
+    if recorder is not None and path is None and film["path"] is not None and video.enabled:
         progress(recorder.note)
     metrics = _honest(walk_metrics(setup, result), result.loop)
-    metrics["video"] = (os.path.relpath(path, out_dir) if path else "disabled" if recorder is None else
-                        film.get("later", recorder.note))
+    metrics["video"] = (os.path.relpath(path, out_dir) if path else "disabled" if not (video.enabled and options.video)
+                        else film.get("later", recorder.note))
     stable, timing = _split(metrics)
     log = result.loop.log
     write_npz(out_dir / "log.npz", log)
@@ -185,6 +188,11 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
                                               [a.time for a in ctrl.adjustments if a.status == "adjusted"],
                                               f"{label}: step adjustment, predicted DCM offset"),
                     out_dir / "capture.png", dpi=80)
+    if replay and recorder is not None and recorder.states:
+        from tvdcm_ocp.experiments.replay import write_replay
+
+        write_replay(out_dir / "replay.html", result.model, recorder.states, video.fps, log, ctrl.footsteps,
+                     setup.terrain, label)
     if logs is not None:
         logs[label] = (log, result.loop.fall_time)
     write_report(out_dir, METRIC_KEYS.checked(stable), timing)  # metrics.json rounded, wall times in timing.json (not committed)
