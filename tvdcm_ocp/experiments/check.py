@@ -88,14 +88,14 @@ def _walk_start(setup, robot, label: str, generated: bool) -> None:
 
 def _check_walk(config: Section, options: RunOptions) -> list[str]:
     from tvdcm_ocp.experiments import walk
-    from tvdcm_ocp.robot.talos import load_talos
+    from tvdcm_ocp.robot.model import load_robot
 
     fs = config.data.get("footsteps")
     generated = isinstance(fs, dict) and isinstance(fs.get("generator"), dict)
     setup, variants, video = walk.parse(config)
-    robot = load_talos(setup.robot)
+    robot = load_robot(setup.robot)
     w = setup.walking
-    lines = [f"robot      Talos, {robot.mass:.1f} kg, control every {setup.sim.timestep * setup.control_decimation * 1e3:g} ms",
+    lines = [f"robot      {robot.name}, {robot.mass:.1f} kg, control every {setup.sim.timestep * setup.control_decimation * 1e3:g} ms",
              f"footsteps  {_steps_line(setup.footsteps, setup.duration)}",
              f"terrain    {_terrain_line(setup.terrain)}",
              f"walking    replan {w.replan}, preview {w.preview_steps} steps, MPC variant {w.variant}, "
@@ -105,7 +105,7 @@ def _check_walk(config: Section, options: RunOptions) -> list[str]:
     _walk_start(setup, robot, "", generated)
     lines.append(f"plan       {_plan_line(setup.footsteps, w.planner)}")
     for name, v in variants:
-        vrobot = robot if v.robot == setup.robot else load_talos(v.robot)
+        vrobot = robot if v.robot == setup.robot else load_robot(v.robot)
         _walk_start(v, vrobot, name, generated)
         _plan_line(v.footsteps, v.walking.planner, f"variants[{name}]")
     changed = []

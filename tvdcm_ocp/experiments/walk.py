@@ -1,4 +1,4 @@
-"""Runner ``kind: walk``: Talos walks a footstep plan over the terrain in MuJoCo, in closed loop.
+"""Runner ``kind: walk``: the robot walks a footstep plan over the terrain in MuJoCo, in closed loop.
 
 Writes to ``<out_dir>/``: ``metrics.json``, ``fig7_dcm_vrp.png`` (the paper's Fig. 7 traces),
 ``footholds.png`` (planned vs landed, top and side views with the blocks), ``walk.mp4`` (where MuJoCo
@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -24,9 +25,10 @@ from tvdcm_ocp.experiments.report import rounded, split_timings, write_report
 from tvdcm_ocp.experiments.result_keys import MetricKeys
 from tvdcm_ocp.experiments.robot_config import check_ticks
 from tvdcm_ocp.experiments.schema import Section, check_name
+from tvdcm_ocp.experiments.timing import PhaseClock
 from tvdcm_ocp.experiments.video import VideoConfig
 from tvdcm_ocp.experiments.walk_config import walk_setup
-from tvdcm_ocp.robot.talos import load_talos
+from tvdcm_ocp.robot.model import load_robot
 from tvdcm_ocp.sim.walking import WalkSetup
 
 _RESERVED = ("name", "kind", "description", "variants", "video")
@@ -36,6 +38,12 @@ MAX_FPS = 240
 
 def _merge(base: dict, override: dict) -> dict:
     out = copy.deepcopy(base)
+    fs, base_fs = override.get("footsteps"), out.get("footsteps")
+    if isinstance(fs, dict) and isinstance(base_fs, dict):  # a variant may switch generator <-> listed steps
+        for given, replaced in (({"generator"}, ("steps", "initial")), ({"steps", "initial"}, ("generator",))):
+            if given & set(fs):
+                for k in replaced:
+                    base_fs.pop(k, None)
     for k, v in override.items():
         out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
     return out
@@ -73,7 +81,11 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
         if bad:
             raise ConfigError(v._field(bad[0]), "cannot be overridden in a variant")
         sec = Section(_merge(base_data, overrides), v.path)
-        variants.append((name, walk_setup(sec)))
+        try:
+            variants.append((name, walk_setup(sec)))
+        except ConfigError as exc:  # the field of the merged config, told as the variant's
+            field = exc.field if exc.field.startswith(v.path) else f"{v.path}.{exc.field}"
+            raise ConfigError(field, f"(variant {name!r}) {exc.reason}") from None
         check_ticks(variants[-1][1].duration, variants[-1][1].sim, variants[-1][1].control_decimation, "footsteps")
         sec.done()
     config.done()
@@ -136,22 +148,34 @@ def _honest(metrics: dict, loop) -> dict:
     return metrics
 
 
+def _phases(clock: PhaseClock, result) -> dict:
+    """The run's phase split, with what of the walking reference's time went to planning."""
+    out = clock.report(result.loop.sim_time)
+    out["loop_wall_s"], out["loop_cpu_s"] = result.loop.wall_time, result.loop.cpu_time  # CPU < wall: waiting
+    out["within_control_reference_s"] = {"replans": float(sum(r.wall_time for r in result.controller.replans)),
+                                         "mpc_every_tick": float(sum(result.controller.mpc_wall_time))}
+    return out
+
+
 def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions,
             logs: dict | None = None, film: dict | None = None) -> dict:
     """One walk into out_dir. ``film``: where its video goes, {"path": mp4 or None (keep the states
     for a video beside a later run), "beside": a Panel of an earlier run, "caption": its title,
     "films": a dict receiving the recorder under ``label``}; None: out_dir/walk.mp4."""
-    from tvdcm_ocp.experiments import walk_plots
-    from tvdcm_ocp.experiments.progress import WalkProgress
-    from tvdcm_ocp.experiments.video import PushMark, VideoRecorder
-    from tvdcm_ocp.sim.walk_metrics import walk_metrics
-    from tvdcm_ocp.sim.walking import simulate_walk
+    clock = PhaseClock()  # the run's phases into timing.json (wall and CPU)
+    with clock.phase("imports"):
+        from tvdcm_ocp.experiments import walk_plots
+        from tvdcm_ocp.experiments.progress import WalkProgress
+        from tvdcm_ocp.experiments.video import PushMark, VideoRecorder
+        from tvdcm_ocp.sim.walk_metrics import loop_time_split, walk_metrics
+        from tvdcm_ocp.sim.walking import simulate_walk
 
     def progress(msg: str) -> None:
         if not options.quiet:
             print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
 
-    robot = load_talos(setup.robot)
+    with clock.phase("robot"):
+        robot = load_robot(setup.robot)
     film = {"path": out_dir / "walk.mp4", **(film or {})}
     recorder = None
     replay = options.video and video.replay  # --no-video: neither (sweep cases run without either)
@@ -163,19 +187,33 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
     elif replay:  # the states alone, for the replay
         recorder = VideoRecorder(None, video, keep=True)
     bar = WalkProgress(label, setup.duration, len(setup.footsteps.steps), options.quiet)
+    frames = [0.0]  # [s] in the recorder, per tick
+
+    def record(t: float, data) -> None:
+        start = time.perf_counter()
+        recorder(t, data)
+        frames[0] += time.perf_counter() - start
+
     try:
-        result = simulate_walk(setup, None, recorder, robot, bar if bar.shown else None)
+        with clock.phase("simulate"):
+            result = simulate_walk(setup, None, record if recorder is not None else None, robot,
+                                   bar if bar.shown else None)
     finally:
         bar.close()
-        path = recorder.close() if recorder is not None else None
+        with clock.phase("video_close"):
+            path = recorder.close() if recorder is not None else None
+    clock.split("simulate", loop_time_split(result.loop, frames[0]), rest="setup")  # setup: models, first plan
     if recorder is not None and path is None and film["path"] is not None and video.enabled:
         progress(recorder.note)
-    metrics = _honest(walk_metrics(setup, result), result.loop)
+    with clock.phase("metrics"):
+        metrics = _honest(walk_metrics(setup, result), result.loop)
     metrics["video"] = (os.path.relpath(path, out_dir) if path else "disabled" if not (video.enabled and options.video)
                         else film.get("later", recorder.note))
     stable, timing = _split(metrics)
     log = result.loop.log
-    write_npz(out_dir / "log.npz", log)
+    with clock.phase("write_log"):
+        write_npz(out_dir / "log.npz", log)
+    figures_start, figures_cpu = time.perf_counter(), time.process_time()
     save_figure(walk_plots.fig7_dcm_vrp(log, f"{label}: DCM and VRP (Fig. 7)", result.loop.fall_time,
                                         tuple(p.time for p in setup.pushes)),
                 out_dir / "fig7_dcm_vrp.png", dpi=80)
@@ -188,14 +226,17 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
                                               [a.time for a in ctrl.adjustments if a.status == "adjusted"],
                                               f"{label}: step adjustment, predicted DCM offset"),
                     out_dir / "capture.png", dpi=80)
+    clock.add("figures", time.perf_counter() - figures_start, time.process_time() - figures_cpu)
     if replay and recorder is not None and recorder.states:
         from tvdcm_ocp.experiments.replay import write_replay
 
-        write_replay(out_dir / "replay.html", result.model, recorder.states, video.fps, log, ctrl.footsteps,
-                     setup.terrain, label)
+        with clock.phase("replay"):
+            write_replay(out_dir / "replay.html", result.model, recorder.states, video.fps, log, ctrl.footsteps,
+                         setup.terrain, label)
     if logs is not None:
         logs[label] = (log, result.loop.fall_time)
-    write_report(out_dir, METRIC_KEYS.checked(stable), timing)  # metrics.json rounded, wall times in timing.json (not committed)
+    timing["phases"] = _phases(clock, result)
+    write_report(out_dir, METRIC_KEYS.checked(stable), timing)  # metrics.json rounded, wall times in timing.json
     if not options.quiet:
         loop = result.loop
         state = "completed" if metrics["completed"] else (

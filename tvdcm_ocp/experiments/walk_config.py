@@ -1,7 +1,7 @@
 """YAML -> :class:`~tvdcm_ocp.sim.walking.WalkSetup` (the config edge of ``kind: walk``).
 
 Sections: footsteps (as for planning; the initial feet, step width and sole default to where and
-how Talos stands, generated footholds take their heights from the terrain), terrain, planner
+how the robot stands, generated footholds take their heights from the terrain), terrain, planner
 (dt, com_height, omega_mode, zmp, backend, codegen; the mass is the robot's), mpc (with
 variant: unconstrained | zmp_polygon (margin, backend, step_change_gap) | omega_bounds (bounds, nlp)), walking
 (replan, preview_steps, load_fraction, full_load, step_adjustment), swing, contact, dcm, wbc, sim, robot, fall,
@@ -38,25 +38,25 @@ from tvdcm_ocp.planning.zmp_qp import BACKENDS, ZmpQpParams
 from tvdcm_ocp.references.com_height import NO_DESCENT, ComHeightDescent
 from tvdcm_ocp.references.footsteps import FootstepPlan, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.terrain import Terrain
-from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, translated
+from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, stair_terrain, terrain_for, translated
 from tvdcm_ocp.robot.model_error import ModelError
 from tvdcm_ocp.sim.sensing import SensorNoise
-from tvdcm_ocp.robot.talos import Talos, load_talos
+from tvdcm_ocp.robot.model import Robot, load_robot
 from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
 
 
-def _dataclass_from(sec: Section, cls):
-    """Every float field of a frozen dataclass may be given; others keep their defaults."""
-    d = cls()
+def _dataclass_from(sec: Section, cls, d=None):
+    """Every float field of a frozen dataclass may be given; others keep their defaults (``d``'s, the robot's)."""
+    d = cls() if d is None else d
     kwargs = {f.name: sec.number(f.name, getattr(d, f.name)) for f in fields(cls)}
     sec.done()
     return build(sec, cls, **kwargs)
 
 
-def _step_adjustment(sec: Section) -> StepAdjustmentParams:
+def _step_adjustment(sec: Section, d: StepAdjustmentParams) -> StepAdjustmentParams:
     """``walking.step_adjustment``: enabled, steps, timings, backend, and every number of
-    :class:`~tvdcm_ocp.control.walking.step_adjustment.StepAdjustmentParams`."""
-    d = StepAdjustmentParams()
+    :class:`~tvdcm_ocp.control.walking.step_adjustment.StepAdjustmentParams` (default: ``d``, the robot's)."""
+
     kwargs = {"enabled": sec.boolean("enabled", d.enabled), "steps": sec.integer("steps", d.steps, minimum=1),
               "timings": sec.integer("timings", d.timings, minimum=1),
               "backend": sec.string("backend", d.backend, choices=DENSE_BACKENDS)}
@@ -66,14 +66,14 @@ def _step_adjustment(sec: Section) -> StepAdjustmentParams:
     return build(sec, StepAdjustmentParams, **kwargs)
 
 
-def _robot_defaults(data: dict, robot: Talos) -> dict:
+def _robot_defaults(data: dict, robot: Robot) -> dict:
     """Fill the footsteps section with the robot's stance: sole box, step width, initial feet."""
     data = copy.deepcopy(data)
     fs = data.setdefault("footsteps", {})
     if not isinstance(fs, dict):
         return data
-    half = robot.config.sole_length / 2
-    fs.setdefault("sole", {"heel": half, "toe": half, "width": robot.config.sole_width})
+    sole = robot.sole
+    fs.setdefault("sole", {"heel": sole.heel, "toe": sole.toe, "width": sole.width})
     gen = fs.get("generator")
     if isinstance(gen, dict):
         left, right = standing_feet(robot)
@@ -81,7 +81,7 @@ def _robot_defaults(data: dict, robot: Talos) -> dict:
     return data
 
 
-def _place(plan: FootstepPlan, robot: Talos, generated: bool) -> FootstepPlan:
+def _place(plan: FootstepPlan, robot: Robot, generated: bool) -> FootstepPlan:
     """A generated plan is moved so that its initial feet are the robot's (generators start at the origin)."""
     if not generated:
         return plan
@@ -91,12 +91,33 @@ def _place(plan: FootstepPlan, robot: Talos, generated: bool) -> FootstepPlan:
     return translated(plan, dx, dy)
 
 
-def _check_sole(plan: FootstepPlan, robot: Talos) -> None:
-    half, width = robot.config.sole_length / 2, robot.config.sole_width
-    s = plan.sole
-    if s.heel > half + 1e-9 or s.toe > half + 1e-9 or s.width > width + 1e-9:
+def _check_step_width(gen: dict | None, robot: Robot) -> None:
+    """A generated walk starts from the robot's standing feet: its step_width is the robot's stance."""
+    if not isinstance(gen, dict) or not isinstance(gen.get("step_width"), (int, float)):
+        return
+    left, right = standing_feet(robot)
+    stance = left.y - right.y
+    if abs(gen["step_width"] - stance) > 0.005:
+        raise ConfigError("footsteps.generator.step_width", f"{gen['step_width']:g} m, but the robot stands with "
+                                                            f"its soles {stance:.4f} m apart and a walk starts from "
+                                                            "that stance; leave step_width out (the robot's stance) "
+                                                            f"or set it to {stance:.4f}")
+
+
+def _generated_terrain(gen: dict, footsteps: FootstepPlan, friction: float) -> Terrain:
+    """The terrain of a generator that gives heights (stairs: treads; cinder_blocks: a block under
+    each raised foothold), used when the config lists no terrain boxes."""
+    if gen.get("type") == "stairs":
+        width = footsteps.initial_left.y - footsteps.initial_right.y
+        return stair_terrain(footsteps, abs(float(gen["stride"])), width, friction=friction)
+    return terrain_for(footsteps, friction=friction)
+
+
+def _check_sole(plan: FootstepPlan, robot: Robot) -> None:
+    r, s = robot.sole, plan.sole
+    if s.heel > r.heel + 1e-9 or s.toe > r.toe + 1e-9 or s.width > r.width + 1e-9:
         raise ConfigError("footsteps.sole", f"heel {s.heel:g}, toe {s.toe:g}, width {s.width:g} m exceed the "
-                                            f"robot's sole ({half:g}, {half:g}, {width:g} m)")
+                                            f"robot's sole ({r.heel:g}, {r.toe:g}, {r.width:g} m)")
 
 
 _ZMP_KEYS = ("margin", "backend", "step_change_gap")
@@ -128,8 +149,9 @@ def _variant(sec: Section) -> tuple[str, ZmpLimit, OmegaLimit]:
     return variant, zmp, omega
 
 
-def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_height: float,
-                generated: bool, terrain: Terrain | None = None, descent: ComHeightDescent = NO_DESCENT) -> None:
+def _check_legs(footsteps: FootstepPlan, robot: Robot, swing: SwingParams, com_height: float,
+                generated: bool, terrain: Terrain | None = None, descent: ComHeightDescent = NO_DESCENT,
+                gen_data: dict | None = None) -> None:
     """The robot can stand at com_height on its initial feet (else planner.com_height is named), reach
     every foothold and swing in time; for a generated plan the generator's field is named."""
     legs = LegGeometry.of(robot)
@@ -150,10 +172,40 @@ def _check_legs(footsteps: FootstepPlan, robot: Talos, swing: SwingParams, com_h
         check_swings(footsteps, swing, terrain)
         check_reach(footsteps, legs, com_height, descent=descent)
     except ConfigError as exc:
+        swing = exc.field.endswith("ss_duration")
+        hint = (" (or swing.rise_fraction / swing.descent_fraction nearer 0.5, or a lower swing.clearance)"
+                if swing else "")
         if not generated or not exc.field.startswith("footsteps.steps"):
-            raise
-        key = "ss_duration" if exc.field.endswith("ss_duration") else "stride"
-        raise ConfigError(f"footsteps.generator.{key}", f"generated {exc.field}: {exc.reason}") from None
+            raise ConfigError(exc.field, exc.reason + hint) from None
+        key = "ss_duration" if swing else _reach_field(footsteps, exc.field, gen_data)
+        raise ConfigError(f"footsteps.generator.{key}", f"generated {exc.field}: {exc.reason}{hint}") from None
+
+
+def _reach_field(footsteps: FootstepPlan, field: str, gen: dict) -> str:
+    """The generator key behind an out-of-reach foothold: the height change (rise, heights) on a
+    step down, where the drop stretches the stance leg, else the stride."""
+    i = int(field.split("[")[1].split("]")[0])
+    step = footsteps.steps[i]
+    stance = footsteps.initial_right if step.side.value == "left" else footsteps.initial_left
+    for s in footsteps.steps[:i]:
+        if s.side is not step.side:
+            stance = s.pose
+    if step.pose.z < stance.z - 0.02:
+        return "rise" if "rise" in gen else "heights" if "heights" in gen else "stride"
+    return "stride"
+
+
+def _check_tail(footsteps: FootstepPlan, params: PlannerParams, horizon: int) -> None:
+    """The last replan, at the last touch-down, plans the final double support and the hold: that
+    plan must hold the MPC window (eqs. 18-19), else the walk would stop there, mid-run."""
+    tail = footsteps.final_ds_duration + footsteps.final_hold
+    samples = math.floor(tail / params.dt + 1e-9) + 1
+    if samples < horizon + 1:
+        need = horizon * params.dt - footsteps.final_ds_duration
+        raise ConfigError("footsteps.final_hold", f"{footsteps.final_hold:g} s: after the last touch-down the plan "
+                                                  f"lasts {tail:g} s ({samples} samples), shorter than the MPC window "
+                                                  f"(mpc.horizon {horizon} samples = {horizon * params.dt:g} s); at "
+                                                  f"least {need:.3g} s, or a shorter mpc.horizon")
 
 
 def _sensing(sec: Section) -> SensorNoise:
@@ -179,8 +231,9 @@ def _model_error(sec: Section) -> ModelError:
 def walk_setup(config: Section) -> WalkSetup:
     """Parse every walk section (the header is read by the caller); ConfigError names the field.
     The robot of the ``robot:`` section gives the stance, the sole and the leg geometry."""
-    robot_cfg = rc.robot_config(config.section("robot"))
-    robot = load_talos(robot_cfg)
+    description = rc.robot_description(config)
+    robot = load_robot(description)
+    defaults = rc.robot_defaults(robot)
     config.data = _robot_defaults(config.data, robot)
     terrain = rc.terrain_config(config.section("terrain"))
     fs_sec = config.section("footsteps", required=True)
@@ -189,13 +242,19 @@ def walk_setup(config: Section) -> WalkSetup:
     if is_random_course(fs_sec.data):  # the footsteps and the blocks come from one seeded draw
         footsteps, terrain = course_from_config(fs_sec, terrain, *standing_feet(robot))
     else:
+        _check_step_width(gen, robot)
         footsteps = _place(footsteps_from_config(fs_sec), robot, gen is not None)
         if gen is not None and not heights_given:
             footsteps = on_terrain(footsteps, terrain)
+        elif isinstance(gen, dict) and gen.get("type") in ("stairs", "cinder_blocks") and not terrain.boxes:
+            # the generator's own treads or blocks, where the robot stands
+            terrain = _generated_terrain(gen, footsteps, terrain.friction)
     _check_sole(footsteps, robot)
     check_on_terrain(footsteps, terrain)
 
     planner = config.section("planner")
+    if not planner.has("com_height"):  # the posture's, not a number tuned on another robot
+        planner.data = {**planner.data, "com_height": defaults.com_height}
     if planner.has("mass"):
         raise ConfigError(f"{planner.path}.mass", f"is the robot's ({robot.mass:.2f} kg) in a walk; remove it")
     params = planner_params_from_config(planner)
@@ -210,27 +269,31 @@ def walk_setup(config: Section) -> WalkSetup:
 
     w = config.section("walking")
     d = WalkingParams(params)
-    swing = _dataclass_from(config.section("swing"), SwingParams)
-    contact = _dataclass_from(config.section("contact"), ContactParams)
+    swing = _dataclass_from(config.section("swing"), SwingParams, defaults.swing)
+    contact = _dataclass_from(config.section("contact"), ContactParams, defaults.contact)
     walking = WalkingParams(params, mpc, replan=w.string("replan", d.replan, choices=REPLAN_MODES),
                             variant=variant, zmp=zmp, omega=omega,
                             preview_steps=w.integer("preview_steps", d.preview_steps, minimum=1),
                             swing=swing, contact=contact,
                             load_fraction=w.number("load_fraction", d.load_fraction, positive=True),
                             full_load=w.number("full_load", d.full_load, positive=True), codegen=codegen,
-                            step_adjustment=_step_adjustment(w.section("step_adjustment")))
+                            step_adjustment=_step_adjustment(w.section("step_adjustment"), defaults.step_adjustment))
     w.done()
-    _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain, params.com_height_descent)
+    _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain, params.com_height_descent,
+                gen if isinstance(gen, dict) else {})
     check_planning(footsteps, params, config)  # after the robot's own leg checks, which know its legs
+    _check_tail(footsteps, params, mpc.horizon)
 
     sim, decimation = rc.sim_config(config.section("sim"))
     settle = config.number("settle", 0.5, nonnegative=True, maximum=60.0)
     duration = footsteps.duration + settle
     if not math.isfinite(duration) or duration > 600.0:
         raise ConfigError("footsteps", f"the walk lasts {duration:.1f} s; at most 600 s are simulated")
-    setup = WalkSetup(footsteps=footsteps, terrain=terrain, walking=walking, robot=robot_cfg, sim=sim,
-                      control_decimation=decimation, wbc=rc.wbc_config(config.section("wbc"), terrain.friction),
-                      dcm=rc.dcm_gains(config.section("dcm")), fall=rc.fall_detector(config.section("fall")),
+    setup = WalkSetup(footsteps=footsteps, terrain=terrain, walking=walking, robot=description, sim=sim,
+                      control_decimation=decimation,
+                      wbc=rc.wbc_config(config.section("wbc"), terrain.friction, defaults.wbc),
+                      dcm=rc.dcm_gains(config.section("dcm"), defaults.dcm),
+                      fall=rc.fall_detector(config.section("fall"), defaults.fall),
                       pushes=walk_pushes(config.sections("pushes", []), footsteps, duration), settle=settle,
                       model_error=_model_error(config.section("model_error")),
                       sensing=_sensing(config.section("sensing")))
