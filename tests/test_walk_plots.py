@@ -35,14 +35,17 @@ def test_the_capture_axis_is_linear_named_and_an_outlier_is_drawn_on_its_top_edg
     t = np.linspace(0.0, 4.0, 200)
     log = np.stack([t, np.full(200, 0.01), 0.005 + 0.01 * t / 4, 0.006 + 0.01 * t / 4], axis=1)
     log[100, 1] = 0.95  # the DCM error in the tick of a push: 95 cm
+    log[101, 2], log[102, 3] = 0.89, 0.40  # and the predictions of that tick and the next
+    log[103:110, 2] = 0.06  # the offsets the adjustment answers: 6 cm
     fig = walk_plots.capture_figure(log, trigger=0.02, adjusted=[2.0], title="c")
     ax = fig.axes[0]
     assert ax.get_yscale() == "linear"
     assert "DCM offset" in ax.get_ylabel() and "[cm]" in ax.get_ylabel()
-    top = ax.get_ylim()[1]
-    assert top == max(4.0, 1.3 * 1.6)  # twice the 2 cm trigger beats 1.3 x the largest prediction (1.6 cm)
+    assert abs(ax.get_ylim()[1] - 1.3 * 6.0) < 1e-9  # the 6 cm offsets in full, the two push ticks off the scale
     assert any(txt.get_text() == "95 cm" for txt in ax.texts)
-    assert "off the scale (1 ticks)" in ax.get_legend_handles_labels()[1]
+    assert "off the scale (3 ticks)" in ax.get_legend_handles_labels()[1]
+    quiet = walk_plots.capture_figure(log[:90], trigger=0.02, adjusted=[], title="c")
+    assert quiet.axes[0].get_ylim()[1] == 4.0  # no push: twice the 2 cm trigger beats 1.3 x 1.5 cm
 
 
 def test_the_comparison_names_the_base_walk_and_has_a_title():

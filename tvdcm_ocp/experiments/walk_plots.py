@@ -157,16 +157,21 @@ def push_traces_figure(logs: dict[str, dict], pushes: list[float], fall_times: d
     return fig
 
 
+OUTLIER_TICKS = 2  # the largest predictions left off the capture plot's scale (the push's own ticks)
+
+
 def capture_figure(capture_log: np.ndarray, trigger: float, adjusted: list[float], title: str):
     """The DCM offset predicted at touch-down on every single-support tick, by the time-varying DCM
     (the adjustment's) and by the constant-omega capture point, with the measured DCM error, the
     trigger and the ticks where footholds changed. capture_log: (K, 4) [s, m, m, m]. The axis is
-    linear up to 1.3x the largest prediction (at least twice the trigger); values above it (the
-    DCM error in the tick of a push) are drawn as triangles on the top edge with their value."""
+    linear up to 1.3x the largest prediction but OUTLIER_TICKS (at least twice the trigger): the
+    tick of a push jumps by far more than the offsets the adjustment then answers, and would flatten
+    them; values above it are drawn as triangles on the top edge, the largest with its value."""
     fig, ax = plt.subplots(figsize=(10, 4.0))
     t = capture_log[:, 0]
     cm = capture_log[:, 1:] * 100
-    top = max(2.0 * trigger * 100, 1.3 * float(np.nanmax(cm[:, 1:], initial=0.0)))
+    pred = np.sort(np.nan_to_num(np.nanmax(cm[:, 1:], axis=1), nan=0.0)) if len(cm) else np.zeros(1)
+    top = max(2.0 * trigger * 100, 1.3 * float(pred[-min(OUTLIER_TICKS + 1, pred.size)]))
     for i, a in enumerate(adjusted):
         ax.axvline(a, color="C3", lw=0.8, alpha=0.35, zorder=1, label="footholds changed" if i == 0 else None)
     ax.plot(t, np.minimum(cm[:, 0], top), ".", ms=3, color="0.7", zorder=2, label="DCM error now")
@@ -176,7 +181,7 @@ def capture_figure(capture_log: np.ndarray, trigger: float, adjusted: list[float
     over = np.flatnonzero(np.nanmax(cm, axis=1) > top)
     if over.size:
         ax.plot(t[over], np.full(over.size, top), "^", ms=7, color="k", clip_on=False, zorder=5,
-                label=f"off the scale ({over.size} ticks)")
+                label=f"off the scale ({over.size} tick{'s' if over.size > 1 else ''})")
         k = over[np.argmax(np.nanmax(cm[over], axis=1))]
         ax.annotate(f"{np.nanmax(cm[k]):.0f} cm", (t[k], top), xytext=(6, -12), textcoords="offset points", fontsize=8)
     ax.axhline(trigger * 100, color="k", lw=1.0, ls="--", label=f"trigger ({trigger * 100:g} cm)")
