@@ -30,7 +30,8 @@ from tvdcm_ocp.experiments.codegen_config import backend_from_config
 from tvdcm_ocp.experiments.course_config import course_from_config, is_random_course
 from tvdcm_ocp.experiments.mpc_config import mpc_from_config
 from tvdcm_ocp.experiments.mpc_omega_nlp import omega_bounds_from_config, omega_nlp_from_config
-from tvdcm_ocp.experiments.planning_config import check_planning, footsteps_from_config, planner_params_from_config
+from tvdcm_ocp.experiments.planning_config import (check_planning, footsteps_from_config, planner_method_from_config,
+                                                   planner_params_from_config)
 from tvdcm_ocp.experiments.schema import Section, build
 from tvdcm_ocp.experiments.walk_pushes import walk_pushes
 from tvdcm_ocp.planning.planner import PlannerParams
@@ -177,13 +178,15 @@ def _check_legs(footsteps: FootstepPlan, robot: Robot, swing: SwingParams, com_h
                 if swing else "")
         if not generated or not exc.field.startswith("footsteps.steps"):
             raise ConfigError(exc.field, exc.reason + hint) from None
-        key = "ss_duration" if swing else _reach_field(footsteps, exc.field, gen_data)
-        raise ConfigError(f"footsteps.generator.{key}", f"generated {exc.field}: {exc.reason}{hint}") from None
+        field = "footsteps.generator.ss_duration" if swing else _reach_field(footsteps, exc.field, gen_data or {},
+                                                                               descent)
+        raise ConfigError(field, f"generated {exc.field}: {exc.reason}{hint}") from None
 
 
-def _reach_field(footsteps: FootstepPlan, field: str, gen: dict) -> str:
-    """The generator key behind an out-of-reach foothold: the height change (rise, heights) on a
-    step down, where the drop stretches the stance leg, else the stride."""
+def _reach_field(footsteps: FootstepPlan, field: str, gen: dict, descent: ComHeightDescent) -> str:
+    """The field behind an out-of-reach foothold. On a step down the drop stretches the stance leg:
+    the CoM lowered in the swing (planner.com_height_descent) fixes it where it is off, else the
+    height change does (rise, heights, or the terrain's boxes); otherwise the stride."""
     i = int(field.split("[")[1].split("]")[0])
     step = footsteps.steps[i]
     stance = footsteps.initial_right if step.side.value == "left" else footsteps.initial_left
@@ -191,8 +194,10 @@ def _reach_field(footsteps: FootstepPlan, field: str, gen: dict) -> str:
         if s.side is not step.side:
             stance = s.pose
     if step.pose.z < stance.z - 0.02:
-        return "rise" if "rise" in gen else "heights" if "heights" in gen else "stride"
-    return "stride"
+        if descent.fraction == 0.0:
+            return "planner.com_height_descent"
+        return next((f"footsteps.generator.{k}" for k in ("rise", "heights") if k in gen), "terrain.boxes")
+    return "footsteps.generator.stride"
 
 
 def _check_tail(footsteps: FootstepPlan, params: PlannerParams, horizon: int) -> None:
@@ -258,6 +263,7 @@ def walk_setup(config: Section) -> WalkSetup:
     if planner.has("mass"):
         raise ConfigError(f"{planner.path}.mass", f"is the robot's ({robot.mass:.2f} kg) in a walk; remove it")
     params = planner_params_from_config(planner)
+    method, params = planner_method_from_config(planner, params)
     params = PlannerParams(**{**params.__dict__, "mass": robot.mass})
     backend, codegen = backend_from_config(planner, default="compiled")
     if backend == "numpy":
@@ -277,7 +283,8 @@ def walk_setup(config: Section) -> WalkSetup:
                             swing=swing, contact=contact,
                             load_fraction=w.number("load_fraction", d.load_fraction, positive=True),
                             full_load=w.number("full_load", d.full_load, positive=True), codegen=codegen,
-                            step_adjustment=_step_adjustment(w.section("step_adjustment"), defaults.step_adjustment))
+                            step_adjustment=_step_adjustment(w.section("step_adjustment"), defaults.step_adjustment),
+                            method=method)
     w.done()
     _check_legs(footsteps, robot, swing, params.com_height, gen is not None, terrain, params.com_height_descent,
                 gen if isinstance(gen, dict) else {})
