@@ -44,7 +44,8 @@ GAIT = ("test_walking_gait.py", "test_truth_gait_swing.py")
 SWING = ("test_walking_swing.py", "test_truth_gait_swing.py", "test_step_adjustment.py")
 METRICS = ("test_truth_walk_metrics.py",)
 CAPTURE = ("test_capture.py", "test_truth_capture.py")
-STEP = ("test_step_adjustment.py", "test_step_decision.py", "test_truth_walking_controller.py")
+STEP = ("test_step_adjustment.py", "test_walking_touchdown.py", "test_truth_step_decision.py",
+        "test_truth_walking_controller.py")
 CTRL = ("test_walking_replan.py", "test_truth_walking_controller.py")
 SWEEP = ("test_sweep_axes.py", "test_truth_config_and_start.py")
 CONFIG = ("test_config_validation.py", "test_truth_config_and_start.py")
@@ -138,31 +139,31 @@ MUTANTS: tuple[Mutant, ...] = (
     M("step-across-lateral-sign", "control/walking/step_adjustment.py",
       "lateral = -math.sin(stance.yaw) * offset[0] + math.cos(stance.yaw) * offset[1]",
       "lateral = math.sin(stance.yaw) * offset[0] + math.cos(stance.yaw) * offset[1]", STEP, "sign"),
-    M("step-durations-current-dropped", "control/walking/step_adjustment.py",
-      "shortest = max(min_swing, min(current, elapsed + min_remaining))",
-      "shortest = max(min_swing, elapsed + min_remaining)", STEP, "dropped term"),
-    M("step-predict-dcm-times-omega", "control/walking/step_adjustment.py",
-      "xi = (cx + vx / omega, cy + vy / omega)", "xi = (cx + vx / omega, cy + vy * omega)", STEP, "wrong operator"),
-    M("step-predict-touchdown-without-ds", "control/walking/step_adjustment.py",
-      "    touchdown = ds + ss_now\n    xi =", "    touchdown = ss_now\n    xi =", STEP, "dropped term"),
+    M("step-durations-current-dropped", "control/walking/touchdown.py",
+      "shortest = max(params.min_swing, min(current, elapsed + params.min_remaining))",
+      "shortest = max(params.min_swing, elapsed + params.min_remaining)", STEP, "dropped term"),
+    M("step-predict-dcm-times-omega", "control/walking/touchdown.py",
+      "q.com[1] + q.com_velocity[1] / q.omega)", "q.com[1] + q.com_velocity[1] * q.omega)", STEP, "wrong operator"),
+    M("step-predict-touchdown-without-ds", "control/walking/touchdown.py",
+      "touchdown = q.ds + q.ss_now", "touchdown = q.ss_now", STEP, "dropped term"),
     # -- walking controller (control/walking/controller.py)
-    M("ctrl-dcm-velocity-omega-dot-dropped", "control/walking/controller.py",
+    M("ctrl-dcm-velocity-omega-dot-dropped", "control/walking/replanner.py",
       "return xi, (omega - omega_dot / omega) * (xi - m.vrp_command)", "return xi, omega * (xi - m.vrp_command)",
       CTRL, "dropped term"),
     M("ctrl-unload-wrong-foot", "control/walking/controller.py",
-      "leaving = 0 if fs.steps[gait.step].side is Side.LEFT else 1",
-      "leaving = 1 if fs.steps[gait.step].side is Side.LEFT else 0", CTRL, "swapped"),
+      "leaving = 0 if footsteps.steps[gait.step].side is Side.LEFT else 1",
+      "leaving = 1 if footsteps.steps[gait.step].side is Side.LEFT else 0", CTRL, "swapped"),
     M("ctrl-load-wrong-step", "control/walking/controller.py",
-      "landed = 0 if fs.steps[gait.step - 1].side is Side.LEFT else 1",
-      "landed = 0 if fs.steps[gait.step].side is Side.LEFT else 1", CTRL, "off-by-one"),
-    M("ctrl-load-ramp-whole-ds", "control/walking/controller.py", "ramp = self.params.load_fraction * ds",
+      "landed = 0 if footsteps.steps[gait.step - 1].side is Side.LEFT else 1",
+      "landed = 0 if footsteps.steps[gait.step].side is Side.LEFT else 1", CTRL, "off-by-one"),
+    M("ctrl-load-ramp-whole-ds", "control/walking/controller.py", "ramp = self.load_fraction * ds",
       "ramp = ds", CTRL, "dropped term"),
     M("ctrl-unload-ramp-inverted", "control/walking/controller.py",
-      "self._full_load * (1.0 - min_jerk(phase_t / ds)[0])", "self._full_load * min_jerk(phase_t / ds)[0]", CTRL,
+      "self.full_load * (1.0 - min_jerk(phase_t / ds)[0])", "self.full_load * min_jerk(phase_t / ds)[0]", CTRL,
       "sign"),
-    M("ctrl-trigger-on-error", "control/walking/controller.py",
+    M("ctrl-trigger-on-error", "control/walking/adjusting.py",
       "if self._adjusting != j and math.hypot(*now) <= p.trigger:",
-      "if self._adjusting != j and math.hypot(*error) <= p.trigger:", CTRL, "wrong value"),
+      "if self._adjusting != j and math.hypot(*prediction.error) <= p.trigger:", CTRL, "wrong value"),
     # -- footstep update (control/walking/footstep_update.py)
     M("update-sideways-sign", "control/walking/footstep_update.py", "side = -sn * lateral[0] + c * lateral[1]",
       "side = sn * lateral[0] + c * lateral[1]", STEP, "sign"),
@@ -202,8 +203,9 @@ MUTANTS: tuple[Mutant, ...] = (
       "u = ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)", STEP, "dropped term"),
     M("metrics-ticks-over-inclusive", "sim/walk_metrics.py", '"ticks_over_5mm": int(np.sum(v > 0.005))}',
       '"ticks_over_5mm": int(np.sum(v >= 0.005))}', METRICS, "boundary"),
-    M("ctrl-touchdown-sample-floor", "control/walking/controller.py",
-      "k = min(int(round(touchdown / plan.dt)), plan.n - 1)", "k = min(int(touchdown / plan.dt), plan.n - 1)",
+    M("ctrl-touchdown-sample-floor", "control/walking/adjusting.py",
+      "k = min(int(round((self.replanner.preview.steps[0].ds_duration + tick.ss_now) / plan.dt)), plan.n - 1)",
+      "k = min(int((self.replanner.preview.steps[0].ds_duration + tick.ss_now) / plan.dt), plan.n - 1)",
       CTRL, "off-by-one"),
     # -- start pose (sim/walking.py)
     M("start-height-dropped", "sim/walking.py", "if d > tolerance or abs(planned.z - height) > 1e-9:",
