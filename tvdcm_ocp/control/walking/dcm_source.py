@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import time
 
+import casadi as ca
 import numpy as np
 
 from tvdcm_ocp.codegen import CompiledKernel
@@ -20,6 +21,20 @@ from tvdcm_ocp.control.walking.records import WalkLog
 from tvdcm_ocp.control.walking.replanner import PreviewReplanner
 from tvdcm_ocp.control.walking.variants import PreviewVariant, SupportRows
 from tvdcm_ocp.planning.riccati import riccati_function
+
+
+WINDOW_ROWS = 11  # omega, omega_dot, the reverse-time DCM (3), its velocity (3), its VRP (3)
+
+
+def window_mpc_function(horizon: int) -> ca.Function:
+    """:func:`~tvdcm_ocp.planning.riccati.riccati_function` with its reference window as one input
+    ``window`` (WINDOW_ROWS, N+1): column-major, that is the (N+1, WINDOW_ROWS) array of the
+    window's samples, written in one piece instead of five."""
+    f = riccati_function(horizon)
+    window = ca.MX.sym("window", WINDOW_ROWS, horizon + 1)
+    rest = [ca.MX.sym(f.name_in(i), f.sparsity_in(i).shape) for i in range(5, f.n_in())]
+    out = f(window[0, :], window[1, :], window[2:5, :], window[5:8, :], window[8:11, :], *rest)
+    return ca.Function("window_mpc", [window, *rest], out, ["window", *f.name_in()[5:]], f.name_out())
 
 
 class SampledPlan:
@@ -44,10 +59,11 @@ class EveryTickMpc:
     def __init__(self, params: WalkingParams, variant: PreviewVariant, log: WalkLog, control_period: float):
         self.variant, self.log, self.control_period = variant, log, control_period
         self.horizon = params.mpc.horizon
-        self.kernel = CompiledKernel.build(riccati_function(params.mpc.horizon), params.codegen)
+        self.kernel = CompiledKernel.build(window_mpc_function(params.mpc.horizon), params.codegen)
         m = params.mpc
         self.kernel(q=m.vrp_weight, r=m.input_weight, f_pos=m.terminal_dcm_weight, f_vel=m.terminal_dcm_velocity_weight,
                     dt=params.planner.dt)  # the weights stay in the kernel's input buffers
+        self.window = self.kernel.inputs[0]  # (WINDOW_ROWS, N+1), its transpose C-contiguous: written each tick
         self.support: SupportRows | None = None  # the touch-down plan's polygons (12 ms to build)
         self.mpc_zmp_outside = math.nan
         self._rows = None  # the plan's (omega, omega_dot, dcm_rk2, dcm_dot_rk2, vrp_rk2) per sample (n, 11)
@@ -62,7 +78,7 @@ class EveryTickMpc:
         another plan: a window is then two row gathers, not ten."""
         if self._version != replanner.version:
             p = replanner.plan
-            rows = np.empty((p.n, 11))
+            rows = np.empty((p.n, WINDOW_ROWS))
             rows[:, 0], rows[:, 1] = p.omega, p.omega_dot
             rows[:, 2:5], rows[:, 5:8], rows[:, 8:11] = p.extra["dcm_rk2"], p.extra["dcm_dot_rk2"], p.extra["vrp_rk2"]
             self._rows, self._version = rows, replanner.version
@@ -75,12 +91,14 @@ class EveryTickMpc:
         s = np.minimum(tau / p.dt + np.arange(n + 1), p.n - 1.0)
         i = np.minimum(s.astype(int), p.n - 2)
         w = (s - i)[:, None]
-        W = (1 - w) * rows[i] + w * rows[i + 1]  # (N+1, 11): linear between the plan's samples
-        omega, omega_dot = W[None, :, 0], W[None, :, 1]
-        rk2 = W[:, 2:5].T, W[:, 5:8].T, W[:, 8:11].T
+        W = self.window.T  # (N+1, WINDOW_ROWS): linear between the plan's samples, in the kernel's input
+        np.multiply(1 - w, rows[i], out=W)
+        W += w * rows[i + 1]
+        window = self.window
+        omega, omega_dot, rk2 = window[0:1], window[1:2], (window[2:5], window[5:8], window[8:11])
         xi, xi_dot = replanner.measured_dcm(m, tau)
-        u, _, _, vrp = self.kernel(omega[0], omega_dot[0], *rk2, xi, xi_dot)
-        u0, vrp = u[:, 0], np.asarray(vrp)
+        u, _, _, vrp = self.kernel(xi0=xi, xi_dot0=xi_dot)
+        u0 = u[:, 0]
         constrained = self.variant.window_input(replanner.plan_start + tau, p, s, omega, omega_dot, rk2, xi, xi_dot,
                                                 vrp)
         if constrained is not None:
