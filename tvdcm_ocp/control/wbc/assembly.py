@@ -91,47 +91,73 @@ def assembly_function(nv: int, nu: int, supports: list[list[int]], corners: np.n
     outputs (L, g = v, A = M, lba, uba, b); the QP's Hessian is then the identity.
     The last output, checksum (:func:`checksum` of the first three), is finite when they are.
     """
-    nf = 2 * N_CORNERS * 3
-    nx = nv + nf
-    SX = ca.SX
-    M_in = SX.sym("M", nv, nv)
-    M = M_in if mass_pattern is None else M_in[mass_pattern]  # dense input, structural zeros dropped
-    h, v = SX.sym("h", nv), SX.sym("v", nv)
-    qj, qref = SX.sym("qj", nu), SX.sym("qref", nu)
-    Jt = SX.sym("J", nv, 24)
-    drift = SX.sym("drift", 24)
-    Rflat, pf = SX.sym("foot_R", 18), SX.sym("foot_p", 6)
-    com, hg = SX.sym("com", 3), SX.sym("hg", 6)
-    cmd = SX.sym("cmd", N_CMD)
-    par = SX.sym("par", len(PARAMS))
-    damping, effort = SX.sym("damping", nu), SX.sym("effort", nu)
-    P = {name: par[i] for i, name in enumerate(PARAMS)}
+    x = _assembly_inputs(nv, nu, mass_pattern)
+    frames = _frames(x, supports, nv)
+    H, g, offsets = _objective(x, frames, corners, nv)
+    A, lba, uba, b = _constraints(x, frames, offsets, nv, nu)
+    names_in = ["M", "h", "v", "qj", "qref", "J", "drift", "foot_R", "foot_p", "com", "hg", "cmd", "par", "damping",
+                "effort"]
+    inputs = [x[name] for name in names_in]
+    names_out = ["L" if ldp else "H", "g", "A", "lba", "uba", "b", "checksum"]
+    g, lba, uba = ca.densify(g), ca.densify(lba), ca.densify(uba)
+    order = elimination_order(nv, nv + 2 * N_CORNERS * 3)
+    if ldp:
+        H, g, A = ldp_transform(H, g, A, order)
+    return ca.Function("wbc_assembly_ldp" if ldp else "wbc_assembly", inputs,
+                       [H, g, A, lba, uba, b, checksum(H, g, A)], names_in, names_out)
 
-    def jac(k):  # (6, nv) with structural zeros outside the supporting joints
-        J = SX(6, nv)
+
+def _assembly_inputs(nv: int, nu: int, mass_pattern: ca.Sparsity | None) -> dict:
+    """The assembly's symbolic inputs by name, "Ms" the mass matrix without its structural zeros and
+    "P" the parameters by name (:data:`PARAMS`)."""
+    SX = ca.SX
+    x = {"M": SX.sym("M", nv, nv)}
+    x["Ms"] = x["M"] if mass_pattern is None else x["M"][mass_pattern]  # dense input, structural zeros dropped
+    x["h"], x["v"] = SX.sym("h", nv), SX.sym("v", nv)
+    x["qj"], x["qref"] = SX.sym("qj", nu), SX.sym("qref", nu)
+    x["J"] = SX.sym("J", nv, 24)
+    x["drift"] = SX.sym("drift", 24)
+    x["foot_R"], x["foot_p"] = SX.sym("foot_R", 18), SX.sym("foot_p", 6)
+    x["com"], x["hg"] = SX.sym("com", 3), SX.sym("hg", 6)
+    x["cmd"] = SX.sym("cmd", N_CMD)
+    x["par"] = SX.sym("par", len(PARAMS))
+    x["damping"], x["effort"] = SX.sym("damping", nu), SX.sym("effort", nu)
+    x["P"] = {name: x["par"][i] for i, name in enumerate(PARAMS)}
+    return x
+
+
+def _frames(x: dict, supports: list[list[int]], nv: int) -> dict:
+    """The four frames' Jacobians (6, nv) with structural zeros outside their supporting joints, their
+    drifts, the soles' rotations, and the contact state and normal-force limit of each foot."""
+    Jt, drift, Rflat, cmd = x["J"], x["drift"], x["foot_R"], x["cmd"]
+
+    def jac(k):
+        J = ca.SX(6, nv)
         cols = supports[k]
         J[:, cols] = Jt[cols, 6 * k:6 * k + 6].T
         return J
 
-    Js = [jac(k) for k in range(4)]
-    drifts = [drift[6 * k:6 * k + 6] for k in range(4)]
-    Rs = [ca.reshape(Rflat[9 * i:9 * i + 9], 3, 3).T for i in range(2)]  # row-major input
-    stance = [cmd[CMD_STANCE], cmd[CMD_STANCE + 1]]
-    limit = [cmd[CMD_LIMIT], cmd[CMD_LIMIT + 1]]
+    return {"J": [jac(k) for k in range(4)], "drift": [drift[6 * k:6 * k + 6] for k in range(4)],
+            "R": [ca.reshape(Rflat[9 * i:9 * i + 9], 3, 3).T for i in range(2)],  # row-major input
+            "stance": [cmd[CMD_STANCE], cmd[CMD_STANCE + 1]], "limit": [cmd[CMD_LIMIT], cmd[CMD_LIMIT + 1]]}
 
-    # -- objective ------------------------------------------------------------------------------
+
+def _objective(x: dict, frames: dict, corners: np.ndarray, nv: int):
+    """(H (lower triangle mirrored), g, the corner offsets R c_k of each foot) of the QP's cost."""
+    SX, P, cmd, v = ca.SX, x["P"], x["cmd"], x["v"]
+    nf = 2 * N_CORNERS * 3
+    Js, drifts, Rs, stance = frames["J"], frames["drift"], frames["R"], frames["stance"]
     # constant part: regularization, linear momentum (J = [I I ... I]), posture (J = [0 I 0])
     reg = ca.vertcat(ca.repmat(P["w_acceleration"], nv, 1), ca.repmat(P["w_force"], nf, 1))
     H = SX(ca.diag(reg))
     lm_block = ca.repmat(SX.eye(3), N_CORNERS * 2, N_CORNERS * 2)
     H[nv:, nv:] = H[nv:, nv:] + P["w_linear_momentum"] * lm_block
-    H[6:nv, 6:nv] = H[6:nv, 6:nv] + P["w_posture"] * SX.eye(nu)
+    H[6:nv, 6:nv] = H[6:nv, 6:nv] + P["w_posture"] * SX.eye(nv - 6)
     gravity = ca.vertcat(0, 0, P["weight"])
     lm_r = cmd[CMD_LMOM:CMD_LMOM + 3] + gravity
     g_force = -P["w_linear_momentum"] * ca.repmat(lm_r, 2 * N_CORNERS, 1)
-    posture_acc = P["kp_posture"] * (qref - qj) - P["kd_posture"] * v[6:]
+    posture_acc = P["kp_posture"] * (x["qref"] - x["qj"]) - P["kd_posture"] * v[6:]
     g_acc = ca.vertcat(SX.zeros(6), -P["w_posture"] * posture_acc)
-
     # frame tasks, stacked as in the numpy build: pelvis, torso (orientation), swing feet (full pose)
     rows_J, rows_r = [], []
     for k, name, err_at in ((PELVIS, "pelvis", CMD_ERR_PELVIS), (TORSO, "torso", CMD_ERR_TORSO)):
@@ -152,19 +178,25 @@ def assembly_function(nv: int, nu: int, supports: list[list[int]], corners: np.n
     JtJ = ca.mtimes(Jtask.T, Jtask)
     H[:nv, :nv] = H[:nv, :nv] + JtJ
     g_acc = g_acc - ca.mtimes(Jtask.T, rtask)
-
     # corner offsets R c_k and the angular momentum task on the forces
     offsets = [[ca.mtimes(Rs[i], ca.DM(corners[k])) for k in range(N_CORNERS)] for i in range(2)]
+    pf, com = x["foot_p"], x["com"]
     lever_blocks = [_skew(pf[3 * i:3 * i + 3] - com + offsets[i][k]) for i in range(2) for k in range(N_CORNERS)]
     Jam = ca.horzcat(*lever_blocks)  # (3, nf)
-    ram = -P["k_angular_momentum"] * hg[3:6]
+    ram = -P["k_angular_momentum"] * x["hg"][3:6]
     H[nv:, nv:] = H[nv:, nv:] + P["w_angular_momentum"] * ca.mtimes(Jam.T, Jam)
     g_force = g_force - P["w_angular_momentum"] * ca.mtimes(Jam.T, ram)
     H = ca.tril(H)
     H = H + ca.tril(H, False).T  # symmetric by construction: each pair evaluated once
-    g = ca.vertcat(g_acc, g_force)
+    return H, ca.vertcat(g_acc, g_force), offsets
 
-    # -- constraints ----------------------------------------------------------------------------
+
+def _constraints(x: dict, frames: dict, offsets, nv: int, nu: int):
+    """(A, lba, uba, b): the floating base's dynamics, the feet in contact, friction pyramids and
+    normal-force bounds, torque limits on the eliminated torques tau = [M_a, -JcT_a] x + b."""
+    SX, P, M, h, v = ca.SX, x["P"], x["Ms"], x["h"], x["v"]
+    Js, drifts, Rs, stance, limit = frames["J"], frames["drift"], frames["R"], frames["stance"], frames["limit"]
+    nf = 2 * N_CORNERS * 3
     # J_c^T: corner k of foot i -> J_lin^T + J_ang^T skew(r_k)
     JcT_blocks = []
     for i in range(2):
@@ -172,26 +204,37 @@ def assembly_function(nv: int, nu: int, supports: list[list[int]], corners: np.n
             JcT_blocks.append(ca.mtimes(Js[i][3:6, :].T, _skew(offsets[i][k])) + Js[i][0:3, :].T)
     JcT = ca.horzcat(*JcT_blocks)  # (nv, nf)
     inf = ca.inf
-    # floating base
-    A_dyn = ca.horzcat(M[:6, :], -JcT[:6, :])
+    A_dyn = ca.horzcat(M[:6, :], -JcT[:6, :])  # floating base
     lo_dyn = -h[:6]
-    # feet in contact
-    A_con = ca.horzcat(ca.vertcat(Js[0], Js[1]), SX(12, nf))
+    A_con = ca.horzcat(ca.vertcat(Js[0], Js[1]), SX(12, nf))  # feet in contact
     lo_con, hi_con = [], []
     for i in range(2):
         target = -drifts[i] - P["contact_kd"] * ca.mtimes(Js[i], v)
         lo_con.append(ca.if_else(stance[i], target, -inf * ca.DM.ones(6)))
         hi_con.append(ca.if_else(stance[i], target, inf * ca.DM.ones(6)))
-    # friction pyramids, normal force bounds and each foot's total normal force
+    A_fr, lo_fr, hi_fr = _friction(P, Rs, stance, limit, nf)
+    A_fr = ca.horzcat(SX(A_fr.shape[0], nv), A_fr)
+    A_tau = ca.horzcat(M[6:, :], -JcT[6:, :])  # torque limits on the eliminated torques
+    b = h[6:] + x["damping"] * v[6:]
+    A = ca.vertcat(A_dyn, A_con, A_fr, A_tau)
+    lba = ca.vertcat(lo_dyn, *lo_con, *lo_fr, -x["effort"] - b)
+    uba = ca.vertcat(lo_dyn, *hi_con, *hi_fr, x["effort"] - b)
+    assert A.shape == (6 + 12 + 10 * N_CORNERS + 2 + nu, nv + nf)
+    return A, lba, uba, b
+
+
+def _friction(P: dict, Rs, stance, limit, nf: int):
+    """Friction pyramids, normal force bounds and each foot's total normal force: (rows on the
+    forces, lower, upper bounds)."""
+    inf = ca.inf
     m = P["mu"] / np.sqrt(2.0)
     per = 5 * N_CORNERS
-    A_fr = SX(2 * per + 2, nf)
+    A_fr = ca.SX(2 * per + 2, nf)
     lo_fr, hi_fr = [], []
     for i in range(2):
-        R = Rs[i]
         local = ca.vertcat(ca.horzcat(1, 0, -m), ca.horzcat(-1, 0, -m), ca.horzcat(0, 1, -m),
                            ca.horzcat(0, -1, -m), ca.horzcat(0, 0, 1))
-        block = ca.mtimes(local, R.T)  # (5, 3) on the world-frame corner force
+        block = ca.mtimes(local, Rs[i].T)  # (5, 3) on the world-frame corner force
         for k in range(N_CORNERS):
             r0, c0 = per * i + 5 * k, 12 * i + 3 * k
             A_fr[r0:r0 + 5, c0:c0 + 3] = block
@@ -202,25 +245,7 @@ def assembly_function(nv: int, nu: int, supports: list[list[int]], corners: np.n
         hi_fr.append(ca.repmat(ca.vertcat(0, 0, 0, 0, ceiling), N_CORNERS, 1))
     lo_fr.append(-inf * ca.DM.ones(2))
     hi_fr.append(ca.vertcat(limit[0], limit[1]))
-    A_fr = ca.horzcat(SX(2 * per + 2, nv), A_fr)
-    # torque limits on the eliminated torques tau = [M_a, -JcT_a] x + b
-    A_tau = ca.horzcat(M[6:, :], -JcT[6:, :])
-    b = h[6:] + damping * v[6:]
-
-    A = ca.vertcat(A_dyn, A_con, A_fr, A_tau)
-    lba = ca.vertcat(lo_dyn, *lo_con, *lo_fr, -effort - b)
-    uba = ca.vertcat(lo_dyn, *hi_con, *hi_fr, effort - b)
-    assert A.shape == (6 + 12 + 2 * per + 2 + nu, nx)
-    inputs = [M_in, h, v, qj, qref, Jt, drift, Rflat, pf, com, hg, cmd, par, damping, effort]
-    names_in = ["M", "h", "v", "qj", "qref", "J", "drift", "foot_R", "foot_p", "com", "hg", "cmd", "par", "damping",
-                "effort"]
-    names_out = ["L" if ldp else "H", "g", "A", "lba", "uba", "b", "checksum"]
-    g, lba, uba = ca.densify(g), ca.densify(lba), ca.densify(uba)
-    order = elimination_order(nv, nx)
-    if ldp:
-        H, g, A = ldp_transform(H, g, A, order)
-    return ca.Function("wbc_assembly_ldp" if ldp else "wbc_assembly", inputs,
-                       [H, g, A, lba, uba, b, checksum(H, g, A)], names_in, names_out)
+    return A_fr, lo_fr, hi_fr
 
 
 def elimination_order(nv: int, nx: int) -> list[int]:
