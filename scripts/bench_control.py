@@ -1,4 +1,4 @@
-"""Benchmark of the balance control loop: the full control tick end to end, its stages, physics, real-time factor.
+"""Benchmark of the control loop, balance and walking: the full control tick end to end, its stages, physics, real-time factor.
 
 The closed loop (stand, a 0.2 m/s push at 1 s so the QP's active set changes, 3 s) runs in worker
 processes, one run per variant per round, the variants' order rotated from round to round so that
@@ -8,7 +8,10 @@ load from other processes spreads over all of them:
 - ``compiled_blas_default``: the same with OpenBLAS's own thread count;
 - ``baseline``: the control tick of commit ``--baseline`` (numpy assembly, DAQP on the dense QP),
   unpacked by ``git archive`` and imported instead of this tree;
-- ``qpoases``, ``proxqp``, ``osqp``: the compiled assembly with the other backends.
+- ``qpoases``, ``proxqp``, ``osqp``: the compiled assembly with the other backends;
+- ``walking``: the walking tick of this tree in the same rounds (the Fig. 6 walk's every_tick
+  variant over its first footsteps: gait, preview re-plans, the MPC re-solved every tick, swing and
+  contact schedule), reported as its ratio to ``compiled``'s tick (target: 1.2).
 
 Medians and 90th percentiles are over every tick of every round; the real-time factor (simulated
 time / wall time of the loop) is the median over rounds, with the CPU-time one beside it (simulated
