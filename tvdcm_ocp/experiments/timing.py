@@ -48,13 +48,21 @@ class PhaseClock:
         if cpu is not None:
             self.cpu[name] = self.cpu.get(name, 0.0) + float(cpu)
 
-    def split(self, name: str, parts: dict[str, float], rest: str) -> None:
-        """Replace the phase ``name`` by its ``parts`` (wall [s], measured inside it) and ``rest``,
-        what remains of it; the order of the phases is kept."""
-        whole = self.wall.pop(name)
-        self.cpu.pop(name, None)
-        self.wall[rest] = whole - sum(parts.values())
-        self.wall.update(parts)
+    def split(self, name: str, parts: dict[str, float], rest: str, parts_cpu: float | None = None) -> None:
+        """Replace the phase ``name``, where it stands, by ``rest`` (what remains of it) and its
+        ``parts`` (wall [s], measured inside it). ``parts_cpu``: the CPU time [s] of all the parts
+        together, if known; ``rest`` then keeps the remaining CPU time."""
+        whole_cpu = self.cpu.pop(name, None)
+        wall = {}
+        for key, value in self.wall.items():
+            if key == name:
+                wall[rest] = value - sum(parts.values())
+                wall.update(parts)
+            else:
+                wall[key] = value
+        self.wall = wall
+        if whole_cpu is not None and parts_cpu is not None:
+            self.cpu[rest] = whole_cpu - parts_cpu
 
     def report(self, simulated: float | None = None) -> dict:
         """{"wall_s": per phase, "cpu_s": per phase, "total_wall_s", "total_cpu_s", "unaccounted_s",

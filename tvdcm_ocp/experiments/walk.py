@@ -176,7 +176,8 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
         bar.close()
         with clock.phase("video_close"):
             path = recorder.close() if recorder is not None else None
-    clock.split("simulate", loop_time_split(result.loop, frames[0]), rest="setup")  # setup: models, first plan
+    clock.split("simulate", loop_time_split(result.loop, frames[0]), rest="setup",  # setup: models, first plan
+                parts_cpu=result.loop.cpu_time)
     if recorder is not None and path is None:
         progress(recorder.note)
     with clock.phase("metrics"):
