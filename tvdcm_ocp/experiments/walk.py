@@ -11,6 +11,7 @@ runs the same walk again with sections overridden (e.g. ``walking: {replan: ever
 from __future__ import annotations
 
 import copy
+import os
 import sys
 import time
 from pathlib import Path
@@ -21,6 +22,7 @@ from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.io import drop_non_finite, save_figure, write_json, write_npz
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.report import rounded, split_timings, write_report
+from tvdcm_ocp.experiments.result_keys import MetricKeys
 from tvdcm_ocp.experiments.robot_config import check_ticks
 from tvdcm_ocp.experiments.schema import Section, check_name
 from tvdcm_ocp.experiments.timing import PhaseClock
@@ -59,7 +61,7 @@ def _video_config(sec: Section) -> VideoConfig:
     v = VideoConfig(enabled=sec.boolean("enabled", d.enabled), fps=_at_most(sec, "fps", d.fps, 1, MAX_FPS),
                     width=_at_most(sec, "width", d.width, 16, MAX_VIDEO_SIZE),
                     height=_at_most(sec, "height", d.height, 16, MAX_VIDEO_SIZE),
-                    variants=sec.boolean("variants", d.variants))
+                    variants=sec.boolean("variants", d.variants), replay=sec.boolean("replay", d.replay))
     sec.done()
     return v
 
@@ -93,6 +95,18 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
 # wall times: timing.json (not committed); the nested solve times of the variants too
 TIMING_KEYS = ("planner_ms", "mpc_every_tick_ms", "tick_ms_median", "real_time_factor", "physics_ms_per_step")
 NESTED_TIMING = (("constrained_mpc", "solve_ms"), ("omega_bounds", "nlp_ms"), ("step_adjustment", "tick_ms"))
+
+
+# the keys of every walk's metrics.json (wall times taken out): checked before writing, and against
+# the committed results by tests/test_results_keys.py
+METRIC_KEYS = MetricKeys("kind: walk", always=(
+    "completed", "steps_planned", "steps_completed", "footholds_reached", "fell", "fall_time", "fall_reason",
+    "simulated_time", "final_foot_error_m", "replan", "omega_mode", "variant", "sensing", "model_error",
+    "dcm_error_m", "dcm_error_vs_tracked_reference_m", "dcm_error_vs_reverse_time_plan_m", "vrp_command_error_m",
+    "vrp_measured_error_m", "landing_error_m", "landings", "touchdown_timing", "stance_slip_m",
+    "cop_outside_polygon_m", "mpc_zmp_outside_polygon_m", "constrained_mpc", "omega_bounds", "step_adjustment",
+    "peak_vertical_force_mg", "qp_failures", "fallbacks", "fallback_statuses", "replan_dcm_offset_m", "outcome",
+    "longest_fallback_ticks", "notes", "video"), sometimes=("outcome_reason", "outcome_time"))
 
 
 def _split(metrics: dict) -> tuple[dict, dict]:
@@ -144,12 +158,15 @@ def _phases(clock: PhaseClock, result) -> dict:
 
 
 def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions,
-            logs: dict | None = None) -> dict:
+            logs: dict | None = None, film: dict | None = None) -> dict:
+    """One walk into out_dir. ``film``: where its video goes, {"path": mp4 or None (keep the states
+    for a video beside a later run), "beside": a Panel of an earlier run, "caption": its title,
+    "films": a dict receiving the recorder under ``label``}; None: out_dir/walk.mp4."""
     clock = PhaseClock()  # the run's phases into timing.json (wall and CPU)
     with clock.phase("imports"):
         from tvdcm_ocp.experiments import walk_plots
         from tvdcm_ocp.experiments.progress import WalkProgress
-        from tvdcm_ocp.experiments.video import VideoRecorder
+        from tvdcm_ocp.experiments.video import PushMark, VideoRecorder
         from tvdcm_ocp.sim.walk_metrics import loop_time_split, walk_metrics
         from tvdcm_ocp.sim.walking import simulate_walk
 
@@ -159,18 +176,27 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
 
     with clock.phase("robot"):
         robot = load_robot(setup.robot)
-    recorder = VideoRecorder(out_dir / "walk.mp4", video) if video.enabled and options.video else None
+    film = {"path": out_dir / "walk.mp4", **(film or {})}
+    recorder = None
+    replay = options.video and video.replay  # --no-video: neither (sweep cases run without either)
+    if video.enabled and options.video:
+        recorder = VideoRecorder(film["path"], video, pushes=tuple(PushMark(p.time, p.delta_velocity) for p in
+                                                                   setup.pushes),
+                                 beside=film.get("beside"), caption=film.get("caption", ""), keep=replay)
+        film.get("films", {})[label] = recorder
+    elif replay:  # the states alone, for the replay
+        recorder = VideoRecorder(None, video, keep=True)
     bar = WalkProgress(label, setup.duration, len(setup.footsteps.steps), options.quiet)
     frames = [0.0]  # [s] in the recorder, per tick
 
-    def film(t: float, data) -> None:
+    def record(t: float, data) -> None:
         start = time.perf_counter()
         recorder(t, data)
         frames[0] += time.perf_counter() - start
 
     try:
         with clock.phase("simulate"):
-            result = simulate_walk(setup, None, film if recorder is not None else None, robot,
+            result = simulate_walk(setup, None, record if recorder is not None else None, robot,
                                    bar if bar.shown else None)
     finally:
         bar.close()
@@ -178,17 +204,19 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
             path = recorder.close() if recorder is not None else None
     clock.split("simulate", loop_time_split(result.loop, frames[0]), rest="setup",  # setup: models, first plan
                 parts_cpu=result.loop.cpu_time)
-    if recorder is not None and path is None:
+    if recorder is not None and path is None and film["path"] is not None and video.enabled:
         progress(recorder.note)
     with clock.phase("metrics"):
         metrics = _honest(walk_metrics(setup, result), result.loop)
-    metrics["video"] = str(path.name) if path else (recorder.note if recorder else "disabled")
+    metrics["video"] = (os.path.relpath(path, out_dir) if path else "disabled" if not (video.enabled and options.video)
+                        else film.get("later", recorder.note))
     stable, timing = _split(metrics)
     log = result.loop.log
     with clock.phase("write_log"):
         write_npz(out_dir / "log.npz", log)
     figures_start, figures_cpu = time.perf_counter(), time.process_time()
-    save_figure(walk_plots.fig7_dcm_vrp(log, f"{label}: DCM and VRP (Fig. 7)", result.loop.fall_time),
+    save_figure(walk_plots.fig7_dcm_vrp(log, f"{label}: DCM and VRP (Fig. 7)", result.loop.fall_time,
+                                        tuple(p.time for p in setup.pushes)),
                 out_dir / "fig7_dcm_vrp.png", dpi=80)
     adjusted = result.controller.footsteps if result.controller.adjuster is not None else None
     save_figure(walk_plots.footholds_figure(setup.footsteps, setup.terrain, metrics["landings"], log,
@@ -200,10 +228,16 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
                                               f"{label}: step adjustment, predicted DCM offset"),
                     out_dir / "capture.png", dpi=80)
     clock.add("figures", time.perf_counter() - figures_start, time.process_time() - figures_cpu)
+    if replay and recorder is not None and recorder.states:
+        from tvdcm_ocp.experiments.replay import write_replay
+
+        with clock.phase("replay"):
+            write_replay(out_dir / "replay.html", result.model, recorder.states, video.fps, log, ctrl.footsteps,
+                         setup.terrain, label)
     if logs is not None:
         logs[label] = (log, result.loop.fall_time)
     timing["phases"] = _phases(clock, result)
-    write_report(out_dir, stable, timing)  # metrics.json rounded, wall times in timing.json (not committed)
+    write_report(out_dir, METRIC_KEYS.checked(stable), timing)  # metrics.json rounded, wall times in timing.json
     if not options.quiet:
         loop = result.loop
         state = "completed" if metrics["completed"] else (
@@ -220,19 +254,31 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
 
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     from tvdcm_ocp.experiments import walk_plots
+    from tvdcm_ocp.experiments.video import Panel
 
     setup, variants, video = parse(config)
     out_dir = Path(out_dir)
     name = config.data.get("name", "walk")
     logs: dict = {}
-    main = run_one(setup, out_dir, name, video, options, logs)
+    # a push with variants and no video of each: one video of the base beside the first variant
+    side_by_side = bool(setup.pushes) and bool(variants) and not video.variants
+    films: dict = {}
+    first = {"path": None, "later": f"../walk.mp4 shows it beside {variants[0][0]}" if variants else "",
+             "films": films} if side_by_side else None
+    main = run_one(setup, out_dir, name, video, options, logs, first)
     rows = {"base": _summary(main)}
-    for vname, vsetup in variants:
-        film = video if video.variants else VideoConfig(enabled=False)
-        rows[vname] = _summary(run_one(vsetup, out_dir / vname, f"{name}/{vname}", film, options, logs))
+    for k, (vname, vsetup) in enumerate(variants):
+        label = f"{name}/{vname}"
+        film, where = (video if video.variants else VideoConfig(enabled=False)), None
+        if side_by_side and k == 0 and name in films and films[name].model is not None:
+            base = films[name]
+            film, where = video, {"path": out_dir / "walk.mp4", "caption": vname,
+                                  "beside": Panel(base.model, base.states, name)}
+        rows[vname] = _summary(run_one(vsetup, out_dir / vname, label, film, options, logs, where))
     if variants:
         write_json(out_dir / "comparison.json", rounded(rows))
-        save_figure(walk_plots.comparison_figure(rows), out_dir / "comparison.png", dpi=80)
+        save_figure(walk_plots.comparison_figure(rows, f"{name}: the walk and its variants", {"base": name}),
+                    out_dir / "comparison.png", dpi=80)
         if setup.pushes:  # the same push, each variant's response side by side
             labels = {name: "base", **{f"{name}/{v}": v for v, _ in variants}}
             save_figure(walk_plots.push_traces_figure({labels[k]: v[0] for k, v in logs.items()},
