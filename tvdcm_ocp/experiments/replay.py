@@ -132,7 +132,15 @@ def build_scene(model: mujoco.MjModel, states: list[tuple[float, np.ndarray]], f
     return window.commands
 
 
-def replay_html(commands: list[dict], title: str) -> str:
+def camera_position(footsteps: FootstepPlan) -> list[float]:
+    """Where the viewer's camera starts, in its y-up frame ([x, z, -y] of the world) around the
+    course's middle: front left of the course, far enough back to see all of it."""
+    ends = np.array([footsteps.initial_left.position, footsteps.final_feet()[0].position])
+    length = float(np.linalg.norm(ends[1, :2] - ends[0, :2]))
+    return [round(0.35 * length + 0.6, 3), round(1.2 + 0.1 * length, 3), round(0.9 * length + 1.6, 3)]
+
+
+def replay_html(commands: list[dict], title: str, camera: list[float] = (1.2, 1.8, 3.6)) -> str:
     """meshcat's static HTML: its viewer inlined and the commands as base64 msgpack blobs."""
     import meshcat
     import umsgpack
@@ -158,8 +166,8 @@ for (const b of blobs) {{
   for (let i = 0; i < raw.length; i++) bytes[i] = raw.charCodeAt(i);
   viewer.handle_command_bytearray(bytes);
 }}
-// meshcat's camera frame is y-up: [x, z, -y] of the world; this looks at the course from the front left
-viewer.set_property(["Cameras", "default", "rotated", "<object>"], "position", [1.2, 1.8, 3.6]);
+// meshcat's camera frame is y-up: [x, z, -y] of the world (see camera_position)
+viewer.set_property(["Cameras", "default", "rotated", "<object>"], "position", {list(camera)});
 document.title = "{html.escape(title)} (loaded)";
 </script>
 </body>
@@ -172,6 +180,6 @@ def write_replay(path: Path, model: mujoco.MjModel, states: list[tuple[float, np
     """Write the replay of a walk atomically; ``states`` [(t [s], qpos)] at ``fps``."""
     from tvdcm_ocp._atomic import atomic_write
 
-    text = replay_html(build_scene(model, states, fps, log, footsteps, terrain), title)
+    text = replay_html(build_scene(model, states, fps, log, footsteps, terrain), title, camera_position(footsteps))
     atomic_write(Path(path), lambda p: p.write_text(text, encoding="utf-8"), ".html")
     return Path(path)
