@@ -22,6 +22,8 @@ CMakeLists.txt              the same with CMake: static library target
 request.txt                 a request for the exported footstep window (runnable example), with
                             the initial DCM state of the config (``initial:``) when it has one
 README.md                   how to build, call and read the files
+.tvdcm-export.json          the SHA-256 of every file written: a later export replaces them only
+                            if unchanged (:mod:`tvdcm_ocp.experiments.export_folder`)
 tvdcm_zmp_qp.c, .h,         with ``--zmp-qp daqp`` only: the ZMP-constrained MPC window as one
 _config.h, .mk, daqp/       fixed-structure CasADi Function solved by DAQP
                             (:mod:`tvdcm_ocp.compiled.zmp_qp_export`), DAQP's headers and static
