@@ -73,25 +73,18 @@ class DcmController:
         if omega <= 0 or rate <= 0:
             raise ConfigError("dcm.reference.omega", f"needs omega > 0 and omega - omega_dot/omega > 0, "
                                                      f"got omega = {omega}, omega_dot = {omega_dot}")
-        # per component on Python floats: the same IEEE operations as the vector form, in a fraction
-        # of the time numpy needs for 3-vectors (this runs every control tick)
-        c = np.asarray(com, dtype=float).tolist()
-        cv = np.asarray(com_velocity, dtype=float).tolist()
-        r = np.asarray(ref.dcm, dtype=float).tolist()
-        rd = np.asarray(ref.dcm_rate, dtype=float).tolist()
-        xi = [c[i] + cv[i] / omega for i in range(3)]  # eq. 6
-        err = [r[i] - xi[i] for i in range(3)]
-        if not all(map(math.isfinite, err + rd)):
+        c = np.asarray(com, dtype=float)
+        cv = np.asarray(com_velocity, dtype=float)
+        rd = np.asarray(ref.dcm_rate, dtype=float)
+        xi = c + cv / omega  # eq. 6
+        err = np.asarray(ref.dcm, dtype=float) - xi
+        if not (np.isfinite(err).all() and np.isfinite(rd).all()):
             # a bad measurement must not poison the integral; the non-finite command makes the
             # whole-body controller fall back
             nan = np.full(3, np.nan)
-            return DcmCommand(nan, nan.copy(), np.array(xi), np.array(err))
+            return DcmCommand(nan, nan.copy(), xi, err)
         g = self.gains
-        lim = g.integral_limit
-        s = self.integral.tolist()
-        s = [min(max(s[i] + err[i] * dt, -lim), lim) for i in range(3)]
-        vrp = [xi[i] - (rd[i] + g.k_xi * err[i] + g.k_Xi * s[i]) / rate for i in range(3)]
-        gain = self.mass * (omega**2 - omega_dot)
-        momentum_rate = [gain * (c[i] - vrp[i]) for i in range(3)]  # eq. 9 solved for m x_ddot
-        self.integral = np.array(s)
-        return DcmCommand(np.array(vrp), np.array(momentum_rate), np.array(xi), np.array(err))
+        self.integral = np.clip(self.integral + err * dt, -g.integral_limit, g.integral_limit)
+        vrp = xi - (rd + g.k_xi * err + g.k_Xi * self.integral) / rate
+        momentum_rate = self.mass * (omega**2 - omega_dot) * (c - vrp)  # eq. 9 solved for m x_ddot
+        return DcmCommand(vrp, momentum_rate, xi, err)
