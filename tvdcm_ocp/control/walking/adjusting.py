@@ -168,3 +168,13 @@ class StepAdjusting:
                 qp_time=0.0, replan_time=0.0):
         self.log.adjustment(StepAdjustment(tick.t, tick.j, np.asarray(offset, dtype=float), poses, duration, residual,
                                            surface, n_qps, time.perf_counter() - start, status, qp_time, replan_time))
+
+
+class NoStepAdjustment:
+    """``walking.step_adjustment.enabled: false``: the footholds stay as planned."""
+
+    adjuster = None
+
+    def __call__(self, t, m, tau, gait, footsteps, swing) -> None:
+        return None
+

@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from tvdcm_ocp.control.dcm_controller import DcmReference
 from tvdcm_ocp.control.reference import ControlTarget, Measurement
-from tvdcm_ocp.control.walking.adjusting import StepAdjusting
+from tvdcm_ocp.control.walking.adjusting import NoStepAdjustment, StepAdjusting
 from tvdcm_ocp.control.walking.dcm_source import dcm_source
 from tvdcm_ocp.control.walking.footstep_update import preview  # noqa: F401  (part of this module's API)
 from tvdcm_ocp.control.walking.gait import GaitPhase, GaitStateMachine
@@ -96,7 +96,7 @@ class WalkingController:
         self.replanner = PreviewReplanner(footsteps, params, variant, self.log)
         self.dcm = dcm_source(params, variant, self.log, control_period)
         self.adjusting = (StepAdjusting(params, footsteps, terrain, self.replanner, self.log)
-                          if params.step_adjustment.enabled else None)
+                          if params.step_adjustment.enabled else NoStepAdjustment())
         self.contacts = ContactSchedule(params)
         self.swing: SwingTrajectory | None = None
 
@@ -111,7 +111,7 @@ class WalkingController:
     constraint_checks = property(lambda self: self.log.constraint_checks)
     plan = property(lambda self: self.replanner.plan)
     plan_start = property(lambda self: self.replanner.plan_start)
-    adjuster = property(lambda self: None if self.adjusting is None else self.adjusting.adjuster)
+    adjuster = property(lambda self: self.adjusting.adjuster)  # None without step adjustment
 
     def plan_time(self, t: float) -> float:
         """Time into the current plan [s]; held at the end of a late swing."""
@@ -139,7 +139,7 @@ class WalkingController:
         if self.replanner.plan is None or touchdown:
             self.replanner.replan(t, m, tau_before, self.footsteps, gait.step, tuple(gait.landed))
             self.dcm.installed(self.replanner)
-        if self.adjusting is not None and gait.phase is GaitPhase.SINGLE:
+        if gait.phase is GaitPhase.SINGLE:
             moved = self.adjusting(t, m, self.plan_time(t), gait, self.footsteps, self.swing)
             if moved is not None:
                 self.footsteps = gait.footsteps = moved[0]
