@@ -48,20 +48,17 @@ class PlanBuffers:
         if int(capacity) != capacity or capacity < 3:
             raise ConfigError("capacity", f"must be an integer >= 3, got {capacity!r}")
         self.capacity = int(capacity)
-        self.array = np.zeros(result_doubles(capacity))  # zeroed: the pages are there before the first plan
+        # not zeroed: a plan writes every row it has, and no Plan views the rows beyond
+        self.array = np.empty(result_doubles(capacity))
         self.address = self.array.ctypes.data
-
-    def _block(self, start: int, count: int, n: int) -> list[np.ndarray]:
-        c = self.capacity
-        return [self.array[start + i * c: start + i * c + n] for i in range(count)]
 
     def arrays(self, n: int) -> dict[str, np.ndarray]:
         """Views of the first n samples of every array, by field name ((n,) or (n, 3))."""
         c, a = self.capacity, self.array
-        out = dict(zip(SCALARS, self._block(0, 4, n)))
-        out.update(zip(VECTORS, (a[4 * c + 3 * i * c: 4 * c + 3 * (i * c + n)].reshape(n, 3) for i in range(10))))
-        out["phase"], out["step_index"] = self._block(34 * c, 2, n)
-        out.update(zip(RK2, (a[36 * c + 2 + 3 * i * c: 36 * c + 2 + 3 * (i * c + n)].reshape(n, 3) for i in range(3))))
+        out = dict(zip(SCALARS, a[:4 * c].reshape(4, c)[:, :n]))
+        out.update(zip(VECTORS, a[4 * c:34 * c].reshape(10, c, 3)[:, :n]))
+        out["phase"], out["step_index"] = a[34 * c:36 * c].reshape(2, c)[:, :n]
+        out.update(zip(RK2, a[36 * c + 2:].reshape(3, c, 3)[:, :n]))
         return out
 
     @property
