@@ -194,7 +194,8 @@ def execute_case(task: CaseTask) -> CaseOutcome:
             config = Section(task.config, "")
             read_header(config)  # as the CLI does before a runner sees the config
             with _output_to(Path(tmp) / "output.log"):
-                returned = runner(task.kind)(config, Path(tmp), RunOptions(quiet=True)) or {}
+                # a case keeps only case.json: no video or replay to make
+                returned = runner(task.kind)(config, Path(tmp), RunOptions(quiet=True, video=False)) or {}
         except Exception as exc:  # one case must never end the sweep
             return CaseOutcome(task.case_id, False, error=f"{type(exc).__name__}: {exc}"[:500],
                                detail=traceback.format_exc()[-4000:], retryable=not isinstance(exc, TvdcmError),
@@ -320,6 +321,10 @@ def run_dask(tasks: list[CaseTask], run: SweepRun, config: EngineConfig) -> dict
             except (OSError, TimeoutError) as exc:
                 raise SchedulerUnreachable(config.scheduler, f"the Dask client could not connect within "
                                                              f"{2 * CONNECT_TIMEOUT_S:g} s: {exc}") from None
+            except (TypeError, ValueError) as exc:  # tls:// without Dask's TLS settings: no ssl_context
+                raise SchedulerUnreachable(config.scheduler, "the Dask client could not connect (tls:// needs Dask's "
+                                                             "TLS settings: distributed.comm.tls.ca-file, client.cert "
+                                                             f"and client.key): {exc}") from None
         else:
             workers = config.workers or os.cpu_count() or 1
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
