@@ -851,8 +851,12 @@ def plot(results: dict, path: Path) -> None:
                 fmt="none", ecolor="k", capsize=3, label="bar: median; whisker: up to the 90th percentile")
     for b, m, q in zip(bars, med, p90):  # the median's value above its whisker, clear of it
         ax.text(b.get_x() + b.get_width() / 2, max(m, q) * 1.3, _duration(m), ha="center", va="bottom", fontsize=9)
-    ax.axhline(80, color="C0", ls="--", lw=0.8, label="target, CompiledPlanner.plan: 80 µs")
-    ax.axhline(25, color="C2", ls="--", lw=0.8, label="target, exported C: 25 µs")
+    core = results.get("plan_horizon_work", {}).get("timing", {}).get("numba", {}).get("median_us")
+    if core:  # the targets: ratios to the numba core (plan_horizon's work in numba) of the same run
+        ax.axhline(1.2 * core, color="C0", ls="--", lw=0.8,
+                   label=f"target, CompiledPlanner.plan: 1.2x the numba core = {1.2 * core:.0f} µs")
+        ax.axhline(0.6 * core, color="C2", ls="--", lw=0.8,
+                   label=f"target, exported C: 0.6x the numba core = {0.6 * core:.0f} µs")
     ax.set_yscale("log")
     ax.set_ylim(top=40 * max(p90))
     ax.set_ylabel("one full plan, arrays in hand [µs]")
