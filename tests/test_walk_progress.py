@@ -32,6 +32,7 @@ def test_a_terminal_sees_simulated_time_footholds_and_an_eta():
     _walk(bar, {3.0: 1, 4.6: 2, 6.2: 3}, 7.0)
     text = out.getvalue()
     assert "[fig6]" in text and "/19.4 s simulated" in text and "ETA" in text
+    assert "0.0/19.4 s simulated, footholds 0/11 [" in text.split("\r")[1]  # the very first draw
     assert "s simulated, footholds 3/11 [" in text and "footholds 4/11" not in text
     # the last redraw is at most MIN_STEP behind the 7.0 s simulated
     assert "7.0/19.4 s simulated" in text or "6.9/19.4 s simulated" in text

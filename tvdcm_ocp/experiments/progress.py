@@ -27,10 +27,9 @@ class WalkProgress:
         self.n_footholds = n_footholds
         self._landed = 0
         self._bar = tqdm(total=round(duration, 3), desc=f"  [{label}]", unit="s", leave=False, file=stream,
-                         disable=not self.shown, mininterval=min_interval,
+                         disable=not self.shown, mininterval=min_interval, postfix=f"footholds 0/{n_footholds}",
                          bar_format="{desc} {bar:20} {n:.1f}/{total:.1f} s simulated{postfix} "
                                     "[{elapsed} elapsed, ETA {remaining}]")
-        self._bar.set_postfix_str(f"footholds 0/{n_footholds}", refresh=False)
 
     def __call__(self, t: float, walker) -> None:
         landed = len(walker.landings)
