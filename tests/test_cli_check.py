@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -96,3 +97,16 @@ def test_an_unknown_key_and_a_planning_config_go_through_the_same_parsers_as_run
     plan = _check(ROOT / "configs" / "fig4_stairs_turn.yaml")
     assert plan.returncode == 0, plan.stderr
     assert "4 steps (2 left, 2 right), footholds at 0.070 to 0.280 m" in plan.stdout
+
+
+SHIPPED = sorted((ROOT / "configs").glob("*.yaml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_every_shipped_config_passes_the_check_in_one_screen(path, capsys):
+    from tvdcm_ocp.experiments.cli import main
+
+    assert main(["check", str(path)]) == 0, capsys.readouterr().err
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) <= 24 and out[-1].endswith("passes every check that needs no simulation")

@@ -148,16 +148,23 @@ def _check_balance(config: Section, options: RunOptions) -> list[str]:
 
 
 def _check_planning_kind(config: Section, options: RunOptions) -> list[str]:
-    """mpc_push, mpc_omega_nlp: their runner's parse (which plans where the kind needs a plan; the ω
-    NLP's step downs are meant to fail the nominal plan); mpc_fig3 (no parse): its footsteps and plan."""
+    """mpc_push, mpc_omega_nlp and any other kind with a ``parse``: the runner's parse (which plans
+    where the kind needs a plan; the ω NLP's step downs are meant to fail the nominal plan);
+    mpc_fig3 (no parse): its footsteps and plan."""
     from tvdcm_ocp.experiments.planning import read_planning
 
-    module = importlib.import_module(EXPERIMENTS[read_header(config).kind])
-    parse = getattr(module, "parse", None)
+    from tvdcm_ocp.planning.planner import PlannerParams
+
+    kind = read_header(config).kind
+    parse = getattr(importlib.import_module(EXPERIMENTS[kind]), "parse", None)
     if parse is not None:
-        footsteps, params = parse(config)[:2]
-        return [f"footsteps  {_steps_line(footsteps)}",
-                f"planner    dt {params.dt * 1e3:g} ms, CoM height {params.com_height:g} m, omega {params.omega_mode}"]
+        parsed = parse(config)
+        if isinstance(parsed, tuple) and len(parsed) > 1 and isinstance(parsed[0], FootstepPlan) \
+                and isinstance(parsed[1], PlannerParams):
+            footsteps, params = parsed[:2]
+            return [f"footsteps  {_steps_line(footsteps)}",
+                    f"planner    dt {params.dt * 1e3:g} ms, CoM height {params.com_height:g} m, omega {params.omega_mode}"]
+        return [f"sections   all read by the {kind} runner's own parse"]  # a kind of its own shape (e.g. ccc)
     footsteps, params = read_planning(config)
     return [f"footsteps  {_steps_line(footsteps)}", f"plan       {_plan_line(footsteps, params)}",
             "note       the other sections of this kind are read when it runs (it takes seconds)"]
