@@ -37,12 +37,14 @@ from tvdcm_ocp.errors import ConfigError, TvdcmError
 from tvdcm_ocp.experiments.registry import EXPERIMENTS, RunOptions, read_header
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.experiments.sweep_axes import Case, expand
-from tvdcm_ocp.experiments.sweep_engine import (CaseOutcome, CaseTask, EngineConfig, SweepRun, clean_staging,
-                                                run_dask, run_serial)
+from tvdcm_ocp.experiments.sweep_engine import (CaseOutcome, CaseTask, EngineConfig, SweepRun, check_workers,
+                                                clean_staging, parse_scheduler, run_dask, run_serial)
 from tvdcm_ocp.experiments.sweep_summary import PlotSpec, case_row, plot_specs, write_summary
+from tvdcm_ocp.experiments.sweep_validation import validate_cases
 
 WRITES_IN_PLACE = True  # finished cases are kept and skipped on rerun: never stage the whole folder
 _HEADER = ("name", "kind", "description")
+MAX_RETRIES = 10
 
 
 class SweepInterrupted(TvdcmError):
@@ -79,22 +81,6 @@ def _base_config(config: Section, options: RunOptions) -> dict:
         raise ConfigError("base", f"{exc}") from None
 
 
-def _validate(kind: str, case: Case) -> None:
-    import importlib
-
-    module = importlib.import_module(EXPERIMENTS[kind])
-    parse = getattr(module, "parse", None)
-    if parse is None:
-        return
-    try:
-        sec = Section(json.loads(json.dumps(case.config)), "")
-        read_header(sec)  # as the CLI does before a runner sees the config
-        parse(sec)
-    except ConfigError as exc:
-        axes = ", ".join(f"{p}={v!r}" for p, v in case.values)[:300]
-        raise ConfigError(f"case {case.index} ({axes}): {exc.field}", exc.reason) from None
-
-
 def parse(config: Section, options: RunOptions = RunOptions()) -> SweepSpec:
     """Read the sweep and expand and validate every case before anything runs. Raises ConfigError."""
     read_header(config, "sweep")
@@ -106,18 +92,17 @@ def parse(config: Section, options: RunOptions = RunOptions()) -> SweepSpec:
         raise ConfigError("base.kind", f"unknown experiment kind {kind!r}; known: {', '.join(sorted(EXPERIMENTS))}")
     sec = config.section("sweep", required=True)
     cases = expand(base, sec)
-    workers = sec.raw("workers", None)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ConfigError("sweep.workers", f"must be a positive integer, got {workers!r}")
     scheduler = sec.raw("scheduler", None)
-    if scheduler is not None and not isinstance(scheduler, str):
-        raise ConfigError("sweep.scheduler", "must be an address such as tcp://host:8786")
+    parse_scheduler(scheduler, "sweep.scheduler")
+    parse_scheduler(options.scheduler, "--scheduler")
+    scheduler = options.scheduler or scheduler
+    workers = check_workers(sec.raw("workers", None), "sweep.workers", scheduler)
     retries = sec.integer("retries", 1, minimum=0)
+    if retries > MAX_RETRIES:
+        raise ConfigError("sweep.retries", f"must be <= {MAX_RETRIES}, got {retries}")
     sec.done()
-    if options.workers is not None and options.workers < 1:
-        raise ConfigError("--workers", f"must be >= 1, got {options.workers}")
-    engine = EngineConfig(serial=options.serial, workers=options.workers or workers,
-                          scheduler=options.scheduler or scheduler, retries=retries)
+    workers = check_workers(options.workers, "--workers", scheduler) or workers
+    engine = EngineConfig(serial=options.serial, workers=workers, scheduler=scheduler, retries=retries)
     summary = config.section("summary")
     columns = summary.raw("columns", None)
     if columns is not None and (not isinstance(columns, list) or not all(isinstance(c, str) for c in columns)):
@@ -126,8 +111,7 @@ def parse(config: Section, options: RunOptions = RunOptions()) -> SweepSpec:
     plots = plot_specs(summary.sections("plots", []), axes)
     summary.done()
     config.done()
-    for case in cases:
-        _validate(kind, case)
+    validate_cases(kind, cases, options.quiet)
     return SweepSpec(kind, tuple(cases), engine, tuple(columns) if columns else None, tuple(plots))
 
 
