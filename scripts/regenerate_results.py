@@ -1,7 +1,7 @@
 """Regenerate every committed result with today's code: one command for all of ``results/``.
 
 Each committed folder ``results/<name>/`` is rewritten by the shipped config whose ``name:`` is
-``<name>`` (``tvdcm run configs/<file>``, with MUJOCO_GL=egl for frames and videos unless set), each
+``<name>`` (``tvdcm run configs/<file>``, configs/robots/ included, with MUJOCO_GL=egl for frames and videos unless set), each
 committed ``results/bench/<bench>.json`` by ``scripts/bench_<bench>.py``. Runs go one after another
 (the machine's cores go to the sweeps' workers and the benchmarks' own processes); a sweep's cached
 ``cases/`` are deleted first, since a case id hashes its config and not the code. A failure is
@@ -46,7 +46,7 @@ def committed(root: Path = ROOT) -> list[str]:
 def config_names(root: Path = ROOT) -> dict[str, Path]:
     """{results folder name: config file} of the shipped configs."""
     names = {}
-    for path in sorted((root / "configs").glob("*.yaml")):
+    for path in sorted((root / "configs").rglob("*.yaml")):  # configs/robots/ too
         data = yaml.safe_load(path.read_text()) or {}
         names[str(data.get("name", path.stem))] = path
     return names

@@ -28,10 +28,8 @@ def _committed() -> list[Path]:
 
 
 def _kind(metrics: Path) -> str:
-    """The kind of the run's config: the nearest config.yaml above (results/<name>/, or a group's
-    results/<group>/<name>/ such as results/robots/)."""
-    folder = next(p for p in metrics.parents if (p / "config.yaml").is_file())
-    return yaml.safe_load((folder / "config.yaml").read_text()).get("kind", "plan")
+    folder = metrics.relative_to(ROOT / "results").parts[0]
+    return yaml.safe_load((ROOT / "results" / folder / "config.yaml").read_text()).get("kind", "plan")
 
 
 def _keys(data, prefix: str = "") -> set[str]:
