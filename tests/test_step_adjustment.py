@@ -12,6 +12,7 @@ from tvdcm_ocp.codegen import CodegenOptions
 from tvdcm_ocp.control.walking.footstep_update import adjusted_plan
 from tvdcm_ocp.control.walking.step_adjustment import StepAdjuster, StepAdjustmentParams
 from tvdcm_ocp.control.walking.touchdown import Candidate, time_budget
+from tvdcm_ocp.control.walking.step_search import EachCandidate, MappedDaqp
 from tvdcm_ocp.control.walking.surfaces import flat_on
 from tvdcm_ocp.control.walking.swing import RetargetedSwing, SwingTrajectory
 from tvdcm_ocp.errors import ConfigError
@@ -239,9 +240,9 @@ def test_the_compiled_search_finds_every_step_times_qp_optimum(steps):
     block = Box((0.45, -0.1), (0.30, 0.30), 0.1, yaw=math.radians(15), name="block")
     rng = np.random.default_rng(steps)
     compiled = StepAdjuster(StepAdjustmentParams(enabled=True, steps=steps, timings=5), SOLE, CodegenOptions())
-    assert compiled.search is not None and compiled.search.info.mode == "compiled"
+    assert isinstance(compiled.search, MappedDaqp) and compiled.search.kernel.info.mode == "compiled"
     python = StepAdjuster(StepAdjustmentParams(enabled=True, steps=steps, timings=5), SOLE, VM)
-    python.search = None
+    python.search = EachCandidate(python.params, VM)
     compared = 0
     for terrain in (None, Terrain((block,), 1.0)):
         for _ in range(8):

@@ -35,17 +35,15 @@ The decision has one definition: the prediction of every single-support tick in
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 
-from tvdcm_ocp.codegen import CodegenOptions, CompiledKernel, bundled_solver_flags, packed_inputs
-from tvdcm_ocp.control.wbc.qp import DenseQp
+from tvdcm_ocp.codegen import CodegenOptions
 from tvdcm_ocp.control.walking.params import StepAdjustmentParams
-from tvdcm_ocp.control.walking.step_qp import N_ROWS, step_qp_function, step_search_function
+from tvdcm_ocp.control.walking.step_qp import N_ROWS
+from tvdcm_ocp.control.walking.step_search import surface_search
 from tvdcm_ocp.control.walking.surfaces import flat_on, surface_of, surfaces_near
 from tvdcm_ocp.control.walking.touchdown import Candidate
-from tvdcm_ocp.errors import CodegenError
 from tvdcm_ocp.planning.support_polygon import hull_of_sorted
 from tvdcm_ocp.references.footsteps import FootPose, Side, SoleGeometry
 from tvdcm_ocp.references.terrain import Terrain
@@ -56,15 +54,7 @@ class StepAdjuster:
 
     def __init__(self, params: StepAdjustmentParams, sole: SoleGeometry, options: CodegenOptions = CodegenOptions()):
         self.params, self.sole = params, sole
-        self.kernel = CompiledKernel.build(step_qp_function(), options)
-        self.search = None  # DAQP: the whole search compiled, the solver linked in (other backends: Python)
-        search = step_search_function(params.timings)
-        self._search_inputs = search.name_in()  # the packed input's parts, in order
-        if params.backend == "daqp":
-            # its inputs packed into one vector: one copy per call instead of fifteen
-            self.search = CompiledKernel.build(packed_inputs(search), replace(
-                options, link_flags=options.link_flags + bundled_solver_flags("daqp")))
-        self.qp = DenseQp(4, N_ROWS, params.backend)
+        self.search = surface_search(params, options)  # the QPs of one surface, by the backend
         self.searches = 0  # searches run (solve calls): per-tick statistics
         p = params
         self._reach = (p.max_forward, p.max_backward, p.min_width, p.max_width)
@@ -103,40 +93,12 @@ class StepAdjuster:
                     "foot2": _xyyaw(f2), "side": (1.0 if side is Side.LEFT else -1.0,), "reach": self._reach,
                     "box1": surface.rows(p.surface_margin), "box2": (surface2 or surface).rows(p.surface_margin),
                     "sole": self._sole}
-            found, solved, failure = self._search_surface(data, candidates, rows_on, second, surface.name)
+            found, solved, failure = self.search(data, candidates, rows_on, second, surface.name)
             n_qps += solved
             reason = failure or reason
             ranked += [(cost, surface, i, x) for cost, i, x in found]
         ranked.sort(key=lambda item: item[0])  # the cheapest admissible one; ties: the first surface, step time
         return self._first_admissible(ranked, stance, feet[0], b, candidates, terrain, n_qps, reason)
-
-    def _search_surface(self, data: dict, candidates: list[Candidate], rows_on, second: bool, name: str):
-        """([(cost, candidate index, x (4,))] of the solved candidates, QPs solved, last failure or "")
-        on one surface: with DAQP every candidate in one compiled call, else one QP per candidate
-        whose unconstrained optimum breaks a row."""
-        k = len(candidates)
-        if self.search is not None:  # every candidate in one compiled call (DAQP inside)
-            pad = [candidates[min(i, k - 1)] for i in range(self.params.timings)]  # fewer: the last repeated
-            named = dict(data, E=[v for c in pad for v in c.offset], time_cost=[c.time_cost for c in pad],
-                         rows_on=rows_on, second=(1.0 if second else 0.0,))
-            try:
-                X, costs, violation = self.search([v for part in self._search_inputs for v in named[part]])
-            except CodegenError:  # a QP without a solution fails the whole call: then one at a time
-                pass
-            else:
-                X, costs, violation = X.T.tolist(), costs.ravel().tolist(), violation.ravel().tolist()
-                found, failure = [], ""
-                for i in range(k):  # a failed solve shows as rows it breaks, or non-finite numbers
-                    x = X[i]  # a NaN or an infinity anywhere makes the sum non-finite (so would |x| ~ 1e308)
-                    if violation[i] <= self.qp.feasibility_tol and math.isfinite(costs[i] + x[0] + x[1] + x[2] + x[3]):
-                        found.append((costs[i], i, x))
-                    else:
-                        failure = f"{name}: QP without a feasible foothold (row violation {violation[i]:.2e} m)"
-                return found, k, failure
-        E = np.array([c.offset for c in candidates])  # (k, 2) offsets, one per step time
-        X, costs, (solved, failure) = self._solve_each(data, E, np.array([c.time_cost for c in candidates]), rows_on,
-                                                       second, name)
-        return [(float(costs[i]), i, X[i].tolist()) for i in range(k) if np.isfinite(costs[i])], solved, failure
 
     def _first_admissible(self, ranked, stance: FootPose, foot: FootPose, b, candidates: list[Candidate],
                           terrain: Terrain | None, n_qps: int, reason: str):
@@ -160,35 +122,6 @@ class StepAdjuster:
             residual = math.hypot(b[0] * x[0] + b[1] * x[2] - e[0], b[0] * x[1] + b[1] * x[3] - e[1])
             return (cost, np.array(x), residual, duration, surface), n_qps, reason
         return None, n_qps, reason
-
-    def _solve_each(self, data, E, time_cost, rows_on, second, name):
-        """(X (k, 4), costs (k,) (nan where the QP failed), (QPs solved, last failure or "")) on the
-        Python path: the unconstrained optimum where it keeps every row, else a QP of the backend."""
-        p = self.params
-        lbx, ubx = np.full(4, -np.inf), np.full(4, np.inf)
-        if not second:
-            lbx[2:] = ubx[2:] = 0.0
-        free = np.ones(4, dtype=bool) if second else np.array([True, True, False, False])
-        fixed = p.dcm_weight * np.einsum("ij,ij->i", E, E) + time_cost  # (k,)
-        H, g0, A, lba, uba, c0 = (np.array(v) for v in self.kernel(e=np.zeros(2), **data))
-        on = np.asarray(rows_on) > 0
-        lba, uba = np.where(on, lba.ravel(), -np.inf), np.where(on, uba.ravel(), np.inf)
-        b = np.asarray(data["b"], dtype=float)
-        G = g0.ravel() - 2.0 * p.dcm_weight * np.hstack([b[0] * E, b[1] * E])  # (k, 4) gradients
-        X = np.zeros_like(G)
-        X[:, free] = -G[:, free] @ np.linalg.inv(H[np.ix_(free, free)])  # unconstrained optima (H symmetric)
-        R = X @ A.T
-        keeps = np.all(R >= lba - 1e-9, axis=1) & np.all(R <= uba + 1e-9, axis=1)
-        n, failure = 0, ""
-        for i in np.flatnonzero(~keeps):
-            sol = self.qp.solve(g=G[i]) if n else self.qp.solve(H, G[i], A, lba, uba, lbx, ubx)
-            n += 1
-            X[i] = sol.x if sol.success else np.nan
-            if not sol.success:
-                failure = f"{name}: QP {sol.status}"
-        costs = 0.5 * np.einsum("ij,jk,ik->i", X, H, X) + np.einsum("ij,ij->i", G, X) + c0.flat[0] + fixed
-        return X, costs, (n, failure)
-
 
 def _on_sole(point, pose: FootPose, sole: SoleGeometry) -> bool:
     """True when ``point`` (x, y) [m] lies on the sole rectangle at ``pose``."""
