@@ -150,7 +150,7 @@ def foot_sensitivity(footsteps: FootstepPlan, t: np.ndarray, omega: np.ndarray, 
     per_knot = (np.bincount(i, wk * (1.0 - h), minlength=len(times))
                 + np.bincount(i + 1, wk * h, minlength=len(times))).tolist()
     b = [0.0] * (2 + len(footsteps.steps))
-    for weight, on in zip(per_knot, owned):  # knot by knot, in time order: the C kernel's sum to the bit
+    for weight, on in zip(per_knot, owned):  # knot by knot, in time order
         share = weight * (1.0 / len(on))
         for foot in on:
             b[foot] += share
