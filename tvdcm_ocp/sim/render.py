@@ -32,12 +32,18 @@ class CameraView:
 
 
 class FrameGrabber:
-    """Renders the current state from a :class:`CameraView`. ``fast``: no shadows or reflections
-    (3x faster under software OpenGL, for videos)."""
+    """Renders the current state from a :class:`CameraView`. ``fast``: no shadows, reflections or
+    multisampling (several times faster under software OpenGL, for videos)."""
 
     def __init__(self, model: mujoco.MjModel, width: int = 480, height: int = 360, fast: bool = False,
                  view: CameraView = CameraView()):
-        self.renderer = mujoco.Renderer(model, height, width)
+        samples = model.vis.quality.offsamples
+        if fast:  # no multisampling either: 2.3x less time per frame under Mesa's llvmpipe (85 vs 193 ms)
+            model.vis.quality.offsamples = 0
+        try:  # the context reads it once, here; the physics never does
+            self.renderer = mujoco.Renderer(model, height, width)
+        finally:
+            model.vis.quality.offsamples = samples
         self.fast = fast
         self.view = view
         self.camera = mujoco.MjvCamera()
