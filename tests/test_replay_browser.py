@@ -86,3 +86,14 @@ def test_the_replay_is_self_contained_and_shows_the_robot_where_its_states_put_i
     assert len(pa) > 2000 and len(pb) > 1000, (len(pa), len(pb))
     # 2 m further along x, which the camera sees from the robot's right side: further right on screen
     assert pb[:, 1].mean() > pa[:, 1].mean() + 80
+
+
+def test_the_replay_has_a_time_slider_and_play_controls(chromium, tmp_path):
+    html = _replay(tmp_path / "controls.html", 0.0)
+    profile = tmp_path / "profile"
+    profile.mkdir()
+    out = subprocess.run([chromium, *FLAGS, f"--user-data-dir={profile}", "--virtual-time-budget=20000", "--dump-dom",
+                          html.as_uri()], capture_output=True, text=True, timeout=300)
+    controls = set(re.findall(r'property-name">([^<]+)<', out.stdout))
+    assert {"play", "pause", "time", "timeScale"} <= controls, controls  # meshcat's Animations panel
+    assert "replay test (loaded)" in out.stdout  # every scene command went through
