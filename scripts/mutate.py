@@ -48,7 +48,7 @@ STEP = ("test_step_adjustment.py", "test_walking_touchdown.py", "test_truth_step
         "test_truth_walking_controller.py")
 CTRL = ("test_walking_replan.py", "test_truth_walking_controller.py")
 SWEEP = ("test_sweep_axes.py", "test_truth_config_and_start.py")
-CONFIG = ("test_config_validation.py", "test_truth_config_and_start.py")
+CONFIG = ("test_config_validation.py", "test_bad_input.py", "test_truth_config_and_start.py")
 START = ("test_truth_config_and_start.py", "test_walking_config.py")
 
 M = Mutant
@@ -207,6 +207,28 @@ MUTANTS: tuple[Mutant, ...] = (
       "k = min(int(round((self.replanner.preview.steps[0].ds_duration + tick.ss_now) / plan.dt)), plan.n - 1)",
       "k = min(int((self.replanner.preview.steps[0].ds_duration + tick.ss_now) / plan.dt), plan.n - 1)",
       CTRL, "off-by-one"),
+    # -- a third batch, written after the second pass (not aimed at by a test when written)
+    M("metrics-cop-ahead-axes-swapped", "sim/walk_metrics.py",
+      "ahead * np.stack([np.cos(yaw), np.sin(yaw)], axis=-1)", "ahead * np.stack([np.sin(yaw), np.cos(yaw)], axis=-1)",
+      METRICS, "swapped"),
+    M("polygon-segment-unclamped", "planning/support_polygon.py",
+      'u = np.clip(np.einsum("ksi,ksi->ks", ap, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)',
+      'u = np.einsum("ksi,ksi->ks", ap, ab) / np.where(length2 > 0, length2, 1.0)',
+      METRICS + ("test_support_polygon.py",), "dropped term"),
+    M("config-nodes-inclusive", "experiments/config_file.py", "if nodes > MAX_NODES:", "if nodes >= MAX_NODES:",
+      CONFIG, "boundary"),
+    M("config-depth-inclusive", "experiments/config_file.py", "if depth > MAX_DEPTH:", "if depth >= MAX_DEPTH:",
+      CONFIG, "boundary"),
+    M("sweep-seed-offset", "experiments/sweep_axes.py", "rng = np.random.default_rng(seed)",
+      "rng = np.random.default_rng(seed + 1)", SWEEP, "off-by-one"),
+    M("sweep-integers-exclusive", "experiments/sweep_axes.py", "endpoint=True", "endpoint=False", SWEEP,
+      "boundary"),
+    M("gait-stance-swapped", "control/walking/gait.py", "return (side is not Side.LEFT, side is not Side.RIGHT)",
+      "return (side is not Side.RIGHT, side is not Side.LEFT)", GAIT, "swapped"),
+    M("gait-double-support-from-plan", "control/walking/gait.py", "        self.phase_start = t\n        if self.step",
+      "        self.phase_start += step.ss_duration\n        if self.step", GAIT, "wrong value"),
+    M("touchdown-no-interpolation", "control/walking/touchdown.py", "w = min(max(t / dt - i, 0.0), 1.0)", "w = 0.0",
+      STEP, "dropped term"),
     # -- start pose (sim/walking.py)
     M("start-height-dropped", "sim/walking.py", "if d > tolerance or abs(planned.z - height) > 1e-9:",
       "if d > tolerance:", START, "dropped term"),

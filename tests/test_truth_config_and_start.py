@@ -10,8 +10,10 @@ from dataclasses import replace
 import pytest
 
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.experiments.config_file import MAX_BYTES, load_yaml, parse_yaml
+from tvdcm_ocp.experiments.config_file import MAX_BYTES, MAX_NODES, load_yaml, parse_yaml
 from tvdcm_ocp.experiments.schema import Section
+import numpy as np
+
 from tvdcm_ocp.experiments.sweep_axes import expand
 from tvdcm_ocp.references.footsteps import FootPose
 from tvdcm_ocp.robot.talos import load_talos
@@ -56,6 +58,14 @@ def test_config_text_of_exactly_the_size_limit_parses_and_one_character_more_is_
         parse_yaml(text + "x", "inline")
 
 
+def test_a_config_of_exactly_the_node_limit_parses_and_one_value_more_is_refused():
+    # a mapping, its key, a list: 3 nodes, then the list's values
+    exact = "a: [" + ",".join("0" * (MAX_NODES - 3)) + "]"
+    assert len(parse_yaml(exact, "inline").data["a"]) == MAX_NODES - 3
+    with pytest.raises(ConfigError, match=f"more than {MAX_NODES} values"):
+        parse_yaml(exact[:-1] + ",0]", "inline")
+
+
 # -- sweep case identity -------------------------------------------------------------------------
 
 def _sha(config) -> str:
@@ -94,6 +104,20 @@ def test_an_axis_one_past_the_end_of_a_base_list_is_refused_and_the_last_entry_i
     assert exc.value.field == "sweep.pushes[1].time"
     (case,) = expand(base, Section({"grid": {"pushes[0].delta_velocity[2]": [0.3]}}, "sweep"))
     assert case.config["pushes"] == [{"time": 1.0, "delta_velocity": [0.0, 0.0, 0.3]}]
+
+
+def test_random_axes_draw_from_the_seeded_generator_in_axis_order_sample_after_sample():
+    spec = {"n": 6, "seed": 11, "axes": {"dcm.k_xi": {"uniform": [1.0, 3.0]}, "duration": {"integers": [1, 2]}}}
+    cases = expand(BASE, Section({"random": spec}, "sweep"))
+    rng = np.random.default_rng(11)  # the documented generator, drawn here
+    expected = []
+    for _ in range(6):
+        expected.append((float(rng.uniform(1.0, 3.0)), int(rng.integers(1, 2, endpoint=True))))
+    assert [(c.config["dcm"]["k_xi"], c.config["duration"]) for c in cases] == expected
+    # the integer bounds are inclusive: 1 and 2 both appear in 40 draws (chance of missing one: 2e-12)
+    axes = {"duration": {"integers": [1, 2]}, "dcm.k_i": {"uniform": [0.0, 1.0]}}  # distinct cases
+    many = expand(BASE, Section({"random": {"n": 40, "seed": 3, "axes": axes}}, "sweep"))
+    assert {c.config["duration"] for c in many} == {1, 2}
 
 
 # -- the start pose ------------------------------------------------------------------------------

@@ -52,6 +52,14 @@ def test_a_sole_turned_a_quarter_turn_measures_its_length_along_y():
     np.testing.assert_allclose(cop_outside(log, 0.1, 0.05, W), [0.03, 0.03, 0.0], atol=1e-12)
 
 
+def test_a_sole_centre_ahead_of_its_frame_moves_along_the_feet_heading():
+    # the frame at (0.2, 0.3) heading +y; the sole's centre 3 cm ahead of it: (0.2, 0.33)
+    feet = [[[0.2, 0.3, 0.0], [5.0, 5.0, 0.0]]] * 3
+    cops = [[0.2, 0.33 + 0.13], [0.2, 0.33 - 0.12], [0.2 + 0.06, 0.33]]
+    log = _cop_log(cops, feet, [[math.pi / 2, 0.0]] * 3, [[500.0, 0.0]] * 3)
+    np.testing.assert_allclose(cop_outside(log, 0.1, 0.05, W, ahead=0.03), [0.03, 0.02, 0.01], atol=1e-12)
+
+
 def test_with_both_soles_loaded_the_polygon_is_their_hull_and_a_light_sole_does_not_count():
     feet = [[[0.0, 0.1, 0.0], [0.0, -0.1, 0.0]]] * 4
     cops = [[0.0, 0.0], [0.15, 0.0], [0.0, 0.0], [0.0, 0.0]]
