@@ -240,3 +240,17 @@ def test_a_diverging_cart_table_plan_is_refused_instead_of_returned():
     with pytest.raises(InadmissiblePlanError) as err:
         make_planner(PlannerMethod("lmpc", lmpc=lmpc)).plan(fs, PlannerParams())
     assert err.value.field == "planner.method"
+
+
+@pytest.mark.parametrize("name", ["preview", "lmpc", "constant_dcm"])
+def test_a_classic_plan_from_a_measured_state_starts_from_it_on_every_axis(name):
+    fs = walk_footsteps(**COURSE)
+    params = PlannerParams(com_height=0.8)
+    nominal = make_planner(PlannerMethod(name)).plan(fs, params)
+    com0 = nominal.com[0] + [0.01, -0.02, 0.005]
+    dcm0 = nominal.dcm[0] + [0.03, 0.04, -0.01]  # a push: the DCM off the plan, asymmetric
+    dcm_dot0 = np.array([0.1, 0.15, -0.02])
+    plan = make_planner(PlannerMethod(name)).plan(fs, params, com0=com0, dcm0=dcm0, dcm_dot0=dcm_dot0)
+    np.testing.assert_allclose(plan.com[0], com0, atol=1e-12)
+    np.testing.assert_allclose(plan.dcm[0], dcm0, atol=1e-9)
+    np.testing.assert_allclose(plan.dcm_dot[0], dcm_dot0, atol=1e-9)

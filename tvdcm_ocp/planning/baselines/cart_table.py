@@ -13,7 +13,6 @@ xi_dot = omega (xi - VRP) (eq. 10). The vertical axis is the constant-height DCM
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +20,8 @@ import numpy as np
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.errors import ConfigError, InadmissiblePlanError
 from tvdcm_ocp.planning.plan import Plan
-from tvdcm_ocp.planning.planner import PlannerParams, plan_walk
+from tvdcm_ocp.planning.baselines.constant_dcm import DcmPlanner
+from tvdcm_ocp.planning.planner import PlannerParams
 from tvdcm_ocp.references.footsteps import FootstepPlan
 
 
@@ -90,7 +90,8 @@ def plan_from_cart_table(base: Plan, com_xy: np.ndarray, method: str, extra: dic
 
     The planned ZMP is eq. 14 applied to the planned eCMP (= horizontal VRP, eq. 11): the moment
     offset of the references is kept. ``extra`` gains the rk2 keys the walking controller reads
-    (dcm_rk2, dcm_dot_rk2, vrp_rk2: the plan itself, no MPC blend) and zmp_reference.
+    (dcm_rk2, dcm_dot_rk2, vrp_rk2: the plan itself) and zmp_reference; the base's own extra keys
+    (its MPC blend's) are dropped.
     """
     if base.omega_mode != "constant" or np.ptp(base.omega) != 0.0:
         raise ConfigError("planner.method", "a cart-table plan needs the constant-omega plan as its base")
@@ -123,7 +124,7 @@ def plan_from_cart_table(base: Plan, com_xy: np.ndarray, method: str, extra: dic
     keys = {"dcm_rk2": dcm, "dcm_dot_rk2": dcm_dot, "vrp_rk2": vrp, "zmp_reference": base.zmp,
             **(extra or {})}
     return base.replace(zmp=zmp, ecmp=ecmp, vrp=vrp, dcm=dcm, dcm_dot=dcm_dot, com=com, com_dot=com_dot,
-                        com_ddot=com_ddot, force=force, extra={**base.extra, **keys, "method": np.str_(method)})
+                        com_ddot=com_ddot, force=force, extra={**keys, "method": np.str_(method)})
 
 
 def initial_state(base: Plan, com0=None, dcm0=None, dcm_dot0=None) -> np.ndarray:
@@ -138,7 +139,9 @@ def initial_state(base: Plan, com0=None, dcm0=None, dcm_dot0=None) -> np.ndarray
     return np.stack([c, v, a], axis=1)
 
 
-def constant_height_base(footsteps: FootstepPlan, params: PlannerParams) -> Plan:
-    """The constant-omega plan of the footsteps: the references, omega = sqrt(g / com_height) and
-    the vertical axis every cart-table plan shares."""
-    return plan_walk(footsteps, dataclasses.replace(params, omega_mode="constant"))
+def constant_height_base(footsteps: FootstepPlan, params: PlannerParams, com0=None, dcm0=None,
+                         dcm_dot0=None) -> Plan:
+    """The constant-omega plan of the footsteps (:class:`~.constant_dcm.DcmPlanner`): the references,
+    omega = sqrt(g / com_height) and the vertical axis every cart-table plan keeps, blended by the
+    MPC of eqs. 18-19 onto a measured DCM state when one is given (the horizontal axes are replaced)."""
+    return DcmPlanner("constant").plan(footsteps, params, com0, dcm0, dcm_dot0)

@@ -46,7 +46,7 @@ class LmpcPlanner:
     def plan(self, footsteps: FootstepPlan, params: PlannerParams, com0=None, dcm0=None, dcm_dot0=None) -> Plan:
         p = self.params
         stride = samples_per_period(p, params.dt)
-        base = constant_height_base(footsteps, params)
+        base = constant_height_base(footsteps, params, com0, dcm0, dcm_dot0)
         n_fine, n = base.n, p.steps
         extended = params.dt * np.arange(n_fine + (n + 1) * stride)
         normals, offsets = phase_rows(footsteps, extended, p.margin)

@@ -156,7 +156,7 @@ class PreviewPlanner:
         return self._gains[key]
 
     def plan(self, footsteps: FootstepPlan, params: PlannerParams, com0=None, dcm0=None, dcm_dot0=None) -> Plan:
-        base = constant_height_base(footsteps, params)
+        base = constant_height_base(footsteps, params, com0, dcm0, dcm_dot0)
         model = CartTable(params.dt, params.com_height)
         states = preview_trajectory(model, self.gains(model), initial_state(base, com0, dcm0, dcm_dot0),
                                     base.ecmp[:, :2])
