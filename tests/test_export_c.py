@@ -190,3 +190,30 @@ def test_exported_stages_compute_the_numbers_of_the_single_compiled_plan_functio
     for key in KEYS + ("dcm_rk2", "dcm_dot_rk2", "vrp_rk2"):
         ref = np.asarray(compiled.arrays()[key] if key in KEYS else compiled.extra[key], dtype=float)
         np.testing.assert_array_equal(c_plan[key], ref, err_msg=key)
+
+
+def test_cli_export_c_capacity_sizes_the_planner_for_longer_plans_and_refuses_less_than_the_configs(tmp_path, capsys):
+    config = CONFIGS[0]
+    sec = load_yaml(config)
+    footsteps = footsteps_from_config(sec.section("footsteps"))
+    params = planner_params_from_config(sec.section("planner"))
+    n = plan_walk(footsteps, params).n
+    assert main(["export-c", "--out", str(tmp_path / "big"), "--config", str(config), "--capacity", str(2 * n)]) == 0
+    assert f"#define TVDCM_CAPACITY {2 * n}\n" in (tmp_path / "big" / "tvdcm_config.h").read_text()
+    _build(tmp_path / "big")
+    slow = dataclasses.replace(params, dt=params.dt / 2)  # twice the samples: the capacity
+    text = (tmp_path / "big" / "request.txt").read_text()
+    (tmp_path / "big" / "fine.txt").write_text(re.sub(r"^dt .*$", f"dt {slow.dt!r}", text, flags=re.M))
+    run = subprocess.run(["./tvdcm_plan", "fine.txt", "fine_plan.txt"], cwd=tmp_path / "big", capture_output=True,
+                         text=True)
+    if run.returncode == 1:  # this config is inadmissible at the finer dt too: the C says so as Python does
+        with pytest.raises(InadmissiblePlanError):
+            plan_walk(footsteps, slow)
+        return
+    assert run.returncode == 0, run.stderr
+    c_plan = read_plan_text(tmp_path / "big" / "fine_plan.txt")
+    assert c_plan["t"].shape == (plan_walk(footsteps, slow).n,)
+    for bad in (str(n - 1), "100001"):
+        assert main(["export-c", "--out", str(tmp_path / f"bad{bad}"), "--config", str(config), "--capacity", bad]) == 2
+        assert "--capacity" in capsys.readouterr().err
+        assert not (tmp_path / f"bad{bad}" / "tvdcm_planner.c").exists()

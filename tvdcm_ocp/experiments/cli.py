@@ -132,7 +132,8 @@ def _cmd_export_c(args) -> int:
     if args.zmp_qp is not None:
         check_zmp_qp_window(footsteps, params, mpc)
     with staged_export(out) as stage:
-        info = export_for(stage, footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0, zmp_qp=args.zmp_qp)
+        info = export_for(stage, footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0, zmp_qp=args.zmp_qp,
+                          capacity=args.capacity)
     info = dataclasses.replace(info, out_dir=Path(args.out))
     if info.zmp_qp is not None:
         print(f"ZMP-constrained window: tvdcm_zmp_qp.c ({info.zmp_qp.backend}, N = {info.zmp_qp.n}, "
@@ -164,6 +165,7 @@ RUN_EPILOG = """examples:
 EXPORT_EPILOG = """examples:
   tvdcm export-c --out build/planner            # the paper's 6 s case, MPC N = 100
   tvdcm export-c --out build/fig4 --config configs/fig4_stairs_turn.yaml
+  tvdcm export-c --out build/long --config configs/fig4_stairs_turn.yaml --capacity 4000   # plans up to 4000 samples
   cd build/fig4 && make && ./tvdcm_plan request.txt plan.txt
   cmake -S build/fig4 -B build/fig4/cmake && cmake --build build/fig4/cmake
 """
@@ -244,6 +246,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                "state into request.txt (default: the paper's 6 s case)")
     e.add_argument("--mpc-horizon", type=int, help="MPC window N in samples, 0: none "
                    "(default: the config's mpc.horizon, else 100)")
+    e.add_argument("--capacity", type=int, help="the most samples a request may give (default: the config's plan's; "
+                   "longer step timings plan without a new export)")
     e.add_argument("--zmp-qp", choices=("daqp",), help="also export the ZMP-constrained MPC window (ZMP in the "
                    "support polygon, slacked) as tvdcm_zmp_qp.c, solved by DAQP (linked statically from "
                    "daqp/, copied from the casadi wheel); qrqp was measured unusable (README, C export)")

@@ -186,10 +186,16 @@ def export_c(out_dir: Path, n_steps: int, n: int, mpc_horizon: int = 100,
     return ExportInfo(Path(out_dir), int(n_steps), int(n), int(mpc_horizon), source_bytes, tuple(files))
 
 
+MAX_CAPACITY = 100_000  # samples (500 s at 5 ms): the planner's memory is ~0.6 kB per sample
+
+
 def export_for(out_dir: Path, footsteps: FootstepPlan, params: PlannerParams,
                mpc: MpcParams | None = MpcParams(), dcm0=None, dcm_dot0=None,
-               zmp_qp: str | None = None) -> ExportInfo:
+               zmp_qp: str | None = None, capacity: int | None = None) -> ExportInfo:
     """A planner sized for this footstep plan (window capped to the plan), with its request.txt.
+
+    ``capacity``: the most samples a request may give (default: this plan's); at least this plan's,
+    at most :data:`MAX_CAPACITY`.
 
     ``zmp_qp``: "daqp" adds the ZMP-constrained MPC window of N = the MPC horizon samples with M =
     the most polygon edges of any phase of this footstep plan (:func:`add_zmp_qp`); None: none.
@@ -200,10 +206,13 @@ def export_for(out_dir: Path, footsteps: FootstepPlan, params: PlannerParams,
     if zmp_qp is not None:
         check_zmp_qp_window(footsteps, params, mpc)
     n = n_samples(footsteps.duration, params.dt)
+    if capacity is not None and not (isinstance(capacity, int) and n <= capacity <= MAX_CAPACITY):
+        raise ConfigError("--capacity", f"must be an integer in [{n}, {MAX_CAPACITY}] samples (this plan has {n}), "
+                                        f"got {capacity!r}")
     if mpc is not None and mpc.horizon > n - 1:
         mpc = dataclasses.replace(mpc, horizon=n - 1)
     # the CoM's early descent is compiled into the planner: an export without it plans another CoM height
-    info = export_c(out_dir, len(footsteps.steps), n, 0 if mpc is None else mpc.horizon,
+    info = export_c(out_dir, len(footsteps.steps), n if capacity is None else capacity, 0 if mpc is None else mpc.horizon,
                     descent=params.com_height_descent.fraction)
     write_request(Path(out_dir) / "request.txt", footsteps, params, mpc, dcm0=dcm0, dcm_dot0=dcm_dot0)
     if zmp_qp is not None:
