@@ -25,7 +25,10 @@
 
 Times are wall-clock medians and 90th percentiles of single calls; the machine has 2 cores shared
 with other jobs, so the minimum and the load average are recorded too. Instruction counts
-(callgrind) do not depend on the load.
+(callgrind) do not depend on the load. Targets (``targets`` in the JSON) are ratios to the numba
+core measured in the same run (section 2's numba, plan_horizon's work): the exported C <= 0.6x,
+``CompiledPlanner.plan`` <= 1.2x. The exported C is also timed built with ``-fno-inline`` beside
+the default build (what the generated stages' sharing the driver's translation unit buys).
 """
 
 from __future__ import annotations
