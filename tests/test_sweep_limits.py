@@ -21,7 +21,7 @@ import pytest
 import yaml
 
 from tvdcm_ocp.experiments.cli import main
-from tvdcm_ocp.experiments.sweep_engine import SchedulerUnreachable, max_workers, parse_scheduler, probe_scheduler
+from tvdcm_ocp.experiments.scheduler import SchedulerUnreachable, max_workers, parse_scheduler, probe_scheduler
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = {"kind": "plan", "figures": [], "footsteps": {"generator": {"type": "flat", "n_steps": 2, "stride": 0.2}},

@@ -26,7 +26,7 @@ from tvdcm_ocp.experiments.config_file import load_yaml, show_path
 from tvdcm_ocp.experiments.io import check_output_file, check_output_folder, staged_folder
 from tvdcm_ocp.experiments.registry import EXPERIMENTS, RunOptions, read_header, runner
 from tvdcm_ocp.experiments.schema import NAME_PATTERN, check_name, excerpt
-from tvdcm_ocp.experiments.sweep_engine import check_workers, parse_scheduler
+from tvdcm_ocp.experiments.scheduler import check_workers, parse_scheduler
 
 MAX_LINE = 400  # characters of the one error line
 

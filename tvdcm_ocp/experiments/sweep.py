@@ -36,9 +36,10 @@ from pathlib import Path
 from tvdcm_ocp.errors import ConfigError, TvdcmError
 from tvdcm_ocp.experiments.registry import EXPERIMENTS, RunOptions, read_header
 from tvdcm_ocp.experiments.schema import Section
+from tvdcm_ocp.experiments.scheduler import check_workers, parse_scheduler
 from tvdcm_ocp.experiments.sweep_axes import Case, expand
-from tvdcm_ocp.experiments.sweep_engine import (CaseOutcome, CaseTask, EngineConfig, SweepRun, check_workers,
-                                                clean_staging, parse_scheduler, run_dask, run_serial)
+from tvdcm_ocp.experiments.sweep_engine import (CaseOutcome, CaseTask, EngineConfig, SweepRun, clean_staging, run_dask,
+                                                run_serial)
 from tvdcm_ocp.experiments.sweep_summary import PlotSpec, case_row, plot_specs, write_summary
 from tvdcm_ocp.experiments.sweep_validation import validate_cases
 
