@@ -20,7 +20,7 @@ from tvdcm_ocp.references.footsteps import FootstepPlan
 from tvdcm_ocp.references.terrain import Terrain
 
 MAX_TRACE_POINTS = 2000  # per trace: a line through every control tick would only weigh the file
-VISUAL_GROUPS = (1, 2)  # MuJoCo geom groups of Talos's visual meshes (collision geoms are group 0 or 3)
+VISUAL_GROUPS = (1, 2)  # MuJoCo geom groups of the robot's visual meshes (robot.mjcf; collision: 0 or 3)
 
 
 class _Commands:
