@@ -18,7 +18,7 @@ simulated time (the floor any walk pays), and the walk's own ``mj_step`` time. R
 load average is recorded before and after each run. Medians and p90 over the repeats.
 
 Writes results/bench/walk.json. Usage: python scripts/bench_walk.py [--repeats 3] [--video-repeats 1]
-(about 6 min on a quiet 2-core machine with the defaults).
+(12 min with the defaults on the shared 2-core machine at load 5-12).
 """
 
 from __future__ import annotations
