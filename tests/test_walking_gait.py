@@ -77,6 +77,18 @@ def test_late_touchdown_holds_the_plan_clock_and_the_double_support_waits():
     assert td.timing == "late" and td.offset == pytest.approx(-0.2, abs=DT)
 
 
+def test_the_overrun_counts_only_the_time_a_swing_runs_past_its_planned_end():
+    sm = GaitStateMachine(PLAN)
+    assert sm.overrun(0.1) == 0.0  # double support
+    contact = DS + SS + 0.126
+    _drive(sm, DS + 0.5 * SS, contact)
+    assert sm.overrun(DS + 0.5 * SS) == 0.0  # in time
+    _drive(sm, contact - 0.01, contact)
+    assert sm.overrun(contact - 0.01) == pytest.approx(0.116, abs=1e-12)
+    _drive(sm, contact + 0.01, contact)
+    assert sm.phase is GaitPhase.DOUBLE and sm.overrun(contact + 0.01) == 0.0
+
+
 def test_touchdown_is_forced_after_the_longest_allowed_overrun():
     sm = GaitStateMachine(PLAN, ContactParams(max_late=0.3))
     td = _touchdown(_drive(sm, DS + SS + 0.4, contact_at=10.0, sole=TARGET.position + [0, 0, 0.1]))

@@ -5,8 +5,9 @@ positions, (2) at the start of every double support (a touch-down, or t = 0) pla
 ``preview_steps`` footsteps from the *landed* feet (:class:`~.replanner.PreviewReplanner`, by the
 MPC variant of :mod:`.variants`), (3) in single support, with step adjustment enabled, moves the
 next footholds after a push (:class:`~.adjusting.StepAdjusting`), (4) takes the DCM reference from
-its source (:mod:`.dcm_source`: the plan sampled at the plan clock, or, with ``replan:
-every_tick``, the MPC re-solved from the measured DCM on the window that starts now), and (5) adds
+its source (:mod:`.dcm_source`: the plan sampled at the plan clock, its single support extended
+by eq. 10 while a swing overruns (:mod:`.late_swing`), or, with ``replan: every_tick``, the MPC
+re-solved from the measured DCM on the window that starts now), and (5) adds
 the swing-foot target and the normal-force bounds that unload a foot before lift-off and load it
 after touch-down (:class:`ContactSchedule`). Each collaborator is chosen once, here; all of them
 record into one :class:`~.records.WalkLog`.
@@ -25,6 +26,7 @@ from tvdcm_ocp.control.walking.adjusting import NoStepAdjustment, StepAdjusting
 from tvdcm_ocp.control.walking.dcm_source import dcm_source
 from tvdcm_ocp.control.walking.footstep_update import preview  # noqa: F401  (part of this module's API)
 from tvdcm_ocp.control.walking.gait import GaitPhase, GaitStateMachine
+from tvdcm_ocp.control.walking.late_swing import extended_single_support
 from tvdcm_ocp.control.walking.params import (REPLAN_MODES, VARIANTS, OmegaLimit, WalkingParams,  # noqa: F401
                                               ZmpLimit)
 from tvdcm_ocp.control.walking.records import (ConstrainedSolve, HeightReplan, Landing, Replan,  # noqa: F401
@@ -144,17 +146,22 @@ class WalkingController:
             if moved is not None:
                 self.footsteps = gait.footsteps = moved[0]
                 self.swing = moved[1]
-        tau = self.plan_time(t)
-        return self._target(t, self.dcm.reference(self.replanner, tau, m), tau)
+        tau, overrun = self.plan_time(t), gait.overrun(t)
+        return self._target(t, self.dcm.reference(self.replanner, tau, m, overrun), tau, overrun)
 
-    def _target(self, t: float, dcm: DcmReference, tau: float) -> ControlTarget:
+    def _target(self, t: float, dcm: DcmReference, tau: float, overrun: float) -> ControlTarget:
         gait, p = self.gait, self.replanner.plan
         limits, targets, swing_target, yaws = self.contacts(t, gait, self.footsteps, self.swing)
         R = yaw_matrix(mean_yaw(*yaws))
         k = min(int(round(tau / p.dt)), p.n - 1)
+        dcm_plan, dcm_rk2 = p.dcm[k], p.extra["dcm_rk2"][k]
+        if overrun > 0.0:  # the plans as the late swing extends them (what the metrics compare with)
+            w, wd = float(p.omega[k]), float(p.omega_dot[k])
+            dcm_plan = extended_single_support(DcmReference(dcm_plan, p.dcm_dot[k], w, wd), overrun).dcm
+            dcm_rk2 = extended_single_support(DcmReference(dcm_rk2, p.extra["dcm_dot_rk2"][k], w, wd), overrun).dcm
         info = {"phase": _PHASE_CODE[gait.phase], "step": gait.step, "plan_time": tau,
-                "stance": np.array(gait.stance, dtype=float), "vrp": p.vrp[k], "dcm_plan": p.dcm[k],
-                "dcm_rk2": p.extra["dcm_rk2"][k], "vrp_rk2": p.extra["vrp_rk2"][k],
+                "stance": np.array(gait.stance, dtype=float), "vrp": p.vrp[k], "dcm_plan": dcm_plan,
+                "dcm_rk2": dcm_rk2, "vrp_rk2": p.extra["vrp_rk2"][k],
                 "omega": dcm.omega, "omega_dot": dcm.omega_rate, "swing_target": swing_target,
                 "mpc_zmp_outside": self.dcm.mpc_zmp_outside}
         return ControlTarget(dcm, gait.stance, targets, R, R, (limits[0], limits[1]), info)

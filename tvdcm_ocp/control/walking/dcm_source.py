@@ -1,8 +1,11 @@
 """Where a walking tick's DCM reference comes from, chosen once by ``walking.replan``:
 
-* :class:`SampledPlan` (``double_support``): the current preview plan sampled at the plan clock;
+* :class:`SampledPlan` (``double_support``): the current preview plan sampled at the plan clock,
+  and past the planned end of a late swing its single support extended by eq. 10
+  (:func:`~.late_swing.extended_single_support`);
 * :class:`EveryTickMpc` (``every_tick``): eq. 19 re-solved on the window that starts now, from the
-  measured DCM, by the compiled Riccati kernel; its solution one control tick ahead.
+  measured DCM, by the compiled Riccati kernel; its solution one control tick ahead (from the
+  measured DCM: a late swing does not freeze it).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from tvdcm_ocp.codegen import CompiledKernel
 from tvdcm_ocp.control.dcm_controller import DcmReference
 from tvdcm_ocp.control.reference import Measurement
 from tvdcm_ocp.control.walking.params import WalkingParams
+from tvdcm_ocp.control.walking.late_swing import extended_single_support
 from tvdcm_ocp.control.walking.records import WalkLog
 from tvdcm_ocp.control.walking.replanner import PreviewReplanner
 from tvdcm_ocp.control.walking.variants import PreviewVariant, SupportRows
@@ -45,9 +49,9 @@ class SampledPlan:
     def installed(self, replanner: PreviewReplanner) -> None:
         """A touch-down's plan is in place."""
 
-    def reference(self, replanner: PreviewReplanner, tau: float, m: Measurement) -> DcmReference:
-        """The reference at plan time tau [s]."""
-        return replanner.sampler.reference(tau)
+    def reference(self, replanner: PreviewReplanner, tau: float, m: Measurement, overrun: float = 0.0) -> DcmReference:
+        """The reference at plan time tau [s], ``overrun`` [s] past it in a late swing."""
+        return extended_single_support(replanner.sampler.reference(tau), overrun)
 
 
 class EveryTickMpc:
@@ -85,7 +89,7 @@ class EveryTickMpc:
             self.kernel.inputs[self.kernel.names_in.index("dt")][...] = p.dt
         return self._rows
 
-    def reference(self, replanner: PreviewReplanner, tau: float, m: Measurement) -> DcmReference:
+    def reference(self, replanner: PreviewReplanner, tau: float, m: Measurement, overrun: float = 0.0) -> DcmReference:
         start = time.perf_counter()
         p, n, rows = replanner.plan, self.horizon, self._window_rows(replanner)
         s = np.minimum(tau / p.dt + np.arange(n + 1), p.n - 1.0)

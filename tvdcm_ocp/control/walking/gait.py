@@ -8,7 +8,9 @@ Time-driven where the plan decides, event-driven where the robot does:
   ``1 - early_fraction`` of the swing it ends the swing early; a swing that reaches its planned
   duration without contact is *late*: it continues (the foot keeps descending) and the next double
   support waits for contact, up to ``max_late`` seconds. The plan clock of a late swing is held at
-  the swing's end, so the plan never runs ahead of the robot.
+  the swing's end, so the plan never runs ahead of the robot; :meth:`GaitStateMachine.overrun` says
+  by how much the swing has overrun (the DCM reference continues the single support that long,
+  :mod:`.late_swing`).
 
 The machine is pure logic on (time, sole forces, sole poses): it can be driven by synthetic
 signals (tests) or by the simulator.
@@ -144,3 +146,9 @@ class GaitStateMachine:
     def plan_time(self, t: float) -> float:
         """Time into the current phase, held at the planned end of a late swing [s]."""
         return min(self.phase_time(t), self.planned_duration())
+
+    def overrun(self, t: float) -> float:
+        """How long the current swing has run past its planned duration [s] (0 outside a late swing)."""
+        if self.phase is not GaitPhase.SINGLE:
+            return 0.0
+        return max(self.phase_time(t) - self.planned_duration(), 0.0)
