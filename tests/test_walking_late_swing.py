@@ -2,6 +2,7 @@
 eq. 10 with the VRP, omega and omega_dot held where the plan leaves them, instead of freezing."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -95,9 +96,10 @@ def test_a_walking_controller_continues_the_plan_through_a_late_swing_and_replan
 
 @pytest.mark.slow
 def test_talos_stepping_down_off_a_platform_lands_late_without_the_dcm_error_jumping():
-    """MuJoCo: a 0.10 m step down off a platform lands ~0.13 s late. Holding the reference at the
-    swing's end (before this extension) let the DCM error reach 6.4 cm here (8.2 cm with this
-    slower late descent); extending the single support keeps it at 0.36 cm (measured), impact 1.80 m g."""
+    """MuJoCo: a 0.10 m step down off a platform lands ~0.14 s late (late descent 0.08 m/s, as the
+    block courses set it). Holding the reference at the swing's end (before this extension) let
+    the DCM error reach 8.2 cm here; extending the single support keeps it at 0.36 cm (measured),
+    peak vertical force 1.80 m g."""
     from tests.walking_fixtures import straight_steps
     from tvdcm_ocp.references.generators import on_terrain
     from tvdcm_ocp.references.terrain import Box, Terrain
@@ -110,11 +112,12 @@ def test_talos_stepping_down_off_a_platform_lands_late_without_the_dcm_error_jum
     terrain = Terrain((Box((left.x - 0.2, 0.0), (0.64, 0.8), 0.10, name="platform"),), 0.8)
     fs = on_terrain(straight_steps(left, right, 2, 0.30), terrain)
     assert fs.initial_left.z == 0.10 and fs.steps[0].pose.z == 0.0
-    setup = WalkSetup(fs, terrain, SETUP.walking, sim=SETUP.sim, settle=0.3)
+    walking = replace(SETUP.walking, swing=replace(SETUP.walking.swing, late_descent_speed=0.08))
+    setup = WalkSetup(fs, terrain, walking, sim=SETUP.sim, settle=0.3)
     result = simulate_walk(setup)
     m = walk_metrics(setup, result)
     assert m["completed"] and not result.loop.fell and m["qp_failures"] == 0
     assert m["landings"][0]["timing"] == "late" and m["touchdown_timing"]["forced"] == 0
-    assert m["dcm_error_m"]["horizontal_max"] < 0.02  # frozen: 0.064
+    assert m["dcm_error_m"]["horizontal_max"] < 0.02  # held at the swing's end: 0.082
     assert m["dcm_error_vs_tracked_reference_m"]["horizontal_max"] < 0.02
     assert m["peak_vertical_force_mg"]["total"] < 2.0

@@ -16,10 +16,11 @@ the plan's VRP wherever the plan satisfies eq. 10):
     xi_r(T + d) = r + exp(s d) (xi_T - r),    xi_dot_r(T + d) = s exp(s d) (xi_T - r),
 
 in x and y, continuous in xi and xi_dot at d = 0, and the feed-forward VRP of the PI law stays r,
-on the stance foot. The vertical DCM is held at its value at T with zero rate: the CoM height plan's
-quintic pieces end at rest there (a held VRP height would otherwise make the height diverge). When the foot lands the touch-down replan starts from the measured DCM as for any landing
-(:class:`~.replanner.PreviewReplanner`), so the remaining footsteps are re-timed by the overrun
-exactly, without guessing a margin. This is preferred to a replan at the overrun (a preview that
+on the stance foot. The vertical DCM is held at its value at T with zero rate: the CoM height
+plan's quintic pieces end at rest there (a held VRP height would otherwise make the height
+diverge). When the foot lands, the touch-down replan starts from the measured DCM as for any
+landing (:class:`~.replanner.PreviewReplanner`), so the remaining footsteps are re-timed by the
+overrun exactly, without guessing a margin. This is preferred to a replan at the overrun (a preview that
 starts in single support with a guessed extension): the extension needs no MPC solve on the tick
 the swing overruns, cannot over- or under-shoot the real landing time, and is the same law the
 planner's reverse-time DCM integrates (eq. 17 with a constant VRP).

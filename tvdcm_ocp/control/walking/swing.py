@@ -14,10 +14,10 @@ rise and descend vertically over the edges of the footholds.
 
 A late touch-down keeps the foot descending below the target at ``late_descent_speed`` (reached
 smoothly over ``late_ramp``) until contact is sensed. The foot then hits the ground at about that
-speed: 0.08 m/s keeps the peak vertical force of a late step down 0.10 m below 2 m g (0.15 m/s
-reached 2.5-2.8 m g on configs/walk_stepping_stones.yaml and walk_blocks_tall.yaml), while a
-swing that lags by 1-2 cm still lands within ~0.15 s (the DCM reference continues meanwhile,
-:mod:`.late_swing`).
+speed: 0.08 m/s keeps the peak vertical force of a late 0.10 m step down below 2 m g (0.15 m/s
+reached 2.5-2.8 m g on configs/walk_stepping_stones.yaml and walk_blocks_tall.yaml), but on a
+0.30 m drop (walk_step_down_030.yaml) the foot lags further and the longer wait on one foot
+tips Talos over; 0.15 m/s stays the default and the block courses set 0.08.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ class SwingParams:
     rise_fraction: float = 0.4
     descent_fraction: float = 0.4
     transfer_delay: float = 0.15
-    late_descent_speed: float = 0.08
+    late_descent_speed: float = 0.15
     late_ramp: float = 0.05
     max_late_depth: float = 0.05
     max_speed: float = 1.5
