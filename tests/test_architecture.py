@@ -142,8 +142,8 @@ def test_the_cycle_check_resolves_relative_imports_and_submodules_named_in_from_
         == {"tvdcm_ocp.control.walking.swing"}
 
 
-# known debt, named so that it shrinks and nothing joins it: the whole-body controller's class (issue 25)
-SIZE_EXCEPTIONS = {("control/wbc/controller.py", "WholeBodyController")}
+# known debt, named so that it shrinks and nothing joins it (empty: keep it so)
+SIZE_EXCEPTIONS: set = set()
 
 
 def test_no_class_in_control_is_over_200_lines_nor_any_function_over_60():

@@ -109,9 +109,9 @@ def test_least_distance_form_is_the_same_qp(robot, ldp, plain):
     cmd = WbcCommand(np.array([5.0, 5.0, 5.0]))
     ldp.update(q, v)
     H, g, A, _, _ = ldp.build_numpy(cmd)
-    ldp._assemble_in_place(cmd)
-    L = _densify(ldp._L, ldp._ldp_pattern())
-    o = ldp._order
+    ldp.assembler.load(cmd)
+    L = _densify(ldp.assembler._L, ldp.assembler._call.function.sparsity_out(0))
+    o = ldp.assembler._order
     assert np.allclose(L, np.tril(L), rtol=0, atol=0)
     np.testing.assert_allclose(L @ L.T, H[np.ix_(o, o)], rtol=0, atol=1e-12 * np.abs(H).max())
     np.testing.assert_allclose(ldp.qp.dense_a() @ L.T, A[:, o], rtol=0, atol=1e-12 * np.abs(A).max())
@@ -145,13 +145,13 @@ def test_non_finite_qp_data_falls_back(robot, plain):
 
 def test_compiled_c_matches_the_vm(robot, ldp):
     compiled = WholeBodyController(robot, WbcConfig(backend="daqp"))
-    if compiled.assembly_info.mode != "compiled":
+    if compiled.assembler.info.mode != "compiled":
         pytest.skip("no C compiler")
     q, v = _state(robot, np.random.default_rng(1))
     cmd = WbcCommand(np.array([1.0, 2.0, 3.0]))
     for wbc in (compiled, ldp):
         wbc.update(q, v)
-        wbc._assemble_in_place(cmd)
+        wbc.assembler.load(cmd)
     for name in ("a", "g", "lba", "uba"):
         np.testing.assert_allclose(getattr(compiled.qp, name), getattr(ldp.qp, name), rtol=1e-14, atol=1e-14)
 
