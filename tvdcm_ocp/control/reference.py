@@ -15,8 +15,6 @@ from tvdcm_ocp.control.dcm_controller import DcmReference
 from tvdcm_ocp.errors import ConfigError
 
 
-_IDENTITY = np.eye(3)
-_IDENTITY.setflags(write=False)  # shared by every target that keeps the default orientation
 
 
 @dataclass(frozen=True)
@@ -46,8 +44,8 @@ class ControlTarget:
     dcm: DcmReference
     stance: tuple[bool, bool] = (True, True)
     foot_targets: dict = field(default_factory=dict)
-    pelvis_rotation: np.ndarray = field(default_factory=lambda: _IDENTITY)
-    torso_rotation: np.ndarray = field(default_factory=lambda: _IDENTITY)
+    pelvis_rotation: np.ndarray | None = None  # None: level, world-aligned
+    torso_rotation: np.ndarray | None = None
     normal_force_limit: tuple[float, float] = (np.inf, np.inf)
     info: dict = field(default_factory=dict)  # scalars/arrays the loop logs as "ref_<key>"
 

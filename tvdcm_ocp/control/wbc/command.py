@@ -57,7 +57,7 @@ class WbcCommand:
     stance: (left, right) feet in contact
     foot_targets: per swing foot, (pose SE3, velocity (6,), acceleration (6,)), world-aligned;
         a swing foot without a target holds its current pose
-    pelvis_rotation, torso_rotation: (3, 3) desired world orientations
+    pelvis_rotation, torso_rotation: (3, 3) desired world orientations; None: level (the identity)
     posture: (nu,) joint reference [rad] or None for the robot's standing posture
     normal_force_limit: (left, right) bound on each foot's total normal force [N]; ramp it to zero
         before lift-off and up after touch-down
@@ -66,8 +66,8 @@ class WbcCommand:
     linear_momentum_rate: np.ndarray
     stance: tuple[bool, bool] = (True, True)
     foot_targets: dict = field(default_factory=dict)
-    pelvis_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
-    torso_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    pelvis_rotation: np.ndarray | None = None
+    torso_rotation: np.ndarray | None = None
     posture: np.ndarray | None = None
     normal_force_limit: tuple[float, float] = (np.inf, np.inf)
 

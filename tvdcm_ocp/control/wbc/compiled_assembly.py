@@ -21,7 +21,6 @@ from tvdcm_ocp.robot.model import Robot
 
 LDP_BACKENDS = ("daqp",)  # backends given the least-distance form
 _KERNELS: dict = {}  # assembly and product Functions per robot structure and codegen options (by value)
-_EYE = np.eye(3)
 
 
 def _kernels(terms: RobotTerms, model, nu: int, ldp: bool, options):
@@ -101,9 +100,8 @@ class CompiledAssembly:
         c[0:3] = command.linear_momentum_rate
         for k, name, target in ((3, "pelvis", command.pelvis_rotation), (6, "torso", command.torso_rotation)):
             R = terms.frame[name][0].rotation
-            # I @ R^T is R^T up to the sign of zeros: the default orientation skips the product
-            target = np.asarray(target, dtype=float)
-            c[k:k + 3] = pin.log3(R.T if np.array_equal(target, _EYE) else target @ R.T)
+            # a level target (None) is the identity: its error rotation is R^T, no product
+            c[k:k + 3] = pin.log3(R.T if target is None else np.asarray(target, dtype=float) @ R.T)
         k = asm.CMD_FRAME_VA
         for a in (t.pelvis.target_velocity, t.pelvis.target_acceleration, t.torso.target_velocity,
                   t.torso.target_acceleration):

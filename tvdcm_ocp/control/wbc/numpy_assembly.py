@@ -32,8 +32,8 @@ class NumpyAssembly:
         t, terms = self.tasks, self.terms
         JcT = terms.contact_jacobian_transpose()
         t.linear_momentum.target = np.asarray(command.linear_momentum_rate, dtype=float)
-        t.pelvis.target.rotation = np.asarray(command.pelvis_rotation, dtype=float)
-        t.torso.target.rotation = np.asarray(command.torso_rotation, dtype=float)
+        for task, target in ((t.pelvis, command.pelvis_rotation), (t.torso, command.torso_rotation)):
+            task.target.rotation = np.eye(3) if target is None else np.asarray(target, dtype=float)
         if command.posture is not None:
             t.posture.reference = np.asarray(command.posture, dtype=float)
         nv = terms.nv
