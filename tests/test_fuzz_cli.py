@@ -42,6 +42,8 @@ import yaml
 if __name__ == "__main__":  # counting mode: the package of this checkout, not an installed one
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from tests.walking_fixtures import TINY_WALK  # noqa: E402
+
 DEFECTS = {1: "writes outside the results root", 2: "traceback or malformed error",
            3: "implausible config accepted or wrong field named", 4: "dishonest simulation outcome"}
 UMASK = 0o022
@@ -107,16 +109,7 @@ BALANCE = {
     "dcm": {"k_xi": 2.0, "k_Xi": 0.3},
     "pushes": [{"time": 0.1, "delta_velocity": [0.2, 0.0, 0.0]}],
 }
-WALK = {
-    "name": "fz", "kind": "walk",
-    "footsteps": {"generator": {"type": "walk", "n_steps": 1, "stride": 0.25, "ds_duration": 0.32,
-                                "ss_duration": 1.28, "close_feet": True},
-                  "final_ds_duration": 0.32, "final_hold": 0.3},
-    "terrain": {"friction": 0.8},
-    "planner": {"dt": 0.005, "com_height": 0.81, "backend": "vm"},
-    "settle": 0.2,
-    "video": {"enabled": False},
-}
+WALK = {**TINY_WALK, "name": "fz", "kind": "walk", "video": {"enabled": False}}
 NLP = {
     "name": "fz", "kind": "mpc_omega_nlp",
     "footsteps": {"generator": {"type": "walk", "n_steps": 2, "stride": 0.25, "heights": [-0.3, -0.3],

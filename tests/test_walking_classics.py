@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.walking_fixtures import walk_setup as small_walk
+from tests.walking_fixtures import TINY_WALK, walk_setup as small_walk
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.experiments.walk_config import walk_setup
@@ -16,14 +16,7 @@ from tvdcm_ocp.planning.baselines import LmpcPlanner, PlannerMethod, PreviewPlan
 from tvdcm_ocp.sim.walk_metrics import walk_metrics
 from tvdcm_ocp.sim.walking import simulate_walk
 
-BASE = {
-    "footsteps": {"generator": {"type": "walk", "n_steps": 1, "stride": 0.25, "ds_duration": 0.32,
-                                "ss_duration": 1.28, "close_feet": True},
-                  "final_ds_duration": 0.32, "final_hold": 0.3},
-    "terrain": {"friction": 0.8},
-    "planner": {"dt": 0.005, "com_height": 0.81, "backend": "vm"},
-    "settle": 0.2,
-}
+BASE = {**TINY_WALK}
 
 
 def _setup(planner=None, mpc=None):

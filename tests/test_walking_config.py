@@ -7,21 +7,13 @@ import json
 import pytest
 import yaml
 
+from tests.walking_fixtures import TINY_WALK
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.cli import main
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.experiments.walk_config import walk_setup
 
-BASE = {
-    "name": "tiny_walk", "kind": "walk",
-    "footsteps": {"generator": {"type": "walk", "n_steps": 1, "stride": 0.25, "ds_duration": 0.32,
-                                "ss_duration": 1.28, "close_feet": True},
-                  "final_ds_duration": 0.32, "final_hold": 0.3},
-    "terrain": {"friction": 0.8},
-    "planner": {"dt": 0.005, "com_height": 0.81, "backend": "vm"},
-    "settle": 0.2,
-    "video": {"enabled": False},
-}
+BASE = {**TINY_WALK, "name": "tiny_walk", "kind": "walk", "video": {"enabled": False}}
 
 
 def _with(**changes):

@@ -33,3 +33,14 @@ def walk_setup(n_steps=3, stride=0.25, block_height=None, replan="double_support
     params = PlannerParams(dt=0.005, com_height=0.81, mass=robot.mass)
     walking = WalkingParams(params, replan=replan, codegen=CodegenOptions(mode="vm"))
     return WalkSetup(fs, terrain, walking, sim=SimConfig(cone="elliptic", impratio=10.0), settle=0.3)
+
+
+# the smallest walk config (one step and the closing one, VM planner): the base of config-level tests
+TINY_WALK = {
+    "footsteps": {"generator": {"type": "walk", "n_steps": 1, "stride": 0.25, "ds_duration": 0.32,
+                                "ss_duration": 1.28, "close_feet": True},
+                  "final_ds_duration": 0.32, "final_hold": 0.3},
+    "terrain": {"friction": 0.8},
+    "planner": {"dt": 0.005, "com_height": 0.81, "backend": "vm"},
+    "settle": 0.2,
+}
