@@ -120,7 +120,9 @@ def test_defaults_follow_the_robot_by_dynamic_similarity(name):
     assert d.wbc.kp_swing_foot == pytest.approx(400.0 * rate**2, rel=1e-12)
     # a force residual weighs as much against the acceleration tasks as for Talos: w m^2 is kept
     assert d.wbc.w_linear_momentum * robot.mass**2 == pytest.approx(1.0 * talos.mass**2, rel=1e-12)
-    assert d.fall.min_base_height < robot.geometry.base_height  # standing is not a fall
+    # a fall is the base under the same share of its standing height as Talos's 0.6 m of 1.019 m
+    assert d.fall.min_base_height / robot.geometry.base_height == pytest.approx(
+        0.6 / talos.geometry.base_height, rel=1e-12)
     if name == "talos":  # the reference robot gets its own tuning, bit for bit
         from tvdcm_ocp.control.walking.swing import SwingParams
         from tvdcm_ocp.control.wbc.controller import WbcConfig

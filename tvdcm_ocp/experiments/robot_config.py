@@ -179,9 +179,9 @@ class RobotDefaults:
     """The defaults of every robot-dependent parameter, for one robot: the toolbox's defaults (tuned
     on the reference robot) carried over by dynamic similarity (:mod:`tvdcm_ocp.robot.scaling`):
     com_height: the standing CoM height of the posture [m]; omega = sqrt(g / com_height) [1/s];
-    swing clearance, step limits, touch-down distance and fall height scale with the leg; times with
-    1/omega; PD, DCM and contact gains with omega; force thresholds are fractions of m g; the QP's
-    weights on force and moment residuals by 1 / m^2 (and 1 / L^2)."""
+    swing clearance, step limits and touch-down distance scale with the leg, the fall height with the
+    standing base height; times with 1/omega; PD, DCM and contact gains with omega; force thresholds
+    are fractions of m g; the QP's weights on force and moment residuals by 1 / m^2 (and 1 / L^2)."""
 
     similarity: Similarity
     com_height: float
@@ -211,7 +211,11 @@ def robot_defaults(robot: Robot) -> RobotDefaults:
     adjust = replace(a, **{k: s.distance(getattr(a, k)) for k in (
         "trigger", "max_forward", "max_backward", "min_width", "max_width", "surface_margin", "reach", "min_change",
         "capture_margin")}, **{k: s.duration(getattr(a, k)) for k in ("min_swing", "min_remaining", "freeze")})
-    fall = replace(f, min_base_height=s.distance(f.min_base_height), max_flight=s.duration(f.max_flight))
+    # the fall height is a share of the standing base height, not a length scaled by the leg: where the
+    # base frame sits above the hips differs between robots (G1's is 0.10 m above, Talos's 0.27 m), and
+    # leg scaling put G1's fall line 0.09 m under its walking base, inside the range of a step down
+    fall_share = f.min_base_height / _reference().geometry.base_height
+    fall = replace(f, min_base_height=fall_share * robot.geometry.base_height, max_flight=s.duration(f.max_flight))
     wbc = replace(w, **{k: s.stiffness(getattr(w, k)) for k in ("kp_swing_foot", "kp_orientation", "kp_posture")},
                   **{k: s.damping(getattr(w, k)) for k in ("kd_swing_foot", "kd_orientation", "kd_posture",
                                                            "k_angular_momentum", "contact_kd")},
