@@ -70,6 +70,16 @@ def test_unknown_walking_keys_and_bad_modes_are_refused():
         _setup(_with(planner__mass=80.0))
 
 
+def test_the_late_descent_law_is_read_from_the_swing_section_and_a_number_or_unknown_law_is_refused():
+    assert _setup(BASE).walking.swing.late_descent == "approach"
+    swing = _setup(_with(swing={"late_descent": "constant", "late_descent_speed": 0.12})).walking.swing
+    assert (swing.late_descent, swing.late_descent_speed) == ("constant", 0.12)
+    with pytest.raises(ConfigError, match="swing.late_descent: must be a string"):
+        _setup(_with(swing={"late_descent": 0.1}))
+    with pytest.raises(ConfigError, match="swing.late_descent: must be one of approach, constant"):
+        _setup(_with(swing={"late_descent": "soft"}))
+
+
 def test_the_cli_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys):
     cfg = tmp_path / "bad.yaml"
     cfg.write_text(yaml.safe_dump(_with(footsteps__generator__stride=0.9)))

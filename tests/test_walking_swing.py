@@ -55,10 +55,10 @@ def test_swing_is_c2_across_every_junction_of_its_pieces():
             np.testing.assert_allclose(lhs, rhs, atol=1e-6)
 
 
-def test_late_descent_goes_below_the_target_at_the_stated_speed_and_stops_at_the_depth_limit():
-    p = STEP_UP.params
+def test_late_descent_goes_below_the_target_at_the_touchdown_speed_and_stops_at_the_depth_limit():
+    p = STEP_UP.params  # no measured sole height: the approach law takes the foot on its command
     s = STEP_UP(STEP_UP.duration + p.late_ramp + 0.05)
-    assert s.velocity[2] == pytest.approx(-p.late_descent_speed, abs=1e-12)
+    assert s.velocity[2] == pytest.approx(-p.touchdown_speed, abs=1e-12)
     assert s.position[2] < STEP_UP.target.z
     deep = STEP_UP(STEP_UP.duration + 10.0)
     assert deep.position[2] == pytest.approx(STEP_UP.target.z - p.max_late_depth, abs=1e-12)

@@ -204,6 +204,8 @@ def robot_defaults(robot: Robot) -> RobotDefaults:
     s = Similarity.between(robot, _reference())
     sw, c, a, f, w, d = SwingParams(), ContactParams(), StepAdjustmentParams(), FallDetector(), WbcConfig(), DcmGains()
     swing = replace(sw, clearance=s.distance(sw.clearance), late_descent_speed=s.speed(sw.late_descent_speed),
+                    touchdown_speed=s.speed(sw.touchdown_speed), sink_speed=s.speed(sw.sink_speed),
+                    approach_time=s.duration(sw.approach_time),
                     late_ramp=s.duration(sw.late_ramp), max_late_depth=s.distance(sw.max_late_depth),
                     max_speed=s.speed(sw.max_speed), max_acceleration=s.acceleration(sw.max_acceleration))
     contact = replace(c, touchdown_force=s.force(c.touchdown_force),

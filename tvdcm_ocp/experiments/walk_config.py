@@ -47,9 +47,11 @@ from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
 
 
 def _dataclass_from(sec: Section, cls, d=None):
-    """Every float field of a frozen dataclass may be given; others keep their defaults (``d``'s, the robot's)."""
+    """Every float (or string) field of a frozen dataclass may be given; others keep their defaults (``d``'s,
+    the robot's)."""
     d = cls() if d is None else d
-    kwargs = {f.name: sec.number(f.name, getattr(d, f.name)) for f in fields(cls)}
+    kwargs = {f.name: (sec.string if isinstance(getattr(d, f.name), str) else sec.number)(f.name, getattr(d, f.name))
+              for f in fields(cls)}
     sec.done()
     return build(sec, cls, **kwargs)
 

@@ -52,14 +52,16 @@ class ContactSchedule:
         self.full_load = params.full_load * params.planner.mass * GRAVITY  # [N]
         self.load_fraction = params.load_fraction
 
-    def __call__(self, t: float, gait: GaitStateMachine, footsteps: FootstepPlan, swing: SwingTrajectory | None):
-        """(limits (2,) [N], foot targets, swing target (3,) [m] (NaN outside a swing), yaws (2,) [rad])."""
+    def __call__(self, t: float, gait: GaitStateMachine, footsteps: FootstepPlan, swing: SwingTrajectory | None,
+                 sole_z: tuple[float, float]):
+        """(limits (2,) [N], foot targets, swing target (3,) [m] (NaN outside a swing), yaws (2,) [rad]);
+        ``sole_z``: the measured (left, right) sole heights [m] a late swing descends from."""
         limits, targets, swing_target = [math.inf, math.inf], {}, np.full(3, np.nan)
         yaws = [gait.landed[0].yaw, gait.landed[1].yaw]
         phase_t = gait.phase_time(t)
         if gait.phase is GaitPhase.SINGLE:
             side = gait.swing_side
-            s = swing(phase_t)
+            s = swing(phase_t, sole_z[0 if side is Side.LEFT else 1])
             targets[side.value] = (pin.SE3(yaw_matrix(s.yaw), s.position), s.velocity, s.acceleration)
             swing_target = s.position
             yaws[0 if side is Side.LEFT else 1] = s.yaw
@@ -147,11 +149,12 @@ class WalkingController:
                 self.footsteps = gait.footsteps = moved[0]
                 self.swing = moved[1]
         tau, overrun = self.plan_time(t), gait.overrun(t)
-        return self._target(t, self.dcm.reference(self.replanner, tau, m, overrun), tau, overrun)
+        return self._target(t, self.dcm.reference(self.replanner, tau, m, overrun), tau, overrun, m)
 
-    def _target(self, t: float, dcm: DcmReference, tau: float, overrun: float) -> ControlTarget:
+    def _target(self, t: float, dcm: DcmReference, tau: float, overrun: float, m: Measurement) -> ControlTarget:
         gait, p = self.gait, self.replanner.plan
-        limits, targets, swing_target, yaws = self.contacts(t, gait, self.footsteps, self.swing)
+        sole_z = (float(m.sole_positions[0][2]), float(m.sole_positions[1][2]))
+        limits, targets, swing_target, yaws = self.contacts(t, gait, self.footsteps, self.swing, sole_z)
         R = yaw_matrix(mean_yaw(*yaws))
         k = min(int(round(tau / p.dt)), p.n - 1)
         dcm_plan, dcm_rk2 = p.dcm[k], p.extra["dcm_rk2"][k]

@@ -12,12 +12,9 @@ everywhere (C2) and vanish at lift-off and touch-down.  Because the horizontal t
 after the foot has risen part of the way and ends before it has come down, the toe and heel
 rise and descend vertically over the edges of the footholds.
 
-A late touch-down keeps the foot descending below the target at ``late_descent_speed`` (reached
-smoothly over ``late_ramp``) until contact is sensed. The foot then hits the ground at about that
-speed: 0.08 m/s keeps the peak vertical force of a late 0.10 m step down below 2 m g (0.15 m/s
-reached 2.5-2.8 m g on configs/walk_stepping_stones.yaml and walk_blocks_tall.yaml), but on a
-0.30 m drop (walk_step_down_030.yaml) the foot lags further and the longer wait on one foot
-tips Talos over; 0.15 m/s stays the default and the block courses set 0.08.
+A late touch-down keeps the foot descending below the target until contact is sensed, by the law
+``late_descent`` names (:mod:`.late_descent`): by default at a speed that depends on how far the
+measured sole still is above the planned surface, meeting it at ``touchdown_speed``.
 """
 
 from __future__ import annotations
@@ -27,10 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tvdcm_ocp.control.walking.late_descent import LATE_DESCENTS
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.references.footsteps import FootPose, SoleGeometry
 from tvdcm_ocp.references.terrain import Terrain
-from tvdcm_ocp.references.polynomials import min_jerk, min_jerk_integral
+from tvdcm_ocp.references.polynomials import min_jerk
 
 
 @dataclass(frozen=True)
@@ -40,8 +38,14 @@ class SwingParams:
     clearance: apex height above the higher of the two footholds [m]
     rise_fraction, descent_fraction: share of the swing time spent rising / descending [-]
     transfer_delay: share of the swing time at each end without horizontal motion [-]
-    late_descent_speed: speed at which a foot that has not touched down keeps descending [m/s]
-    late_ramp: time to reach that speed [s]; max_late_depth: how far below the target it goes [m]
+    late_descent: the law of a foot that has not touched down at its planned time
+        (:mod:`.late_descent`): ``approach`` (speed touchdown_speed + h / approach_time, h the
+        measured sole above the planned surface [m]) or ``constant`` (late_descent_speed)
+    touchdown_speed: speed at which an approaching late foot meets the planned surface [m/s]
+    approach_time: time constant in which it closes the height left above that surface [s]
+    sink_speed: speed at which its position command sinks under the planned surface [m/s]
+    late_descent_speed: speed of the ``constant`` law [m/s]
+    late_ramp: time to reach the late speed [s]; max_late_depth: how far below the target it goes [m]
     max_speed, max_acceleration: limits of the swing foot's vertical motion [m/s], [m/s^2]
         (a swing too short for its clearance is refused)
     """
@@ -50,6 +54,10 @@ class SwingParams:
     rise_fraction: float = 0.4
     descent_fraction: float = 0.4
     transfer_delay: float = 0.15
+    late_descent: str = "approach"
+    touchdown_speed: float = 0.10
+    approach_time: float = 0.05
+    sink_speed: float = 0.02
     late_descent_speed: float = 0.15
     late_ramp: float = 0.05
     max_late_depth: float = 0.05
@@ -57,7 +65,9 @@ class SwingParams:
     max_acceleration: float = 30.0
 
     def __post_init__(self):
-        for name in ("clearance", "late_descent_speed", "late_ramp", "max_late_depth", "max_speed",
+        if self.late_descent not in LATE_DESCENTS:
+            raise ConfigError("swing.late_descent", f"must be one of {', '.join(LATE_DESCENTS)}; got {self.late_descent!r}")
+        for name in ("clearance", "touchdown_speed", "approach_time", "sink_speed", "late_descent_speed", "late_ramp", "max_late_depth", "max_speed",
                      "max_acceleration"):
             v = getattr(self, name)
             if not math.isfinite(v) or v <= 0:
@@ -123,8 +133,9 @@ class SwingTrajectory:
                                      f"rise: peak foot speed {v:.2f} m/s (limit {p.max_speed:g}), acceleration "
                                      f"{a:.1f} m/s^2 (limit {p.max_acceleration:g})")
 
-    def __call__(self, t: float) -> SwingSample:
-        """The swing at time t [s] since lift-off; beyond the duration, the late descent."""
+    def __call__(self, t: float, foot_z: float | None = None) -> SwingSample:
+        """The swing at time t [s] since lift-off; beyond the duration, the late descent, from the
+        measured sole height ``foot_z`` [m] (None: the foot on its command)."""
         p, T = self.params, self.duration
         s0, s1 = self.start, self.target
         # horizontal + yaw transfer
@@ -148,21 +159,10 @@ class SwingTrajectory:
             w, dw, ddw = min_jerk((t - (T - t_dn)) / t_dn)
             z, vz, accz = top + w * (s1.z - top), dw / t_dn * (s1.z - top), ddw / t_dn**2 * (s1.z - top)
         else:
-            z, vz, accz = late_descent(t - T, s1.z, p)
+            z, vz, accz = LATE_DESCENTS[p.late_descent](t - T, s1.z, p, foot_z)
         velocity = np.array([vxy[0], vxy[1], vz, 0.0, 0.0, wz])
         acceleration = np.array([axy[0], axy[1], accz, 0.0, 0.0, az])
         return SwingSample(np.array([xy[0], xy[1], z]), yaw, velocity, acceleration)
-
-
-def late_descent(tau: float, z_target: float, p: SwingParams) -> tuple[float, float, float]:
-    """(z, z_dot, z_ddot) ``tau`` [s] after a swing's planned end without contact: the foot keeps
-    descending, its speed ramped in smoothly, down to ``max_late_depth`` below the target."""
-    ramp, v = p.late_ramp, p.late_descent_speed
-    depth = v * ramp * min_jerk_integral(tau / ramp)
-    if depth >= p.max_late_depth:
-        return z_target - p.max_late_depth, 0.0, 0.0
-    w, dw, _ = min_jerk(tau / ramp)
-    return z_target - depth, -v * w, -v * dw / ramp
 
 
 class _Quintic:
@@ -250,11 +250,12 @@ class RetargetedSwing:
     def apex(self) -> float:
         return max(self.target.z, self.floor) + self.params.clearance
 
-    def __call__(self, t: float) -> SwingSample:
-        """The swing at time t [s] since lift-off (t >= t0); beyond the duration, the late descent."""
+    def __call__(self, t: float, foot_z: float | None = None) -> SwingSample:
+        """The swing at time t [s] since lift-off (t >= t0); beyond the duration, the late descent
+        from the measured sole height ``foot_z`` [m] (None: on its command)."""
         (x, y, yaw), (vx, vy, wz), (ax, ay, az_yaw) = self._horizontal.values(t)
         if t > self.duration:
-            z, vz, az = late_descent(t - self.duration, self.target.z, self.params)
+            z, vz, az = LATE_DESCENTS[self.params.late_descent](t - self.duration, self.target.z, self.params, foot_z)
         else:
             first = self._vertical[0]
             (z,), (vz,), (az,) = (first if t < first.t1 else self._vertical[-1]).values(t)
