@@ -117,7 +117,7 @@ def test_defaults_follow_the_robot_by_dynamic_similarity(name):
     # the late descent's speeds scale as speeds, its approach time as a duration
     assert d.swing.touchdown_speed / d.swing.late_descent_speed == pytest.approx(0.10 / 0.15, rel=1e-12)
     assert d.swing.sink_speed / d.swing.late_descent_speed == pytest.approx(0.02 / 0.15, rel=1e-12)
-    assert d.swing.approach_time / d.swing.late_ramp == pytest.approx(1.0, rel=1e-12)
+    assert d.swing.approach_time / d.swing.late_ramp == pytest.approx(0.1 / 0.05, rel=1e-12)
     assert d.step_adjustment.max_forward == pytest.approx(0.5 * lam, rel=1e-12)
     assert d.contact.touchdown_force / (robot.mass * 9.81) == pytest.approx(60.0 / (talos.mass * 9.81), rel=1e-12)
     assert d.dcm.k_xi == pytest.approx(2.0 * rate, rel=1e-12)

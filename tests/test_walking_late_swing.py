@@ -95,11 +95,13 @@ def test_a_walking_controller_continues_the_plan_through_a_late_swing_and_replan
 
 
 @pytest.mark.slow
-def test_talos_stepping_down_off_a_platform_lands_late_without_the_dcm_error_jumping():
-    """MuJoCo: a 0.10 m step down off a platform lands ~0.14 s late (late descent 0.08 m/s, as the
-    block courses set it). Holding the reference at the swing's end (before this extension) let
-    the DCM error reach 8.2 cm here; extending the single support keeps it at 0.36 cm (measured),
-    peak vertical force 1.80 m g."""
+def test_talos_stepping_down_off_a_platform_lands_late_softly_and_without_the_dcm_error_jumping():
+    """MuJoCo: a 0.10 m step down off a platform lands late (the sole lags its command by ~1 cm
+    there). Holding the reference at the swing's end (before the extension) let the DCM error reach
+    8.2 cm here; extending the single support keeps it under 1 cm. The default late descent
+    (approach, control/walking/late_descent.py) meets the ground at about its touch-down speed:
+    the peak vertical force stays under 2 m g, below the former constant 0.15 m/s descent's
+    (both walked here)."""
     from tests.walking_fixtures import straight_steps
     from tvdcm_ocp.references.generators import on_terrain
     from tvdcm_ocp.references.terrain import Box, Terrain
@@ -112,12 +114,22 @@ def test_talos_stepping_down_off_a_platform_lands_late_without_the_dcm_error_jum
     terrain = Terrain((Box((left.x - 0.2, 0.0), (0.64, 0.8), 0.10, name="platform"),), 0.8)
     fs = on_terrain(straight_steps(left, right, 2, 0.30), terrain)
     assert fs.initial_left.z == 0.10 and fs.steps[0].pose.z == 0.0
-    walking = replace(SETUP.walking, swing=replace(SETUP.walking.swing, late_descent_speed=0.08))
-    setup = WalkSetup(fs, terrain, walking, sim=SETUP.sim, settle=0.3)
-    result = simulate_walk(setup)
-    m = walk_metrics(setup, result)
-    assert m["completed"] and not result.loop.fell and m["qp_failures"] == 0
-    assert m["landings"][0]["timing"] == "late" and m["touchdown_timing"]["forced"] == 0
-    assert m["dcm_error_m"]["horizontal_max"] < 0.02  # held at the swing's end: 0.082
-    assert m["dcm_error_vs_tracked_reference_m"]["horizontal_max"] < 0.02
-    assert m["peak_vertical_force_mg"]["total"] < 2.0
+    peaks = {}
+    for law in ("approach", "constant"):
+        walking = replace(SETUP.walking, swing=replace(SETUP.walking.swing, late_descent=law))
+        setup = WalkSetup(fs, terrain, walking, sim=SETUP.sim, settle=0.3)
+        result = simulate_walk(setup)
+        m = walk_metrics(setup, result)
+        assert m["completed"] and not result.loop.fell and m["qp_failures"] == 0
+        assert m["landings"][0]["timing"] == "late" and m["touchdown_timing"]["forced"] == 0
+        peaks[law] = m["peak_vertical_force_mg"]["total"]
+        if law == "approach":
+            assert m["dcm_error_m"]["horizontal_max"] < 0.01  # held at the swing's end: 0.082
+            assert m["dcm_error_vs_tracked_reference_m"]["horizontal_max"] < 0.01
+            log, foot = result.loop.log, 0 if fs.steps[0].side.value == "left" else 1
+            t, z, fz = log["t"], log["foot_pos"][:, foot, 2], log["force_meas"][:, foot, 2]
+            mid = np.flatnonzero(log["ref_phase"] == 1)[0] + int(0.5 * fs.steps[0].ss_duration / (t[1] - t[0]))
+            first = mid + np.flatnonzero(fz[mid:] > 1.0)[0]  # step 0's first contact after mid-swing
+            speed = (z[first - 5] - z[first - 1]) / (t[first - 1] - t[first - 5])
+            assert speed < 1.3 * walking.swing.touchdown_speed  # met at about the touch-down speed
+    assert peaks["approach"] < 2.0 and peaks["approach"] < peaks["constant"]

@@ -24,7 +24,7 @@ terrain:
 planner: {dt: 0.005, com_height: 0.81, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}, backend: compiled}
 mpc: {horizon: 100}
 walking: {replan: double_support, preview_steps: 3}
-swing: {clearance: 0.06, late_descent_speed: 0.08}   # a late foot lands softly: 1.8 m g peak (0.15 m/s: 2.5-2.8)
+swing: {clearance: 0.06}   # a late foot approaches the stone at the default touch-down speed (control/walking/late_descent.py)
 dcm: {k_xi: 2.0, k_Xi: 0.3}
 sim: {cone: elliptic, impratio: 10.0}
 video: {fps: 20, width: 512, height: 384}

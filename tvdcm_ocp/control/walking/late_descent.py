@@ -25,10 +25,12 @@ v_td, its position led by the depth it has reached; it never goes below ``max_la
 the target (there it holds). Without a measurement the foot is taken to be on its command (h = 0):
 a steady descent at v_td.
 
-With the defaults (0.10 m/s, 0.05 s, 0.02 m/s) the peak vertical force of Talos's late landings
-is 1.75 m g on configs/walk_stepping_stones.yaml, 1.78 on walk_blocks_tall.yaml and 1.57 on
-walk_step_down.yaml (constant 0.15 m/s: 2.82, 2.48, 2.18), and walk_step_down_030.yaml walks
-(constant 0.08 m/s does not).
+With the defaults (0.10 m/s, T_a = 0.1 s, the swing task's own kd / kp, and 0.02 m/s) the peak
+vertical force of Talos's walks is 1.72 m g on configs/walk_stepping_stones.yaml, 1.70 on
+walk_blocks_tall.yaml and 1.62 on walk_step_down.yaml (constant 0.15 m/s: 2.82, 2.48, 2.18), and
+walk_step_down_030.yaml walks (2.06 m g, at an early touch-down of a nominal swing on flat ground; constant
+0.08 m/s: a forced touch-down and a fall). T_a = 0.05 s came in faster (2.47 m g on walk_push_recovery.yaml,
+against 2.37), T_a = 1 s too slowly for the 0.30 m step down (forced, fell).
 
 ``constant`` is the former law: ``late_descent_speed`` whatever the height left.
 """

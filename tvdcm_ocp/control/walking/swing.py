@@ -56,7 +56,7 @@ class SwingParams:
     transfer_delay: float = 0.15
     late_descent: str = "approach"
     touchdown_speed: float = 0.10
-    approach_time: float = 0.05
+    approach_time: float = 0.1
     sink_speed: float = 0.02
     late_descent_speed: float = 0.15
     late_ramp: float = 0.05
