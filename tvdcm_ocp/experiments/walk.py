@@ -106,7 +106,7 @@ METRIC_KEYS = MetricKeys("kind: walk", always=(
     "vrp_measured_error_m", "landing_error_m", "landings", "touchdown_timing", "stance_slip_m",
     "cop_outside_polygon_m", "mpc_zmp_outside_polygon_m", "constrained_mpc", "omega_bounds", "step_adjustment",
     "peak_vertical_force_mg", "qp_failures", "fallbacks", "fallback_statuses", "replan_dcm_offset_m", "outcome",
-    "longest_fallback_ticks", "notes", "video"), sometimes=("outcome_reason", "outcome_time"))
+    "longest_fallback_ticks", "notes", "video"), sometimes=("outcome_reason", "outcome_time", "estimation"))
 
 
 def _split(metrics: dict) -> tuple[dict, dict]:

@@ -7,17 +7,21 @@ variant: unconstrained | zmp_polygon (margin, backend, step_change_gap) | omega_
 (replan, preview_steps, load_fraction, full_load, step_adjustment), swing, contact, dcm, wbc, sim, robot, fall,
 pushes (by time, or placed in the gait: see walk_pushes), settle, model_error (the simulated robot and
 floor differ from the controller's model: mass_scale, com_offset, friction), sensing (joint encoder
-noise and the Kalman filter on the joints: q_std, v_std, accel_std, filter, seed).
+noise and the Kalman filter on the joints: q_std, v_std, accel_std, filter, seed), estimation (calibrate:
+stand still before the walk and correct the controller's mass and CoM by the measured contact forces;
+stand_time, window).
 """
 
 from __future__ import annotations
 
 import copy
+import difflib
 import math
 from dataclasses import fields
 
 import numpy as np
 
+from tvdcm_ocp.control.estimation import StandCalibration
 from tvdcm_ocp.control.walking.controller import REPLAN_MODES, VARIANTS, OmegaLimit, WalkingParams, ZmpLimit
 from tvdcm_ocp.control.walking.feasibility import LegGeometry, check_reach, check_swings
 from tvdcm_ocp.control.walking.gait import ContactParams
@@ -40,6 +44,7 @@ from tvdcm_ocp.references.com_height import NO_DESCENT, ComHeightDescent
 from tvdcm_ocp.references.footsteps import FootstepPlan, mean_yaw, yaw_matrix
 from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, stair_terrain, terrain_for, translated
+from tvdcm_ocp.robot.mjcf import body_name
 from tvdcm_ocp.robot.model_error import ModelError
 from tvdcm_ocp.sim.sensing import SensorNoise
 from tvdcm_ocp.robot.model import Robot, load_robot
@@ -224,13 +229,39 @@ def _sensing(sec: Section) -> SensorNoise:
     return noise
 
 
-def _model_error(sec: Section) -> ModelError:
-    """``model_error:`` mass_scale, com_offset [m] (3,), friction: MuJoCo only, not the controller."""
+def _model_error(sec: Section, robot: Robot) -> ModelError:
+    """``model_error:`` mass_scale, com_offset [m] (3,), friction, payload {mass [kg], body, position [m]
+    (3,) in the body's frame}: MuJoCo only, not the controller."""
     d = ModelError()
-    error = build(sec, ModelError, mass_scale=sec.number("mass_scale", d.mass_scale),
-                  com_offset=sec.vector("com_offset", 3, list(d.com_offset)), friction=sec.optional_number("friction"))
+    payload = sec.section("payload")
+    mass = payload.number("mass", d.payload_mass)
+    body = payload.string("body", d.payload_body)
+    position = payload.vector("position", 3, list(d.payload_position))
+    payload.done()
+    kwargs = dict(mass_scale=sec.number("mass_scale", d.mass_scale),
+                  com_offset=sec.vector("com_offset", 3, list(d.com_offset)), friction=sec.optional_number("friction"),
+                  payload_mass=mass, payload_body=body, payload_position=position)
     sec.done()
+    try:
+        error = ModelError(**kwargs)
+    except ConfigError as exc:  # named under this config's path (the payload's in its own section)
+        where = payload.path if exc.field.startswith("model_error.payload.") else sec.path
+        raise ConfigError(f"{where}.{exc.field.split('.')[-1]}", exc.reason) from None
+    links = [body_name(robot.model, j) for j in range(1, robot.model.njoints)]  # MuJoCo's bodies
+    if error.payload_mass != 0.0 and body not in links:
+        near = difflib.get_close_matches(body, links, n=3, cutoff=0.3)
+        raise ConfigError(f"{payload.path}.body", f"no link {body!r} in {robot.name}; closest: {', '.join(near) or 'none'}")
     return error
+
+
+def _estimation(sec: Section) -> StandCalibration:
+    """``estimation:`` calibrate (a still stand before the walk measures the mass and the horizontal
+    CoM; the controller walks with its model corrected by them), stand_time [s], window [s]."""
+    d = StandCalibration()
+    calibration = build(sec, StandCalibration, enabled=sec.boolean("calibrate", d.enabled),
+                        duration=sec.number("stand_time", d.duration), window=sec.number("window", d.window))
+    sec.done()
+    return calibration
 
 
 def walk_setup(config: Section) -> WalkSetup:
@@ -302,6 +333,7 @@ def walk_setup(config: Section) -> WalkSetup:
                       dcm=rc.dcm_gains(config.section("dcm"), defaults.dcm),
                       fall=rc.fall_detector(config.section("fall"), defaults.fall),
                       pushes=walk_pushes(config.sections("pushes", []), footsteps, duration), settle=settle,
-                      model_error=_model_error(config.section("model_error")),
-                      sensing=_sensing(config.section("sensing")))
+                      model_error=_model_error(config.section("model_error"), robot),
+                      sensing=_sensing(config.section("sensing")),
+                      estimation=_estimation(config.section("estimation")))
     return setup

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
@@ -165,6 +166,15 @@ def loop_time_split(loop, frames: float = 0.0) -> dict:
             "loop_other": float(loop.wall_time) - tick - float(loop.physics_time) - float(frames)}
 
 
+def _estimation(setup: WalkSetup, result: WalkResult) -> dict:
+    """The stand calibration: its settings, the estimate (None if the robot did not stand) and, as the
+    simulation knows it, the true mass [kg] (MuJoCo's) to compare with."""
+    out = {"stand_time": setup.estimation.duration, "window": setup.estimation.window,
+           "true_mass_kg": float(mujoco.mj_getTotalmass(result.model))}
+    out.update(result.calibration.as_dict() if result.calibration is not None else {"mass_kg": None})
+    return out
+
+
 def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
     loop, ctrl = result.loop, result.controller
     L = loop.log
@@ -191,7 +201,7 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
     outside = cop_outside(L, 0.5 * (sole.heel + sole.toe), 0.5 * sole.width, weight,
                           ahead=0.5 * (sole.toe - sole.heel))
     outside = outside[np.isfinite(outside)]
-    return {
+    out = {
         "completed": completed,
         "steps_planned": n_steps, "steps_completed": len(landings), "footholds_reached": len(reached),
         "fell": loop.fell, "fall_time": loop.fall_time, "fall_reason": loop.fall_reason,
@@ -232,3 +242,6 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
         "real_time_factor": loop.sim_time / loop.wall_time if loop.wall_time > 0 else float("nan"),
         "physics_ms_per_step": loop.physics_time / max(1, round(loop.sim_time / setup.sim.timestep)) * 1e3,
     }
+    if setup.estimation.enabled:  # what the stand before the walk measured (the walk's clock starts after it)
+        out["estimation"] = _estimation(setup, result)
+    return out

@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from tvdcm_ocp.control.dcm_controller import DcmController, DcmGains
+from tvdcm_ocp.control.estimation import MassEstimate, StandCalibration, corrected_robot
 from tvdcm_ocp.control.walking.controller import WalkingController, WalkingParams
 from tvdcm_ocp.control.wbc.controller import WbcConfig, WholeBodyController
 from tvdcm_ocp.errors import ConfigError
@@ -26,6 +27,7 @@ from tvdcm_ocp.robot.state_map import pinocchio_to_mujoco
 from tvdcm_ocp.robot.description import RobotDescription
 from tvdcm_ocp.robot.model import Robot, load_robot
 from tvdcm_ocp.robot.named import DEFAULT_ROBOT
+from tvdcm_ocp.sim.calibration_stand import stand_and_calibrate
 from tvdcm_ocp.sim.fall import FallDetector
 from tvdcm_ocp.sim.loop import LoopResult, Push, run_closed_loop
 from tvdcm_ocp.sim.mujoco_sim import Simulator
@@ -49,6 +51,7 @@ class WalkSetup:
     settle: float = 0.5
     model_error: ModelError = ModelError()  # the simulated robot and floor vs the controller's model
     sensing: SensorNoise = SensorNoise()  # encoder noise and the Kalman filter on the joints
+    estimation: StandCalibration = StandCalibration()  # off: the controller keeps its model
 
     @property
     def duration(self) -> float:
@@ -59,8 +62,10 @@ class WalkSetup:
 class WalkResult:
     loop: LoopResult
     controller: WalkingController
-    robot: Robot
+    robot: Robot  # the controller's model as given (before any calibration)
     model: mujoco.MjModel
+    calibration: MassEstimate | None = None  # what the stand before the walk measured (None: no stand)
+    stand: LoopResult | None = None  # the stand's own loop (its log is not the walk's)
 
 
 def standing_feet(robot: Robot) -> tuple[FootPose, FootPose]:
@@ -118,6 +123,16 @@ def simulate_walk(setup: WalkSetup, progress: Callable[[str], None] | None = Non
     walker = WalkingController(setup.footsteps, setup.walking, control_period=period, terrain=setup.terrain)
     wbc = WholeBodyController(robot, setup.wbc)
     dcm = DcmController(robot.mass, setup.dcm)
+    sensing = None if setup.sensing.is_exact else JointSensing(setup.sensing, period, robot.model.nv - 6)
+    estimate = stand = None
+    if setup.estimation.enabled:  # stand still, measure, then walk with the corrected model
+        stand, estimate = stand_and_calibrate(sim, wbc, dcm, setup.estimation, setup.control_decimation,
+                                              setup.fall, sensing)
+        if estimate is None:
+            return WalkResult(stand, walker, robot, model, None, stand)
+        controller_robot = corrected_robot(robot, estimate, wbc.terms.q)
+        wbc = WholeBodyController(controller_robot, setup.wbc)
+        dcm = DcmController(controller_robot.mass, setup.dcm)
 
     def each_tick(t: float) -> None:
         if frame_callback is not None:
@@ -126,7 +141,6 @@ def simulate_walk(setup: WalkSetup, progress: Callable[[str], None] | None = Non
             status_callback(t, walker)
 
     callback = each_tick if frame_callback is not None or status_callback is not None else None
-    sensing = None if setup.sensing.is_exact else JointSensing(setup.sensing, period, robot.model.nv - 6)
     loop = run_closed_loop(sim, wbc, dcm, walker, setup.duration, setup.control_decimation, setup.pushes,
                            setup.fall, progress, callback, sensing)
-    return WalkResult(loop, walker, robot, model)
+    return WalkResult(loop, walker, robot, model, estimate, stand)

@@ -1,0 +1,253 @@
+"""The stand calibration measures the robot's true mass and horizontal CoM from its contact forces, and
+the corrected model carries exactly what it measured; checked against physics written out here and
+against MuJoCo's own masses (uniformly scaled, and a payload on one body)."""
+
+import math
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from tvdcm_ocp.control.dcm_controller import DcmController
+from tvdcm_ocp.control.estimation import MassEstimate, StandCalibration, corrected_robot, estimate_from_stand
+from tvdcm_ocp.control.wbc.controller import WholeBodyController
+from tvdcm_ocp.dynamics.symbolic import GRAVITY
+from tvdcm_ocp.errors import ConfigError, TvdcmError
+from tvdcm_ocp.references.terrain import Terrain
+from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
+from tvdcm_ocp.robot.model_error import ModelError, apply_model_error
+from tvdcm_ocp.robot.state_map import pinocchio_to_mujoco
+from tvdcm_ocp.robot.talos import load_talos
+from tvdcm_ocp.sim.calibration_stand import stand_and_calibrate, window_ticks
+from tvdcm_ocp.sim.fall import FallDetector
+from tvdcm_ocp.sim.mujoco_sim import Simulator
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_talos()
+
+
+# -- eqs. 1-2 against a swaying point mass, its forces and centre of pressure written from Newton-Euler --
+
+def _sway(m=83.7, z0=0.15, dt=1e-4, T=0.37):
+    """A CoM swaying forward (3 cm at 2.1 rad/s) and bobbing (1 cm at 3.3 rad/s) above soles at z0, no
+    angular momentum about the CoM; the window is not a whole period, so neither the CoP nor the normal
+    force averages to the static answer."""
+    t = np.arange(int(round(T / dt)) + 1) * dt
+    c0 = np.array([0.05, -0.02, z0 + 0.85])
+    ax, wx, az, wz = 0.03, 2.1, 0.01, 3.3
+    c = np.tile(c0, (len(t), 1))
+    c[:, 0] += ax * np.sin(wx * t)
+    c[:, 2] += az * np.sin(wz * t)
+    cd = np.zeros_like(c)
+    cd[:, 0], cd[:, 2] = ax * wx * np.cos(wx * t), az * wz * np.cos(wz * t)
+    cdd = np.zeros_like(c)
+    cdd[:, 0], cdd[:, 2] = -ax * wx**2 * np.sin(wx * t), -az * wz**2 * np.sin(wz * t)
+    F = m * (cdd + np.array([0.0, 0.0, GRAVITY]))  # Newton
+    Ldot = m * np.cross(c, cdd)  # d/dt (m c x c_dot), k_G = 0
+    # Euler about the origin: Ldot = M_contact + c x (-m g e_z), contacts at z0 with CoP p
+    px = (z0 * F[:, 0] + m * GRAVITY * c[:, 0] - Ldot[:, 1]) / F[:, 2]
+    py = (Ldot[:, 0] + z0 * F[:, 1] + m * GRAVITY * c[:, 1]) / F[:, 2]
+    forces = np.zeros((len(t) - 1, 2, 3))
+    forces[:, 0] = 0.6 * F[:-1]  # any split between the soles
+    forces[:, 1] = 0.4 * F[:-1]
+    mean_c = c0[:2] + np.array([ax * (1 - math.cos(wx * T)) / (wx * T), 0.0])  # (1/T) int c dt, exactly
+    return dict(forces=forces, cop=np.stack([px, py], axis=1)[:-1], sole_height=np.full(len(t) - 1, z0), com=c,
+                com_velocity=cd, angular_momentum=np.zeros_like(c), dt=dt), m, mean_c
+
+
+def test_a_swaying_robot_gives_its_mass_and_its_time_mean_com_to_first_order_in_the_tick():
+    errors = []
+    for dt in (2e-4, 1e-4):
+        data, m, mean_c = _sway(dt=dt)
+        est = estimate_from_stand(**data, model_mass=90.0)
+        errors.append((abs(est.mass - m) / m, np.abs(est.com_xy - mean_c).max()))
+    (em1, ec1), (em2, ec2) = errors
+    assert em2 < 2e-6 and ec2 < 5e-6  # the rectangle rule's O(dt) remainder (1.4e-6, 4.1e-6 m)
+    assert 1.9 < em1 / em2 < 2.1 and 1.9 < ec1 / ec2 < 2.1  # first order: halving the tick halves it
+
+
+def test_without_the_momentum_terms_the_sway_would_bias_the_estimate():
+    """What eqs. 1-2 add over the static formulas (sum F_z / (g T), the mean CoP) is not negligible here:
+    the test above would catch dropping either."""
+    data, m, mean_c = _sway()
+    fz = data["forces"][:, :, 2].sum(axis=1)
+    static_mass = fz.sum() * data["dt"] / (GRAVITY * len(fz) * data["dt"])
+    static_com = fz @ data["cop"] / fz.sum()
+    assert abs(static_mass - m) / m > 1e-3
+    assert np.abs(static_com - mean_c).max() > 1e-3
+
+
+def test_the_estimate_reports_the_error_against_the_model():
+    est = MassEstimate(81.0, np.array([0.01, -0.02]), 90.0, np.array([0.0, -0.025]), 100)
+    assert est.mass_ratio == pytest.approx(0.9, abs=1e-15)
+    np.testing.assert_allclose(est.com_offset, [0.01, 0.005, 0.0], atol=1e-15)
+
+
+def test_a_stand_without_contact_is_refused_with_the_reason():
+    data, _, _ = _sway()
+    data["cop"][5] = np.nan  # a tick without any sole contact
+    with pytest.raises(TvdcmError, match="did not stand on its soles"):
+        estimate_from_stand(**data, model_mass=90.0)
+    data, _, _ = _sway()
+    with pytest.raises(TvdcmError, match="expected"):
+        estimate_from_stand(**{**data, "cop": data["cop"][:-1]}, model_mass=90.0)
+
+
+@pytest.mark.parametrize("kwargs, field", [({"duration": 0.1}, "estimation.stand_time"),
+                                           ({"duration": 1.0, "window": 1.5}, "estimation.window"),
+                                           ({"window": 0.01}, "estimation.window"),
+                                           ({"enabled": "yes"}, "estimation.calibrate")])
+def test_a_bad_calibration_setting_names_its_field(kwargs, field):
+    with pytest.raises(ConfigError) as exc:
+        StandCalibration(**kwargs)
+    assert exc.value.field == field
+
+
+def test_calibration_is_off_unless_asked_for():
+    assert StandCalibration().enabled is False
+
+
+# -- the corrected model -----------------------------------------------------------------------------
+
+def _q_bent(robot):
+    q = robot.q_standing.copy()
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.02, -0.05, 0.4)).coeffs()  # a yawed, tilted base
+    q[7:] += 0.05 * np.sin(np.arange(robot.nu))
+    return q
+
+
+def test_the_corrected_model_has_the_measured_mass_and_com_in_the_stand_posture(robot):
+    q = _q_bent(robot)
+    model_com = pin.centerOfMass(robot.model, robot.model.createData(), q)
+    est = MassEstimate(0.87 * robot.mass, model_com[:2] + [0.013, -0.021], robot.mass, model_com[:2], 100)
+    fixed = corrected_robot(robot, est, q)
+    assert fixed.mass == pytest.approx(0.87 * robot.mass, rel=1e-13)
+    assert sum(i.mass for i in fixed.model.inertias) == pytest.approx(fixed.mass, rel=1e-13)
+    com = pin.centerOfMass(fixed.model, fixed.model.createData(), q)
+    np.testing.assert_allclose(com - model_com, [0.013, -0.021, 0.0], atol=1e-12)
+    assert robot.mass == pytest.approx(90.272192, abs=1e-6), "the robot it was made from is untouched"
+    assert fixed.model.nq == robot.model.nq and fixed.joint_names == robot.joint_names
+
+
+def test_a_uniform_correction_scales_every_gravity_torque_by_the_mass_ratio(robot):
+    """The same ratio on every body: a body left out would show in its joints' torques."""
+    q = _q_bent(robot)
+    est = MassEstimate(1.15 * robot.mass, np.zeros(2), robot.mass, np.zeros(2), 100)
+    fixed = corrected_robot(robot, est, q)
+    g0 = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q)
+    g1 = pin.computeGeneralizedGravity(fixed.model, fixed.model.createData(), q)
+    np.testing.assert_allclose(g1, 1.15 * g0, rtol=1e-12, atol=1e-9)
+    v = np.linspace(-0.3, 0.3, robot.model.nv)
+    M0 = pin.crba(robot.model, robot.model.createData(), q) - np.diag(robot.model.armature)
+    M1 = pin.crba(fixed.model, fixed.model.createData(), q) - np.diag(fixed.model.armature)
+    np.testing.assert_allclose(M1 @ v, 1.15 * M0 @ v, rtol=1e-12, atol=1e-9)
+
+
+# -- the stand in MuJoCo, against MuJoCo's masses ---------------------------------------------------
+
+MASS_TOLERANCE = 3e-4  # relative: ~25 g of 80-100 kg, against the 9-14 kg the model is off by
+COM_TOLERANCE = 5e-4  # [m]
+
+
+def _stand(robot, error: ModelError, calibration=StandCalibration(True, 1.5, 0.75)):
+    qpos, _ = pinocchio_to_mujoco(robot.q_standing, np.zeros(robot.model.nv))
+    model = apply_model_error(build_mujoco_model(robot, Terrain((), 0.8), SimConfig()), error, qpos)
+    sim = Simulator(robot, model)
+    sim.reset(robot.q_standing)
+    wbc, dcm = WholeBodyController(robot), DcmController(robot.mass)
+    true_com = []
+    loop, est = stand_and_calibrate(sim, wbc, dcm, calibration, 2, FallDetector(),
+                                    frame_callback=lambda t: true_com.append(sim.com()))
+    assert loop.survived and est is not None
+    # MuJoCo's CoM after ticks k = 0 .. n-1; the window's periods end at ticks a+1 .. n-1
+    n = len(loop.log["t"])
+    w = window_ticks(calibration, sim.dt * 2, n)
+    window_com = np.mean(true_com[n - 1 - w:n - 1], axis=0)
+    return est, mujoco.mj_getTotalmass(model), window_com, loop
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("error", [ModelError(mass_scale=0.85), ModelError(mass_scale=1.15),
+                                   ModelError(payload_mass=9.0, payload_body="torso_2_link",
+                                              payload_position=(-0.1, 0.0, 0.1)),
+                                   ModelError(payload_mass=-9.0, payload_body="torso_2_link",
+                                              payload_position=(0.0, 0.0, 0.164)),
+                                   ModelError(mass_scale=0.9, com_offset=(0.02, -0.01, 0.0))],
+                         ids=["0.85", "1.15", "torso+9kg", "torso-9kg", "0.9+offset"])
+def test_a_still_stand_measures_the_simulated_mass_and_com(robot, error):
+    est, true_mass, true_com, _ = _stand(robot, error)
+    assert abs(est.mass - true_mass) / true_mass < MASS_TOLERANCE
+    assert np.abs(est.com_xy - true_com[:2]).max() < COM_TOLERANCE
+    assert est.model_mass == robot.mass
+
+
+@pytest.mark.slow
+def test_with_the_model_right_the_stand_measures_the_model(robot):
+    est, true_mass, _, _ = _stand(robot, ModelError())
+    assert true_mass == pytest.approx(robot.mass, rel=1e-12)
+    assert abs(est.mass_ratio - 1.0) < MASS_TOLERANCE
+    assert np.abs(est.com_offset).max() < COM_TOLERANCE
+
+
+# -- the walk config and a walk ------------------------------------------------------------------------
+
+def _walk_config(**sections):
+    import copy
+
+    from tests.walking_fixtures import TINY_WALK
+    cfg = copy.deepcopy(TINY_WALK)
+    cfg.update(sections)
+    return cfg
+
+
+def _setup(cfg):
+    from tvdcm_ocp.experiments.schema import Section
+    from tvdcm_ocp.experiments.walk_config import walk_setup
+    return walk_setup(Section(cfg, ""))
+
+
+def test_a_walk_config_without_an_estimation_section_keeps_the_model():
+    assert _setup(_walk_config()).estimation == StandCalibration()
+    setup = _setup(_walk_config(estimation={"calibrate": True, "stand_time": 2.0, "window": 1.0}))
+    assert setup.estimation == StandCalibration(True, 2.0, 1.0)
+
+
+@pytest.mark.parametrize("sections, field", [
+    ({"estimation": {"calibrate": True, "stand_time": 1.0, "window": 1.5}}, "estimation.window"),
+    ({"estimation": {"calibrate": 1}}, "estimation.calibrate"),
+    ({"estimation": {"stand": 1.0}}, "estimation.stand"),
+    ({"model_error": {"payload": {"mass": 5.0, "body": "torso_link"}}}, "model_error.payload.body"),
+    ({"model_error": {"payload": {"mass": 5.0}}}, "model_error.payload.body"),
+    ({"model_error": {"payload": {"mass": 80.0, "body": "torso_2_link"}}}, "model_error.payload.mass"),
+    ({"model_error": {"payload": {"mass": 5.0, "body": "torso_2_link", "at": [0, 0, 0]}}}, "model_error.payload.at"),
+])
+def test_a_bad_estimation_or_payload_setting_is_refused_at_parse_time_naming_its_field(sections, field):
+    with pytest.raises(ConfigError) as exc:
+        _setup(_walk_config(**sections))
+    assert exc.value.field == field
+
+
+@pytest.mark.slow
+def test_a_calibrated_walk_on_a_robot_10_percent_lighter_walks_at_the_nominal_height():
+    """Uniformly lighter: after the stand the controller's model is the simulated robot to the estimate's
+    tolerance, so the walk's CoM height is the nominal walk's (uncorrected, the vertical momentum task
+    leaves the robot ~5 cm taller, the cause of the falls on the Fig. 6 course)."""
+    from tvdcm_ocp.sim.walk_metrics import walk_metrics
+    from tvdcm_ocp.sim.walking import simulate_walk
+
+    nominal = simulate_walk(_setup(_walk_config()))
+    setup = _setup(_walk_config(model_error={"mass_scale": 0.9}, estimation={"calibrate": True}))
+    light = simulate_walk(setup)
+    raw = simulate_walk(_setup(_walk_config(model_error={"mass_scale": 0.9})))
+    assert nominal.loop.survived and light.loop.survived and raw.loop.survived
+    true_mass = 0.9 * light.robot.mass
+    assert abs(light.calibration.mass - true_mass) / true_mass < MASS_TOLERANCE
+    z_nominal, z_light, z_raw = (r.loop.log["com"][-1, 2] for r in (nominal, light, raw))
+    assert abs(z_light - z_nominal) < 0.005 < 0.03 < z_raw - z_nominal
+    m = walk_metrics(setup, light)
+    assert m["estimation"]["mass_kg"] == light.calibration.mass
+    assert m["estimation"]["true_mass_kg"] == pytest.approx(true_mass, rel=1e-12)
+    assert "estimation" not in walk_metrics(_setup(_walk_config()), nominal)
