@@ -300,7 +300,6 @@ def _frame_times(spec: BalanceSpec) -> list[float]:
 
 
 def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) -> dict:
-    from tvdcm_ocp.experiments import balance_plots
 
     def progress(msg: str) -> None:
         if not options.quiet:
@@ -337,10 +336,14 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
         progress(note)
     metrics["start_transient"] = extras["settle"]
     metrics["video"] = video.name if video else (recorder.note if recorder is not None else "disabled")
-    write_npz(out_dir / "log.npz", result.log)
-    save_figure(balance_plots.balance_figure(result.log, metrics, label), out_dir / "balance.png", dpi=80)
-    if extras["frames"]:
-        save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=80)
+    if options.log:
+        write_npz(out_dir / "log.npz", result.log)
+    if options.figures:  # a sweep's cases draw none unless sweep.case_outputs asks
+        from tvdcm_ocp.experiments import balance_plots  # matplotlib: only where a figure is drawn
+
+        save_figure(balance_plots.balance_figure(result.log, metrics, label), out_dir / "balance.png", dpi=80)
+        if extras["frames"]:
+            save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=80)
     stable, timing = split_timings(metrics, TIMING_KEYS)
     write_report(out_dir, METRIC_KEYS.checked(stable), timing)  # wall times in timing.json (not committed), the rest rounded
     if not options.quiet:

@@ -34,6 +34,8 @@ class RunOptions:
     view: bool = False  # open the MuJoCo viewer where a display exists
     quiet: bool = False  # no progress output
     video: bool = True  # simulations: write an mp4 video where MuJoCo can render (--no-video: none)
+    figures: bool = True  # simulations: write the run's figures (a sweep's cases: only if sweep.case_outputs asks)
+    log: bool = True  # simulations: write log.npz, every tick's arrays (a sweep's cases: likewise)
     workers: int | None = None  # sweeps: Dask worker processes (None: one per core)
     serial: bool = False  # sweeps: run the cases in the calling process
     scheduler: str | None = None  # sweeps: address of an existing Dask scheduler

@@ -12,6 +12,7 @@ Config::
       workers: 2                  # LocalCluster processes (default: one per core; --workers)
       scheduler: tcp://host:8786  # an existing cluster instead (--scheduler)
       retries: 1                  # runs of a case that raised or whose worker died
+      case_outputs: [figures, log]  # also each case's figures and log.npz (default: metrics only)
     summary:
       columns: [survived, dcm_error_max_m]          # metrics in the table (default: every scalar)
       plots:
@@ -38,8 +39,8 @@ from tvdcm_ocp.experiments.registry import EXPERIMENTS, RunOptions, read_header
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.experiments.scheduler import check_workers, parse_scheduler
 from tvdcm_ocp.experiments.sweep_axes import Case, expand
-from tvdcm_ocp.experiments.sweep_engine import (CaseOutcome, CaseTask, EngineConfig, SweepRun, clean_staging, run_dask,
-                                                run_serial)
+from tvdcm_ocp.experiments.sweep_engine import (CASE_OUTPUTS, CaseOutcome, CaseTask, EngineConfig, SweepRun,
+                                                clean_staging, run_dask, run_serial)
 from tvdcm_ocp.experiments.sweep_summary import PlotSpec, case_row, plot_specs, write_summary
 from tvdcm_ocp.experiments.sweep_validation import validate_cases
 
@@ -61,6 +62,7 @@ class SweepSpec:
     kind: str  # experiment kind of the base config
     cases: tuple[Case, ...]
     engine: EngineConfig
+    case_outputs: tuple[str, ...]  # beside each case's metrics (sweep_engine.CASE_OUTPUTS)
     columns: tuple[str, ...] | None
     plots: tuple[PlotSpec, ...]
 
@@ -101,6 +103,7 @@ def parse(config: Section, options: RunOptions = RunOptions()) -> SweepSpec:
     retries = sec.integer("retries", 1, minimum=0)
     if retries > MAX_RETRIES:
         raise ConfigError("sweep.retries", f"must be <= {MAX_RETRIES}, got {retries}")
+    outputs = _case_outputs(sec.raw("case_outputs", []))
     sec.done()
     workers = check_workers(options.workers, "--workers", scheduler) or workers
     engine = EngineConfig(serial=options.serial, workers=workers, scheduler=scheduler, retries=retries)
@@ -113,7 +116,17 @@ def parse(config: Section, options: RunOptions = RunOptions()) -> SweepSpec:
     summary.done()
     config.done()
     validate_cases(kind, cases, options.quiet)
-    return SweepSpec(kind, tuple(cases), engine, tuple(columns) if columns else None, tuple(plots))
+    return SweepSpec(kind, tuple(cases), engine, outputs, tuple(columns) if columns else None, tuple(plots))
+
+
+def _case_outputs(raw) -> tuple[str, ...]:
+    if not isinstance(raw, list) or not all(isinstance(v, str) for v in raw):
+        raise ConfigError("sweep.case_outputs", f"must be a list drawn from {list(CASE_OUTPUTS)}, got {raw!r}")
+    bad = [v for v in raw if v not in CASE_OUTPUTS]
+    if bad:
+        raise ConfigError("sweep.case_outputs", f"unknown output {bad[0]!r}; choose from {list(CASE_OUTPUTS)} "
+                                                "(each case writes its metrics in any case)")
+    return tuple(dict.fromkeys(raw))
 
 
 def _progress(total: int, quiet: bool):
@@ -159,7 +172,7 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         return {"case.json": (json.dumps(data, indent=2, default=str) + "\n").encode()}
 
     sweep_run = SweepRun(cases_dir, spec.engine.retries, on_outcome, record)
-    tasks = [CaseTask(c.case_id, spec.kind, c.config) for c in todo]
+    tasks = [CaseTask(c.case_id, spec.kind, c.config, spec.case_outputs) for c in todo]
     start = time.perf_counter()
     interrupted = False
     try:

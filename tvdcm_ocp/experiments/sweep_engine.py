@@ -28,6 +28,9 @@ from tvdcm_ocp.experiments.scheduler import (CONNECT_TIMEOUT_S, SchedulerUnreach
                                              probe_scheduler)
 
 MAX_FILE_BYTES = 50_000_000  # a case file larger than this (a raw log) is left out, with a note
+# what a case may write beside metrics.json (sweep.case_outputs): a sweep is read from its table,
+# and a walk's figures and log cost more than its metrics (0.3-2 s and 8 MB a case)
+CASE_OUTPUTS = ("figures", "log")
 @dataclass(frozen=True)
 class EngineConfig:
     """How to run the cases. workers: processes of the LocalCluster (None: one per core)."""
@@ -53,6 +56,7 @@ class CaseTask:
     case_id: str
     kind: str  # experiment kind of the base config
     config: dict  # the case's full config
+    outputs: tuple[str, ...] = ()  # what the case writes beside its metrics (CASE_OUTPUTS): none by default
 
 
 @dataclass(frozen=True)
@@ -82,8 +86,10 @@ def execute_case(task: CaseTask) -> CaseOutcome:
             config = Section(task.config, "")
             read_header(config)  # as the CLI does before a runner sees the config
             with _output_to(Path(tmp) / "output.log"):
-                # a case keeps only case.json: no video or replay to make
-                returned = runner(task.kind)(config, Path(tmp), RunOptions(quiet=True, video=False)) or {}
+                # no video or replay; figures and log.npz only where sweep.case_outputs asks
+                options = RunOptions(quiet=True, video=False, figures="figures" in task.outputs,
+                                     log="log" in task.outputs)
+                returned = runner(task.kind)(config, Path(tmp), options) or {}
         except Exception as exc:  # one case must never end the sweep
             return CaseOutcome(task.case_id, False, error=f"{type(exc).__name__}: {exc}"[:500],
                                detail=traceback.format_exc()[-4000:], retryable=not isinstance(exc, TvdcmError),

@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from tvdcm_ocp.errors import ConfigError
-from tvdcm_ocp.experiments.io import drop_non_finite, save_figure, write_json, write_npz
+from tvdcm_ocp.experiments.figure_jobs import FigureJob, InlineFigures, figure_renderer
+from tvdcm_ocp.experiments.io import drop_non_finite, write_json, write_npz
 from tvdcm_ocp.experiments.registry import RunOptions, read_header
 from tvdcm_ocp.experiments.report import rounded, split_timings, write_report
 from tvdcm_ocp.experiments.result_keys import MetricKeys
@@ -32,6 +33,7 @@ from tvdcm_ocp.robot.model import load_robot
 from tvdcm_ocp.sim.walking import WalkSetup
 
 _RESERVED = ("name", "kind", "description", "variants", "video")
+PLOTS = "tvdcm_ocp.experiments.walk_plots"
 MAX_VIDEO_SIZE = 4096  # [pixels] width and height of the video frames
 MAX_FPS = 240
 
@@ -157,14 +159,40 @@ def _phases(clock: PhaseClock, result) -> dict:
     return out
 
 
+# the log's traces the walk figures draw (sent to the figure process, kept for the push traces)
+FIGURE_LOG_KEYS = ("t", "dcm", "ref_dcm_plan", "ref_dcm_rk2", "vrp_cmd", "ref_vrp", "ref_phase", "foot_pos", "com",
+                   "ref_swing_target")
+
+
+def _figure_jobs(setup: WalkSetup, result, landings: list, label: str, out_dir: Path) -> list[FigureJob]:
+    """Fig. 7, the footholds and (with step adjustment) the capture figure of one walk."""
+    log = {k: result.loop.log[k] for k in FIGURE_LOG_KEYS if k in result.loop.log}
+    ctrl = result.controller
+    adjusted = ctrl.footsteps if ctrl.adjuster is not None else None
+    jobs = [FigureJob(PLOTS, "fig7_dcm_vrp", out_dir / "fig7_dcm_vrp.png", (log, f"{label}: DCM and VRP (Fig. 7)",
+                                                                           result.loop.fall_time,
+                                                                           tuple(p.time for p in setup.pushes)),
+                      tight=False),
+            FigureJob(PLOTS, "footholds_figure", out_dir / "footholds.png",
+                      (setup.footsteps, setup.terrain, landings, log, f"{label}: footholds", adjusted), tight=False)]
+    if ctrl.adjuster is not None and ctrl.capture_log:
+        jobs.append(FigureJob(PLOTS, "capture_figure", out_dir / "capture.png",
+                              (np.array(ctrl.capture_log), setup.walking.step_adjustment.trigger,
+                               [a.time for a in ctrl.adjustments if a.status == "adjusted"],
+                               f"{label}: step adjustment, predicted DCM offset")))
+    return jobs
+
+
 def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions,
-            logs: dict | None = None, film: dict | None = None) -> dict:
+            logs: dict | None = None, film: dict | None = None, figures=None) -> dict:
     """One walk into out_dir. ``film``: where its video goes, {"path": mp4 or None (keep the states
     for a video beside a later run), "beside": a Panel of an earlier run, "caption": its title,
-    "films": a dict receiving the recorder under ``label``}; None: out_dir/walk.mp4."""
+    "films": a dict receiving the recorder under ``label``}; None: out_dir/walk.mp4. ``figures``: what
+    draws the figures (figure_jobs.FigureProcess or InlineFigures; None: inline); they are drawn
+    while the log and the replay are written, and on disk when this returns."""
+    figures = figures if figures is not None else InlineFigures()
     clock = PhaseClock()  # the run's phases into timing.json (wall and CPU)
-    with clock.phase("imports"):
-        from tvdcm_ocp.experiments import walk_plots
+    with clock.phase("imports"):  # matplotlib's is the figure process's, or the first inline figure's
         from tvdcm_ocp.experiments.progress import WalkProgress
         from tvdcm_ocp.experiments.video import PushMark, VideoRecorder
         from tvdcm_ocp.sim.walk_metrics import loop_time_split, walk_metrics
@@ -212,31 +240,29 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
                         else film.get("later", recorder.note))
     stable, timing = _split(metrics)
     log = result.loop.log
-    with clock.phase("write_log"):
-        write_npz(out_dir / "log.npz", log)
-    figures_start, figures_cpu = time.perf_counter(), time.process_time()
-    save_figure(walk_plots.fig7_dcm_vrp(log, f"{label}: DCM and VRP (Fig. 7)", result.loop.fall_time,
-                                        tuple(p.time for p in setup.pushes)),
-                out_dir / "fig7_dcm_vrp.png", dpi=80)
-    adjusted = result.controller.footsteps if result.controller.adjuster is not None else None
-    save_figure(walk_plots.footholds_figure(setup.footsteps, setup.terrain, metrics["landings"], log,
-                                            f"{label}: footholds", adjusted), out_dir / "footholds.png", dpi=80)
     ctrl = result.controller
-    if ctrl.adjuster is not None and ctrl.capture_log:
-        save_figure(walk_plots.capture_figure(np.array(ctrl.capture_log), setup.walking.step_adjustment.trigger,
-                                              [a.time for a in ctrl.adjustments if a.status == "adjusted"],
-                                              f"{label}: step adjustment, predicted DCM offset"),
-                    out_dir / "capture.png", dpi=80)
-    clock.add("figures", time.perf_counter() - figures_start, time.process_time() - figures_cpu)
+    if options.figures:
+        with clock.phase("figures"):  # handed over (drawn here when inline); waited for below
+            for job in _figure_jobs(setup, result, metrics["landings"], label, out_dir):
+                figures.submit(job)
+    if options.log:
+        with clock.phase("write_log"):
+            write_npz(out_dir / "log.npz", log)
     if replay and recorder is not None and recorder.states:
         from tvdcm_ocp.experiments.replay import write_replay
 
         with clock.phase("replay"):
             write_replay(out_dir / "replay.html", result.model, recorder.states, video.fps, log, ctrl.footsteps,
                          setup.terrain, label)
+    with clock.phase("figures"):
+        drawn = figures.wait()
     if logs is not None:
-        logs[label] = (log, result.loop.fall_time)
+        logs[label] = ({k: log[k] for k in FIGURE_LOG_KEYS if k in log}, result.loop.fall_time)
     timing["phases"] = _phases(clock, result)
+    timing["phases"]["figures_drawn"] = {"files": [Path(d["path"]).name for d in drawn],
+                                         "wall_s": sum(d["wall_s"] for d in drawn),
+                                         "cpu_s": sum(d["cpu_s"] for d in drawn),
+                                         "where": type(figures).__name__}
     write_report(out_dir, METRIC_KEYS.checked(stable), timing)  # metrics.json rounded, wall times in timing.json
     if not options.quiet:
         loop = result.loop
@@ -253,19 +279,25 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
 
 
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
-    from tvdcm_ocp.experiments import walk_plots
+    setup, variants, video = parse(config)
+    figures = figure_renderer(options.figures)  # started now: matplotlib loads while the first walk runs
+    try:
+        return _run(setup, variants, video, config.data.get("name", "walk"), Path(out_dir), options, figures)
+    finally:
+        figures.close()
+
+
+def _run(setup: WalkSetup, variants: list, video: VideoConfig, name: str, out_dir: Path, options: RunOptions,
+         figures) -> dict:
     from tvdcm_ocp.experiments.video import Panel
 
-    setup, variants, video = parse(config)
-    out_dir = Path(out_dir)
-    name = config.data.get("name", "walk")
     logs: dict = {}
     # a push with variants and no video of each: one video of the base beside the first variant
     side_by_side = bool(setup.pushes) and bool(variants) and not video.variants
     films: dict = {}
     first = {"path": None, "later": f"../walk.mp4 shows it beside {variants[0][0]}" if variants else "",
              "films": films} if side_by_side else None
-    main = run_one(setup, out_dir, name, video, options, logs, first)
+    main = run_one(setup, out_dir, name, video, options, logs, first, figures)
     rows = {"base": _summary(main)}
     for k, (vname, vsetup) in enumerate(variants):
         label = f"{name}/{vname}"
@@ -274,17 +306,18 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
             base = films[name]
             film, where = video, {"path": out_dir / "walk.mp4", "caption": vname,
                                   "beside": Panel(base.model, base.states, name)}
-        rows[vname] = _summary(run_one(vsetup, out_dir / vname, label, film, options, logs, where))
+        rows[vname] = _summary(run_one(vsetup, out_dir / vname, label, film, options, logs, where, figures))
     if variants:
         write_json(out_dir / "comparison.json", rounded(rows))
-        save_figure(walk_plots.comparison_figure(rows, f"{name}: the walk and its variants", {"base": name}),
-                    out_dir / "comparison.png", dpi=80)
-        if setup.pushes:  # the same push, each variant's response side by side
+        if options.figures:
+            figures.submit(FigureJob(PLOTS, "comparison_figure", out_dir / "comparison.png",
+                                     (rows, f"{name}: the walk and its variants", {"base": name})))
+        if setup.pushes and options.figures:  # the same push, each variant's response side by side
             labels = {name: "base", **{f"{name}/{v}": v for v, _ in variants}}
-            save_figure(walk_plots.push_traces_figure({labels[k]: v[0] for k, v in logs.items()},
-                                                      [p.time for p in setup.pushes],
-                                                      {labels[k]: v[1] for k, v in logs.items()}),
-                        out_dir / "push_traces.png", dpi=80)
+            figures.submit(FigureJob(PLOTS, "push_traces_figure", out_dir / "push_traces.png",
+                                     ({labels[k]: v[0] for k, v in logs.items()}, [p.time for p in setup.pushes],
+                                      {labels[k]: v[1] for k, v in logs.items()}), tight=False))
+        figures.wait()
     e = main.get("dcm_error_m", {})
     return {"completed": main["completed"], "footholds_reached": main["footholds_reached"],
             "dcm_error_horizontal_rms_m": e.get("horizontal_rms"),

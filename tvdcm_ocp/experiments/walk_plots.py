@@ -1,4 +1,9 @@
-"""Figures of a closed-loop walk: the paper's Fig. 7 traces and planned vs landed footholds."""
+"""Figures of a closed-loop walk: the paper's Fig. 7 traces and planned vs landed footholds.
+
+Time traces are drawn through :mod:`~tvdcm_ocp.experiments.trace_decimation` (the first, last, lowest
+and highest sample of each pixel column: the same pixels as every tick of the log, a tenth of the
+points). Fig. 7 and the push traces have fixed margins (:data:`FIG7_MARGINS`): their contents are
+known, and a computed layout would draw the figure once more."""
 
 from __future__ import annotations
 
@@ -9,8 +14,24 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon, Rectangle  # noqa: E402
 
+from tvdcm_ocp.experiments.trace_decimation import decimated  # noqa: E402
 from tvdcm_ocp.references.footsteps import FootstepPlan  # noqa: E402
 from tvdcm_ocp.references.terrain import Terrain  # noqa: E402
+
+# subplot margins of Fig. 7 [figure fractions]: room for the suptitle, 6-character tick labels
+# and the axis labels of both columns
+FIG7_MARGINS = {"left": 0.075, "right": 0.985, "bottom": 0.075, "top": 0.925, "wspace": 0.22, "hspace": 0.1}
+PUSH_MARGINS = {"left": 0.09, "right": 0.98, "bottom": 0.11, "top": 0.93, "wspace": 0.25, "hspace": 0.1}
+
+
+def _columns(fig) -> int:
+    """Pixel columns of the whole figure at its own dpi: at least those of any of its axes."""
+    return max(1, int(np.ceil(fig.get_figwidth() * fig.dpi)))
+
+
+def _trace(ax, t: np.ndarray, y: np.ndarray, *args, **kwargs):
+    """``ax.plot(t, y, ...)`` through the samples that differ in the figure's pixels."""
+    return ax.plot(*decimated(t, y, _columns(ax.figure)), *args, **kwargs)
 
 
 def _shade_double_support(ax, t: np.ndarray, phase: np.ndarray) -> None:
@@ -30,11 +51,11 @@ def fig7_dcm_vrp(log: dict, title: str, fall_time: float | None = None, pushes: 
                                                 (log["vrp_cmd"], log["ref_vrp"], "VRP"))):
             a = ax[j, col]
             _shade_double_support(a, t, log["ref_phase"])
-            a.plot(t, des[:, j], "k--", lw=1.0, label=f"{lab} desired")
-            a.plot(t, meas[:, j], "C0" if col == 0 else "C2", lw=1.1,
+            _trace(a, t, des[:, j], "k--", lw=1.0, label=f"{lab} desired")
+            _trace(a, t, meas[:, j], "C0" if col == 0 else "C2", lw=1.1,
                    label=f"{lab} estimated" if col == 0 else f"{lab} commanded")
             if col == 0:
-                a.plot(t, log["ref_dcm_rk2"][:, j], "C1", lw=0.7, alpha=0.8, label="DCM reverse-time plan")
+                _trace(a, t, log["ref_dcm_rk2"][:, j], "C1", lw=0.7, alpha=0.8, label="DCM reverse-time plan")
             for k, p in enumerate(pushes):
                 a.axvline(p, color="C9", lw=1.5, label="push" if k == 0 else None)
             if fall_time is not None:
@@ -49,7 +70,7 @@ def fig7_dcm_vrp(log: dict, title: str, fall_time: float | None = None, pushes: 
     for a in ax[2]:
         a.set_xlabel("t [s]  (grey: double support)" + (", blue: push" if pushes else ""))
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.subplots_adjust(**FIG7_MARGINS)
     return fig
 
 
@@ -141,9 +162,9 @@ def push_traces_figure(logs: dict[str, dict], pushes: list[float], fall_times: d
         for j, axis in enumerate("xy"):
             a = ax[j, col]
             _shade_double_support(a, t, log["ref_phase"])
-            a.plot(t, log["ref_dcm_plan"][:, j], "k--", lw=1.0, label="DCM desired")
-            a.plot(t, log["dcm"][:, j], "C0", lw=1.1, label="DCM estimated")
-            a.plot(t, log["vrp_cmd"][:, j], "C2", lw=0.8, alpha=0.8, label="VRP commanded")
+            _trace(a, t, log["ref_dcm_plan"][:, j], "k--", lw=1.0, label="DCM desired")
+            _trace(a, t, log["dcm"][:, j], "C0", lw=1.1, label="DCM estimated")
+            _trace(a, t, log["vrp_cmd"][:, j], "C2", lw=0.8, alpha=0.8, label="VRP commanded")
             for p in pushes:
                 a.axvline(p, color="C9", lw=1.2)
             if fall_times.get(name) is not None:
@@ -153,7 +174,7 @@ def push_traces_figure(logs: dict[str, dict], pushes: list[float], fall_times: d
                 a.set_title(name + ("" if fall_times.get(name) is None else f" (fell at {fall_times[name]:.2f} s)"))
                 a.legend(fontsize=7, loc="best")
         ax[1, col].set_xlabel("t [s]  (grey: double support, blue: push)")
-    fig.tight_layout()
+    fig.subplots_adjust(**PUSH_MARGINS)
     return fig
 
 
