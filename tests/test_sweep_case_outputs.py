@@ -54,3 +54,22 @@ def test_a_bad_case_output_is_refused_naming_the_field(value, message):
     with pytest.raises(ConfigError, match=message) as exc:
         parse(Section(_sweep(case_outputs=value), ""))
     assert exc.value.field == "sweep.case_outputs"
+
+
+def test_a_list_metric_the_config_names_is_a_json_cell_and_a_missing_one_is_empty(tmp_path):
+    from tvdcm_ocp.experiments.sweep_axes import Case
+    from tvdcm_ocp.experiments.sweep_summary import case_row
+
+    case = Case("abc", 0, (("dcm.k_xi", 2.0),), {})
+    folder = tmp_path / "abc"
+    folder.mkdir()
+    (folder / "case.json").write_text(json.dumps({"returned": {"completed": True}}))
+    (folder / "metrics.json").write_text(json.dumps({"step_adjustment": {"refusal_reasons": ["no crossing"],
+                                                                         "steps_changed": [{"step": 1}], "refusals": 1}}))
+    row = case_row(case, tmp_path, None, ("completed", "step_adjustment.refusal_reasons",
+                                          "step_adjustment.steps_changed", "step_adjustment.refusals", "nope.x"))
+    assert row["step_adjustment.refusal_reasons"] == '["no crossing"]'
+    assert json.loads(row["step_adjustment.steps_changed"]) == [{"step": 1}]
+    assert row["step_adjustment.refusals"] == 1 and row["completed"] is True and row["nope.x"] is None
+    every = case_row(case, tmp_path, None, None)  # every scalar: lists stay out
+    assert "step_adjustment.refusal_reasons" not in every and every["step_adjustment.refusals"] == 1

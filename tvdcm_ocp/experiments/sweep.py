@@ -47,6 +47,9 @@ from tvdcm_ocp.experiments.sweep_validation import validate_cases
 WRITES_IN_PLACE = True  # finished cases are kept and skipped on rerun: never stage the whole folder
 _HEADER = ("name", "kind", "description")
 MAX_RETRIES = 10
+# the keys of summary.json, and the columns of table.json before the axes and metrics (case_row):
+# tests/test_results_keys.py checks every committed sweep against them without running a case
+SUMMARY_KEYS = ("kind", "cases", "finished", "failed", "not_run", "axes", "failures")
 
 
 class SweepInterrupted(TvdcmError):
@@ -191,6 +194,8 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
                "not_run": len(rows) - finished - len(failures),
                "axes": [p for p, _ in spec.cases[0].values],
                "failures": {cid: {k: v for k, v in f.items() if k != "traceback"} for cid, f in failures.items()}}
+    if tuple(summary) != SUMMARY_KEYS:  # a key added here without the declaration fails the first sweep test
+        raise TvdcmError(f"summary.json keys {list(summary)} differ from SUMMARY_KEYS; update the declaration")
     write_summary(out_dir, rows, summary, spec.plots, config.data.get("description", ""))
     write_json(out_dir / "failures.json", failures)
     write_json(out_dir / "timing.json", {

@@ -105,7 +105,14 @@ def label(value: Any) -> Any:
     return value if isinstance(value, (bool, int, float, str)) or value is None else json.dumps(value)
 
 
+# the first columns of every row of table.json / table.csv; the axes (by field path) and the metrics follow
+FIXED_COLUMNS = ("case_id", "index", "status", "error")
+
+
 def case_row(case: Case, cases_dir: Path, failure: dict | None, columns: tuple[str, ...] | None) -> dict:
+    """A case's row: FIXED_COLUMNS, its axis values, then ``columns`` of its metrics (None: every
+    scalar metric; a named list as compact JSON; a metric named like a fixed column or an axis as
+    ``metrics.<name>``)."""
     row: dict[str, Any] = {"case_id": case.case_id, "index": case.index}
     folder = Path(cases_dir) / case.case_id
     metrics: dict[str, Any] = {}
@@ -114,7 +121,12 @@ def case_row(case: Case, cases_dir: Path, failure: dict | None, columns: tuple[s
         row["status"] = "done"
         metrics.update(json.loads((folder / "case.json").read_text()).get("returned", {}))
         if (folder / "metrics.json").is_file():
-            metrics.update(flatten(json.loads((folder / "metrics.json").read_text())))
+            raw = json.loads((folder / "metrics.json").read_text())
+            metrics.update(flatten(raw))
+            for key in columns or ():  # a list the config names as a column: its compact JSON
+                value = _at(raw, key)
+                if isinstance(value, list):
+                    metrics[key] = label(value)
         if (folder / "timing.json").is_file():  # wall times: only where a column asks for one
             timing = flatten(json.loads((folder / "timing.json").read_text()))
     else:
@@ -126,6 +138,15 @@ def case_row(case: Case, cases_dir: Path, failure: dict | None, columns: tuple[s
     for key in keys:  # a metric named like a fixed column or an axis keeps its value under metrics.<key>
         row[f"metrics.{key}" if key in row else key] = rounded(metrics[key] if key in metrics else timing.get(key))
     return row
+
+
+def _at(data: dict, dotted: str) -> Any:
+    """The value at a dotted key ("a.b") of nested mappings, None where there is none."""
+    for part in dotted.split("."):
+        if not isinstance(data, dict) or part not in data:
+            return None
+        data = data[part]
+    return data
 
 
 def table_csv(rows: list[dict]) -> str:

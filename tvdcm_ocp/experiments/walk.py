@@ -94,6 +94,10 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
     return setup, variants, video
 
 
+# what run() returns (a sweep's table has them too, from case.json)
+RETURNED_KEYS = ("completed", "footholds_reached", "dcm_error_horizontal_rms_m", "landing_error_max_m",
+                 "variants_completed")
+
 # wall times: timing.json (not committed); the nested solve times of the variants too
 TIMING_KEYS = ("planner_ms", "mpc_every_tick_ms", "tick_ms_median", "real_time_factor", "physics_ms_per_step")
 NESTED_TIMING = (("constrained_mpc", "solve_ms"), ("omega_bounds", "nlp_ms"), ("step_adjustment", "tick_ms"))
@@ -319,7 +323,7 @@ def _run(setup: WalkSetup, variants: list, video: VideoConfig, name: str, out_di
                                       {labels[k]: v[1] for k, v in logs.items()}), tight=False))
         figures.wait()
     e = main.get("dcm_error_m", {})
-    return {"completed": main["completed"], "footholds_reached": main["footholds_reached"],
+    return {"completed": main["completed"], "footholds_reached": main["footholds_reached"],  # RETURNED_KEYS
             "dcm_error_horizontal_rms_m": e.get("horizontal_rms"),
             "landing_error_max_m": main.get("landing_error_m", {}).get("max"),
             "variants_completed": sum(r["completed"] for r in rows.values()) - 1 if variants else 0}
