@@ -96,7 +96,7 @@ class WalkingController:
         self.log = WalkLog()
         variant = preview_variant(params, self.log)
         self.replanner = PreviewReplanner(footsteps, params, variant, self.log)
-        self.dcm = dcm_source(params, variant, self.log, control_period)
+        self.dcm = dcm_source(params, variant, self.log, control_period, self.replanner.capacity)
         self.adjusting = (StepAdjusting(params, footsteps, terrain, self.replanner, self.log)
                           if params.step_adjustment.enabled else NoStepAdjustment())
         self.contacts = ContactSchedule(params)

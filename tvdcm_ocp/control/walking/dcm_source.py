@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 import time
 
-import casadi as ca
 import numpy as np
 
 from tvdcm_ocp.codegen import CompiledKernel
@@ -24,21 +23,9 @@ from tvdcm_ocp.control.walking.late_swing import extended_single_support
 from tvdcm_ocp.control.walking.records import WalkLog
 from tvdcm_ocp.control.walking.replanner import PreviewReplanner
 from tvdcm_ocp.control.walking.variants import PreviewVariant, SupportRows
-from tvdcm_ocp.planning.riccati import riccati_function
+from tvdcm_ocp.planning.mpc_tick import dcm_ahead_function, every_tick_mpc_function, zmp_outside_function
 
-
-WINDOW_ROWS = 11  # omega, omega_dot, the reverse-time DCM (3), its velocity (3), its VRP (3)
-
-
-def window_mpc_function(horizon: int) -> ca.Function:
-    """:func:`~tvdcm_ocp.planning.riccati.riccati_function` with its reference window as one input
-    ``window`` (WINDOW_ROWS, N+1): column-major, that is the (N+1, WINDOW_ROWS) array of the
-    window's samples, written in one piece instead of five."""
-    f = riccati_function(horizon)
-    window = ca.MX.sym("window", WINDOW_ROWS, horizon + 1)
-    rest = [ca.MX.sym(f.name_in(i), f.sparsity_in(i).shape) for i in range(5, f.n_in())]
-    out = f(window[0, :], window[1, :], window[2:5, :], window[5:8, :], window[8:11, :], *rest)
-    return ca.Function("window_mpc", [window, *rest], out, ["window", *f.name_in()[5:]], f.name_out())
+EDGES = 8  # support polygon rows the tick kernel is first built for (two rectangular soles' hull)
 
 
 class SampledPlan:
@@ -58,67 +45,93 @@ class EveryTickMpc:
     """Eq. 19 re-solved every tick on the window starting at plan time tau, from the measured DCM;
     the reference is its solution ``control_period`` [s] ahead (the first input held that long).
     ``mpc_zmp_outside`` [m]: how far the window's ZMP at its sample 1 lies outside the support
-    polygons of the touch-down's plan (the variant's own, where it keeps them)."""
+    polygons of the touch-down's plan (the variant's own, where it keeps them).
 
-    def __init__(self, params: WalkingParams, variant: PreviewVariant, log: WalkLog, control_period: float):
+    The whole step is one compiled call of :func:`~tvdcm_ocp.planning.mpc_tick.every_tick_mpc_function`
+    on buffers this object owns: the plan's samples and polygons are packed into them once per
+    plan, a tick writes tau and the measurement. The kernel is built for ``capacity`` samples
+    (the re-planner's largest preview) and rebuilt larger if a plan ever exceeds it."""
+
+    def __init__(self, params: WalkingParams, variant: PreviewVariant, log: WalkLog, control_period: float,
+                 capacity: int):
         self.variant, self.log, self.control_period = variant, log, control_period
-        self.horizon = params.mpc.horizon
-        self.kernel = CompiledKernel.build(window_mpc_function(params.mpc.horizon), params.codegen)
-        m = params.mpc
-        self.kernel(q=m.vrp_weight, r=m.input_weight, f_pos=m.terminal_dcm_weight, f_vel=m.terminal_dcm_velocity_weight,
-                    dt=params.planner.dt)  # the weights stay in the kernel's input buffers
-        self.window = self.kernel.inputs[0]  # (WINDOW_ROWS, N+1), its transpose C-contiguous: written each tick
+        self.params, self.horizon = params, params.mpc.horizon
         self.support: SupportRows | None = None  # the touch-down plan's polygons (12 ms to build)
         self.mpc_zmp_outside = math.nan
-        self._rows = None  # the plan's (omega, omega_dot, dcm_rk2, dcm_dot_rk2, vrp_rk2) per sample (n, 11)
-        self._version = -1  # the re-planner's plan they were packed from
+        self._version = -1  # the re-planner's plan the buffers were packed from
+        self._build(max(capacity, self.horizon + 1, 2), EDGES)
+
+    def _build(self, capacity: int, edges: int) -> None:
+        p, m = self.params, self.params.mpc
+        self.capacity, self.edges = capacity, edges
+        self.kernel = k = CompiledKernel.build(every_tick_mpc_function(self.horizon, capacity, edges), p.codegen)
+        k(q=m.vrp_weight, r=m.input_weight, f_pos=m.terminal_dcm_weight, f_vel=m.terminal_dcm_velocity_weight,
+          h=self.control_period, dt=p.planner.dt)  # the weights stay in the kernel's input buffers
+        named = dict(zip(k.names_in, k.inputs))  # views of the buffers the compiled call reads
+        self._tau, self._n = named["tau"][0], named["n"][0]
+        self._com, self._com_velocity = named["com"][:, 0], named["com_velocity"][:, 0]
+        self._vrp_command = named["vrp_command"][:, 0]
+        self._plan = named["plan"].T  # (capacity, PLAN_ROWS), C-contiguous: a row per sample
+        self._support = named["support"].T  # (capacity, support_rows(edges))
+        out = k.as_dict()
+        self._reference, self._outside = out["reference"][:, 0], out["zmp_outside"]
+        self._xi, self._xi_dot, self._u0, self._vrp = out["xi"][:, 0], out["xi_dot"][:, 0], out["u"][:, 0], out["vrp"]
+        w = out["window"]
+        self._window_args = (out["s"][0], w[0:1], w[1:2], (w[2:5], w[5:8], w[8:11]))
 
     def installed(self, replanner: PreviewReplanner) -> None:
         if self.variant.support is None:
             self.support = SupportRows(replanner.plan, replanner.preview, 0.0)
 
-    def _window_rows(self, replanner: PreviewReplanner) -> np.ndarray:
-        """The current plan's samples as one (n, 11) array, repacked when the re-planner installs
-        another plan: a window is then two row gathers, not ten."""
-        if self._version != replanner.version:
-            p = replanner.plan
-            rows = np.empty((p.n, WINDOW_ROWS))
-            rows[:, 0], rows[:, 1] = p.omega, p.omega_dot
-            rows[:, 2:5], rows[:, 5:8], rows[:, 8:11] = p.extra["dcm_rk2"], p.extra["dcm_dot_rk2"], p.extra["vrp_rk2"]
-            self._rows, self._version = rows, replanner.version
-            self.kernel.inputs[self.kernel.names_in.index("dt")][...] = p.dt
-        return self._rows
+    def _pack(self, replanner: PreviewReplanner) -> None:
+        """The current plan's samples and polygons into the kernel's buffers (once per plan)."""
+        p = replanner.plan
+        rows = (self.variant.support or self.support)
+        edges = rows.g.shape[1]
+        if p.n > self.capacity or edges > self.edges:  # a moved or longer preview than planned for
+            self._build(max(p.n, self.capacity), max(edges, self.edges))
+        plan, support, e = self._plan, self._support, self.edges
+        plan[:, 0] = math.inf  # past the plan: never at or before tau
+        plan[:p.n, 0], plan[:p.n, 1], plan[:p.n, 2] = p.t, p.omega, p.omega_dot
+        plan[:p.n, 3:6], plan[:p.n, 6:9], plan[:p.n, 9:12] = p.extra["dcm_rk2"], p.extra["dcm_dot_rk2"], p.extra["vrp_rk2"]
+        support[:, :2 * e], support[:, 2 * e:3 * e] = 0.0, 1.0  # padding rows 0 p <= 1, as Polygon.padded
+        support[:p.n, :2 * edges] = rows.g.reshape(p.n, 2 * edges)
+        support[:p.n, 2 * e:2 * e + edges] = rows.h
+        support[:p.n, 3 * e:3 * e + 2] = rows.moment
+        self._n[0] = p.n
+        self._version = replanner.version
 
     def reference(self, replanner: PreviewReplanner, tau: float, m: Measurement, overrun: float = 0.0) -> DcmReference:
         start = time.perf_counter()
-        p, n, rows = replanner.plan, self.horizon, self._window_rows(replanner)
-        s = np.minimum(tau / p.dt + np.arange(n + 1), p.n - 1.0)
-        i = np.minimum(s.astype(int), p.n - 2)
-        w = (s - i)[:, None]
-        W = self.window.T  # (N+1, WINDOW_ROWS): linear between the plan's samples, in the kernel's input
-        np.multiply(1 - w, rows[i], out=W)
-        W += w * rows[i + 1]
-        window = self.window
-        omega, omega_dot, rk2 = window[0:1], window[1:2], (window[2:5], window[5:8], window[8:11])
-        xi, xi_dot = replanner.measured_dcm(m, tau)
-        u, _, _, vrp = self.kernel(xi0=xi, xi_dot0=xi_dot)
-        u0 = u[:, 0]
-        constrained = self.variant.window_input(replanner.plan_start + tau, p, s, omega, omega_dot, rk2, xi, xi_dot,
-                                                vrp)
-        if constrained is not None:
-            u0, vrp = constrained
-        k = np.minimum(np.rint(s[:2]).astype(int), p.n - 1)  # the window's sample 1 leaves the support?
-        true = (self.variant.support or self.support).window(k)
-        self.mpc_zmp_outside = float(true.violation(vrp[:2, :2].T - true.moment_offset)[0])
-        h = self.control_period
-        ref = DcmReference(xi + xi_dot * h + 0.5 * u0 * h * h, xi_dot + u0 * h, float(W[0, 0]), float(W[0, 1]))
+        if self._version != replanner.version:
+            self._pack(replanner)
+        self._tau[0] = tau
+        self._com[:], self._com_velocity[:], self._vrp_command[:] = m.com, m.com_velocity, m.vrp_command
+        self.kernel.evaluate()
+        ref = self._reference.copy()  # the kernel's outputs are overwritten by the next tick
+        s, omega, omega_dot, rk2 = self._window_args
+        constrained = self.variant.window_input(replanner.plan_start + tau, replanner.plan, s, omega, omega_dot, rk2,
+                                                self._xi, self._xi_dot, self._vrp)
+        if constrained is None:
+            self.mpc_zmp_outside = float(self._outside[0, 0])
+        else:
+            ref[:6], self.mpc_zmp_outside = self._constrained(constrained)
         self.log.mpc_wall_time.append(time.perf_counter() - start)  # window, measurement and solve
-        return ref
+        return DcmReference(ref[0:3], ref[3:6], float(ref[6]), float(ref[7]))
+
+    def _constrained(self, constrained) -> tuple[np.ndarray, float]:
+        """The reference and ZMP distance of the variant's constrained window (first input, VRP
+        (3, N+1)), by the same Functions the kernel calls."""
+        u0, vrp = constrained
+        dcm, rate = dcm_ahead_function()(self._xi, self._xi_dot, u0, self.control_period)
+        k = min(int(np.rint(self._window_args[0][1])), int(self._n[0]) - 1)
+        outside = zmp_outside_function(self.edges)(vrp[:2, 1], self._support[k])
+        return np.concatenate([np.asarray(dcm).ravel(), np.asarray(rate).ravel()]), float(outside)
 
 
-def dcm_source(params: WalkingParams, variant: PreviewVariant, log: WalkLog,
-               control_period: float) -> SampledPlan | EveryTickMpc:
-    """The source ``params.replan`` names."""
+def dcm_source(params: WalkingParams, variant: PreviewVariant, log: WalkLog, control_period: float,
+               capacity: int) -> SampledPlan | EveryTickMpc:
+    """The source ``params.replan`` names; ``capacity``: the most samples of the walk's previews."""
     if params.replan == "every_tick":
-        return EveryTickMpc(params, variant, log, control_period)
+        return EveryTickMpc(params, variant, log, control_period, capacity)
     return SampledPlan()

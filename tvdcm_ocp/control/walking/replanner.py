@@ -31,7 +31,8 @@ from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side
 class PreviewReplanner:
     """Owns the compiled planners of a walk (one per preview size, all built before it starts),
     the variant that plans with them, and the current preview: ``plan`` (:class:`Plan`), its
-    footsteps ``preview``, its t = 0 in walk time ``plan_start`` [s] and its ``sampler``."""
+    footsteps ``preview``, its t = 0 in walk time ``plan_start`` [s] and its ``sampler``;
+    ``capacity``: the most samples of the walk's previews as planned (adjusted steps may differ)."""
 
     def __init__(self, footsteps: FootstepPlan, params: WalkingParams, variant: PreviewVariant, log: WalkLog):
         self.params, self.variant, self.log = params, variant, log
@@ -44,9 +45,12 @@ class PreviewReplanner:
         self.plan_start = 0.0
         self.start_state = None  # (com, xi, xi_dot) the current plan started from
         self.version = 0  # counts the plans installed: who keeps numbers of the plan compares it
+        self.capacity = 2  # the most samples of a preview plan of the walk (as planned)
         feet = [footsteps.initial_left, footsteps.initial_right]
         for i in range(len(footsteps.steps) + 1):  # build every kernel the walk needs before it starts
-            self.planner_for(preview(footsteps, i, (feet[0], feet[1]), params.preview_steps))
+            steps = preview(footsteps, i, (feet[0], feet[1]), params.preview_steps)
+            self.planner_for(steps)
+            self.capacity = max(self.capacity, n_samples(steps.duration, params.planner.dt))
             if i < len(footsteps.steps):
                 feet[0 if footsteps.steps[i].side is Side.LEFT else 1] = footsteps.steps[i].pose
 

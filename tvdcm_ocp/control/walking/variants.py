@@ -115,6 +115,7 @@ class ZmpPolygon(PreviewVariant):
             return None
         start = time.perf_counter()
         omega, omega_dot, rk2 = omega.copy(), omega_dot.copy(), tuple(a.copy() for a in rk2)  # kept by the result
+        xi, xi_dot = xi.copy(), xi_dot.copy()  # the tick kernel's outputs, overwritten next tick
         window = MpcWindow(omega[0], omega_dot[0], rk2[0].T, rk2[1].T, rk2[2].T, xi, xi_dot, plan.dt)
         try:
             result = solve_zmp_qp(window, self.params.mpc, constraints, self.params.zmp.options, self.warm)
