@@ -29,9 +29,8 @@ import numpy as np
 from tvdcm_ocp.dynamics.symbolic import dcm_rate
 from tvdcm_ocp.planning.riccati import riccati_function
 
-# plan rows per sample: t, omega, omega_dot, the reverse-time DCM (3), its velocity (3), its VRP (3)
-PLAN_ROWS = 12
-WINDOW_ROWS = PLAN_ROWS - 1  # the window's rows: the plan's without t
+# plan rows per sample: omega, omega_dot, the reverse-time DCM (3), its velocity (3), its VRP (3)
+WINDOW_ROWS = 11
 
 
 def support_rows(edges: int) -> int:
@@ -61,13 +60,11 @@ def zmp_outside_function(edges: int) -> ca.Function:
                        ["outside"])
 
 
-def _column(data: ca.MX, rows: int, index: ca.MX, first: int = 0, count: int | None = None) -> ca.MX:
+def _columns(data: ca.MX, rows: int, index: ca.MX, first: int = 0, count: int | None = None) -> ca.MX:
     """Rows first .. first+count of the columns ``index`` (1, K) of the column-major ``data``
     (rows, C): a symbolic gather (NaN for an index outside the data)."""
     count = rows - first if count is None else count
-    k = index.shape[1]
-    offsets = ca.repmat(ca.DM(np.arange(first, first + count)), 1, k)
-    return data[offsets + rows * ca.repmat(index, count, 1)]
+    return data.get_nz(False, ca.Slice(first, first + count), rows * index)
 
 
 def _truncate(x: ca.MX) -> ca.MX:
@@ -87,9 +84,7 @@ def plan_segment(t: ca.MX, n: ca.MX, tau: ca.MX) -> tuple[ca.MX, ca.MX]:
     """(i, s): tau between samples i and i + 1 of the plan times t (C, 1) (the first n used, the rest
     +inf), s in [0, 1]; (0, 0) before the plan, (n - 2, 1) after it."""
     j = ca.sum1(t <= tau) - 1  # numpy's searchsorted(t, tau, "right") - 1
-    t_j = _column(t.T, 1, j)
-    t_next = _column(t.T, 1, j + 1)
-    t_last = _column(t.T, 1, n - 1)
+    t_j, t_next, t_last = _columns(t, 1, j), _columns(t, 1, j + 1), _columns(t, 1, n - 1)
     inside = (tau - t_j) / (t_next - t_j)
     before, after = tau <= t[0], tau >= t_last
     i = ca.if_else(before, 0, ca.if_else(after, n - 2, j))
@@ -102,8 +97,9 @@ def every_tick_mpc_function(horizon: int, capacity: int, edges: int) -> ca.Funct
     """The walking tick's MPC (module docstring) over a window of ``horizon`` steps, plans of up to
     ``capacity`` samples and support polygons of up to ``edges`` edges.
 
-    Inputs:  plan (PLAN_ROWS, capacity) column k: sample k's (t, omega, omega_dot, dcm_rk2,
-             dcm_dot_rk2, vrp_rk2), t +inf past the n used; support (support_rows(edges), capacity);
+    Inputs:  t (capacity,) the plan's sample times [s], +inf past the n used; plan (WINDOW_ROWS,
+             capacity) column k: sample k's (omega, omega_dot, dcm_rk2, dcm_dot_rk2, vrp_rk2);
+             support (support_rows(edges), capacity) column k: sample k's polygon;
              n samples used; tau plan time [s]; com, com_velocity (3,) [m, m/s]; vrp_command (3,) [m];
              h control period [s]; dt plan period [s]; q, r, f_pos, f_vel (eq. 19's weights).
     Outputs: reference (8,): DCM (3) and its velocity (3) h ahead, omega, omega_dot at the window's
@@ -116,15 +112,15 @@ def every_tick_mpc_function(horizon: int, capacity: int, edges: int) -> ca.Funct
     if int(edges) != edges or edges < 1:
         raise ValueError(f"edges must be an integer >= 1, got {edges}")
     n_w = int(horizon)
-    plan = ca.MX.sym("plan", PLAN_ROWS, capacity)
+    t, plan = ca.MX.sym("t", capacity), ca.MX.sym("plan", WINDOW_ROWS, capacity)
     support = ca.MX.sym("support", support_rows(edges), capacity)
     n, tau, h, dt = (ca.MX.sym(s) for s in ("n", "tau", "h", "dt"))
     com, com_velocity, vrp_command = (ca.MX.sym(s, 3) for s in ("com", "com_velocity", "vrp_command"))
     q, r, f_pos, f_vel = (ca.MX.sym(s) for s in ("q", "r", "f_pos", "f_vel"))
 
     # 1-2. omega at the plan clock, the measured DCM and its velocity
-    i, s = plan_segment(plan[0, :].T, n, tau)
-    w_i, w_next = _column(plan, PLAN_ROWS, i, 1, 2), _column(plan, PLAN_ROWS, i + 1, 1, 2)
+    i, s = plan_segment(t, n, tau)
+    w_i, w_next = _columns(plan, WINDOW_ROWS, i, 0, 2), _columns(plan, WINDOW_ROWS, i + 1, 0, 2)
     omega_now = (1 - s) * w_i + s * w_next  # (2, 1): omega, omega_dot
     xi = com + com_velocity / omega_now[0]  # eq. 6
     known = ca.mmin(ca.fabs(vrp_command) < ca.inf)  # NaN before the first command
@@ -134,8 +130,8 @@ def every_tick_mpc_function(horizon: int, capacity: int, edges: int) -> ca.Funct
     positions = ca.fmin(tau / dt + ca.DM(np.arange(n_w + 1)).T, n - 1.0)  # (1, N+1)
     lower = ca.fmin(_truncate(positions), n - 2)
     w = positions - lower
-    window = (1 - ca.repmat(w, WINDOW_ROWS, 1)) * _column(plan, PLAN_ROWS, lower, 1)
-    window = window + ca.repmat(w, WINDOW_ROWS, 1) * _column(plan, PLAN_ROWS, lower + 1, 1)
+    w = ca.repmat(w, WINDOW_ROWS, 1)
+    window = (1 - w) * _columns(plan, WINDOW_ROWS, lower) + w * _columns(plan, WINDOW_ROWS, lower + 1)
 
     # 4. eq. 19
     u, _, _, vrp = riccati_function(n_w)(window[0, :], window[1, :], window[2:5, :], window[5:8, :],
@@ -143,12 +139,12 @@ def every_tick_mpc_function(horizon: int, capacity: int, edges: int) -> ca.Funct
     # 5. the reference h ahead and the ZMP at the window's sample 1 against the plan's polygon there
     dcm, rate = dcm_ahead_function()(xi, xi_dot, u[:, 0], h)
     nearest = ca.fmin(_round_half_even(positions[0, 1]), n - 1)
-    polygon = _column(support, support_rows(edges), nearest)
+    polygon = _columns(support, support_rows(edges), nearest)
     outside = zmp_outside_function(edges)(vrp[:2, 1], polygon)
     reference = ca.vertcat(dcm, rate, window[0, 0], window[1, 0])
-    names_in = ["plan", "support", "n", "tau", "com", "com_velocity", "vrp_command", "h", "dt", "q", "r", "f_pos",
+    names_in = ["t", "plan", "support", "n", "tau", "com", "com_velocity", "vrp_command", "h", "dt", "q", "r", "f_pos",
                 "f_vel"]
-    return ca.Function("every_tick_mpc", [plan, support, n, tau, com, com_velocity, vrp_command, h, dt, q, r,
+    return ca.Function("every_tick_mpc", [t, plan, support, n, tau, com, com_velocity, vrp_command, h, dt, q, r,
                                           f_pos, f_vel],
                        [reference, outside, xi, xi_dot, u, vrp, positions, window], names_in,
                        ["reference", "zmp_outside", "xi", "xi_dot", "u", "vrp", "s", "window"])

@@ -10,12 +10,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
 import numpy as np
 
-from tvdcm_ocp.codegen import CompiledKernel
+from tvdcm_ocp.codegen import DEFAULT_FLAGS, CompiledKernel
+from tvdcm_ocp.compiled.planner import PLANNER_FLAGS
 from tvdcm_ocp.control.dcm_controller import DcmReference
 from tvdcm_ocp.control.reference import Measurement
 from tvdcm_ocp.control.walking.params import WalkingParams
@@ -64,14 +66,18 @@ class EveryTickMpc:
     def _build(self, capacity: int, edges: int) -> None:
         p, m = self.params, self.params.mpc
         self.capacity, self.edges = capacity, edges
-        self.kernel = k = CompiledKernel.build(every_tick_mpc_function(self.horizon, capacity, edges), p.codegen)
+        options = p.codegen
+        if options.flags == DEFAULT_FLAGS:  # the planner library's (same numbers, 1.5x faster here)
+            options = dataclasses.replace(options, flags=PLANNER_FLAGS)
+        self.kernel = k = CompiledKernel.build(every_tick_mpc_function(self.horizon, capacity, edges), options)
         k(q=m.vrp_weight, r=m.input_weight, f_pos=m.terminal_dcm_weight, f_vel=m.terminal_dcm_velocity_weight,
           h=self.control_period, dt=p.planner.dt)  # the weights stay in the kernel's input buffers
         named = dict(zip(k.names_in, k.inputs))  # views of the buffers the compiled call reads
         self._tau, self._n = named["tau"][0], named["n"][0]
         self._com, self._com_velocity = named["com"][:, 0], named["com_velocity"][:, 0]
         self._vrp_command = named["vrp_command"][:, 0]
-        self._plan = named["plan"].T  # (capacity, PLAN_ROWS), C-contiguous: a row per sample
+        self._t = named["t"][:, 0]
+        self._plan = named["plan"].T  # (capacity, WINDOW_ROWS), C-contiguous: a row per sample
         self._support = named["support"].T  # (capacity, support_rows(edges))
         out = k.as_dict()
         self._reference, self._outside = out["reference"][:, 0], out["zmp_outside"]
@@ -91,9 +97,9 @@ class EveryTickMpc:
         if p.n > self.capacity or edges > self.edges:  # a moved or longer preview than planned for
             self._build(max(p.n, self.capacity), max(edges, self.edges))
         plan, support, e = self._plan, self._support, self.edges
-        plan[:, 0] = math.inf  # past the plan: never at or before tau
-        plan[:p.n, 0], plan[:p.n, 1], plan[:p.n, 2] = p.t, p.omega, p.omega_dot
-        plan[:p.n, 3:6], plan[:p.n, 6:9], plan[:p.n, 9:12] = p.extra["dcm_rk2"], p.extra["dcm_dot_rk2"], p.extra["vrp_rk2"]
+        self._t[:] = math.inf  # past the plan: never at or before tau
+        self._t[:p.n], plan[:p.n, 0], plan[:p.n, 1] = p.t, p.omega, p.omega_dot
+        plan[:p.n, 2:5], plan[:p.n, 5:8], plan[:p.n, 8:11] = p.extra["dcm_rk2"], p.extra["dcm_dot_rk2"], p.extra["vrp_rk2"]
         support[:, :2 * e], support[:, 2 * e:3 * e] = 0.0, 1.0  # padding rows 0 p <= 1, as Polygon.padded
         support[:p.n, :2 * edges] = rows.g.reshape(p.n, 2 * edges)
         support[:p.n, 2 * e:2 * e + edges] = rows.h
