@@ -42,6 +42,17 @@ from tvdcm_ocp.references.terrain import Terrain
 _PHASE_CODE = {GaitPhase.DOUBLE: 0, GaitPhase.SINGLE: 1, GaitPhase.STOP: 2}
 
 
+def _constant(values) -> np.ndarray:
+    a = np.array(values, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+# what a tick logs where nothing varies (the loop copies each into its log): no array built per tick
+_NO_SWING = _constant([math.nan] * 3)
+_STANCE_ROW = {(left, right): _constant([left, right]) for left in (False, True) for right in (False, True)}
+
+
 class ContactSchedule:
     """The contact part of a tick's target: the swing foot's pose, velocity and acceleration, and
     each foot's normal-force bound: ramped down over the double support before its lift-off,
@@ -54,7 +65,7 @@ class ContactSchedule:
 
     def __call__(self, t: float, gait: GaitStateMachine, footsteps: FootstepPlan, swing: SwingTrajectory | None):
         """(limits (2,) [N], foot targets, swing target (3,) [m] (NaN outside a swing), yaws (2,) [rad])."""
-        limits, targets, swing_target = [math.inf, math.inf], {}, np.full(3, np.nan)
+        limits, targets, swing_target = [math.inf, math.inf], {}, _NO_SWING
         yaws = [gait.landed[0].yaw, gait.landed[1].yaw]
         phase_t = gait.phase_time(t)
         if gait.phase is GaitPhase.SINGLE:
@@ -141,12 +152,14 @@ class WalkingController:
         if self.replanner.plan is None or touchdown:
             self.replanner.replan(t, m, tau_before, self.footsteps, gait.step, tuple(gait.landed))
             self.dcm.installed(self.replanner)
+        tau = self.plan_time(t)
         if gait.phase is GaitPhase.SINGLE:
-            moved = self.adjusting(t, m, self.plan_time(t), gait, self.footsteps, self.swing)
+            moved = self.adjusting(t, m, tau, gait, self.footsteps, self.swing)
             if moved is not None:
                 self.footsteps = gait.footsteps = moved[0]
                 self.swing = moved[1]
-        tau, overrun = self.plan_time(t), gait.overrun(t)
+                tau = self.plan_time(t)  # the moved footsteps' timing
+        overrun = gait.overrun(t)
         return self._target(t, self.dcm.reference(self.replanner, tau, m, overrun), tau, overrun)
 
     def _target(self, t: float, dcm: DcmReference, tau: float, overrun: float) -> ControlTarget:
@@ -160,7 +173,7 @@ class WalkingController:
             dcm_plan = extended_single_support(DcmReference(dcm_plan, p.dcm_dot[k], w, wd), overrun).dcm
             dcm_rk2 = extended_single_support(DcmReference(dcm_rk2, p.extra["dcm_dot_rk2"][k], w, wd), overrun).dcm
         info = {"phase": _PHASE_CODE[gait.phase], "step": gait.step, "plan_time": tau,
-                "stance": np.array(gait.stance, dtype=float), "vrp": p.vrp[k], "dcm_plan": dcm_plan,
+                "stance": _STANCE_ROW[gait.stance], "vrp": p.vrp[k], "dcm_plan": dcm_plan,
                 "dcm_rk2": dcm_rk2, "vrp_rk2": p.extra["vrp_rk2"][k],
                 "omega": dcm.omega, "omega_dot": dcm.omega_rate, "swing_target": swing_target,
                 "mpc_zmp_outside": self.dcm.mpc_zmp_outside}
