@@ -85,3 +85,27 @@ def test_convex_hull_drops_interior_and_collinear_points():
     assert np.array_equal(np.roll(hull, -start, axis=0), [[0, 0], [2, 0], [2, 1], [0, 1]])
     x, y = hull.T
     assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) == 2.0  # shoelace: CCW, area 2 x 1
+
+
+def test_a_hull_of_soles_has_at_least_the_inradius_of_its_widest_sole_so_its_lp_check_can_be_skipped():
+    from tvdcm_ocp.planning.support_polygon import inradius
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        soles = [SoleRectangle(tuple(rng.uniform(-0.3, 0.3, 2)), rng.uniform(-np.pi, np.pi), rng.uniform(0.02, 0.15),
+                               rng.uniform(0.02, 0.1)) for _ in range(rng.integers(1, 3))]
+        poly = support_polygon(soles)  # the bound, no LP
+        bound = max(min(s.half_length, s.half_width) for s in soles)
+        assert inradius(poly.normals, poly.offsets) >= bound - 1e-12  # the Chebyshev LP agrees
+        with_lp = polygon_from_vertices(np.vstack([s.vertices() for s in soles]))  # the same polygon
+        np.testing.assert_array_equal(poly.normals, with_lp.normals)
+        np.testing.assert_array_equal(poly.offsets, with_lp.offsets)
+
+
+def test_a_margin_the_sole_bound_cannot_prove_falls_back_to_the_lp():
+    long_thin = [SoleRectangle((0.0, 0.0), 0.0, 0.1, 0.02), SoleRectangle((0.0, 0.2), 0.0, 0.1, 0.02)]
+    poly = support_polygon(long_thin, margin=0.05)  # > the soles' 0.02 m, < the hull's 0.1 m: the LP says so
+    np.testing.assert_allclose(np.sort(poly.vertices, axis=0)[[0, -1]], [[-0.05, 0.03], [0.05, 0.17]], atol=1e-12)
+    with pytest.raises(ConfigError) as err:
+        support_polygon(long_thin, margin=0.2)
+    assert err.value.field == "margin"

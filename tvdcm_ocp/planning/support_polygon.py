@@ -141,11 +141,13 @@ def inradius(normals: np.ndarray, offsets: np.ndarray) -> float:
     return float(res.x[2]) if res.status == 0 else 0.0
 
 
-def polygon_from_vertices(vertices: np.ndarray, margin: float = 0.0) -> Polygon:
+def polygon_from_vertices(vertices: np.ndarray, margin: float = 0.0, inradius_at_least: float = 0.0) -> Polygon:
     """Halfspaces of the convex hull of vertices, each edge moved inward by margin [m].
 
     Raises ConfigError(``support_polygon``) when the hull is degenerate (a segment or a point) and
-    ConfigError(``margin``) when the margin leaves nothing of it.
+    ConfigError(``margin``) when the margin leaves nothing of it. ``inradius_at_least`` [m]: a lower
+    bound of the hull's inradius the caller knows (a sole inside it); when it already passes both
+    checks the Chebyshev LP is skipped (a walking tick that re-plans pays milliseconds for it).
     """
     if not np.isfinite(margin) or margin < 0:
         raise ConfigError("margin", f"must be a non-negative distance, got {margin:g}")
@@ -156,7 +158,8 @@ def polygon_from_vertices(vertices: np.ndarray, margin: float = 0.0) -> Polygon:
     normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)  # outward for a CCW hull
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     offsets = np.sum(normals * hull, axis=1)
-    radius = inradius(normals, offsets)
+    known = inradius_at_least >= MIN_INRADIUS and margin < inradius_at_least - MIN_INRADIUS
+    radius = inradius_at_least if known else inradius(normals, offsets)
     if radius < MIN_INRADIUS:
         raise ConfigError("support_polygon", f"degenerate: inradius {radius:.2e} m < {MIN_INRADIUS:g} m")
     if margin >= radius - MIN_INRADIUS:
@@ -182,7 +185,8 @@ def support_polygon(soles: Sequence[SoleRectangle], margin: float = 0.0) -> Poly
     """Stance sole (one sole) or convex hull of both soles (double support), shrunk by margin [m]."""
     if len(soles) not in (1, 2):
         raise ConfigError("soles", f"need 1 (single support) or 2 (double support) soles, got {len(soles)}")
-    return polygon_from_vertices(np.vstack([s.vertices() for s in soles]), margin)
+    inside = max(min(s.half_length, s.half_width) for s in soles)  # a sole's inradius: the hull holds it
+    return polygon_from_vertices(np.vstack([s.vertices() for s in soles]), margin, inside)
 
 
 # --- adapter to the footstep plan (tvdcm_ocp.references.footsteps) --------------------------------
