@@ -157,9 +157,11 @@ def build_mjcf(robot: Robot, terrain: Terrain, sim: SimConfig | None = None) -> 
             jm = model.joints[j]
             axis = _axis(jm)
             lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
+            # a continuous joint has infinite limits in the Pinocchio model: a hinge without a range
+            limits = (f'range="{lo:.17g} {hi:.17g}" limited="true"' if math.isfinite(lo) and math.isfinite(hi)
+                      else 'limited="false"')
             lines.append(f'{indent}  <joint name="{model.names[j]}" type="hinge" axis="{axis}" '
-                         f'range="{lo:.17g} {hi:.17g}" limited="true" damping="{robot.damping[k]:.17g}" '
-                         f'armature="{model.armature[6 + k]:.17g}"/>')
+                         f'{limits} damping="{robot.damping[k]:.17g}" armature="{model.armature[6 + k]:.17g}"/>')
         for asset, pl in meshes.get(j, []):
             lines.append(f'{indent}  <geom type="mesh" mesh="{asset}" pos="{_f(pl.translation)}" '
                          f'quat="{_f(_quat_wxyz(pl.rotation))}" class="visual"/>')

@@ -1,7 +1,8 @@
 """A :class:`RobotDescription` made into the Pinocchio model both engines share, with the quantities
 that follow from it (computed here, never typed in).
 
-The model has a free-flyer base and one revolute dof per actuated joint; the description's frames
+The model has a free-flyer base and one revolute dof per actuated joint (a continuous joint of the
+URDF is one too, an angle without limits in both engines); the description's frames
 are added, its inertia floor applied and its armature set, so that the MuJoCo model generated from
 it (:mod:`tvdcm_ocp.robot.mjcf`) has the same masses, inertias and kinematics. The reference
 posture is turned about z so that the soles face +x and dropped so that they rest on z = 0.
@@ -12,6 +13,7 @@ from __future__ import annotations
 import difflib
 import fnmatch
 import math
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -108,16 +110,48 @@ def _frame_id(model: pin.Model, name: str, field: str) -> int:
     return model.getFrameId(name)
 
 
-def _build(description: RobotDescription, urdf: Path) -> pin.Model:
+def _continuous_as_revolute(urdf: Path) -> tuple[str, tuple[str, ...]] | None:
+    """The URDF's text with each continuous joint made a revolute one, and those joints' names; None
+    when it has none. Pinocchio models a continuous joint by (cos, sin) (nq 2, nv 1), where every
+    other joint has its angle (nq 1): as a revolute joint it has an angle like the others (and like
+    MuJoCo's hinge), its limits are set to +-inf after the build and it stays unlimited in both
+    engines. Its effort (and velocity) limit is kept; without one its joint group must give one."""
     try:
-        model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+        if b"continuous" not in urdf.read_bytes():  # most URDFs: read by Pinocchio alone
+            return None
+        root = ET.parse(urdf).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ConfigError("robot.urdf", f"cannot read {urdf.name} as XML: {' '.join(str(exc).split())[:200]}") from None
+    joints = [j for j in root.iter("joint") if j.get("type") == "continuous"]
+    if not joints:
+        return None
+    for j in joints:
+        j.set("type", "revolute")
+        limit = j.find("limit")
+        if limit is None:
+            limit = ET.SubElement(j, "limit", effort="0", velocity="0")
+        limit.set("lower", "-3.141592653589793")  # placeholders: the model's limits become +-inf
+        limit.set("upper", "3.141592653589793")
+    return ET.tostring(root, encoding="unicode"), tuple(j.get("name") for j in joints)
+
+
+def _build(description: RobotDescription, urdf: Path) -> pin.Model:
+    continuous = _continuous_as_revolute(urdf)
+    try:
+        if continuous is None:
+            model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+        else:
+            model = pin.buildModelFromXML(continuous[0], pin.JointModelFreeFlyer())
     except (RuntimeError, ValueError) as exc:
         raise ConfigError("robot.urdf", f"Pinocchio cannot read {urdf.name}: {' '.join(str(exc).split())[:200]}") from None
     for j in range(2, model.njoints):
         jm = model.joints[j]
         if jm.nq != 1 or jm.nv != 1 or jm.shortname() not in REVOLUTE:
-            raise ConfigError("robot.urdf", f"joint {model.names[j]} is a {jm.shortname()}; only revolute joints "
-                                            "with limits are supported after the floating base")
+            raise ConfigError("robot.urdf", f"joint {model.names[j]} is a {jm.shortname()}; only revolute and "
+                                            "continuous joints are supported after the floating base")
+    for name in () if continuous is None else continuous[1]:
+        k = model.joints[model.getJointId(name)].idx_q
+        model.lowerPositionLimit[k], model.upperPositionLimit[k] = -math.inf, math.inf
     for i, f in enumerate(description.frames):
         field = f"robot.frames[{i}]"
         if model.existFrame(f.name):
@@ -182,6 +216,8 @@ def _posture(description: RobotDescription, model: pin.Model, srdf: Path | None)
     for j in range(2, model.njoints):
         k = model.joints[j].idx_q
         lo, hi = model.lowerPositionLimit[k], model.upperPositionLimit[k]
+        if lo == -math.inf and hi == math.inf:  # a continuous joint: any angle
+            continue
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             raise ConfigError("robot.urdf", f"joint {model.names[j]} has no finite position limits ({lo}, {hi})")
         if not lo - 1e-9 <= q[k] <= hi + 1e-9:
