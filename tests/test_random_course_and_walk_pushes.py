@@ -14,18 +14,19 @@ from tvdcm_ocp.references.generators import check_on_terrain, walk_footsteps
 from tvdcm_ocp.references.random_course import CourseParams, random_course
 
 SOLE = SoleGeometry(0.105, 0.105, 0.13)
+PARAMS = CourseParams(step_width=0.17)  # Talos's stance (without initial feet, a course needs one)
 
 
 def test_a_course_is_the_same_for_the_same_seed_and_differs_for_another():
-    a, ta = random_course(7, CourseParams(), SOLE)
-    b, tb = random_course(7, CourseParams(), SOLE)
-    c, _ = random_course(8, CourseParams(), SOLE)
+    a, ta = random_course(7, PARAMS, SOLE)
+    b, tb = random_course(7, PARAMS, SOLE)
+    c, _ = random_course(8, PARAMS, SOLE)
     assert a == b and ta == tb
     assert [s.pose for s in a.steps] != [s.pose for s in c.steps]
 
 
 def test_every_foothold_of_100_courses_is_flat_on_one_surface_within_the_drawn_ranges():
-    params = CourseParams()
+    params = PARAMS
     for seed in range(100):
         plan, terrain = random_course(seed, params, SOLE)
         check_on_terrain(plan, terrain, tolerance=1e-12)  # no sole across a block edge

@@ -34,8 +34,10 @@ def _interval(name: str, value: tuple[float, float], low: float, high: float) ->
 class CourseParams:
     """stride [m] and height [m]: ranges drawn uniformly; block_yaw, turn: largest |angle| [rad] of
     a block about its foothold and of the heading change per step; ground_share: probability of a
-    foothold on the ground [-]; margin: block overhang around the sole [m]; step_width [m]; ds, ss:
-    double and single support durations [s]."""
+    foothold on the ground [-]; margin: block overhang around the sole [m]; step_width: lateral
+    distance of the footholds [m] (None: the robot's own, the distance of the initial feet given
+    to :func:`random_course`); ds, ss: double and single support durations [s]. The stride and
+    height defaults are the reference robot's (Talos, leg 0.705 m): scale them for another robot."""
 
     n_steps: int = 8
     stride: tuple[float, float] = (0.20, 0.35)
@@ -44,7 +46,7 @@ class CourseParams:
     turn: float = math.radians(10.0)
     ground_share: float = 0.2
     margin: float = 0.02  # blocks of neighbouring footholds (step_width apart) then just touch
-    step_width: float = 0.17
+    step_width: float | None = None
     ds: float = 0.32
     ss: float = 1.28
 
@@ -63,6 +65,8 @@ class CourseParams:
             raise ConfigError(f"{f}.ground_share", f"must lie in [0, 1], got {self.ground_share}")
         if not 0.0 < self.margin <= 0.2:
             raise ConfigError(f"{f}.margin", f"must lie in (0, 0.2] m, got {self.margin}")
+        if self.step_width is not None and not (math.isfinite(self.step_width) and 0.0 < self.step_width <= 1.0):
+            raise ConfigError(f"{f}.step_width", f"must lie in (0, 1] m, got {self.step_width}")
 
 
 def _block(pose: FootPose, sole: SoleGeometry, yaw: float, height: float, margin: float, name: str) -> Box:
@@ -75,11 +79,19 @@ def random_course(seed: int, params: CourseParams = CourseParams(), sole: SoleGe
                   left: FootPose | None = None, right: FootPose | None = None, friction: float = 0.8,
                   final_hold: float = 0.5) -> tuple[FootstepPlan, Terrain]:
     """A course of ``params.n_steps`` footholds from the feet (left, right) (default: standing at the
-    origin, step_width apart), right foot first; it ends in double support on the last two."""
+    origin, step_width apart), right foot first; it ends in double support on the last two. The
+    footholds are ``params.step_width`` apart across the path, or as far apart as the initial feet
+    where it is None (the robot's stance)."""
     if isinstance(seed, bool) or int(seed) != seed or seed < 0:
         raise ConfigError("footsteps.generator.seed", f"must be a non-negative integer, got {seed!r}")
+    if params.step_width is not None:
+        w = params.step_width / 2
+    elif left is not None and right is not None:
+        w = 0.5 * math.hypot(left.x - right.x, left.y - right.y)
+    else:
+        raise ConfigError("footsteps.generator.step_width", "give the step width [m], or the initial feet (left, "
+                                                           "right) whose distance it then is")
     rng = np.random.default_rng(int(seed))
-    w = params.step_width / 2
     left = left or FootPose(0.0, w, 0.0, 0.0)
     right = right or FootPose(0.0, -w, 0.0, 0.0)
     x, y, heading = 0.5 * (left.x + right.x), 0.5 * (left.y + right.y), 0.5 * (left.yaw + right.yaw)
