@@ -30,6 +30,7 @@ from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
 from tvdcm_ocp.robot.description import RobotDescription
 from tvdcm_ocp.robot.model import Robot, load_robot
+from tvdcm_ocp.robot.models import RobotModels
 from tvdcm_ocp.sim.fall import FallDetector
 from tvdcm_ocp.sim.loop import LoopResult, Push, run_closed_loop
 from tvdcm_ocp.sim.mujoco_sim import Simulator
@@ -96,16 +97,17 @@ def _weight_shift(sec: Section) -> WeightShift:
     return w
 
 
-def parse(config: Section) -> BalanceSpec:
+def parse(config: Section, robots: RobotModels | None = None) -> BalanceSpec:
     """The balance run of a config, everything validated (raises ConfigError). Push maps and other
-    studies over many runs are sweeps (``kind: sweep``) over this config."""
+    studies over many runs are sweeps (``kind: sweep``) over this config; ``robots``: the robot
+    models of the caller's runs (None: built here)."""
     read_header(config, "balance")
     terrain = rc.terrain_config(config.section("terrain"))
     sim, decimation = rc.sim_config(config.section("sim"))
     duration = config.number("duration", 10.0, positive=True, maximum=600.0)
     rc.check_ticks(duration, sim, decimation)  # at least one control tick, at most MAX_TICKS
     description = rc.robot_description(config)
-    defaults = rc.robot_defaults(load_robot(description))  # also checks the description against its URDF
+    defaults = rc.robot_defaults((robots or RobotModels()).get(description))  # also checks the description against its URDF
     base = BalanceSpec(
         duration=duration,
         scenario=config.string("scenario", "stand", choices=SCENARIOS),

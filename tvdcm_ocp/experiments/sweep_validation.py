@@ -3,29 +3,53 @@ runner's own ``parse``, as the CLI would, so a bad case is refused in one line n
 its field, before any case runs.
 
 A planning case costs 0.12 ms of CPU (10^5 cases: ~12 s; 0.34 ms of wall time each under load 10 on
-this project's 2-core machine), a walk case 16 ms (it builds the robot's model); a sweep of
-:data:`BAR_FROM` cases or more shows the validation's progress on a terminal. (Forked processes were measured no faster on this project's shared 2-core machine, so
-the cases are parsed in this process.)
+this project's 2-core machine), a walk case 16 ms; a sweep of :data:`BAR_FROM` cases or more shows
+the validation's progress on a terminal. (Forked processes were measured no faster on this
+project's shared 2-core machine, so the cases are parsed in this process.) The validation owns one
+:class:`~tvdcm_ocp.robot.models.RobotModels`: the runners whose ``parse`` takes ``robots`` (walk,
+balance) get each robot's model built once for all the cases, not once per case.
 """
 
 from __future__ import annotations
 
 import importlib
+import inspect
 import json
 import sys
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 from tvdcm_ocp.errors import ConfigError
 from tvdcm_ocp.experiments.registry import EXPERIMENTS, read_header
 from tvdcm_ocp.experiments.schema import Section
 from tvdcm_ocp.experiments.sweep_axes import Case
 
+if TYPE_CHECKING:
+    from tvdcm_ocp.robot.models import RobotModels
+
 BAR_FROM = 200  # cases: a sweep this large shows its validation's progress
 
 
-def validate_case(kind: str, case: Case) -> None:
-    """Parse one case as its runner would. Raises ConfigError("case <i> (<axes>): <field>", reason)."""
+def _parser(kind: str, robots: RobotModels | None = None):
+    """The runner's ``parse(config)``, None without one. A runner whose parse takes ``robots`` gets
+    ``robots`` (None: models of its own, shared by every case this parser parses). Robot models are
+    imported only for such runners: a planning sweep never loads Pinocchio."""
     parse = getattr(importlib.import_module(EXPERIMENTS[kind]), "parse", None)
+    if parse is None or "robots" not in inspect.signature(parse).parameters:
+        return parse
+    if robots is None:
+        from tvdcm_ocp.robot.models import RobotModels
+
+        robots = RobotModels()
+    return lambda sec: parse(sec, robots=robots)
+
+
+def validate_case(kind: str, case: Case, robots: RobotModels | None = None) -> None:
+    """Parse one case as its runner would; ``robots``: the models shared with other cases (None:
+    built for this case). Raises ConfigError("case <i> (<axes>): <field>", reason)."""
+    _validate(_parser(kind, robots), case)
+
+
+def _validate(parse, case: Case) -> None:
     if parse is None:
         return
     try:
@@ -45,8 +69,9 @@ def validate_cases(kind: str, cases: Sequence[Case], quiet: bool = False) -> Non
     """
     from tqdm import tqdm
 
+    parse = _parser(kind)  # one model per robot for the whole sweep
     with tqdm(total=len(cases), unit="case", desc="validating", file=sys.stderr, mininterval=0.5,
               disable=quiet or len(cases) < BAR_FROM or not sys.stderr.isatty(), dynamic_ncols=True) as bar:
         for case in cases:
-            validate_case(kind, case)
+            _validate(parse, case)
             bar.update(1)

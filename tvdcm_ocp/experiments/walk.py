@@ -28,7 +28,7 @@ from tvdcm_ocp.experiments.schema import Section, check_name
 from tvdcm_ocp.experiments.timing import PhaseClock
 from tvdcm_ocp.experiments.video import VideoConfig
 from tvdcm_ocp.experiments.walk_config import walk_setup
-from tvdcm_ocp.robot.model import load_robot
+from tvdcm_ocp.robot.models import RobotModels
 from tvdcm_ocp.sim.walking import WalkSetup
 
 _RESERVED = ("name", "kind", "description", "variants", "video")
@@ -66,11 +66,14 @@ def _video_config(sec: Section) -> VideoConfig:
     return v
 
 
-def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], VideoConfig]:
-    """The base walk, the (name, walk) variants and the video settings; everything validated."""
+def parse(config: Section, robots: RobotModels | None = None) -> tuple[WalkSetup, list[tuple[str, WalkSetup]],
+                                                                       VideoConfig]:
+    """The base walk, the (name, walk) variants and the video settings; everything validated.
+    ``robots``: the robot models of the caller's runs (None: built here, once for the variants too)."""
     read_header(config, "walk")
+    robots = robots or RobotModels()
     base_data = {k: v for k, v in config.data.items() if k not in _RESERVED}
-    setup = walk_setup(config)
+    setup = walk_setup(config, robots)
     check_ticks(setup.duration, setup.sim, setup.control_decimation, "footsteps")
     video = _video_config(config.section("video"))
     variants = []
@@ -82,7 +85,7 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
             raise ConfigError(v._field(bad[0]), "cannot be overridden in a variant")
         sec = Section(_merge(base_data, overrides), v.path)
         try:
-            variants.append((name, walk_setup(sec)))
+            variants.append((name, walk_setup(sec, robots)))
         except ConfigError as exc:  # the field of the merged config, told as the variant's
             field = exc.field if exc.field.startswith(v.path) else f"{v.path}.{exc.field}"
             raise ConfigError(field, f"(variant {name!r}) {exc.reason}") from None
@@ -158,8 +161,8 @@ def _phases(clock: PhaseClock, result) -> dict:
 
 
 def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions,
-            logs: dict | None = None, film: dict | None = None) -> dict:
-    """One walk into out_dir. ``film``: where its video goes, {"path": mp4 or None (keep the states
+            logs: dict | None = None, film: dict | None = None, robots: RobotModels | None = None) -> dict:
+    """One walk into out_dir; its robot from ``robots`` (None: built here). ``film``: where its video goes, {"path": mp4 or None (keep the states
     for a video beside a later run), "beside": a Panel of an earlier run, "caption": its title,
     "films": a dict receiving the recorder under ``label``}; None: out_dir/walk.mp4."""
     clock = PhaseClock()  # the run's phases into timing.json (wall and CPU)
@@ -175,7 +178,7 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
             print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
 
     with clock.phase("robot"):
-        robot = load_robot(setup.robot)
+        robot = (robots or RobotModels()).get(setup.robot)
     film = {"path": out_dir / "walk.mp4", **(film or {})}
     recorder = None
     replay = options.video and video.replay  # --no-video: neither (sweep cases run without either)
@@ -256,7 +259,8 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     from tvdcm_ocp.experiments import walk_plots
     from tvdcm_ocp.experiments.video import Panel
 
-    setup, variants, video = parse(config)
+    robots = RobotModels()  # the base walk's and its variants' robots, each built once
+    setup, variants, video = parse(config, robots)
     out_dir = Path(out_dir)
     name = config.data.get("name", "walk")
     logs: dict = {}
@@ -265,7 +269,7 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     films: dict = {}
     first = {"path": None, "later": f"../walk.mp4 shows it beside {variants[0][0]}" if variants else "",
              "films": films} if side_by_side else None
-    main = run_one(setup, out_dir, name, video, options, logs, first)
+    main = run_one(setup, out_dir, name, video, options, logs, first, robots)
     rows = {"base": _summary(main)}
     for k, (vname, vsetup) in enumerate(variants):
         label = f"{name}/{vname}"
@@ -274,7 +278,7 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
             base = films[name]
             film, where = video, {"path": out_dir / "walk.mp4", "caption": vname,
                                   "beside": Panel(base.model, base.states, name)}
-        rows[vname] = _summary(run_one(vsetup, out_dir / vname, label, film, options, logs, where))
+        rows[vname] = _summary(run_one(vsetup, out_dir / vname, label, film, options, logs, where, robots))
     if variants:
         write_json(out_dir / "comparison.json", rounded(rows))
         save_figure(walk_plots.comparison_figure(rows, f"{name}: the walk and its variants", {"base": name}),

@@ -42,7 +42,8 @@ from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.references.generators import check_on_terrain, on_terrain, stair_terrain, terrain_for, translated
 from tvdcm_ocp.robot.model_error import ModelError
 from tvdcm_ocp.sim.sensing import SensorNoise
-from tvdcm_ocp.robot.model import Robot, load_robot
+from tvdcm_ocp.robot.model import Robot
+from tvdcm_ocp.robot.models import RobotModels
 from tvdcm_ocp.sim.walking import WalkSetup, standing_feet
 
 
@@ -233,11 +234,12 @@ def _model_error(sec: Section) -> ModelError:
     return error
 
 
-def walk_setup(config: Section) -> WalkSetup:
+def walk_setup(config: Section, robots: RobotModels | None = None) -> WalkSetup:
     """Parse every walk section (the header is read by the caller); ConfigError names the field.
-    The robot of the ``robot:`` section gives the stance, the sole and the leg geometry."""
+    The robot of the ``robot:`` section gives the stance, the sole and the leg geometry; its model
+    comes from ``robots`` (the caller's, shared by its runs; None: built for this call)."""
     description = rc.robot_description(config)
-    robot = load_robot(description)
+    robot = (robots or RobotModels()).get(description)
     defaults = rc.robot_defaults(robot)
     config.data = _robot_defaults(config.data, robot)
     terrain = rc.terrain_config(config.section("terrain"))
@@ -245,7 +247,7 @@ def walk_setup(config: Section) -> WalkSetup:
     gen = fs_sec.data.get("generator") if isinstance(fs_sec.data, dict) else None
     heights_given = isinstance(gen, dict) and any(k in gen for k in ("heights", "rise"))
     if is_random_course(fs_sec.data):  # the footsteps and the blocks come from one seeded draw
-        footsteps, terrain = course_from_config(fs_sec, terrain, *standing_feet(robot))
+        footsteps, terrain = course_from_config(fs_sec, terrain, *standing_feet(robot), defaults.similarity.length)
     else:
         _check_step_width(gen, robot)
         footsteps = _place(footsteps_from_config(fs_sec), robot, gen is not None)
