@@ -151,6 +151,60 @@ def build_library(name: str, parts: Mapping, write_sources: Callable[[Path], Seq
                      compile_seconds=seconds, key=key)
 
 
+def compile_keyed(name: str, parts: Mapping, make: Callable[[], ca.Function],
+                  options: CodegenOptions = CodegenOptions()) -> tuple[ca.Function, BuildInfo]:
+    """:func:`compile_function` of ``make()``, cached under a key known before the graph exists.
+
+    ``parts`` describes the Function completely: its sizes and constants and the
+    :func:`~tvdcm_ocp.codegen.cache.sources_digest` of the code that builds its graph (the key adds
+    the compiler, the flags and the CasADi version, :func:`~tvdcm_ocp.codegen.cache.inputs_key`). On
+    a hit the library is loaded and ``make`` never runs: a large graph costs more to build and to
+    print as C (0.5 s for the whole-body QP's assembly) than its library takes to load. On a miss
+    ``make()`` (a Function named ``name``) is generated, compiled and recorded under that key.
+    """
+    if options.mode == "vm":
+        return make(), BuildInfo(name, "vm")
+    compiler = resolve_compiler(options.compiler)
+    if compiler is None:
+        _warn_no_compiler(options)
+        return make(), BuildInfo(name, "vm")
+    key = inputs_key({"keyed": name, **parts}, compiler_identity(compiler),
+                     options.flags + ("--link",) + options.link_flags)
+    folder = private_folder(options.cache_dir or default_cache_dir(), f"{name}-{key}")
+    source, library, meta = folder / f"{name}.c", folder / f"{name}.so", folder / "meta.json"
+    loaded = _load(name, library, _recorded_digest(meta))
+    info = dict(name=name, mode="compiled", library=library, source=source, key=key)
+    if loaded is not None:
+        return loaded, BuildInfo(built=False, source_bytes=source.stat().st_size if source.is_file() else 0, **info)
+    function = make()
+    if function.name() != name:
+        raise CodegenError(f"compile_keyed({name!r}): make() returned a Function named {function.name()!r}")
+    source_text = generate_c(function)
+    unsupported = re.search(r"#error Code generation not supported for (\w+)", source_text)
+    if unsupported:
+        raise CodegenError(f"{name}: CasADi cannot generate C for {unsupported.group(1)} "
+                           "(evaluate it with mode 'vm')")
+    try:
+        tmp_src = source.with_name(f".{source.name}.{os.getpid()}.tmp")
+        tmp_src.write_text(source_text)
+        os.replace(tmp_src, source)
+    except OSError as exc:
+        raise CodegenError(f"cannot write generated code under {folder}: {exc}") from None
+    start = time.perf_counter()
+    compile_shared(compiler, options.flags, source, library, options.link_flags)
+    seconds = time.perf_counter() - start
+    record = {"function": name, "sha256": file_digest(library), "compiler": compiler_identity(compiler),
+              "flags": list(options.flags), "link_flags": list(options.link_flags), "casadi": ca.__version__,
+              "compile_seconds": seconds, "parts": json.loads(json.dumps(parts, default=str))}
+    tmp_meta = meta.with_name(f".meta.{os.getpid()}.tmp")
+    tmp_meta.write_text(json.dumps(record, indent=1))
+    os.replace(tmp_meta, meta)
+    loaded = _load(name, library, record["sha256"])
+    if loaded is None:
+        raise CodegenError(f"compiled {library} but casadi.external could not load {name!r} from it")
+    return loaded, BuildInfo(built=True, compile_seconds=seconds, source_bytes=len(source_text.encode()), **info)
+
+
 def compile_function(
     function: ca.Function, options: CodegenOptions = CodegenOptions()
 ) -> tuple[ca.Function, BuildInfo]:

@@ -8,6 +8,8 @@ For DAQP it returns the least-distance form (H = I), whose factor the assembly c
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pinocchio as pin
 
@@ -24,24 +26,30 @@ _KERNELS: dict = {}  # assembly and product Functions per robot structure and co
 
 
 def _kernels(terms: RobotTerms, model, nu: int, ldp: bool, options):
-    """(assembly, build info, rows product) compiled once per process for this structure: the
-    graphs and the cache lookup cost ~1 s."""
-    from tvdcm_ocp.codegen.build import compile_function
+    """(assembly, build info, rows product) compiled once per process for this structure. The
+    libraries are found by what the graphs are made of (sizes, supports, sole corners, the mass
+    matrix pattern, assembly.py's source): building the graphs and printing them as C to find
+    them cost 0.5 s a process, loading them a few ms."""
+    from tvdcm_ocp.codegen.build import compile_keyed
+    from tvdcm_ocp.codegen.cache import sources_digest
 
     supports = tuple(tuple(asm.supporting_dofs(model, fid)) for fid in terms.frame_ids)
     pattern = asm.mass_matrix_pattern(model)
-    key = (terms.nv, nu, supports, terms.corners_local.tobytes(), tuple(pattern.get_triplet()[0]),
-           tuple(pattern.get_triplet()[1]), ldp, options)
+    rows, cols = (list(map(int, v)) for v in pattern.get_triplet())
+    parts = {"nv": terms.nv, "nu": nu, "supports": supports, "corners": terms.corners_local.tolist(),
+             "mass_matrix_pattern": [rows, cols], "ldp": ldp, "generator": sources_digest([asm.__file__])}
+    key = (json.dumps(parts, sort_keys=True), options)
     if key not in _KERNELS:
-        function = asm.assembly_function(terms.nv, nu, [list(s) for s in supports], terms.corners_local,
-                                         pattern, ldp=ldp)
-        compiled, info = compile_function(function, options)
-        a_pattern = function.sparsity_out("A")
+        name = "wbc_assembly_ldp" if ldp else "wbc_assembly"
+        compiled, info = compile_keyed(name, parts, lambda: asm.assembly_function(
+            terms.nv, nu, [list(s) for s in supports], terms.corners_local, pattern, ldp=ldp), options)
+        a_pattern = compiled.sparsity_out("A")
         # the feasibility check's product A x also gives the torques (least-distance: and the QP's x)
-        product = asm.product_function(a_pattern, nu, function.sparsity_out(0),
-                                       asm.elimination_order(terms.nv, terms.nv + terms.nf)) if ldp \
-            else asm.product_function(a_pattern, nu)
-        _KERNELS[key] = (compiled, info, compile_function(product, options)[0])
+        order = asm.elimination_order(terms.nv, terms.nv + terms.nf) if ldp else None
+        product_parts = {"of": info.key or name, "nu": nu, "ldp": ldp, "generator": parts["generator"]}
+        product, _ = compile_keyed("wbc_rows", product_parts, lambda: asm.product_function(
+            a_pattern, nu, compiled.sparsity_out(0), order) if ldp else asm.product_function(a_pattern, nu), options)
+        _KERNELS[key] = (compiled, info, product)
     return _KERNELS[key]
 
 
