@@ -17,6 +17,11 @@ simulated time (the floor any walk pays), and the walk's own ``mj_step`` time. R
 (every case once, then again) so that a change of the machine's load hits all cases alike; the
 load average is recorded before and after each run. Medians and p90 over the repeats.
 
+Each process runs as a user's Python does, byte-code cached (``PYTHONDONTWRITEBYTECODE`` is dropped
+from its environment: a sandbox that sets it recompiles the package at every start). The figures
+are drawn in a child process where a core is spare (``figure_jobs``), else inline: ``figures`` is
+the time the walk waited for them (``figures_drawn``: the drawing's own wall and CPU, and where).
+
 Writes results/bench/walk.json. Usage: python scripts/bench_walk.py [--repeats 3] [--video-repeats 1]
 (12 min with the defaults on the shared 2-core machine at load 5-12).
 """
@@ -74,6 +79,7 @@ def _walk_phases(results: Path) -> dict:
     wall: dict[str, float] = {}
     planning: dict[str, float] = {}
     cpu: dict[str, float] = {}
+    drawn = {"wall_s": 0.0, "cpu_s": 0.0, "where": []}
     total, simulated, walks = 0.0, 0.0, 0
     for path in sorted(results.rglob("timing.json")):
         phases = json.loads(path.read_text()).get("phases")
@@ -88,15 +94,19 @@ def _walk_phases(results: Path) -> dict:
             cpu[k] = cpu.get(k, 0.0) + v
         for k, v in phases.get("within_control_reference_s", {}).items():
             planning[k] = planning.get(k, 0.0) + v
+        d = phases.get("figures_drawn", {})
+        drawn["wall_s"] += d.get("wall_s", 0.0)
+        drawn["cpu_s"] += d.get("cpu_s", 0.0)
+        drawn["where"].append(d.get("where", "inline"))
     return {"walks": walks, "walks_wall_s": total, "simulated_s": simulated, "phases_s": wall, "phases_cpu_s": cpu,
-            "planning_within_control_reference_s": planning}
+            "planning_within_control_reference_s": planning, "figures_drawn": drawn}
 
 
 def run_process(config: Path, results: Path, video: bool) -> dict:
     """One ``tvdcm run`` as a process: wall, CPU (its own and its children's), load, phases."""
     cmd = [sys.executable, "-m", "tvdcm_ocp.experiments.cli", "run", str(config), "--results", str(results),
            "--quiet"] + ([] if video else ["--no-video"])
-    env = dict(os.environ)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}  # as a user's Python runs
     if video:
         env.setdefault("MUJOCO_GL", "egl")
     load_before = os.getloadavg()
@@ -165,6 +175,11 @@ def summarise(runs: list[dict], floors: list[float]) -> dict:
            "metrics_and_figures_s": _summary(post),
            "metrics_and_figures_share_of_walks": _summary([p / r["walks_wall_s"] for p, r in zip(post, runs)]),
            "metrics_and_figures_share_of_process": _summary([p / r["process_wall_s"] for p, r in zip(post, runs)]),
+           "post_run_s": _summary([sum(r["phases_s"].get(k, 0.0) for k in ("metrics", "figures", "write_log", "replay"))
+                                   for r in runs]),
+           "figures_drawn_wall_s": _summary([r["figures_drawn"]["wall_s"] for r in runs]),
+           "figures_drawn_cpu_s": _summary([r["figures_drawn"]["cpu_s"] for r in runs]),
+           "figures_drawn_where": sorted({w for r in runs for w in r["figures_drawn"]["where"]}),
            "phases_s": phases, "phases_share_of_process": share,
            "phases_cpu_s": {k: _summary([r["phases_cpu_s"].get(k, 0.0) for r in runs])
                             for k in dict.fromkeys(k for r in runs for k in r["phases_cpu_s"])},

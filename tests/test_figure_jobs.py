@@ -71,9 +71,9 @@ def test_a_job_may_call_only_a_plot_module():
 
 def test_the_child_is_started_only_where_a_core_is_spare(monkeypatch):
     monkeypatch.setattr(figure_jobs.os, "sched_getaffinity", lambda pid: {0, 1})
-    monkeypatch.setattr(figure_jobs.os, "getloadavg", lambda: (0.9, 0.0, 0.0))
+    monkeypatch.setattr(figure_jobs.os, "getloadavg", lambda: (1.5, 0.0, 0.0))  # back-to-back walks
     assert figure_jobs.spare_core()
-    monkeypatch.setattr(figure_jobs.os, "getloadavg", lambda: (1.0, 0.0, 0.0))  # one core busy elsewhere
+    monkeypatch.setattr(figure_jobs.os, "getloadavg", lambda: (1.6, 0.0, 0.0))  # the other core mostly busy
     assert not figure_jobs.spare_core()
     assert isinstance(figure_jobs.figure_renderer(), InlineFigures)
     monkeypatch.setattr(figure_jobs.os, "sched_getaffinity", lambda pid: {0})

@@ -147,11 +147,13 @@ class FigureProcess:
 
 
 def spare_core() -> bool:
-    """Whether a core of this process's is idle beside the one it runs on: at least two, and the
-    machine's load (1-minute average of runnable processes) below their number less one. On a busy
-    machine a child only adds its own start (an interpreter, numpy, matplotlib) to the queue."""
+    """Whether a core is idle beside the one this process runs on: at least two cores, and the
+    machine's load (1-minute average of runnable processes, which counts a walk that just ended
+    and this one) at most their number less a half: walks run back to back on 2 cores load them
+    ~1.2. On a busy machine a child only adds its own start (an interpreter, numpy, matplotlib:
+    0.5 s of CPU) to the queue."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return cores >= 2 and os.getloadavg()[0] < cores - 1
+    return cores >= 2 and os.getloadavg()[0] <= cores - 0.5
 
 
 def figure_renderer(enabled: bool = True):
