@@ -164,6 +164,7 @@ class WalkingController:
 
     def _target(self, t: float, dcm: DcmReference, tau: float, overrun: float) -> ControlTarget:
         gait, p = self.gait, self.replanner.plan
+        stance = gait.stance
         limits, targets, swing_target, yaws = self.contacts(t, gait, self.footsteps, self.swing)
         R = yaw_matrix(mean_yaw(*yaws))
         k = min(int(round(tau / p.dt)), p.n - 1)
@@ -173,8 +174,8 @@ class WalkingController:
             dcm_plan = extended_single_support(DcmReference(dcm_plan, p.dcm_dot[k], w, wd), overrun).dcm
             dcm_rk2 = extended_single_support(DcmReference(dcm_rk2, p.extra["dcm_dot_rk2"][k], w, wd), overrun).dcm
         info = {"phase": _PHASE_CODE[gait.phase], "step": gait.step, "plan_time": tau,
-                "stance": _STANCE_ROW[gait.stance], "vrp": p.vrp[k], "dcm_plan": dcm_plan,
+                "stance": _STANCE_ROW[stance], "vrp": p.vrp[k], "dcm_plan": dcm_plan,
                 "dcm_rk2": dcm_rk2, "vrp_rk2": p.extra["vrp_rk2"][k],
                 "omega": dcm.omega, "omega_dot": dcm.omega_rate, "swing_target": swing_target,
                 "mpc_zmp_outside": self.dcm.mpc_zmp_outside}
-        return ControlTarget(dcm, gait.stance, targets, R, R, (limits[0], limits[1]), info)
+        return ControlTarget(dcm, stance, targets, R, R, (limits[0], limits[1]), info)
