@@ -128,6 +128,7 @@ def worker(args) -> None:
     print("RESULT " + json.dumps(out))
 
 
+WALK_PHASES = {0: "double_support", 1: "single_support", 2: "final_stand"}  # the walk log's ref_phase codes
 WALK_STEPS = 3  # footsteps of the walking variant's Fig. 6 walk (up the first block and onto the second)
 
 
@@ -155,7 +156,7 @@ def walk_worker(args) -> None:
         "module": str(Path(tvdcm_ocp.__file__).parent), "stages": {k: log[k].tolist() for k in STAGES if k in log},
         "sim_time": run.sim_time, "loop_wall_s": run.wall_time, "loop_cpu_s": run.cpu_time,
         "physics_ms_per_step": run.physics_time / steps * 1e3, "blas_threads_in_loop": [],
-        "mpc_ms": float(np.median(result.controller.mpc_wall_time) * 1e3),
+        "mpc_ms": float(np.median(result.controller.mpc_wall_time) * 1e3), "phase": log["ref_phase"].tolist(),
         "behaviour": {"survived": run.survived, "outcome": run.outcome}}))
 
 
@@ -248,6 +249,12 @@ def summarize(name: str, runs: list[dict], duration: float) -> dict:
     out["behaviour_same_every_round"] = all(r["behaviour"] == runs[0]["behaviour"] for r in runs)
     if "mpc_ms" in runs[0]:
         out["mpc_ms"] = float(np.median([r["mpc_ms"] for r in runs]))
+    if "phase" in runs[0]:  # the walk's ticks by gait phase: the final stand is the balance loop's task
+        phase = np.concatenate([np.asarray(r["phase"]) for r in runs])
+        out["median_ms_by_phase"] = {
+            name: {"ticks": int((phase == code).sum()),
+                   **{STAGE_NAMES[k]: float(np.median(v[phase == code])) for k, v in stages.items()}}
+            for code, name in WALK_PHASES.items() if (phase == code).any()}
     return out
 
 
@@ -320,7 +327,10 @@ def main() -> int:
                 "full_tick": ratio, "p90": walk["p90_ms"]["full_tick"] / best["p90_ms"]["full_tick"],
                 "by_stage": {k: walk["median_ms"][k] / best["median_ms"][k] for k in walk["median_ms"]
                              if k in best["median_ms"] and best["median_ms"][k] > 0},
-                "every_tick_mpc_ms_median": walk.get("mpc_ms")}
+                "every_tick_mpc_ms_median": walk.get("mpc_ms"),
+                "final_stand_full_tick": (walk["median_ms_by_phase"]["final_stand"]["full_tick"]
+                                          / best["median_ms"]["full_tick"]
+                                          if "final_stand" in walk.get("median_ms_by_phase", {}) else None)}
             out["meets_targets"]["walking_over_balance_tick"] = ratio <= TARGETS["walking_over_balance_tick"]
         if "baseline" in variants:
             base = variants["baseline"]

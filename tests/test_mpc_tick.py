@@ -20,7 +20,7 @@ from tvdcm_ocp.planning import PlannerParams
 from tvdcm_ocp.planning.mpc import solve_mpc
 from tvdcm_ocp.planning.mpc_problem import MpcParams, MpcWindow
 from tvdcm_ocp.planning.mpc_tick import (WINDOW_ROWS, _round_half_even, _truncate, dcm_ahead_function,
-                                         every_tick_mpc_function, support_rows, zmp_outside_function)
+                                         every_tick_mpc_function, plan_segment, support_rows, zmp_outside_function)
 from tvdcm_ocp.references.generators import walk_footsteps
 
 N, DT, EDGES, PAD = 30, 0.01, 8, 7  # window, plan period [s], polygon rows, spare samples in the kernel
@@ -179,3 +179,22 @@ def test_a_plan_longer_than_the_kernel_rebuilds_it_and_gives_the_same_reference(
         assert (a.omega, a.omega_rate) == (b.omega, b.omega_rate)
         assert walker.dcm.mpc_zmp_outside == small.mpc_zmp_outside
     assert small.capacity == walker.plan.n
+
+
+def test_the_segment_is_the_samplers_searchsorted_rule_on_and_between_the_grid_points():
+    t_sym, n_sym, tau_sym, dt_sym = ca.MX.sym("t", PLAN.n + PAD), ca.MX.sym("n"), ca.MX.sym("tau"), ca.MX.sym("dt")
+    f = ca.Function("segment", [t_sym, n_sym, tau_sym, dt_sym], list(plan_segment(t_sym, n_sym, tau_sym, dt_sym)))
+    t = np.concatenate([PLAN.t, np.full(PAD, np.inf)])
+    grid = PLAN.t
+    taus = np.concatenate([grid, np.nextafter(grid, -np.inf), np.nextafter(grid, np.inf), grid + 0.5 * DT,
+                           [-0.3, -1e-12, grid[-1] + 1e-12, grid[-1] + 2.0]])
+    for tau in taus:
+        i, s = (float(o) for o in f(t, PLAN.n, tau, DT))
+        if tau <= grid[0]:
+            want = (0, 0.0)
+        elif tau >= grid[-1]:
+            want = (PLAN.n - 2, 1.0)
+        else:  # PlanSampler._segment
+            j = int(np.searchsorted(grid, tau, side="right") - 1)
+            want = (j, (tau - grid[j]) / (grid[j + 1] - grid[j]))
+        assert (i, s) == want, tau

@@ -80,10 +80,13 @@ def _round_half_even(x: ca.MX) -> ca.MX:
     return low + ca.if_else(frac > 0.5, 1, ca.if_else(frac < 0.5, 0, ca.if_else(odd, 1, 0)))
 
 
-def plan_segment(t: ca.MX, n: ca.MX, tau: ca.MX) -> tuple[ca.MX, ca.MX]:
-    """(i, s): tau between samples i and i + 1 of the plan times t (C, 1) (the first n used, the rest
-    +inf), s in [0, 1]; (0, 0) before the plan, (n - 2, 1) after it."""
-    j = ca.sum1(t <= tau) - 1  # numpy's searchsorted(t, tau, "right") - 1
+def plan_segment(t: ca.MX, n: ca.MX, tau: ca.MX, dt: ca.MX) -> tuple[ca.MX, ca.MX]:
+    """(i, s): tau between samples i and i + 1 of the plan times t (C, 1) (the first n used), s in
+    [0, 1]; (0, 0) before the plan, (n - 2, 1) after it. i is numpy's searchsorted(t, tau, "right") - 1
+    for times on the plan grid t_k = k dt (to within a sample: the guess floor(tau / dt) is corrected
+    by one sample either way), read from three samples instead of a pass over the plan."""
+    guess = ca.fmin(ca.fmax(ca.floor(tau / dt), 0), n - 2)
+    j = guess - (_columns(t, 1, guess) > tau) + (_columns(t, 1, guess + 1) <= tau)
     t_j, t_next, t_last = _columns(t, 1, j), _columns(t, 1, j + 1), _columns(t, 1, n - 1)
     inside = (tau - t_j) / (t_next - t_j)
     before, after = tau <= t[0], tau >= t_last
@@ -119,7 +122,7 @@ def every_tick_mpc_function(horizon: int, capacity: int, edges: int) -> ca.Funct
     q, r, f_pos, f_vel = (ca.MX.sym(s) for s in ("q", "r", "f_pos", "f_vel"))
 
     # 1-2. omega at the plan clock, the measured DCM and its velocity
-    i, s = plan_segment(t, n, tau)
+    i, s = plan_segment(t, n, tau, dt)
     w_i, w_next = _columns(plan, WINDOW_ROWS, i, 0, 2), _columns(plan, WINDOW_ROWS, i + 1, 0, 2)
     omega_now = (1 - s) * w_i + s * w_next  # (2, 1): omega, omega_dot
     xi = com + com_velocity / omega_now[0]  # eq. 6
