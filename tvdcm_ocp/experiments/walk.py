@@ -29,7 +29,7 @@ from tvdcm_ocp.experiments.schema import Section, check_name
 from tvdcm_ocp.experiments.timing import PhaseClock
 from tvdcm_ocp.experiments.video import VideoConfig
 from tvdcm_ocp.experiments.walk_config import walk_setup
-from tvdcm_ocp.robot.model import load_robot
+from tvdcm_ocp.robot.models import RobotModels
 from tvdcm_ocp.sim.walking import WalkSetup
 
 _RESERVED = ("name", "kind", "description", "variants", "video")
@@ -68,11 +68,14 @@ def _video_config(sec: Section) -> VideoConfig:
     return v
 
 
-def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], VideoConfig]:
-    """The base walk, the (name, walk) variants and the video settings; everything validated."""
+def parse(config: Section, robots: RobotModels | None = None) -> tuple[WalkSetup, list[tuple[str, WalkSetup]],
+                                                                       VideoConfig]:
+    """The base walk, the (name, walk) variants and the video settings; everything validated.
+    ``robots``: the robot models of the caller's runs (None: built here, once for the variants too)."""
     read_header(config, "walk")
+    robots = robots or RobotModels()
     base_data = {k: v for k, v in config.data.items() if k not in _RESERVED}
-    setup = walk_setup(config)
+    setup = walk_setup(config, robots)
     check_ticks(setup.duration, setup.sim, setup.control_decimation, "footsteps")
     video = _video_config(config.section("video"))
     variants = []
@@ -84,7 +87,7 @@ def parse(config: Section) -> tuple[WalkSetup, list[tuple[str, WalkSetup]], Vide
             raise ConfigError(v._field(bad[0]), "cannot be overridden in a variant")
         sec = Section(_merge(base_data, overrides), v.path)
         try:
-            variants.append((name, walk_setup(sec)))
+            variants.append((name, walk_setup(sec, robots)))
         except ConfigError as exc:  # the field of the merged config, told as the variant's
             field = exc.field if exc.field.startswith(v.path) else f"{v.path}.{exc.field}"
             raise ConfigError(field, f"(variant {name!r}) {exc.reason}") from None
@@ -188,8 +191,9 @@ def _figure_jobs(setup: WalkSetup, result, landings: list, label: str, out_dir: 
 
 
 def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, options: RunOptions,
-            logs: dict | None = None, film: dict | None = None, figures=None) -> dict:
-    """One walk into out_dir. ``film``: where its video goes, {"path": mp4 or None (keep the states
+            logs: dict | None = None, film: dict | None = None, figures=None,
+            robots: RobotModels | None = None) -> dict:
+    """One walk into out_dir; its robot from ``robots`` (None: built here). ``film``: where its video goes, {"path": mp4 or None (keep the states
     for a video beside a later run), "beside": a Panel of an earlier run, "caption": its title,
     "films": a dict receiving the recorder under ``label``}; None: out_dir/walk.mp4. ``figures``: what
     draws the figures (figure_jobs.FigureProcess or InlineFigures; None: inline); they are drawn
@@ -207,7 +211,7 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
             print(f"  [{label}] {msg}", file=sys.stderr, flush=True)
 
     with clock.phase("robot"):
-        robot = load_robot(setup.robot)
+        robot = (robots or RobotModels()).get(setup.robot)
     film = {"path": out_dir / "walk.mp4", **(film or {})}
     recorder = None
     replay = options.video and video.replay  # --no-video: neither (sweep cases run without either)
@@ -283,16 +287,17 @@ def run_one(setup: WalkSetup, out_dir: Path, label: str, video: VideoConfig, opt
 
 
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
-    setup, variants, video = parse(config)
+    robots = RobotModels()  # the base walk's and its variants' robots, each built once
+    setup, variants, video = parse(config, robots)
     figures = figure_renderer(options.figures)  # started now: matplotlib loads while the first walk runs
     try:
-        return _run(setup, variants, video, config.data.get("name", "walk"), Path(out_dir), options, figures)
+        return _run(setup, variants, video, config.data.get("name", "walk"), Path(out_dir), options, figures, robots)
     finally:
         figures.close()
 
 
 def _run(setup: WalkSetup, variants: list, video: VideoConfig, name: str, out_dir: Path, options: RunOptions,
-         figures) -> dict:
+         figures, robots: RobotModels) -> dict:
     from tvdcm_ocp.experiments.video import Panel
 
     logs: dict = {}
@@ -301,7 +306,7 @@ def _run(setup: WalkSetup, variants: list, video: VideoConfig, name: str, out_di
     films: dict = {}
     first = {"path": None, "later": f"../walk.mp4 shows it beside {variants[0][0]}" if variants else "",
              "films": films} if side_by_side else None
-    main = run_one(setup, out_dir, name, video, options, logs, first, figures)
+    main = run_one(setup, out_dir, name, video, options, logs, first, figures, robots)
     rows = {"base": _summary(main)}
     for k, (vname, vsetup) in enumerate(variants):
         label = f"{name}/{vname}"
@@ -310,7 +315,7 @@ def _run(setup: WalkSetup, variants: list, video: VideoConfig, name: str, out_di
             base = films[name]
             film, where = video, {"path": out_dir / "walk.mp4", "caption": vname,
                                   "beside": Panel(base.model, base.states, name)}
-        rows[vname] = _summary(run_one(vsetup, out_dir / vname, label, film, options, logs, where, figures))
+        rows[vname] = _summary(run_one(vsetup, out_dir / vname, label, film, options, logs, where, figures, robots))
     if variants:
         write_json(out_dir / "comparison.json", rounded(rows))
         if options.figures:
