@@ -4,6 +4,7 @@ model generated from that."""
 from tvdcm_ocp.robot.description import AddedFrame, Foot, JointGroup, RobotDescription
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mjcf, build_mujoco_model
 from tvdcm_ocp.robot.model import Robot, StandingGeometry, load_robot
+from tvdcm_ocp.robot.models import RobotModels
 from tvdcm_ocp.robot.named import NAMED_ROBOTS, named_robot
 from tvdcm_ocp.robot.state_map import mujoco_to_pinocchio, pinocchio_to_mujoco, velocity_map
 
@@ -14,6 +15,7 @@ __all__ = [
     "NAMED_ROBOTS",
     "Robot",
     "RobotDescription",
+    "RobotModels",
     "SimConfig",
     "StandingGeometry",
     "build_mjcf",
