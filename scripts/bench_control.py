@@ -11,7 +11,9 @@ load from other processes spreads over all of them:
 - ``qpoases``, ``proxqp``, ``osqp``: the compiled assembly with the other backends;
 - ``walking``: the walking tick of this tree in the same rounds (the Fig. 6 walk's every_tick
   variant over its first footsteps: gait, preview re-plans, the MPC re-solved every tick, swing and
-  contact schedule), reported as its ratio to ``compiled``'s tick (target: 1.2).
+  contact schedule), reported as its ratio to ``compiled``'s tick (target: 1.2), its stages also by
+  gait phase (double support, single support, the final stand: the balance loop's task on the walk's
+  controller).
 
 Medians and 90th percentiles are over every tick of every round; the real-time factor (simulated
 time / wall time of the loop) is the median over rounds, with the CPU-time one beside it (simulated

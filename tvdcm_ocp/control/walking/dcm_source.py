@@ -4,8 +4,9 @@
   and past the planned end of a late swing its single support extended by eq. 10
   (:func:`~.late_swing.extended_single_support`);
 * :class:`EveryTickMpc` (``every_tick``): eq. 19 re-solved on the window that starts now, from the
-  measured DCM, by the compiled Riccati kernel; its solution one control tick ahead (from the
-  measured DCM: a late swing does not freeze it).
+  measured DCM; its solution one control tick ahead (from the measured DCM: a late swing does not
+  freeze it). The whole step (plan sampling, measured DCM, window, Riccati solve, reference, ZMP
+  diagnostic) is one compiled call of :func:`~tvdcm_ocp.planning.mpc_tick.every_tick_mpc_function`.
 """
 
 from __future__ import annotations
