@@ -159,7 +159,8 @@ def _stand(robot, error: ModelError, calibration=StandCalibration(True, 1.5, 0.7
     sim.reset(robot.q_standing)
     wbc, dcm = WholeBodyController(robot), DcmController(robot.mass)
     true_com = []
-    loop, est = stand_and_calibrate(sim, wbc, dcm, calibration, 2, FallDetector(),
+    fall = FallDetector(min_base_height=0.6 * robot.geometry.base_height)  # the robot's own fall line
+    loop, est = stand_and_calibrate(sim, wbc, dcm, calibration, 2, fall,
                                     frame_callback=lambda t: true_com.append(sim.com()))
     assert loop.survived and est is not None
     # MuJoCo's CoM after ticks k = 0 .. n-1; the window's periods end at ticks a+1 .. n-1
@@ -182,6 +183,17 @@ def test_a_still_stand_measures_the_simulated_mass_and_com(robot, error):
     assert abs(est.mass - true_mass) / true_mass < MASS_TOLERANCE
     assert np.abs(est.com_xy - true_com[:2]).max() < COM_TOLERANCE
     assert est.model_mass == robot.mass
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["g1", "icub"])
+def test_the_stand_measures_other_humanoids_too(name):
+    """Nothing in the estimate is Talos's: G1 (~33 kg) and iCub (~28 kg), 15 % lighter than their URDFs."""
+    from tvdcm_ocp.robot import load_robot, named_robot
+    other = load_robot(named_robot(name))
+    est, true_mass, true_com, _ = _stand(other, ModelError(mass_scale=0.85))
+    assert abs(est.mass - true_mass) / true_mass < MASS_TOLERANCE
+    assert np.abs(est.com_xy - true_com[:2]).max() < COM_TOLERANCE
 
 
 @pytest.mark.slow
