@@ -3,13 +3,14 @@ its CoM a height H above one sole, the trunk pitched forward by a given lean, as
 
 Statics of the full Pinocchio model of a shipped robot (every link's mass, the other leg and the
 arms in the reference posture): the sole carries the whole weight, and the stance leg's joints
-(the chain from the base to the sole frame) and the base orientation are chosen (SLSQP) to
-minimise the largest |tau_j| / tau_max_j over that leg, with the sole flat, the CoM H above it,
-over its centre line and over the sole rectangle (the CoP of a static stance). The answer is a
-lower bound for a quasi-static single support at that CoM height: a controller holding the trunk
-at that lean pays at least this. Why Romeo cannot step onto the Fig. 6 blocks as planned: the CoM
-plan is constant through the double support, so the single support on a block starts with the CoM
-(com_height - rise) above the higher sole.
+(the chain from the base to the sole frame) are chosen (SLSQP) to minimise the largest
+|tau_j| / tau_max_j over that leg, with the base level in roll and pitched forward by the lean,
+the sole flat and facing the base's heading, the CoM H above the sole, over its centre line and
+over the sole rectangle (the CoP of a static stance). The answer is a lower bound for a
+quasi-static single support at that CoM height: a controller holding the trunk at that lean pays
+at least this (a moving CoM can need more: see configs/robots/README.md). Why Romeo cannot step
+onto the Fig. 6 blocks as planned: the CoM plan is constant through the double support, so the
+single support on a block starts with the CoM (com_height - rise) above the higher sole.
 
 Prints one line per (lean, height); ``--json PATH`` also writes them (atomically):
   PYTHONPATH=. python scripts/torque_budget.py --robot romeo
@@ -29,7 +30,6 @@ from scipy.optimize import minimize
 from tvdcm_ocp._atomic import atomic_write
 from tvdcm_ocp.robot.model import Robot, load_robot
 from tvdcm_ocp.robot.named import named_robot
-
 
 
 class SingleStance:

@@ -22,6 +22,7 @@ base:
   video: {enabled: false}
 sweep:
   random: {n: 100, seed: 2026, axes: {footsteps.generator.seed: {integers: [0, 1000000]}}}
+  case_outputs: [log]  # each case's log.npz (not committed): scripts/torque_at_limit.py reads its torques
 summary:
   columns: [completed, fell, fall_time, fall_reason, footholds_reached, dcm_error_m.horizontal_rms,
             dcm_error_m.horizontal_max, landing_error_m.max, stance_slip_m.max, qp_failures, fallbacks]
