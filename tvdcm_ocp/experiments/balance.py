@@ -30,6 +30,7 @@ from tvdcm_ocp.references.terrain import Terrain
 from tvdcm_ocp.robot.mjcf import SimConfig, build_mujoco_model
 from tvdcm_ocp.robot.description import RobotDescription
 from tvdcm_ocp.robot.model import Robot, load_robot
+from tvdcm_ocp.robot.models import RobotModels
 from tvdcm_ocp.sim.fall import FallDetector
 from tvdcm_ocp.sim.loop import LoopResult, Push, run_closed_loop
 from tvdcm_ocp.sim.mujoco_sim import Simulator
@@ -96,16 +97,17 @@ def _weight_shift(sec: Section) -> WeightShift:
     return w
 
 
-def parse(config: Section) -> BalanceSpec:
+def parse(config: Section, robots: RobotModels | None = None) -> BalanceSpec:
     """The balance run of a config, everything validated (raises ConfigError). Push maps and other
-    studies over many runs are sweeps (``kind: sweep``) over this config."""
+    studies over many runs are sweeps (``kind: sweep``) over this config; ``robots``: the robot
+    models of the caller's runs (None: built here)."""
     read_header(config, "balance")
     terrain = rc.terrain_config(config.section("terrain"))
     sim, decimation = rc.sim_config(config.section("sim"))
     duration = config.number("duration", 10.0, positive=True, maximum=600.0)
     rc.check_ticks(duration, sim, decimation)  # at least one control tick, at most MAX_TICKS
     description = rc.robot_description(config)
-    defaults = rc.robot_defaults(load_robot(description))  # also checks the description against its URDF
+    defaults = rc.robot_defaults((robots or RobotModels()).get(description))  # also checks the description against its URDF
     base = BalanceSpec(
         duration=duration,
         scenario=config.string("scenario", "stand", choices=SCENARIOS),
@@ -300,7 +302,6 @@ def _frame_times(spec: BalanceSpec) -> list[float]:
 
 
 def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) -> dict:
-    from tvdcm_ocp.experiments import balance_plots
 
     def progress(msg: str) -> None:
         if not options.quiet:
@@ -337,10 +338,14 @@ def _run_one(spec: BalanceSpec, out_dir: Path, options: RunOptions, label: str) 
         progress(note)
     metrics["start_transient"] = extras["settle"]
     metrics["video"] = video.name if video else (recorder.note if recorder is not None else "disabled")
-    write_npz(out_dir / "log.npz", result.log)
-    save_figure(balance_plots.balance_figure(result.log, metrics, label), out_dir / "balance.png", dpi=80)
-    if extras["frames"]:
-        save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=80)
+    if options.log:
+        write_npz(out_dir / "log.npz", result.log)
+    if options.figures:  # a sweep's cases draw none unless sweep.case_outputs asks
+        from tvdcm_ocp.experiments import balance_plots  # matplotlib: only where a figure is drawn
+
+        save_figure(balance_plots.balance_figure(result.log, metrics, label), out_dir / "balance.png", dpi=80)
+        if extras["frames"]:
+            save_figure(balance_plots.frames_figure(extras["frames"], label), out_dir / "frames.png", dpi=80)
     stable, timing = split_timings(metrics, TIMING_KEYS)
     write_report(out_dir, METRIC_KEYS.checked(stable), timing)  # wall times in timing.json (not committed), the rest rounded
     if not options.quiet:
