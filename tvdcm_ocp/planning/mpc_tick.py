@@ -80,6 +80,13 @@ def _round_half_even(x: ca.MX) -> ca.MX:
     return low + ca.if_else(frac > 0.5, 1, ca.if_else(frac < 0.5, 0, ca.if_else(odd, 1, 0)))
 
 
+@lru_cache(maxsize=None)
+def _lerp() -> ca.Function:
+    """(a, b (WINDOW_ROWS,), w) -> (1 - w) a + w b: one window column between two plan samples."""
+    a, b, w = ca.SX.sym("a", WINDOW_ROWS), ca.SX.sym("b", WINDOW_ROWS), ca.SX.sym("w")
+    return ca.Function("lerp", [a, b, w], [(1 - w) * a + w * b])
+
+
 def plan_segment(t: ca.MX, n: ca.MX, tau: ca.MX, dt: ca.MX) -> tuple[ca.MX, ca.MX]:
     """(i, s): tau between samples i and i + 1 of the plan times t (C, 1) (the first n used), s in
     [0, 1]; (0, 0) before the plan, (n - 2, 1) after it. i is numpy's searchsorted(t, tau, "right") - 1
@@ -133,8 +140,7 @@ def every_tick_mpc_function(horizon: int, capacity: int, edges: int) -> ca.Funct
     positions = ca.fmin(tau / dt + ca.DM(np.arange(n_w + 1)).T, n - 1.0)  # (1, N+1)
     lower = ca.fmin(_truncate(positions), n - 2)
     w = positions - lower
-    w = ca.repmat(w, WINDOW_ROWS, 1)
-    window = (1 - w) * _columns(plan, WINDOW_ROWS, lower) + w * _columns(plan, WINDOW_ROWS, lower + 1)
+    window = _lerp().map(n_w + 1)(_columns(plan, WINDOW_ROWS, lower), _columns(plan, WINDOW_ROWS, lower + 1), w)
 
     # 4. eq. 19
     u, _, _, vrp = riccati_function(n_w)(window[0, :], window[1, :], window[2:5, :], window[5:8, :],

@@ -82,7 +82,7 @@ class EveryTickMpc:
         self._support = named["support"].T  # (capacity, support_rows(edges))
         out = k.as_dict()
         self._reference, self._outside = out["reference"][:, 0], out["zmp_outside"]
-        self._xi, self._xi_dot, self._u0, self._vrp = out["xi"][:, 0], out["xi_dot"][:, 0], out["u"][:, 0], out["vrp"]
+        self._xi, self._xi_dot, self._vrp = out["xi"][:, 0], out["xi_dot"][:, 0], out["vrp"]
         w = out["window"]
         self._window_args = (out["s"][0], w[0:1], w[1:2], (w[2:5], w[5:8], w[8:11]))
 
