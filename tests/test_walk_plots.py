@@ -66,3 +66,27 @@ def test_the_footholds_legend_is_below_the_top_view_and_the_steps_are_labelled_l
     numbers = [t for t in top.texts if t.get_text().isdigit()]
     assert len(numbers) == len(steps.steps) and min(t.get_fontsize() for t in numbers) >= 9
     assert fig.axes[1].get_ylabel() == "z [m]" and "true heights" in fig.axes[1].get_title()
+
+
+def test_the_double_supports_are_shaded_as_one_axvspan_per_band_would_shade_them():
+    import matplotlib.pyplot as plt
+
+    log = _log()
+    t, ds = log["t"], log["ref_phase"] != 1
+
+    def pixels(shade):
+        fig, ax = plt.subplots(figsize=(4, 2), dpi=80)
+        ax.plot(t, log["dcm"][:, 1])
+        shade(ax)
+        fig.canvas.draw()
+        out = np.asarray(fig.canvas.buffer_rgba()).copy(), ax.get_xlim(), ax.get_ylim()
+        plt.close(fig)
+        return out
+
+    def by_axvspan(ax):  # the truth: one span per run of double-support samples
+        edges = np.flatnonzero(np.diff(np.r_[0, ds.astype(int), 0]))
+        for a, b in zip(edges[::2], edges[1::2]):
+            ax.axvspan(t[a], t[min(b, len(t) - 1)], color="0.9", lw=0)
+
+    ours, truth = pixels(lambda ax: walk_plots._shade_double_support(ax, t, log["ref_phase"])), pixels(by_axvspan)
+    assert np.array_equal(ours[0], truth[0]) and ours[1:] == truth[1:]

@@ -12,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
 from matplotlib.patches import Polygon, Rectangle  # noqa: E402
 
 from tvdcm_ocp.experiments.trace_decimation import decimated  # noqa: E402
@@ -35,10 +36,13 @@ def _trace(ax, t: np.ndarray, y: np.ndarray, *args, **kwargs):
 
 
 def _shade_double_support(ax, t: np.ndarray, phase: np.ndarray) -> None:
+    """Grey bands over the double supports, full height: one collection (what one axvspan per band
+    draws, pixel for pixel, without an artist per band)."""
     ds = phase != 1
     edges = np.flatnonzero(np.diff(np.concatenate([[0], ds.astype(int), [0]])))
-    for a, b in zip(edges[::2], edges[1::2]):
-        ax.axvspan(t[a], t[min(b, len(t) - 1)], color="0.9", lw=0)
+    bands = [(t[a], t[min(b, len(t) - 1)]) for a, b in zip(edges[::2], edges[1::2])]
+    ax.add_collection(PolyCollection([[(a, 0.0), (a, 1.0), (b, 1.0), (b, 0.0)] for a, b in bands], facecolors="0.9",
+                                     edgecolors="none", linewidths=0, transform=ax.get_xaxis_transform()), autolim=False)
 
 
 def fig7_dcm_vrp(log: dict, title: str, fall_time: float | None = None, pushes: tuple[float, ...] = ()):
