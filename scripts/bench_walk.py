@@ -23,7 +23,7 @@ are drawn in a child process where a core is spare (``figure_jobs``), else inlin
 the time the walk waited for them (``figures_drawn``: the drawing's own wall and CPU, and where).
 
 Writes results/bench/walk.json. Usage: python scripts/bench_walk.py [--repeats 3] [--video-repeats 1]
-(12 min with the defaults on the shared 2-core machine at load 5-12).
+(5 min with the defaults on the shared 2-core machine at load 7-8).
 """
 
 from __future__ import annotations
