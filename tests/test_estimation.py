@@ -263,3 +263,86 @@ def test_a_calibrated_walk_on_a_robot_10_percent_lighter_walks_at_the_nominal_he
     assert m["estimation"]["mass_kg"] == light.calibration.mass
     assert m["estimation"]["true_mass_kg"] == pytest.approx(true_mass, rel=1e-12)
     assert "estimation" not in walk_metrics(_setup(_walk_config()), nominal)
+
+
+# -- the online vertical force observer (eq. 3) -----------------------------------------------------
+
+from tvdcm_ocp.control.estimation import ObserverSettings, VerticalForceObserver  # noqa: E402
+
+
+def _observe(K, dt, d, n, seed=3, m=88.0):
+    """r_k of the observer fed a robot whose momentum obeys the model plus d (any measured forces)."""
+    rng = np.random.default_rng(seed)
+    obs = VerticalForceObserver(m, K, dt)
+    p, out = 0.4 * m, []
+    for _ in range(n):
+        f = m * GRAVITY + 200.0 * rng.standard_normal()  # whatever the contacts do
+        out.append(obs.update(f, p / m))
+        p += (f - m * GRAVITY + d) * dt  # the robot: the model's momentum law plus d
+    return np.array(out), obs
+
+
+def test_the_observer_converges_as_its_closed_form_whatever_the_contact_forces():
+    K, dt, d = 20.0, 0.002, -88.56
+    r, obs = _observe(K, dt, d, 600)
+    k = np.arange(600)
+    np.testing.assert_allclose(r, d * (1.0 - (1.0 - K * dt) ** k), rtol=0, atol=1e-9 * abs(d))
+    assert obs.measured_mass == pytest.approx(88.0 - r[-1] / GRAVITY, rel=1e-15)
+
+
+def test_the_observer_is_first_order_in_continuous_time():
+    """r(t) = d (1 - exp(-K t)): the discrete law's gap to it shrinks with the tick."""
+    K, d, t_end = 15.0, 50.0, 0.2
+    gaps = []
+    for dt in (0.002, 0.001):
+        n = int(round(t_end / dt))
+        r, _ = _observe(K, dt, d, n + 1)
+        gaps.append(abs(r[n] - d * (1.0 - math.exp(-K * t_end))))
+    assert gaps[1] < 0.1 and 1.9 < gaps[0] / gaps[1] < 2.1  # 0.056 N of 50 N at 1 ms
+
+
+def test_the_observer_corrects_only_the_vertical_momentum_rate_and_skips_bad_samples():
+    obs = VerticalForceObserver(90.0, 20.0, 0.002)
+    forces = np.array([[1.0, 2.0, 400.0], [-1.0, 0.0, 480.0]])
+    obs(np.zeros(3), forces, np.array([0.0, 0.0, 0.01]))  # first tick: r = 0, p0 taken
+    out = obs(np.array([1.0, 2.0, 3.0]), forces, np.array([0.0, 0.0, 0.01]))
+    assert obs.residual != 0.0
+    np.testing.assert_array_equal(out[:2], [1.0, 2.0])
+    assert out[2] == pytest.approx(3.0 - obs.residual, abs=1e-12)
+    before = (obs.residual, obs._integral)
+    same = np.array([4.0, 5.0, 6.0])
+    assert obs(same, np.full((2, 3), np.nan), np.zeros(3)) is same and (obs.residual, obs._integral) == before
+
+
+@pytest.mark.parametrize("gain, dt", [(0.0, 0.002), (500.0, 0.002), (float("nan"), 0.002)])
+def test_an_observer_gain_outside_its_stable_range_is_refused(gain, dt):
+    with pytest.raises(ConfigError) as exc:
+        VerticalForceObserver(90.0, gain, dt)
+    assert exc.value.field == "estimation.observer_gain"
+
+
+def test_the_walk_config_refuses_an_observer_faster_than_its_control_tick():
+    assert _setup(_walk_config()).observer == ObserverSettings()
+    with pytest.raises(ConfigError) as exc:
+        _setup(_walk_config(estimation={"observer": True, "observer_gain": 600.0}))
+    assert exc.value.field == "estimation.observer_gain" and "below" in exc.value.reason
+
+
+@pytest.mark.slow
+def test_an_observed_walk_on_a_robot_15_percent_lighter_measures_its_mass_and_nearly_keeps_its_height():
+    from tvdcm_ocp.sim.walk_metrics import walk_metrics
+    from tvdcm_ocp.sim.walking import simulate_walk
+
+    nominal = simulate_walk(_setup(_walk_config()))
+    setup = _setup(_walk_config(model_error={"mass_scale": 0.85}, estimation={"observer": True}))
+    light = simulate_walk(setup)
+    assert light.loop.survived
+    true_mass = 0.85 * light.robot.mass
+    assert abs(light.observer.measured_mass - true_mass) / true_mass < 2e-3  # standing still at the end
+    raw = simulate_walk(_setup(_walk_config(model_error={"mass_scale": 0.85})))
+    z_nominal, z_light, z_raw = (r.loop.log["com"][-1, 2] for r in (nominal, light, raw))
+    # the contact forces carry the robot's weight; the joints' gravity terms are still the model's, so the
+    # height is not the nominal one (2.1 cm low) but within a third of the uncorrected walk's error
+    assert abs(z_light - z_nominal) < 0.03 and abs(z_light - z_nominal) < abs(z_raw - z_nominal) / 3
+    m = walk_metrics(setup, light)["estimation"]
+    assert m["observer_mass_kg"] == light.observer.measured_mass and "mass_kg" not in m

@@ -9,7 +9,8 @@ pushes (by time, or placed in the gait: see walk_pushes), settle, model_error (t
 floor differ from the controller's model: mass_scale, com_offset, friction), sensing (joint encoder
 noise and the Kalman filter on the joints: q_std, v_std, accel_std, filter, seed), estimation (calibrate:
 stand still before the walk and correct the controller's mass and CoM by the measured contact forces;
-stand_time, window).
+stand_time, window; observer: feed back the vertical force the model gets wrong, observed while walking;
+observer_gain).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from dataclasses import fields
 
 import numpy as np
 
-from tvdcm_ocp.control.estimation import StandCalibration
+from tvdcm_ocp.control.estimation import ObserverSettings, StandCalibration
 from tvdcm_ocp.control.walking.controller import REPLAN_MODES, VARIANTS, OmegaLimit, WalkingParams, ZmpLimit
 from tvdcm_ocp.control.walking.feasibility import LegGeometry, check_reach, check_swings
 from tvdcm_ocp.control.walking.gait import ContactParams
@@ -255,14 +256,21 @@ def _model_error(sec: Section, robot: Robot) -> ModelError:
     return error
 
 
-def _estimation(sec: Section) -> StandCalibration:
+def _estimation(sec: Section, control_period: float) -> tuple[StandCalibration, ObserverSettings]:
     """``estimation:`` calibrate (a still stand before the walk measures the mass and the horizontal
-    CoM; the controller walks with its model corrected by them), stand_time [s], window [s]."""
-    d = StandCalibration()
+    CoM; the controller walks with its model corrected by them), stand_time [s], window [s]; observer
+    (the vertical force the model gets wrong, observed from the contact forces while walking and fed
+    back), observer_gain [1/s]."""
+    d, o = StandCalibration(), ObserverSettings()
     calibration = build(sec, StandCalibration, enabled=sec.boolean("calibrate", d.enabled),
                         duration=sec.number("stand_time", d.duration), window=sec.number("window", d.window))
+    observer = build(sec, ObserverSettings, enabled=sec.boolean("observer", o.enabled),
+                     gain=sec.number("observer_gain", o.gain))
     sec.done()
-    return calibration
+    if observer.gain * control_period >= 1.0:
+        raise ConfigError(f"{sec.path}.observer_gain", f"must be below 1 / control period = {1.0 / control_period:g} "
+                                                       f"1/s, got {observer.gain:g}; lower it")
+    return calibration, observer
 
 
 def walk_setup(config: Section, robots: RobotModels | None = None) -> WalkSetup:
@@ -329,6 +337,7 @@ def walk_setup(config: Section, robots: RobotModels | None = None) -> WalkSetup:
     duration = footsteps.duration + settle
     if not math.isfinite(duration) or duration > 600.0:
         raise ConfigError("footsteps", f"the walk lasts {duration:.1f} s; at most 600 s are simulated")
+    calibration, observer = _estimation(config.section("estimation"), sim.timestep * decimation)
     setup = WalkSetup(footsteps=footsteps, terrain=terrain, walking=walking, robot=description, sim=sim,
                       control_decimation=decimation,
                       wbc=rc.wbc_config(config.section("wbc"), terrain.friction, defaults.wbc),
@@ -337,5 +346,5 @@ def walk_setup(config: Section, robots: RobotModels | None = None) -> WalkSetup:
                       pushes=walk_pushes(config.sections("pushes", []), footsteps, duration), settle=settle,
                       model_error=_model_error(config.section("model_error"), robot),
                       sensing=_sensing(config.section("sensing")),
-                      estimation=_estimation(config.section("estimation")))
+                      estimation=calibration, observer=observer)
     return setup

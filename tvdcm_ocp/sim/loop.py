@@ -135,20 +135,28 @@ def run_closed_loop(sim: Simulator, wbc: WholeBodyController, dcm: DcmController
                     control_decimation: int = 2, pushes: tuple[Push, ...] = (),
                     fall: FallDetector | None = None, progress: Callable[[str], None] | None = None,
                     frame_callback: Callable[[float], None] | None = None,
-                    sensing: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
+                    sensing: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
+                    compensation: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
                     ) -> LoopResult:
     """Simulate for ``duration`` [s]; stop early on a fall. Returns the logs and outcome.
     ``sensing(q, v) -> (q, v)``: what the controller sees of the state (noise, filter); None: exact.
+    ``compensation(momentum_rate, sole_forces, com_velocity) -> momentum_rate``: what the QP is asked
+    instead of the DCM law's momentum rate (an observer's correction; ``lmom_rate_cmd`` logs the law's);
+    None: the law's.
 
     BLAS runs on :data:`BLAS_THREADS` threads meanwhile. ``time_tick`` is the whole control tick,
     from reading MuJoCo's state to writing the torques into it."""
     with blas_threads(BLAS_THREADS):
         return _run(sim, wbc, dcm, target, duration, control_decimation, pushes, fall, progress, frame_callback,
-                    sensing)
+                    sensing, compensation or _as_commanded)
+
+
+def _as_commanded(momentum_rate: np.ndarray, sole_forces: np.ndarray, com_velocity: np.ndarray) -> np.ndarray:
+    return momentum_rate
 
 
 def _run(sim, wbc, dcm, target, duration, control_decimation, pushes, fall, progress, frame_callback,
-         sensing) -> LoopResult:
+         sensing, compensate) -> LoopResult:
     if control_decimation < 1:
         raise ConfigError("control.decimation", f"must be >= 1, got {control_decimation}")
     fall = fall or FallDetector()
@@ -203,7 +211,7 @@ def _run(sim, wbc, dcm, target, duration, control_decimation, pushes, fall, prog
         ref = target(t, Measurement(com, com_vel, sole_pos, sole_yaws, forces, last_vrp))
         cmd = dcm.step(com, com_vel, ref.dcm, dt_ctrl)
         t_reference = time.perf_counter()
-        out = wbc.solve(WbcCommand(cmd.momentum_rate, ref.stance, ref.foot_targets, ref.pelvis_rotation,
+        out = wbc.solve(WbcCommand(compensate(cmd.momentum_rate, forces, com_vel), ref.stance, ref.foot_targets, ref.pelvis_rotation,
                                    ref.torso_rotation, normal_force_limit=ref.normal_force_limit))
         try:
             sim.set_torques(out.tau)

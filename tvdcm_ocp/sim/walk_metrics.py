@@ -167,11 +167,15 @@ def loop_time_split(loop, frames: float = 0.0) -> dict:
 
 
 def _estimation(setup: WalkSetup, result: WalkResult) -> dict:
-    """The stand calibration: its settings, the estimate (None if the robot did not stand) and, as the
-    simulation knows it, the true mass [kg] (MuJoCo's) to compare with."""
-    out = {"stand_time": setup.estimation.duration, "window": setup.estimation.window,
-           "true_mass_kg": float(mujoco.mj_getTotalmass(result.model))}
-    out.update(result.calibration.as_dict() if result.calibration is not None else {"mass_kg": None})
+    """The stand calibration (its settings, the estimate; None if the robot did not stand), the vertical
+    force observer at the walk's end, and, as the simulation knows it, the true mass [kg] (MuJoCo's)."""
+    out = {"true_mass_kg": float(mujoco.mj_getTotalmass(result.model))}
+    if setup.estimation.enabled:
+        out.update({"stand_time": setup.estimation.duration, "window": setup.estimation.window})
+        out.update(result.calibration.as_dict() if result.calibration is not None else {"mass_kg": None})
+    if result.observer is not None:  # at the walk's end: r_z [N] and the mass it gives
+        out.update({"observer_gain": result.observer.gain, "observer_force_n": result.observer.residual,
+                    "observer_mass_kg": result.observer.measured_mass})
     return out
 
 
@@ -242,6 +246,6 @@ def walk_metrics(setup: WalkSetup, result: WalkResult) -> dict:
         "real_time_factor": loop.sim_time / loop.wall_time if loop.wall_time > 0 else float("nan"),
         "physics_ms_per_step": loop.physics_time / max(1, round(loop.sim_time / setup.sim.timestep)) * 1e3,
     }
-    if setup.estimation.enabled:  # what the stand before the walk measured (the walk's clock starts after it)
+    if setup.estimation.enabled or setup.observer.enabled:  # what the stand and the observer measured
         out["estimation"] = _estimation(setup, result)
     return out

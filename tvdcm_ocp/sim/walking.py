@@ -15,7 +15,8 @@ import numpy as np
 import pinocchio as pin
 
 from tvdcm_ocp.control.dcm_controller import DcmController, DcmGains
-from tvdcm_ocp.control.estimation import MassEstimate, StandCalibration, corrected_robot
+from tvdcm_ocp.control.estimation import (MassEstimate, ObserverSettings, StandCalibration, VerticalForceObserver,
+                                          corrected_robot)
 from tvdcm_ocp.control.walking.controller import WalkingController, WalkingParams
 from tvdcm_ocp.control.wbc.controller import WbcConfig, WholeBodyController
 from tvdcm_ocp.errors import ConfigError
@@ -52,6 +53,7 @@ class WalkSetup:
     model_error: ModelError = ModelError()  # the simulated robot and floor vs the controller's model
     sensing: SensorNoise = SensorNoise()  # encoder noise and the Kalman filter on the joints
     estimation: StandCalibration = StandCalibration()  # off: the controller keeps its model
+    observer: ObserverSettings = ObserverSettings()  # off: the QP is asked the DCM law's momentum rate
 
     @property
     def duration(self) -> float:
@@ -66,6 +68,7 @@ class WalkResult:
     model: mujoco.MjModel
     calibration: MassEstimate | None = None  # what the stand before the walk measured (None: no stand)
     stand: LoopResult | None = None  # the stand's own loop (its log is not the walk's)
+    observer: VerticalForceObserver | None = None  # its state at the end of the walk (None: not used)
 
 
 def standing_feet(robot: Robot) -> tuple[FootPose, FootPose]:
@@ -141,6 +144,7 @@ def simulate_walk(setup: WalkSetup, progress: Callable[[str], None] | None = Non
             status_callback(t, walker)
 
     callback = each_tick if frame_callback is not None or status_callback is not None else None
+    observer = VerticalForceObserver(dcm.mass, setup.observer.gain, period) if setup.observer.enabled else None
     loop = run_closed_loop(sim, wbc, dcm, walker, setup.duration, setup.control_decimation, setup.pushes,
-                           setup.fall, progress, callback, sensing)
-    return WalkResult(loop, walker, robot, model, estimate, stand)
+                           setup.fall, progress, callback, sensing, observer)
+    return WalkResult(loop, walker, robot, model, estimate, stand, observer)
