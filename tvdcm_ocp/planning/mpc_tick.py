@@ -40,6 +40,20 @@ def support_rows(edges: int) -> int:
 
 
 @lru_cache(maxsize=None)
+def measured_dcm_function() -> ca.Function:
+    """(com, com_velocity (3,) [m, m/s], vrp_command (3,) [m], omega [1/s], omega_dot [1/s^2]) ->
+    the measured DCM xi = x + x_dot / omega (eq. 6) and its velocity by eq. 10 from the VRP commanded
+    at the previous tick, zero while that VRP is not finite (NaN before the first command)."""
+    com, com_velocity, vrp = ca.SX.sym("com", 3), ca.SX.sym("com_velocity", 3), ca.SX.sym("vrp_command", 3)
+    omega, omega_dot = ca.SX.sym("omega"), ca.SX.sym("omega_dot")
+    xi = com + com_velocity / omega  # eq. 6
+    known = ca.mmin(ca.fabs(vrp) < ca.inf)
+    xi_dot = ca.if_else(known, dcm_rate(xi, vrp, omega, omega_dot), ca.DM.zeros(3))
+    return ca.Function("measured_dcm", [com, com_velocity, vrp, omega, omega_dot], [xi, xi_dot],
+                       ["com", "com_velocity", "vrp_command", "omega", "omega_dot"], ["xi", "xi_dot"])
+
+
+@lru_cache(maxsize=None)
 def dcm_ahead_function() -> ca.Function:
     """(xi, xi_dot (3,), u0 (3,) [m/s^2], h [s]) -> the DCM and its velocity h later with u0 held
     (eq. 18's transition, one period): xi + xi_dot h + u0 h^2 / 2, xi_dot + u0 h."""
@@ -132,9 +146,7 @@ def every_tick_mpc_function(horizon: int, capacity: int, edges: int) -> ca.Funct
     i, s = plan_segment(t, n, tau, dt)
     w_i, w_next = _columns(plan, WINDOW_ROWS, i, 0, 2), _columns(plan, WINDOW_ROWS, i + 1, 0, 2)
     omega_now = (1 - s) * w_i + s * w_next  # (2, 1): omega, omega_dot
-    xi = com + com_velocity / omega_now[0]  # eq. 6
-    known = ca.mmin(ca.fabs(vrp_command) < ca.inf)  # NaN before the first command
-    xi_dot = ca.if_else(known, dcm_rate(xi, vrp_command, omega_now[0], omega_now[1]), ca.DM.zeros(3))
+    xi, xi_dot = measured_dcm_function()(com, com_velocity, vrp_command, omega_now[0], omega_now[1])
 
     # 3. the window, linear between the plan's samples
     positions = ca.fmin(tau / dt + ca.DM(np.arange(n_w + 1)).T, n - 1.0)  # (1, N+1)

@@ -23,6 +23,7 @@ from tvdcm_ocp.control.walking.records import Replan, WalkLog
 from tvdcm_ocp.control.walking.variants import PreviewVariant
 from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.planning.baselines import CART_TABLE_METHODS, make_planner
+from tvdcm_ocp.planning.mpc_tick import measured_dcm_function  # eqs. 6, 10: the tick kernel's
 from tvdcm_ocp.planning.plan import Plan
 from tvdcm_ocp.planning.references_casadi import n_samples
 from tvdcm_ocp.references.footsteps import FootPose, FootstepPlan, Side
@@ -73,10 +74,8 @@ class PreviewReplanner:
     def measured_dcm(self, m: Measurement, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """(xi, xi_dot) (3,) from the measured CoM (eq. 6) and the last commanded VRP (eq. 10)."""
         omega, omega_dot = self.omega_now(tau)
-        xi = m.com + m.com_velocity / omega
-        if not np.isfinite(m.vrp_command).all():
-            return xi, np.zeros(3)
-        return xi, (omega - omega_dot / omega) * (xi - m.vrp_command)
+        xi, xi_dot = measured_dcm_function()(m.com, m.com_velocity, m.vrp_command, omega, omega_dot)
+        return np.asarray(xi).ravel(), np.asarray(xi_dot).ravel()
 
     def replan(self, t: float, m: Measurement, tau_old: float, footsteps: FootstepPlan, step: int,
                landed: tuple[FootPose, FootPose]) -> None:
