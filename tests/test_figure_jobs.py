@@ -4,6 +4,7 @@ is used only where a core is spare; a log is written uncompressed and reads back
 
 from __future__ import annotations
 
+import json
 import zipfile
 
 import numpy as np
@@ -94,3 +95,22 @@ def test_a_log_is_written_uncompressed_and_reads_back_exactly(tmp_path):
     for k, v in log.items():
         np.testing.assert_array_equal(back[k], v)
         assert back[k].dtype == v.dtype
+
+
+def test_a_walk_draws_the_same_figures_in_the_figure_process_as_inline(tmp_path, monkeypatch):
+    from tests.walking_fixtures import TINY_WALK
+    from tvdcm_ocp.experiments import walk
+    from tvdcm_ocp.experiments.registry import RunOptions
+    from tvdcm_ocp.experiments.schema import Section
+
+    config = {**TINY_WALK, "name": "tiny", "kind": "walk", "video": {"enabled": False}}
+    where = {}
+    for mode, spare in (("child", True), ("inline", False)):
+        monkeypatch.setattr(figure_jobs, "spare_core", lambda spare=spare: spare)
+        walk.run(Section(config, ""), tmp_path / mode, RunOptions(quiet=True, video=False))
+        timing = json.loads((tmp_path / mode / "timing.json").read_text())["phases"]["figures_drawn"]
+        where[mode] = timing["where"]
+        assert timing["files"] == ["fig7_dcm_vrp.png", "footholds.png"]
+    assert where == {"child": "FigureProcess", "inline": "InlineFigures"}
+    for name in ("fig7_dcm_vrp.png", "footholds.png"):
+        assert (tmp_path / "child" / name).read_bytes() == (tmp_path / "inline" / name).read_bytes()
