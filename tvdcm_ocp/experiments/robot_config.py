@@ -219,6 +219,8 @@ def robot_defaults(robot: Robot) -> RobotDefaults:
     wbc = replace(w, **{k: s.stiffness(getattr(w, k)) for k in ("kp_swing_foot", "kp_orientation", "kp_posture")},
                   **{k: s.damping(getattr(w, k)) for k in ("kd_swing_foot", "kd_orientation", "kd_posture",
                                                            "k_angular_momentum", "contact_kd")},
+                  joint_limit_horizon=s.duration(w.joint_limit_horizon),
+                  joint_limit_deceleration=s.stiffness(w.joint_limit_deceleration),
                   min_normal_force=s.force(w.min_normal_force), w_linear_momentum=s.force_weight(w.w_linear_momentum),
                   w_force=s.force_weight(w.w_force), w_angular_momentum=s.moment_weight(w.w_angular_momentum))
     dcm = replace(d, k_xi=s.damping(d.k_xi), k_Xi=s.stiffness(d.k_Xi),
@@ -243,16 +245,30 @@ def check_ticks(duration: float, sim: SimConfig, decimation: int, field: str = "
     return ticks
 
 
+# the share of the terrain's friction coefficient the whole-body QP plans with when wbc.friction is not
+# given: 0.7 on the 0.8 floors of the configs, the QP's own default coefficient. A cone at the full
+# coefficient lets the QP ask for forces at the edge of sliding, and the MuJoCo soft contact slides a
+# little before it: G1's stance slip on its block course is 2.20 mm at 0.8, 1.45 mm at 0.7
+FRICTION_MARGIN = 0.875
+
+
 def wbc_config(sec: Section, friction: float, defaults: WbcConfig | None = None) -> WbcConfig:
-    """Every WbcConfig field may be given (default: ``defaults``, the robot's); ``friction``
-    defaults to the terrain's."""
+    """Every WbcConfig field may be given (default: ``defaults``, the robot's); ``friction`` [-] defaults
+    to ``friction_margin`` (default :data:`FRICTION_MARGIN`, in (0, 1]) times the terrain's; give one of
+    the two."""
     defaults = defaults or WbcConfig()
-    kwargs = {"backend": sec.string("backend", "daqp", choices=BACKENDS), "friction": friction}
+    if sec.has("friction") and sec.has("friction_margin"):
+        raise ConfigError("wbc.friction_margin", "give wbc.friction (the QP's coefficient) or wbc.friction_margin "
+                                                 "(its share of terrain.friction), not both")
+    margin = sec.number("friction_margin", FRICTION_MARGIN, positive=True, maximum=1.0)
+    kwargs = {"backend": sec.string("backend", "daqp", choices=BACKENDS), "friction": margin * friction}
     for f in fields(WbcConfig):
         if f.name in ("backend",):
             continue
         if f.name == "friction":
-            kwargs["friction"] = sec.number("friction", friction, positive=True)
+            kwargs["friction"] = sec.number("friction", margin * friction, positive=True)
+        elif f.name == "joint_limits":
+            kwargs[f.name] = sec.boolean(f.name, defaults.joint_limits)
         elif f.name == "fallback_hold_ticks":
             kwargs[f.name] = sec.integer(f.name, getattr(defaults, f.name), minimum=0)
         else:

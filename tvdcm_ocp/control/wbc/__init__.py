@@ -1,6 +1,7 @@
 """The whole-body QP: tasks and constraints over x = [a; f], solved by CasADi ``conic``."""
 
-from tvdcm_ocp.control.wbc.constraints import FloatingBaseDynamics, FrictionPyramids, StanceFeetFixed, TorqueLimits
+from tvdcm_ocp.control.wbc.constraints import (FloatingBaseDynamics, FrictionPyramids, JointRanges, StanceFeetFixed,
+                                               TorqueLimits)
 from tvdcm_ocp.control.wbc.controller import WbcCommand, WbcConfig, WbcOutput, WholeBodyController
 from tvdcm_ocp.control.wbc.problem import Constraint, Objective, RobotTerms
 from tvdcm_ocp.control.wbc.qp import BACKENDS, DenseQp, QpSolution
@@ -15,6 +16,7 @@ __all__ = [
     "FloatingBaseDynamics",
     "FrameTask",
     "FrictionPyramids",
+    "JointRanges",
     "LinearMomentumTask",
     "Objective",
     "PostureTask",

@@ -30,7 +30,7 @@ PARAMS = ("w_linear_momentum", "w_angular_momentum", "k_angular_momentum",
           "w_swing_left", "kp_swing_left", "kd_swing_left", "w_swing_right", "kp_swing_right", "kd_swing_right",
           "w_pelvis", "kp_pelvis", "kd_pelvis", "w_torso", "kp_torso", "kd_torso",
           "w_posture", "kp_posture", "kd_posture", "w_acceleration", "w_force", "contact_kd",
-          "mu", "min_normal_force", "max_normal_force", "weight")
+          "mu", "min_normal_force", "max_normal_force", "weight", "limit_horizon", "max_deceleration")
 # the per-tick command vector "cmd": linear momentum rate (3), pelvis and torso rotation errors (3 + 3),
 # pelvis and torso target velocity and acceleration (angular parts, 4 x 3),
 # per foot [swing error (6), target velocity (6), target acceleration (6)], stance (2), force limits (2)
@@ -74,10 +74,11 @@ def mass_matrix_pattern(model) -> ca.Sparsity:
 
 def assembly_function(nv: int, nu: int, supports: list[list[int]], corners: np.ndarray,
                       mass_pattern: ca.Sparsity | None = None, ldp: bool = False) -> ca.Function:
-    """(M, h, v, qj, qref, J, drift, foot_R, foot_p, com, hg, cmd, par, damping, effort) ->
+    """(M, h, v, qj, qref, J, drift, foot_R, foot_p, com, hg, cmd, par, damping, effort, qlo, qhi) ->
     (H, g, A, lba, uba, b) of the whole-body QP.
 
-    M (nv, nv); h, v (nv,); qj, qref (nu,) joint angles and posture reference; J: the four frame
+    M (nv, nv); h, v (nv,); qj, qref (nu,) joint angles and posture reference; qlo, qhi (nu,) the joint
+    ranges less their margins (:meth:`~tvdcm_ocp.control.wbc.constraints.JointRanges.inner_limits`); J: the four frame
     Jacobians (left, right, pelvis, torso) row-major, as the (nv, 24) matrix of their transposes;
     drift (24,); foot_R (18,) the soles' rotations row-major; foot_p (6,); com (3,); hg (6,);
     cmd (N_CMD,), par (len(PARAMS),), damping and effort (nu,). supports: per frame, the velocity
@@ -96,7 +97,7 @@ def assembly_function(nv: int, nu: int, supports: list[list[int]], corners: np.n
     H, g, offsets = _objective(x, frames, corners, nv)
     A, lba, uba, b = _constraints(x, frames, offsets, nv, nu)
     names_in = ["M", "h", "v", "qj", "qref", "J", "drift", "foot_R", "foot_p", "com", "hg", "cmd", "par", "damping",
-                "effort"]
+                "effort", "qlo", "qhi"]
     inputs = [x[name] for name in names_in]
     names_out = ["L" if ldp else "H", "g", "A", "lba", "uba", "b", "checksum"]
     g, lba, uba = ca.densify(g), ca.densify(lba), ca.densify(uba)
@@ -122,6 +123,7 @@ def _assembly_inputs(nv: int, nu: int, mass_pattern: ca.Sparsity | None) -> dict
     x["cmd"] = SX.sym("cmd", N_CMD)
     x["par"] = SX.sym("par", len(PARAMS))
     x["damping"], x["effort"] = SX.sym("damping", nu), SX.sym("effort", nu)
+    x["qlo"], x["qhi"] = SX.sym("qlo", nu), SX.sym("qhi", nu)
     x["P"] = {name: x["par"][i] for i, name in enumerate(PARAMS)}
     return x
 
@@ -193,7 +195,8 @@ def _objective(x: dict, frames: dict, corners: np.ndarray, nv: int):
 
 def _constraints(x: dict, frames: dict, offsets, nv: int, nu: int):
     """(A, lba, uba, b): the floating base's dynamics, the feet in contact, friction pyramids and
-    normal-force bounds, torque limits on the eliminated torques tau = [M_a, -JcT_a] x + b."""
+    normal-force bounds, joint ranges (:class:`~tvdcm_ocp.control.wbc.constraints.JointRanges`),
+    torque limits on the eliminated torques tau = [M_a, -JcT_a] x + b (last: the product reads them)."""
     SX, P, M, h, v = ca.SX, x["P"], x["Ms"], x["h"], x["v"]
     Js, drifts, Rs, stance, limit = frames["J"], frames["drift"], frames["R"], frames["stance"], frames["limit"]
     nf = 2 * N_CORNERS * 3
@@ -216,10 +219,14 @@ def _constraints(x: dict, frames: dict, offsets, nv: int, nu: int):
     A_fr = ca.horzcat(SX(A_fr.shape[0], nv), A_fr)
     A_tau = ca.horzcat(M[6:, :], -JcT[6:, :])  # torque limits on the eliminated torques
     b = h[6:] + x["damping"] * v[6:]
-    A = ca.vertcat(A_dyn, A_con, A_fr, A_tau)
-    lba = ca.vertcat(lo_dyn, *lo_con, *lo_fr, -x["effort"] - b)
-    uba = ca.vertcat(lo_dyn, *hi_con, *hi_fr, x["effort"] - b)
-    assert A.shape == (6 + 12 + 10 * N_CORNERS + 2 + nu, nv + nf)
+    A_lim = ca.horzcat(SX(nu, 6), SX.eye(nu), SX(nu, nf))  # joint ranges on a[6:]
+    T, k = P["limit_horizon"], 2 / (P["limit_horizon"] * P["limit_horizon"])
+    lo_lim = ca.fmin(k * (x["qlo"] - x["qj"] - v[6:] * T), P["max_deceleration"])
+    hi_lim = ca.fmax(k * (x["qhi"] - x["qj"] - v[6:] * T), -P["max_deceleration"])
+    A = ca.vertcat(A_dyn, A_con, A_fr, A_lim, A_tau)
+    lba = ca.vertcat(lo_dyn, *lo_con, *lo_fr, lo_lim, -x["effort"] - b)
+    uba = ca.vertcat(lo_dyn, *hi_con, *hi_fr, hi_lim, x["effort"] - b)
+    assert A.shape == (6 + 12 + 10 * N_CORNERS + 2 + nu + nu, nv + nf)
     return A, lba, uba, b
 
 

@@ -33,18 +33,29 @@ class WbcConfig:
     w_force: float = 1e-4
     contact_kd: float = 10.0
     min_normal_force: float = 1.0
+    # joint-range rows of the QP (constraints.JointRanges); off by default: on iCub's random courses they
+    # move its falls 0.15 s earlier (the ankle's range, not the controller, is what limits it there)
+    joint_limits: bool = False
+    joint_limit_horizon: float = 0.1  # [s] T of the joint-range bound (constraints.JointRanges)
+    joint_limit_margin: float = 0.02  # [rad] kept from each end of a joint's range
+    joint_limit_deceleration: float = 100.0  # [rad/s^2] the strongest braking the bound asks for
     fallback_hold_ticks: int = 50  # reuse the last good torques this long, then hold the posture
 
     def __post_init__(self):
         if self.backend not in BACKENDS:
             raise ConfigError("wbc.backend", f"must be one of {', '.join(BACKENDS)}; got {self.backend!r}")
         for name, value in self.__dict__.items():
-            if name == "backend":
+            if name in ("backend", "joint_limits"):
                 continue
             if not np.isfinite(value) or value < 0:
                 raise ConfigError(f"wbc.{name}", f"must be a non-negative finite number, got {value}")
         if self.friction <= 0:
             raise ConfigError("wbc.friction", f"must be positive, got {self.friction}")
+        if not isinstance(self.joint_limits, bool):
+            raise ConfigError("wbc.joint_limits", f"must be true or false, got {self.joint_limits!r}")
+        for name in ("joint_limit_horizon", "joint_limit_deceleration"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"wbc.{name}", f"must be positive, got {getattr(self, name)}")
         if self.w_force <= 0 or self.w_acceleration <= 0:
             raise ConfigError("wbc.w_force", "regularization weights must be positive")
 

@@ -82,10 +82,12 @@ class CompiledAssembly:
         self._cmd, self._par = np.zeros(asm.N_CMD), np.zeros(len(asm.PARAMS))
         self._qref = tasks.posture.reference.copy()
         self._damping, self._effort, self._checksum = np.zeros(nu), np.zeros(nu), np.zeros(1)
+        self._qlo, self._qhi = np.zeros(nu), np.zeros(nu)
         self._call = asm.BufferCall(compiled, {
             "M": terms.M, "h": terms.h, "v": terms.v, "qj": terms.q[7:], "qref": self._qref, "J": terms.J,
             "drift": terms.drift, "foot_R": terms.foot_R, "foot_p": terms.foot_p, "com": terms.com, "hg": terms.hg,
-            "cmd": self._cmd, "par": self._par, "damping": self._damping, "effort": self._effort},
+            "cmd": self._cmd, "par": self._par, "damping": self._damping, "effort": self._effort,
+            "qlo": self._qlo, "qhi": self._qhi},
             {"L" if self.ldp else "H": self._L if self.ldp else qp.h, "g": qp.g, "A": qp.a, "lba": qp.lba,
              "uba": qp.uba, "b": self._b, "checksum": self._checksum})
 
@@ -98,7 +100,9 @@ class CompiledAssembly:
                         sl.weight, sl.kp, sl.kd, sr.weight, sr.kp, sr.kd, pe.weight, pe.kp, pe.kd, to.weight, to.kp,
                         to.kd, po.weight, po.kp, po.kd, t.regularization.acceleration_weight,
                         t.regularization.force_weight, t.contacts.kd, fr.mu, fr.min_normal_force,
-                        fr.max_normal_force, self.robot.mass * GRAVITY)
+                        fr.max_normal_force, self.robot.mass * GRAVITY, t.joint_ranges.horizon,
+                        t.joint_ranges.max_deceleration)
+        self._qlo[:], self._qhi[:] = t.joint_ranges.inner_limits()
         self._effort[:] = t.torque_limits.limit
         self._damping[:] = t.torque_limits.damping
 

@@ -124,3 +124,81 @@ class TorqueLimits:
     def constraint(self, terms: RobotTerms, JcT: np.ndarray, torque_map=None) -> Constraint:
         G, b = self.torque_map(terms, JcT) if torque_map is None else torque_map
         return Constraint(G, -self.limit - b, self.limit - b)
+
+
+@dataclass
+class JointRanges:
+    """Joint accelerations that keep each actuated joint inside its position range (nu rows on a[6:]).
+
+    With d_hi = q_max - margin - q and d_lo = q_min + margin - q [rad], the position reached after a
+    horizon T [s] at constant acceleration, q + v T + a T^2 / 2, stays in [q_min + margin, q_max - margin]:
+
+        a_lo = min(2 (d_lo - v T) / T^2,  a_max)  <=  a  <=  max(2 (d_hi - v T) / T^2, -a_max) = a_hi
+
+    [rad/s^2]. The -2 v / T part is a velocity damper: where a bound is active the distance to it obeys
+    d'' + (2 / T) d' + (2 / T^2) d = 0, which settles on the margin with damping ratio 1/sqrt(2) (4.3 %
+    overshoot of the remaining distance, taken by the margin). This is the horizon form of the
+    position bound in acceleration control (Del Prete, "Joint position and velocity bounds in
+    discrete-time acceleration/torque control of robot manipulators", IEEE RA-L 2018; TSID's
+    TaskJointPosVelAccBounds) with the velocity damper of Faverjon and Tournassoud (ICRA 1987).
+
+    Never infeasible on its own: a_hi - a_lo >= 2 (q_max - q_min - 2 margin) / T^2 > 0 before the
+    clamps, and the clamps by a_max (the strongest braking the QP is asked for) keep a_lo <= a_hi from
+    any state, inside the range, moving fast or already past a limit (then a_hi = -a_max: it pushes
+    back no harder than that). Unlimited joints (continuous: infinite limits) get infinite bounds, so
+    the rows, and the QP's sparsity pattern, are the same for every robot.
+
+    lower, upper: (nu,) position limits [rad] (Pinocchio's, +-inf where unlimited); horizon T [s];
+    max_deceleration a_max [rad/s^2]; margin [rad], per end shrunk to a quarter of the joint's range
+    and to the reference posture's distance from that end (reference (nu,) [rad], None: not): a
+    posture at a limit (Talos's grippers stand closed, at 0) stays reachable instead of being pushed off.
+    enabled: False gives every row infinite bounds (the rows stay: one sparsity pattern either way).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    horizon: float = 0.1
+    margin: float = 0.02
+    max_deceleration: float = 100.0
+    reference: np.ndarray | None = None
+    enabled: bool = True
+
+    def __post_init__(self):
+        self._G = None
+
+    @classmethod
+    def of(cls, model, **params) -> "JointRanges":
+        """The actuated joints' limits of a Pinocchio model with a free-flyer root (q[7:] are the joints;
+        a continuous joint is a revolute one with infinite limits, see :mod:`tvdcm_ocp.robot.model`)."""
+        return cls(np.array(model.lowerPositionLimit[7:], dtype=float),
+                   np.array(model.upperPositionLimit[7:], dtype=float), **params)
+
+    def inner_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q_min + margin, q_max - margin) per joint [rad]; +-inf for an unlimited joint (all, if not enabled)."""
+        if not self.enabled:
+            return np.full(len(self.lower), -_INF), np.full(len(self.upper), _INF)
+        lo, hi = np.asarray(self.lower, dtype=float), np.asarray(self.upper, dtype=float)
+        span = hi - lo  # infinite for an unlimited joint
+        margin = np.where(np.isfinite(span), np.minimum(self.margin, 0.25 * span), self.margin)
+        lo_margin, hi_margin = margin, margin
+        if self.reference is not None:
+            ref = np.asarray(self.reference, dtype=float)
+            lo_margin = np.minimum(margin, np.maximum(ref - lo, 0.0))
+            hi_margin = np.minimum(margin, np.maximum(hi - ref, 0.0))
+        return lo + lo_margin, hi - hi_margin  # an infinite limit stays infinite
+
+    def bounds(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(a_lo, a_hi) (nu,) [rad/s^2] at joint angles q (nu,) [rad] and rates v (nu,) [rad/s]."""
+        qlo, qhi = self.inner_limits()
+        T, amax = self.horizon, self.max_deceleration
+        k = 2.0 / (T * T)
+        return np.minimum(k * (qlo - q - v * T), amax), np.maximum(k * (qhi - q - v * T), -amax)
+
+    def constraint(self, terms: RobotTerms) -> Constraint:
+        """a_lo <= a[6:] <= a_hi at the terms' state (G is a buffer reused by the next call)."""
+        nv, nx = terms.nv, terms.nv + terms.nf
+        if self._G is None or self._G.shape[1] != nx:
+            self._G = np.zeros((nv - 6, nx))
+            self._G[:, 6:nv] = np.eye(nv - 6)
+        lo, hi = self.bounds(terms.q[7:], terms.v[6:])
+        return Constraint(self._G, lo, hi)

@@ -66,6 +66,7 @@ class WholeBodyController:
     dynamics = property(lambda self: self.tasks.dynamics)
     contacts = property(lambda self: self.tasks.contacts)
     friction = property(lambda self: self.tasks.friction)
+    joint_ranges = property(lambda self: self.tasks.joint_ranges)
     torque_limits = property(lambda self: self.tasks.torque_limits)
     linear_momentum = property(lambda self: self.tasks.linear_momentum)
     angular_momentum = property(lambda self: self.tasks.angular_momentum)

@@ -46,6 +46,7 @@ class NumpyAssembly:
         self._torque_map = t.torque_limits.torque_map(terms, JcT)
         cons = [t.dynamics.constraint(terms, JcT), t.contacts.constraint(terms, command.stance),
                 t.friction.constraint(terms, command.stance, command.normal_force_limit),
+                t.joint_ranges.constraint(terms),
                 t.torque_limits.constraint(terms, JcT, self._torque_map)]
         return (H, g, np.vstack([c.G for c in cons]), np.concatenate([c.lower for c in cons]),
                 np.concatenate([c.upper for c in cons]))

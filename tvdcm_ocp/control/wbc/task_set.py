@@ -10,7 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from tvdcm_ocp.control.wbc.command import WbcConfig
-from tvdcm_ocp.control.wbc.constraints import FloatingBaseDynamics, FrictionPyramids, StanceFeetFixed, TorqueLimits
+from tvdcm_ocp.control.wbc.constraints import (FloatingBaseDynamics, FrictionPyramids, JointRanges, StanceFeetFixed,
+                                               TorqueLimits)
 from tvdcm_ocp.control.wbc.tasks import (AngularMomentumTask, FrameTask, LinearMomentumTask, PostureTask,
                                          RegularizationTask)
 from tvdcm_ocp.robot.model import Robot
@@ -18,12 +19,13 @@ from tvdcm_ocp.robot.model import Robot
 
 @dataclass
 class WbcTasks:
-    """Constraints (eq. of motion, fixed stance feet, friction pyramids, torque limits) and tasks
+    """Constraints (eq. of motion, fixed stance feet, friction pyramids, joint ranges, torque limits) and tasks
     (momentum rates, swing feet, pelvis and torso orientation, posture, regularization)."""
 
     dynamics: FloatingBaseDynamics
     contacts: StanceFeetFixed
     friction: FrictionPyramids
+    joint_ranges: JointRanges
     torque_limits: TorqueLimits
     linear_momentum: LinearMomentumTask
     angular_momentum: AngularMomentumTask
@@ -39,6 +41,9 @@ class WbcTasks:
         return cls(
             dynamics=FloatingBaseDynamics(), contacts=StanceFeetFixed(kd=c.contact_kd),
             friction=FrictionPyramids(c.friction, c.min_normal_force),
+            joint_ranges=JointRanges.of(robot.model, horizon=c.joint_limit_horizon, margin=c.joint_limit_margin,
+                                        max_deceleration=c.joint_limit_deceleration,
+                                        reference=robot.q_standing[7:].copy(), enabled=c.joint_limits),
             torque_limits=TorqueLimits(robot.effort_limit, robot.damping),
             linear_momentum=LinearMomentumTask(c.w_linear_momentum),
             angular_momentum=AngularMomentumTask(c.w_angular_momentum, c.k_angular_momentum),
@@ -52,5 +57,5 @@ class WbcTasks:
     @staticmethod
     def rows(nu: int) -> int:
         """Constraint rows: 6 (eq. of motion, floating base) + 12 (two fixed feet) + the friction
-        pyramids + nu (torque limits)."""
-        return 6 + 12 + FrictionPyramids.rows() + nu
+        pyramids + nu (joint ranges) + nu (torque limits, last)."""
+        return 6 + 12 + FrictionPyramids.rows() + nu + nu
