@@ -12,7 +12,14 @@ from tvdcm_ocp.errors import ConfigError
 
 @dataclass(frozen=True)
 class WbcConfig:
-    """Weights and gains of the whole-body QP (weights are relative; gains in 1/s^2 and 1/s)."""
+    """Weights and gains of the whole-body QP (weights are relative; gains in 1/s^2 and 1/s).
+
+    friction: the Coulomb coefficient of the QP's friction pyramids [-] (experiments default it to
+    ``wbc.friction_margin`` x ``terrain.friction``, :func:`tvdcm_ocp.experiments.robot_config.wbc_config`).
+    joint_limits: bound each joint's acceleration so that it stays inside its position range less
+    ``joint_limit_margin`` [rad] over ``joint_limit_horizon`` [s], braking at most
+    ``joint_limit_deceleration`` [rad/s^2] (:class:`~tvdcm_ocp.control.wbc.constraints.JointRanges`).
+    """
 
     backend: str = "daqp"
     friction: float = 0.7
