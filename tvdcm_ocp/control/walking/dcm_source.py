@@ -4,8 +4,9 @@
   and past the planned end of a late swing its single support extended by eq. 10
   (:func:`~.late_swing.extended_single_support`);
 * :class:`EveryTickMpc` (``every_tick``): eq. 19 re-solved on the window that starts now, from the
-  measured DCM, by the compiled Riccati kernel; its solution one control tick ahead (from the
-  measured DCM: a late swing does not freeze it).
+  measured DCM; its solution one control tick ahead (from the measured DCM: a late swing does not
+  freeze it). The whole step (plan sampling, measured DCM, window, Riccati solve, reference, ZMP
+  diagnostic) is one compiled call of :func:`~tvdcm_ocp.planning.mpc_tick.every_tick_mpc_function`.
 """
 
 from __future__ import annotations
@@ -81,7 +82,7 @@ class EveryTickMpc:
         self._support = named["support"].T  # (capacity, support_rows(edges))
         out = k.as_dict()
         self._reference, self._outside = out["reference"][:, 0], out["zmp_outside"]
-        self._xi, self._xi_dot, self._u0, self._vrp = out["xi"][:, 0], out["xi_dot"][:, 0], out["u"][:, 0], out["vrp"]
+        self._xi, self._xi_dot, self._vrp = out["xi"][:, 0], out["xi_dot"][:, 0], out["vrp"]
         w = out["window"]
         self._window_args = (out["s"][0], w[0:1], w[1:2], (w[2:5], w[5:8], w[8:11]))
 
