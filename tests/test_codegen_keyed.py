@@ -104,3 +104,20 @@ def test_the_whole_body_assembly_found_by_its_parts_is_the_one_built_from_its_gr
     for got, want in zip(hit.call(args), reference.call(args)):
         np.testing.assert_array_equal(np.array(got), np.array(want))
     compiled_assembly._KERNELS.clear()
+
+
+def test_the_whole_body_kernels_key_covers_every_toolbox_module_their_graph_is_built_from():
+    """A cached library is found without building its graph: a module assembly.py imports that is
+    missing from the digest would let an edit to it load a stale library."""
+    import ast
+    from pathlib import Path
+
+    import tvdcm_ocp
+    from tvdcm_ocp.control.wbc import assembly, compiled_assembly
+
+    tree = ast.parse(Path(assembly.__file__).read_text())
+    imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module
+                and node.module.startswith("tvdcm_ocp")}
+    root = Path(tvdcm_ocp.__file__).parent.parent
+    files = {str(root / (m.replace(".", "/") + ".py")) for m in imported} | {assembly.__file__}
+    assert files <= {str(Path(f)) for f in compiled_assembly.GENERATOR_SOURCES}

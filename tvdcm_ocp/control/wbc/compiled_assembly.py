@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from tvdcm_ocp.control.wbc import assembly as asm
+from tvdcm_ocp.control.wbc import problem
 from tvdcm_ocp.control.wbc.command import WbcCommand
 from tvdcm_ocp.control.wbc.problem import RobotTerms
 from tvdcm_ocp.control.wbc.qp import DenseQp, QpSolution, _densify
@@ -22,13 +23,16 @@ from tvdcm_ocp.dynamics.symbolic import GRAVITY
 from tvdcm_ocp.robot.model import Robot
 
 LDP_BACKENDS = ("daqp",)  # backends given the least-distance form
+# the files the kernels' graphs are built from (assembly.py and the tvdcm_ocp modules it imports):
+# a cached library is found by their digest, so an edit to any of them must change the key
+GENERATOR_SOURCES = (asm.__file__, problem.__file__)
 _KERNELS: dict = {}  # assembly and product Functions per robot structure and codegen options (by value)
 
 
 def _kernels(terms: RobotTerms, model, nu: int, ldp: bool, options):
     """(assembly, build info, rows product) compiled once per process for this structure. The
     libraries are found by what the graphs are made of (sizes, supports, sole corners, the mass
-    matrix pattern, assembly.py's source): building the graphs and printing them as C to find
+    matrix pattern, the source of GENERATOR_SOURCES): building the graphs and printing them as C to find
     them cost 0.5 s a process, loading them a few ms."""
     from tvdcm_ocp.codegen.build import compile_keyed
     from tvdcm_ocp.codegen.cache import sources_digest
@@ -37,7 +41,7 @@ def _kernels(terms: RobotTerms, model, nu: int, ldp: bool, options):
     pattern = asm.mass_matrix_pattern(model)
     rows, cols = (list(map(int, v)) for v in pattern.get_triplet())
     parts = {"nv": terms.nv, "nu": nu, "supports": supports, "corners": terms.corners_local.tolist(),
-             "mass_matrix_pattern": [rows, cols], "ldp": ldp, "generator": sources_digest([asm.__file__])}
+             "mass_matrix_pattern": [rows, cols], "ldp": ldp, "generator": sources_digest(GENERATOR_SOURCES)}
     key = (json.dumps(parts, sort_keys=True), options)
     if key not in _KERNELS:
         name = "wbc_assembly_ldp" if ldp else "wbc_assembly"
