@@ -178,7 +178,7 @@ def test_a_plan_longer_than_the_kernel_rebuilds_it_and_gives_the_same_reference(
         np.testing.assert_array_equal(a.dcm_rate, b.dcm_rate)
         assert (a.omega, a.omega_rate) == (b.omega, b.omega_rate)
         assert walker.dcm.mpc_zmp_outside == small.mpc_zmp_outside
-    assert small.capacity == walker.plan.n
+    assert walker.plan.n <= small.capacity < walker.plan.n + 128
 
 
 def test_the_segment_is_the_samplers_searchsorted_rule_on_and_between_the_grid_points():

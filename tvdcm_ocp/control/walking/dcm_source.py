@@ -29,6 +29,11 @@ from tvdcm_ocp.control.walking.variants import PreviewVariant, SupportRows
 from tvdcm_ocp.planning.mpc_tick import dcm_ahead_function, every_tick_mpc_function, zmp_outside_function
 
 EDGES = 8  # support polygon rows the tick kernel is first built for (two rectangular soles' hull)
+CAPACITY_STEP = 128  # plan samples the kernel's capacity is rounded up to: walks of similar length share one
+
+
+def _rounded(samples: int) -> int:
+    return -(-int(samples) // CAPACITY_STEP) * CAPACITY_STEP
 
 
 class SampledPlan:
@@ -53,7 +58,8 @@ class EveryTickMpc:
     The whole step is one compiled call of :func:`~tvdcm_ocp.planning.mpc_tick.every_tick_mpc_function`
     on buffers this object owns: the plan's samples and polygons are packed into them once per
     plan, a tick writes tau and the measurement. The kernel is built for ``capacity`` samples
-    (the re-planner's largest preview) and rebuilt larger if a plan ever exceeds it."""
+    (the re-planner's largest preview, rounded up to CAPACITY_STEP) and rebuilt larger if a plan
+    ever exceeds it."""
 
     def __init__(self, params: WalkingParams, variant: PreviewVariant, log: WalkLog, control_period: float,
                  capacity: int):
@@ -62,7 +68,7 @@ class EveryTickMpc:
         self.support: SupportRows | None = None  # the touch-down plan's polygons (12 ms to build)
         self.mpc_zmp_outside = math.nan
         self._version = -1  # the re-planner's plan the buffers were packed from
-        self._build(max(capacity, self.horizon + 1, 2), EDGES)
+        self._build(_rounded(max(capacity, self.horizon + 1, 2)), EDGES)
 
     def _build(self, capacity: int, edges: int) -> None:
         p, m = self.params, self.params.mpc
@@ -96,7 +102,7 @@ class EveryTickMpc:
         rows = (self.variant.support or self.support)
         edges = rows.g.shape[1]
         if p.n > self.capacity or edges > self.edges:  # a moved or longer preview than planned for
-            self._build(max(p.n, self.capacity), max(edges, self.edges))
+            self._build(_rounded(max(p.n, self.capacity)), max(edges, self.edges))
         plan, support, e = self._plan, self._support, self.edges
         self._t[:] = math.inf  # past the plan: never at or before tau
         self._t[:p.n], plan[:p.n, 0], plan[:p.n, 1] = p.t, p.omega, p.omega_dot
