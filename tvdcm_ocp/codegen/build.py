@@ -179,30 +179,45 @@ def compile_keyed(name: str, parts: Mapping, make: Callable[[], ca.Function],
     function = make()
     if function.name() != name:
         raise CodegenError(f"compile_keyed({name!r}): make() returned a Function named {function.name()!r}")
+    source_text = _generated_c(function)
+    record = {"parts": json.loads(json.dumps(parts, default=str))}
+    loaded, seconds = _build(name, compiler, options, source, library, meta, source_text, record)
+    return loaded, BuildInfo(built=True, compile_seconds=seconds, source_bytes=len(source_text.encode()), **info)
+
+
+def _generated_c(function: ca.Function) -> str:
+    """CasADi's C for ``function``; CodegenError where CasADi cannot generate a part of it."""
     source_text = generate_c(function)
     unsupported = re.search(r"#error Code generation not supported for (\w+)", source_text)
     if unsupported:
-        raise CodegenError(f"{name}: CasADi cannot generate C for {unsupported.group(1)} "
+        raise CodegenError(f"{function.name()}: CasADi cannot generate C for {unsupported.group(1)} "
                            "(evaluate it with mode 'vm')")
+    return source_text
+
+
+def _build(name: str, compiler, options: CodegenOptions, source: Path, library: Path, meta: Path,
+           source_text: str, extra: dict) -> tuple[ca.Function, float]:
+    """Write ``source_text``, compile it into ``library``, record meta.json (its digest, the compiler,
+    the flags, ``extra``) and load it: (the Function, compile seconds). Each file is written atomically."""
     try:
         tmp_src = source.with_name(f".{source.name}.{os.getpid()}.tmp")
         tmp_src.write_text(source_text)
         os.replace(tmp_src, source)
     except OSError as exc:
-        raise CodegenError(f"cannot write generated code under {folder}: {exc}") from None
+        raise CodegenError(f"cannot write generated code under {source.parent}: {exc}") from None
     start = time.perf_counter()
     compile_shared(compiler, options.flags, source, library, options.link_flags)
     seconds = time.perf_counter() - start
     record = {"function": name, "sha256": file_digest(library), "compiler": compiler_identity(compiler),
               "flags": list(options.flags), "link_flags": list(options.link_flags), "casadi": ca.__version__,
-              "compile_seconds": seconds, "parts": json.loads(json.dumps(parts, default=str))}
+              "compile_seconds": seconds, **extra}
     tmp_meta = meta.with_name(f".meta.{os.getpid()}.tmp")
     tmp_meta.write_text(json.dumps(record, indent=1))
     os.replace(tmp_meta, meta)
     loaded = _load(name, library, record["sha256"])
     if loaded is None:
         raise CodegenError(f"compiled {library} but casadi.external could not load {name!r} from it")
-    return loaded, BuildInfo(built=True, compile_seconds=seconds, source_bytes=len(source_text.encode()), **info)
+    return loaded, seconds
 
 
 def compile_function(
@@ -226,11 +241,7 @@ def compile_function(
         _warn_no_compiler(options)
         return function, BuildInfo(name, "vm")
 
-    source_text = generate_c(function)
-    unsupported = re.search(r"#error Code generation not supported for (\w+)", source_text)
-    if unsupported:
-        raise CodegenError(f"{name}: CasADi cannot generate C for {unsupported.group(1)} "
-                           "(evaluate it with mode 'vm')")
+    source_text = _generated_c(function)
     key = cache_key(source_text, compiler_identity(compiler), options.flags + ("--link",) + options.link_flags)
     folder = private_folder(options.cache_dir or default_cache_dir(), f"{name}-{key}")
     source, library, meta = folder / f"{name}.c", folder / f"{name}.so", folder / "meta.json"
@@ -241,22 +252,5 @@ def compile_function(
     if loaded is not None:
         return loaded, BuildInfo(built=False, **info)
 
-    try:
-        tmp_src = source.with_name(f".{source.name}.{os.getpid()}.tmp")
-        tmp_src.write_text(source_text)
-        os.replace(tmp_src, source)
-    except OSError as exc:
-        raise CodegenError(f"cannot write generated code under {folder}: {exc}") from None
-    start = time.perf_counter()
-    compile_shared(compiler, options.flags, source, library, options.link_flags)
-    seconds = time.perf_counter() - start
-    record = {"function": name, "sha256": file_digest(library), "compiler": compiler_identity(compiler),
-              "flags": list(options.flags), "link_flags": list(options.link_flags), "casadi": ca.__version__,
-              "compile_seconds": seconds}
-    tmp_meta = meta.with_name(f".meta.{os.getpid()}.tmp")
-    tmp_meta.write_text(json.dumps(record, indent=1))
-    os.replace(tmp_meta, meta)
-    loaded = _load(name, library, record["sha256"])
-    if loaded is None:
-        raise CodegenError(f"compiled {library} but casadi.external could not load {name!r} from it")
+    loaded, seconds = _build(name, compiler, options, source, library, meta, source_text, {})
     return loaded, BuildInfo(built=True, compile_seconds=seconds, **info)
