@@ -3,12 +3,9 @@ strides and turns, the terrain built with them so every foothold is flat on one 
 
 The same seed gives the same course on every machine (numpy's PCG64 through ``default_rng``).
 Each foothold is drawn in turn: stride, heading change, block height (0: the ground) and block
-yaw relative to the foot. A block holds the whole sole at its drawn yaw with ``margin`` to spare on
-every side (:func:`block_size`: the sole's bounding rectangle in the block's frame, plus the margin),
-so every yaw of the range is honoured: a block the sole's size plus 2 cm held it only up to 11.7
-degrees, and steeper draws were redrawn without a word. A draw whose block would put an earlier
-foothold or a starting foot across an edge is redrawn (up to ``MAX_DRAWS`` times, then the foothold
-goes on the ground), so the course is walkable by construction, not by luck.
+yaw relative to the foot. A block is the sole enlarged by a margin; a draw whose block would put
+an earlier foothold, or its own, across an edge is redrawn (up to ``MAX_DRAWS`` times, then the
+foothold goes on the ground), so the course is walkable by construction, not by luck.
 """
 
 from __future__ import annotations
@@ -72,18 +69,10 @@ class CourseParams:
             raise ConfigError(f"{f}.step_width", f"must lie in (0, 1] m, got {self.step_width}")
 
 
-def block_size(sole: SoleGeometry, yaw: float, margin: float) -> tuple[float, float]:
-    """(length, width) [m] of a block turned ``yaw`` [rad] from the foot on it that holds the whole
-    sole, centred, with ``margin`` [m] on every side: the sole's bounding rectangle in the block's
-    frame (l |cos| + w |sin|, l |sin| + w |cos|) plus 2 margin; at yaw 0 the sole plus 2 margin."""
-    c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
-    length, width = 2 * sole.half_length, sole.width
-    return length * c + width * s + 2 * margin, length * s + width * c + 2 * margin
-
-
 def _block(pose: FootPose, sole: SoleGeometry, yaw: float, height: float, margin: float, name: str) -> Box:
     centre = pose.sole_center(sole)
-    return Box((float(centre[0]), float(centre[1])), block_size(sole, yaw, margin), height, pose.yaw + yaw, name)
+    return Box((float(centre[0]), float(centre[1])), (2 * sole.half_length + 2 * margin, sole.width + 2 * margin),
+               height, pose.yaw + yaw, name)
 
 
 def random_course(seed: int, params: CourseParams = CourseParams(), sole: SoleGeometry = SoleGeometry(),
