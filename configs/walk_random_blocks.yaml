@@ -17,7 +17,6 @@ base:
   planner: {dt: 0.005, com_height: 0.76, omega_mode: time_varying, zmp: {ds_end: 0.0, ss_end: 0.0}}
   mpc: {horizon: 100, variant: unconstrained}
   walking: {replan: every_tick}
-  swing: {late_descent: constant}   # pinned to the former late descent so that the committed sweep is what this config gives; drop it to sweep the default (approach) law
   dcm: {k_xi: 2.0, k_Xi: 0.3}
   sim: {cone: elliptic, impratio: 10.0}
   video: {enabled: false}

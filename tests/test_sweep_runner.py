@@ -10,7 +10,7 @@ from tvdcm_ocp.errors import ConfigError, SolverError
 from tvdcm_ocp.experiments.cli import main
 from tvdcm_ocp.experiments.registry import RunOptions
 from tvdcm_ocp.experiments.schema import Section
-from tvdcm_ocp.experiments.sweep import run
+from tvdcm_ocp.experiments.sweep import code_digest, run
 from tvdcm_ocp.experiments.sweep_engine import CaseOutcome, SweepRun
 
 # The omega/height NLP of a step down: fast, and with max_iter = 1 IPOPT fails at run time, which
@@ -68,6 +68,33 @@ def test_a_rerun_skips_finished_cases_and_retries_failed_ones(tmp_path):
     assert (again["skipped"], again["ran"], again["failed"]) == (2, 0, 1)
     timing = json.loads((out / "timing.json").read_text())
     assert timing["cases_skipped"] == 2 and timing["attempts"] == 1
+
+
+def test_a_rerun_recomputes_a_case_that_other_code_finished(tmp_path):
+    out = tmp_path / "s"
+    run(Section(sweep_config([200, 300]), ""), out, RunOptions(serial=True, quiet=True))
+    stale = sorted((out / "cases").iterdir())[0] / "case.json"
+    data = json.loads(stale.read_text())
+    assert data["code"] == code_digest()
+    stale.write_text(json.dumps({**data, "code": "0" * 16}))  # as an older toolbox left it
+    result = run(Section(sweep_config([200, 300]), ""), out, RunOptions(serial=True, quiet=True))
+    assert (result["skipped"], result["ran"]) == (1, 1)
+    assert json.loads(stale.read_text())["code"] == code_digest()
+
+
+def test_the_code_digest_changes_with_any_source_file_and_only_with_them(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "a.py").write_text("x = 1\n")
+    (pkg / "sub" / "k.c").write_text("int k;\n")
+    first = code_digest(pkg)
+    (pkg / "notes.txt").write_text("not code")
+    assert code_digest(pkg) == first
+    (pkg / "sub" / "k.c").write_text("int k = 2;\n")
+    changed = code_digest(pkg)
+    assert changed != first
+    (pkg / "sub" / "k.c").rename(pkg / "k.c")  # the same bytes elsewhere is other code too
+    assert code_digest(pkg) not in (first, changed)
 
 
 @pytest.mark.slow

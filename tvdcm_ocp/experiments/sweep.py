@@ -23,11 +23,13 @@ Config::
 Writes ``cases/<case-id>/`` (each case's own outputs plus ``case.json``), ``table.csv`` and
 ``table.json`` (one row per case: id, status, axis values, metrics), ``summary.json`` (counts,
 failures with their errors), ``timing.json`` (wall times, engine) and the summary figures.
-Rerunning skips every case whose folder exists; failed cases are run again.
+Rerunning skips every case finished by the same code (``case.json`` records the digest of the
+toolbox's sources, :func:`code_digest`); failed cases, and cases another code finished, are run again.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 import time
@@ -139,6 +141,28 @@ def _progress(total: int, quiet: bool):
                 dynamic_ncols=True, smoothing=0.1)
 
 
+def code_digest(root: Path | None = None) -> str:
+    """SHA-256 (16 hex digits) of the toolbox's sources under ``root`` (default: the installed
+    package): its Python and C files, by relative path. A case id names the case's config, not the
+    code that ran it, so a rerun after an edit would otherwise keep results the new code never made."""
+    root = Path(root) if root is not None else Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".c", ".h") and p.is_file()):
+        h.update(path.relative_to(root).as_posix().encode())
+        h.update(b"\x00")
+        h.update(path.read_bytes())
+        h.update(b"\x00\x01")
+    return h.hexdigest()[:16]
+
+
+def _finished_by(case_file: Path, code: str) -> bool:
+    """Whether ``case_file`` records a case finished by this ``code`` (another code's is rerun)."""
+    try:
+        return json.loads(case_file.read_text()).get("code") == code
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
 def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     from tvdcm_ocp.experiments.io import write_json
 
@@ -146,7 +170,8 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
     out_dir = Path(out_dir)
     cases_dir = out_dir / "cases"
     clean_staging(cases_dir)
-    done_before = {c.case_id for c in spec.cases if (cases_dir / c.case_id / "case.json").is_file()}
+    code = code_digest()
+    done_before = {c.case_id for c in spec.cases if _finished_by(cases_dir / c.case_id / "case.json", code)}
     todo = [c for c in spec.cases if c.case_id not in done_before]
     by_id = {c.case_id: c for c in spec.cases}
     failures: dict[str, dict] = {}
@@ -171,7 +196,7 @@ def run(config: Section, out_dir: Path, options: RunOptions) -> dict:
         case = by_id[outcome.case_id]
         data = {"case_id": case.case_id, "index": case.index, "kind": spec.kind, "values": dict(case.values),
                 "returned": outcome.returned, "attempts": attempts, "wall_s": outcome.wall_s,
-                "worker": outcome.worker, "config": case.config}
+                "worker": outcome.worker, "config": case.config, "code": code}
         return {"case.json": (json.dumps(data, indent=2, default=str) + "\n").encode()}
 
     sweep_run = SweepRun(cases_dir, spec.engine.retries, on_outcome, record)
