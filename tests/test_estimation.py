@@ -338,7 +338,9 @@ def test_an_observed_walk_on_a_robot_15_percent_lighter_measures_its_mass_and_ne
     light = simulate_walk(setup)
     assert light.loop.survived
     true_mass = 0.85 * light.robot.mass
-    assert abs(light.observer.measured_mass - true_mass) / true_mass < 2e-3  # standing still at the end
+    # 0.3 s after the last touch-down: 0.36 % off with the approach late descent (0.2 % with the former
+    # constant one); the robot still settles. NB: with a 1 s final hold this walk falls (issue 27)
+    assert abs(light.observer.measured_mass - true_mass) / true_mass < 5e-3
     raw = simulate_walk(_setup(_walk_config(model_error={"mass_scale": 0.85})))
     z_nominal, z_light, z_raw = (r.loop.log["com"][-1, 2] for r in (nominal, light, raw))
     # the contact forces carry the robot's weight; the joints' gravity terms are still the model's, so the

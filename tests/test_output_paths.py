@@ -117,7 +117,14 @@ def test_an_export_interrupted_half_way_writes_nothing(tmp_path):
         assert time.monotonic() < deadline
         time.sleep(0.02)
     assert proc.poll() is None, "the export ended before it could be interrupted"
-    proc.send_signal(signal.SIGINT)
+    # Ctrl-C until it stops: a SIGINT that lands inside CasADi's code generation is taken by CasADi's
+    # own handler, as a user would find, and pressed again
+    while proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=0.05)
+        except subprocess.TimeoutExpired:
+            assert time.monotonic() < deadline
     proc.communicate(timeout=120)
     assert proc.returncode != 0
     assert sorted(p.name for p in tmp_path.rglob("*")) == []  # not even the parent folder
