@@ -111,20 +111,17 @@ def test_an_export_interrupted_half_way_writes_nothing(tmp_path):
     """Ctrl-C while the ZMP window is generated, after the planner's files are: no folder, no staging."""
     out = tmp_path / "a" / "planner"
     proc = subprocess.Popen([sys.executable, "-m", "tvdcm_ocp.experiments.cli", "export-c", "--out", str(out),
-                             "--zmp-qp", "daqp", "--mpc-horizon", "250"], cwd=ROOT, stderr=subprocess.PIPE)
+                             "--zmp-qp", "daqp", "--mpc-horizon", "250"], cwd=ROOT, stderr=subprocess.PIPE,
+                            # a job started in the background of a non-interactive shell (a CI runner's)
+                            # inherits SIGINT ignored, and Python then installs no KeyboardInterrupt:
+                            # the child gets Ctrl-C as a terminal gives it
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while not list(tmp_path.glob("a/.planner.export-*/tvdcm_planner.c")) and proc.poll() is None:
         assert time.monotonic() < deadline
         time.sleep(0.02)
     assert proc.poll() is None, "the export ended before it could be interrupted"
-    # Ctrl-C until it stops: a SIGINT that lands inside CasADi's code generation is taken by CasADi's
-    # own handler, as a user would find, and pressed again
-    while proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=0.05)
-        except subprocess.TimeoutExpired:
-            assert time.monotonic() < deadline
+    proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=120)
     assert proc.returncode != 0
     assert sorted(p.name for p in tmp_path.rglob("*")) == []  # not even the parent folder
